@@ -1,0 +1,163 @@
+"""The LunarLander-v3 environment (discrete actions), seeding and batched rollouts.
+
+Rollouts step several environments in lock-step so that a policy answers one batched
+``predict`` call per step instead of one call per environment: for torch policies this is
+what keeps evaluation close to the raw environment step rate.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol, runtime_checkable
+
+import gymnasium as gym
+import numpy as np
+
+from components.types import N_ACTIONS, OBS_DIM, Trajectory
+
+__all__ = [
+    "ENV_ID",
+    "MAX_EPISODE_STEPS",
+    "SUPPORTED_ENVS",
+    "Policy",
+    "make_env",
+    "obs_to_world",
+    "rollout",
+    "terrain",
+]
+
+ENV_ID = "LunarLander-v3"
+SUPPORTED_ENVS = (ENV_ID,)
+MAX_EPISODE_STEPS = 1000
+"""gymnasium's time limit for LunarLander."""
+
+
+@runtime_checkable
+class Policy(Protocol):
+    """Anything that acts: experts, learned policies, SB3 models wrapped by us.
+
+    ``predict`` takes a batch of observations of shape (B, 8) and returns int64 actions of
+    shape (B,). It must be deterministic for a given input.
+    """
+
+    def predict(self, obs: np.ndarray) -> np.ndarray: ...
+
+
+def check_env_id(env_id: str) -> str:
+    if env_id not in SUPPORTED_ENVS:
+        raise ValueError(f"unknown environment {env_id!r}; supported: {', '.join(SUPPORTED_ENVS)}")
+    return env_id
+
+
+def make_env(env_id: str = ENV_ID) -> gym.Env:
+    """The raw (unwrapped) discrete LunarLander; time limit applied by :func:`rollout`."""
+    check_env_id(env_id)
+    env = gym.make(env_id, continuous=False)
+    return env.unwrapped
+
+
+def terrain(seed: int, env_id: str = ENV_ID) -> dict[str, np.ndarray | float]:
+    """Ground line and landing pad of the episode reset with ``seed``, in world coordinates.
+
+    The landing pad is the same for every seed; the ground around it is random.
+    """
+    env = make_env(env_id)
+    env.reset(seed=int(seed))
+    polys = env.sky_polys  # type: ignore[attr-defined]
+    xs = [p[0][0] for p in polys] + [polys[-1][1][0]]
+    ys = [p[0][1] for p in polys] + [polys[-1][1][1]]
+    out: dict[str, np.ndarray | float] = {
+        "ground_x": np.array(xs),
+        "ground_y": np.array(ys),
+        "pad_x1": float(env.helipad_x1),  # type: ignore[attr-defined]
+        "pad_x2": float(env.helipad_x2),  # type: ignore[attr-defined]
+        "pad_y": float(env.helipad_y),  # type: ignore[attr-defined]
+    }
+    env.close()
+    return out
+
+
+def obs_to_world(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Map the observation's normalised lander position back to world coordinates."""
+    from gymnasium.envs.box2d import lunar_lander as ll
+
+    w = ll.VIEWPORT_W / ll.SCALE
+    h = ll.VIEWPORT_H / ll.SCALE
+    return x * (w / 2) + w / 2, y * (h / 2) + h / 4 + ll.LEG_DOWN / ll.SCALE
+
+
+def rollout(
+    policy: Policy,
+    seeds: Sequence[int],
+    *,
+    source: str = "policy",
+    ids: Sequence[int] | None = None,
+    max_steps: int = MAX_EPISODE_STEPS,
+    batch: int = 64,
+    env_id: str = ENV_ID,
+) -> list[Trajectory]:
+    """Run one episode per seed, ``batch`` environments at a time, and return trajectories.
+
+    The result depends only on the policy and the seeds, not on ``batch``.
+    """
+    seeds = [int(s) for s in seeds]
+    ids = list(range(len(seeds))) if ids is None else [int(i) for i in ids]
+    if len(ids) != len(seeds):
+        raise ValueError(f"need one id per seed, got {len(ids)} ids and {len(seeds)} seeds")
+    out: list[Trajectory] = []
+    envs = [make_env(env_id) for _ in range(min(batch, max(1, len(seeds))))]
+    try:
+        for lo in range(0, len(seeds), len(envs)):
+            chunk = list(range(lo, min(lo + len(envs), len(seeds))))
+            out.extend(_rollout_chunk(policy, envs, [seeds[i] for i in chunk],
+                                      [ids[i] for i in chunk], source, max_steps))
+    finally:
+        for env in envs:
+            env.close()
+    return out
+
+
+def _rollout_chunk(policy, envs, seeds, ids, source, max_steps) -> list[Trajectory]:
+    n = len(seeds)
+    obs_buf = [[] for _ in range(n)]
+    act_buf: list[list[int]] = [[] for _ in range(n)]
+    rew_buf: list[list[float]] = [[] for _ in range(n)]
+    terminated = [False] * n
+    cur = np.zeros((n, OBS_DIM), dtype=np.float32)
+    for k in range(n):
+        o, _ = envs[k].reset(seed=seeds[k])
+        cur[k] = o
+        obs_buf[k].append(cur[k].copy())
+    alive = list(range(n))
+    for _ in range(max_steps):
+        if not alive:
+            break
+        acts = np.asarray(policy.predict(cur[alive]), dtype=np.int64).reshape(-1)
+        if len(acts) != len(alive):
+            raise ValueError(f"policy returned {len(acts)} actions for {len(alive)} states")
+        still = []
+        for a, k in zip(acts, alive, strict=True):
+            if not 0 <= a < N_ACTIONS:
+                raise ValueError(f"policy returned action {a}, expected 0..{N_ACTIONS - 1}")
+            o, r, term, _trunc, _ = envs[k].step(int(a))
+            cur[k] = o
+            obs_buf[k].append(cur[k].copy())
+            act_buf[k].append(int(a))
+            rew_buf[k].append(float(r))
+            if term:
+                terminated[k] = True
+            else:
+                still.append(k)
+        alive = still
+    return [
+        Trajectory(
+            obs=np.stack(obs_buf[k]),
+            acts=np.array(act_buf[k]),
+            rews=np.array(rew_buf[k]),
+            id=ids[k],
+            seed=seeds[k],
+            source=source,
+            terminated=terminated[k],
+        )
+        for k in range(n)
+    ]

@@ -1,0 +1,1 @@
+"""The lfd-arena harness: CLI, sweeps, Ray actors, games and tournaments."""

@@ -1,0 +1,1 @@
+"""The lfd-arena log format: MCAP schemas, writer, reader, audit and replay."""
