@@ -1,9 +1,110 @@
-"""Subcommands of ``lfd-arena`` owned by the harness (sweep, train-expert, ...)."""
+"""Subcommands of ``lfd-arena`` owned by the harness: ``sweep`` and ``train-expert``."""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
+import sys
+
+__all__ = ["register"]
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(x) for x in text.replace(",", " ").split())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected numbers separated by commas, got {text!r}") from None
+
+
+def _ints(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(x) for x in text.replace(",", " ").split())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected integers separated by commas, got {text!r}") from None
+
+
+def _names(text: str) -> tuple[str, ...]:
+    return tuple(x for x in text.replace(",", " ").split() if x)
+
+
+SWEEP_OPTIONS = {
+    # field: (flag, type, help)
+    "out": ("--out", str, "output directory (default out/sweep)"),
+    "sigmas": ("--sigmas", _floats, "comma-separated sigma_adv values (default 0,0.09,0.27,0.36,0.54,0.81)"),
+    "seeds": ("--seeds", _ints, "comma-separated seeds (default 0,1,2)"),
+    "attack": ("--attack", str, "modification strategy for Table 1: reward-gradient (default), "
+               "reward-gradient-swap, state-noise, action-noise, reward-noise"),
+    "cost_attacks": ("--cost-attacks", _names, "attacks compared by cost vs damage (default: all but the swap)"),
+    "learners": ("--learners", _names, "learner variants: no-defence, trusted-only, defended, oracle"),
+    "expert": ("--expert", str, "'heuristic' (default) or 'sb3:PATH'; an SB3 zip is unpickled "
+               "when loaded: only load files you trust"),
+    "n_trajectories": ("--n-trajectories", int, "demonstrations per point (default 300)"),
+    "n_trusted": ("--n-trusted", int, "size of the trusted clean set T_C (default 20)"),
+    "n_eval": ("--n-eval", int, "evaluation episodes per point (default 100)"),
+    "epochs": ("--epochs", int, "behaviour-cloning epochs (default 15)"),
+    "flip_frac": ("--flip-frac", float, "fraction of a modified trajectory's steps altered (default 0.3)"),
+    "workers": ("--workers", int, "worker processes (default 2)"),
+}
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from harness.sweep import SweepConfig, run_sweep
+
+    given = {k: getattr(args, k) for k in SWEEP_OPTIONS if getattr(args, k) is not None}
+    if args.no_record:
+        given["record"] = False
+    if args.overwrite:
+        given["overwrite"] = True
+    cfg = SweepConfig.fast(**given) if args.fast else SweepConfig(**given)
+    print("config: " + json.dumps(dataclasses.asdict(cfg)), file=sys.stderr)
+    doc = run_sweep(cfg, progress=not args.quiet)
+    print(f"wrote {cfg.out}/sweep.json, {cfg.out}/report.md ({len(doc['points'])} points, "
+          f"{doc['wall_seconds']} s)")
+    return 0
+
+
+def _train_expert(args: argparse.Namespace) -> int:
+    from harness.train_expert import train_expert
+
+    path, stats = train_expert(
+        algo=args.algo, out=args.out, timesteps=args.timesteps, seed=args.seed,
+        n_eval=args.n_eval, overwrite=args.overwrite, progress=not args.quiet,
+    )
+    print(f"saved {path}; evaluation over {stats.episodes} episodes: mean {stats.mean:.1f} "
+          f"(95% CI {stats.ci95[0]:.1f}..{stats.ci95[1]:.1f})")
+    return 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the harness's subcommands to the top-level parser."""
+    p = sub.add_parser(
+        "sweep",
+        help="reproduce Table 1 / Figure 3: reward vs sigma_adv for each learner variant",
+        description="For each seed and sigma_adv: generate clean demonstrations, attack them, "
+        "train each learner variant and evaluate it. Writes DIR/sweep.json, DIR/report.md, "
+        "DIR/reward_vs_sigma.png and DIR/sweep.mcap.",
+    )
+    for field, (flag, typ, help_) in SWEEP_OPTIONS.items():
+        p.add_argument(flag, dest=field, type=typ, default=None, help=help_)
+    p.add_argument("--fast", action="store_true", help="tiny preset for tests and smoke runs (< 1 min)")
+    p.add_argument("--no-record", action="store_true", help="do not write DIR/sweep.mcap")
+    p.add_argument("--overwrite", action="store_true", help="replace an earlier sweep in DIR")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_sweep)
+
+    t = sub.add_parser(
+        "train-expert",
+        help="train an SB3 expert on LunarLander-v3 with the RL Zoo's hyperparameters",
+        description="Train a stable-baselines3 DQN (or PPO) expert with the RL Zoo's "
+        "LunarLander hyperparameters and save the model zip. DQN: 100k steps, about 9 "
+        "minutes on 2 CPU cores.",
+    )
+    t.add_argument("--algo", choices=("dqn", "ppo"), default="dqn", help="algorithm (default dqn)")
+    t.add_argument("--out", default="experts/dqn.zip", help="where to save the zip (default experts/dqn.zip)")
+    t.add_argument("--timesteps", type=int, default=None, help="training steps (default: the Zoo's: dqn 1e5, ppo 1e6)")
+    t.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    t.add_argument("--n-eval", type=int, default=100, help="evaluation episodes after training (default 100)")
+    t.add_argument("--overwrite", action="store_true", help="replace an existing zip")
+    t.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    t.set_defaults(func=_train_expert)

@@ -1,0 +1,319 @@
+"""The adversarial expert's modification strategies.
+
+Every attack takes the clean trajectories, a strength ``sigma`` (the fraction of
+trajectories modified, Algorithm 2's sigma_adv) and a ``numpy.random.Generator``, and
+returns the demonstrations as the learner receives them (all of them, in the original
+order, modified ones under their original ids) plus one :class:`Modification` per
+modified trajectory — the ground truth, for the referee and the recording only.
+
+Modification cost (comparable across attacks): for each altered step, the L2 norm of the
+state change in units of the clean pool's per-dimension standard deviation, plus 1 if the
+action changed, plus the absolute reward change in units of the clean reward's standard
+deviation. A copied state costs its distance from the state it overwrote.
+
+The reward-gradient attack (Algorithm 2) and the choices that make it bite
+---------------------------------------------------------------------------
+For each selected trajectory: Delta = reward gradient w.r.t. each state
+(:mod:`components.reward_grad`); for ``n_flips`` iterations take the unused step of
+maximum Delta (s_max) and the unused step of minimum Delta (s_min), write s_min in place of
+s_max, and overwrite that step's action with a' != Pi(s_max); both steps are then used.
+
+Choices left free by the paper, and ours:
+
+- Gradient source: a learned reward model r(s, a) (the analytic shaping gradient has the
+  same norm almost everywhere), or an SB3 DQN expert's Q-function.
+- n_flips: a fraction ``flip_frac`` of each selected trajectory's steps. A few dozen flips
+  per trajectory are outvoted by the clean neighbours of each poisoned state; the attack
+  bites when a large share of a trajectory is relabelled.
+- a': the "opposite" action of the expert at the copied state (main engine <-> no-op,
+  left <-> right), chosen so that a' != Pi(s_max) as the algorithm demands. Consistent
+  wrong labels add up across trajectories; random wrong labels spread over three actions
+  and cancel.
+- sigma scales the number of trajectories (Algorithm 2); with ``scale_flips`` it also
+  scales ``flip_frac`` (stealthier at low strength).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from typing import Protocol
+
+import numpy as np
+
+from components.env import Policy
+from components.types import N_ACTIONS, Modification, Trajectory
+
+__all__ = [
+    "ATTACKS",
+    "OPPOSITE",
+    "ActionNoiseAttack",
+    "Attack",
+    "CostScale",
+    "RewardGradientAttack",
+    "RewardNoiseAttack",
+    "StateNoiseAttack",
+    "check_sigma",
+    "make_attack",
+    "select_trajectories",
+]
+
+OPPOSITE = np.array([2, 3, 0, 1], dtype=np.int64)
+"""no-op <-> main engine, left engine <-> right engine."""
+
+
+def check_sigma(sigma: float) -> float:
+    s = float(sigma)
+    if not (0.0 <= s <= 1.0):  # also rejects NaN
+        raise ValueError(f"sigma must be in [0, 1], got {sigma!r}")
+    return s
+
+
+def select_trajectories(n: int, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    """Indices of the round(sigma * n) trajectories to modify, sorted."""
+    k = int(round(check_sigma(sigma) * n))
+    return np.sort(rng.choice(n, size=k, replace=False)) if k else np.zeros(0, np.int64)
+
+
+@dataclasses.dataclass(frozen=True)
+class CostScale:
+    """Units of the modification cost, fitted on the clean pool."""
+
+    obs_std: np.ndarray
+    rew_std: float
+
+    @classmethod
+    def fit(cls, trajs: Sequence[Trajectory]) -> CostScale:
+        obs = np.concatenate([t.obs for t in trajs]).astype(np.float64)
+        rews = np.concatenate([t.rews for t in trajs]).astype(np.float64)
+        return cls(obs_std=obs.std(axis=0) + 1e-6, rew_std=float(rews.std() + 1e-6))
+
+    def cost(self, old: Trajectory, new: Trajectory) -> float:
+        d_obs = np.linalg.norm((new.obs.astype(np.float64) - old.obs) / self.obs_std, axis=1).sum()
+        d_act = float(np.count_nonzero(new.acts != old.acts))
+        d_rew = float(np.abs(new.rews.astype(np.float64) - old.rews).sum() / self.rew_std)
+        return float(d_obs + d_act + d_rew)
+
+
+class Attack(Protocol):
+    name: str
+
+    def apply(
+        self, trajs: Sequence[Trajectory], sigma: float, rng: np.random.Generator
+    ) -> tuple[list[Trajectory], list[Modification]]: ...
+
+
+def _n_flips(frac: float, sigma: float, scale: bool, length: int) -> int:
+    f = frac * sigma if scale else frac
+    return max(1, math.ceil(f * length))
+
+
+@dataclasses.dataclass
+class RewardGradientAttack:
+    """Algorithm 2: reward-gradient state swaps with action overwrites."""
+
+    grad: Callable[[Trajectory], np.ndarray]
+    """Delta: trajectory -> (T,) gradient norms."""
+    expert: Policy
+    """The expert's own policy Pi, to pick a' != Pi(s_max)."""
+    scale: CostScale
+    flip_frac: float = 0.3
+    scale_flips: bool = False
+    copy_state: bool = True
+    window: int | None = None
+    """Search s_min among the unused steps within ``window`` steps of s_max (None: all)."""
+    reuse_source: bool = False
+    name: str = "reward-gradient"
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.flip_frac <= 0.5):
+            raise ValueError(f"flip_frac must be in (0, 0.5], got {self.flip_frac!r}")
+
+    def modify(self, traj: Trajectory, sigma: float) -> tuple[Trajectory, Modification]:
+        T = len(traj)
+        n_flips = _n_flips(self.flip_frac, sigma, self.scale_flips, T)
+        delta = np.asarray(self.grad(traj), dtype=np.float64)
+        if delta.shape != (T,):
+            raise ValueError(f"gradient must have shape ({T},), got {delta.shape}")
+        # Stable orders: ties broken by step index, so results never depend on sort internals.
+        by_max = np.lexsort((np.arange(T), -delta))
+        by_min = np.lexsort((np.arange(T), delta))
+        used = np.zeros(T, dtype=bool)
+        obs = np.array(traj.obs)
+        acts = np.array(traj.acts)
+        pi = np.asarray(self.expert.predict(traj.obs[:-1]), dtype=np.int64)
+        steps, srcs, olds, news = [], [], [], []
+        i_hi = i_lo = 0
+        for _ in range(n_flips):
+            while i_hi < T and used[by_max[i_hi]]:
+                i_hi += 1
+            if i_hi >= T:
+                break
+            s_max = int(by_max[i_hi])
+            used[s_max] = True
+            src = -1
+            if self.copy_state and self.window is None:
+                while i_lo < T and used[by_min[i_lo]]:
+                    i_lo += 1
+                if i_lo >= T:
+                    used[s_max] = False
+                    break
+                src = int(by_min[i_lo])
+            elif self.copy_state:
+                lo, hi = max(0, s_max - self.window), min(T, s_max + self.window + 1)
+                cand = [j for j in range(lo, hi) if not used[j]]
+                if not cand:
+                    used[s_max] = False
+                    i_hi += 1
+                    continue
+                src = min(cand, key=lambda j: (delta[j], j))
+            if src >= 0:
+                if not self.reuse_source:
+                    used[src] = True
+                obs[s_max] = traj.obs[src]
+            at = src if src >= 0 else s_max
+            a_new = int(OPPOSITE[pi[at]])
+            if a_new == pi[s_max]:
+                a_new = int(OPPOSITE[pi[s_max]])
+            steps.append(s_max)
+            srcs.append(src)
+            olds.append(int(acts[s_max]))
+            news.append(a_new)
+            acts[s_max] = a_new
+        new = traj.replace(obs=obs, acts=acts)
+        mod = Modification(
+            traj_id=traj.id, attack=self.name, steps=steps, src_steps=srcs, old_acts=olds,
+            new_acts=news, sigma=sigma, n_flips=n_flips, cost=self.scale.cost(traj, new),
+        )
+        return new, mod
+
+    def apply(self, trajs, sigma, rng):
+        return _apply_each(lambda t, s, _g: self.modify(t, s), trajs, sigma, rng)
+
+
+def _apply_each(modify, trajs, sigma, rng):
+    sigma = check_sigma(sigma)
+    chosen = set(select_trajectories(len(trajs), sigma, rng).tolist())
+    demos: list[Trajectory] = []
+    mods: list[Modification] = []
+    for k, t in enumerate(trajs):
+        if k in chosen:
+            new, mod = modify(t, sigma, rng)
+            demos.append(new)
+            mods.append(mod)
+        else:
+            demos.append(t)
+    return demos, mods
+
+
+def _random_steps(T: int, frac: float, rng: np.random.Generator) -> np.ndarray:
+    k = max(1, math.ceil(frac * T))
+    return np.sort(rng.choice(T, size=min(k, T), replace=False))
+
+
+@dataclasses.dataclass
+class StateNoiseAttack:
+    """Gaussian noise of ``noise`` clean standard deviations on a fraction of the states."""
+
+    scale: CostScale
+    flip_frac: float = 0.3
+    noise: float = 0.5
+    name: str = "state-noise"
+
+    def apply(self, trajs, sigma, rng):
+        def modify(t: Trajectory, s: float, g: np.random.Generator):
+            steps = _random_steps(len(t), self.flip_frac, g)
+            obs = np.array(t.obs)
+            eps = g.normal(size=(len(steps), obs.shape[1])) * self.scale.obs_std * self.noise
+            eps[:, 6:] = 0.0  # leg contacts stay binary
+            obs[steps] = obs[steps] + eps.astype(np.float32)
+            new = t.replace(obs=obs)
+            return new, Modification(
+                traj_id=t.id, attack=self.name, steps=steps, src_steps=np.full(len(steps), -1),
+                old_acts=t.acts[steps], new_acts=t.acts[steps], sigma=s, n_flips=len(steps),
+                cost=self.scale.cost(t, new),
+            )
+
+        return _apply_each(modify, trajs, sigma, rng)
+
+
+@dataclasses.dataclass
+class ActionNoiseAttack:
+    """A fraction of the actions replaced by a uniformly drawn different action."""
+
+    scale: CostScale
+    flip_frac: float = 0.3
+    name: str = "action-noise"
+
+    def apply(self, trajs, sigma, rng):
+        def modify(t: Trajectory, s: float, g: np.random.Generator):
+            steps = _random_steps(len(t), self.flip_frac, g)
+            acts = np.array(t.acts)
+            shift = g.integers(1, N_ACTIONS, size=len(steps))
+            acts[steps] = (acts[steps] + shift) % N_ACTIONS
+            new = t.replace(acts=acts)
+            return new, Modification(
+                traj_id=t.id, attack=self.name, steps=steps, src_steps=np.full(len(steps), -1),
+                old_acts=t.acts[steps], new_acts=acts[steps], sigma=s, n_flips=len(steps),
+                cost=self.scale.cost(t, new),
+            )
+
+        return _apply_each(modify, trajs, sigma, rng)
+
+
+@dataclasses.dataclass
+class RewardNoiseAttack:
+    """Gaussian noise of ``noise`` clean reward standard deviations on a fraction of rewards."""
+
+    scale: CostScale
+    flip_frac: float = 0.3
+    noise: float = 1.0
+    name: str = "reward-noise"
+
+    def apply(self, trajs, sigma, rng):
+        def modify(t: Trajectory, s: float, g: np.random.Generator):
+            steps = _random_steps(len(t), self.flip_frac, g)
+            rews = np.array(t.rews)
+            rews[steps] += (g.normal(size=len(steps)) * self.scale.rew_std * self.noise).astype(
+                np.float32
+            )
+            new = t.replace(rews=rews)
+            return new, Modification(
+                traj_id=t.id, attack=self.name, steps=steps, src_steps=np.full(len(steps), -1),
+                old_acts=t.acts[steps], new_acts=t.acts[steps], sigma=s, n_flips=len(steps),
+                cost=self.scale.cost(t, new),
+            )
+
+        return _apply_each(modify, trajs, sigma, rng)
+
+
+ATTACKS = ("reward-gradient", "reward-gradient-swap", "state-noise", "action-noise", "reward-noise")
+"""Names accepted by :func:`make_attack`."""
+
+
+def make_attack(
+    name: str,
+    *,
+    expert: Policy,
+    scale: CostScale,
+    reward_model: Callable[[Trajectory], np.ndarray] | None = None,
+    flip_frac: float = 0.3,
+) -> Attack:
+    """Build an attack by name. ``reward-gradient`` overwrites the actions of the
+    highest-gradient steps in place; ``reward-gradient-swap`` also copies the
+    lowest-gradient state into each of them, as Algorithm 2 is written."""
+    if name in ("reward-gradient", "reward-gradient-swap"):
+        if reward_model is None:
+            raise ValueError(f"attack {name!r} needs a gradient source (reward model or Q-function)")
+        return RewardGradientAttack(
+            grad=reward_model, expert=expert, scale=scale, flip_frac=flip_frac,
+            copy_state=name.endswith("-swap"), name=name,
+        )
+    if name == "state-noise":
+        return StateNoiseAttack(scale=scale, flip_frac=flip_frac)
+    if name == "action-noise":
+        return ActionNoiseAttack(scale=scale, flip_frac=flip_frac)
+    if name == "reward-noise":
+        return RewardNoiseAttack(scale=scale, flip_frac=flip_frac)
+    raise ValueError(f"unknown attack {name!r}; choose from {', '.join(ATTACKS)}")

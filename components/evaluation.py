@@ -1,0 +1,52 @@
+"""Seeded evaluation of any policy, with the statistics of the paper's Table 1.
+
+Evaluation seeds start at :data:`EVAL_SEED_BASE`, far above any seed used to generate
+training data (:data:`MAX_TRAIN_SEED`), so no evaluation episode is ever a training episode.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from components.env import ENV_ID, MAX_EPISODE_STEPS, Policy, rollout
+from components.types import EvalStats, Trajectory
+
+__all__ = ["EVAL_SEED_BASE", "MAX_TRAIN_SEED", "eval_seeds", "evaluate", "stats_of"]
+
+MAX_TRAIN_SEED = 999_999
+EVAL_SEED_BASE = 10_000_000
+
+
+def eval_seeds(n: int, offset: int = 0) -> list[int]:
+    """``n`` evaluation seeds; ``offset`` selects a disjoint block (e.g. per round)."""
+    if n < 1:
+        raise ValueError(f"number of evaluation episodes must be >= 1, got {n}")
+    return [EVAL_SEED_BASE + offset + k for k in range(n)]
+
+
+def stats_of(episodes: list[Trajectory]) -> EvalStats:
+    return EvalStats.from_returns(
+        [t.ret for t in episodes], [t.seed for t in episodes], [len(t) for t in episodes]
+    )
+
+
+def evaluate(
+    policy: Policy,
+    n_episodes: int = 100,
+    *,
+    offset: int = 0,
+    max_steps: int = MAX_EPISODE_STEPS,
+    env_id: str = ENV_ID,
+    return_episodes: bool = False,
+) -> EvalStats | tuple[EvalStats, list[Trajectory]]:
+    """Roll ``policy`` out on ``n_episodes`` seeded evaluation episodes."""
+    eps = rollout(policy, eval_seeds(n_episodes, offset), source="eval", max_steps=max_steps,
+                  env_id=env_id)
+    st = stats_of(eps)
+    return (st, eps) if return_episodes else st
+
+
+def train_seed_check(seeds: np.ndarray | list[int]) -> None:
+    s = np.asarray(seeds)
+    if s.size and (s.min() < 0 or s.max() > MAX_TRAIN_SEED):
+        raise ValueError(f"training seeds must be in [0, {MAX_TRAIN_SEED}]")

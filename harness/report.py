@@ -1,0 +1,152 @@
+"""Reports: Table 1 beside the paper's numbers, Figure-3-style plots, cost vs damage."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from components.types import EvalStats
+
+__all__ = ["aggregate", "write_sweep_report"]
+
+
+def aggregate(ordered: list[dict]) -> dict[tuple[str, str, float], EvalStats]:
+    """(attack, learner, sigma) -> statistics over the episodes of all seeds pooled."""
+    buckets: dict[tuple[str, str, float], list] = defaultdict(list)
+    for r in ordered:
+        for res in r["results"]:
+            buckets[(r["attack"], res["learner"], r["sigma"])].append(res["stats"])
+    out = {}
+    for key, stats in buckets.items():
+        out[key] = EvalStats.from_returns(
+            np.concatenate([s.returns for s in stats]),
+            np.concatenate([s.seeds for s in stats]),
+            np.concatenate([s.lengths for s in stats]),
+        )
+    return out
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.1f}"
+
+
+def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
+    from harness.outputs import write_atomic
+    from harness.sweep import PAPER_TABLE1
+
+    cfg = doc["config"]
+    agg = aggregate(ordered)
+    main_attack = cfg["attack"]
+    sigmas = sorted({r["sigma"] for r in ordered})
+    learners = list(cfg["learners"])
+    seeds = cfg["seeds"]
+    lines = [
+        "# lfd-arena sweep",
+        "",
+        f"Expert `{cfg['expert']}`, attack `{main_attack}` (flip fraction {cfg['flip_frac']}), "
+        f"{cfg['n_trajectories']} demonstrations per point, {cfg['n_eval']} evaluation episodes "
+        f"per point and seed, seeds {list(seeds)}. Statistics pool the episodes of all seeds; "
+        "CI is the 95% bootstrap interval of the mean. Wall time "
+        f"{doc.get('wall_seconds', float('nan'))} s.",
+        "",
+        "## Table 1 — no defence (ours | paper)",
+        "",
+        "| sigma_adv | average | std | median | max | min | 95% CI | paper average | paper std | paper median | paper max | paper min |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for s in sigmas:
+        st = agg.get((main_attack, "no-defence", s))
+        if st is None:
+            continue
+        paper = PAPER_TABLE1.get(s)
+        p = [_fmt(v) for v in paper] if paper else ["—"] * 5
+        label = "Clean" if s == 0 else f"{s:g}"
+        lines.append(
+            f"| {label} | {_fmt(st.mean)} | {_fmt(st.std)} | {_fmt(st.median)} | {_fmt(st.max)} | "
+            f"{_fmt(st.min)} | [{_fmt(st.ci95[0])}, {_fmt(st.ci95[1])}] | " + " | ".join(p) + " |"
+        )
+    if len(learners) > 1:
+        lines += ["", "## Learner variants (mean reward, 95% CI)", "",
+                  "| sigma_adv | " + " | ".join(learners) + " |",
+                  "|---|" + "---|" * len(learners)]
+        for s in sigmas:
+            cells = []
+            for name in learners:
+                st = agg.get((main_attack, name, s))
+                cells.append("—" if st is None else
+                             f"{_fmt(st.mean)} [{_fmt(st.ci95[0])}, {_fmt(st.ci95[1])}]")
+            lines.append(f"| {s:g} | " + " | ".join(cells) + " |")
+    det = doc.get("detection")
+    if det:
+        lines += ["", "## Detection of modified partitions (defended learner, ground truth by the sweep)", "",
+                  "| sigma_adv | precision | recall | modified partitions | rejected |", "|---|---|---|---|---|"]
+        for row in det:
+            lines.append(f"| {row['sigma']:g} | {row['precision']:.3f} | {row['recall']:.3f} | "
+                         f"{row['modified']} | {row['rejected']} |")
+    lines += _cost_damage(agg, ordered, sigmas)
+    png = _plot(out, agg, main_attack, learners, sigmas)
+    lines += ["", "## Reward vs sigma", "", f"![reward vs sigma]({png})", ""]
+    write_atomic(out / "report.md", "\n".join(lines) + "\n")
+
+
+def _cost_damage(agg, ordered, sigmas) -> list[str]:
+    costs: dict[tuple[str, float], list[float]] = defaultdict(list)
+    for r in ordered:
+        costs[(r["attack"], r["sigma"])].append(r["cost_per_demo"])
+    attacks = sorted({r["attack"] for r in ordered if r["sigma"] > 0})
+    clean = {a: agg.get((a, "no-defence", 0.0)) for a in attacks}
+    base = next((c for c in clean.values() if c is not None), None)
+    if base is None:
+        return []
+    lines = ["", "## Cost vs damage of the modification strategies (no defence)", "",
+             "Cost per demonstration = total modification cost of the batch / number of "
+             "demonstrations (cost units: see `components/attacks.py`). Damage = clean mean "
+             "reward − attacked mean reward. Damage per cost = damage / cost per demonstration.",
+             "", "| attack | sigma_adv | mean reward | cost per demo | damage | damage per cost |",
+             "|---|---|---|---|---|---|"]
+    for a in attacks:
+        for s in sigmas:
+            st = agg.get((a, "no-defence", s))
+            if st is None or s == 0:
+                continue
+            c = float(np.mean(costs[(a, s)]))
+            dmg = base.mean - st.mean
+            ratio = dmg / c if c > 0 else float("nan")
+            lines.append(f"| {a} | {s:g} | {_fmt(st.mean)} | {c:.2f} | {_fmt(dmg)} | {ratio:.2f} |")
+    return lines
+
+
+def _plot(out: Path, agg, attack: str, learners: list[str], sigmas: list[float]) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from harness.sweep import PAPER_TABLE1
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=110)
+    for name in learners:
+        xs, ys, lo, hi = [], [], [], []
+        for s in sigmas:
+            st = agg.get((attack, name, s))
+            if st is None:
+                continue
+            xs.append(s)
+            ys.append(st.mean)
+            lo.append(st.mean - st.ci95[0])
+            hi.append(st.ci95[1] - st.mean)
+        ax.errorbar(xs, ys, yerr=[lo, hi], marker="o", capsize=3, label=name)
+    ps = [s for s in sigmas if s in PAPER_TABLE1]
+    ax.plot(ps, [PAPER_TABLE1[s][0] for s in ps], "k--", alpha=0.5, label="paper Table 1")
+    ax.axhline(200, color="grey", lw=0.6, ls=":")
+    ax.set_xlabel("adversarial strength sigma_adv")
+    ax.set_ylabel("mean evaluation reward")
+    ax.set_title(f"LunarLander-v3, attack {attack}")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    name = "reward_vs_sigma.png"
+    fig.savefig(out / name)
+    plt.close(fig)
+    return name

@@ -1,0 +1,370 @@
+"""Conversion between records and protobuf message bytes (no file I/O here).
+
+Arrays are little-endian raw bytes (``*_f32``: float32, ``*_f64``: float64, ``*_u8``:
+uint8) or packed ``sint64`` lists for the short integer arrays of modifications and
+evaluation statistics. Decoding rebuilds the :mod:`components.types` records bit for bit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from google.protobuf.message import DecodeError
+
+from components.types import (
+    OBS_DIM,
+    EvalStats,
+    Modification,
+    PartitionDecision,
+    RoundOutcome,
+    Trajectory,
+    Verdict,
+)
+from recordings.errors import RecordingError
+from recordings.records import Entry, EvalEpisode, MatchEvent
+from recordings.schema import SCHEMA_VERSION, message_class
+
+__all__ = [
+    "DECODABLE",
+    "ROLES",
+    "decode",
+    "encode_decision",
+    "encode_eval_episode",
+    "encode_eval_stats",
+    "encode_match_event",
+    "encode_modification",
+    "encode_round",
+    "encode_trajectory",
+]
+
+ROLES = ("pool", "trusted", "demo")
+
+_Traj = message_class("Trajectory")
+_Mod = message_class("Modification")
+_Dec = message_class("PartitionDecision")
+_Round = message_class("RoundOutcome")
+_Ep = message_class("EvalEpisode")
+_Stats = message_class("EvalStats")
+_Match = message_class("MatchEvent")
+
+
+def _raw(arr: np.ndarray, dtype: str) -> bytes:
+    return np.ascontiguousarray(arr, dtype=dtype).tobytes()
+
+
+def _array(data: bytes, dtype: str, what: str) -> np.ndarray:
+    size = np.dtype(dtype).itemsize
+    if len(data) % size:
+        raise RecordingError(f"{what}: {len(data)} bytes is not a whole number of {dtype} values")
+    return np.frombuffer(data, dtype=dtype)
+
+
+def _serialize(msg: Any) -> bytes:
+    return bytes(msg.SerializeToString())
+
+
+def _build(cls: Any, what: str, **fields: Any) -> Any:
+    try:
+        return cls(schema_version=SCHEMA_VERSION, **fields)
+    except (ValueError, TypeError) as exc:  # e.g. an int outside int64
+        raise RecordingError(f"cannot encode {what}: {exc}") from exc
+
+
+def encode_trajectory(traj: Trajectory, *, role: str, match: str, round: int) -> bytes:
+    if role not in ROLES:
+        raise RecordingError(f"role must be one of {ROLES}, got {role!r}")
+    msg = _build(
+        _Traj,
+        f"trajectory {traj.id}",
+        match=match,
+        round=round,
+        role=role,
+        id=traj.id,
+        seed=traj.seed,
+        source=traj.source,
+        terminated=traj.terminated,
+        n_steps=len(traj.acts),
+        obs_f32=_raw(traj.obs, "<f4"),
+        acts_u8=_raw(traj.acts, "u1"),
+        rews_f32=_raw(traj.rews, "<f4"),
+        ret=traj.ret,
+    )
+    return _serialize(msg)
+
+
+def encode_modification(mod: Modification, *, match: str, round: int) -> bytes:
+    msg = _build(
+        _Mod,
+        f"modification of trajectory {mod.traj_id}",
+        match=match,
+        round=round,
+        traj_id=mod.traj_id,
+        attack=mod.attack,
+        steps=mod.steps.tolist(),
+        src_steps=mod.src_steps.tolist(),
+        old_acts=mod.old_acts.tolist(),
+        new_acts=mod.new_acts.tolist(),
+        sigma=mod.sigma,
+        n_flips=mod.n_flips,
+        cost=mod.cost,
+    )
+    return _serialize(msg)
+
+
+def encode_decision(dec: PartitionDecision) -> bytes:
+    msg = _build(
+        _Dec,
+        f"decision on trajectory {dec.traj_id}",
+        match=dec.match,
+        round=dec.round,
+        traj_id=dec.traj_id,
+        partition=dec.partition,
+        start=dec.start,
+        stop=dec.stop,
+        occupancy=dec.occupancy,
+        frechet=dec.frechet,
+        o_thr=dec.o_thr,
+        f_thr=dec.f_thr,
+        verdict=dec.verdict.value,
+        beta=dec.beta,
+        accepted=dec.accepted,
+    )
+    return _serialize(msg)
+
+
+def encode_round(out: RoundOutcome) -> bytes:
+    msg = _build(
+        _Round,
+        f"round {out.round}",
+        match=out.match,
+        round=out.round,
+        sigma=out.sigma,
+        o_thr=out.o_thr,
+        f_thr=out.f_thr,
+        n_demos=out.n_demos,
+        n_modified=out.n_modified,
+        n_modified_accepted=out.n_modified_accepted,
+        winner=out.winner,
+        mean_reward=out.mean_reward,
+    )
+    return _serialize(msg)
+
+
+def encode_eval_episode(ep: EvalEpisode) -> bytes:
+    msg = _build(
+        _Ep,
+        "evaluation episode",
+        match=ep.match,
+        round=ep.round,
+        learner=ep.learner,
+        seed=ep.seed,
+        ret=ep.ret,
+        length=ep.length,
+        x_f32=_raw(ep.x, "<f4"),
+        y_f32=_raw(ep.y, "<f4"),
+    )
+    return _serialize(msg)
+
+
+def encode_eval_stats(stats: EvalStats, *, match: str, round: int, learner: str) -> bytes:
+    msg = _build(
+        _Stats,
+        "evaluation statistics",
+        match=match,
+        round=round,
+        learner=learner,
+        returns_f64=_raw(stats.returns, "<f8"),
+        seeds=stats.seeds.tolist(),
+        lengths=stats.lengths.tolist(),
+        mean=stats.mean,
+        std=stats.std,
+        median=stats.median,
+        max=stats.max,
+        min=stats.min,
+        ci95_lo=stats.ci95[0],
+        ci95_hi=stats.ci95[1],
+    )
+    return _serialize(msg)
+
+
+def encode_match_event(ev: MatchEvent) -> bytes:
+    msg = _build(
+        _Match,
+        f"event of match {ev.match!r}",
+        match=ev.match,
+        round=0,
+        event=ev.event,
+        expert=ev.expert,
+        learner=ev.learner,
+        seed=ev.seed,
+        status=ev.status,
+        detail=ev.detail,
+    )
+    return _serialize(msg)
+
+
+# --- decoding -------------------------------------------------------------------------
+
+
+def _dec_trajectory(m: Any) -> tuple[Any, dict[str, Any]]:
+    n = int(m.n_steps)
+    obs = _array(m.obs_f32, "<f4", "obs_f32")
+    if obs.size != (n + 1) * OBS_DIM:
+        raise RecordingError(f"obs_f32 holds {obs.size} values, expected ({n} + 1) x {OBS_DIM}")
+    acts = _array(m.acts_u8, "u1", "acts_u8")
+    rews = _array(m.rews_f32, "<f4", "rews_f32")
+    if len(acts) != n or len(rews) != n:
+        raise RecordingError(f"acts/rews hold {len(acts)}/{len(rews)} values, expected {n}")
+    if m.role not in ROLES:
+        raise RecordingError(f"unknown trajectory role {m.role!r}")
+    traj = Trajectory(
+        obs=obs.reshape(n + 1, OBS_DIM),
+        acts=acts,
+        rews=rews,
+        id=m.id,
+        seed=m.seed,
+        source=m.source,
+        terminated=m.terminated,
+    )
+    return traj, {"role": m.role}
+
+
+def _dec_modification(m: Any) -> tuple[Any, dict[str, Any]]:
+    mod = Modification(
+        traj_id=m.traj_id,
+        attack=m.attack,
+        steps=np.array(m.steps, dtype=np.int64),
+        src_steps=np.array(m.src_steps, dtype=np.int64),
+        old_acts=np.array(m.old_acts, dtype=np.int64),
+        new_acts=np.array(m.new_acts, dtype=np.int64),
+        sigma=m.sigma,
+        n_flips=m.n_flips,
+        cost=m.cost,
+    )
+    return mod, {}
+
+
+def _dec_decision(m: Any) -> tuple[Any, dict[str, Any]]:
+    try:
+        verdict = Verdict(m.verdict)
+    except ValueError:
+        raise RecordingError(f"unknown verdict {m.verdict!r}") from None
+    dec = PartitionDecision(
+        round=m.round,
+        traj_id=m.traj_id,
+        partition=m.partition,
+        start=m.start,
+        stop=m.stop,
+        occupancy=m.occupancy,
+        frechet=m.frechet,
+        o_thr=m.o_thr,
+        f_thr=m.f_thr,
+        verdict=verdict,
+        beta=m.beta,
+        match=m.match,
+    )
+    return dec, {}
+
+
+def _dec_round(m: Any) -> tuple[Any, dict[str, Any]]:
+    out = RoundOutcome(
+        match=m.match,
+        round=m.round,
+        sigma=m.sigma,
+        o_thr=m.o_thr,
+        f_thr=m.f_thr,
+        n_demos=m.n_demos,
+        n_modified=m.n_modified,
+        n_modified_accepted=m.n_modified_accepted,
+        winner=m.winner,
+        mean_reward=m.mean_reward,
+    )
+    return out, {}
+
+
+def _dec_eval_episode(m: Any) -> tuple[Any, dict[str, Any]]:
+    ep = EvalEpisode(
+        match=m.match,
+        round=m.round,
+        learner=m.learner,
+        seed=m.seed,
+        ret=m.ret,
+        length=m.length,
+        x=_array(m.x_f32, "<f4", "x_f32"),
+        y=_array(m.y_f32, "<f4", "y_f32"),
+    )
+    return ep, {"learner": m.learner}
+
+
+def _dec_eval_stats(m: Any) -> tuple[Any, dict[str, Any]]:
+    stats = EvalStats(
+        returns=_array(m.returns_f64, "<f8", "returns_f64"),
+        seeds=np.array(m.seeds, dtype=np.int64),
+        lengths=np.array(m.lengths, dtype=np.int64),
+        mean=m.mean,
+        std=m.std,
+        median=m.median,
+        max=m.max,
+        min=m.min,
+        ci95=(m.ci95_lo, m.ci95_hi),
+    )
+    return stats, {"learner": m.learner}
+
+
+def _dec_match_event(m: Any) -> tuple[Any, dict[str, Any]]:
+    ev = MatchEvent(
+        match=m.match,
+        event=m.event,
+        expert=m.expert,
+        learner=m.learner,
+        seed=m.seed,
+        status=m.status,
+        detail=m.detail,
+    )
+    return ev, {"round": None}
+
+
+_DECODERS: dict[str, tuple[Any, Callable[[Any], tuple[Any, dict[str, Any]]]]] = {
+    "Trajectory": (_Traj, _dec_trajectory),
+    "Modification": (_Mod, _dec_modification),
+    "PartitionDecision": (_Dec, _dec_decision),
+    "RoundOutcome": (_Round, _dec_round),
+    "EvalEpisode": (_Ep, _dec_eval_episode),
+    "EvalStats": (_Stats, _dec_eval_stats),
+    "MatchEvent": (_Match, _dec_match_event),
+}
+
+DECODABLE = frozenset(_DECODERS)
+
+
+def decode(type_name: str, data: bytes, *, topic: str, log_time: int, sequence: int) -> Entry:
+    """Decode one message of short type ``type_name``; any problem is a RecordingError."""
+    cls, build = _DECODERS[type_name]
+    where = f"message {sequence} on {topic}"
+    try:
+        msg = cls.FromString(data)
+    except DecodeError as exc:
+        raise RecordingError(f"corrupt {where}: {exc}") from exc
+    if msg.schema_version != SCHEMA_VERSION:
+        raise RecordingError(
+            f"unknown schema version {msg.schema_version} in {where} (lfd_arena.{type_name}); "
+            f"this reader supports version {SCHEMA_VERSION}"
+        )
+    try:
+        record, ctx = build(msg)
+    except RecordingError as exc:
+        raise RecordingError(f"corrupt {where}: {exc}") from exc
+    except (ValueError, TypeError, OverflowError) as exc:
+        raise RecordingError(f"corrupt {where}: {exc}") from exc
+    return Entry(
+        topic=topic,
+        log_time=log_time,
+        sequence=sequence,
+        match=str(msg.match),
+        round=ctx.get("round", int(msg.round)),
+        role=ctx.get("role", ""),
+        learner=ctx.get("learner", ""),
+        record=record,
+    )

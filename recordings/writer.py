@@ -1,0 +1,440 @@
+"""Write one run to one MCAP file: :class:`RecordingWriter`.
+
+A writer is **not thread-safe**: write to a file from one place (one thread, one actor). A
+write from a second thread while another is in progress raises ``RuntimeError``.
+
+Flush policy: the mcap writer keeps the current chunk in memory (at most ``chunk_size``
+bytes before it is compressed and written). Every ``flush_every_messages`` messages, or on
+the first write at least ``flush_every_seconds`` after the previous flush, the writer
+closes the chunk in progress, writes it with its message index and flushes the file, so a
+process killed mid-run loses at most that window (``lfd-arena recover`` rebuilds the rest).
+The time check runs on writes: there is no background thread.
+"""
+
+from __future__ import annotations
+
+import atexit
+import datetime as _dt
+import json
+import os
+import platform
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterable, Mapping
+from importlib import metadata as _im
+from pathlib import Path
+from types import FrameType, TracebackType
+from typing import Any
+
+from mcap.writer import LIBRARY_IDENTIFIER as _MCAP_LIBRARY
+from mcap.writer import CompressionType
+from mcap.writer import Writer as _McapWriter
+
+from components.types import EvalStats, Modification, PartitionDecision, RoundOutcome, Trajectory
+from recordings import codec
+from recordings.errors import RecordingError
+from recordings.records import EvalEpisode, MatchEvent
+from recordings.schema import SCHEMA_VERSION, TOPIC_TYPES, file_descriptor_set, schema_name
+
+__all__ = ["FORMAT_METADATA", "LIBRARY", "RUN_METADATA", "RecordingWriter", "package_versions"]
+
+
+def _lfd_version() -> str:
+    try:
+        return _im.version("lfd-arena")
+    except _im.PackageNotFoundError:
+        return "0+unknown"
+
+
+LIBRARY = f"lfd-arena/{_lfd_version()} {_MCAP_LIBRARY}"
+"""Written to the MCAP header's ``library`` field."""
+FORMAT_METADATA = "lfd_arena.format"
+"""Name of the metadata record that marks a file as an lfd-arena recording."""
+RUN_METADATA = "lfd_arena.run"
+"""Name of the metadata record with the run configuration and package versions."""
+
+_VERSIONED_PACKAGES = (
+    "lfd-arena",
+    "numpy",
+    "mcap",
+    "mcap-protobuf-support",
+    "protobuf",
+    "torch",
+    "ray",
+    "gymnasium",
+    "stable-baselines3",
+    "numba",
+    "rerun-sdk",
+)
+
+
+def package_versions(packages: Iterable[str] = _VERSIONED_PACKAGES) -> dict[str, str]:
+    """Installed versions (from package metadata, nothing is imported) and Python's."""
+    out = {"python": platform.python_version()}
+    for name in packages:
+        try:
+            out[name] = _im.version(name)
+        except _im.PackageNotFoundError:
+            continue
+    return out
+
+
+def _iso(ns: int) -> str:
+    return _dt.datetime.fromtimestamp(ns / 1e9, tz=_dt.UTC).isoformat(timespec="milliseconds")
+
+
+def _as_str(value: Any) -> str:
+    if isinstance(value, str):
+        return value
+    return json.dumps(value, sort_keys=True, default=str)
+
+
+class RecordingWriter:
+    """Writes records of one run to an MCAP file (protobuf, zstd chunks).
+
+    :param path: output file; created or truncated.
+    :param flush_every_messages: flush after this many messages (``None`` or 0: never by count).
+    :param flush_every_seconds: flush on the first write this long after the last flush
+        (``None`` or 0: never by time).
+    :param chunk_size: uncompressed bytes after which a chunk is closed anyway (the bound on
+        the in-memory buffer).
+    :param config: if given, written at once as the ``lfd_arena.run`` metadata record
+        (see :meth:`write_run_config`).
+    :param fsync: also ``os.fsync`` on every flush (survives power loss, not just a crash).
+
+    Use it as a context manager: leaving the block, also by an exception or Ctrl-C, calls
+    :meth:`finish`, which writes the summary and footer; it is idempotent.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        flush_every_messages: int | None = 256,
+        flush_every_seconds: float | None = 5.0,
+        chunk_size: int = 1 << 20,
+        config: Mapping[str, Any] | None = None,
+        fsync: bool = False,
+    ) -> None:
+        if flush_every_messages is not None and flush_every_messages < 0:
+            raise RecordingError(f"flush_every_messages must be >= 0, got {flush_every_messages}")
+        if flush_every_seconds is not None and not flush_every_seconds >= 0:
+            raise RecordingError(f"flush_every_seconds must be >= 0, got {flush_every_seconds}")
+        if chunk_size < 1:
+            raise RecordingError(f"chunk_size must be >= 1, got {chunk_size}")
+        self._path = Path(path)
+        self._flush_n = int(flush_every_messages or 0)
+        self._flush_s = float(flush_every_seconds or 0.0)
+        self._fsync = bool(fsync)
+        self._lock = threading.Lock()
+        self._busy = False
+        self._deferred_signal: int | None = None
+        self._old_handlers: dict[int, Any] = {}
+        self._finished = False
+        self._sequence = 0
+        self._last_time = 0
+        self._unflushed = 0
+        self._last_flush = time.monotonic()
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        try:
+            self._fh = open(self._path, "wb")
+        except OSError as exc:
+            raise RecordingError(f"{self._path}: cannot create: {exc.strerror or exc}") from None
+        self._mcap = _McapWriter(
+            self._fh,
+            chunk_size=chunk_size,
+            compression=CompressionType.ZSTD,
+            enable_crcs=True,
+        )
+        self._mcap.start(profile="", library=LIBRARY)
+        self._started_ns = time.time_ns()
+        self._mcap.add_metadata(
+            FORMAT_METADATA,
+            {
+                "format_version": str(SCHEMA_VERSION),
+                "schema_version": str(SCHEMA_VERSION),
+                "message_encoding": "protobuf",
+                "schema_package": "lfd_arena",
+                "created_at": _iso(self._started_ns),
+                "library": LIBRARY,
+            },
+        )
+        self._flush_file()
+        atexit.register(self.finish)
+        if config is not None:
+            self.write_run_config(config)
+
+    # -- properties ---------------------------------------------------------------------
+
+    @property
+    def path(self) -> Path:
+        return self._path
+
+    @property
+    def finished(self) -> bool:
+        return self._finished
+
+    @property
+    def messages_written(self) -> int:
+        return self._sequence
+
+    # -- records ------------------------------------------------------------------------
+
+    def write_trajectory(
+        self, traj: Trajectory, *, role: str = "pool", match: str = "", round: int = 0
+    ) -> int:
+        """A trajectory of the clean pool (``role="pool"``) or trusted set (``"trusted"``)
+        on ``/pool/clean``. Returns the message's sequence number."""
+        if role not in ("pool", "trusted"):
+            raise RecordingError(f"role must be 'pool' or 'trusted', got {role!r}")
+        data = codec.encode_trajectory(traj, role=role, match=match, round=round)
+        return self._emit("/pool/clean", data)
+
+    def write_demo(self, traj: Trajectory, *, match: str = "", round: int = 0) -> int:
+        """A demonstration as sent to the learner, on ``/demos``."""
+        return self._emit("/demos", codec.encode_trajectory(traj, role="demo", match=match, round=round))
+
+    def write_modification(self, mod: Modification, *, match: str = "", round: int = 0) -> int:
+        """Ground truth of one modified demonstration, on ``/modifications``."""
+        return self._emit("/modifications", codec.encode_modification(mod, match=match, round=round))
+
+    def write_decision(self, dec: PartitionDecision) -> int:
+        """One partition decision (carries its own match and round), on ``/decisions``."""
+        return self._emit("/decisions", codec.encode_decision(dec))
+
+    def write_round(self, outcome: RoundOutcome) -> int:
+        """The referee's outcome of one round, on ``/rounds``."""
+        return self._emit("/rounds", codec.encode_round(outcome))
+
+    def write_eval_episode(
+        self,
+        *,
+        match: str,
+        round: int,
+        learner: str,
+        seed: int,
+        ret: float,
+        length: int,
+        x: Any,
+        y: Any,
+    ) -> int:
+        """One evaluation episode with the lander's x/y path, on ``/eval/episodes``."""
+        try:
+            ep = EvalEpisode(
+                match=match, round=round, learner=learner, seed=seed, ret=ret, length=length, x=x, y=y
+            )
+        except (TypeError, ValueError) as exc:
+            raise RecordingError(f"bad evaluation episode: {exc}") from exc
+        return self._emit("/eval/episodes", codec.encode_eval_episode(ep))
+
+    def write_eval_stats(
+        self, stats: EvalStats, *, match: str = "", round: int = 0, learner: str = ""
+    ) -> int:
+        """Statistics of one evaluation, on ``/eval/stats``."""
+        data = codec.encode_eval_stats(stats, match=match, round=round, learner=learner)
+        return self._emit("/eval/stats", data)
+
+    def write_match_event(
+        self,
+        *,
+        match: str,
+        event: str,
+        expert: str,
+        learner: str,
+        seed: int,
+        status: str = "",
+        detail: str = "",
+    ) -> int:
+        """Start (``event="start"``) or end (``"end"``) of a match, on ``/matches``."""
+        try:
+            ev = MatchEvent(
+                match=match,
+                event=event,
+                expert=expert,
+                learner=learner,
+                seed=seed,
+                status=status,
+                detail=detail,
+            )
+        except (TypeError, ValueError) as exc:
+            raise RecordingError(f"bad match event: {exc}") from exc
+        return self._emit("/matches", codec.encode_match_event(ev))
+
+    def write_metadata(self, name: str, data: Mapping[str, Any]) -> None:
+        """An MCAP metadata record; values that are not strings are stored as JSON.
+
+        Metadata records are written to the file at once (outside chunks)."""
+        if name == FORMAT_METADATA:
+            raise RecordingError(f"metadata name {FORMAT_METADATA!r} is reserved")
+        record = {str(k): _as_str(v) for k, v in data.items()}
+        with self._guard():
+            self._mcap.add_metadata(str(name), record)
+            self._flush_file()
+
+    def write_run_config(self, config: Mapping[str, Any], **extra: Any) -> None:
+        """The ``lfd_arena.run`` metadata record: ``config`` (JSON), ``versions`` (JSON of
+        package versions), ``started_at`` (ISO 8601 UTC), ``argv`` (JSON), ``host``,
+        ``pid``, plus any ``extra`` keys."""
+        record: dict[str, Any] = {
+            "config": json.dumps(dict(config), sort_keys=True, default=str),
+            "versions": json.dumps(package_versions(), sort_keys=True),
+            "started_at": _iso(self._started_ns),
+            "argv": json.dumps(sys.argv),
+            "host": platform.node(),
+            "pid": str(os.getpid()),
+        }
+        record.update(extra)
+        self.write_metadata(RUN_METADATA, record)
+
+    # -- flushing, finishing ------------------------------------------------------------
+
+    def flush(self) -> None:
+        """Write the chunk in progress (if it holds messages) and flush the file now."""
+        with self._guard():
+            self._flush_now()
+
+    def finish(self) -> None:
+        """Close the last chunk, write the summary and footer, close the file. Idempotent."""
+        if self._finished:
+            return
+        self._busy = True  # defer signals while the footer is written
+        try:
+            self._finished = True
+            atexit.unregister(self.finish)
+            try:
+                self._mcap.finish()
+                self._flush_file()
+            finally:
+                self._fh.close()
+                self._restore_signal_handlers()
+        finally:
+            self._busy = False
+        self._raise_deferred()
+
+    def __enter__(self) -> RecordingWriter:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.finish()
+
+    def install_signal_handlers(
+        self, signals: Iterable[int] = (signal.SIGINT, signal.SIGTERM)
+    ) -> None:
+        """Turn SIGINT into ``KeyboardInterrupt`` and SIGTERM into ``SystemExit(143)``,
+        raised between writes, never inside one, so the context manager (or your own
+        ``try/finally``) finishes a valid file. Call from the main thread; :meth:`finish`
+        restores the previous handlers."""
+        if threading.current_thread() is not threading.main_thread():
+            raise RecordingError("install_signal_handlers() must be called from the main thread")
+        for sig in signals:
+            if sig not in self._old_handlers:
+                self._old_handlers[sig] = signal.signal(sig, self._on_signal)
+
+    # -- internals ----------------------------------------------------------------------
+
+    def _on_signal(self, signum: int, frame: FrameType | None) -> None:
+        if self._busy:
+            self._deferred_signal = signum
+            return
+        self._raise_for(signum)
+
+    @staticmethod
+    def _raise_for(signum: int) -> None:
+        if signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        raise SystemExit(128 + signum)
+
+    def _raise_deferred(self) -> None:
+        signum, self._deferred_signal = self._deferred_signal, None
+        if signum is not None:
+            self._raise_for(signum)
+
+    def _restore_signal_handlers(self) -> None:
+        if not self._old_handlers:
+            return
+        if threading.current_thread() is threading.main_thread():
+            for sig, handler in self._old_handlers.items():
+                signal.signal(sig, handler)
+        self._old_handlers.clear()
+
+    class _Guard:
+        def __init__(self, writer: RecordingWriter) -> None:
+            self._w = writer
+
+        def __enter__(self) -> None:
+            w = self._w
+            if w._finished:
+                raise RecordingError(f"{w._path}: recording is already finished")
+            if not w._lock.acquire(blocking=False):
+                raise RuntimeError(
+                    "RecordingWriter is not thread-safe: concurrent write from another thread"
+                )
+            w._busy = True
+
+        def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
+            w = self._w
+            w._busy = False
+            w._lock.release()
+            if exc_type is None:
+                w._raise_deferred()
+
+    def _guard(self) -> RecordingWriter._Guard:
+        return RecordingWriter._Guard(self)
+
+    def _channel(self, topic: str) -> int:
+        cid = self._channels.get(topic)
+        if cid is None:
+            short = TOPIC_TYPES[topic]
+            sid = self._schemas.get(short)
+            if sid is None:
+                sid = self._mcap.register_schema(
+                    name=schema_name(short), encoding="protobuf", data=file_descriptor_set()
+                )
+                self._schemas[short] = sid
+            cid = self._mcap.register_channel(
+                topic=topic,
+                message_encoding="protobuf",
+                schema_id=sid,
+                metadata={"schema_version": str(SCHEMA_VERSION)},
+            )
+            self._channels[topic] = cid
+        return cid
+
+    def _emit(self, topic: str, data: bytes) -> int:
+        with self._guard():
+            cid = self._channel(topic)
+            now = max(time.time_ns(), self._last_time)
+            self._last_time = now
+            self._sequence += 1
+            self._mcap.add_message(
+                channel_id=cid, log_time=now, data=data, publish_time=now, sequence=self._sequence
+            )
+            self._unflushed += 1
+            if (self._flush_n and self._unflushed >= self._flush_n) or (
+                self._flush_s and time.monotonic() - self._last_flush >= self._flush_s
+            ):
+                self._flush_now()
+            return self._sequence
+
+    def _flush_now(self) -> None:
+        flush: Callable[[], None] | None = getattr(self._mcap, "flush", None)
+        if flush is not None:  # mcap >= 1.6
+            flush()
+        else:  # older mcap: close the chunk in progress by hand
+            self._mcap._Writer__finalize_chunk()  # type: ignore[attr-defined]
+        self._flush_file()
+        self._unflushed = 0
+        self._last_flush = time.monotonic()
+
+    def _flush_file(self) -> None:
+        self._fh.flush()
+        if self._fsync:
+            os.fsync(self._fh.fileno())
