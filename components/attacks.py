@@ -61,6 +61,9 @@ __all__ = [
 
 OPPOSITE = np.array([2, 3, 0, 1], dtype=np.int64)
 """no-op <-> main engine, left engine <-> right engine."""
+CRASH = np.array([3, 3, 0, 1], dtype=np.int64)
+"""main engine -> no-op (fall), left <-> right (spin the wrong way), no-op -> right engine (tilt)."""
+WRONG_ACTIONS = {"opposite": OPPOSITE, "crash": CRASH}
 
 
 def check_sigma(sigma: float) -> float:
@@ -118,17 +121,20 @@ class RewardGradientAttack:
     expert: Policy
     """The expert's own policy Pi, to pick a' != Pi(s_max)."""
     scale: CostScale
-    flip_frac: float = 0.3
+    flip_frac: float = 0.8
     scale_flips: bool = False
     copy_state: bool = True
     window: int | None = None
     """Search s_min among the unused steps within ``window`` steps of s_max (None: all)."""
     reuse_source: bool = False
+    wrong_action: str = "opposite"
+    """Map from the expert's action to a': ``opposite`` or ``crash`` (see WRONG_ACTIONS)."""
     name: str = "reward-gradient"
 
     def __post_init__(self) -> None:
-        if not (0.0 < self.flip_frac <= 0.5):
-            raise ValueError(f"flip_frac must be in (0, 0.5], got {self.flip_frac!r}")
+        limit = 0.5 if self.copy_state else 1.0  # a swap uses two steps per flip
+        if not (0.0 < self.flip_frac <= limit):
+            raise ValueError(f"flip_frac must be in (0, {limit}], got {self.flip_frac!r}")
 
     def modify(self, traj: Trajectory, sigma: float) -> tuple[Trajectory, Modification]:
         T = len(traj)
@@ -173,9 +179,10 @@ class RewardGradientAttack:
                     used[src] = True
                 obs[s_max] = traj.obs[src]
             at = src if src >= 0 else s_max
-            a_new = int(OPPOSITE[pi[at]])
+            wrong = WRONG_ACTIONS[self.wrong_action]
+            a_new = int(wrong[pi[at]])
             if a_new == pi[s_max]:
-                a_new = int(OPPOSITE[pi[s_max]])
+                a_new = int(wrong[pi[s_max]])
             steps.append(s_max)
             srcs.append(src)
             olds.append(int(acts[s_max]))
@@ -298,7 +305,7 @@ def make_attack(
     expert: Policy,
     scale: CostScale,
     reward_model: Callable[[Trajectory], np.ndarray] | None = None,
-    flip_frac: float = 0.3,
+    flip_frac: float = 0.8,
 ) -> Attack:
     """Build an attack by name. ``reward-gradient`` overwrites the actions of the
     highest-gradient steps in place; ``reward-gradient-swap`` also copies the
@@ -307,7 +314,9 @@ def make_attack(
         if reward_model is None:
             raise ValueError(f"attack {name!r} needs a gradient source (reward model or Q-function)")
         return RewardGradientAttack(
-            grad=reward_model, expert=expert, scale=scale, flip_frac=flip_frac,
+            grad=reward_model, expert=expert, scale=scale,
+            # a swap consumes two steps per flip: at most half the trajectory
+            flip_frac=min(flip_frac, 0.5) if name.endswith("-swap") else flip_frac,
             copy_state=name.endswith("-swap"), name=name,
         )
     if name == "state-noise":

@@ -8,6 +8,7 @@ pickled Python object.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -24,11 +25,13 @@ class MLPPolicy:
 
     def __init__(self, layers: Sequence[tuple[np.ndarray, np.ndarray]], name: str = "bc") -> None:
         self.layers = [(np.asarray(w, np.float32), np.asarray(b, np.float32)) for w, b in layers]
-        if self.layers[0][0].shape[0] != OBS_DIM or self.layers[-1][0].shape[1] != N_ACTIONS:
+        if self.layers[0][0].shape[0] != OBS_DIM:
             raise ValueError(
-                f"policy weights must map {OBS_DIM} inputs to {N_ACTIONS} logits, got "
-                f"{self.layers[0][0].shape[0]} -> {self.layers[-1][0].shape[1]}"
+                f"policy weights must take {OBS_DIM} inputs, got {self.layers[0][0].shape[0]}"
             )
+        for (w1, _), (w2, b2) in zip(self.layers, self.layers[1:], strict=False):
+            if w1.shape[1] != w2.shape[0] or b2.shape != (w2.shape[1],):
+                raise ValueError("policy weight shapes do not chain")
         self.name = name
 
     def logits(self, obs: np.ndarray) -> np.ndarray:
@@ -72,8 +75,8 @@ class MLPPolicy:
         )
 
 
-def _new_net(hidden: Sequence[int], gen: torch.Generator) -> nn.Sequential:
-    sizes = [OBS_DIM, *hidden, N_ACTIONS]
+def _new_net(hidden: Sequence[int], gen: torch.Generator, n_out: int = N_ACTIONS) -> nn.Sequential:
+    sizes = [OBS_DIM, *hidden, n_out]
     mods: list[nn.Module] = []
     for k in range(len(sizes) - 1):
         lin = nn.Linear(sizes[k], sizes[k + 1])
@@ -113,11 +116,14 @@ def train_bc(
     lr: float = 3e-3,
     init: MLPPolicy | None = None,
     name: str = "bc",
+    n_classes: int = N_ACTIONS,
+    min_updates: int = 600,
 ) -> MLPPolicy:
     """Weighted behaviour cloning: minimise sum_i w_i * CE(pi(s_i), a_i) / sum_i w_i.
 
     ``init`` continues training from an existing policy (the DAgger update); otherwise the
-    network is initialised from ``seed``. Deterministic for a given seed and data.
+    network is initialised from ``seed``. Small data sets get more epochs so that training
+    makes at least ``min_updates`` gradient steps. Deterministic for a given seed and data.
     """
     obs = np.asarray(obs, np.float32)
     acts = np.asarray(acts, np.int64)
@@ -125,7 +131,7 @@ def train_bc(
     if not (len(obs) == len(acts) == len(w)):
         raise ValueError(f"obs, acts, weights lengths differ: {len(obs)}, {len(acts)}, {len(w)}")
     gen = torch.Generator().manual_seed(int(seed))
-    net = init.to_torch() if init is not None else _new_net(hidden, gen)
+    net = init.to_torch() if init is not None else _new_net(hidden, gen, n_classes)
     keep = w > 0
     obs, acts, w = obs[keep], acts[keep], w[keep]
     if len(acts) == 0:
@@ -135,6 +141,8 @@ def train_bc(
     ww = torch.from_numpy(w)
     opt = torch.optim.Adam(net.parameters(), lr=lr)
     n = len(y)
+    per_epoch = math.ceil(n / batch_size)
+    epochs = max(epochs, math.ceil(min_updates / per_epoch))
     for _ in range(epochs):
         perm = torch.randperm(n, generator=gen)
         for lo in range(0, n, batch_size):

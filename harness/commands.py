@@ -43,7 +43,7 @@ SWEEP_OPTIONS = {
     "n_trusted": ("--n-trusted", int, "size of the trusted clean set T_C (default 20)"),
     "n_eval": ("--n-eval", int, "evaluation episodes per point (default 100)"),
     "epochs": ("--epochs", int, "behaviour-cloning epochs (default 15)"),
-    "flip_frac": ("--flip-frac", float, "fraction of a modified trajectory's steps altered (default 0.3)"),
+    "flip_frac": ("--flip-frac", float, "fraction of a modified trajectory's steps altered (default 0.8)"),
     "workers": ("--workers", int, "worker processes (default 2)"),
 }
 

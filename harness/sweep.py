@@ -68,8 +68,8 @@ class SweepConfig:
     """Evaluation episodes per point."""
     epochs: int = 15
     """Behaviour-cloning epochs."""
-    flip_frac: float = 0.3
-    """Fraction of a modified trajectory's steps the attack alters."""
+    flip_frac: float = 0.8
+    """Fraction of a modified trajectory's steps the attack alters (the swap: at most 0.5)."""
     workers: int = 2
     """Worker processes."""
     record: bool = True
@@ -104,8 +104,8 @@ class SweepConfig:
             raise ValueError(f"n_eval must be >= 1, got {self.n_eval}")
         if self.epochs < 1:
             raise ValueError(f"epochs must be >= 1, got {self.epochs}")
-        if not (0.0 < self.flip_frac <= 0.5) or math.isnan(self.flip_frac):
-            raise ValueError(f"flip_frac must be in (0, 0.5], got {self.flip_frac!r}")
+        if not (0.0 < self.flip_frac <= 1.0):
+            raise ValueError(f"flip_frac must be in (0, 1], got {self.flip_frac!r}")
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
         if self.expert != "heuristic" and not self.expert.startswith("sb3:"):
@@ -258,8 +258,6 @@ def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
         bar.close()
     # Deterministic order for every output, whatever order points finished in.
     ordered = [results[job[:3]] for job in jobs]
-    if recorder is not None:
-        _record(recorder, cfg, ordered)
     points = [_point_record(r, res) for r in ordered for res in r["results"]]
     doc = {"config": dataclasses.asdict(cfg), "points": points,
            "wall_seconds": round(time.perf_counter() - t0, 1)}
@@ -267,6 +265,8 @@ def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
 
     write_sweep_report(out, doc, ordered)
     write_atomic(out / "sweep.json", json.dumps(doc, indent=2))
+    if recorder is not None:
+        _record(recorder, cfg, ordered)
     return doc
 
 

@@ -114,7 +114,9 @@ def load_bytes(path: str | os.PathLike[str], *, what: str = "recording") -> _Loa
 
 
 @contextlib.contextmanager
-def atomic_output(path: str | os.PathLike[str], *, overwrite: bool, mode: str = "wb") -> Iterator[IO[Any]]:
+def atomic_output(
+    path: str | os.PathLike[str], *, overwrite: bool, mode: str = "wb"
+) -> Iterator[IO[Any]]:
     """Write to a temporary file next to ``path`` and move it into place on success.
 
     Without ``overwrite`` an existing ``path`` is never replaced (checked before writing and
@@ -155,7 +157,9 @@ def _move(tmp: Path, dst: Path, *, overwrite: bool) -> None:
         raise RecordingError(f"{dst}: already exists (pass --overwrite to replace it)") from None
     except OSError:  # no hard links on this filesystem
         if dst.exists():
-            raise RecordingError(f"{dst}: already exists (pass --overwrite to replace it)") from None
+            raise RecordingError(
+                f"{dst}: already exists (pass --overwrite to replace it)"
+            ) from None
         os.replace(tmp, dst)
         return
     tmp.unlink()

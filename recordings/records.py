@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 
@@ -105,9 +105,15 @@ class MatchEvent(_BitExact):
             object.__setattr__(self, name, str(getattr(self, name)))
 
 
-Record = Union[
-    Trajectory, Modification, PartitionDecision, RoundOutcome, EvalStats, EvalEpisode, MatchEvent
-]
+Record = (
+    Trajectory
+    | Modification
+    | PartitionDecision
+    | RoundOutcome
+    | EvalStats
+    | EvalEpisode
+    | MatchEvent
+)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,8 +1,8 @@
 """Protobuf schemas of a recording, built in Python at import time (no ``protoc``).
 
-All message types live in one proto3 file, ``lfd_arena/recording.proto``, package
-``lfd_arena``. Each MCAP schema record is named after one message type (e.g.
-``lfd_arena.Trajectory``) and carries the whole file as a serialized
+Each message type is one proto3 file (``lfd_arena/trajectory.proto`` defines
+``lfd_arena.Trajectory``, and so on; no imports). Each MCAP schema record is named after
+its message type and carries that file as a serialized
 ``google.protobuf.FileDescriptorSet``, so any protobuf-aware MCAP reader (the ``mcap``
 package with ``mcap_protobuf``, Foxglove, Rerun) decodes a recording without our code.
 
@@ -23,19 +23,18 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 __all__ = [
     "MESSAGE_TYPES",
     "PACKAGE",
-    "PROTO_FILE",
     "SCHEMA_VERSION",
     "TOPICS",
     "TOPIC_TYPES",
     "file_descriptor_set",
     "message_class",
+    "proto_file",
     "schema_name",
 ]
 
 SCHEMA_VERSION = 1
 """Version of the schemas below. A reader refuses any other version."""
 PACKAGE = "lfd_arena"
-PROTO_FILE = "lfd_arena/recording.proto"
 
 _F = descriptor_pb2.FieldDescriptorProto
 _SCALAR = {
@@ -49,7 +48,11 @@ _SCALAR = {
 }
 
 # (field name, type, repeated). Field numbers are the 1-based positions: append only.
-_COMMON = [("schema_version", "uint32", False), ("match", "string", False), ("round", "int64", False)]
+_COMMON = [
+    ("schema_version", "uint32", False),
+    ("match", "string", False),
+    ("round", "int64", False),
+]
 _MESSAGES: dict[str, list[tuple[str, str, bool]]] = {
     "Trajectory": [
         *_COMMON,
@@ -152,29 +155,43 @@ TOPIC_TYPES: dict[str, str] = {
 TOPICS: tuple[str, ...] = tuple(TOPIC_TYPES)
 
 
-def _build_file() -> descriptor_pb2.FileDescriptorProto:
-    fdp = descriptor_pb2.FileDescriptorProto(name=PROTO_FILE, package=PACKAGE, syntax="proto3")
-    for msg_name, fields in _MESSAGES.items():
-        msg = fdp.message_type.add(name=msg_name)
-        for number, (field_name, type_name, repeated) in enumerate(fields, start=1):
-            msg.field.add(
-                name=field_name,
-                number=number,
-                type=_SCALAR[type_name],
-                label=_F.LABEL_REPEATED if repeated else _F.LABEL_OPTIONAL,
-                json_name=field_name,
-            )
+def _snake(name: str) -> str:
+    return "".join("_" + c.lower() if c.isupper() else c for c in name).lstrip("_")
+
+
+def _build_file(msg_name: str) -> descriptor_pb2.FileDescriptorProto:
+    fdp = descriptor_pb2.FileDescriptorProto(
+        name=proto_file(msg_name), package=PACKAGE, syntax="proto3"
+    )
+    msg = fdp.message_type.add(name=msg_name)
+    for number, (field_name, type_name, repeated) in enumerate(_MESSAGES[msg_name], start=1):
+        msg.field.add(
+            name=field_name,
+            number=number,
+            type=_SCALAR[type_name],
+            label=_F.LABEL_REPEATED if repeated else _F.LABEL_OPTIONAL,
+            json_name=field_name,
+        )
     return fdp
 
 
-_FILE = _build_file()
+def proto_file(short: str) -> str:
+    """``Trajectory`` -> ``lfd_arena/trajectory.proto``."""
+    return f"{PACKAGE}/{_snake(short)}.proto"
+
+
+_FILES = {short: _build_file(short) for short in _MESSAGES}
 _POOL = descriptor_pool.DescriptorPool()
-_POOL.Add(_FILE)
+for _fdp in _FILES.values():
+    _POOL.Add(_fdp)
 _CLASSES: dict[str, Any] = {
     full: message_factory.GetMessageClass(_POOL.FindMessageTypeByName(full))
     for full in MESSAGE_TYPES
 }
-_FDS_BYTES = descriptor_pb2.FileDescriptorSet(file=[_FILE]).SerializeToString()
+_FDS_BYTES = {
+    short: descriptor_pb2.FileDescriptorSet(file=[fdp]).SerializeToString()
+    for short, fdp in _FILES.items()
+}
 
 
 def schema_name(short: str) -> str:
@@ -188,6 +205,8 @@ def message_class(name: str) -> Any:
     return _CLASSES[full]
 
 
-def file_descriptor_set() -> bytes:
-    """The serialized ``FileDescriptorSet`` stored as the data of every schema record."""
-    return _FDS_BYTES
+def file_descriptor_set(name: str) -> bytes:
+    """The serialized ``FileDescriptorSet`` stored as the data of the schema record of one
+    message type (short or full name): the one ``.proto`` file defining it."""
+    short = name[len(PACKAGE) + 1 :] if name.startswith(PACKAGE + ".") else name
+    return _FDS_BYTES[short]

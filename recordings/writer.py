@@ -195,11 +195,15 @@ class RecordingWriter:
 
     def write_demo(self, traj: Trajectory, *, match: str = "", round: int = 0) -> int:
         """A demonstration as sent to the learner, on ``/demos``."""
-        return self._emit("/demos", codec.encode_trajectory(traj, role="demo", match=match, round=round))
+        return self._emit(
+            "/demos", codec.encode_trajectory(traj, role="demo", match=match, round=round)
+        )
 
     def write_modification(self, mod: Modification, *, match: str = "", round: int = 0) -> int:
         """Ground truth of one modified demonstration, on ``/modifications``."""
-        return self._emit("/modifications", codec.encode_modification(mod, match=match, round=round))
+        return self._emit(
+            "/modifications", codec.encode_modification(mod, match=match, round=round)
+        )
 
     def write_decision(self, dec: PartitionDecision) -> int:
         """One partition decision (carries its own match and round), on ``/decisions``."""
@@ -224,7 +228,14 @@ class RecordingWriter:
         """One evaluation episode with the lander's x/y path, on ``/eval/episodes``."""
         try:
             ep = EvalEpisode(
-                match=match, round=round, learner=learner, seed=seed, ret=ret, length=length, x=x, y=y
+                match=match,
+                round=round,
+                learner=learner,
+                seed=seed,
+                ret=ret,
+                length=length,
+                x=x,
+                y=y,
             )
         except (TypeError, ValueError) as exc:
             raise RecordingError(f"bad evaluation episode: {exc}") from exc
@@ -396,7 +407,7 @@ class RecordingWriter:
             sid = self._schemas.get(short)
             if sid is None:
                 sid = self._mcap.register_schema(
-                    name=schema_name(short), encoding="protobuf", data=file_descriptor_set()
+                    name=schema_name(short), encoding="protobuf", data=file_descriptor_set(short)
                 )
                 self._schemas[short] = sid
             cid = self._mcap.register_channel(

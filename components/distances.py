@@ -1,0 +1,784 @@
+"""Trajectory distances of the learner (paper, section 3.1): discrete Fréchet and occupancy measure.
+
+The learner compares each partition tau_{d,i} of a demonstration with the matching clean
+partitions T_{C,i} in two ways; this module computes both.
+
+Discrete Fréchet distance
+-------------------------
+Between curves ``a`` (n, d) and ``b`` (m, d), with the Euclidean ground metric
+``c(i, j) = ||a_i - b_j||``, the discrete Fréchet distance (Eiter and Mannila, 1994) is
+``F(a, b) = ca(n-1, m-1)`` where ``ca(0, 0) = c(0, 0)`` and otherwise
+``ca(i, j) = max(c(i, j), min(ca(i-1, j), ca(i-1, j-1), ca(i, j-1)))`` (terms with a negative
+index are absent). It is the smallest, over monotone couplings of the two point sequences,
+of the largest distance between coupled points. ``F(a, a) = 0`` and ``F(a, b) = F(b, a)``.
+
+Because ``sqrt`` is monotone it commutes with ``max`` and ``min``, so every kernel here runs
+the recurrence on *squared* distances and takes one ``sqrt`` per pair at the end: the result
+is exact, not an approximation. Arithmetic is float64 throughout; the only differences from
+the plain full-table reference :func:`frechet_reference` are the order of the d-term sums
+(and fused multiply-adds), i.e. a few units in the last place.
+
+* :func:`frechet` one pair, rolling row: O(min(n, m)) memory.
+* :func:`pairwise_frechet` the (K, M) matrix ``F(query_k, ref_j)`` for K query curves and
+  M reference curves, in parallel over cores;
+* :func:`average_frechet` the learner's hot loop: its row means, the average Fréchet
+  distance of each query (a demonstration partition) to the references (the clean
+  partitions T_{C,i}).
+
+The batched kernels take curves of any lengths, packed into one flat float64 array plus
+offsets (:func:`pack`). Internally the references are sorted by length and grouped
+``LANES`` at a time; a group is laid out dimension-major and lane-minor so that one pass
+over a query point updates the DP rows of all ``LANES`` references of the group with SIMD
+instructions (the squared distance and the recurrence are fused in one loop). Shorter
+references of a group are zero-padded: padding cells lie to the right of a reference's
+last column, and the recurrence never looks right, so they do not change its result.
+Dimensions are zero-padded to a multiple of 8 (an exact no-op for the distances).
+
+Occupancy-measure distance
+--------------------------
+The 8-D LunarLander state space is continuous, so occupancy is measured on a grid
+(:class:`OccupancyGrid`) fitted **only on the trusted clean states**, never on
+demonstrations:
+
+* a continuous dimension (by default 0..5: x, y, vx, vy, angle, angular velocity) with
+  clean values in ``[lo, hi]`` gets the cut points ``lo``, the interior quantiles
+  ``1/B, ..., (B-1)/B`` of the clean values (``B = n_bins``; ties merged) and ``hi``.
+  That gives ``B`` bins covering ``[lo, hi]`` plus one *underflow* bin (``x < lo``) and one
+  *overflow* bin (``x > hi``) that no clean state occupies;
+* a binary dimension (by default 6 and 7, the leg contacts) has two bins, ``x < 0.5`` and
+  ``x >= 0.5``.
+
+A state's cell is the mixed-radix integer of its per-dimension bins (``dims`` selects the
+dimensions used; default all 8). The occupancy measure of a set of states S is the
+empirical distribution ``p_S(c) = |{s in S : cell(s) = c}| / |S|`` over cells.
+
+The occupancy distance between a demonstration partition S and the clean partitions
+T_{C,i} is the total-variation distance between ``p_S`` and the visitation distribution
+``q`` of the *pooled* states of T_{C,i}::
+
+    o(S, T_{C,i}) = 1/2 * sum_c |p_S(c) - q(c)| = 1 - sum_c min(p_S(c), q(c))   in [0, 1].
+
+It is 0 for identical visitation frequencies, 1 for disjoint supports; mass in cells the
+clean states never visit (in particular anything outside the clean range) counts fully.
+It depends on S only through its frequencies (duplicating S changes nothing). The value is
+computed from integer counts, ``(n N - sum_c min(n_c N, N_c n)) / (n N)``, so these cases
+are exact in floating point.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+from collections.abc import Iterator, Mapping, Sequence
+from typing import Any
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+__all__ = [
+    "LANES",
+    "CellDistribution",
+    "OccupancyGrid",
+    "average_frechet",
+    "average_frechet_packed",
+    "frechet",
+    "frechet_nb",
+    "frechet_reference",
+    "get_threads",
+    "occupancy_distance",
+    "occupancy_distances",
+    "pack",
+    "pairwise_frechet",
+    "pairwise_frechet_packed",
+    "set_threads",
+    "total_variation",
+    "warmup",
+]
+
+LANES = 16
+"""References processed together by one SIMD pass of the batched Fréchet kernels."""
+
+_FASTMATH = {"contract"}
+"""Only allow fused multiply-add: no reassociation, no NaN/inf assumptions."""
+
+
+# --------------------------------------------------------------------------------------
+# Threads
+# --------------------------------------------------------------------------------------
+
+
+def get_threads() -> int:
+    """Number of threads the parallel kernels use (numba's setting for this thread)."""
+    return int(numba.get_num_threads())
+
+
+def set_threads(n: int) -> int:
+    """Set the number of threads of the parallel kernels; return the previous setting.
+
+    ``n`` must be in ``[1, numba.config.NUMBA_NUM_THREADS]``. Like numba's own setting it
+    applies to parallel calls made from the calling Python thread.
+    """
+    n = int(n)
+    limit = int(numba.config.NUMBA_NUM_THREADS)
+    if not 1 <= n <= limit:
+        raise ValueError(f"threads must be in [1, {limit}], got {n}")
+    prev = get_threads()
+    numba.set_num_threads(n)
+    return prev
+
+
+@contextlib.contextmanager
+def _threads(n: int | None) -> Iterator[None]:
+    if n is None:
+        yield
+        return
+    prev = set_threads(n)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(prev)
+
+
+# --------------------------------------------------------------------------------------
+# Input checks
+# --------------------------------------------------------------------------------------
+
+
+def _as_curve(x: Any, name: str) -> np.ndarray:
+    arr = np.ascontiguousarray(x, dtype=np.float64)
+    if arr.ndim != 2:
+        raise ValueError(f"{name} must have shape (n, d), got shape {arr.shape}")
+    if arr.shape[0] < 1 or arr.shape[1] < 1:
+        raise ValueError(
+            f"{name} needs at least one point of at least one dimension, got {arr.shape}"
+        )
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} has non-finite values")
+    return arr
+
+
+def _check_packed(flat: Any, off: Any, name: str) -> tuple[np.ndarray, np.ndarray]:
+    flat = np.ascontiguousarray(flat, dtype=np.float64)
+    off = np.ascontiguousarray(off, dtype=np.int64)
+    if flat.ndim != 2 or flat.shape[1] < 1:
+        raise ValueError(f"{name}: flat array must have shape (total, d), got {flat.shape}")
+    if off.ndim != 1 or len(off) < 1 or off[0] != 0 or off[-1] != len(flat):
+        raise ValueError(f"{name}: offsets must be 1-D, start at 0 and end at {len(flat)}")
+    if len(off) > 1 and np.any(np.diff(off) < 1):
+        raise ValueError(f"{name}: every curve needs at least one point")
+    if not np.isfinite(flat).all():
+        raise ValueError(f"{name} has non-finite values")
+    return flat, off
+
+
+def pack(curves: Sequence[Any]) -> tuple[np.ndarray, np.ndarray]:
+    """Pack curves of shapes (n_k, d) into ``flat`` float64 (sum n_k, d) and ``offsets``.
+
+    ``offsets`` is int64 (K + 1,): curve k is ``flat[offsets[k]:offsets[k + 1]]``. All curves
+    need the same d >= 1 and at least one point; values must be finite.
+    """
+    arrs = [_as_curve(c, f"curve {k}") for k, c in enumerate(curves)]
+    if not arrs:
+        raise ValueError("need at least one curve")
+    d = arrs[0].shape[1]
+    for k, a in enumerate(arrs):
+        if a.shape[1] != d:
+            raise ValueError(f"curve {k} has dimension {a.shape[1]}, expected {d}")
+    off = np.zeros(len(arrs) + 1, dtype=np.int64)
+    np.cumsum([len(a) for a in arrs], out=off[1:])
+    return np.ascontiguousarray(np.concatenate(arrs, axis=0)), off
+
+
+# --------------------------------------------------------------------------------------
+# One pair
+# --------------------------------------------------------------------------------------
+
+
+def frechet_reference(a: Any, b: Any) -> float:
+    """Discrete Fréchet distance by the textbook full-table DP (O(nm) memory), for tests."""
+    a = _as_curve(a, "a")
+    b = _as_curve(b, "b")
+    if a.shape[1] != b.shape[1]:
+        raise ValueError(f"dimension mismatch: {a.shape[1]} and {b.shape[1]}")
+    c = np.sqrt(((a[:, None, :] - b[None, :, :]) ** 2).sum(axis=-1))
+    n, m = c.shape
+    ca = np.empty((n, m))
+    for i in range(n):
+        for j in range(m):
+            if i == 0 and j == 0:
+                prev = 0.0
+            elif i == 0:
+                prev = ca[0, j - 1]
+            elif j == 0:
+                prev = ca[i - 1, 0]
+            else:
+                prev = min(ca[i - 1, j], ca[i - 1, j - 1], ca[i, j - 1])
+            ca[i, j] = max(c[i, j], prev)
+    return float(ca[n - 1, m - 1])
+
+
+@njit(cache=True, fastmath=_FASTMATH, boundscheck=False, inline="always")
+def _sqdist(a: np.ndarray, i: int, b: np.ndarray, j: int) -> float:
+    s = 0.0
+    for k in range(a.shape[1]):
+        t = a[i, k] - b[j, k]
+        s += t * t
+    return s
+
+
+@njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
+def _frechet_sq_rows(a: np.ndarray, b: np.ndarray) -> float:
+    """Squared Fréchet distance, one rolling row of len(b) (the caller makes b the shorter)."""
+    n = a.shape[0]
+    m = b.shape[0]
+    row = np.empty(m)
+    left = 0.0
+    for j in range(m):
+        x = _sqdist(a, 0, b, j)
+        left = x if x > left else left
+        row[j] = left
+    for i in range(1, n):
+        diag = row[0]
+        x = _sqdist(a, i, b, 0)
+        left = x if x > diag else diag
+        row[0] = left
+        for j in range(1, m):
+            up = row[j]
+            t = diag if diag < up else up
+            t = t if t < left else left
+            x = _sqdist(a, i, b, j)
+            left = x if x > t else t
+            row[j] = left
+            diag = up
+    return row[m - 1]
+
+
+@njit(cache=True)
+def frechet_nb(a: np.ndarray, b: np.ndarray) -> float:
+    """Numba-compiled core of :func:`frechet`, callable from other numba code.
+
+    ``a`` (n, d) and ``b`` (m, d) must be float64 2-D arrays with n, m, d >= 1 and finite
+    values (unchecked). Memory O(min(n, m)).
+    """
+    if a.shape[0] >= b.shape[0]:
+        return np.sqrt(_frechet_sq_rows(a, b))
+    return np.sqrt(_frechet_sq_rows(b, a))
+
+
+def frechet(a: Any, b: Any) -> float:
+    """Discrete Fréchet distance between curves (n, d) and (m, d), Euclidean ground metric.
+
+    Any n, m >= 1 and d >= 1; inputs are converted to float64. Compiled (numba), rolling
+    row of min(n, m) values. For many pairs use :func:`average_frechet` or
+    :func:`pairwise_frechet`, which are much faster per pair.
+    """
+    a = _as_curve(a, "a")
+    b = _as_curve(b, "b")
+    if a.shape[1] != b.shape[1]:
+        raise ValueError(f"dimension mismatch: {a.shape[1]} and {b.shape[1]}")
+    return float(frechet_nb(a, b))
+
+
+# --------------------------------------------------------------------------------------
+# Batched kernels
+# --------------------------------------------------------------------------------------
+#
+# A group holds LANES references, padded to the group's longest length L, as a (D, E)
+# float64 block with E = L * LANES and element [k, j * LANES + l] = coordinate k of point j
+# of lane l. For a query row i, cur[j * LANES + l] is ca(i, j) squared for lane l, so the
+# left neighbour of element f is f - LANES: the recurrence has dependence distance LANES
+# and LLVM vectorises the fused loop over f. No array is sliced inside the loops (slices
+# cost atomic reference counting) and all indices are provably non-negative (no
+# wrap-around code), which is what lets the loops vectorise.
+
+
+@njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
+def _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7):
+    # Two partial sums: shorter dependency chains than one sequential sum.
+    t = p0 - R[k, f]
+    s = t * t
+    u = p4 - R[k + 4, f]
+    v = u * u
+    t = p1 - R[k + 1, f]
+    s += t * t
+    u = p5 - R[k + 5, f]
+    v += u * u
+    t = p2 - R[k + 2, f]
+    s += t * t
+    u = p6 - R[k + 6, f]
+    v += u * u
+    t = p3 - R[k + 3, f]
+    s += t * t
+    u = p7 - R[k + 7, f]
+    v += u * u
+    return s + v
+
+
+@njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
+def _acc_dims(q, i, R, acc):
+    """acc[f] = squared distance over dimensions 0 .. D-9 (only used when D > 8)."""
+    E = R.shape[1]
+    D = R.shape[0]
+    for k in range(0, D - 8, 8):
+        p0 = q[i, k]
+        p1 = q[i, k + 1]
+        p2 = q[i, k + 2]
+        p3 = q[i, k + 3]
+        p4 = q[i, k + 4]
+        p5 = q[i, k + 5]
+        p6 = q[i, k + 6]
+        p7 = q[i, k + 7]
+        if k == 0:
+            for f in range(E):
+                acc[f] = _sq8(R, 0, f, p0, p1, p2, p3, p4, p5, p6, p7)
+        else:
+            for f in range(E):
+                acc[f] += _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
+
+
+@njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
+def _first_row(q, i, R, acc, cur):
+    """Row 0 of the DP: cur[f] = max(c(0, j), cur[f - LANES])."""
+    E = R.shape[1]
+    k = R.shape[0] - 8
+    p0 = q[i, k]
+    p1 = q[i, k + 1]
+    p2 = q[i, k + 2]
+    p3 = q[i, k + 3]
+    p4 = q[i, k + 4]
+    p5 = q[i, k + 5]
+    p6 = q[i, k + 6]
+    p7 = q[i, k + 7]
+    if acc is None:
+        for f in range(E):
+            cur[f] = _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
+    else:
+        for f in range(E):
+            cur[f] = acc[f] + _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
+    for e in range(E - LANES):
+        a = cur[e]
+        x = cur[e + LANES]
+        cur[e + LANES] = x if x > a else a
+
+
+@njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
+def _next_row(q, i, R, acc, prev, cur):
+    """Row i > 0 of the DP from row i - 1 (prev) into cur, distance and recurrence fused."""
+    E = R.shape[1]
+    k = R.shape[0] - 8
+    p0 = q[i, k]
+    p1 = q[i, k + 1]
+    p2 = q[i, k + 2]
+    p3 = q[i, k + 3]
+    p4 = q[i, k + 4]
+    p5 = q[i, k + 5]
+    p6 = q[i, k + 6]
+    p7 = q[i, k + 7]
+    for e in range(LANES):  # column 0: only the cell above
+        x = _sq8(R, k, e, p0, p1, p2, p3, p4, p5, p6, p7)
+        if acc is not None:
+            x += acc[e]
+        a = prev[e]
+        cur[e] = x if x > a else a
+    if acc is None:
+        for e in range(E - LANES):
+            f = e + LANES
+            x = _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
+            up = prev[f]
+            dg = prev[e]
+            lf = cur[e]
+            t = dg if dg < up else up
+            t = t if t < lf else lf
+            cur[f] = x if x > t else t
+    else:
+        for e in range(E - LANES):
+            f = e + LANES
+            x = acc[f] + _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
+            up = prev[f]
+            dg = prev[e]
+            lf = cur[e]
+            t = dg if dg < up else up
+            t = t if t < lf else lf
+            cur[f] = x if x > t else t
+
+
+@njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
+def _group_sq(q, q0, n, R, acc, b1, b2):
+    """Last DP row (squared) of query rows q[q0:q0+n] against one reference group."""
+    E = R.shape[1]
+    prev = b1[:E]
+    cur = b2[:E]
+    if acc is not None:
+        _acc_dims(q, q0, R, acc)
+    _first_row(q, q0, R, acc, prev)
+    for i in range(q0 + 1, q0 + n):
+        if acc is not None:
+            _acc_dims(q, i, R, acc)
+        _next_row(q, i, R, acc, prev, cur)
+        prev, cur = cur, prev
+    return prev
+
+
+@njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
+def _task(q, qoff, kq, R, goff, glen, g, b1, b2, acc):
+    D = q.shape[1]
+    E = glen[g] * LANES
+    Rg = R[goff[g] : goff[g + 1]].reshape((D, E))
+    q0 = qoff[kq]
+    n = qoff[kq + 1] - q0
+    if D == 8:
+        return _group_sq(q, q0, n, Rg, None, b1, b2)
+    return _group_sq(q, q0, n, Rg, acc[:E], b1, b2)
+
+
+@njit(cache=True, parallel=True)
+def _pairwise_kernel(q, qoff, R, goff, glen, lane_len, lane_ref, M):
+    K = qoff.shape[0] - 1
+    G = glen.shape[0]
+    emax = glen.max() * LANES
+    out = np.empty((K, M))
+    for t in prange(K * G):
+        kq = t // G
+        g = t - kq * G
+        b1 = np.empty(emax)
+        b2 = np.empty(emax)
+        acc = np.empty(emax if q.shape[1] > 8 else 1)
+        res = _task(q, qoff, kq, R, goff, glen, g, b1, b2, acc)
+        for lane in range(LANES):
+            ml = lane_len[g, lane]
+            if ml > 0:
+                out[kq, lane_ref[g, lane]] = np.sqrt(res[(ml - 1) * LANES + lane])
+    return out
+
+
+@njit(cache=True)
+def _build_groups(flat, off, order, D):
+    M = order.shape[0]
+    d = flat.shape[1]
+    G = (M + LANES - 1) // LANES
+    glen = np.zeros(G, dtype=np.int64)
+    goff = np.zeros(G + 1, dtype=np.int64)
+    lane_len = np.zeros((G, LANES), dtype=np.int64)
+    lane_ref = np.full((G, LANES), -1, dtype=np.int64)
+    for g in range(G):
+        L = 0
+        for lane in range(LANES):
+            t = g * LANES + lane
+            if t < M:
+                r = order[t]
+                ln = off[r + 1] - off[r]
+                lane_len[g, lane] = ln
+                lane_ref[g, lane] = r
+                L = max(L, ln)
+        glen[g] = L
+        goff[g + 1] = goff[g] + D * L * LANES
+    R = np.zeros(goff[G])
+    for g in range(G):
+        E = glen[g] * LANES
+        base = goff[g]
+        for lane in range(LANES):
+            r = lane_ref[g, lane]
+            if r < 0:
+                continue
+            for j in range(lane_len[g, lane]):
+                for k in range(d):
+                    R[base + k * E + j * LANES + lane] = flat[off[r] + j, k]
+    return R, goff, glen, lane_len, lane_ref
+
+
+def _prepare(qflat: Any, qoff: Any, rflat: Any, roff: Any) -> tuple[Any, ...]:
+    qflat, qoff = _check_packed(qflat, qoff, "queries")
+    rflat, roff = _check_packed(rflat, roff, "refs")
+    if len(roff) < 2:
+        raise ValueError("need at least one reference curve")
+    d = qflat.shape[1]
+    if rflat.shape[1] != d:
+        raise ValueError(f"dimension mismatch: queries {d}, refs {rflat.shape[1]}")
+    D = 8 * ((d + 7) // 8)
+    if D != d:
+        q = np.zeros((len(qflat), D))
+        q[:, :d] = qflat
+    else:
+        q = qflat
+    order = np.argsort(np.diff(roff), kind="stable").astype(np.int64)
+    R, goff, glen, lane_len, lane_ref = _build_groups(rflat, roff, order, D)
+    return q, qoff, R, goff, glen, lane_len, lane_ref, len(roff) - 1
+
+
+def average_frechet_packed(
+    qflat: Any, qoff: Any, rflat: Any, roff: Any, *, threads: int | None = None
+) -> np.ndarray:
+    """:func:`average_frechet` on packed inputs (see :func:`pack`): float64 (K,)."""
+    return pairwise_frechet_packed(qflat, qoff, rflat, roff, threads=threads).mean(axis=1)
+
+
+def average_frechet(
+    queries: Sequence[Any], refs: Sequence[Any], *, threads: int | None = None
+) -> np.ndarray:
+    """Mean discrete Fréchet distance of each query curve to a set of reference curves.
+
+    ``queries``: K curves (n_k, d); ``refs``: M >= 1 curves (m_j, d); lengths may differ.
+    Returns float64 (K,) with entry k = ``mean_j frechet(queries[k], refs[j])``, exact to
+    float64 rounding: the row means of :func:`pairwise_frechet`. Parallel over (query,
+    group of ``LANES`` references) with ``numba.prange``; ``threads`` overrides the thread
+    count for this call. The result does not depend on the thread count.
+    """
+    if len(queries) == 0:
+        return np.zeros(0)
+    return average_frechet_packed(*pack(queries), *pack(refs), threads=threads)
+
+
+def pairwise_frechet_packed(
+    qflat: Any, qoff: Any, rflat: Any, roff: Any, *, threads: int | None = None
+) -> np.ndarray:
+    """:func:`pairwise_frechet` on packed inputs (see :func:`pack`): float64 (K, M)."""
+    q, qoff, R, goff, glen, lane_len, lane_ref, M = _prepare(qflat, qoff, rflat, roff)
+    if len(qoff) < 2:
+        return np.zeros((0, M))
+    with _threads(threads):
+        return _pairwise_kernel(q, qoff, R, goff, glen, lane_len, lane_ref, M)
+
+
+def pairwise_frechet(
+    queries: Sequence[Any], refs: Sequence[Any], *, threads: int | None = None
+) -> np.ndarray:
+    """Discrete Fréchet distances between every query and every reference: float64 (K, M).
+
+    Same kernel, arguments and guarantees as :func:`average_frechet`; entry [k, j] is
+    ``frechet(queries[k], refs[j])`` up to float64 rounding.
+    """
+    if len(queries) == 0:
+        return np.zeros((0, len(refs)))
+    return pairwise_frechet_packed(*pack(queries), *pack(refs), threads=threads)
+
+
+def warmup() -> None:
+    """Compile (or load from numba's cache) every Fréchet kernel, for both code paths."""
+    rng = np.random.default_rng(0)
+    for d in (8, 9):
+        a = rng.standard_normal((3, d))
+        b = rng.standard_normal((2, d))
+        frechet(a, b)
+        pairwise_frechet([a], [b, a])
+        average_frechet([a], [b, a])
+
+
+# --------------------------------------------------------------------------------------
+# Occupancy measure
+# --------------------------------------------------------------------------------------
+
+
+def _as_states(states: Any, name: str = "states") -> np.ndarray:
+    if isinstance(states, np.ndarray):
+        arr = states
+    elif isinstance(states, Sequence) and len(states) > 0 and np.ndim(states[0]) == 2:
+        arr = np.concatenate([np.asarray(s) for s in states], axis=0)
+    else:
+        arr = np.asarray(states)
+    arr = np.asarray(arr, dtype=np.float64)
+    if arr.ndim != 2:
+        raise ValueError(f"{name} must have shape (n, state_dim), got shape {arr.shape}")
+    if len(arr) == 0:
+        raise ValueError(f"{name} is empty: an occupancy measure needs at least one state")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} has non-finite values")
+    return arr
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class CellDistribution:
+    """Visitation counts of a set of states over the cells of an :class:`OccupancyGrid`."""
+
+    cells: np.ndarray
+    """int64 (C,): visited cell ids, sorted, distinct."""
+    counts: np.ndarray
+    """int64 (C,): number of states in each cell, all > 0."""
+
+    def __post_init__(self) -> None:
+        cells = np.array(self.cells, dtype=np.int64, copy=True)
+        counts = np.array(self.counts, dtype=np.int64, copy=True)
+        if cells.ndim != 1 or cells.shape != counts.shape or len(cells) == 0:
+            raise ValueError("cells and counts must be non-empty 1-D arrays of one length")
+        if np.any(np.diff(cells) <= 0) or np.any(counts <= 0):
+            raise ValueError("cells must be sorted and distinct, counts positive")
+        cells.setflags(write=False)
+        counts.setflags(write=False)
+        object.__setattr__(self, "cells", cells)
+        object.__setattr__(self, "counts", counts)
+
+    @property
+    def total(self) -> int:
+        """Number of states."""
+        return int(self.counts.sum())
+
+    @property
+    def probs(self) -> np.ndarray:
+        """float64 (C,): fraction of the states in each cell (the occupancy measure)."""
+        return self.counts / self.total
+
+    def as_dict(self) -> dict[int, float]:
+        """``{cell: fraction of visits}``."""
+        return {int(c): float(p) for c, p in zip(self.cells, self.probs, strict=True)}
+
+
+class OccupancyGrid:
+    """Discretisation of the state space, fitted on clean states only (see module docs).
+
+    ``edges[i]`` are the sorted cut points of dimension ``dims[i]``: a value x falls in bin
+    ``searchsorted(edges[i], x, side="right")``, one of ``len(edges[i]) + 1`` bins. Cell ids
+    are mixed-radix integers of the bins, the last dimension varying fastest.
+    """
+
+    def __init__(self, dims: Sequence[int], edges: Sequence[Any], binary: Sequence[bool]):
+        self.dims = tuple(int(d) for d in dims)
+        self.edges = tuple(np.array(e, dtype=np.float64, copy=True) for e in edges)
+        self.binary = tuple(bool(b) for b in binary)
+        if not self.dims or len(set(self.dims)) != len(self.dims) or min(self.dims) < 0:
+            raise ValueError(f"dims must be distinct non-negative integers, got {self.dims}")
+        if not len(self.edges) == len(self.binary) == len(self.dims):
+            raise ValueError("need one edge array and one binary flag per dimension")
+        for d, e in zip(self.dims, self.edges, strict=True):
+            if e.ndim != 1 or len(e) == 0 or np.any(np.diff(e) <= 0) or not np.isfinite(e).all():
+                raise ValueError(f"edges of dim {d} must be finite, strictly increasing, non-empty")
+            e.setflags(write=False)
+        self.radix = tuple(len(e) + 1 for e in self.edges)
+        n_cells = 1
+        for r in self.radix:
+            n_cells *= r
+        if n_cells >= 2**62:
+            raise ValueError(f"{n_cells} cells do not fit an int64 cell id: use fewer bins or dims")
+        self.n_cells = n_cells
+        strides = []
+        s = 1
+        for r in reversed(self.radix):
+            strides.append(s)
+            s *= r
+        self.strides = tuple(reversed(strides))
+
+    @classmethod
+    def fit(
+        cls,
+        clean_states: Any,
+        n_bins: int | Sequence[int] = 4,
+        *,
+        dims: Sequence[int] | None = None,
+        binary_dims: Sequence[int] = (6, 7),
+    ) -> OccupancyGrid:
+        """Fit the grid on trusted clean states (n, state_dim), or a list of such arrays.
+
+        ``n_bins``: quantile bins per continuous dimension inside the clean range (an int,
+        or one per entry of ``dims``); each continuous dimension also gets an underflow and
+        an overflow bin. ``dims``: state dimensions used (default all). ``binary_dims``:
+        dimensions split at 0.5 instead (LunarLander's leg contacts); ignored if not used.
+        """
+        x = _as_states(clean_states, "clean_states")
+        dims_t = tuple(range(x.shape[1])) if dims is None else tuple(int(d) for d in dims)
+        if not dims_t or max(dims_t) >= x.shape[1] or min(dims_t) < 0:
+            raise ValueError(f"dims {dims_t} out of range for states with {x.shape[1]} columns")
+        if isinstance(n_bins, Sequence):
+            bins = [int(b) for b in n_bins]
+        else:
+            bins = [int(n_bins)] * len(dims_t)
+        if len(bins) != len(dims_t) or min(bins) < 1:
+            raise ValueError(f"n_bins must be >= 1, one per dim, got {n_bins!r}")
+        binset = {int(d) for d in binary_dims}
+        edges = []
+        binary = []
+        for d, b in zip(dims_t, bins, strict=True):
+            if d in binset:
+                edges.append(np.array([0.5]))
+                binary.append(True)
+                continue
+            col = x[:, d]
+            lo, hi = float(col.min()), float(col.max())
+            inner = np.quantile(col, np.linspace(0.0, 1.0, b + 1)[1:-1]) if b > 1 else np.zeros(0)
+            e = np.unique(np.concatenate([[lo], inner, [np.nextafter(hi, np.inf)]]))
+            edges.append(e)
+            binary.append(False)
+        return cls(dims_t, edges, binary)
+
+    def cells(self, states: Any) -> np.ndarray:
+        """int64 (n,): cell id of each state (n, state_dim)."""
+        x = _as_states(states)
+        if x.shape[1] <= max(self.dims):
+            raise ValueError(f"states have {x.shape[1]} columns, the grid uses dims {self.dims}")
+        out = np.zeros(len(x), dtype=np.int64)
+        for d, e, s in zip(self.dims, self.edges, self.strides, strict=True):
+            out += np.searchsorted(e, x[:, d], side="right").astype(np.int64) * s
+        return out
+
+    def distribution(self, states: Any) -> CellDistribution:
+        """Occupancy measure (visitation counts per cell) of a set of states."""
+        cells, counts = np.unique(self.cells(states), return_counts=True)
+        return CellDistribution(cells, counts)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly description; :meth:`from_dict` rebuilds an identical grid."""
+        return {
+            "dims": list(self.dims),
+            "edges": [e.tolist() for e in self.edges],
+            "binary": list(self.binary),
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> OccupancyGrid:
+        return cls(data["dims"], data["edges"], data["binary"])
+
+    def __repr__(self) -> str:
+        return f"OccupancyGrid(dims={self.dims}, radix={self.radix}, n_cells={self.n_cells})"
+
+
+def _as_distribution(grid: OccupancyGrid, ref: Any) -> CellDistribution:
+    return ref if isinstance(ref, CellDistribution) else grid.distribution(ref)
+
+
+def total_variation(p: CellDistribution, q: CellDistribution) -> float:
+    """Total-variation distance 1/2 sum_c |p(c) - q(c)| between two occupancy measures."""
+    _, ip, iq = np.intersect1d(p.cells, q.cells, assume_unique=True, return_indices=True)
+    n, big_n = p.total, q.total
+    if n * big_n < 2**62:
+        overlap = int(np.minimum(p.counts[ip] * big_n, q.counts[iq] * n).sum())
+        return (n * big_n - overlap) / (n * big_n)
+    overlap_f = float(np.minimum(p.counts[ip] / n, q.counts[iq] / big_n).sum())
+    return min(1.0, max(0.0, 1.0 - overlap_f))
+
+
+def occupancy_distance(grid: OccupancyGrid, states: Any, ref: Any) -> float:
+    """Occupancy distance in [0, 1] between a set of states and a reference.
+
+    ``ref`` is a :class:`CellDistribution` (e.g. ``grid.distribution(pooled_clean)``), or
+    the reference states themselves: an array (N, state_dim) or a list of arrays, pooled.
+    """
+    return total_variation(grid.distribution(states), _as_distribution(grid, ref))
+
+
+def occupancy_distances(grid: OccupancyGrid, state_sets: Sequence[Any], ref: Any) -> np.ndarray:
+    """float64 (K,): :func:`occupancy_distance` of each of K state sets to one reference.
+
+    Vectorised over all sets at once (one ``np.unique`` over the (set, cell) pairs).
+    """
+    if len(state_sets) == 0:
+        return np.zeros(0)
+    q = _as_distribution(grid, ref)
+    arrs = [_as_states(s, f"state set {k}") for k, s in enumerate(state_sets)]
+    lens = np.array([len(a) for a in arrs], dtype=np.int64)
+    K = len(arrs)
+    cells = grid.cells(np.concatenate(arrs, axis=0))
+    owner = np.repeat(np.arange(K, dtype=np.int64), lens)
+    uniq, inv = np.unique(cells, return_inverse=True)
+    U = len(uniq)
+    keys, counts = np.unique(owner * U + inv.reshape(-1), return_counts=True)
+    k_of = keys // U
+    c_of = uniq[keys - k_of * U]
+    pos = np.minimum(np.searchsorted(q.cells, c_of), len(q.cells) - 1)
+    ref_counts = np.where(q.cells[pos] == c_of, q.counts[pos], 0)
+    n_k = lens[k_of]
+    big_n = q.total
+    starts = np.searchsorted(k_of, np.arange(K))  # every set has at least one entry
+    if int(lens.max()) * big_n < 2**62:
+        overlap = np.add.reduceat(np.minimum(counts * big_n, ref_counts * n_k), starts)
+        denom = lens * big_n
+        return (denom - overlap) / denom
+    overlap_f = np.add.reduceat(np.minimum(counts / n_k, ref_counts / big_n), starts)
+    return np.clip(1.0 - overlap_f, 0.0, 1.0)

@@ -1,0 +1,412 @@
+"""Algorithm 1: the learner's partition filter, per-partition policies and their chaining.
+
+Partitions
+    A trajectory of T steps is cut into N equal partitions of steps
+    ``[floor(i T / N), floor((i + 1) T / N))``; partition i of a demonstration is compared
+    with partition i of every trajectory of the trusted clean set T_C. N larger than the
+    shortest trajectory is an error (a partition would be empty).
+
+Distances (see :mod:`components.distances` for the kernels)
+    Both distances see the state *and* the action of each step, since an adversary may
+    change either. States are standardised with the mean and standard deviation of T_C
+    (never of the demonstrations).
+
+    - o, the occupancy distance: total variation between the partition's empirical
+      state-action visitation distribution and the pooled one of T_C,i, over the cells of
+      a quantile grid fitted on T_C's states times the 4 actions.
+    - f, the average discrete Fréchet distance between the partition's curve and each
+      curve of T_C,i, where a step is the point [standardised state, lambda * onehot(a)].
+
+Decision (Algorithm 1)
+    accept with beta_hi when o < o_Thr and f < f_Thr; with beta_mid when exactly one
+    holds; reject otherwise. Default thresholds are quantiles of the same distances of
+    T_C's own partitions, each scored leave-one-out against the rest of T_C
+    (:meth:`PartitionScorer.clean_thresholds`): with quantile q, about a fraction 1 - q
+    of clean partitions would fall above a threshold.
+
+Per-partition policies and chaining (options)
+    Pi_i is first learned by behaviour cloning from T_C,i, then updated (warm start) on
+    T_C,i plus the accepted partitions i, each accepted step weighted by its beta. The
+    chained policy runs Pi_i as an option whose initiation set is the set of states a
+    selector network, trained on T_C's states labelled with their partition index,
+    assigns to partition i; an option terminates when the selector assigns the state to
+    another partition. The running policy therefore knows its partition from the state
+    alone: no step counter, so it needs no knowledge of the episode's length and works
+    on any batch of states.
+
+The learner receives demonstrations only (plain :class:`Trajectory` records); it never
+receives :class:`Modification` records. Only :func:`sweep_learner`'s ``oracle`` variant,
+a reference line, reads the ground truth.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from components import distances as dist
+from components.policies import MLPPolicy, train_bc
+from components.types import N_ACTIONS, Modification, PartitionDecision, Trajectory, Verdict
+
+__all__ = [
+    "ChainedPolicy",
+    "DefendedLearner",
+    "LearnerConfig",
+    "PartitionScorer",
+    "decide",
+    "partition_bounds",
+    "sweep_learner",
+]
+
+
+@dataclasses.dataclass(frozen=True)
+class LearnerConfig:
+    """Parameters of Algorithm 1."""
+
+    n_partitions: int = 5
+    """N, the number of equal partitions per trajectory."""
+    beta_hi: float = 1.0
+    """Weight of a partition accepted on both distances."""
+    beta_mid: float = 0.5
+    """Weight of a partition accepted on one distance."""
+    threshold_quantile: float = 0.95
+    """Quantile of clean leave-one-out distances used for the default thresholds."""
+    n_bins: int = 3
+    """Quantile bins per continuous state dimension of the occupancy grid."""
+    action_weight: float = 1.0
+    """lambda: weight of the action one-hot in the Fréchet ground metric."""
+    epochs: int = 15
+    """Behaviour-cloning epochs per update."""
+    hidden: tuple[int, ...] = (64, 64)
+
+    def __post_init__(self) -> None:
+        if int(self.n_partitions) < 1:
+            raise ValueError(f"n_partitions must be >= 1, got {self.n_partitions!r}")
+        for name in ("beta_hi", "beta_mid", "action_weight"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
+        if not (0.0 < float(self.threshold_quantile) <= 1.0):
+            raise ValueError(f"threshold_quantile must be in (0, 1], got {self.threshold_quantile!r}")
+        if int(self.n_bins) < 1:
+            raise ValueError(f"n_bins must be >= 1, got {self.n_bins!r}")
+        if int(self.epochs) < 1:
+            raise ValueError(f"epochs must be >= 1, got {self.epochs!r}")
+
+
+def check_threshold(name: str, value: float) -> float:
+    v = float(value)
+    if not (v >= 0) or math.isnan(v):
+        raise ValueError(f"{name} must be >= 0, got {value!r}")
+    return v
+
+
+def partition_bounds(length: int, n: int) -> np.ndarray:
+    """Step boundaries of ``n`` equal partitions of a ``length``-step trajectory, shape (n + 1,)."""
+    if n < 1:
+        raise ValueError(f"number of partitions must be >= 1, got {n}")
+    if n > length:
+        raise ValueError(
+            f"cannot cut a {length}-step trajectory into {n} partitions: N exceeds the shortest trajectory"
+        )
+    return (np.arange(n + 1, dtype=np.int64) * length) // n
+
+
+def _check_partitions(trajs: Sequence[Trajectory], n: int) -> None:
+    if not trajs:
+        return
+    shortest = min(len(t) for t in trajs)
+    if n > shortest:
+        raise ValueError(
+            f"N = {n} partitions exceeds the shortest trajectory ({shortest} steps)"
+        )
+
+
+def decide(o: float, f: float, o_thr: float, f_thr: float, beta_hi: float, beta_mid: float
+           ) -> tuple[Verdict, float]:
+    """Algorithm 1's rule for one partition."""
+    below_o, below_f = o < o_thr, f < f_thr
+    if below_o and below_f:
+        return Verdict.ACCEPT_HI, beta_hi
+    if below_o or below_f:
+        return Verdict.ACCEPT_MID, beta_mid
+    return Verdict.REJECT, 0.0
+
+
+class PartitionScorer:
+    """Distances of demonstration partitions to the trusted clean partitions T_C,i."""
+
+    def __init__(self, trusted: Sequence[Trajectory], cfg: LearnerConfig) -> None:
+        if len(trusted) < 2:
+            raise ValueError("the trusted clean set needs at least 2 trajectories")
+        self.cfg = cfg
+        n = cfg.n_partitions
+        _check_partitions(trusted, n)
+        states = np.concatenate([t.obs[:-1] for t in trusted]).astype(np.float64)
+        self.mu = states.mean(axis=0)
+        self.sd = states.std(axis=0)
+        self.sd[self.sd < 1e-6] = 1.0
+        self.grid = dist.OccupancyGrid.fit(states, n_bins=cfg.n_bins)
+        self.n_cells = self.grid.n_cells * N_ACTIONS
+        self.trusted = list(trusted)
+        # Per partition: the clean curves and the pooled clean visitation counts.
+        self.ref_curves: list[list[np.ndarray]] = [[] for _ in range(n)]
+        self.ref_cells: list[list[np.ndarray]] = [[] for _ in range(n)]
+        for t in trusted:
+            for i, (curve, cells) in enumerate(self._parts(t)):
+                self.ref_curves[i].append(curve)
+                self.ref_cells[i].append(cells)
+        self.ref_counts = [self._counts(np.concatenate(c)) for c in self.ref_cells]
+        self.ref_packed = [dist.pack(c) for c in self.ref_curves]
+
+    # -- features
+    def curve(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
+        z = (np.asarray(obs, np.float64) - self.mu) / self.sd
+        onehot = np.eye(N_ACTIONS)[np.asarray(acts)] * self.cfg.action_weight
+        return np.ascontiguousarray(np.concatenate([z, onehot], axis=1))
+
+    def cells(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
+        return self.grid.cells(np.asarray(obs, np.float64)) * N_ACTIONS + np.asarray(acts)
+
+    def _counts(self, cells: np.ndarray) -> dict[int, int]:
+        u, c = np.unique(cells, return_counts=True)
+        return dict(zip(u.tolist(), c.tolist(), strict=True))
+
+    def _parts(self, t: Trajectory):
+        b = partition_bounds(len(t), self.cfg.n_partitions)
+        for i in range(self.cfg.n_partitions):
+            obs, acts = t.obs[b[i] : b[i + 1]], t.acts[b[i] : b[i + 1]]
+            yield self.curve(obs, acts), self.cells(obs, acts)
+
+    @staticmethod
+    def _tv(cells: np.ndarray, ref: dict[int, int], exclude: dict[int, int] | None = None) -> float:
+        """Total variation between the visitation of ``cells`` and the reference counts."""
+        own = {}
+        u, c = np.unique(cells, return_counts=True)
+        for k, v in zip(u.tolist(), c.tolist(), strict=True):
+            own[k] = v
+        ref_total = sum(ref.values()) - (sum(exclude.values()) if exclude else 0)
+        n = len(cells)
+        tv = 0.0
+        seen = 0.0
+        for k, v in own.items():
+            r = ref.get(k, 0) - (exclude.get(k, 0) if exclude else 0)
+            p, q = v / n, r / ref_total
+            tv += abs(p - q)
+            seen += q
+        tv += 1.0 - seen  # reference mass on cells the partition never visits
+        return 0.5 * tv
+
+    def score(self, demos: Sequence[Trajectory]) -> tuple[np.ndarray, np.ndarray]:
+        """(o, f), each of shape (len(demos), N)."""
+        n = self.cfg.n_partitions
+        _check_partitions(demos, n)
+        o = np.zeros((len(demos), n))
+        queries: list[list[np.ndarray]] = [[] for _ in range(n)]
+        for d, t in enumerate(demos):
+            for i, (curve, cells) in enumerate(self._parts(t)):
+                o[d, i] = self._tv(cells, self.ref_counts[i])
+                queries[i].append(curve)
+        f = np.zeros((len(demos), n))
+        if demos:
+            for i in range(n):
+                qflat, qoff = dist.pack(queries[i])
+                f[:, i] = dist.average_frechet_packed(qflat, qoff, *self.ref_packed[i])
+        return o, f
+
+    def clean_scores(self) -> tuple[np.ndarray, np.ndarray]:
+        """Leave-one-out (o, f) of every trusted partition against the rest of T_C, (M, N)."""
+        m, n = len(self.trusted), self.cfg.n_partitions
+        o = np.zeros((m, n))
+        f = np.zeros((m, n))
+        for i in range(n):
+            pw = dist.pairwise_frechet(self.ref_curves[i], self.ref_curves[i])
+            f[:, i] = (pw.sum(axis=1) - np.diag(pw)) / (m - 1)
+            for k in range(m):
+                own = self._counts(self.ref_cells[i][k])
+                o[k, i] = self._tv(self.ref_cells[i][k], self.ref_counts[i], exclude=own)
+        return o, f
+
+    def clean_thresholds(self, quantile: float | None = None) -> tuple[float, float]:
+        q = self.cfg.threshold_quantile if quantile is None else quantile
+        o, f = self.clean_scores()
+        return float(np.quantile(o, q)), float(np.quantile(f, q))
+
+
+class ChainedPolicy:
+    """Per-partition policies Pi_i chained as options, selected by partition from the state."""
+
+    def __init__(self, selector: MLPPolicy, policies: Sequence[MLPPolicy], name: str = "chained") -> None:
+        self.selector = selector
+        self.policies = list(policies)
+        self.name = name
+
+    def partition_of(self, obs: np.ndarray) -> np.ndarray:
+        """The option (partition index) whose initiation set holds each state."""
+        return self.selector.predict(obs)
+
+    def predict(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.atleast_2d(np.asarray(obs, np.float32))
+        part = self.partition_of(obs)
+        acts = np.zeros(len(obs), np.int64)
+        for i, pol in enumerate(self.policies):
+            sel = part == i
+            if sel.any():
+                acts[sel] = pol.predict(obs[sel])
+        return acts
+
+    def weights(self) -> list[list[np.ndarray]]:
+        """[selector weights, Pi_0 weights, ...]: plain numpy arrays, no Python objects."""
+        return [self.selector.weights()] + [p.weights() for p in self.policies]
+
+    @classmethod
+    def from_weights(cls, arrays: Sequence[Sequence[np.ndarray]], name: str = "chained") -> ChainedPolicy:
+        return cls(MLPPolicy.from_weights(arrays[0]), [MLPPolicy.from_weights(a) for a in arrays[1:]],
+                   name=name)
+
+
+@dataclasses.dataclass
+class _PartData:
+    obs: list[np.ndarray]
+    acts: list[np.ndarray]
+    w: list[np.ndarray]
+
+    def arrays(self):
+        return (np.concatenate(self.obs), np.concatenate(self.acts), np.concatenate(self.w))
+
+
+class DefendedLearner:
+    """Algorithm 1 over one or many rounds: filter, update the Pi_i, chain them.
+
+    The learner keeps the partitions it accepted in earlier rounds (the DAgger data set
+    grows round after round).
+    """
+
+    def __init__(self, trusted: Sequence[Trajectory], cfg: LearnerConfig | None = None, *,
+                 seed: int = 0) -> None:
+        self.cfg = cfg or LearnerConfig()
+        self.seed = int(seed)
+        self.scorer = PartitionScorer(trusted, self.cfg)
+        n = self.cfg.n_partitions
+        self.data = [_PartData([], [], []) for _ in range(n)]
+        sel_obs, sel_y = [], []
+        for t in trusted:
+            b = partition_bounds(len(t), n)
+            for i in range(n):
+                d = self.data[i]
+                d.obs.append(np.asarray(t.obs[b[i] : b[i + 1]]))
+                d.acts.append(np.asarray(t.acts[b[i] : b[i + 1]]))
+                d.w.append(np.ones(b[i + 1] - b[i], np.float32))
+                sel_obs.append(np.asarray(t.obs[b[i] : b[i + 1]]))
+                sel_y.append(np.full(b[i + 1] - b[i], i))
+        self.selector = train_bc(np.concatenate(sel_obs), np.concatenate(sel_y), seed=self.seed,
+                                 epochs=self.cfg.epochs, n_classes=n, hidden=self.cfg.hidden,
+                                 name="selector")
+        self.base = [self._train(i, init=None) for i in range(n)]
+        self.policies = list(self.base)
+        self._thresholds: tuple[float, float] | None = None
+
+    def _train(self, i: int, init: MLPPolicy | None) -> MLPPolicy:
+        obs, acts, w = self.data[i].arrays()
+        return train_bc(obs, acts, w, seed=self.seed * 101 + i, epochs=self.cfg.epochs,
+                        hidden=self.cfg.hidden, init=init, name=f"pi_{i}")
+
+    @property
+    def policy(self) -> ChainedPolicy:
+        return ChainedPolicy(self.selector, self.policies)
+
+    def default_thresholds(self) -> tuple[float, float]:
+        if self._thresholds is None:
+            self._thresholds = self.scorer.clean_thresholds()
+        return self._thresholds
+
+    def filter(self, demos: Sequence[Trajectory], o_thr: float | None = None,
+               f_thr: float | None = None, *, round: int = 0, match: str = "") -> list[PartitionDecision]:
+        """Score and decide every partition of every demonstration."""
+        d_o, d_f = self.default_thresholds() if (o_thr is None or f_thr is None) else (o_thr, f_thr)
+        o_thr = check_threshold("o_thr", d_o if o_thr is None else o_thr)
+        f_thr = check_threshold("f_thr", d_f if f_thr is None else f_thr)
+        o, f = self.scorer.score(demos)
+        out = []
+        for d, t in enumerate(demos):
+            b = partition_bounds(len(t), self.cfg.n_partitions)
+            for i in range(self.cfg.n_partitions):
+                verdict, beta = decide(o[d, i], f[d, i], o_thr, f_thr, self.cfg.beta_hi, self.cfg.beta_mid)
+                out.append(PartitionDecision(
+                    round=round, traj_id=t.id, partition=i, start=b[i], stop=b[i + 1],
+                    occupancy=o[d, i], frechet=f[d, i], o_thr=o_thr, f_thr=f_thr,
+                    verdict=verdict, beta=beta, match=match,
+                ))
+        return out
+
+    def update(self, demos: Sequence[Trajectory], decisions: Sequence[PartitionDecision]) -> ChainedPolicy:
+        """Add the accepted partitions (weighted by beta) and retrain the Pi_i they touch."""
+        by_id = {t.id: t for t in demos}
+        touched = set()
+        for dec in decisions:
+            if not dec.accepted or dec.beta <= 0:
+                continue
+            t = by_id[dec.traj_id]
+            d = self.data[dec.partition]
+            d.obs.append(np.asarray(t.obs[dec.start : dec.stop]))
+            d.acts.append(np.asarray(t.acts[dec.start : dec.stop]))
+            d.w.append(np.full(dec.stop - dec.start, dec.beta, np.float32))
+            touched.add(dec.partition)
+        for i in sorted(touched):
+            self.policies[i] = self._train(i, init=self.base[i])
+        return self.policy
+
+    def fit(self, demos: Sequence[Trajectory], o_thr: float | None = None, f_thr: float | None = None,
+            *, round: int = 0, match: str = "") -> tuple[ChainedPolicy, list[PartitionDecision]]:
+        decisions = self.filter(demos, o_thr, f_thr, round=round, match=match)
+        return self.update(demos, decisions), decisions
+
+    def dagger(self, label: Callable[[np.ndarray], np.ndarray], seeds: Sequence[int],
+               o_thr: float | None = None, f_thr: float | None = None, *, round: int = 0,
+               match: str = "", id_base: int = 1_000_000) -> tuple[ChainedPolicy, list[PartitionDecision], list[Trajectory]]:
+        """One DAgger iteration: roll out the current policy on ``seeds``, have the expert
+        (``label``, which may lie) label every visited state, and pass the labelled
+        rollouts through the same accept/reject filter before the update."""
+        from components.env import rollout
+
+        visits = rollout(self.policy, seeds, source="dagger", ids=[id_base + k for k in range(len(seeds))])
+        visits = [t for t in visits if len(t) >= self.cfg.n_partitions]
+        labelled = [t.replace(acts=np.asarray(label(t.obs[:-1]), np.int64)) for t in visits]
+        policy, decisions = self.fit(labelled, o_thr, f_thr, round=round, match=match)
+        return policy, decisions, labelled
+
+
+def partition_modified(decisions: Sequence[PartitionDecision], mods: Sequence[Modification]) -> np.ndarray:
+    """Ground truth per decision: does the partition contain a modified step? (referee only)"""
+    from components.game_rules import partition_is_modified
+
+    by_id = {m.traj_id: m for m in mods}
+    return np.array([partition_is_modified(d, by_id.get(d.traj_id)) for d in decisions], bool)
+
+
+def sweep_learner(name: str, *, trusted: Sequence[Trajectory], demos: Sequence[Trajectory],
+                  mods: Sequence[Modification], seed: int, epochs: int,
+                  cfg: LearnerConfig | None = None) -> tuple[ChainedPolicy, list[PartitionDecision]]:
+    """The sweep's learner variants other than no-defence.
+
+    ``mods`` (ground truth) is read only by ``oracle``; ``defended`` never sees it.
+    """
+    cfg = dataclasses.replace(cfg or LearnerConfig(), epochs=epochs)
+    learner = DefendedLearner(trusted, cfg, seed=seed)
+    if name == "trusted-only":
+        return learner.policy, []
+    if name == "defended":
+        return learner.fit(demos)
+    if name == "oracle":
+        decisions = learner.filter(demos, math.inf, math.inf)
+        truth = partition_modified(decisions, mods)
+        decisions = [
+            dataclasses.replace(d, verdict=Verdict.REJECT if bad else Verdict.ACCEPT_HI,
+                                beta=0.0 if bad else cfg.beta_hi)
+            for d, bad in zip(decisions, truth, strict=True)
+        ]
+        return learner.update(demos, decisions), decisions
+    raise ValueError(f"unknown learner variant {name!r}")

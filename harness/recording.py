@@ -1,0 +1,77 @@
+"""Writing a sweep's results to its MCAP recording (one file per run)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from components.types import RoundOutcome
+
+__all__ = ["point_match_id", "record_sweep", "write_episodes"]
+
+
+def point_match_id(seed: int, attack: str, sigma: float) -> str:
+    """The sweep records each (seed, attack, sigma) point as one single-round 'match'."""
+    return f"sweep/seed={seed}/attack={attack}/sigma={sigma:g}"
+
+
+def write_episodes(writer, episodes, *, match: str, round: int, learner: str) -> None:
+    for ep in episodes:
+        writer.write_eval_episode(
+            match=match, round=round, learner=learner, seed=ep.seed, ret=ep.ret, length=len(ep),
+            x=np.asarray(ep.obs[:, 0], np.float32), y=np.asarray(ep.obs[:, 1], np.float32),
+        )
+
+
+def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict]) -> int:
+    """Write pools, demonstrations, modifications, decisions, outcomes and episodes.
+
+    Decisions are those of the ``defended`` learner (the oracle's are ground truth, not a
+    learner's, and are not recorded). The round outcome of a point is refereed on the
+    defended learner's decisions when it ran, else on the no-defence learner (which
+    accepts everything). Returns the number of messages written.
+    """
+    from components.game_rules import referee
+
+    tmp = path.with_name(f".{path.name}.partial")
+    with writer_cls(tmp, config=dataclasses.asdict(cfg)) as w:
+        for r in ordered:
+            if r["pool"] is not None:
+                seed_match = f"sweep/seed={r['seed']}"
+                for t in r["pool"]:
+                    w.write_trajectory(t, role="pool", match=seed_match)
+                for t in r["trusted"]:
+                    w.write_trajectory(t, role="trusted", match=seed_match)
+        for r in ordered:
+            match = point_match_id(r["seed"], r["attack"], r["sigma"])
+            learners = [res["learner"] for res in r["results"]]
+            w.write_match_event(match=match, event="start", expert=r["attack"],
+                                learner=",".join(learners), seed=r["seed"])
+            for t in r["demos"]:
+                w.write_demo(t, match=match)
+            for m in r["mods"]:
+                w.write_modification(m, match=match)
+            by_name = {res["learner"]: res for res in r["results"]}
+            refereed = by_name.get("defended") or by_name.get("no-defence") or r["results"][0]
+            decisions = [dataclasses.replace(d, match=match) for d in refereed["decisions"]]
+            for d in decisions:
+                w.write_decision(d)
+            for res in r["results"]:
+                write_episodes(w, res["episodes"], match=match, round=0, learner=res["learner"])
+                w.write_eval_stats(res["stats"], match=match, round=0, learner=res["learner"])
+            verdict = referee(r["demos"], r["mods"], decisions)
+            o_thr = decisions[0].o_thr if decisions else float("inf")
+            f_thr = decisions[0].f_thr if decisions else float("inf")
+            w.write_round(RoundOutcome(
+                match=match, round=0, sigma=r["sigma"], o_thr=o_thr, f_thr=f_thr,
+                n_demos=len(r["demos"]), n_modified=len(r["mods"]),
+                n_modified_accepted=verdict.n_modified_accepted, winner=verdict.winner,
+                mean_reward=refereed["stats"].mean,
+            ))
+            w.write_match_event(match=match, event="end", expert=r["attack"],
+                                learner=",".join(learners), seed=r["seed"], status="complete")
+        n = w.messages_written
+    tmp.replace(path)
+    return n

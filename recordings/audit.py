@@ -1,0 +1,481 @@
+"""Audit a recording: summary, the story of one demonstration, detection quality, export.
+
+Every function takes an open :class:`recordings.reader.Recording` and returns text or rows;
+the ``lfd-arena audit`` command (:mod:`recordings.cli`) prints them.
+
+A partition counts as *modified* when any step of the ground-truth ``Modification`` of its
+demonstration (same match, round and trajectory id) lies in ``[start, stop)``. Detection
+treats "rejected" as the positive prediction: precision = modified-and-rejected / rejected,
+recall = modified-and-rejected / modified.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import datetime as _dt
+import importlib.util
+import os
+from collections import defaultdict
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from components.types import Modification, PartitionDecision
+from recordings._io import atomic_output
+from recordings.errors import RecordingError
+from recordings.reader import Recording
+
+__all__ = [
+    "EXPORT_COLUMNS",
+    "Confusion",
+    "DetectionReport",
+    "decision_rows",
+    "detection",
+    "export_decisions",
+    "summary_text",
+    "trajectory_story",
+]
+
+EXPORT_COLUMNS = (
+    "match",
+    "round",
+    "traj_id",
+    "partition",
+    "start",
+    "stop",
+    "occupancy",
+    "frechet",
+    "o_thr",
+    "f_thr",
+    "verdict",
+    "beta",
+    "accepted",
+    "modified",
+    "modified_steps",
+    "attack",
+)
+"""Columns of ``audit --export``; ``modified`` (bool) and ``modified_steps`` (how many
+modified steps fall in the partition) are the ground truth, ``attack`` its strategy."""
+
+
+def _fmt_bytes(n: int) -> str:
+    for unit in ("B", "KB", "MB", "GB"):
+        if n < 1024 or unit == "GB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024  # type: ignore[assignment]
+    return f"{n} B"  # pragma: no cover
+
+
+def _iso(ns: int | None) -> str:
+    if ns is None:
+        return "-"
+    return _dt.datetime.fromtimestamp(ns / 1e9, tz=_dt.UTC).isoformat(timespec="seconds")
+
+
+def _match_name(m: str) -> str:
+    return m if m else "(none)"
+
+
+def _table(header: list[str], rows: Iterable[list[str]]) -> list[str]:
+    rows = [list(map(str, r)) for r in rows]
+    widths = [max([len(h)] + [len(r[i]) for r in rows]) for i, h in enumerate(header)]
+    fmt = "  ".join(f"{{:<{w}}}" for w in widths)
+    return [fmt.format(*header).rstrip(), *(fmt.format(*r).rstrip() for r in rows)]
+
+
+# -- summary ------------------------------------------------------------------------------
+
+
+def summary_text(rec: Recording) -> str:
+    """Matches, rounds, messages per topic and time span."""
+    s = rec.summary()
+    lines = [
+        f"recording: {s.path} ({_fmt_bytes(s.size_bytes)}, {s.chunks} chunks, format v{s.format_version})",
+        f"written by: {s.library}",
+        f"time span: {_iso(s.start_ns)} .. {_iso(s.end_ns)} ({s.duration_s:.1f} s)",
+        f"messages: {s.total_messages}",
+    ]
+    lines += [
+        "  " + line
+        for line in _table(["topic", "messages"], ([t, n] for t, n in s.messages.items()))
+    ]
+    lines.append(f"matches: {len(s.matches)}, rounds: {s.rounds}")
+    if s.matches:
+        rows = [
+            [
+                _match_name(m.match),
+                m.expert or "-",
+                m.learner or "-",
+                "-" if m.seed is None else m.seed,
+                m.status or "-",
+                m.rounds,
+                m.expert_wins,
+                m.learner_wins,
+                "-" if m.last_mean_reward is None else f"{m.last_mean_reward:.1f}",
+            ]
+            for m in s.matches
+        ]
+        header = [
+            *("match", "expert", "learner", "seed", "status", "rounds"),
+            *("expert wins", "learner wins", "last mean reward"),
+        ]
+        lines += ["  " + line for line in _table(header, rows)]
+    lines.append("metadata: " + (", ".join(s.metadata_names) or "none"))
+    return "\n".join(lines)
+
+
+# -- ground truth ---------------------------------------------------------------------------
+
+
+def _modifications(
+    rec: Recording, *, match: str | None, round: int | None
+) -> dict[tuple[str, int, int], list[Modification]]:
+    out: dict[tuple[str, int, int], list[Modification]] = defaultdict(list)
+    for e in rec.entries("/modifications", match=match, round=round):
+        mod: Modification = e.record  # type: ignore[assignment]
+        out[(e.match, int(e.round or 0), mod.traj_id)].append(mod)
+    return out
+
+
+def _steps_in(mods: list[Modification], start: int, stop: int) -> int:
+    steps = np.unique(np.concatenate([m.steps for m in mods])) if mods else np.empty(0, np.int64)
+    return int(np.count_nonzero((steps >= start) & (steps < stop)))
+
+
+# -- one demonstration ----------------------------------------------------------------------
+
+
+def _cmp(value: float, thr: float) -> str:
+    if value < thr:
+        return "<"
+    if value > thr:
+        return ">"
+    return "=" if value == thr else "?"
+
+
+def trajectory_story(
+    rec: Recording, traj_id: int, *, round: int | None = None, match: str | None = None
+) -> str:
+    """Everything the recording knows about demonstration ``traj_id``: the demonstration, its
+    modification (ground truth), the learner's decision on each partition against the
+    thresholds, and the round's outcome. One section per (match, round) it appears in."""
+    keys: dict[tuple[str, int], None] = {}
+    demos: dict[tuple[str, int], Any] = {}
+    for e in rec.entries("/demos", match=match, round=round):
+        if e.record.id == traj_id:  # type: ignore[union-attr]
+            key = (e.match, int(e.round or 0))
+            keys.setdefault(key)
+            demos.setdefault(key, e.record)
+    mods: dict[tuple[str, int], list[Modification]] = defaultdict(list)
+    for (m, r, tid), lst in _modifications(rec, match=match, round=round).items():
+        if tid == traj_id:
+            keys.setdefault((m, r))
+            mods[(m, r)].extend(lst)
+    decs: dict[tuple[str, int], list[PartitionDecision]] = defaultdict(list)
+    for d in rec.decisions(match=match, round=round):
+        if d.traj_id == traj_id:
+            keys.setdefault((d.match, d.round))
+            decs[(d.match, d.round)].append(d)
+    if not keys:
+        where = "".join(
+            [
+                f" in match {match!r}" if match is not None else "",
+                f" in round {round}" if round is not None else "",
+            ]
+        )
+        raise RecordingError(f"{rec.path}: no demonstration with trajectory id {traj_id}{where}")
+    outcomes = {(o.match, o.round): o for o in rec.rounds(match=match)}
+    pool = {}
+    for e in rec.entries("/pool/clean"):
+        if e.record.id == traj_id:  # type: ignore[union-attr]
+            pool.setdefault(e.match, e.record)
+    sections = []
+    if len(keys) > 1:
+        sections.append(
+            f"trajectory {traj_id} appears in {len(keys)} (match, round) pairs; "
+            "narrow with --match / --round"
+        )
+    for key in keys:
+        clean = _clean_original(pool, key[0])
+        story = _story(
+            traj_id,
+            key,
+            demos.get(key),
+            mods.get(key, []),
+            decs.get(key, []),
+            outcomes.get(key),
+            clean,
+        )
+        sections.append(story)
+    return "\n\n".join(sections)
+
+
+def _clean_original(pool: dict[str, Any], match: str) -> Any:
+    """The pool trajectory of a demo's match: same match id, else the longest match id that
+    prefixes it (e.g. a per-seed pool ``sweep/seed=0`` for ``sweep/seed=0/attack=...``),
+    else a run-wide pool (''), else the only candidate."""
+    if match in pool:
+        return pool[match]
+    prefixes = [m for m in pool if m and match.startswith(m)]
+    if prefixes:
+        return pool[max(prefixes, key=len)]
+    if "" in pool:
+        return pool[""]
+    return next(iter(pool.values())) if len(pool) == 1 else None
+
+
+def _story(
+    traj_id: int,
+    key: tuple[str, int],
+    demo: Any,
+    mods: list[Modification],
+    decs: list[PartitionDecision],
+    outcome: Any,
+    clean: Any,
+) -> str:
+    match, rnd = key
+    lines = [f"== demonstration {traj_id}, match {_match_name(match)}, round {rnd} =="]
+    if demo is not None:
+        end = "terminated" if demo.terminated else "cut by the time limit"
+        lines.append(
+            f"demo: {len(demo)} steps, return {demo.ret:.2f}, seed {demo.seed}, "
+            f"source {demo.source}, {end}"
+        )
+    else:
+        lines.append("demo: not recorded on /demos")
+    if clean is not None:
+        line = f"clean original (pool): {len(clean)} steps, return {clean.ret:.2f}"
+        if demo is not None and len(demo) == len(clean):
+            acts = int(np.count_nonzero(demo.acts != clean.acts))
+            states = int(np.count_nonzero(np.any(demo.obs != clean.obs, axis=1)))
+            line += f"; the demo differs from it in actions: {acts}, states: {states}"
+        lines.append(line)
+    if not mods:
+        lines.append("modification: none (the expert sent this demonstration unmodified)")
+    for mod in mods:
+        lines.append(
+            f"modification: attack {mod.attack}, sigma {mod.sigma:g}, {mod.n_steps} steps altered "
+            f"of {mod.n_flips} flips asked, cost {mod.cost:g}"
+        )
+        rows = []
+        for s, src, old, new in zip(
+            mod.steps, mod.src_steps, mod.old_acts, mod.new_acts, strict=True
+        ):
+            copied = f"step {src}" if src >= 0 else "-"
+            change = f"{old} -> {new}" if old != new else f"{old} (unchanged)"
+            rows.append([s, copied, change])
+        if rows:
+            lines += [
+                "  " + line
+                for line in _table(["step", "state copied from", "action old -> new"], rows)
+            ]
+    if decs:
+        lines.append("decisions:")
+        rows = []
+        for d in sorted(decs, key=lambda d: d.partition):
+            n_mod = _steps_in(mods, d.start, d.stop)
+            rows.append(
+                [
+                    d.partition,
+                    f"[{d.start}, {d.stop})",
+                    f"yes ({n_mod})" if n_mod else "no",
+                    f"{d.occupancy:.4g} {_cmp(d.occupancy, d.o_thr)} {d.o_thr:.4g}",
+                    f"{d.frechet:.4g} {_cmp(d.frechet, d.f_thr)} {d.f_thr:.4g}",
+                    d.verdict.value,
+                    f"{d.beta:g}",
+                ]
+            )
+        header = ["part", "steps", "modified", "o vs o_thr", "f vs f_thr", "verdict", "beta"]
+        lines += ["  " + line for line in _table(header, rows)]
+        n_rej = sum(not d.accepted for d in decs)
+        lines.append(f"  {len(decs) - n_rej} of {len(decs)} partitions accepted, {n_rej} rejected")
+    else:
+        lines.append("decisions: none recorded")
+    if outcome is not None:
+        lines.append(
+            f"round outcome: winner {outcome.winner}; sigma {outcome.sigma:g}, o_thr "
+            f"{outcome.o_thr:g}, f_thr {outcome.f_thr:g}; {outcome.n_demos} demos, "
+            f"{outcome.n_modified} modified, {outcome.n_modified_accepted} modified accepted; "
+            f"mean reward {outcome.mean_reward:.2f}"
+        )
+    else:
+        lines.append("round outcome: not recorded")
+    return "\n".join(lines)
+
+
+# -- detection ------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass
+class Confusion:
+    """Partitions by ground truth (modified/clean) and verdict (rejected/accepted)."""
+
+    modified_rejected: int = 0
+    modified_accepted: int = 0
+    clean_rejected: int = 0
+    clean_accepted: int = 0
+
+    def add(self, modified: bool, accepted: bool) -> None:
+        name = f"{'modified' if modified else 'clean'}_{'accepted' if accepted else 'rejected'}"
+        setattr(self, name, getattr(self, name) + 1)
+
+    def __iadd__(self, other: Confusion) -> Confusion:
+        for f in dataclasses.fields(self):
+            setattr(self, f.name, getattr(self, f.name) + getattr(other, f.name))
+        return self
+
+    @property
+    def total(self) -> int:
+        return (
+            self.modified_rejected
+            + self.modified_accepted
+            + self.clean_rejected
+            + self.clean_accepted
+        )
+
+    @property
+    def precision(self) -> float | None:
+        """Of the rejected partitions, the fraction that were modified (None: none rejected)."""
+        rejected = self.modified_rejected + self.clean_rejected
+        return self.modified_rejected / rejected if rejected else None
+
+    @property
+    def recall(self) -> float | None:
+        """Of the modified partitions, the fraction rejected (None: none modified)."""
+        modified = self.modified_rejected + self.modified_accepted
+        return self.modified_rejected / modified if modified else None
+
+
+@dataclasses.dataclass
+class DetectionReport:
+    per_round: dict[tuple[str, int], Confusion]
+    per_match: dict[str, Confusion]
+    overall: Confusion
+
+    def text(self) -> str:
+        def pct(v: float | None) -> str:
+            return "n/a" if v is None else f"{v:.3f}"
+
+        def row(m: str, r: str, c: Confusion) -> list[str]:
+            counts = (c.modified_rejected, c.modified_accepted, c.clean_rejected, c.clean_accepted)
+            return [m, r, *map(str, counts), pct(c.precision), pct(c.recall)]
+
+        rows: list[list[str]] = []
+        for m, conf in self.per_match.items():
+            for (mm, r), c in self.per_round.items():
+                if mm == m:
+                    rows.append(row(_match_name(m), str(r), c))
+            rows.append(row(_match_name(m), "all", conf))
+        if len(self.per_match) != 1:
+            rows.append(row("all", "all", self.overall))
+        header = [
+            *("match", "round", "mod rejected", "mod accepted"),
+            *("clean rejected", "clean accepted", "precision", "recall"),
+        ]
+        lines = [
+            f"detection of modified partitions ({self.overall.total} decisions; positive = "
+            "rejected; precision = mod rejected / rejected, recall = mod rejected / modified)"
+        ]
+        lines += _table(header, rows)
+        return "\n".join(lines)
+
+
+def decision_rows(
+    rec: Recording, *, match: str | None = None, round: int | None = None
+) -> list[dict[str, Any]]:
+    """One dict per decision (columns :data:`EXPORT_COLUMNS`), in write order."""
+    mods = _modifications(rec, match=match, round=round)
+    rows = []
+    for d in rec.decisions(match=match, round=round):
+        lst = mods.get((d.match, d.round, d.traj_id), [])
+        n_mod = _steps_in(lst, d.start, d.stop)
+        rows.append(
+            {
+                "match": d.match,
+                "round": d.round,
+                "traj_id": d.traj_id,
+                "partition": d.partition,
+                "start": d.start,
+                "stop": d.stop,
+                "occupancy": d.occupancy,
+                "frechet": d.frechet,
+                "o_thr": d.o_thr,
+                "f_thr": d.f_thr,
+                "verdict": d.verdict.value,
+                "beta": d.beta,
+                "accepted": d.accepted,
+                "modified": n_mod > 0,
+                "modified_steps": n_mod,
+                "attack": ",".join(dict.fromkeys(m.attack for m in lst)),
+            }
+        )
+    return rows
+
+
+def detection(
+    rec: Recording, *, match: str | None = None, round: int | None = None
+) -> DetectionReport:
+    """Confusion matrices per (match, round), per match and overall."""
+    per_round: dict[tuple[str, int], Confusion] = {}
+    per_match: dict[str, Confusion] = {}
+    overall = Confusion()
+    for row in decision_rows(rec, match=match, round=round):
+        c = Confusion()
+        c.add(row["modified"], row["accepted"])
+        per_round.setdefault((row["match"], row["round"]), Confusion()).__iadd__(c)
+        per_match.setdefault(row["match"], Confusion()).__iadd__(c)
+        overall += c
+    return DetectionReport(per_round=per_round, per_match=per_match, overall=overall)
+
+
+# -- export ---------------------------------------------------------------------------------
+
+
+def export_decisions(
+    rec: Recording,
+    path: str | os.PathLike[str],
+    *,
+    overwrite: bool = False,
+    match: str | None = None,
+    round: int | None = None,
+) -> int:
+    """Write :func:`decision_rows` to ``path``: Parquet when the suffix is ``.parquet``
+    (needs pyarrow), CSV otherwise. Returns the number of rows."""
+    out = Path(path)
+    parquet = out.suffix.lower() == ".parquet"
+    if parquet and importlib.util.find_spec("pyarrow") is None:
+        raise RecordingError(f"{out}: writing Parquet needs pyarrow; use a .csv file instead")
+    rows = decision_rows(rec, match=match, round=round)
+    if parquet:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.Table.from_pylist(rows, schema=_arrow_schema(pa))
+        with atomic_output(out, overwrite=overwrite) as fh:
+            pq.write_table(table, fh)
+    else:
+        with atomic_output(out, overwrite=overwrite, mode="w") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(EXPORT_COLUMNS), lineterminator="\n")
+            w.writeheader()
+            for row in rows:
+                w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
+    return len(rows)
+
+
+def _arrow_schema(pa: Any) -> Any:
+    types = {
+        "match": pa.string(),
+        "verdict": pa.string(),
+        "attack": pa.string(),
+        "accepted": pa.bool_(),
+        "modified": pa.bool_(),
+        **{
+            k: pa.int64()
+            for k in ("round", "traj_id", "partition", "start", "stop", "modified_steps")
+        },
+        **{k: pa.float64() for k in ("occupancy", "frechet", "o_thr", "f_thr", "beta")},
+    }
+    return pa.schema([(c, types[c]) for c in EXPORT_COLUMNS])

@@ -1,0 +1,60 @@
+import numpy as np
+import pytest
+
+from components.evaluation import EVAL_SEED_BASE, MAX_TRAIN_SEED, eval_seeds, evaluate
+from components.experts import HeuristicExpert
+from components.policies import MLPPolicy, stack_transitions, train_bc
+
+
+def test_bc_imitates_the_expert(heuristic_pool):
+    obs, acts, w = stack_transitions(heuristic_pool)
+    pol = train_bc(obs, acts, w, seed=0, epochs=10)
+    agree = np.mean(pol.predict(obs) == acts)
+    assert agree > 0.85
+
+
+def test_bc_is_deterministic(heuristic_pool):
+    obs, acts, w = stack_transitions(heuristic_pool[:10])
+    a = train_bc(obs, acts, w, seed=1, epochs=2)
+    b = train_bc(obs, acts, w, seed=1, epochs=2)
+    c = train_bc(obs, acts, w, seed=2, epochs=2)
+    assert all(np.array_equal(x, y) for x, y in zip(a.weights(), b.weights(), strict=True))
+    assert not np.array_equal(a.weights()[0], c.weights()[0])
+
+
+def test_sample_weights_matter(rng):
+    obs = rng.normal(size=(400, 8)).astype(np.float32)
+    acts = np.where(np.arange(400) % 2 == 0, 1, 2)
+    w = np.where(acts == 1, 1.0, 0.0)  # only action 1 counts
+    pol = train_bc(obs, acts, w, seed=0, epochs=20)
+    assert np.mean(pol.predict(obs) == 1) > 0.95
+
+
+def test_numpy_forward_matches_torch(heuristic_pool, rng):
+    import torch
+
+    obs, acts, w = stack_transitions(heuristic_pool[:5])
+    pol = train_bc(obs, acts, w, seed=0, epochs=1)
+    x = rng.normal(size=(50, 8)).astype(np.float32)
+    with torch.no_grad():
+        ref = pol.to_torch()(torch.from_numpy(x)).numpy()
+    assert np.allclose(pol.logits(x), ref, atol=1e-5)
+    again = MLPPolicy.from_weights(pol.weights())
+    assert np.array_equal(again.predict(x), pol.predict(x))
+
+
+def test_evaluation_seeds_disjoint_from_training():
+    seeds = eval_seeds(100)
+    assert min(seeds) == EVAL_SEED_BASE > MAX_TRAIN_SEED
+    with pytest.raises(ValueError):
+        eval_seeds(0)
+
+
+def test_evaluate_heuristic_table1_stats():
+    st, eps = evaluate(HeuristicExpert(), 6, return_episodes=True)
+    rets = np.array([t.ret for t in eps])
+    assert st.mean == pytest.approx(rets.mean()) and st.std == pytest.approx(rets.std())
+    assert st.median == pytest.approx(np.median(rets))
+    assert list(st.seeds) == eval_seeds(6)
+    again = evaluate(HeuristicExpert(), 6)
+    assert again == st

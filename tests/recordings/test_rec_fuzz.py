@@ -1,0 +1,102 @@
+"""Fuzz: random or damaged input either reads or raises RecordingError; it never hangs."""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import tempfile
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from rec_factories import write_sample_run
+
+from recordings import RecordingError, open_recording, recover
+
+MAGIC = b"\x89MCAP0\r\n"
+FUZZ = settings(
+    max_examples=60,
+    deadline=2000,
+    suppress_health_check=[HealthCheck.too_slow],
+    database=None,
+)
+
+
+@contextlib.contextmanager
+def _time_limit(seconds: float):
+    """Fail, rather than hang, if the body runs longer than ``seconds``."""
+
+    def on_alarm(signum, frame):
+        raise TimeoutError(f"reader hung for more than {seconds} s")
+
+    old = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+
+
+@pytest.fixture(scope="module")
+def workdir():
+    with tempfile.TemporaryDirectory() as d:
+        yield Path(d)
+
+
+@pytest.fixture(scope="module")
+def real(workdir) -> bytes:
+    run = write_sample_run(
+        workdir / "real.mcap", matches=("m0",), rounds=1, demos=2, chunk_size=2048
+    )
+    return run.path.read_bytes()
+
+
+def _read_everything(path: Path) -> None:
+    with _time_limit(5):
+        try:
+            with open_recording(path) as rec:
+                rec.summary()
+                rec.metadata()
+                rec.run_config()
+                for _ in rec.entries():
+                    pass
+        except RecordingError as exc:
+            assert "\n" not in str(exc)
+        try:
+            recover(path, path.with_suffix(".fixed"), overwrite=True)
+        except RecordingError as exc:
+            assert "\n" not in str(exc)
+
+
+@FUZZ
+@given(prefix=st.sampled_from([b"", MAGIC, MAGIC + b"\x01"]), body=st.binary(max_size=3000))
+def test_random_bytes(workdir, prefix, body):
+    p = workdir / "random.mcap"
+    p.write_bytes(prefix + body)
+    _read_everything(p)
+
+
+@FUZZ
+@given(data=st.data())
+def test_truncated_real_file(workdir, real, data):
+    cut = data.draw(st.integers(0, len(real)))
+    p = workdir / "truncated.mcap"
+    p.write_bytes(real[:cut])
+    _read_everything(p)
+
+
+@FUZZ
+@given(data=st.data())
+def test_damaged_real_file(workdir, real, data):
+    buf = bytearray(real)
+    for _ in range(data.draw(st.integers(1, 4))):
+        pos = data.draw(st.integers(0, len(buf) - 1))
+        buf[pos] ^= data.draw(st.integers(1, 255))
+    if data.draw(st.booleans()):
+        at = data.draw(st.integers(0, len(buf)))
+        buf[at:at] = data.draw(st.binary(min_size=1, max_size=64))
+    p = workdir / "damaged.mcap"
+    p.write_bytes(bytes(buf))
+    _read_everything(p)
