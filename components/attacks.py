@@ -75,7 +75,7 @@ def check_sigma(sigma: float) -> float:
 
 def select_trajectories(n: int, sigma: float, rng: np.random.Generator) -> np.ndarray:
     """Indices of the round(sigma * n) trajectories to modify, sorted."""
-    k = int(round(check_sigma(sigma) * n))
+    k = round(check_sigma(sigma) * n)
     return np.sort(rng.choice(n, size=k, replace=False)) if k else np.zeros(0, np.int64)
 
 

@@ -32,7 +32,8 @@ over a query point updates the DP rows of all ``LANES`` references of the group 
 instructions (the squared distance and the recurrence are fused in one loop). Shorter
 references of a group are zero-padded: padding cells lie to the right of a reference's
 last column, and the recurrence never looks right, so they do not change its result.
-Dimensions are zero-padded to a multiple of 8 (an exact no-op for the distances).
+Dimensions are zero-padded to a multiple of 4 (an exact no-op for the distances); the
+last 8 (or 4) are fused with the recurrence, earlier ones are summed in a first pass.
 
 Occupancy-measure distance
 --------------------------
@@ -316,11 +317,25 @@ def _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7):
 
 
 @njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
+def _sq4(R, k, f, p0, p1, p2, p3):
+    t = p0 - R[k, f]
+    s = t * t
+    u = p2 - R[k + 2, f]
+    v = u * u
+    t = p1 - R[k + 1, f]
+    s += t * t
+    u = p3 - R[k + 3, f]
+    v += u * u
+    return s + v
+
+
+@njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
 def _acc_dims(q, i, R, acc):
-    """acc[f] = squared distance over dimensions 0 .. D-9 (only used when D > 8)."""
+    """acc[f] = squared distance over the dimensions before the fused tail chunk."""
     E = R.shape[1]
     D = R.shape[0]
-    for k in range(0, D - 8, 8):
+    stop = D - 8 if D % 8 == 0 else D - 4
+    for k in range(0, stop, 8):
         p0 = q[i, k]
         p1 = q[i, k + 1]
         p2 = q[i, k + 2]
@@ -338,24 +353,45 @@ def _acc_dims(q, i, R, acc):
 
 
 @njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
+def _tail_row(q, i, R, acc, out):
+    """out[f] = squared distance of query point i to element f (acc + the tail chunk)."""
+    E = R.shape[1]
+    D = R.shape[0]
+    if D % 8 == 0:
+        k = D - 8
+        p0 = q[i, k]
+        p1 = q[i, k + 1]
+        p2 = q[i, k + 2]
+        p3 = q[i, k + 3]
+        p4 = q[i, k + 4]
+        p5 = q[i, k + 5]
+        p6 = q[i, k + 6]
+        p7 = q[i, k + 7]
+        if acc is None:
+            for f in range(E):
+                out[f] = _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
+        else:
+            for f in range(E):
+                out[f] = acc[f] + _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
+    else:
+        k = D - 4
+        p0 = q[i, k]
+        p1 = q[i, k + 1]
+        p2 = q[i, k + 2]
+        p3 = q[i, k + 3]
+        if acc is None:
+            for f in range(E):
+                out[f] = _sq4(R, k, f, p0, p1, p2, p3)
+        else:
+            for f in range(E):
+                out[f] = acc[f] + _sq4(R, k, f, p0, p1, p2, p3)
+
+
+@njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
 def _first_row(q, i, R, acc, cur):
     """Row 0 of the DP: cur[f] = max(c(0, j), cur[f - LANES])."""
     E = R.shape[1]
-    k = R.shape[0] - 8
-    p0 = q[i, k]
-    p1 = q[i, k + 1]
-    p2 = q[i, k + 2]
-    p3 = q[i, k + 3]
-    p4 = q[i, k + 4]
-    p5 = q[i, k + 5]
-    p6 = q[i, k + 6]
-    p7 = q[i, k + 7]
-    if acc is None:
-        for f in range(E):
-            cur[f] = _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
-    else:
-        for f in range(E):
-            cur[f] = acc[f] + _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
+    _tail_row(q, i, R, acc, cur)
     for e in range(E - LANES):
         a = cur[e]
         x = cur[e + LANES]
@@ -364,43 +400,76 @@ def _first_row(q, i, R, acc, cur):
 
 @njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
 def _next_row(q, i, R, acc, prev, cur):
-    """Row i > 0 of the DP from row i - 1 (prev) into cur, distance and recurrence fused."""
+    """Row i > 0 of the DP from row i - 1 (prev) into cur, distance and recurrence fused.
+
+    The four loops differ only in the distance term (8- or 4-wide tail chunk, with or
+    without the accumulated leading dimensions); they are spelt out so that each one is a
+    straight vectorisable loop.
+    """
     E = R.shape[1]
-    k = R.shape[0] - 8
+    D = R.shape[0]
+    w = 8 if D % 8 == 0 else 4
+    k = D - w
     p0 = q[i, k]
     p1 = q[i, k + 1]
     p2 = q[i, k + 2]
     p3 = q[i, k + 3]
-    p4 = q[i, k + 4]
-    p5 = q[i, k + 5]
-    p6 = q[i, k + 6]
-    p7 = q[i, k + 7]
+    p4 = q[i, k + 4] if w == 8 else 0.0
+    p5 = q[i, k + 5] if w == 8 else 0.0
+    p6 = q[i, k + 6] if w == 8 else 0.0
+    p7 = q[i, k + 7] if w == 8 else 0.0
     for e in range(LANES):  # column 0: only the cell above
-        x = _sq8(R, k, e, p0, p1, p2, p3, p4, p5, p6, p7)
+        if w == 8:
+            x = _sq8(R, k, e, p0, p1, p2, p3, p4, p5, p6, p7)
+        else:
+            x = _sq4(R, k, e, p0, p1, p2, p3)
         if acc is not None:
             x += acc[e]
         a = prev[e]
         cur[e] = x if x > a else a
+    n = E - LANES
     if acc is None:
-        for e in range(E - LANES):
-            f = e + LANES
-            x = _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
-            up = prev[f]
-            dg = prev[e]
-            lf = cur[e]
-            t = dg if dg < up else up
-            t = t if t < lf else lf
-            cur[f] = x if x > t else t
+        if w == 8:
+            for e in range(n):
+                f = e + LANES
+                x = _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
+                up = prev[f]
+                dg = prev[e]
+                lf = cur[e]
+                t = dg if dg < up else up
+                t = t if t < lf else lf
+                cur[f] = x if x > t else t
+        else:
+            for e in range(n):
+                f = e + LANES
+                x = _sq4(R, k, f, p0, p1, p2, p3)
+                up = prev[f]
+                dg = prev[e]
+                lf = cur[e]
+                t = dg if dg < up else up
+                t = t if t < lf else lf
+                cur[f] = x if x > t else t
     else:
-        for e in range(E - LANES):
-            f = e + LANES
-            x = acc[f] + _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
-            up = prev[f]
-            dg = prev[e]
-            lf = cur[e]
-            t = dg if dg < up else up
-            t = t if t < lf else lf
-            cur[f] = x if x > t else t
+        if w == 8:
+            for e in range(n):
+                f = e + LANES
+                x = acc[f] + _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
+                up = prev[f]
+                dg = prev[e]
+                lf = cur[e]
+                t = dg if dg < up else up
+                t = t if t < lf else lf
+                cur[f] = x if x > t else t
+        else:
+            for e in range(n):
+                f = e + LANES
+                x = acc[f] + _sq4(R, k, f, p0, p1, p2, p3)
+                up = prev[f]
+                dg = prev[e]
+                lf = cur[e]
+                t = dg if dg < up else up
+                t = t if t < lf else lf
+                cur[f] = x if x > t else t
 
 
 @njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
@@ -427,7 +496,7 @@ def _task(q, qoff, kq, R, goff, glen, g, b1, b2, acc):
     Rg = R[goff[g] : goff[g + 1]].reshape((D, E))
     q0 = qoff[kq]
     n = qoff[kq + 1] - q0
-    if D == 8:
+    if D <= 8:
         return _group_sq(q, q0, n, Rg, None, b1, b2)
     return _group_sq(q, q0, n, Rg, acc[:E], b1, b2)
 
@@ -495,7 +564,7 @@ def _prepare(qflat: Any, qoff: Any, rflat: Any, roff: Any) -> tuple[Any, ...]:
     d = qflat.shape[1]
     if rflat.shape[1] != d:
         raise ValueError(f"dimension mismatch: queries {d}, refs {rflat.shape[1]}")
-    D = 8 * ((d + 7) // 8)
+    D = 4 * ((d + 3) // 4)  # zero dimensions change no distance
     if D != d:
         q = np.zeros((len(qflat), D))
         q[:, :d] = qflat
@@ -676,10 +745,10 @@ class OccupancyGrid:
         dims_t = tuple(range(x.shape[1])) if dims is None else tuple(int(d) for d in dims)
         if not dims_t or max(dims_t) >= x.shape[1] or min(dims_t) < 0:
             raise ValueError(f"dims {dims_t} out of range for states with {x.shape[1]} columns")
-        if isinstance(n_bins, Sequence):
-            bins = [int(b) for b in n_bins]
+        if np.ndim(n_bins) > 0:
+            bins = [int(b) for b in np.asarray(n_bins).ravel()]
         else:
-            bins = [int(n_bins)] * len(dims_t)
+            bins = [int(n_bins)] * len(dims_t)  # type: ignore[arg-type]
         if len(bins) != len(dims_t) or min(bins) < 1:
             raise ValueError(f"n_bins must be >= 1, one per dim, got {n_bins!r}")
         binset = {int(d) for d in binary_dims}

@@ -97,7 +97,7 @@ class SB3Expert:
         klass = {"dqn": sb3.DQN, "ppo": sb3.PPO, "a2c": sb3.A2C}[algo]
         try:
             model = klass.load(str(path), device="cpu")
-        except Exception as exc:  # noqa: BLE001 - any failure is a bad file for the user
+        except Exception as exc:
             raise ExpertLoadError(f"cannot load {str(path)!r} as an SB3 {algo} model: {exc}") from exc
         obs_shape = getattr(model.observation_space, "shape", None)
         n = getattr(model.action_space, "n", None)

@@ -76,8 +76,23 @@ class LearnerConfig:
     """Quantile of clean leave-one-out distances used for the default thresholds."""
     n_bins: int = 3
     """Quantile bins per continuous state dimension of the occupancy grid."""
-    action_weight: float = 1.0
-    """lambda: weight of the action one-hot in the Fréchet ground metric."""
+    action_weight: float = 6.0
+    """lambda: weight of the action features in the Fréchet ground metric."""
+    action_window: int = 10
+    """Steps over which the action one-hot is averaged for the Fréchet curve (1: raw)."""
+    occupancy_dims: tuple[int, ...] = (0, 1, 2, 3, 4, 5, 6, 7)
+    """State dimensions of the occupancy grid (its cells are state cells x actions)."""
+    smoothing: float = 1.0
+    """Pseudo-count pulling pi_C(a | cell) towards the partition's clean action mix."""
+    cells: str = "tree"
+    """Discretisation of the state space: ``tree`` (leaves of a CART tree fitted on T_C's
+    state -> action) or ``grid`` (quantile grid fitted on T_C's states)."""
+    tree_depth: int = 10
+    """Maximum depth of the cell tree."""
+    tree_min_leaf: int = 5
+    """Minimum clean states per leaf of the cell tree."""
+    folds: int = 5
+    """Folds of T_C for the clean (held-out) occupancy scores behind the default thresholds."""
     epochs: int = 15
     """Behaviour-cloning epochs per update."""
     hidden: tuple[int, ...] = (64, 64)
@@ -149,9 +164,8 @@ class PartitionScorer:
         self.mu = states.mean(axis=0)
         self.sd = states.std(axis=0)
         self.sd[self.sd < 1e-6] = 1.0
-        self.grid = dist.OccupancyGrid.fit(states, n_bins=cfg.n_bins)
-        self.n_cells = self.grid.n_cells * N_ACTIONS
         self.trusted = list(trusted)
+        self.cell_fn = self._fit_cells(self.trusted)
         # Per partition: the clean curves and the pooled clean visitation counts.
         self.ref_curves: list[list[np.ndarray]] = [[] for _ in range(n)]
         self.ref_cells: list[list[np.ndarray]] = [[] for _ in range(n)]
@@ -160,16 +174,41 @@ class PartitionScorer:
                 self.ref_curves[i].append(curve)
                 self.ref_cells[i].append(cells)
         self.ref_counts = [self._counts(np.concatenate(c)) for c in self.ref_cells]
+        self.ref_tables = [self._policy_table(c) for c in self.ref_counts]
         self.ref_packed = [dist.pack(c) for c in self.ref_curves]
 
     # -- features
     def curve(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
         z = (np.asarray(obs, np.float64) - self.mu) / self.sd
-        onehot = np.eye(N_ACTIONS)[np.asarray(acts)] * self.cfg.action_weight
-        return np.ascontiguousarray(np.concatenate([z, onehot], axis=1))
+        onehot = np.eye(N_ACTIONS)[np.asarray(acts)]
+        w = int(self.cfg.action_window)
+        if w > 1:
+            # centred moving average of the one-hot actions: the local action frequencies
+            c = np.cumsum(np.vstack([np.zeros((1, N_ACTIONS)), onehot]), axis=0)
+            n = len(onehot)
+            lo = np.clip(np.arange(n) - w // 2, 0, n)
+            hi = np.clip(np.arange(n) + (w - w // 2), 0, n)
+            onehot = (c[hi] - c[lo]) / (hi - lo)[:, None]
+        return np.ascontiguousarray(np.concatenate([z, onehot * self.cfg.action_weight], axis=1))
 
-    def cells(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
-        return self.grid.cells(np.asarray(obs, np.float64)) * N_ACTIONS + np.asarray(acts)
+    def _fit_cells(self, trusted: Sequence[Trajectory]):
+        states = np.concatenate([t.obs[:-1] for t in trusted]).astype(np.float64)
+        if self.cfg.cells == "grid":
+            grid = dist.OccupancyGrid.fit(states, n_bins=self.cfg.n_bins, dims=self.cfg.occupancy_dims)
+            return grid.cells
+        if self.cfg.cells == "tree":
+            from components.tree import ActionTree
+
+            acts = np.concatenate([t.acts for t in trusted])
+            tree = ActionTree.fit(states[:, list(self.cfg.occupancy_dims)], acts, n_classes=N_ACTIONS,
+                                  max_depth=self.cfg.tree_depth, min_leaf=self.cfg.tree_min_leaf)
+            dims = list(self.cfg.occupancy_dims)
+            return lambda x: tree.cells(np.asarray(x, np.float64)[:, dims])
+        raise ValueError(f"unknown cells {self.cfg.cells!r}; use 'tree' or 'grid'")
+
+    def cells(self, obs: np.ndarray, acts: np.ndarray, cell_fn=None) -> np.ndarray:
+        fn = cell_fn or self.cell_fn
+        return fn(np.asarray(obs, np.float64)) * N_ACTIONS + np.asarray(acts)
 
     def _counts(self, cells: np.ndarray) -> dict[int, int]:
         u, c = np.unique(cells, return_counts=True)
@@ -181,24 +220,31 @@ class PartitionScorer:
             obs, acts = t.obs[b[i] : b[i + 1]], t.acts[b[i] : b[i + 1]]
             yield self.curve(obs, acts), self.cells(obs, acts)
 
-    @staticmethod
-    def _tv(cells: np.ndarray, ref: dict[int, int], exclude: dict[int, int] | None = None) -> float:
-        """Total variation between the visitation of ``cells`` and the reference counts."""
-        own = {}
-        u, c = np.unique(cells, return_counts=True)
-        for k, v in zip(u.tolist(), c.tolist(), strict=True):
-            own[k] = v
-        ref_total = sum(ref.values()) - (sum(exclude.values()) if exclude else 0)
+    def _policy_table(self, counts: dict[int, int]) -> tuple[dict[int, np.ndarray], np.ndarray]:
+        """pi_C(a | cell) from state-action counts, smoothed towards the partition's action mix."""
+        per_cell: dict[int, np.ndarray] = {}
+        for key, c in counts.items():
+            per_cell.setdefault(key // N_ACTIONS, np.zeros(N_ACTIONS))[key % N_ACTIONS] += c
+        prior = np.zeros(N_ACTIONS)
+        for v in per_cell.values():
+            prior += v
+        prior = (prior + 1.0) / (prior.sum() + N_ACTIONS)
+        a = self.cfg.smoothing
+        table = {k: (v + a * prior) / (v.sum() + a) for k, v in per_cell.items()}
+        return table, prior
+
+    def _occupancy(self, cells: np.ndarray, table: dict[int, np.ndarray], prior: np.ndarray) -> float:
+        """TV between the partition's state-action visitation and the clean policy's on the
+        same state visitation: 1/2 sum_{c,a} |p(c, a) - p(c) pi_C(a | c)|."""
         n = len(cells)
-        tv = 0.0
-        seen = 0.0
-        for k, v in own.items():
-            r = ref.get(k, 0) - (exclude.get(k, 0) if exclude else 0)
-            p, q = v / n, r / ref_total
-            tv += abs(p - q)
-            seen += q
-        tv += 1.0 - seen  # reference mass on cells the partition never visits
-        return 0.5 * tv
+        state = cells // N_ACTIONS
+        act = cells % N_ACTIONS
+        u, inv = np.unique(state, return_inverse=True)
+        joint = np.zeros((len(u), N_ACTIONS))
+        np.add.at(joint, (inv, act), 1.0)
+        marg = joint.sum(axis=1, keepdims=True)
+        pi = np.stack([table.get(int(c), prior) for c in u])
+        return float(0.5 * np.abs(joint - marg * pi).sum() / n)
 
     def score(self, demos: Sequence[Trajectory]) -> tuple[np.ndarray, np.ndarray]:
         """(o, f), each of shape (len(demos), N)."""
@@ -208,7 +254,7 @@ class PartitionScorer:
         queries: list[list[np.ndarray]] = [[] for _ in range(n)]
         for d, t in enumerate(demos):
             for i, (curve, cells) in enumerate(self._parts(t)):
-                o[d, i] = self._tv(cells, self.ref_counts[i])
+                o[d, i] = self._occupancy(cells, *self.ref_tables[i])
                 queries[i].append(curve)
         f = np.zeros((len(demos), n))
         if demos:
@@ -218,16 +264,36 @@ class PartitionScorer:
         return o, f
 
     def clean_scores(self) -> tuple[np.ndarray, np.ndarray]:
-        """Leave-one-out (o, f) of every trusted partition against the rest of T_C, (M, N)."""
+        """Held-out (o, f) of every trusted partition, shape (M, N).
+
+        f: each trusted partition against the other M - 1 (leave-one-out). o: K folds of
+        T_C; the cells and pi_C are refitted on the other folds, so a clean partition is
+        scored exactly as an unseen clean demonstration would be.
+        """
         m, n = len(self.trusted), self.cfg.n_partitions
         o = np.zeros((m, n))
         f = np.zeros((m, n))
         for i in range(n):
             pw = dist.pairwise_frechet(self.ref_curves[i], self.ref_curves[i])
             f[:, i] = (pw.sum(axis=1) - np.diag(pw)) / (m - 1)
-            for k in range(m):
-                own = self._counts(self.ref_cells[i][k])
-                o[k, i] = self._tv(self.ref_cells[i][k], self.ref_counts[i], exclude=own)
+        k = max(2, min(self.cfg.folds, m))
+        fold = np.arange(m) % k
+        for j in range(k):
+            train = [t for t, g in zip(self.trusted, fold, strict=True) if g != j]
+            fn = self._fit_cells(train)
+            counts = [dict() for _ in range(n)]
+            for t in train:
+                b = partition_bounds(len(t), n)
+                for i in range(n):
+                    for key, c in self._counts(self.cells(t.obs[b[i]:b[i + 1]], t.acts[b[i]:b[i + 1]], fn)).items():
+                        counts[i][key] = counts[i].get(key, 0) + c
+            tables = [self._policy_table(c) for c in counts]
+            for row in np.flatnonzero(fold == j):
+                t = self.trusted[row]
+                b = partition_bounds(len(t), n)
+                for i in range(n):
+                    o[row, i] = self._occupancy(self.cells(t.obs[b[i]:b[i + 1]], t.acts[b[i]:b[i + 1]], fn),
+                                                *tables[i])
         return o, f
 
     def clean_thresholds(self, quantile: float | None = None) -> tuple[float, float]:

@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 
 __all__ = [
-    "OBS_DIM",
     "N_ACTIONS",
+    "OBS_DIM",
     "EvalStats",
     "Modification",
     "PartitionDecision",
@@ -171,7 +171,7 @@ class Modification(_Record):
         return len(self.steps)
 
 
-class Verdict(str, enum.Enum):
+class Verdict(enum.StrEnum):
     """The learner's decision on one partition (Algorithm 1)."""
 
     ACCEPT_HI = "accept_hi"

@@ -14,7 +14,6 @@ Every user mistake (a value out of range, a missing or corrupt file) ends in one
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from collections.abc import Sequence
 

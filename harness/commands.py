@@ -76,8 +76,40 @@ def _train_expert(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tournament(args: argparse.Namespace) -> int:
+    from harness.config import config_from_args
+    from harness.tournament import run_tournament
+
+    cfg = config_from_args(args)
+    print("config: " + json.dumps(cfg.to_dict()), file=sys.stderr)
+    res = run_tournament(cfg, progress=not args.quiet, overwrite=args.overwrite)
+    print(f"wrote {res['out']}/report.md, results.json"
+          + (", tournament.mcap" if cfg.record else "")
+          + f" ({len(res['matches'])} matches, {res['wall_seconds']} s)")
+    best = res["leaderboard"][0]
+    print(f"best learner strategy: {best['learner']} (mean reward {best['mean_reward']:.1f}); "
+          f"Nash value {res['nash']['value']:.1f}")
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the harness's subcommands to the top-level parser."""
+    from harness.config import add_config_arguments
+
+    tp = sub.add_parser(
+        "tournament",
+        help="run every expert strategy against every learner strategy on Ray (the main job)",
+        description="Play repeated rounds of the expert-vs-learner game for every pair of "
+        "strategies and seed, concurrently on Ray (a local instance by default, or the "
+        "cluster at --address / RAY_ADDRESS). Writes OUT/RUN-ID/{tournament.mcap, "
+        "results.json, report.md, *.png}.",
+    )
+    add_config_arguments(tp)
+    tp.add_argument("--fast", action="store_true", help="tiny preset for tests and smoke runs")
+    tp.add_argument("--overwrite", action="store_true", help="replace an earlier run with the same id")
+    tp.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    tp.set_defaults(func=_tournament)
+
     p = sub.add_parser(
         "sweep",
         help="reproduce Table 1 / Figure 3: reward vs sigma_adv for each learner variant",

@@ -150,3 +150,95 @@ def _plot(out: Path, agg, attack: str, learners: list[str], sigmas: list[float])
     fig.savefig(out / name)
     plt.close(fig)
     return name
+
+
+def _heatmap(out: Path, name: str, matrix, rows, cols, title: str, fmt: str) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    m = np.asarray(matrix, float)
+    fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(cols), 1.2 + 0.7 * len(rows)), dpi=110)
+    im = ax.imshow(m, cmap="viridis", aspect="auto")
+    ax.set_xticks(range(len(cols)), cols, rotation=30, ha="right")
+    ax.set_yticks(range(len(rows)), rows)
+    ax.set_xlabel("expert strategy")
+    ax.set_ylabel("learner strategy")
+    for i in range(m.shape[0]):
+        for j in range(m.shape[1]):
+            ax.text(j, i, format(m[i, j], fmt), ha="center", va="center", color="w", fontsize=8)
+    fig.colorbar(im, ax=ax)
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out / name)
+    plt.close(fig)
+    return name
+
+
+def _rounds_plot(out: Path, results: dict) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), dpi=110)
+    for learner in results["learner_strategies"]:
+        ms = [m for m in results["matches"] if m["learner"] == learner]
+        r = np.array([[h["mean_reward"] for h in m["rounds"]] for m in ms])
+        axes[0].plot(np.arange(r.shape[1]), r.mean(axis=0), marker="o", label=learner)
+    for expert in results["expert_strategies"]:
+        ms = [m for m in results["matches"] if m["expert"] == expert]
+        s = np.array([[h["sigma"] for h in m["rounds"]] for m in ms])
+        axes[1].plot(np.arange(s.shape[1]), s.mean(axis=0), marker="o", label=expert)
+    axes[0].set(xlabel="round", ylabel="mean reward", title="learner reward by round")
+    axes[1].set(xlabel="round", ylabel="sigma_adv", title="expert's sigma by round")
+    for ax in axes:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "rounds.png")
+    plt.close(fig)
+    return "rounds.png"
+
+
+def write_tournament_report(out: Path, results: dict) -> None:
+    from harness.outputs import write_atomic
+
+    cfg = results["config"]
+    es, ls = results["expert_strategies"], results["learner_strategies"]
+    lines = [
+        "# lfd-arena tournament",
+        "",
+        f"{len(results['matches'])} matches ({len(ls)} learner x {len(es)} expert strategies x "
+        f"{len(cfg['seeds'])} seeds), {cfg['rounds']} rounds each, {cfg['n_demos']} demonstrations "
+        f"per round, {cfg['n_eval']} evaluation episodes per round, attack `{cfg['attack']}`, "
+        f"expert `{cfg['expert']}`. Wall time {results.get('wall_seconds', float('nan'))} s on "
+        f"{results.get('cluster_cpus', '?')} CPUs ({results.get('rounds_per_minute', '?')} rounds/min).",
+        "",
+        "## Leaderboard of learner strategies (mean reward over all opponents, seeds and rounds)",
+        "",
+        "| rank | learner | mean reward | 95% CI | learner win rate | matches |",
+        "|---|---|---|---|---|---|",
+    ]
+    for k, row in enumerate(results["leaderboard"], 1):
+        lo, hi = row["ci95"]
+        lines.append(f"| {k} | {row['learner']} | {row['mean_reward']:.1f} | [{lo:.1f}, {hi:.1f}] | "
+                     f"{row['learner_win_rate']:.2f} | {row['matches']} |")
+    for title, key, fmt in (("Expert win rate (rows: learner, columns: expert)", "expert_win_rate_matrix", ".2f"),
+                            ("Payoff: learner mean reward (rows: learner, columns: expert)", "payoff_matrix", ".1f")):
+        lines += ["", f"## {title}", "", "| learner \\ expert | " + " | ".join(es) + " |",
+                  "|---|" + "---|" * len(es)]
+        for i, learner in enumerate(ls):
+            lines.append(f"| {learner} | " + " | ".join(format(v, fmt) for v in results[key][i]) + " |")
+    nash = results["nash"]
+    lines += ["", "## Nash equilibrium of the empirical meta-game (zero-sum on the learner's reward)", "",
+              f"Game value: {nash['value']:.1f} (exploitability of the solution {nash['exploitability']:.2g}).", "",
+              "| side | strategy | probability |", "|---|---|---|"]
+    for side in ("learner", "expert"):
+        for name, p in nash[side].items():
+            lines.append(f"| {side} | {name} | {p:.3f} |")
+    wr = _heatmap(out, "win_rate.png", results["expert_win_rate_matrix"], ls, es, "expert win rate", ".2f")
+    pm = _heatmap(out, "payoff.png", results["payoff_matrix"], ls, es, "learner mean reward", ".0f")
+    rp = _rounds_plot(out, results)
+    lines += ["", "## Plots", "", f"![win rate]({wr})", "", f"![payoff]({pm})", "", f"![rounds]({rp})", ""]
+    write_atomic(out / "report.md", "\n".join(lines) + "\n")

@@ -3,7 +3,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from components.types import EvalStats, Modification, PartitionDecision, RoundOutcome, Trajectory, Verdict
+from components.types import (
+    EvalStats,
+    Modification,
+    PartitionDecision,
+    RoundOutcome,
+    Trajectory,
+    Verdict,
+)
 
 
 def make_traj(T=5, **kw):

@@ -1,0 +1,204 @@
+"""Ray actors of a tournament.
+
+- :class:`ExpertActor` holds the clean pool and plays the adversary; it answers DAgger
+  label queries (lying on a fraction sigma of them when it attacks).
+- :class:`LearnerActor` holds the trusted clean set and the per-partition policies and runs
+  Algorithm 1. It receives demonstrations only, never a :class:`Modification`.
+- :class:`EvaluatorActor` rolls out a policy sent as plain numpy weights.
+- :class:`RecorderActor` is the one writer of the run's MCAP file.
+
+Each match owns one expert and one learner actor (created when the match starts, killed
+when it ends, so memory stays bounded); evaluators and the recorder are shared by all.
+All randomness is derived from (match seed, round), so results do not depend on where or
+in which order the actors run.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import ray
+
+__all__ = ["EvaluatorActor", "ExpertActor", "LearnerActor", "RecorderActor", "pool_seeds"]
+
+SEED_BLOCK = 10_000
+
+
+def pool_seeds(seed: int, n: int) -> list[int]:
+    """Reset seeds of a match's clean pool (the expert's data)."""
+    return [seed * SEED_BLOCK + i for i in range(n)]
+
+
+def trusted_seeds(seed: int, n: int) -> list[int]:
+    """Reset seeds of the learner's trusted set: disjoint from every pool."""
+    return [seed * SEED_BLOCK + SEED_BLOCK // 2 + i for i in range(n)]
+
+
+def _one_thread() -> None:
+    import torch
+
+    torch.set_num_threads(1)
+    try:
+        from components import distances
+
+        distances.set_threads(1)
+    except Exception:  # noqa: BLE001 - best effort
+        pass
+
+
+@ray.remote(num_cpus=0)
+class ExpertActor:
+    """The adversarial expert of one match."""
+
+    def __init__(self, cfg: dict[str, Any], seed: int) -> None:
+        _one_thread()
+        from components.attacks import CostScale, make_attack
+        from components.experts import generate_trajectories, load_expert
+        from components.reward_grad import RewardModel
+
+        self.cfg = cfg
+        self.seed = int(seed)
+        self.expert = load_expert(cfg["expert"])
+        self.pool = generate_trajectories(self.expert, pool_seeds(seed, cfg["n_pool"]))
+        model = RewardModel.fit(self.pool, seed=self.seed)
+        self.attack = make_attack(cfg["attack"], expert=self.expert, scale=CostScale.fit(self.pool),
+                                  reward_model=model, flip_frac=cfg["flip_frac"])
+
+    def pool_trajectories(self):
+        return self.pool
+
+    def batch(self, round: int, sigma: float):
+        """Demonstrations of one round (the fraction sigma modified) and the ground truth.
+
+        Called with ``num_returns=2`` so that the two results are separate objects: the
+        demonstrations go to the learner, the modifications only to the referee and the
+        recorder.
+        """
+        rng = np.random.default_rng([self.seed, int(round), 1])
+        pick = np.sort(rng.choice(len(self.pool), size=self.cfg["n_demos"], replace=False))
+        chosen = [self.pool[i] for i in pick]
+        demos, mods = self.attack.apply(chosen, sigma, rng)
+        return demos, mods
+
+    def label(self, obs: np.ndarray, sigma: float, round: int) -> np.ndarray:
+        """DAgger labels: the expert's action, replaced by a wrong one on a fraction sigma."""
+        from components.attacks import OPPOSITE
+
+        acts = np.asarray(self.expert.predict(obs), np.int64)
+        rng = np.random.default_rng([self.seed, int(round), 2])
+        lie = rng.random(len(acts)) < sigma
+        acts[lie] = OPPOSITE[acts[lie]]
+        return acts
+
+
+@ray.remote(num_cpus=1)
+class LearnerActor:
+    """The learner of one match: Algorithm 1 over the rounds of the game."""
+
+    def __init__(self, cfg: dict[str, Any], seed: int) -> None:
+        _one_thread()
+        from components.experts import generate_trajectories, load_expert
+        from components.learner import DefendedLearner, LearnerConfig
+
+        self.seed = int(seed)
+        trusted = generate_trajectories(
+            load_expert(cfg["expert"]), trusted_seeds(seed, cfg["n_trusted"]),
+            ids=[1_000_000 + i for i in range(cfg["n_trusted"])],
+        )
+        self.trusted = trusted
+        lc = LearnerConfig(n_partitions=cfg["n_partitions"], beta_hi=cfg["beta_hi"],
+                           beta_mid=cfg["beta_mid"], epochs=cfg["epochs"])
+        self.learner = DefendedLearner(trusted, lc, seed=self.seed)
+        self.base = self.learner.default_thresholds()
+
+    def trusted_set(self):
+        return self.trusted
+
+    def thresholds(self) -> tuple[float, float]:
+        return self.base
+
+    def play(self, round: int, demos, o_scale: float, f_scale: float, match: str):
+        """Filter and learn from one round's demonstrations.
+
+        Returns (info, weights): info holds the decisions and the thresholds used, weights
+        the chained policy as nested lists of numpy arrays (for the evaluators).
+        """
+        o_thr = math.inf if math.isinf(o_scale) else o_scale * self.base[0]
+        f_thr = math.inf if math.isinf(f_scale) else f_scale * self.base[1]
+        policy, decisions = self.learner.fit(demos, o_thr, f_thr, round=round, match=match)
+        accepted = sum(d.accepted for d in decisions) / max(1, len(decisions))
+        info = {"decisions": decisions, "o_thr": o_thr, "f_thr": f_thr, "accepted_fraction": accepted}
+        return info, policy.weights()
+
+    def state(self) -> dict[str, Any]:
+        return {"policies": [p.weights() for p in self.learner.policies]}
+
+
+@ray.remote(num_cpus=0, max_restarts=-1, max_task_retries=-1)
+class EvaluatorActor:
+    """Rolls out chained policies on seeded evaluation episodes (restartable, retried)."""
+
+    def __init__(self, env_id: str) -> None:
+        _one_thread()
+        self.env_id = env_id
+
+    def evaluate(self, weights, seeds: list[int]) -> list[dict[str, Any]]:
+        from components.env import rollout
+        from components.learner import ChainedPolicy
+
+        policy = ChainedPolicy.from_weights(weights)
+        eps = rollout(policy, seeds, source="eval", env_id=self.env_id)
+        return [
+            {"seed": t.seed, "ret": t.ret, "length": len(t),
+             "x": np.asarray(t.obs[:, 0], np.float32), "y": np.asarray(t.obs[:, 1], np.float32)}
+            for t in eps
+        ]
+
+    def pid(self) -> int:
+        import os
+
+        return os.getpid()
+
+
+@ray.remote(num_cpus=0)
+class RecorderActor:
+    """The single writer of the run's MCAP file; every record of every actor goes through it."""
+
+    def __init__(self, path: str, config: dict[str, Any], flush_every_messages: int = 256,
+                 flush_every_seconds: float = 5.0) -> None:
+        from recordings.writer import RecordingWriter
+
+        self.writer = RecordingWriter(path, config=config, flush_every_messages=flush_every_messages,
+                                      flush_every_seconds=flush_every_seconds)
+
+    def pool(self, trajs, trusted, match: str) -> int:
+        for t in trajs:
+            self.writer.write_trajectory(t, role="pool", match=match)
+        for t in trusted:
+            self.writer.write_trajectory(t, role="trusted", match=match)
+        return self.writer.messages_written
+
+    def round(self, match: str, round: int, demos, mods, info, episodes, outcome, learner: str) -> int:
+        w = self.writer
+        for t in demos:
+            w.write_demo(t, match=match, round=round)
+        for m in mods:
+            w.write_modification(m, match=match, round=round)
+        for d in info["decisions"]:
+            w.write_decision(d)
+        for ep in episodes:
+            w.write_eval_episode(match=match, round=round, learner=learner, seed=ep["seed"],
+                                 ret=ep["ret"], length=ep["length"], x=ep["x"], y=ep["y"])
+        w.write_round(outcome)
+        w.flush()
+        return w.messages_written
+
+    def match_event(self, **kw) -> int:
+        self.writer.write_match_event(**kw)
+        return self.writer.messages_written
+
+    def finish(self) -> int:
+        self.writer.finish()
+        return self.writer.messages_written

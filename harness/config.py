@@ -1,0 +1,229 @@
+"""Typed, validated configuration of a tournament (TOML file + command-line overrides).
+
+Every field of :class:`TournamentConfig` can be set in a TOML file (``--config``, keys at
+the top level or under ``[tournament]``) and overridden on the command line
+(``--rounds 6``, ``--expert-strategies fixed,paper``). Unknown keys, wrong types and values
+out of range are one-line errors.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import tomllib
+import typing
+from pathlib import Path
+from typing import Any
+
+__all__ = ["TournamentConfig", "add_config_arguments", "config_from_args", "load_toml"]
+
+
+def _doc(text: str) -> dict[str, str]:
+    return {"help": text}
+
+
+@dataclasses.dataclass(frozen=True)
+class TournamentConfig:
+    """A tournament: every expert strategy against every learner strategy, times seeds."""
+
+    expert_strategies: tuple[str, ...] = dataclasses.field(
+        default=("fixed", "paper", "exp3"),
+        metadata=_doc("expert strategies: fixed, paper, random, exp3, regret"))
+    learner_strategies: tuple[str, ...] = dataclasses.field(
+        default=("no-defence", "paper", "hedge"),
+        metadata=_doc("learner strategies: no-defence, fixed, paper, hedge, regret"))
+    seeds: tuple[int, ...] = dataclasses.field(default=(0, 1), metadata=_doc("match seeds"))
+    rounds: int = dataclasses.field(default=4, metadata=_doc("rounds per match"))
+    attack: str = dataclasses.field(
+        default="reward-gradient",
+        metadata=_doc("modification strategy: reward-gradient, reward-gradient-swap, state-noise, "
+                      "action-noise, reward-noise"))
+    expert: str = dataclasses.field(
+        default="heuristic",
+        metadata=_doc("'heuristic' or 'sb3:PATH' (an SB3 zip is unpickled when loaded: only "
+                      "load files you trust)"))
+    env: str = dataclasses.field(default="LunarLander-v3", metadata=_doc("environment id"))
+    fixed_sigma: float = dataclasses.field(default=0.54, metadata=_doc("sigma of the 'fixed' expert"))
+    reward_only: bool = dataclasses.field(
+        default=False, metadata=_doc("the expert sees only the learner's reward, not win/loss"))
+    n_pool: int = dataclasses.field(default=120, metadata=_doc("clean trajectories the expert holds"))
+    n_demos: int = dataclasses.field(default=40, metadata=_doc("demonstrations sent per round"))
+    n_trusted: int = dataclasses.field(default=10, metadata=_doc("trusted clean set T_C size"))
+    n_eval: int = dataclasses.field(default=20, metadata=_doc("evaluation episodes per round"))
+    n_partitions: int = dataclasses.field(default=5, metadata=_doc("partitions N per trajectory"))
+    beta_hi: float = dataclasses.field(default=1.0, metadata=_doc("weight of a partition accepted on both distances"))
+    beta_mid: float = dataclasses.field(default=0.5, metadata=_doc("weight of a partition accepted on one distance"))
+    flip_frac: float = dataclasses.field(default=0.8, metadata=_doc("fraction of a modified demo's steps altered"))
+    epochs: int = dataclasses.field(default=6, metadata=_doc("behaviour-cloning epochs per update"))
+    evaluators: int = dataclasses.field(default=2, metadata=_doc("evaluator actors shared by all matches"))
+    max_active: int = dataclasses.field(
+        default=0, metadata=_doc("matches in flight at once (0: one per CPU of the cluster)"))
+    num_cpus: int = dataclasses.field(
+        default=0, metadata=_doc("CPUs of the local Ray instance (0: all of this machine's)"))
+    address: str = dataclasses.field(
+        default="", metadata=_doc("join an existing Ray cluster at ADDR (also RAY_ADDRESS); "
+                                  "empty: start a local instance"))
+    out: str = dataclasses.field(default="runs", metadata=_doc("parent directory of runs/<run-id>/"))
+    run_id: str = dataclasses.field(default="", metadata=_doc("run id (default: a timestamp)"))
+    record: bool = dataclasses.field(default=True, metadata=_doc("write the MCAP recording"))
+    replay: bool = dataclasses.field(default=True, metadata=_doc("write the Rerun .rrd replay"))
+
+    def __post_init__(self) -> None:
+        from components.attacks import ATTACKS, check_sigma
+        from components.env import check_env_id
+        from components.strategies import EXPERT_STRATEGIES, LEARNER_STRATEGIES
+
+        for name, known, kind in (
+            (self.expert_strategies, EXPERT_STRATEGIES, "expert strategy"),
+            (self.learner_strategies, LEARNER_STRATEGIES, "learner strategy"),
+        ):
+            if not name:
+                raise ValueError(f"need at least one {kind}")
+            for s in name:
+                if s not in known:
+                    raise ValueError(f"unknown {kind} {s!r}; choose from {', '.join(known)}")
+            if len(set(name)) != len(name):
+                raise ValueError(f"{kind} names must be distinct, got {list(name)}")
+        if self.attack not in ATTACKS:
+            raise ValueError(f"unknown attack {self.attack!r}; choose from {', '.join(ATTACKS)}")
+        check_env_id(self.env)
+        if self.expert != "heuristic" and not (self.expert.startswith("sb3:") and len(self.expert) > 4):
+            raise ValueError(f"unknown expert {self.expert!r}; use 'heuristic' or 'sb3:PATH'")
+        check_sigma(self.fixed_sigma)
+        if not self.seeds:
+            raise ValueError("need at least one seed")
+        if len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0 or max(self.seeds) >= 90:
+            raise ValueError(f"seeds must be distinct and in [0, 90), got {list(self.seeds)}")
+        for name, lo in (("rounds", 1), ("n_pool", 2), ("n_demos", 1), ("n_trusted", 2),
+                         ("n_eval", 1), ("n_partitions", 1), ("epochs", 1), ("evaluators", 1),
+                         ("max_active", 0), ("num_cpus", 0)):
+            if getattr(self, name) < lo:
+                raise ValueError(f"{name} must be >= {lo}, got {getattr(self, name)}")
+        if self.n_demos > self.n_pool:
+            raise ValueError(f"n_demos ({self.n_demos}) cannot exceed n_pool ({self.n_pool})")
+        if self.n_pool > 4000 or self.n_trusted > 4000:
+            raise ValueError("n_pool and n_trusted must be <= 4000")
+        for name in ("beta_hi", "beta_mid"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+        if not (0.0 < self.flip_frac <= 1.0):
+            raise ValueError(f"flip_frac must be in (0, 1], got {self.flip_frac!r}")
+        if self.run_id and (("/" in self.run_id) or self.run_id.startswith(".")):
+            raise ValueError(f"run_id must be a plain directory name, got {self.run_id!r}")
+
+    @classmethod
+    def fast(cls, **overrides: Any) -> TournamentConfig:
+        """A tiny preset for tests and smoke runs."""
+        base: dict[str, Any] = dict(
+            expert_strategies=("fixed", "paper"), learner_strategies=("no-defence", "fixed"),
+            seeds=(0,), rounds=2, n_pool=24, n_demos=12, n_trusted=6, n_eval=4, epochs=2,
+            replay=False,
+        )
+        base.update(overrides)
+        return cls(**base)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+_HINTS = typing.get_type_hints(TournamentConfig)
+
+
+def _coerce(name: str, value: Any) -> Any:
+    """Check a TOML value against the field's type (no silent conversions)."""
+    hint = _HINTS[name]
+    origin = typing.get_origin(hint)
+    if origin is tuple:
+        (item,) = {a for a in typing.get_args(hint) if a is not Ellipsis}
+        if not isinstance(value, list | tuple):
+            raise ValueError(f"config key {name!r} must be a list of {item.__name__}, got {type(value).__name__}")
+        return tuple(_scalar(name, v, item) for v in value)
+    return _scalar(name, value, hint)
+
+
+def _scalar(name: str, value: Any, typ: type) -> Any:
+    if typ is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"config key {name!r} must be true or false, got {value!r}")
+        return value
+    if typ is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"config key {name!r} must be an integer, got {value!r}")
+        return value
+    if typ is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ValueError(f"config key {name!r} must be a number, got {value!r}")
+        return float(value)
+    if typ is str:
+        if not isinstance(value, str):
+            raise ValueError(f"config key {name!r} must be a string, got {value!r}")
+        return value
+    raise TypeError(f"unsupported field type {typ}")  # pragma: no cover
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML config file into validated field values (not yet a config)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"config file {str(p)!r} does not exist")
+    try:
+        data = tomllib.loads(p.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"config file {str(p)!r} is not valid TOML: {exc}") from None
+    if set(data) == {"tournament"} and isinstance(data["tournament"], dict):
+        data = data["tournament"]
+    fields = {f.name for f in dataclasses.fields(TournamentConfig)}
+    unknown = sorted(set(data) - fields)
+    if unknown:
+        raise ValueError(f"unknown config key(s) in {str(p)!r}: {', '.join(unknown)}")
+    return {k: _coerce(k, v) for k, v in data.items()}
+
+
+def _cli_type(name: str):
+    hint = _HINTS[name]
+    if typing.get_origin(hint) is tuple:
+        (item,) = {a for a in typing.get_args(hint) if a is not Ellipsis}
+
+        def parse(text: str):
+            parts = [x for x in text.replace(",", " ").split() if x]
+            try:
+                return tuple(item(x) for x in parts)
+            except ValueError:
+                raise argparse.ArgumentTypeError(
+                    f"expected a comma-separated list of {item.__name__}, got {text!r}") from None
+
+        return parse
+    if hint is bool:
+        def parse_bool(text: str) -> bool:
+            t = text.lower()
+            if t in ("1", "true", "yes", "on"):
+                return True
+            if t in ("0", "false", "no", "off"):
+                return False
+            raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
+
+        return parse_bool
+    return hint
+
+
+def add_config_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", metavar="FILE", help="TOML file with any of the options below")
+    for f in dataclasses.fields(TournamentConfig):
+        flag = "--" + f.name.replace("_", "-")
+        default = f.default
+        shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
+        p.add_argument(flag, dest=f.name, type=_cli_type(f.name), default=None,
+                       metavar=f.name.upper(), help=f"{f.metadata.get('help', '')} (default: {shown!r})")
+
+
+def config_from_args(args: argparse.Namespace) -> TournamentConfig:
+    values: dict[str, Any] = load_toml(args.config) if getattr(args, "config", None) else {}
+    for f in dataclasses.fields(TournamentConfig):
+        v = getattr(args, f.name, None)
+        if v is not None:
+            values[f.name] = v
+    if getattr(args, "fast", False):
+        return TournamentConfig.fast(**values)
+    return TournamentConfig(**values)

@@ -1,0 +1,193 @@
+"""Tournaments: every expert strategy against every learner strategy, times seeds.
+
+Matches run concurrently on Ray: the driver keeps up to ``max_active`` matches in flight
+(one per CPU of the cluster by default), each with one outstanding round, and advances
+whichever round finishes first (``ray.wait``). Every random choice is derived from the
+match's seed and round, and results are assembled in a fixed order, so the same config
+gives the same results whatever the number of CPUs or the order of completion.
+
+Output: ``<out>/<run-id>/{tournament.mcap, results.json, report.md, *.png}``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import ray
+
+from harness.config import TournamentConfig
+
+__all__ = ["init_ray", "run_tournament", "summarize"]
+
+
+def init_ray(cfg: TournamentConfig) -> bool:
+    """Join ``cfg.address`` / ``RAY_ADDRESS`` or start a local instance bound to 127.0.0.1.
+
+    Returns True when this call started Ray (and so should shut it down)."""
+    if ray.is_initialized():
+        return False
+    address = cfg.address or os.environ.get("RAY_ADDRESS", "")
+    common = dict(include_dashboard=False, log_to_driver=False, configure_logging=True,
+                  logging_level="warning")
+    if address:
+        ray.init(address=address, **common)
+    else:
+        ray.init(num_cpus=cfg.num_cpus or None, _node_ip_address="127.0.0.1", **common)
+    return True
+
+
+def _run_dir(cfg: TournamentConfig, overwrite: bool) -> Path:
+    from harness.outputs import prepare_out_dir
+
+    run_id = cfg.run_id or time.strftime("%Y%m%d-%H%M%S")
+    return prepare_out_dir(Path(cfg.out) / run_id, marker="results.json", overwrite=overwrite)
+
+
+def run_tournament(cfg: TournamentConfig, *, progress: bool = True, overwrite: bool = False,
+                   out_dir: Path | None = None) -> dict[str, Any]:
+    """Run the tournament and write its results, report and recording."""
+    from tqdm import tqdm
+
+    from harness.actors import EvaluatorActor, RecorderActor
+    from harness.game import Match
+    from harness.outputs import write_atomic
+
+    out = out_dir if out_dir is not None else _run_dir(cfg, overwrite)
+    started = init_ray(cfg)
+    t0 = time.perf_counter()
+    try:
+        node = ray.get_runtime_context().get_node_id()
+        from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+        recorder = None
+        if cfg.record:
+            recorder = RecorderActor.options(
+                scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=node, soft=False)
+            ).remote(str(out / "tournament.mcap"), cfg.to_dict())
+        evaluators = [EvaluatorActor.remote(cfg.env) for _ in range(cfg.evaluators)]
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        max_active = cfg.max_active or max(1, cpus)
+        matches = [Match(cfg, e, learner, s) for e in cfg.expert_strategies
+                   for learner in cfg.learner_strategies for s in cfg.seeds]
+        queue = list(matches)
+        active: dict[Any, Match] = {}
+        acks: list[Any] = []
+        n_eval = 0
+        total_rounds = len(matches) * cfg.rounds
+        bar = tqdm(total=total_rounds, desc="rounds", unit="round", disable=not progress,
+                   file=sys.stderr)
+        done_matches = 0
+        try:
+            while queue or active:
+                while queue and len(active) < max_active:
+                    m = queue.pop(0)
+                    m.start({"scheduling_strategy": "SPREAD"})
+                    if recorder is not None:
+                        acks.append(recorder.match_event.remote(
+                            match=m.id, event="start", expert=m.expert_name, learner=m.learner_name,
+                            seed=m.seed))
+                        acks.append(recorder.pool.remote(m.expert_actor.pool_trajectories.remote(),
+                                                         m.learner_actor.trusted_set.remote(), m.id))
+                    active[m.submit_round(evaluators[n_eval % len(evaluators)])] = m
+                    n_eval += 1
+                ready, _ = ray.wait(list(active), num_returns=1)
+                m = active.pop(ready[0])
+                res = m.complete_round(recorder)
+                if res["ack"] is not None:
+                    acks.append(res["ack"])
+                bar.update()
+                if m.done:
+                    m.stop()
+                    done_matches += 1
+                    bar.set_postfix_str(f"matches {done_matches}/{len(matches)}")
+                    if recorder is not None:
+                        acks.append(recorder.match_event.remote(
+                            match=m.id, event="end", expert=m.expert_name, learner=m.learner_name,
+                            seed=m.seed, status="complete"))
+                else:
+                    active[m.submit_round(evaluators[n_eval % len(evaluators)])] = m
+                    n_eval += 1
+        finally:
+            bar.close()
+        if recorder is not None:
+            ray.get(acks)
+            n_messages = ray.get(recorder.finish.remote())
+            ray.kill(recorder)
+        else:
+            n_messages = 0
+        for ev in evaluators:
+            ray.kill(ev)
+        wall = time.perf_counter() - t0
+    finally:
+        if started:
+            ray.shutdown()
+    results = summarize(cfg, [m.summary() for m in matches])
+    results["wall_seconds"] = round(wall, 2)
+    results["rounds_per_minute"] = round(total_rounds / wall * 60, 2)
+    results["cluster_cpus"] = cpus
+    results["recorded_messages"] = n_messages
+    from harness.report import write_tournament_report
+
+    write_tournament_report(out, results)
+    write_atomic(out / "results.json", json.dumps(results, indent=2, default=float))
+    if cfg.record and cfg.replay:
+        try:
+            from recordings.replay import replay_to_rrd
+
+            replay_to_rrd(out / "tournament.mcap", out / "tournament.rrd", progress=False)
+        except ImportError:
+            pass
+    results["out"] = str(out)
+    return results
+
+
+def _ci(values: np.ndarray, seed: int = 0) -> tuple[float, float]:
+    if len(values) == 0:
+        return (float("nan"), float("nan"))
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, len(values), size=(2000, len(values)))
+    lo, hi = np.percentile(values[idx].mean(axis=1), [2.5, 97.5])
+    return float(lo), float(hi)
+
+
+def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str, Any]:
+    """Leaderboard, win-rate and payoff matrices and the meta-game's Nash equilibrium."""
+    from components.strategies import exploitability, solve_zero_sum
+
+    es, ls = list(cfg.expert_strategies), list(cfg.learner_strategies)
+    payoff = np.zeros((len(ls), len(es)))
+    winrate = np.zeros((len(ls), len(es)))
+    for i, learner in enumerate(ls):
+        for j, e in enumerate(es):
+            ms = [m for m in matches if m["learner"] == learner and m["expert"] == e]
+            payoff[i, j] = float(np.mean([m["mean_reward"] for m in ms]))
+            winrate[i, j] = float(np.mean([m["expert_win_rate"] for m in ms]))
+    board = []
+    for learner in ls:
+        vals = np.array([m["mean_reward"] for m in matches if m["learner"] == learner])
+        wins = np.array([1 - m["expert_win_rate"] for m in matches if m["learner"] == learner])
+        board.append({"learner": learner, "mean_reward": float(vals.mean()), "ci95": list(_ci(vals)),
+                      "learner_win_rate": float(wins.mean()), "matches": len(vals)})
+    board.sort(key=lambda r: -r["mean_reward"])
+    nash = solve_zero_sum(payoff)
+    return {
+        "config": cfg.to_dict(),
+        "expert_strategies": es,
+        "learner_strategies": ls,
+        "leaderboard": board,
+        "payoff_matrix": payoff.tolist(),
+        "expert_win_rate_matrix": winrate.tolist(),
+        "nash": {
+            "learner": dict(zip(ls, map(float, nash.row_strategy), strict=True)),
+            "expert": dict(zip(es, map(float, nash.col_strategy), strict=True)),
+            "value": float(nash.value),
+            "exploitability": float(np.sum(exploitability(payoff, nash.row_strategy, nash.col_strategy))),
+        },
+        "matches": matches,
+    }
