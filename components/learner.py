@@ -70,9 +70,9 @@ class LearnerConfig:
     """N, the number of equal partitions per trajectory."""
     beta_hi: float = 1.0
     """Weight of a partition accepted on both distances."""
-    beta_mid: float = 0.5
+    beta_mid: float = 0.25
     """Weight of a partition accepted on one distance."""
-    threshold_quantile: float = 0.95
+    threshold_quantile: float = 0.75
     """Quantile of clean leave-one-out distances used for the default thresholds."""
     n_bins: int = 3
     """Quantile bins per continuous state dimension of the occupancy grid."""

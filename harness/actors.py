@@ -44,7 +44,7 @@ def _one_thread() -> None:
         from components import distances
 
         distances.set_threads(1)
-    except Exception:  # noqa: BLE001 - best effort
+    except Exception:
         pass
 
 
@@ -132,8 +132,9 @@ class LearnerActor:
         info = {"decisions": decisions, "o_thr": o_thr, "f_thr": f_thr, "accepted_fraction": accepted}
         return info, policy.weights()
 
-    def state(self) -> dict[str, Any]:
-        return {"policies": [p.weights() for p in self.learner.policies]}
+    def node(self) -> str:
+        """Id of the Ray node this learner runs on."""
+        return ray.get_runtime_context().get_node_id()
 
 
 @ray.remote(num_cpus=0, max_restarts=-1, max_task_retries=-1)

@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import json
-import sys
 
 __all__ = ["register"]
 
@@ -36,11 +33,11 @@ SWEEP_OPTIONS = {
     "attack": ("--attack", str, "modification strategy for Table 1: reward-gradient (default), "
                "reward-gradient-swap, state-noise, action-noise, reward-noise"),
     "cost_attacks": ("--cost-attacks", _names, "attacks compared by cost vs damage (default: all but the swap)"),
-    "learners": ("--learners", _names, "learner variants: no-defence, trusted-only, defended, oracle"),
+    "learners": ("--learners", _names, "learner variants (default all): no-defence, trusted-only, defended, oracle"),
     "expert": ("--expert", str, "'heuristic' (default) or 'sb3:PATH'; an SB3 zip is unpickled "
                "when loaded: only load files you trust"),
     "n_trajectories": ("--n-trajectories", int, "demonstrations per point (default 300)"),
-    "n_trusted": ("--n-trusted", int, "size of the trusted clean set T_C (default 20)"),
+    "n_trusted": ("--n-trusted", int, "size of the trusted clean set T_C (default 5)"),
     "n_eval": ("--n-eval", int, "evaluation episodes per point (default 100)"),
     "epochs": ("--epochs", int, "behaviour-cloning epochs (default 15)"),
     "flip_frac": ("--flip-frac", float, "fraction of a modified trajectory's steps altered (default 0.8)"),
@@ -57,7 +54,6 @@ def _sweep(args: argparse.Namespace) -> int:
     if args.overwrite:
         given["overwrite"] = True
     cfg = SweepConfig.fast(**given) if args.fast else SweepConfig(**given)
-    print("config: " + json.dumps(dataclasses.asdict(cfg)), file=sys.stderr)
     doc = run_sweep(cfg, progress=not args.quiet)
     print(f"wrote {cfg.out}/sweep.json, {cfg.out}/report.md ({len(doc['points'])} points, "
           f"{doc['wall_seconds']} s)")
@@ -81,7 +77,6 @@ def _tournament(args: argparse.Namespace) -> int:
     from harness.tournament import run_tournament
 
     cfg = config_from_args(args)
-    print("config: " + json.dumps(cfg.to_dict()), file=sys.stderr)
     res = run_tournament(cfg, progress=not args.quiet, overwrite=args.overwrite)
     print(f"wrote {res['out']}/report.md, results.json"
           + (", tournament.mcap" if cfg.record else "")

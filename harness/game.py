@@ -28,7 +28,12 @@ import ray
 
 from components.evaluation import eval_seeds
 from components.game_rules import referee
-from components.strategies import ExpertView, LearnerView, make_expert_strategy, make_learner_strategy
+from components.strategies import (
+    ExpertView,
+    LearnerView,
+    make_expert_strategy,
+    make_learner_strategy,
+)
 from components.types import RoundOutcome
 
 __all__ = ["Match", "match_id"]
@@ -72,6 +77,8 @@ class Match:
         self.expert_actor = None
         self.learner_actor = None
         self.pending: _Pending | None = None
+        self.node_ref = None
+        self.node = ""
 
     @property
     def done(self) -> bool:
@@ -84,6 +91,7 @@ class Match:
         cfgd = self.cfg.to_dict()
         self.expert_actor = ExpertActor.options(**opts).remote(cfgd, self.seed)
         self.learner_actor = LearnerActor.options(**opts).remote(cfgd, self.seed)
+        self.node_ref = self.learner_actor.node.remote()
 
     def submit_round(self, evaluator) -> Any:
         """Submit the expert -> learner -> evaluator chain of the next round; returns the
@@ -136,6 +144,7 @@ class Match:
         return {"row": row, "ack": ack}
 
     def stop(self) -> None:
+        self.node = ray.get(self.node_ref) if self.node_ref is not None else ""
         for a in (self.expert_actor, self.learner_actor):
             if a is not None:
                 ray.kill(a)
@@ -145,7 +154,7 @@ class Match:
         rewards = [h["mean_reward"] for h in self.history]
         return {
             "match": self.id, "expert": self.expert_name, "learner": self.learner_name,
-            "seed": self.seed, "rounds": self.history,
+            "seed": self.seed, "node": self.node, "rounds": self.history,
             "mean_reward": float(np.mean(rewards)) if rewards else float("nan"),
             "expert_win_rate": float(np.mean([h["winner"] == "expert" for h in self.history]))
             if self.history else float("nan"),

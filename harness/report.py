@@ -81,10 +81,13 @@ def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
     det = doc.get("detection")
     if det:
         lines += ["", "## Detection of modified partitions (defended learner, ground truth by the sweep)", "",
-                  "| sigma_adv | precision | recall | modified partitions | rejected |", "|---|---|---|---|---|"]
+                  "A partition is modified when it holds at least one altered step. Precision and "
+                  "recall are those of *rejecting* modified partitions, seeds pooled.", "",
+                  "| attack | sigma_adv | precision | recall | modified partitions | clean partitions | rejected |",
+                  "|---|---|---|---|---|---|---|"]
         for row in det:
-            lines.append(f"| {row['sigma']:g} | {row['precision']:.3f} | {row['recall']:.3f} | "
-                         f"{row['modified']} | {row['rejected']} |")
+            lines.append(f"| {row['attack']} | {row['sigma']:g} | {row['precision']:.3f} | {row['recall']:.3f} | "
+                         f"{row['modified']} | {row['clean']} | {row['rejected']} |")
     lines += _cost_damage(agg, ordered, sigmas)
     png = _plot(out, agg, main_attack, learners, sigmas)
     lines += ["", "## Reward vs sigma", "", f"![reward vs sigma]({png})", ""]

@@ -55,14 +55,16 @@ class SweepConfig:
     """Modification strategy for Table 1 and the learner variants."""
     cost_attacks: tuple[str, ...] = ("reward-gradient", "state-noise", "action-noise", "reward-noise")
     """Attacks compared by cost vs damage (no-defence learner)."""
-    learners: tuple[str, ...] = ("no-defence",)
+    learners: tuple[str, ...] = LEARNERS
     """Learner variants evaluated at every sigma."""
     expert: str = "heuristic"
     """'heuristic' or 'sb3:PATH' (a model zip you trust: loading it unpickles data)."""
     n_trajectories: int = 300
     """Clean pool size (demonstrations per point)."""
-    n_trusted: int = 20
-    """Trusted clean set T_C size (learner variants other than no-defence)."""
+    n_trusted: int = 5
+    """Trusted clean set T_C size (learner variants other than no-defence). Small on purpose:
+    BC on 10 heuristic trajectories already matches the expert, leaving nothing to learn
+    from the demonstrations."""
     n_eval: int = 100
     """Evaluation episodes per point."""
     epochs: int = 15
@@ -114,8 +116,8 @@ class SweepConfig:
     def fast(cls, **overrides: Any) -> SweepConfig:
         """A preset that runs in well under a minute (for tests and smoke runs)."""
         base = dict(
-            sigmas=(0.0, 0.54), seeds=(0,), n_trajectories=40, n_trusted=8, n_eval=8,
-            epochs=4, cost_attacks=("reward-gradient", "action-noise"),
+            sigmas=(0.0, 0.54), seeds=(0,), n_trajectories=30, n_trusted=5, n_eval=6,
+            epochs=3, cost_attacks=("reward-gradient", "action-noise"),
         )
         base.update(overrides)
         return cls(**base)
@@ -214,8 +216,46 @@ def _jobs(cfg: SweepConfig) -> list[tuple[int, float, str, tuple[str, ...]]]:
     return jobs
 
 
+def _confusion(decisions, mods) -> dict[str, int]:
+    """Modified/clean partitions vs rejected/accepted, from the ground truth (referee side)."""
+    from components.learner import partition_modified
+
+    truth = partition_modified(decisions, mods)
+    rejected = np.array([not d.accepted for d in decisions], bool)
+    return {
+        "modified": int(truth.sum()), "clean": int((~truth).sum()),
+        "rejected": int(rejected.sum()),
+        "tp": int((truth & rejected).sum()), "fp": int((~truth & rejected).sum()),
+        "fn": int((truth & ~rejected).sum()), "tn": int((~truth & ~rejected).sum()),
+    }
+
+
+def _rates(c: dict[str, int]) -> dict[str, float]:
+    prec = c["tp"] / (c["tp"] + c["fp"]) if c["tp"] + c["fp"] else float("nan")
+    rec = c["tp"] / (c["tp"] + c["fn"]) if c["tp"] + c["fn"] else float("nan")
+    return {"precision": prec, "recall": rec}
+
+
+def detection_table(ordered: list[dict], learner: str = "defended") -> list[dict]:
+    """Precision and recall of rejecting modified partitions per (attack, sigma), seeds pooled."""
+    rows: dict[tuple[str, float], dict[str, int]] = {}
+    for r in ordered:
+        for res in r["results"]:
+            if res["learner"] != learner or not res["decisions"]:
+                continue
+            c = _confusion(res["decisions"], r["mods"])
+            acc = rows.setdefault((r["attack"], r["sigma"]), dict.fromkeys(c, 0))
+            for k, v in c.items():
+                acc[k] += v
+    return [{"attack": a, "sigma": s, **c, **_rates(c)} for (a, s), c in sorted(rows.items())]
+
+
 def _point_record(job_result: dict, res: dict) -> dict:
     st = res["stats"]
+    extra = {}
+    if res["decisions"]:
+        c = _confusion(res["decisions"], job_result["mods"])
+        extra = {"detection": {**c, **_rates(c)}}
     return {
         "sigma": job_result["sigma"],
         "learner": res["learner"],
@@ -225,6 +265,7 @@ def _point_record(job_result: dict, res: dict) -> dict:
         "cost_per_demo": job_result["cost_per_demo"],
         "n_modified": len(job_result["mods"]),
         "seconds": round(res["seconds"], 2),
+        **extra,
     }
 
 
@@ -235,6 +276,8 @@ def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
     from harness.outputs import prepare_out_dir, write_atomic
 
     out = prepare_out_dir(Path(cfg.out), marker="sweep.json", overwrite=cfg.overwrite)
+    if progress:
+        print("config: " + json.dumps(dataclasses.asdict(cfg)), file=sys.stderr)
     jobs = _jobs(cfg)
     results: dict[tuple, dict] = {}
     recorder = _open_recorder(out, cfg) if cfg.record else None
@@ -259,6 +302,7 @@ def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
     ordered = [results[job[:3]] for job in jobs]
     points = [_point_record(r, res) for r in ordered for res in r["results"]]
     doc = {"config": dataclasses.asdict(cfg), "points": points,
+           "detection": detection_table(ordered),
            "wall_seconds": round(time.perf_counter() - t0, 1)}
     from harness.report import write_sweep_report
 

@@ -59,6 +59,8 @@ def run_tournament(cfg: TournamentConfig, *, progress: bool = True, overwrite: b
     from harness.outputs import write_atomic
 
     out = out_dir if out_dir is not None else _run_dir(cfg, overwrite)
+    if progress:
+        print("config: " + json.dumps(cfg.to_dict()), file=sys.stderr)
     started = init_ray(cfg)
     t0 = time.perf_counter()
     try:

@@ -27,3 +27,15 @@ def heuristic_pool():
     from components.experts import HeuristicExpert, generate_trajectories
 
     return generate_trajectories(HeuristicExpert(), range(40))
+
+
+@pytest.fixture(scope="session")
+def ray_session():
+    """One real local Ray instance (2 CPUs) for the whole test session."""
+    import ray
+
+    if not ray.is_initialized():
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
+                 _node_ip_address="127.0.0.1", logging_level="warning")
+    yield ray
+    ray.shutdown()

@@ -1,0 +1,165 @@
+import dataclasses
+import inspect
+import math
+
+import numpy as np
+import pytest
+
+from components.learner import (
+    ChainedPolicy,
+    DefendedLearner,
+    LearnerConfig,
+    PartitionScorer,
+    decide,
+    partition_bounds,
+    partition_modified,
+    sweep_learner,
+)
+from components.types import Modification, Trajectory, Verdict
+
+FAST = LearnerConfig(epochs=1, hidden=(16,))
+
+
+@pytest.fixture(scope="module")
+def trusted(heuristic_pool):
+    return heuristic_pool[:6]
+
+
+@pytest.fixture(scope="module")
+def learner(trusted):
+    return DefendedLearner(trusted, FAST, seed=0)
+
+
+@pytest.mark.parametrize("length, n", [(10, 1), (10, 3), (250, 5), (7, 7)])
+def test_partition_bounds_are_equal_and_cover(length, n):
+    b = partition_bounds(length, n)
+    assert b[0] == 0 and b[-1] == length and len(b) == n + 1
+    sizes = np.diff(b)
+    assert sizes.min() >= 1 and sizes.max() - sizes.min() <= 1
+
+
+@pytest.mark.parametrize("length, n", [(5, 6), (5, 0)])
+def test_partition_bounds_errors(length, n):
+    with pytest.raises(ValueError):
+        partition_bounds(length, n)
+
+
+def test_n_exceeding_shortest_trajectory_is_a_clear_error(trusted):
+    n = min(len(t) for t in trusted) + 1
+    with pytest.raises(ValueError, match="exceeds the shortest trajectory"):
+        PartitionScorer(trusted, dataclasses.replace(FAST, n_partitions=n))
+
+
+@pytest.mark.parametrize(
+    "o, f, verdict, beta",
+    [(0.1, 1.0, Verdict.ACCEPT_HI, 1.0), (0.1, 9.0, Verdict.ACCEPT_MID, 0.25),
+     (0.9, 1.0, Verdict.ACCEPT_MID, 0.25), (0.9, 9.0, Verdict.REJECT, 0.0),
+     (0.5, 5.0, Verdict.REJECT, 0.0)],  # thresholds are strict: o < o_thr
+)
+def test_decision_rule(o, f, verdict, beta):
+    assert decide(o, f, 0.5, 5.0, 1.0, 0.25) == (verdict, beta)
+
+
+@pytest.mark.parametrize("kw", [dict(n_partitions=0), dict(beta_hi=-1.0), dict(beta_mid=float("nan")),
+                                dict(threshold_quantile=0.0), dict(cells="voronoi")])
+def test_config_validation(kw, trusted):
+    with pytest.raises(ValueError):
+        cfg = LearnerConfig(**kw)
+        PartitionScorer(trusted, cfg)
+
+
+def test_clean_demo_scores_near_clean_and_modified_far(trusted, heuristic_pool):
+    scorer = PartitionScorer(trusted, FAST)
+    clean = heuristic_pool[10:20]
+    flipped = [t.replace(acts=(np.asarray(t.acts) + 2) % 4) for t in clean]  # every action wrong
+    o_c, f_c = scorer.score(clean)
+    o_m, f_m = scorer.score(flipped)
+    assert o_c.shape == (10, 5)
+    assert np.median(o_m) > np.median(o_c) + 0.3
+    assert np.median(f_m) > np.median(f_c)
+    # identical demo of a trusted trajectory: its occupancy is the clean pool's own
+    o_self, _ = scorer.score(trusted[:1])
+    assert np.all(o_self < np.median(o_m))
+
+
+def test_filter_produces_one_decision_per_partition(learner, heuristic_pool):
+    demos = heuristic_pool[20:24]
+    decs = learner.filter(demos, round=3, match="m")
+    assert len(decs) == 4 * 5
+    assert [(d.traj_id, d.partition) for d in decs] == [(t.id, i) for t in demos for i in range(5)]
+    o_thr, f_thr = learner.default_thresholds()
+    for d in decs:
+        assert d.round == 3 and d.match == "m" and d.o_thr == o_thr and d.f_thr == f_thr
+        assert (d.verdict, d.beta) == decide(d.occupancy, d.frechet, o_thr, f_thr, 1.0, 0.25)
+
+
+@pytest.mark.parametrize("bad", [-1.0, float("nan")])
+def test_negative_or_nan_thresholds_rejected(learner, heuristic_pool, bad):
+    with pytest.raises(ValueError, match="o_thr"):
+        learner.filter(heuristic_pool[:2], bad, 1.0)
+
+
+def test_accept_all_with_infinite_thresholds(learner, heuristic_pool):
+    decs = learner.filter(heuristic_pool[20:22], math.inf, math.inf)
+    assert all(d.verdict is Verdict.ACCEPT_HI for d in decs)
+
+
+def test_chained_policy_uses_partition_policies(learner, rng):
+    pol = learner.policy
+    obs = rng.normal(size=(64, 8)).astype(np.float32)
+    part = pol.partition_of(obs)
+    acts = pol.predict(obs)
+    for i, p in enumerate(pol.policies):
+        sel = part == i
+        if sel.any():
+            assert np.array_equal(acts[sel], p.predict(obs[sel]))
+    again = ChainedPolicy.from_weights(pol.weights())
+    assert np.array_equal(again.predict(obs), acts)
+
+
+def test_update_uses_only_accepted_partitions(trusted, heuristic_pool):
+    a = DefendedLearner(trusted, FAST, seed=0)
+    b = DefendedLearner(trusted, FAST, seed=0)
+    demos = heuristic_pool[20:23]
+    decs = a.filter(demos, 0.0, 0.0)  # reject everything
+    assert all(d.verdict is Verdict.REJECT for d in decs)
+    a.update(demos, decs)
+    for pa, pb in zip(a.policies, b.policies, strict=True):
+        assert all(np.array_equal(x, y) for x, y in zip(pa.weights(), pb.weights(), strict=True))
+    decs = b.filter(demos, math.inf, math.inf)
+    b.update(demos, decs)
+    assert any(not np.array_equal(pa.weights()[0], pb.weights()[0])
+               for pa, pb in zip(a.policies, b.policies, strict=True))
+
+
+def test_learner_never_receives_ground_truth():
+    """The learner's entry points take demonstrations and thresholds only."""
+    for fn in (DefendedLearner.__init__, DefendedLearner.filter, DefendedLearner.update,
+               DefendedLearner.fit, DefendedLearner.dagger, PartitionScorer.score):
+        params = inspect.signature(fn).parameters
+        assert not any("mod" in p for p in params), fn.__qualname__
+    # a modified demonstration carries no marker of its modification
+    fields = {f.name for f in dataclasses.fields(Trajectory)}
+    assert fields == {"obs", "acts", "rews", "id", "seed", "source", "terminated"}
+
+
+def test_dagger_filters_lying_labels(trusted):
+    learner = DefendedLearner(trusted, FAST, seed=0)
+    honest = learner.dagger(lambda obs: learner.policy.predict(obs), seeds=[900, 901])
+    lying = DefendedLearner(trusted, FAST, seed=0).dagger(
+        lambda obs: (learner.policy.predict(obs) + 2) % 4, seeds=[900, 901])
+    acc_honest = np.mean([d.accepted for d in honest[1]])
+    acc_lying = np.mean([d.verdict is Verdict.ACCEPT_HI for d in lying[1]])
+    assert len(honest[2]) == 2 and acc_honest > acc_lying
+
+
+def test_oracle_accepts_exactly_unmodified(trusted, heuristic_pool):
+    demos = heuristic_pool[20:23]
+    t = demos[0]
+    mod = Modification(traj_id=t.id, attack="x", steps=[0], src_steps=[-1], old_acts=[t.acts[0]],
+                       new_acts=[(t.acts[0] + 1) % 4], sigma=0.3, n_flips=1, cost=1.0)
+    _, decs = sweep_learner("oracle", trusted=trusted, demos=demos, mods=[mod], seed=0, epochs=1,
+                            cfg=FAST)
+    truth = partition_modified(decs, [mod])
+    assert truth.sum() == 1 and truth[0]
+    assert [d.accepted for d in decs] == list(~truth)
