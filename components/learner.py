@@ -72,7 +72,7 @@ class LearnerConfig:
     """Weight of a partition accepted on both distances."""
     beta_mid: float = 0.25
     """Weight of a partition accepted on one distance."""
-    threshold_quantile: float = 0.75
+    threshold_quantile: float = 0.5
     """Quantile of clean leave-one-out distances used for the default thresholds."""
     n_bins: int = 3
     """Quantile bins per continuous state dimension of the occupancy grid."""
@@ -358,7 +358,9 @@ class DefendedLearner:
         self.scorer = PartitionScorer(trusted, self.cfg)
         n = self.cfg.n_partitions
         self.data = [_PartData([], [], []) for _ in range(n)]
-        sel_obs, sel_y = [], []
+        self.sel_obs: list[np.ndarray] = []
+        self.sel_y: list[np.ndarray] = []
+        sel_obs, sel_y = self.sel_obs, self.sel_y
         for t in trusted:
             b = partition_bounds(len(t), n)
             for i in range(n):
@@ -368,12 +370,15 @@ class DefendedLearner:
                 d.w.append(np.ones(b[i + 1] - b[i], np.float32))
                 sel_obs.append(np.asarray(t.obs[b[i] : b[i + 1]]))
                 sel_y.append(np.full(b[i + 1] - b[i], i))
-        self.selector = train_bc(np.concatenate(sel_obs), np.concatenate(sel_y), seed=self.seed,
-                                 epochs=self.cfg.epochs, n_classes=n, hidden=self.cfg.hidden,
-                                 name="selector")
+        self.selector = self._train_selector()
         self.base = [self._train(i, init=None) for i in range(n)]
         self.policies = list(self.base)
         self._thresholds: tuple[float, float] | None = None
+
+    def _train_selector(self) -> MLPPolicy:
+        return train_bc(np.concatenate(self.sel_obs), np.concatenate(self.sel_y), seed=self.seed,
+                        epochs=self.cfg.epochs, n_classes=self.cfg.n_partitions,
+                        hidden=self.cfg.hidden, name="selector")
 
     def _train(self, i: int, init: MLPPolicy | None) -> MLPPolicy:
         obs, acts, w = self.data[i].arrays()
@@ -420,9 +425,14 @@ class DefendedLearner:
             d.obs.append(np.asarray(t.obs[dec.start : dec.stop]))
             d.acts.append(np.asarray(t.acts[dec.start : dec.stop]))
             d.w.append(np.full(dec.stop - dec.start, dec.beta, np.float32))
+            self.sel_obs.append(np.asarray(t.obs[dec.start : dec.stop]))
+            self.sel_y.append(np.full(dec.stop - dec.start, dec.partition))
             touched.add(dec.partition)
         for i in sorted(touched):
             self.policies[i] = self._train(i, init=self.base[i])
+        if touched:
+            # the initiation sets follow the accepted data too: more states covered
+            self.selector = self._train_selector()
         return self.policy
 
     def fit(self, demos: Sequence[Trajectory], o_thr: float | None = None, f_thr: float | None = None,

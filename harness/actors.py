@@ -7,8 +7,10 @@
 - :class:`EvaluatorActor` rolls out a policy sent as plain numpy weights.
 - :class:`RecorderActor` is the one writer of the run's MCAP file.
 
-Each match owns one expert and one learner actor (created when the match starts, killed
-when it ends, so memory stays bounded); evaluators and the recorder are shared by all.
+A match holds one expert and one learner actor while it runs. Actors are pooled in
+"slots" (one per match in flight) and reset with ``setup(seed)`` when a new match takes
+the slot, so worker processes start once per slot, not once per match, and memory stays
+bounded; evaluators and the recorder are shared by all matches.
 All randomness is derived from (match seed, round), so results do not depend on where or
 in which order the actors run.
 """
@@ -52,19 +54,26 @@ def _one_thread() -> None:
 class ExpertActor:
     """The adversarial expert of one match."""
 
-    def __init__(self, cfg: dict[str, Any], seed: int) -> None:
+    def __init__(self, cfg: dict[str, Any]) -> None:
         _one_thread()
-        from components.attacks import CostScale, make_attack
-        from components.experts import generate_trajectories, load_expert
-        from components.reward_grad import RewardModel
+        from components.experts import load_expert
 
         self.cfg = cfg
-        self.seed = int(seed)
         self.expert = load_expert(cfg["expert"])
+
+    def setup(self, seed: int) -> str:
+        """Start a new match: the clean pool of ``seed`` and the attack fitted on it."""
+        from components.attacks import CostScale, make_attack
+        from components.experts import generate_trajectories
+        from components.reward_grad import RewardModel
+
+        cfg = self.cfg
+        self.seed = int(seed)
         self.pool = generate_trajectories(self.expert, pool_seeds(seed, cfg["n_pool"]))
         model = RewardModel.fit(self.pool, seed=self.seed)
         self.attack = make_attack(cfg["attack"], expert=self.expert, scale=CostScale.fit(self.pool),
                                   reward_model=model, flip_frac=cfg["flip_frac"])
+        return ray.get_runtime_context().get_node_id()
 
     def pool_trajectories(self):
         return self.pool
@@ -97,11 +106,16 @@ class ExpertActor:
 class LearnerActor:
     """The learner of one match: Algorithm 1 over the rounds of the game."""
 
-    def __init__(self, cfg: dict[str, Any], seed: int) -> None:
+    def __init__(self, cfg: dict[str, Any]) -> None:
         _one_thread()
+        self.cfg = cfg
+
+    def setup(self, seed: int) -> str:
+        """Start a new match: the trusted set of ``seed`` and fresh per-partition policies."""
         from components.experts import generate_trajectories, load_expert
         from components.learner import DefendedLearner, LearnerConfig
 
+        cfg = self.cfg
         self.seed = int(seed)
         trusted = generate_trajectories(
             load_expert(cfg["expert"]), trusted_seeds(seed, cfg["n_trusted"]),
@@ -112,6 +126,7 @@ class LearnerActor:
                            beta_mid=cfg["beta_mid"], epochs=cfg["epochs"])
         self.learner = DefendedLearner(trusted, lc, seed=self.seed)
         self.base = self.learner.default_thresholds()
+        return ray.get_runtime_context().get_node_id()
 
     def trusted_set(self):
         return self.trusted
@@ -132,9 +147,7 @@ class LearnerActor:
         info = {"decisions": decisions, "o_thr": o_thr, "f_thr": f_thr, "accepted_fraction": accepted}
         return info, policy.weights()
 
-    def node(self) -> str:
-        """Id of the Ray node this learner runs on."""
-        return ray.get_runtime_context().get_node_id()
+
 
 
 @ray.remote(num_cpus=0, max_restarts=-1, max_task_retries=-1)

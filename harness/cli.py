@@ -36,6 +36,12 @@ def _build_parser() -> argparse.ArgumentParser:
         rec_cli = None
     if rec_cli is not None:
         rec_cli.register(sub)
+    try:
+        from harness import bench
+    except ImportError:  # pragma: no cover - bench module absent
+        bench = None
+    if bench is not None and hasattr(bench, "register"):
+        bench.register(sub)
     return parser
 
 

@@ -84,14 +84,11 @@ class Match:
     def done(self) -> bool:
         return self.round >= self.cfg.rounds
 
-    def start(self, actor_options: dict[str, Any] | None = None) -> None:
-        from harness.actors import ExpertActor, LearnerActor
-
-        opts = actor_options or {}
-        cfgd = self.cfg.to_dict()
-        self.expert_actor = ExpertActor.options(**opts).remote(cfgd, self.seed)
-        self.learner_actor = LearnerActor.options(**opts).remote(cfgd, self.seed)
-        self.node_ref = self.learner_actor.node.remote()
+    def start(self, slot: tuple[Any, Any]) -> None:
+        """Take a (expert actor, learner actor) slot and set both up for this match."""
+        self.expert_actor, self.learner_actor = slot
+        self.expert_actor.setup.remote(self.seed)
+        self.node_ref = self.learner_actor.setup.remote(self.seed)
 
     def submit_round(self, evaluator) -> Any:
         """Submit the expert -> learner -> evaluator chain of the next round; returns the
@@ -143,12 +140,12 @@ class Match:
         self.round += 1
         return {"row": row, "ack": ack}
 
-    def stop(self) -> None:
+    def stop(self) -> tuple[Any, Any]:
+        """Release the actor slot (returned for the next match)."""
         self.node = ray.get(self.node_ref) if self.node_ref is not None else ""
-        for a in (self.expert_actor, self.learner_actor):
-            if a is not None:
-                ray.kill(a)
+        slot = (self.expert_actor, self.learner_actor)
         self.expert_actor = self.learner_actor = None
+        return slot
 
     def summary(self) -> dict[str, Any]:
         rewards = [h["mean_reward"] for h in self.history]

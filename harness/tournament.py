@@ -77,6 +77,13 @@ def run_tournament(cfg: TournamentConfig, *, progress: bool = True, overwrite: b
         max_active = cfg.max_active or max(1, cpus)
         matches = [Match(cfg, e, learner, s) for e in cfg.expert_strategies
                    for learner in cfg.learner_strategies for s in cfg.seeds]
+        from harness.actors import ExpertActor, LearnerActor
+
+        cfgd = cfg.to_dict()
+        n_slots = min(max_active, len(matches))
+        free = [(ExpertActor.options(scheduling_strategy="SPREAD").remote(cfgd),
+                 LearnerActor.options(scheduling_strategy="SPREAD").remote(cfgd))
+                for _ in range(n_slots)]
         queue = list(matches)
         active: dict[Any, Match] = {}
         acks: list[Any] = []
@@ -87,9 +94,9 @@ def run_tournament(cfg: TournamentConfig, *, progress: bool = True, overwrite: b
         done_matches = 0
         try:
             while queue or active:
-                while queue and len(active) < max_active:
+                while queue and free:
                     m = queue.pop(0)
-                    m.start({"scheduling_strategy": "SPREAD"})
+                    m.start(free.pop())
                     if recorder is not None:
                         acks.append(recorder.match_event.remote(
                             match=m.id, event="start", expert=m.expert_name, learner=m.learner_name,
@@ -105,7 +112,7 @@ def run_tournament(cfg: TournamentConfig, *, progress: bool = True, overwrite: b
                     acks.append(res["ack"])
                 bar.update()
                 if m.done:
-                    m.stop()
+                    free.append(m.stop())
                     done_matches += 1
                     bar.set_postfix_str(f"matches {done_matches}/{len(matches)}")
                     if recorder is not None:
@@ -123,8 +130,8 @@ def run_tournament(cfg: TournamentConfig, *, progress: bool = True, overwrite: b
             ray.kill(recorder)
         else:
             n_messages = 0
-        for ev in evaluators:
-            ray.kill(ev)
+        for actor in [*evaluators, *(a for slot in free for a in slot)]:
+            ray.kill(actor)
         wall = time.perf_counter() - t0
     finally:
         if started:

@@ -1,4 +1,5 @@
-"""``lfd-arena audit`` and ``lfd-arena recover``: registered by :func:`register`.
+"""``lfd-arena audit``, ``lfd-arena recover`` and ``lfd-arena replay``: registered by
+:func:`register`.
 
 Every handler returns an exit code; user mistakes raise :class:`RecordingError` (a
 ``ValueError``), which the top-level ``lfd-arena`` command prints as one line and turns into
@@ -23,8 +24,17 @@ examples:
 """
 
 
+_REPLAY_EPILOG = """\
+examples:
+  lfd-arena replay out/run.mcap                         writes out/run.rrd
+  lfd-arena replay out/run.mcap --match m0 --round 2 --out round2.rrd
+  lfd-arena replay out/run.mcap --trajectory 17 --spawn  (needs a display)
+then: rerun out/run.rrd   or, headless:   rerun --serve-web --bind 127.0.0.1 out/run.rrd
+"""
+
+
 def register(subparsers: Any) -> None:
-    """Add ``audit`` and ``recover`` to an argparse subparsers action."""
+    """Add ``audit``, ``recover`` and ``replay`` to an argparse subparsers action."""
     audit = subparsers.add_parser(
         "audit",
         help="summarize or audit a recording (RUN.mcap)",
@@ -72,6 +82,31 @@ def register(subparsers: Any) -> None:
     recover.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     recover.set_defaults(func=_recover)
 
+    replay = subparsers.add_parser(
+        "replay",
+        help="write a Rerun recording (.rrd) of a run, to replay it in the Rerun viewer",
+        description="Replay a recording in Rerun: the demonstrations' lander paths cut into "
+        "partitions (green clean, red modified) with the learner's verdicts, the evaluation "
+        "episodes, per-round scalars and a log of the decisions. Reads only RUN.mcap.",
+        epilog=_REPLAY_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    replay.add_argument("recording", metavar="RUN.mcap", help="the recording to replay")
+    replay.add_argument(
+        "--out", metavar="FILE.rrd", help="the Rerun file to write (default: RUN.rrd next to it)"
+    )
+    replay.add_argument(
+        "--spawn",
+        action="store_true",
+        help="open the native Rerun viewer on the file afterwards (needs a display)",
+    )
+    replay.add_argument("--match", metavar="M", help="only match M")
+    replay.add_argument("--round", type=int, metavar="R", help="only round R")
+    replay.add_argument("--trajectory", type=int, metavar="ID", help="only demonstration ID")
+    replay.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
+    replay.add_argument("--overwrite", action="store_true", help="replace an existing FILE.rrd")
+    replay.set_defaults(func=_replay)
+
 
 def _audit(args: argparse.Namespace) -> int:
     from recordings import audit
@@ -104,4 +139,28 @@ def _recover(args: argparse.Namespace) -> int:
 
     report = recover(args.damaged, args.output, overwrite=args.overwrite)
     print(report.text())
+    return 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from recordings.replay import replay_to_rrd
+
+    src = Path(args.recording)
+    out = Path(args.out) if args.out is not None else src.with_suffix(".rrd")
+    if out.exists() and not args.overwrite:
+        raise RecordingError(f"{out}: already exists (use --overwrite to replace it)")
+    path = replay_to_rrd(
+        src,
+        out,
+        match=args.match,
+        round=args.round,
+        trajectory=args.trajectory,
+        progress=not args.quiet,
+        spawn=args.spawn,
+    )
+    if not args.quiet:
+        size = path.stat().st_size
+        print(f"wrote {path} ({size / 1e6:.1f} MB); open it with `rerun {path}`")
     return 0
