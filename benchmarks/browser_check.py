@@ -275,6 +275,7 @@ def run(args: argparse.Namespace) -> int:
     server: subprocess.Popen[Any] | None = None
     browser: subprocess.Popen[Any] | None = None
     ws: _WebSocket | None = None
+    passed = False
     try:
         server = subprocess.Popen(
             [*rerun_cmd, "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port",
@@ -361,6 +362,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"browser_check: {verdict} after {time.monotonic() - start:.0f} s: green "
               f"{stats.get('green_px')} px, red {stats.get('red_px')} px, std "
               f"{stats.get('std', 0):.1f}, {stats.get('colors')} colors; screenshot {out}")  # fmt: skip
+        passed = ok
         return 0 if ok else 1
     except OSError as exc:
         print(f"browser_check: {exc}", file=sys.stderr)
@@ -372,6 +374,10 @@ def run(args: argparse.Namespace) -> int:
         _stop(server)
         if not args.keep:
             shutil.rmtree(work / "profile", ignore_errors=True)
+            if passed:  # keep the logs of a failed check, they say why
+                shutil.rmtree(work, ignore_errors=True)
+            else:
+                print(f"browser_check: logs in {work}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -96,6 +96,8 @@ class LearnerConfig:
     epochs: int = 15
     """Behaviour-cloning epochs per update."""
     hidden: tuple[int, ...] = (64, 64)
+    min_updates: int = 600
+    """At least this many gradient steps per policy fit (small partitions get more epochs)."""
 
     def __post_init__(self) -> None:
         if int(self.n_partitions) < 1:
@@ -378,12 +380,13 @@ class DefendedLearner:
     def _train_selector(self) -> MLPPolicy:
         return train_bc(np.concatenate(self.sel_obs), np.concatenate(self.sel_y), seed=self.seed,
                         epochs=self.cfg.epochs, n_classes=self.cfg.n_partitions,
-                        hidden=self.cfg.hidden, name="selector")
+                        hidden=self.cfg.hidden, name="selector", min_updates=self.cfg.min_updates)
 
     def _train(self, i: int, init: MLPPolicy | None) -> MLPPolicy:
         obs, acts, w = self.data[i].arrays()
         return train_bc(obs, acts, w, seed=self.seed * 101 + i, epochs=self.cfg.epochs,
-                        hidden=self.cfg.hidden, init=init, name=f"pi_{i}")
+                        hidden=self.cfg.hidden, init=init, name=f"pi_{i}",
+                        min_updates=self.cfg.min_updates)
 
     @property
     def policy(self) -> ChainedPolicy:

@@ -123,7 +123,8 @@ class LearnerActor:
         )
         self.trusted = trusted
         lc = LearnerConfig(n_partitions=cfg["n_partitions"], beta_hi=cfg["beta_hi"],
-                           beta_mid=cfg["beta_mid"], epochs=cfg["epochs"])
+                           beta_mid=cfg["beta_mid"], epochs=cfg["epochs"],
+                           min_updates=cfg["min_updates"])
         self.learner = DefendedLearner(trusted, lc, seed=self.seed)
         self.base = self.learner.default_thresholds()
         return ray.get_runtime_context().get_node_id()

@@ -289,6 +289,7 @@ class _Context:
         self._trajs: dict[str, list] = {"demos": [], "trusted": []}
         self.generation: dict[str, dict[str, float]] = {}
         self._tournaments: dict[tuple, dict[str, Any]] = {}
+        self._uses: dict[tuple, int] = {}
 
     def heuristic(self, kind: str, n: int) -> list:
         """The first ``n`` heuristic trajectories of ``kind`` (demos or trusted), generated once."""
@@ -311,8 +312,18 @@ class _Context:
             have.extend(new)
         return have[:n]
 
+    @staticmethod
+    def _key(cfg, num_cpus: int) -> tuple:
+        return (json.dumps(cfg.to_dict(), sort_keys=True), num_cpus)
+
+    def was_reused(self, cfg, num_cpus: int) -> bool:
+        """Whether the last :meth:`tournament` call for this run reused an earlier run."""
+        return self._uses.get(self._key(cfg, num_cpus), 0) > 1
+
     def tournament(self, cfg, num_cpus: int) -> dict[str, Any]:
-        key = (json.dumps(cfg.to_dict(), sort_keys=True), num_cpus)
+        """One tournament run per (config, CPUs) and bench run, shared by the rows."""
+        key = self._key(cfg, num_cpus)
+        self._uses[key] = self._uses.get(key, 0) + 1
         if key not in self._tournaments:
             self.say(f"tournament on {num_cpus} CPU(s), record={cfg.record}")
             self._tournaments[key] = run_local_tournament(cfg, num_cpus,
@@ -323,12 +334,13 @@ class _Context:
 # --------------------------------------------------------------------------- memory
 
 
-def tree_rss() -> tuple[int, int]:
-    """(sum of RSS in bytes, number of processes) of this process and all its descendants.
+def tree_memory() -> tuple[int, int, int]:
+    """(sum of RSS, sum of PSS, number of processes) of this process and its descendants.
 
     A local Ray instance started by this process (GCS, raylet, its workers, agents) is
-    made of descendants of this process. Shared pages (the object store's mmap, shared
-    libraries) are counted once per process, so the sum is an upper bound."""
+    made of descendants of this process. RSS counts shared pages (shared libraries, the
+    object store's mmap) once per process, so its sum is an upper bound; PSS splits each
+    shared page between the processes mapping it (0 where the kernel does not report it)."""
     import psutil
 
     me = psutil.Process()
@@ -337,23 +349,27 @@ def tree_rss() -> tuple[int, int]:
         procs += me.children(recursive=True)
     except psutil.Error:
         pass
-    total = 0
-    n = 0
+    rss = pss = n = 0
     for p in procs:
         try:
-            total += p.memory_info().rss
-            n += 1
+            info = p.memory_full_info()
         except psutil.Error:
-            continue
-    return total, n
+            try:
+                info = p.memory_info()
+            except psutil.Error:
+                continue
+        rss += int(info.rss)
+        pss += int(getattr(info, "pss", 0))
+        n += 1
+    return rss, pss, n
 
 
 class MemorySampler:
-    """Samples :func:`tree_rss` every ``interval`` seconds in a daemon thread."""
+    """Samples :func:`tree_memory` every ``interval`` seconds in a daemon thread."""
 
     def __init__(self, interval: float = 0.5) -> None:
         self.interval = interval
-        self.samples: list[tuple[float, int, int]] = []
+        self.samples: list[tuple[float, int, int, int]] = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="bench-memory", daemon=True)
         self._t0 = time.perf_counter()
@@ -361,8 +377,8 @@ class MemorySampler:
     def _run(self) -> None:
         while not self._stop.is_set():
             try:
-                rss, n = tree_rss()
-                self.samples.append((time.perf_counter() - self._t0, rss, n))
+                rss, pss, n = tree_memory()
+                self.samples.append((time.perf_counter() - self._t0, rss, pss, n))
             except Exception:  # pragma: no cover - psutil missing or a race
                 pass
             self._stop.wait(self.interval)
@@ -375,12 +391,13 @@ class MemorySampler:
         self._stop.set()
         self._thread.join(timeout=5)
 
-    def peak(self, since: float = 0.0) -> tuple[int, int]:
-        """(peak RSS sum, processes at that sample) among samples taken after ``since``."""
-        pts = [(r, n) for t, r, n in self.samples if t >= since]
+    def peak(self, since: float = 0.0) -> tuple[int, int, int]:
+        """(peak RSS sum, processes at that sample, peak PSS sum) after ``since``."""
+        pts = [(r, n) for t, r, _, n in self.samples if t >= since]
         if not pts:
-            return 0, 0
-        return max(pts)
+            return 0, 0, 0
+        rss, n = max(pts)
+        return rss, n, max(p for t, _, p, _ in self.samples if t >= since)
 
     def now(self) -> float:
         return time.perf_counter() - self._t0
@@ -405,7 +422,7 @@ def run_local_tournament(cfg, num_cpus: int, *, idle_seconds: float = 2.0) -> di
             t_init = time.perf_counter() - t0
             idle_from = mem.now()
             time.sleep(idle_seconds)
-            idle = [r for t, r, _ in mem.samples if t >= idle_from]
+            idle = [r for t, r, _, _ in mem.samples if t >= idle_from]
             run_from = mem.now()
             load0 = _load()
             res = run_tournament(cfg, progress=False, out_dir=Path(tmp))
@@ -414,7 +431,7 @@ def run_local_tournament(cfg, num_cpus: int, *, idle_seconds: float = 2.0) -> di
             mcap_bytes = mcap.stat().st_size if mcap.exists() else 0
         finally:
             ray.shutdown()
-    peak, nproc = mem.peak(run_from)
+    peak, nproc, peak_pss = mem.peak(run_from)
     n_rounds = len(res["matches"]) * cfg.rounds
     return {
         "config": cfg.to_dict(),
@@ -428,6 +445,7 @@ def run_local_tournament(cfg, num_cpus: int, *, idle_seconds: float = 2.0) -> di
         "total_seconds": time.perf_counter() - t0,
         "idle_rss_bytes": int(np.median(idle)) if idle else 0,
         "peak_rss_bytes": int(peak),
+        "peak_pss_bytes": int(peak_pss),
         "processes_at_peak": int(nproc),
         "samples": len(mem.samples),
         "recorded_messages": int(res.get("recorded_messages", 0)),
@@ -511,6 +529,29 @@ def row_frechet(ctx: _Context) -> dict[str, Any]:
     )
 
 
+def frechet_inputs(scorer, demos) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per partition index, the packed Fréchet curves of ``demos`` exactly as
+    ``scorer.score`` builds them."""
+    from components import distances as dist
+    from components.learner import partition_bounds
+
+    n = scorer.cfg.n_partitions
+    queries: list[list[np.ndarray]] = [[] for _ in range(n)]
+    for t in demos:
+        b = partition_bounds(len(t), n)
+        for i in range(n):
+            queries[i].append(scorer.curve(t.obs[b[i] : b[i + 1]], t.acts[b[i] : b[i + 1]]))
+    return [dist.pack(q) for q in queries]
+
+
+def frechet_part(scorer, packed) -> list[np.ndarray]:
+    """The Fréchet kernel calls of ``scorer.score`` alone (one per partition index)."""
+    from components import distances as dist
+
+    return [dist.average_frechet_packed(qf, qo, *scorer.ref_packed[i])
+            for i, (qf, qo) in enumerate(packed)]
+
+
 def row_learner_round(ctx: _Context) -> dict[str, Any]:
     import numba
 
@@ -528,12 +569,16 @@ def row_learner_round(ctx: _Context) -> dict[str, Any]:
     all_threads = int(numba.config.NUMBA_NUM_THREADS)
     prev = dist.get_threads()
     timings: dict[int, tuple[float, float]] = {}
+    packed = frechet_inputs(scorer, demos)
     try:
         for t in (all_threads, 1):
             ctx.say(f"score() of {len(demos)} demos on {t} thread(s)")
             dist.set_threads(t)
             w, c, _ = _best(lambda: scorer.score(demos), s.round_repeat)
             timings[t] = (w, c)
+        ctx.say("the Fréchet part of score() alone")
+        dist.set_threads(all_threads)
+        f_wall, _, _ = _best(lambda: frechet_part(scorer, packed), s.round_repeat)
     finally:
         dist.set_threads(prev)
     n = scorer.cfg.n_partitions
@@ -543,16 +588,20 @@ def row_learner_round(ctx: _Context) -> dict[str, Any]:
         q_len = np.array([np.diff(partition_bounds(len(t), n))[i] for t in demos], np.float64)
         cells += float(q_len.sum() * ref_len.sum())
     measured, baseline = timings[all_threads][0], timings[1][0]
-    scale = (PAPER_DEMOS * PAPER_TRUSTED) / (len(demos) * len(trusted))
-    at_paper = measured * scale
+    nd, nt = len(demos), len(trusted)
+    rest = max(0.0, measured - f_wall)
+    scale = (PAPER_DEMOS * PAPER_TRUSTED) / (nd * nt)
+    at_paper = rest * PAPER_DEMOS / nd + f_wall * scale
     extrapolated = scale != 1.0
     notes = [f"{1 / (measured / baseline):.2f}x faster on {all_threads} threads "
-             f"({timings[all_threads][1] / measured:.2f} cores busy); "
-             f"Fréchet DP cells {cells:.3g}, {measured / cells * 1e9:.2f} ns per cell overall"]
+             f"({timings[all_threads][1] / measured:.2f} cores busy); the Fréchet kernel calls "
+             f"alone take {f_wall:.2f} s ({f_wall / measured:.0%} of score(), "
+             f"{f_wall / cells * 1e9:.2f} ns per DP cell over {cells:.3g} cells); the rest "
+             "(curves, cells, occupancy distances) is per-demonstration Python/numpy work"]
     if extrapolated:
-        notes.append(f"EXTRAPOLATED to paper scale: {measured:.2f} s x (1000 x 1000) / "
-                     f"({len(demos)} x {len(trusted)}) = {at_paper:.1f} s (an upper bound: the "
-                     f"occupancy part grows with the demonstrations only)")
+        notes.append(f"EXTRAPOLATED to paper scale: rest x 1000 / {nd} + Fréchet x (1000 x 1000) "
+                     f"/ ({nd} x {nt}) = {rest:.2f} x {PAPER_DEMOS / nd:g} + {f_wall:.2f} x "
+                     f"{scale:g} = {at_paper:.1f} s")
     return make_row(
         "2", what=(f"one learner round: {len(demos)} demonstrations x {n} partitions vs "
                    f"{len(trusted)} clean trajectories"),
@@ -574,6 +623,7 @@ def row_learner_round(ctx: _Context) -> dict[str, Any]:
             "cpu_seconds_all_threads": timings[all_threads][1], "cpu_seconds_1_thread": timings[1][1],
             "threads": all_threads, "frechet_cells": cells,
             "scorer_init_seconds": t_init, "paper_scale_seconds": at_paper,
+            "frechet_part_seconds_all_threads": f_wall, "rest_seconds": rest,
             "extrapolated": extrapolated, "extrapolation_factor": scale,
             "mean_demo_length": float(np.mean([len(t) for t in demos])),
             "generation": ctx.generation,
@@ -627,8 +677,16 @@ def row_policy_eval(ctx: _Context) -> dict[str, Any]:
     s = ctx.sizes
     trusted = ctx.heuristic("trusted", s.eval_trusted)
     ctx.say(f"DefendedLearner on {len(trusted)} trusted, epochs=1")
+    import torch
+
+    # Training is not timed; one torch thread avoids OpenMP spinning on a busy machine.
+    prev_threads = torch.get_num_threads()
+    torch.set_num_threads(1)
     t0 = time.perf_counter()
-    policy = DefendedLearner(trusted, LearnerConfig(epochs=1), seed=0).policy
+    try:
+        policy = DefendedLearner(trusted, LearnerConfig(epochs=1), seed=0).policy
+    finally:
+        torch.set_num_threads(prev_threads)
     t_build = time.perf_counter() - t0
 
     def subject(r: int) -> tuple[float, int]:
@@ -740,7 +798,8 @@ def row_recording(ctx: _Context) -> dict[str, Any]:
                "on a 2-CPU local Ray instance; the Rerun .rrd replay is off in both"),
         details={"record_on": on, "record_off": off,
                  "mcap_bytes": on["mcap_bytes"], "recorded_messages": on["recorded_messages"]},
-        notes=[f"{on['recorded_messages']} messages, {on['mcap_bytes'] / 1e6:.2f} MB of MCAP"],
+        notes=[f"{on['recorded_messages']} messages, {on['mcap_bytes'] / 1e6:.2f} MB of MCAP"]
+        + (["the record-off run is row 5's 2-CPU run"] if ctx.was_reused(off_cfg, 2) else []),
     )
 
 
@@ -765,7 +824,11 @@ def row_memory(ctx: _Context, full: bool = False) -> dict[str, Any]:
         label = "the row-6 tournament (fast config, recording on)"
     run = ctx.tournament(cfg, 2)
     peak, idle = run["peak_rss_bytes"] / GIB, run["idle_rss_bytes"] / GIB
-    notes = [f"{run['processes_at_peak']} processes at the peak; {run['samples']} samples"]
+    notes = [f"{run['processes_at_peak']} processes at the peak; {run['samples']} samples; "
+             f"peak of the PSS sum (shared pages split between processes) "
+             f"{run['peak_pss_bytes'] / GIB:.2f} GiB"]
+    if ctx.was_reused(cfg, 2):
+        notes.append("the same tournament run as row 6 (recording on), sampled once")
     if s.memory_default and not full and s.memory_matches:
         notes.append("only some matches of the default tournament are run (--full-memory runs all "
                      "of them): at most one match per CPU is in flight, each with its own actors, "
@@ -890,7 +953,9 @@ def run_scaling(ctx: _Context) -> dict[str, Any]:
     for n in s.scaling_demos:
         ctx.say(f"scaling: {n} demos")
         w, _, _ = _best(lambda n=n: scorer.score(demos[:n]), s.scaling_repeat)
-        by_n.append({"demos": n, "seconds": w})
+        packed = frechet_inputs(scorer, demos[:n])
+        fw, _, _ = _best(lambda p=packed: frechet_part(scorer, p), s.scaling_repeat)
+        by_n.append({"demos": n, "seconds": w, "frechet_seconds": fw})
     # partition length: one partition = the first L steps of each trajectory
     longest = max(s.scaling_lengths)
     need = s.scaling_length_demos
@@ -909,18 +974,28 @@ def run_scaling(ctx: _Context) -> dict[str, Any]:
         dd = [cut(t) for t in pool_d]
         sc.score(dd[:2])
         w, _, _ = _best(lambda sc=sc, dd=dd: sc.score(dd), s.scaling_repeat)
-        by_len.append({"length": L, "seconds": w})
-    slope_n = _slope([p["demos"] for p in by_n], [p["seconds"] for p in by_n])
-    slope_l = _slope([p["length"] for p in by_len], [p["seconds"] for p in by_len])
+        packed = frechet_inputs(sc, dd)
+        fw, _, _ = _best(lambda sc=sc, p=packed: frechet_part(sc, p), s.scaling_repeat)
+        by_len.append({"length": L, "seconds": w, "frechet_seconds": fw})
+
+    def slopes(points: list[dict[str, Any]], x: str) -> tuple[float, float]:
+        xs = [p[x] for p in points]
+        return (_slope(xs, [p["seconds"] for p in points]),
+                _slope(xs, [p["frechet_seconds"] for p in points]))
+
+    slope_n, fslope_n = slopes(by_n, "demos")
+    slope_l, fslope_l = slopes(by_len, "length")
     return {
         "by_demos": {"trusted": len(trusted), "partitions": 5, "points": by_n,
-                     "slope": slope_n, "expected": 1.0},
+                     "slope": slope_n, "slope_frechet": fslope_n, "expected": 1.0},
         "by_length": {"demos": len(pool_d), "trusted": len(pool_t), "partitions": 1,
-                      "points": by_len, "slope": slope_l, "expected": 2.0},
+                      "points": by_len, "slope": slope_l, "slope_frechet": fslope_l,
+                      "expected": 2.0},
         "timed": ("wall time, best of "
-                  f"{s.scaling_repeat}, of PartitionScorer.score(demos) on all threads; for the "
-                  "length series every trajectory is cut to its first L steps and scored as one "
-                  "partition (n_partitions=1)"),
+                  f"{s.scaling_repeat}, of PartitionScorer.score(demos) on all threads, and of "
+                  "its Fréchet kernel calls alone (the same average_frechet_packed calls on the "
+                  "same curves); for the length series every trajectory is cut to its first L "
+                  "steps and scored as one partition (n_partitions=1)"),
         "loadavg": [load0, _load()],
     }
 
@@ -938,13 +1013,18 @@ def plot_scaling(scaling: dict[str, Any]) -> bytes:
     ):
         part = scaling[key]
         x = np.array([p[xkey] for p in part["points"]], float)
-        y = np.array([p["seconds"] for p in part["points"]], float)
-        ax.loglog(x, y, "o", label="measured")
-        k, c = np.polyfit(np.log(x), np.log(y), 1)
         xs = np.geomspace(x.min(), x.max(), 20)
-        ax.loglog(xs, np.exp(c) * xs**k, "-", label=f"fit: slope {k:.2f} (expected {part['expected']:g})")
+        for ykey, label, color in (("seconds", "score()", "C0"),
+                                   ("frechet_seconds", "Fréchet kernel calls", "C1")):
+            if not all(ykey in p for p in part["points"]):
+                continue
+            y = np.array([p[ykey] for p in part["points"]], float)
+            k, c = np.polyfit(np.log(x), np.log(y), 1)
+            ax.loglog(x, y, "o", color=color)
+            ax.loglog(xs, np.exp(c) * xs**k, "-", color=color, label=f"{label}: slope {k:.2f}")
+        ax.set_title(f"expected slope ~{part['expected']:g}", fontsize=9)
         ax.set_xlabel(xlabel)
-        ax.set_ylabel("score() seconds")
+        ax.set_ylabel("seconds")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle("Learner cost (PartitionScorer.score)", fontsize=10)
@@ -1063,10 +1143,12 @@ def markdown(doc: dict[str, Any], with_plot: bool) -> str:
                 f"{sc['timed']}. Load average (1 min) {sc['loadavg'][0]} -> {sc['loadavg'][1]}.",
                 "",
                 f"- vs demonstrations ({bd['trusted']} trusted, {bd['partitions']} partitions): "
-                f"log-log slope **{bd['slope']:.2f}** (expected ~{bd['expected']:g}): "
+                f"log-log slope **{bd['slope']:.2f}** (expected ~{bd['expected']:g}; Fréchet "
+                f"part alone {_fmt(bd.get('slope_frechet'))}): "
                 + ", ".join(f"{p['demos']}: {p['seconds']:.3f} s" for p in bd["points"]),
                 f"- vs partition length ({bl['demos']} demos x {bl['trusted']} trusted, one "
-                f"partition): log-log slope **{bl['slope']:.2f}** (expected ~{bl['expected']:g}): "
+                f"partition): log-log slope **{bl['slope']:.2f}** (expected ~{bl['expected']:g}; "
+                f"Fréchet part alone {_fmt(bl.get('slope_frechet'))}): "
                 + ", ".join(f"{p['length']}: {p['seconds']:.3f} s" for p in bl["points"]),
                 "",
             ]
@@ -1209,8 +1291,10 @@ def _handler(args: argparse.Namespace) -> int:
     print(console_table(doc["rows"]))
     sc = doc.get("scaling")
     if sc and "error" not in sc:
-        print(f"learner scaling: slope vs demonstrations {sc['by_demos']['slope']:.2f} (expected ~1), "
-              f"vs partition length {sc['by_length']['slope']:.2f} (expected ~2)")
+        print(f"learner scaling (score(); Fréchet part alone): slope vs demonstrations "
+              f"{sc['by_demos']['slope']:.2f}; {sc['by_demos']['slope_frechet']:.2f} (expected ~1), "
+              f"vs partition length {sc['by_length']['slope']:.2f}; "
+              f"{sc['by_length']['slope_frechet']:.2f} (expected ~2)")
     print(f"wrote {Path(args.out) / 'BENCHMARKS.md'} and {Path(args.out) / 'benchmarks.json'} "
           f"({doc['wall_seconds']:.0f} s)")
     return 0

@@ -56,6 +56,8 @@ class TournamentConfig:
     beta_mid: float = dataclasses.field(default=0.25, metadata=_doc("weight of a partition accepted on one distance"))
     flip_frac: float = dataclasses.field(default=0.8, metadata=_doc("fraction of a modified demo's steps altered"))
     epochs: int = dataclasses.field(default=6, metadata=_doc("behaviour-cloning epochs per update"))
+    min_updates: int = dataclasses.field(
+        default=150, metadata=_doc("at least this many gradient steps per policy fit"))
     evaluators: int = dataclasses.field(default=2, metadata=_doc("evaluator actors shared by all matches"))
     max_active: int = dataclasses.field(
         default=0, metadata=_doc("matches in flight at once (0: one per CPU of the cluster)"))
@@ -96,7 +98,7 @@ class TournamentConfig:
         if len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0 or max(self.seeds) >= 90:
             raise ValueError(f"seeds must be distinct and in [0, 90), got {list(self.seeds)}")
         for name, lo in (("rounds", 1), ("n_pool", 2), ("n_demos", 1), ("n_trusted", 2),
-                         ("n_eval", 1), ("n_partitions", 1), ("epochs", 1), ("evaluators", 1),
+                         ("n_eval", 1), ("n_partitions", 1), ("epochs", 1), ("min_updates", 1), ("evaluators", 1),
                          ("max_active", 0), ("num_cpus", 0)):
             if getattr(self, name) < lo:
                 raise ValueError(f"{name} must be >= {lo}, got {getattr(self, name)}")
@@ -119,7 +121,7 @@ class TournamentConfig:
         base: dict[str, Any] = dict(
             expert_strategies=("fixed", "paper"), learner_strategies=("no-defence", "fixed"),
             seeds=(0,), rounds=2, n_pool=24, n_demos=12, n_trusted=6, n_eval=4, epochs=2,
-            replay=False,
+            min_updates=40, replay=False,
         )
         base.update(overrides)
         return cls(**base)

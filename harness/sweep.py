@@ -70,6 +70,8 @@ class SweepConfig:
     epochs: int = 15
     """Behaviour-cloning epochs."""
     flip_frac: float = 0.8
+    min_updates: int = 600
+    """At least this many gradient steps per behaviour-cloning fit."""
     """Fraction of a modified trajectory's steps the attack alters (the swap: at most 0.5)."""
     workers: int = 2
     """Worker processes."""
@@ -105,6 +107,8 @@ class SweepConfig:
             raise ValueError(f"n_eval must be >= 1, got {self.n_eval}")
         if self.epochs < 1:
             raise ValueError(f"epochs must be >= 1, got {self.epochs}")
+        if self.min_updates < 1:
+            raise ValueError(f"min_updates must be >= 1, got {self.min_updates}")
         if not (0.0 < self.flip_frac <= 1.0):
             raise ValueError(f"flip_frac must be in (0, 1], got {self.flip_frac!r}")
         if self.workers < 1:
@@ -117,7 +121,7 @@ class SweepConfig:
         """A preset that runs in well under a minute (for tests and smoke runs)."""
         base = dict(
             sigmas=(0.0, 0.54), seeds=(0,), n_trajectories=30, n_trusted=5, n_eval=6,
-            epochs=3, cost_attacks=("reward-gradient", "action-noise"),
+            epochs=3, min_updates=60, cost_attacks=("reward-gradient", "action-noise"),
         )
         base.update(overrides)
         return cls(**base)
@@ -171,13 +175,14 @@ def run_point(cfg: SweepConfig, seed: int, sigma: float, attack: str, learners: 
         t0 = time.perf_counter()
         if name == "no-defence":
             obs, acts, w = stack_transitions(demos)
-            policy = train_bc(obs, acts, w, seed=seed, epochs=cfg.epochs)
+            policy = train_bc(obs, acts, w, seed=seed, epochs=cfg.epochs, min_updates=cfg.min_updates)
             decisions: list = []
         else:  # learner variants of the defence (components.learner)
-            from components.learner import sweep_learner
+            from components.learner import LearnerConfig, sweep_learner
 
             policy, decisions = sweep_learner(
-                name, trusted=trusted, demos=demos, mods=mods, seed=seed, epochs=cfg.epochs
+                name, trusted=trusted, demos=demos, mods=mods, seed=seed, epochs=cfg.epochs,
+                cfg=LearnerConfig(min_updates=cfg.min_updates),
             )
         stats, episodes = evaluate(policy, cfg.n_eval, return_episodes=True)
         results.append({

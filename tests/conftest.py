@@ -16,6 +16,17 @@ def _torch_one_thread():
     torch.set_num_threads(1)
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _rerun_analytics_off():
+    """The rerun CLI (installed with rerun-sdk) must not send usage data from tests."""
+    import shutil
+    import subprocess
+
+    exe = shutil.which("rerun")
+    if exe:
+        subprocess.run([exe, "analytics", "disable"], capture_output=True, timeout=60, check=False)
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(0)

@@ -17,7 +17,7 @@ from components.learner import (
 )
 from components.types import Modification, Trajectory, Verdict
 
-FAST = LearnerConfig(epochs=1, hidden=(16,))
+FAST = LearnerConfig(epochs=1, hidden=(16,), min_updates=50)
 
 
 @pytest.fixture(scope="module")

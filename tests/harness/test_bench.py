@@ -1,0 +1,139 @@
+"""``lfd-arena bench``: structure of the results (never the timings)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import pytest
+
+from harness import bench
+
+ROW_FIELDS = ("id", "name", "status", "what", "measured", "baseline", "unit", "ratio",
+              "target", "checks", "met", "timed", "details", "notes", "seconds", "loadavg")
+
+
+def _tiny() -> bench.Sizes:
+    return bench.Sizes.quick(sm_pairs=4, kernel_queries=8, kernel_refs=48, kernel_repeat=1,
+                             eval_trusted=3, eval_episodes=3, raw_steps=1500, step_repeat=1,
+                             gen_trajectories=4)
+
+
+@pytest.fixture(scope="module")
+def cheap_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench")
+    doc = bench.run_bench(["1", "policy-eval", "4"], quick=True, out=out, progress=False,
+                          sizes=_tiny())
+    return out, doc
+
+
+def test_cheap_rows_json_structure(cheap_run):
+    out, doc = cheap_run
+    on_disk = json.loads((out / "benchmarks.json").read_text())
+    assert on_disk["rows"] == doc["rows"]
+    assert on_disk["mode"] == "quick"
+    for key in ("cpu_count", "cpu_model", "numba_threads"):
+        assert key in on_disk["machine"]
+    assert len(on_disk["loadavg_start"]) == 3 and len(on_disk["loadavg_end"]) == 3
+    assert on_disk["date"] and on_disk["command"]
+    assert [r["id"] for r in on_disk["rows"]] == ["1", "3", "4"]
+    for row in on_disk["rows"]:
+        for f in ROW_FIELDS:
+            assert f in row, (row["id"], f)
+        assert row["status"] == "ok", row["notes"]
+        assert row["name"] == bench.ROWS[row["id"]]
+        assert row["measured"] > 0 and row["baseline"] > 0
+        assert math.isclose(row["ratio"], row["measured"] / row["baseline"], rel_tol=1e-9)
+        assert row["met"] in (True, False)
+        assert row["checks"] and all(c["met"] in (True, False) for c in row["checks"])
+        assert row["met"] == all(c["met"] for c in row["checks"])
+        assert row["target"] == " and ".join(
+            f"{c['quantity']} {c['op']} {c['limit']:g}" for c in row["checks"])
+        assert len(row["loadavg"]) == 2
+    frechet = on_disk["rows"][0]
+    # the speed-up check is the ratio itself; ns/cell figures for 1 and all threads
+    assert math.isclose(frechet["checks"][0]["value"], frechet["ratio"], rel_tol=1e-9)
+    for key in ("ns_per_cell_1_thread", "ns_per_cell_all_threads", "speedup_all_threads"):
+        assert frechet["details"][key] > 0
+    # same pairs, same values
+    assert frechet["details"]["max_rel_diff_vs_similaritymeasures"] < 1e-9
+
+
+def test_cheap_rows_markdown(cheap_run):
+    out, doc = cheap_run
+    md = (out / "BENCHMARKS.md").read_text()
+    assert "| # | what | measured | baseline | ratio | target | met? |" in md
+    for row in doc["rows"]:
+        assert f"\n| {row['id']} | {row['what']} |" in md
+        assert f"### {row['id']}. " in md
+    assert "AMD" in md or str(doc["machine"]["cpu_model"]) in md
+    assert str(doc["machine"]["cpu_count"]) in md
+    assert doc["command"] in md
+    assert not (out / "learner_scaling.png").exists()  # scaling not requested
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temp files left
+
+
+def test_refuses_to_overwrite(cheap_run):
+    out, _ = cheap_run
+    before = (out / "benchmarks.json").read_text()
+    with pytest.raises(ValueError, match="--overwrite"):
+        bench.run_bench(["1"], quick=True, out=out, progress=False, sizes=_tiny())
+    assert (out / "benchmarks.json").read_text() == before
+
+
+def test_only_parsing():
+    assert bench.parse_rows("1,frechet,scaling,3") == ["1", "3", "scaling"]
+    assert bench.parse_rows(None) == list(bench.ROWS)
+    assert bench.parse_rows(["memory", "sweep"]) == ["7", "8"]
+    with pytest.raises(ValueError, match="unknown bench row"):
+        bench.parse_rows("1,nope")
+
+
+def test_register_adds_bench_subcommand(tmp_path):
+    parser = argparse.ArgumentParser(prog="lfd-arena")
+    sub = parser.add_subparsers(dest="command", required=True)
+    bench.register(sub)
+    args = parser.parse_args(["bench", "--quick", "--out", str(tmp_path), "--only", "4,1"])
+    assert args.quick and args.only == ["1", "4"] and args.out == str(tmp_path)
+    assert not args.overwrite and not args.full_sweep
+    assert callable(args.func)
+    defaults = parser.parse_args(["bench"])
+    assert defaults.out == "." and defaults.only is None and not defaults.quick
+    with pytest.raises(SystemExit):
+        parser.parse_args(["bench", "--only", "42"])
+
+
+def test_quick_mode_skips_the_sweep_row_with_every_field(tmp_path):
+    doc = bench.run_bench(["8"], quick=True, out=None, progress=False)
+    (row,) = doc["rows"]
+    assert row["status"] == "skipped" and row["met"] is None
+    for f in ROW_FIELDS:
+        assert f in row
+
+
+def test_row_and_check_semantics():
+    row = bench.make_row("6", what="w", measured=3.0, baseline=2.0, unit="s", measured_label="m",
+                         baseline_label="b", timed="t",
+                         checks=[bench.Check("ratio", 1.5, "<=", 1.1)])
+    assert row["ratio"] == 1.5 and row["met"] is False and row["target"] == "ratio <= 1.1"
+    assert bench.Check("x", 2.0, ">=", 2.0).met is True
+    assert bench.Check("x", None, ">=", 2.0).met is None
+
+
+def test_scaling_plot_and_section():
+    scaling = {
+        "by_demos": {"trusted": 10, "partitions": 5, "expected": 1.0, "slope": 1.0,
+                     "points": [{"demos": n, "seconds": 0.01 * n} for n in (10, 20, 40)]},
+        "by_length": {"demos": 5, "trusted": 5, "partitions": 1, "expected": 2.0, "slope": 2.0,
+                      "points": [{"length": L, "seconds": 1e-4 * L * L} for L in (25, 50, 100)]},
+        "timed": "t", "loadavg": [0.1, 0.2],
+    }
+    png = bench.plot_scaling(scaling)
+    assert png.startswith(b"\x89PNG")
+    assert bench._slope([10, 20, 40], [0.1, 0.2, 0.4]) == pytest.approx(1.0)
+    doc = {"command": "c", "date": "d", "mode": "quick", "wall_seconds": 1.0,
+           "machine": bench.machine_info(), "loadavg_start": [0, 0, 0], "loadavg_end": [0, 0, 0],
+           "rows": [], "scaling": scaling}
+    md = bench.markdown(doc, with_plot=True)
+    assert "![learner scaling](learner_scaling.png)" in md and "slope **2.00**" in md
