@@ -92,6 +92,9 @@ class TournamentConfig:
         check_env_id(self.env)
         if self.expert != "heuristic" and not (self.expert.startswith("sb3:") and len(self.expert) > 4):
             raise ValueError(f"unknown expert {self.expert!r}; use 'heuristic' or 'sb3:PATH'")
+        from components.experts import load_expert
+
+        load_expert(self.expert)  # a bad model file is named before any actor starts
         check_sigma(self.fixed_sigma)
         if not self.seeds:
             raise ValueError("need at least one seed")

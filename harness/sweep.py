@@ -3,9 +3,9 @@
 For every seed, a clean pool of expert trajectories (and a small trusted clean set) is
 generated; for every sigma the adversary modifies that fraction of the pool, a learner is
 trained on the demonstrations, and the learned policy is evaluated on seeded episodes
-disjoint from every training seed. Points run in parallel worker processes; each point's
-result depends only on (seed, sigma, attack, learner), so the output does not depend on
-the number of workers or their order.
+disjoint from every training seed. Points run as Ray tasks (a local instance by default,
+or the cluster at ``--address``); each point's result depends only on (seed, sigma,
+attack, learner), so the output does not depend on the number of CPUs or their order.
 """
 
 from __future__ import annotations
@@ -17,7 +17,6 @@ import os
 import sys
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -74,7 +73,9 @@ class SweepConfig:
     """At least this many gradient steps per behaviour-cloning fit."""
     """Fraction of a modified trajectory's steps the attack alters (the swap: at most 0.5)."""
     workers: int = 2
-    """Worker processes."""
+    """CPUs of the local Ray instance the points run on (1: run in this process, no Ray)."""
+    address: str = ""
+    """Run the points on the Ray cluster at this address (also RAY_ADDRESS) instead."""
     record: bool = True
     """Write DIR/sweep.mcap (every demonstration, modification, decision, episode)."""
     overwrite: bool = False
@@ -82,7 +83,7 @@ class SweepConfig:
 
     def __post_init__(self) -> None:
         from components.attacks import ATTACKS, check_sigma
-        from components.experts import load_expert  # noqa: F401 - import check only
+        from components.experts import load_expert
 
         if not self.sigmas:
             raise ValueError("need at least one sigma")
@@ -115,6 +116,7 @@ class SweepConfig:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
         if self.expert != "heuristic" and not self.expert.startswith("sb3:"):
             raise ValueError(f"unknown expert {self.expert!r}; use 'heuristic' or 'sb3:PATH'")
+        load_expert(self.expert)  # a bad model file is named before any work starts
 
     @classmethod
     def fast(cls, **overrides: Any) -> SweepConfig:
@@ -294,13 +296,7 @@ def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
                 results[job[:3]] = run_point(cfg, *job)
                 bar.update()
         else:
-            import multiprocessing as mp
-
-            with ProcessPoolExecutor(max_workers=cfg.workers, mp_context=mp.get_context("spawn")) as pool:
-                futs = {pool.submit(run_point, cfg, *job): job for job in jobs}
-                for fut in as_completed(futs):
-                    results[futs[fut][:3]] = fut.result()
-                    bar.update()
+            results.update(_run_on_ray(cfg, jobs, bar))
     finally:
         bar.close()
     # Deterministic order for every output, whatever order points finished in.
@@ -316,6 +312,39 @@ def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
     if recorder is not None:
         _record(recorder, cfg, ordered)
     return doc
+
+
+def _run_on_ray(cfg: SweepConfig, jobs, bar) -> dict[tuple, dict]:
+    """Every point as a Ray task (1 CPU each), on a local instance of ``cfg.workers`` CPUs
+    bound to 127.0.0.1 or on the cluster at ``cfg.address`` / RAY_ADDRESS."""
+    import ray
+
+    started = False
+    if not ray.is_initialized():
+        address = cfg.address or os.environ.get("RAY_ADDRESS", "")
+        common = dict(include_dashboard=False, log_to_driver=False, logging_level="warning")
+        if address:
+            ray.init(address=address, **common)
+        else:
+            ray.init(num_cpus=cfg.workers, _node_ip_address="127.0.0.1", **common)
+        started = True
+    try:
+        task = ray.remote(num_cpus=1, max_retries=2)(run_point)
+        refs = {task.remote(cfg, *job): job for job in jobs}
+        out: dict[tuple, dict] = {}
+        pending = list(refs)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            try:
+                out[refs[ready[0]][:3]] = ray.get(ready[0])
+            except ray.exceptions.RayTaskError as err:
+                cause = getattr(err, "cause", None)
+                raise (cause if isinstance(cause, ValueError | OSError) else err) from None
+            bar.update()
+        return out
+    finally:
+        if started:
+            ray.shutdown()
 
 
 def _open_recorder(out: Path, cfg: SweepConfig):
@@ -334,5 +363,3 @@ def _record(recorder, cfg: SweepConfig, ordered: list[dict]) -> None:
     record_sweep(klass, path, cfg, ordered)
 
 
-def default_workers() -> int:
-    return max(1, min(2, os.cpu_count() or 1))

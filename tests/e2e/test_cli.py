@@ -53,6 +53,8 @@ def test_fast_sweep_writes_everything(tmp_path, capsys):
         (["tournament", "--beta-mid", "-1"], "beta_mid must be finite and >= 0"),
         (["tournament", "--n-partitions", "0"], "n_partitions must be >= 1"),
         (["tournament", "--fixed-sigma", "2"], "sigma must be in [0, 1]"),
+        (["tournament", "--expert", "sb3:/nonexistent/model.zip"], "does not exist"),
+        (["tournament", "--attack", "nope"], "unknown attack"),
     ],
 )
 def test_bad_input_is_one_line_exit_2(argv, needle, capsys, tmp_path):
