@@ -214,6 +214,15 @@ def _apply_each(modify, trajs, sigma, rng):
     return demos, mods
 
 
+def _noise_record(attack, old: Trajectory, new: Trajectory, steps: np.ndarray, sigma: float) -> Modification:
+    """The Modification of a noise attack: no state copied, cost from the attack's scale."""
+    return Modification(
+        traj_id=old.id, attack=attack.name, steps=steps, src_steps=np.full(len(steps), -1),
+        old_acts=old.acts[steps], new_acts=new.acts[steps], sigma=sigma, n_flips=len(steps),
+        cost=attack.scale.cost(old, new),
+    )
+
+
 def _random_steps(T: int, frac: float, rng: np.random.Generator) -> np.ndarray:
     k = max(1, math.ceil(frac * T))
     return np.sort(rng.choice(T, size=min(k, T), replace=False))
@@ -236,11 +245,7 @@ class StateNoiseAttack:
             eps[:, 6:] = 0.0  # leg contacts stay binary
             obs[steps] = obs[steps] + eps.astype(np.float32)
             new = t.replace(obs=obs)
-            return new, Modification(
-                traj_id=t.id, attack=self.name, steps=steps, src_steps=np.full(len(steps), -1),
-                old_acts=t.acts[steps], new_acts=t.acts[steps], sigma=s, n_flips=len(steps),
-                cost=self.scale.cost(t, new),
-            )
+            return new, _noise_record(self, t, new, steps, s)
 
         return _apply_each(modify, trajs, sigma, rng)
 
@@ -260,11 +265,7 @@ class ActionNoiseAttack:
             shift = g.integers(1, N_ACTIONS, size=len(steps))
             acts[steps] = (acts[steps] + shift) % N_ACTIONS
             new = t.replace(acts=acts)
-            return new, Modification(
-                traj_id=t.id, attack=self.name, steps=steps, src_steps=np.full(len(steps), -1),
-                old_acts=t.acts[steps], new_acts=acts[steps], sigma=s, n_flips=len(steps),
-                cost=self.scale.cost(t, new),
-            )
+            return new, _noise_record(self, t, new, steps, s)
 
         return _apply_each(modify, trajs, sigma, rng)
 
@@ -286,11 +287,7 @@ class RewardNoiseAttack:
                 np.float32
             )
             new = t.replace(rews=rews)
-            return new, Modification(
-                traj_id=t.id, attack=self.name, steps=steps, src_steps=np.full(len(steps), -1),
-                old_acts=t.acts[steps], new_acts=t.acts[steps], sigma=s, n_flips=len(steps),
-                cost=self.scale.cost(t, new),
-            )
+            return new, _noise_record(self, t, new, steps, s)
 
         return _apply_each(modify, trajs, sigma, rng)
 

@@ -54,7 +54,7 @@ def _arrays_equal(a: Any, b: Any) -> bool:
     return bool(a == b)
 
 
-class _Record:
+class BitExactRecord:
     """Bit-exact equality for records holding arrays (dataclass ``eq`` cannot compare them)."""
 
     def __eq__(self, other: object) -> bool:
@@ -69,7 +69,7 @@ class _Record:
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class Trajectory(_Record):
+class Trajectory(BitExactRecord):
     """One episode of (state, action, reward), as an expert demonstrates it."""
 
     obs: np.ndarray
@@ -120,7 +120,7 @@ class Trajectory(_Record):
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class Modification(_Record):
+class Modification(BitExactRecord):
     """Ground truth of what an adversary changed in one trajectory. Never shown to the learner.
 
     Each entry of the per-step arrays describes one altered step ``steps[k]``.
@@ -183,7 +183,7 @@ class Verdict(enum.StrEnum):
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class PartitionDecision(_Record):
+class PartitionDecision(BitExactRecord):
     """The learner's accept/reject decision on one partition of one demonstration."""
 
     round: int
@@ -226,7 +226,7 @@ class PartitionDecision(_Record):
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class EvalStats(_Record):
+class EvalStats(BitExactRecord):
     """Returns of K seeded evaluation episodes and their Table-1 statistics."""
 
     returns: np.ndarray
@@ -304,7 +304,7 @@ class EvalStats(_Record):
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class RoundOutcome(_Record):
+class RoundOutcome(BitExactRecord):
     """What the referee declares at the end of one round of the game."""
 
     match: str

@@ -3,42 +3,22 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
 import numpy as np
 
-from components.types import EvalStats, Modification, PartitionDecision, RoundOutcome, Trajectory
+from components.types import (
+    BitExactRecord,
+    EvalStats,
+    Modification,
+    PartitionDecision,
+    RoundOutcome,
+    Trajectory,
+)
 
 __all__ = ["MATCH_EVENTS", "Entry", "EvalEpisode", "MatchEvent", "Record"]
 
 MATCH_EVENTS = ("start", "end")
-
-
-def _same(a: Any, b: Any) -> bool:
-    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return (
-            isinstance(a, np.ndarray)
-            and isinstance(b, np.ndarray)
-            and a.dtype == b.dtype
-            and a.shape == b.shape
-            and a.tobytes() == b.tobytes()
-        )
-    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
-        return True
-    return bool(a == b)
-
-
-class _BitExact:
-    def __eq__(self, other: object) -> bool:
-        if type(self) is not type(other):
-            return NotImplemented
-        return all(
-            _same(getattr(self, f.name), getattr(other, f.name))
-            for f in dataclasses.fields(self)  # type: ignore[arg-type]
-        )
-
-    __hash__ = None  # type: ignore[assignment]
 
 
 def _path(obj: Any, name: str) -> None:
@@ -50,7 +30,7 @@ def _path(obj: Any, name: str) -> None:
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class EvalEpisode(_BitExact):
+class EvalEpisode(BitExactRecord):
     """One evaluation episode of a learner's policy, with the lander's x/y path."""
 
     match: str
@@ -81,7 +61,7 @@ class EvalEpisode(_BitExact):
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class MatchEvent(_BitExact):
+class MatchEvent(BitExactRecord):
     """Start or end of one match of a tournament."""
 
     match: str
