@@ -123,7 +123,8 @@ class SweepConfig:
         """A preset that runs in well under a minute (for tests and smoke runs)."""
         base = dict(
             sigmas=(0.0, 0.54), seeds=(0,), n_trajectories=30, n_trusted=5, n_eval=6,
-            epochs=3, min_updates=60, cost_attacks=("reward-gradient", "action-noise"),
+            epochs=3, min_updates=60, cost_attacks=("reward-gradient",),
+            learners=("no-defence", "defended"),
         )
         base.update(overrides)
         return cls(**base)
