@@ -100,15 +100,20 @@ class Sizes:
     # row 4
     gen_trajectories: int = 100
     # rows 5-7
-    tournament: dict[str, Any] = dataclasses.field(default_factory=dict)
-    """Overrides of ``TournamentConfig.fast(record=False, replay=False)`` for rows 5 and 6."""
+    tournament: dict[str, Any] = dataclasses.field(
+        default_factory=lambda: dict(rounds=4, seeds=(0, 1)))
+    """Overrides of ``TournamentConfig.fast(record=False, replay=False)`` for rows 5 and 6
+    (default: 8 matches x 4 rounds, so that actor start-up does not dominate)."""
     memory_default: bool = True
     """Row 7 on the default tournament config (True) or on the row-6 config (False)."""
     memory_matches: int = 2
     """Row 7: matches of the default config run (0: all of them)."""
     idle_seconds: float = 2.0
     # row 8
-    sweep_small: dict[str, Any] = dataclasses.field(default_factory=dict)
+    sweep_small: dict[str, Any] = dataclasses.field(default_factory=lambda: dict(
+        seeds=(0,), sigmas=(0.0, 0.54), cost_attacks=("reward-gradient",), n_trajectories=300,
+        n_eval=100))
+    """Row 8: the measured smaller sweep (overrides of the paper-scale SweepConfig)."""
     # scaling
     scaling_demos: tuple[int, ...] = (50, 100, 200, 400)
     scaling_trusted: int = 200
@@ -119,12 +124,7 @@ class Sizes:
 
     @classmethod
     def default(cls, **kw: Any) -> Sizes:
-        base: dict[str, Any] = dict(
-            sweep_small=dict(seeds=(0,), sigmas=(0.0, 0.54), cost_attacks=("reward-gradient",),
-                             n_trajectories=1000, n_eval=100),
-        )
-        base.update(kw)
-        return cls(**base)
+        return cls(**kw)
 
     @classmethod
     def quick(cls, **kw: Any) -> Sizes:
@@ -831,8 +831,9 @@ def row_memory(ctx: _Context, full: bool = False) -> dict[str, Any]:
         notes.append("the same tournament run as row 6 (recording on), sampled once")
     if s.memory_default and not full and s.memory_matches:
         notes.append("only some matches of the default tournament are run (--full-memory runs all "
-                     "of them): at most one match per CPU is in flight, each with its own actors, "
-                     "so the peak is set by the matches in flight, not by their number")
+                     "of them): at most one match per CPU is in flight (one expert and one "
+                     "learner actor per slot), so the peak is set by the matches in flight, not "
+                     "by their number")
     if not (s.memory_default or full):
         notes.append("quick mode: the fast config, not the default tournament")
     return make_row(
@@ -875,25 +876,27 @@ def row_sweep(ctx: _Context, full: bool = False) -> dict[str, Any]:
         w_full = sum(c[v] for _, _, _, ls in paper_jobs for v in ls)
         n_small = len(doc["points"])
         n_full = sum(len(ls) for *_, ls in paper_jobs)
-        estimate = small_wall * w_full / w_small
+        n_factor = paper.n_trajectories / small.n_trajectories
+        estimate = small_wall * w_full / w_small * n_factor
         details = {
             "small_config": _clean(dataclasses.asdict(small)),
             "paper_config": _clean(dataclasses.asdict(paper)),
             "small_wall_seconds": small_wall, "small_points": n_small,
             "paper_jobs": len(paper_jobs), "paper_points": n_full,
             "seconds_per_point_by_learner": c,
-            "W_small": w_small, "W_full": w_full,
+            "W_small": w_small, "W_full": w_full, "trajectory_factor": n_factor,
             "estimate_seconds": estimate,
-            "estimate_unweighted_seconds": small_wall * n_full / n_small,
+            "estimate_unweighted_seconds": small_wall * n_full / n_small * n_factor,
             "loadavg_small": [load0, load1],
         }
-        formula = (f"T_paper ~ T_small x W_paper / W_small = {small_wall:.0f} s x "
-                   f"{w_full:.0f} / {w_small:.0f} = {estimate / 60:.1f} min, where W sums over a "
+        formula = (f"T_paper ~ T_small x (W_paper / W_small) x (n_paper / n_small) = "
+                   f"{small_wall:.0f} s x ({w_full:.0f} / {w_small:.0f}) x ({paper.n_trajectories}"
+                   f" / {small.n_trajectories}) = {estimate / 60:.1f} min, where W sums over a "
                    "sweep's (job, learner) points the mean measured seconds (train + evaluate) "
                    "of that learner variant in the small sweep "
-                   f"({', '.join(f'{v} {x:.1f} s' for v, x in c.items())}); "
-                   f"{n_small} points measured, {n_full} in the paper-scale sweep; both on "
-                   f"{paper.workers} worker processes")
+                   f"({', '.join(f'{v} {x:.1f} s' for v, x in c.items())}) and n is the number "
+                   f"of trajectories per point; {n_small} points measured, {n_full} in the "
+                   f"paper-scale sweep; both on {paper.workers} worker processes")
         if not full:
             return make_row(
                 "8", what=("paper-scale sweep (1000 trajectories, 6 sigmas, 4 learner variants, "
@@ -903,11 +906,17 @@ def row_sweep(ctx: _Context, full: bool = False) -> dict[str, Any]:
                 baseline_label=f"measured wall time of the small sweep ({n_small} points)",
                 checks=[Check("minutes (extrapolated)", estimate / 60, "<=", 30)],
                 timed=("wall time of run_sweep (spawning the workers, data generation, the "
-                       "attack, training, evaluation, report and recording) of the small sweep, "
-                       "same per-point settings as the paper scale; --full-sweep runs the real one"),
+                       "attack, training, evaluation, report and recording) of the small sweep "
+                       "(1 seed, 2 sigmas, the 4 learner variants, 100 evaluation episodes, "
+                       "fewer trajectories); --full-sweep runs the real one"),
                 details=details,
-                notes=[formula, "the small sweep generates its seed's data in each worker for "
-                       "fewer points, so the estimate leans high"],
+                notes=[formula, "assumes a point's cost grows linearly with its trajectories (data "
+                       "generation, the attack, training and scoring do; the 100 evaluation "
+                       "episodes do not), and the small sweep generates its seed's data in each "
+                       "worker for fewer points: both make the estimate lean high"]
+                + ([] if n_factor == 1 else [f"the small sweep uses {small.n_trajectories} "
+                                             "trajectories per point, the paper scale "
+                                             f"{paper.n_trajectories}"]),
             )
         ctx.say("paper-scale sweep (long)")
         t0 = time.perf_counter()
@@ -1005,6 +1014,7 @@ def plot_scaling(scaling: dict[str, Any]) -> bytes:
 
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
+    from matplotlib.ticker import FixedFormatter, FixedLocator, NullFormatter
 
     fig = Figure(figsize=(9, 3.6))
     for ax, key, xkey, xlabel in (
@@ -1023,6 +1033,9 @@ def plot_scaling(scaling: dict[str, Any]) -> bytes:
             ax.loglog(x, y, "o", color=color)
             ax.loglog(xs, np.exp(c) * xs**k, "-", color=color, label=f"{label}: slope {k:.2f}")
         ax.set_title(f"expected slope ~{part['expected']:g}", fontsize=9)
+        ax.xaxis.set_major_locator(FixedLocator(x))
+        ax.xaxis.set_major_formatter(FixedFormatter([f"{v:g}" for v in x]))
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_xlabel(xlabel)
         ax.set_ylabel("seconds")
         ax.grid(True, which="both", alpha=0.3)
@@ -1300,11 +1313,21 @@ def _handler(args: argparse.Namespace) -> int:
     return 0
 
 
+def _display_path(path: str | Path) -> str:
+    """``path`` relative to the working directory when inside it (no machine paths in
+    the results), else as given."""
+    try:
+        rel = os.path.relpath(Path(path).resolve(), Path.cwd().resolve())
+    except ValueError:
+        return str(path)
+    return str(path) if rel.startswith("..") else rel
+
+
 def _argv_of(args: argparse.Namespace) -> list[str]:
     parts = []
     if args.quick:
         parts.append("--quick")
-    parts += ["--out", str(args.out)]
+    parts += ["--out", _display_path(args.out)]
     if args.only:
         parts += ["--only", ",".join(args.only)]
     for flag in ("overwrite", "full_sweep", "full_memory"):
