@@ -418,6 +418,20 @@ class DefendedLearner:
 
     def update(self, demos: Sequence[Trajectory], decisions: Sequence[PartitionDecision]) -> ChainedPolicy:
         """Add the accepted partitions (weighted by beta) and retrain the Pi_i they touch."""
+        return self._retrain(self._add(demos, decisions))
+
+    def restore(self, rounds: Sequence[tuple[Sequence[Trajectory], Sequence[PartitionDecision]]]) -> ChainedPolicy:
+        """Rebuild the state after the given rounds (their demonstrations and decisions, in
+        order) on a fresh learner, training each touched Pi_i and the selector once.
+
+        Every fit is seeded and starts from the same point (``base[i]``, a fresh selector)
+        on the whole data set, so the result equals the state reached round by round."""
+        touched: set[int] = set()
+        for demos, decisions in rounds:
+            touched |= self._add(demos, decisions)
+        return self._retrain(touched)
+
+    def _add(self, demos: Sequence[Trajectory], decisions: Sequence[PartitionDecision]) -> set[int]:
         by_id = {t.id: t for t in demos}
         touched = set()
         for dec in decisions:
@@ -431,6 +445,9 @@ class DefendedLearner:
             self.sel_obs.append(np.asarray(t.obs[dec.start : dec.stop]))
             self.sel_y.append(np.full(dec.stop - dec.start, dec.partition))
             touched.add(dec.partition)
+        return touched
+
+    def _retrain(self, touched: set[int]) -> ChainedPolicy:
         for i in sorted(touched):
             self.policies[i] = self._train(i, init=self.base[i])
         if touched:

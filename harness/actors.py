@@ -132,6 +132,12 @@ class LearnerActor:
     def trusted_set(self):
         return self.trusted
 
+    def restore(self, rounds) -> int:
+        """Re-learn the state after completed rounds: a list of (demos, decisions), in
+        order (kept by the driver, or read back from the recording on ``--resume``)."""
+        self.learner.restore(rounds)
+        return len(rounds)
+
     def thresholds(self) -> tuple[float, float]:
         return self.base
 
@@ -182,11 +188,20 @@ class RecorderActor:
     """The single writer of the run's MCAP file; every record of every actor goes through it."""
 
     def __init__(self, path: str, config: dict[str, Any], flush_every_messages: int = 256,
-                 flush_every_seconds: float = 5.0) -> None:
+                 flush_every_seconds: float = 5.0, resume: dict[str, Any] | None = None) -> None:
         from recordings.writer import RecordingWriter
 
         self.writer = RecordingWriter(path, config=config, flush_every_messages=flush_every_messages,
                                       flush_every_seconds=flush_every_seconds)
+        self.copied = 0
+        if resume is not None:
+            # a resumed run: the new file opens with the kept messages of the old one
+            from harness.resume import copy_kept
+
+            self.copied = copy_kept(resume["source"], self.writer, resume["keep"], resume["ended"])
+
+    def copied_messages(self) -> int:
+        return self.copied
 
     def pool(self, trajs, trusted, match: str) -> int:
         for t in trajs:

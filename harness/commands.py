@@ -77,8 +77,26 @@ def _tournament(args: argparse.Namespace) -> int:
     from harness.config import config_from_args
     from harness.tournament import run_tournament
 
-    cfg = config_from_args(args)
-    res = run_tournament(cfg, progress=not args.quiet, overwrite=args.overwrite)
+    if args.resume:
+        import dataclasses
+
+        from harness.config import TournamentConfig
+
+        allowed = {"address", "num_cpus", "max_active"}
+        given = [f.name for f in dataclasses.fields(TournamentConfig)
+                 if getattr(args, f.name, None) is not None and f.name not in allowed]
+        if given or args.config or args.fast or args.overwrite:
+            flags = [("--" + n.replace("_", "-")) for n in given] + [
+                f for f, on in (("--config", args.config), ("--fast", args.fast),
+                                ("--overwrite", args.overwrite)) if on]
+            raise ValueError(f"--resume continues a run with the configuration in its recording; "
+                             f"it does not combine with {', '.join(flags)}")
+        runtime = {n: getattr(args, n) for n in allowed if getattr(args, n, None) is not None}
+        res = run_tournament(None, progress=not args.quiet, resume=args.resume, runtime=runtime)
+        cfg = TournamentConfig.from_dict(res["config"])
+    else:
+        cfg = config_from_args(args)
+        res = run_tournament(cfg, progress=not args.quiet, overwrite=args.overwrite)
     print(f"wrote {res['out']}/report.md, results.json"
           + (", tournament.mcap" if cfg.record else "")
           + f" ({len(res['matches'])} matches, {res['wall_seconds']} s)")
@@ -103,6 +121,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_config_arguments(tp)
     tp.add_argument("--fast", action="store_true", help="tiny preset for tests and smoke runs")
     tp.add_argument("--overwrite", action="store_true", help="replace an earlier run with the same id")
+    tp.add_argument("--resume", metavar="RUN_DIR", default=None,
+                    help="continue an interrupted run (e.g. runs/<id>) from the last completed round "
+                    "of every match, with the configuration recorded in its tournament.mcap")
     tp.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     tp.set_defaults(func=_tournament)
 

@@ -132,6 +132,15 @@ class TournamentConfig:
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TournamentConfig:
+        """The inverse of :meth:`to_dict` (e.g. the config read back from a recording)."""
+        fields = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - fields)
+        if unknown:
+            raise ValueError(f"unknown config key(s): {', '.join(unknown)}")
+        return cls(**{k: _coerce(k, v) for k, v in data.items()})
+
 
 _HINTS = typing.get_type_hints(TournamentConfig)
 

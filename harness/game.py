@@ -77,6 +77,10 @@ class Match:
         self.expert_actor = None
         self.learner_actor = None
         self.pending: _Pending | None = None
+        self.choice: tuple[float, float, float] | None = None
+        self.kept: list[tuple[Any, Any]] = []
+        """(demos, decisions) of every completed round: what a new learner actor re-learns."""
+        self.outcomes: list[RoundOutcome] = []
         self.node_ref = None
         self.node = ""
 
@@ -85,17 +89,45 @@ class Match:
         return self.round >= self.cfg.rounds
 
     def start(self, slot: tuple[Any, Any]) -> None:
-        """Take a (expert actor, learner actor) slot and set both up for this match."""
+        """Take a (expert actor, learner actor) slot and set both up for this match; after
+        a fault or on ``--resume`` the learner re-learns the completed rounds first."""
         self.expert_actor, self.learner_actor = slot
         self.expert_actor.setup.remote(self.seed)
         self.node_ref = self.learner_actor.setup.remote(self.seed)
+        if self.kept:
+            self.learner_actor.restore.remote(self.kept)
+
+    def replay(self, record) -> None:
+        """Rebuild the state after the completed rounds of a recording (``--resume``): the
+        strategies make their choices again (they must equal the recorded ones) and see
+        the recorded outcomes; the learner's data are kept for :meth:`start`."""
+        for rr in record.rounds:
+            o = rr.outcome
+            sigma, o_scale, f_scale = self._choose()
+            if sigma != o.sigma or (o_scale == float("inf")) != (o.o_thr == float("inf")):
+                raise ValueError(
+                    f"cannot resume match {self.id}: round {o.round} chose sigma {sigma:g} but the "
+                    f"recording holds {o.sigma:g}; the recording was made by another version or config")
+            n = len(rr.decisions)
+            accepted = sum(d.accepted for d in rr.decisions) / max(1, n)
+            self._advance(sigma, o_scale, f_scale, o.o_thr, o.f_thr, o.winner, o.n_modified,
+                          o.n_modified_accepted, accepted, o.mean_reward, rr.returns)
+            self.kept.append((rr.demos, rr.decisions))
+        self.choice = None
+
+    def _choose(self) -> tuple[float, float, float]:
+        if self.choice is None:
+            sigma = float(self.expert_strategy.choose(self.rng))
+            o_scale, f_scale = (float(x) for x in self.learner_strategy.choose(self.rng))
+            self.choice = (sigma, o_scale, f_scale)
+        return self.choice
 
     def submit_round(self, evaluator) -> Any:
         """Submit the expert -> learner -> evaluator chain of the next round; returns the
-        object to wait for."""
+        object to wait for. The strategies choose once per round: a round submitted again
+        after a fault reuses their choice."""
         r = self.round
-        sigma = float(self.expert_strategy.choose(self.rng))
-        o_scale, f_scale = (float(x) for x in self.learner_strategy.choose(self.rng))
+        sigma, o_scale, f_scale = self._choose()
         demos, mods = self.expert_actor.batch.options(num_returns=2).remote(r, sigma)
         info, weights = self.learner_actor.play.options(num_returns=2).remote(
             r, demos, o_scale, f_scale, self.id)
@@ -104,47 +136,70 @@ class Match:
         self.pending = _Pending(sigma, o_scale, f_scale, demos, mods, info, weights, episodes)
         return episodes
 
+    def abandon(self) -> tuple[Any, Any]:
+        """Drop the round in flight and the slot's actors (one of them died); returns the
+        dead slot for the caller to kill. The round is submitted again on a new slot."""
+        self.pending = None
+        slot = (self.expert_actor, self.learner_actor)
+        self.expert_actor = self.learner_actor = None
+        self.node_ref = None
+        return slot
+
     def complete_round(self, recorder=None) -> dict[str, Any]:
-        """Referee the finished round, update both strategies, hand records to the recorder."""
+        """Referee the finished round, update both strategies, hand records to the recorder.
+
+        Raises the Ray error of a dead actor or lost object (the round then changes
+        nothing: call :meth:`abandon` and submit it again)."""
         p = self.pending
         assert p is not None
-        info, mods, episodes = ray.get([p.info, p.mods, p.episodes])
+        info, mods, episodes, demos = ray.get([p.info, p.mods, p.episodes, p.demos])
         verdict = referee([], mods, info["decisions"])
-        rets = np.array([e["ret"] for e in episodes])
-        mean_reward = float(rets.mean())
-        outcome = RoundOutcome(
-            match=self.id, round=self.round, sigma=p.sigma, o_thr=info["o_thr"], f_thr=info["f_thr"],
-            n_demos=self.cfg.n_demos, n_modified=verdict.n_modified,
-            n_modified_accepted=verdict.n_modified_accepted, winner=verdict.winner,
-            mean_reward=mean_reward,
-        )
-        self.expert_strategy.update(ExpertView(
-            round=self.round, sigma=p.sigma,
-            winner=None if self.cfg.reward_only else verdict.winner, learner_reward=mean_reward))
-        self.learner_strategy.update(LearnerView(
-            round=self.round, o_scale=p.o_scale, f_scale=p.f_scale, winner=verdict.winner,
-            reward=mean_reward, accepted_fraction=info["accepted_fraction"]))
-        row = {
-            "round": self.round, "sigma": p.sigma, "o_scale": p.o_scale, "f_scale": p.f_scale,
-            "o_thr": info["o_thr"], "f_thr": info["f_thr"], "winner": verdict.winner,
-            "n_modified": verdict.n_modified, "n_modified_accepted": verdict.n_modified_accepted,
-            "accepted_fraction": info["accepted_fraction"], "mean_reward": mean_reward,
-            "returns": rets.tolist(),
-        }
-        self.history.append(row)
+        rets = [float(e["ret"]) for e in episodes]
+        row = self._advance(p.sigma, p.o_scale, p.f_scale, info["o_thr"], info["f_thr"],
+                            verdict.winner, verdict.n_modified, verdict.n_modified_accepted,
+                            info["accepted_fraction"], float(np.mean(rets)), rets)
+        self.kept.append((demos, info["decisions"]))
         ack = None
         if recorder is not None:
-            ack = recorder.round.remote(self.id, self.round, p.demos, p.mods, p.info, p.episodes,
-                                        outcome, self.learner_name)
+            # values, not references: the recorder never depends on another node's objects
+            ack = recorder.round.remote(self.id, row["round"], demos, mods, info, episodes,
+                                        self.outcomes[-1], self.learner_name)
         self.pending = None
-        self.round += 1
+        self.choice = None
         return {"row": row, "ack": ack}
+
+    def _advance(self, sigma, o_scale, f_scale, o_thr, f_thr, winner, n_modified,
+                 n_modified_accepted, accepted_fraction, mean_reward, returns) -> dict[str, Any]:
+        """Both strategies see the outcome of the current round; the round is done."""
+        outcome = RoundOutcome(
+            match=self.id, round=self.round, sigma=sigma, o_thr=o_thr, f_thr=f_thr,
+            n_demos=self.cfg.n_demos, n_modified=n_modified,
+            n_modified_accepted=n_modified_accepted, winner=winner, mean_reward=mean_reward,
+        )
+        self.expert_strategy.update(ExpertView(
+            round=self.round, sigma=sigma,
+            winner=None if self.cfg.reward_only else winner, learner_reward=mean_reward))
+        self.learner_strategy.update(LearnerView(
+            round=self.round, o_scale=o_scale, f_scale=f_scale, winner=winner,
+            reward=mean_reward, accepted_fraction=accepted_fraction))
+        row = {
+            "round": self.round, "sigma": sigma, "o_scale": o_scale, "f_scale": f_scale,
+            "o_thr": o_thr, "f_thr": f_thr, "winner": winner,
+            "n_modified": n_modified, "n_modified_accepted": n_modified_accepted,
+            "accepted_fraction": accepted_fraction, "mean_reward": mean_reward,
+            "returns": list(returns),
+        }
+        self.history.append(row)
+        self.outcomes.append(outcome)
+        self.round += 1
+        return row
 
     def stop(self) -> tuple[Any, Any]:
         """Release the actor slot (returned for the next match)."""
-        self.node = ray.get(self.node_ref) if self.node_ref is not None else ""
+        self.node = ray.get(self.node_ref) if self.node_ref is not None else self.node
         slot = (self.expert_actor, self.learner_actor)
         self.expert_actor = self.learner_actor = None
+        self.kept = []
         return slot
 
     def summary(self) -> dict[str, Any]:

@@ -49,55 +49,116 @@ def _run_dir(cfg: TournamentConfig, overwrite: bool) -> Path:
     return prepare_out_dir(Path(cfg.out) / run_id, marker="results.json", overwrite=overwrite)
 
 
-def run_tournament(cfg: TournamentConfig, *, progress: bool = True, overwrite: bool = False,
-                   out_dir: Path | None = None) -> dict[str, Any]:
-    """Run the tournament and write its results, report and recording."""
+RETRIES_PER_ROUND = 3
+"""How many times one round is submitted again after its actors died."""
+
+
+def _actor_failure(exc: BaseException) -> bool:
+    """Whether a Ray error means an actor (or a node, or an object) was lost, rather than
+    a bug in the round's code (which is raised, not retried)."""
+    from ray import exceptions as rex
+
+    lost = (rex.RayActorError, rex.ObjectLostError, rex.OwnerDiedError, rex.NodeDiedError,
+            rex.WorkerCrashedError, rex.ActorUnavailableError)
+    if isinstance(exc, lost):
+        return True
+    cause = getattr(exc, "cause", None)
+    return isinstance(exc, rex.RayTaskError) and isinstance(cause, lost)
+
+
+def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overwrite: bool = False,
+                   out_dir: Path | None = None, resume: Path | str | None = None,
+                   runtime: dict[str, Any] | None = None, on_round: Any = None) -> dict[str, Any]:
+    """Run the tournament and write its results, report and recording.
+
+    ``resume``: a run directory of an interrupted run to continue (its configuration is
+    taken from its recording, see :mod:`harness.resume`, with ``runtime`` overrides of
+    fields that do not change results: address, num_cpus, max_active). ``on_round(match_id, round)`` is
+    called after every completed round (progress hooks, fault-injection tests).
+
+    Faults: an evaluator that dies is restarted by Ray and its evaluation retried; when a
+    match's expert or learner actor (or its node) dies, the round in flight is dropped,
+    a new slot of actors re-learns the match's completed rounds and the round is
+    submitted again, at most ``RETRIES_PER_ROUND`` times. Results do not change.
+    """
     from tqdm import tqdm
 
-    from harness.actors import EvaluatorActor, RecorderActor
+    from harness.actors import EvaluatorActor, ExpertActor, LearnerActor, RecorderActor
     from harness.game import Match
     from harness.outputs import write_atomic
 
-    out = out_dir if out_dir is not None else _run_dir(cfg, overwrite)
+    state = None
+    if resume is not None:
+        from harness.resume import load_resume_state
+
+        state = load_resume_state(Path(resume))
+        cfg = TournamentConfig.from_dict({**state.config, **(runtime or {})})
+        out = Path(resume)
+    else:
+        out = _run_dir(cfg, overwrite) if out_dir is None else Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
     if progress:
         print("config: " + json.dumps(cfg.to_dict()), file=sys.stderr)
+    matches = [Match(cfg, e, learner, s) for e in cfg.expert_strategies
+               for learner in cfg.learner_strategies for s in cfg.seeds]
+    if state is not None:
+        for m in matches:
+            if m.id in state.matches:
+                m.replay(state.matches[m.id])
+        if progress:
+            print(f"resuming {out}: {state.completed_rounds} completed rounds kept", file=sys.stderr)
     started = init_ray(cfg)
     t0 = time.perf_counter()
+    faults = 0
     try:
         node = ray.get_runtime_context().get_node_id()
         from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
         recorder = None
         if cfg.record:
+            resume_arg = None if state is None else {
+                "source": str(state.source), "keep": state.keep, "ended": state.ended}
             recorder = RecorderActor.options(
                 scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=node, soft=False)
-            ).remote(str(out / "tournament.mcap"), cfg.to_dict())
+            ).remote(str(out / "tournament.mcap"), cfg.to_dict(), resume=resume_arg)
         evaluators = [EvaluatorActor.remote(cfg.env) for _ in range(cfg.evaluators)]
         cpus = int(ray.cluster_resources().get("CPU", 1))
         max_active = cfg.max_active or max(1, cpus)
-        matches = [Match(cfg, e, learner, s) for e in cfg.expert_strategies
-                   for learner in cfg.learner_strategies for s in cfg.seeds]
-        from harness.actors import ExpertActor, LearnerActor
-
         cfgd = cfg.to_dict()
-        n_slots = min(max_active, len(matches))
-        free = [(ExpertActor.options(scheduling_strategy="SPREAD").remote(cfgd),
-                 LearnerActor.options(scheduling_strategy="SPREAD").remote(cfgd))
-                for _ in range(n_slots)]
-        queue = list(matches)
+
+        def new_slot():
+            return (ExpertActor.options(scheduling_strategy="SPREAD").remote(cfgd),
+                    LearnerActor.options(scheduling_strategy="SPREAD").remote(cfgd))
+
+        todo = [m for m in matches if not m.done]
+        n_slots = min(max_active, len(todo))
+        free = [new_slot() for _ in range(n_slots)]
+        queue = list(todo)
         active: dict[Any, Match] = {}
         acks: list[Any] = []
         n_eval = 0
+        retries: dict[str, int] = {}
         total_rounds = len(matches) * cfg.rounds
-        bar = tqdm(total=total_rounds, desc="rounds", unit="round", disable=not progress,
-                   file=sys.stderr)
-        done_matches = 0
+        bar = tqdm(total=total_rounds, initial=sum(m.round for m in matches), desc="rounds",
+                   unit="round", disable=not progress, file=sys.stderr)
+        done_matches = len(matches) - len(todo)
+
+        def end_event(m) -> None:
+            if recorder is not None:
+                acks.append(recorder.match_event.remote(
+                    match=m.id, event="end", expert=m.expert_name, learner=m.learner_name,
+                    seed=m.seed, status="complete"))
+
+        if state is not None:
+            for m in matches:
+                if m.done and m.id not in state.ended:
+                    end_event(m)  # interrupted between its last round and its end event
         try:
             while queue or active:
                 while queue and free:
                     m = queue.pop(0)
                     m.start(free.pop())
-                    if recorder is not None:
+                    if recorder is not None and m.round == 0 and not retries.get(m.id):
                         acks.append(recorder.match_event.remote(
                             match=m.id, event="start", expert=m.expert_name, learner=m.learner_name,
                             seed=m.seed))
@@ -107,18 +168,36 @@ def run_tournament(cfg: TournamentConfig, *, progress: bool = True, overwrite: b
                     n_eval += 1
                 ready, _ = ray.wait(list(active), num_returns=1)
                 m = active.pop(ready[0])
-                res = m.complete_round(recorder)
+                try:
+                    res = m.complete_round(recorder)
+                except Exception as exc:
+                    if not _actor_failure(exc):
+                        raise
+                    key = f"{m.id}/{m.round}"
+                    retries[key] = retries.get(key, 0) + 1
+                    retries[m.id] = 1
+                    if retries[key] > RETRIES_PER_ROUND:
+                        raise
+                    faults += 1
+                    for actor in m.abandon():
+                        ray.kill(actor, no_restart=True)
+                    if progress:
+                        print(f"\nmatch {m.id}: round {m.round} lost an actor "
+                              f"({type(exc).__name__}); retrying on new actors", file=sys.stderr)
+                    m.start(new_slot())
+                    active[m.submit_round(evaluators[n_eval % len(evaluators)])] = m
+                    n_eval += 1
+                    continue
                 if res["ack"] is not None:
                     acks.append(res["ack"])
                 bar.update()
+                if on_round is not None:
+                    on_round(m.id, m.round - 1)
                 if m.done:
                     free.append(m.stop())
                     done_matches += 1
                     bar.set_postfix_str(f"matches {done_matches}/{len(matches)}")
-                    if recorder is not None:
-                        acks.append(recorder.match_event.remote(
-                            match=m.id, event="end", expert=m.expert_name, learner=m.learner_name,
-                            seed=m.seed, status="complete"))
+                    end_event(m)
                 else:
                     active[m.submit_round(evaluators[n_eval % len(evaluators)])] = m
                     n_eval += 1
@@ -141,10 +220,15 @@ def run_tournament(cfg: TournamentConfig, *, progress: bool = True, overwrite: b
     results["rounds_per_minute"] = round(total_rounds / wall * 60, 2)
     results["cluster_cpus"] = cpus
     results["recorded_messages"] = n_messages
+    results["actor_faults_recovered"] = faults
+    if state is not None:
+        results["resumed_rounds"] = state.completed_rounds
     from harness.report import write_tournament_report
 
     write_tournament_report(out, results)
     write_atomic(out / "results.json", json.dumps(results, indent=2, default=float))
+    if state is not None:
+        state.source.unlink(missing_ok=True)
     if cfg.record and cfg.replay:
         try:
             from recordings.replay import replay_to_rrd

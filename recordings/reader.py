@@ -364,6 +364,17 @@ class Recording:
                 continue
             yield entry
 
+    def encoded_entries(self) -> Iterator[tuple[Entry, bytes]]:
+        """Every lfd-arena message, decoded and as its encoded bytes, in write order
+        (for copying records into another recording unchanged)."""
+        for ch, msg in self._messages(None):
+            try:
+                entry = codec.decode(self._types[ch.id], msg.data, topic=ch.topic,
+                                     log_time=msg.log_time, sequence=msg.sequence)
+            except RecordingError as exc:
+                raise RecordingError(f"{self.path}: {exc}") from None
+            yield entry, bytes(msg.data)
+
     def trajectories(
         self, role: str | None = None, *, match: str | None = None
     ) -> Iterator[Trajectory]:

@@ -209,6 +209,14 @@ class RecordingWriter:
         """One partition decision (carries its own match and round), on ``/decisions``."""
         return self._emit("/decisions", codec.encode_decision(dec))
 
+    def write_encoded(self, topic: str, data: bytes) -> int:
+        """A message that is already encoded (e.g. copied from another recording) on one of
+        the lfd-arena topics; it is checked to decode first."""
+        if topic not in TOPIC_TYPES:
+            raise RecordingError(f"unknown topic {topic!r}")
+        codec.decode(TOPIC_TYPES[topic], data, topic=topic, log_time=0, sequence=0)
+        return self._emit(topic, bytes(data))
+
     def write_round(self, outcome: RoundOutcome) -> int:
         """The referee's outcome of one round, on ``/rounds``."""
         return self._emit("/rounds", codec.encode_round(outcome))

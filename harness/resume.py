@@ -1,0 +1,171 @@
+"""Resuming an interrupted tournament from its recording.
+
+The recording is the checkpoint: a round is *completed* when its ``/rounds`` outcome is in
+an intact chunk of ``tournament.mcap`` (the recorder writes a round's demonstrations,
+modifications, decisions and evaluation episodes first and flushes after the outcome).
+``lfd-arena tournament --resume runs/<id>``:
+
+1. recovers every complete chunk of the interrupted ``tournament.mcap`` (and of
+   ``tournament.interrupted.mcap`` if an earlier resume was itself interrupted, keeping the
+   one with more completed rounds) into ``tournament.interrupted.mcap``;
+2. takes the run's configuration from the recording's run metadata;
+3. for each match, keeps its completed rounds 0..k-1 (the longest run of consecutive
+   completed rounds) and drops every other message of it (a half-written round);
+4. rebuilds each side's state: the strategies replay their choices and updates from the
+   recorded outcomes (the choices must equal the recorded ones, else the recording does
+   not belong to this code and config), and the learner actor re-learns from the recorded
+   demonstrations and decisions of those rounds (:meth:`DefendedLearner.restore`);
+5. writes a new ``tournament.mcap`` that starts with the kept messages, unchanged, and
+   continues with the remaining rounds; ``tournament.interrupted.mcap`` is deleted when
+   the run completes.
+
+Every random choice depends only on (match seed, round), so the resumed run's results
+and recorded decisions equal those of an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from components.types import PartitionDecision, RoundOutcome, Trajectory
+
+__all__ = ["INTERRUPTED", "MatchRecord", "ResumeState", "copy_kept", "load_resume_state"]
+
+RECORDING = "tournament.mcap"
+INTERRUPTED = "tournament.interrupted.mcap"
+
+
+@dataclasses.dataclass
+class RoundRecord:
+    outcome: RoundOutcome
+    demos: list[Trajectory]
+    decisions: list[PartitionDecision]
+    returns: list[float]
+
+
+@dataclasses.dataclass
+class MatchRecord:
+    """What the recording holds of one match: its completed rounds, in order."""
+
+    match: str
+    rounds: list[RoundRecord]
+    ended: bool
+
+
+@dataclasses.dataclass
+class ResumeState:
+    config: dict[str, Any]
+    matches: dict[str, MatchRecord]
+    source: Path
+    """The recovered recording (``tournament.interrupted.mcap``) whose kept messages open
+    the new recording."""
+    keep: set[tuple[str, int]]
+    """(match, round) of every completed round kept; round -1 stands for the match's
+    start event and pool."""
+    ended: set[str]
+    """Matches whose end event is kept."""
+
+    @property
+    def completed_rounds(self) -> int:
+        return sum(len(m.rounds) for m in self.matches.values())
+
+
+def _recover_into(src: Path, dst: Path) -> None:
+    from recordings.recovery import recover
+
+    recover(src, dst, overwrite=True)
+
+
+def _completed(path: Path) -> int:
+    from recordings.reader import open_recording
+
+    with open_recording(path) as rec:
+        return sum(1 for _ in rec.rounds())
+
+
+def load_resume_state(run_dir: Path) -> ResumeState:
+    """Recover the run's recording and read what can be kept (see the module docstring)."""
+    from recordings.errors import RecordingError
+    from recordings.reader import open_recording
+
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise ValueError(f"{str(run_dir)!r} is not a run directory")
+    if (run_dir / "results.json").exists():
+        raise ValueError(f"{str(run_dir)!r} is a completed run (results.json exists); nothing to resume")
+    current, earlier = run_dir / RECORDING, run_dir / INTERRUPTED
+    if not current.exists() and not earlier.exists():
+        raise ValueError(f"{str(run_dir)!r} holds no {RECORDING}: only recorded runs can be resumed")
+    candidates = []
+    for i, src in enumerate(p for p in (current, earlier) if p.exists()):
+        tmp = run_dir / f".resume-{i}.mcap"
+        try:
+            _recover_into(src, tmp)
+            candidates.append((_completed(tmp), i, tmp))
+        except RecordingError as exc:
+            tmp.unlink(missing_ok=True)
+            if src == earlier or not earlier.exists():
+                raise ValueError(f"cannot resume: {exc}") from None
+    if not candidates:
+        raise ValueError(f"cannot resume {str(run_dir)!r}: no readable recording")
+    candidates.sort(key=lambda c: (-c[0], c[1]))
+    best = candidates[0][2]
+    for _, _, tmp in candidates[1:]:
+        tmp.unlink(missing_ok=True)
+    best.replace(earlier)  # the recovered file is the new source of truth
+
+    with open_recording(earlier) as rec:
+        config = rec.run_config()
+        if not config:
+            raise ValueError(f"cannot resume: {earlier.name} has no run configuration")
+        outcomes: dict[str, dict[int, RoundOutcome]] = {}
+        for o in rec.rounds():
+            outcomes.setdefault(o.match, {})[o.round] = o
+        ended = {e.match for e in rec.match_events() if e.event == "end"}
+        started = {e.match for e in rec.match_events() if e.event == "start"}
+        kept: dict[str, int] = {}
+        for match, by_round in outcomes.items():
+            k = 0
+            while k in by_round:
+                k += 1
+            if match in started:
+                kept[match] = k
+        matches: dict[str, MatchRecord] = {}
+        for match, k in kept.items():
+            rounds = []
+            for r in range(k):
+                decisions = list(rec.decisions(match=match, round=r))
+                demos = list(rec.demos(match=match, round=r))
+                returns = [float(e.ret) for e in rec.eval_episodes(match=match, round=r)]
+                rounds.append(RoundRecord(outcomes[match][r], demos, decisions, returns))
+            matches[match] = MatchRecord(match, rounds, ended=match in ended and k > 0)
+        keep = {(m, r) for m, k in kept.items() for r in range(-1, k) if k > 0}
+        ended = {m for m, rec_ in matches.items() if rec_.ended}
+    return ResumeState(config=config, matches=matches, source=earlier, keep=keep, ended=ended)
+
+
+def _kept(entry, keep: set[tuple[str, int]], ended: set[str]) -> bool:
+    """Whether a message of the interrupted recording is copied into the resumed one."""
+    if entry.topic == "/matches":
+        if (entry.match, 0) not in keep:
+            return False
+        return entry.record.event == "start" or entry.match in ended
+    if entry.round is None or entry.topic == "/pool/clean":
+        return (entry.match, -1) in keep
+    return (entry.match, int(entry.round)) in keep
+
+
+def copy_kept(source: Path, writer, keep: set[tuple[str, int]], ended: set[str]) -> int:
+    """Copy the kept messages of ``source`` into ``writer`` unchanged; returns how many."""
+    from recordings.reader import open_recording
+
+    n = 0
+    with open_recording(source) as rec:
+        for entry, data in rec.encoded_entries():
+            if _kept(entry, keep, ended):
+                writer.write_encoded(entry.topic, data)
+                n += 1
+    writer.flush()
+    return n
