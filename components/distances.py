@@ -287,11 +287,25 @@ def frechet(a: Any, b: Any) -> float:
 #
 # A group holds LANES references, padded to the group's longest length L, as a (D, E)
 # float64 block with E = L * LANES and element [k, j * LANES + l] = coordinate k of point j
-# of lane l. For a query row i, cur[j * LANES + l] is ca(i, j) squared for lane l, so the
-# left neighbour of element f is f - LANES: the recurrence has dependence distance LANES
-# and LLVM vectorises the fused loop over f. No array is sliced inside the loops (slices
+# of lane l. A DP row is a buffer of LANES + E values: buf[LANES + j * LANES + l] is
+# ca(i, j) squared for lane l, and buf[0:LANES] is a guard column j = -1. The left
+# neighbour of element f is f - LANES, so the recurrence has dependence distance LANES and
+# LLVM vectorises the fused loop over f.
+#
+# The guard column makes column 0 an ordinary element of the loop: for rows i >= 1 the
+# guards of both rows hold +inf, so min(ca(i-1, -1), ca(i-1, 0), ca(i, -1)) = ca(i-1, 0);
+# row 0 is computed from a virtual row -1 that is +inf everywhere except its guard, 0, so
+# that ca(0, 0) = max(c(0, 0), 0) and ca(0, j) = max(c(0, j), ca(0, j - 1)). Every row is
+# then one loop over exactly E elements, a multiple of LANES that the loop bound states
+# explicitly (``(E // LANES) * LANES``): LLVM then needs no scalar remainder loop, which
+# would keep the query coordinates alive in scalar registers across the vector loop and
+# force it to spill some of their broadcast copies to the stack (one extra load per
+# spilled coordinate and vector of cells). No array is sliced inside the loops (slices
 # cost atomic reference counting) and all indices are provably non-negative (no
 # wrap-around code), which is what lets the loops vectorise.
+#
+# Only the order of the d-term sums is fixed by the code below (``_sq8`` / ``_sq4``); the
+# recurrence uses min / max only, which are exact, so the guard layout changes no result.
 
 
 @njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
@@ -352,59 +366,14 @@ def _acc_dims(q, i, R, acc):
                 acc[f] += _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
 
 
-@njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
-def _tail_row(q, i, R, acc, out):
-    """out[f] = squared distance of query point i to element f (acc + the tail chunk)."""
-    E = R.shape[1]
-    D = R.shape[0]
-    if D % 8 == 0:
-        k = D - 8
-        p0 = q[i, k]
-        p1 = q[i, k + 1]
-        p2 = q[i, k + 2]
-        p3 = q[i, k + 3]
-        p4 = q[i, k + 4]
-        p5 = q[i, k + 5]
-        p6 = q[i, k + 6]
-        p7 = q[i, k + 7]
-        if acc is None:
-            for f in range(E):
-                out[f] = _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
-        else:
-            for f in range(E):
-                out[f] = acc[f] + _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
-    else:
-        k = D - 4
-        p0 = q[i, k]
-        p1 = q[i, k + 1]
-        p2 = q[i, k + 2]
-        p3 = q[i, k + 3]
-        if acc is None:
-            for f in range(E):
-                out[f] = _sq4(R, k, f, p0, p1, p2, p3)
-        else:
-            for f in range(E):
-                out[f] = acc[f] + _sq4(R, k, f, p0, p1, p2, p3)
+@njit(cache=True, fastmath=_FASTMATH, boundscheck=False, inline="always")
+def _row(q, i, R, acc, prev, cur):
+    """DP row of query point i from the row before (prev) into cur, both with guards.
 
-
-@njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
-def _first_row(q, i, R, acc, cur):
-    """Row 0 of the DP: cur[f] = max(c(0, j), cur[f - LANES])."""
-    E = R.shape[1]
-    _tail_row(q, i, R, acc, cur)
-    for e in range(E - LANES):
-        a = cur[e]
-        x = cur[e + LANES]
-        cur[e + LANES] = x if x > a else a
-
-
-@njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
-def _next_row(q, i, R, acc, prev, cur):
-    """Row i > 0 of the DP from row i - 1 (prev) into cur, distance and recurrence fused.
-
-    The four loops differ only in the distance term (8- or 4-wide tail chunk, with or
-    without the accumulated leading dimensions); they are spelt out so that each one is a
-    straight vectorisable loop.
+    The squared distance and the recurrence are fused. The four loops differ only in the
+    distance term (8- or 4-wide tail chunk, with or without the accumulated leading
+    dimensions); they are spelt out so that each one is a straight vectorisable loop.
+    Inlined into the row loop of :func:`_group_sq` (a few per cent: less per-row set-up).
     """
     E = R.shape[1]
     D = R.shape[0]
@@ -418,73 +387,63 @@ def _next_row(q, i, R, acc, prev, cur):
     p5 = q[i, k + 5] if w == 8 else 0.0
     p6 = q[i, k + 6] if w == 8 else 0.0
     p7 = q[i, k + 7] if w == 8 else 0.0
-    for e in range(LANES):  # column 0: only the cell above
-        if w == 8:
-            x = _sq8(R, k, e, p0, p1, p2, p3, p4, p5, p6, p7)
-        else:
-            x = _sq4(R, k, e, p0, p1, p2, p3)
-        if acc is not None:
-            x += acc[e]
-        a = prev[e]
-        cur[e] = x if x > a else a
-    n = E - LANES
+    n = (E // LANES) * LANES  # == E; the explicit multiple removes the remainder loop
     if acc is None:
         if w == 8:
-            for e in range(n):
-                f = e + LANES
+            for f in range(n):
                 x = _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
-                up = prev[f]
-                dg = prev[e]
-                lf = cur[e]
+                up = prev[f + LANES]
+                dg = prev[f]
+                lf = cur[f]
                 t = dg if dg < up else up
                 t = t if t < lf else lf
-                cur[f] = x if x > t else t
+                cur[f + LANES] = x if x > t else t
         else:
-            for e in range(n):
-                f = e + LANES
+            for f in range(n):
                 x = _sq4(R, k, f, p0, p1, p2, p3)
-                up = prev[f]
-                dg = prev[e]
-                lf = cur[e]
+                up = prev[f + LANES]
+                dg = prev[f]
+                lf = cur[f]
                 t = dg if dg < up else up
                 t = t if t < lf else lf
-                cur[f] = x if x > t else t
+                cur[f + LANES] = x if x > t else t
     else:
         if w == 8:
-            for e in range(n):
-                f = e + LANES
+            for f in range(n):
                 x = acc[f] + _sq8(R, k, f, p0, p1, p2, p3, p4, p5, p6, p7)
-                up = prev[f]
-                dg = prev[e]
-                lf = cur[e]
+                up = prev[f + LANES]
+                dg = prev[f]
+                lf = cur[f]
                 t = dg if dg < up else up
                 t = t if t < lf else lf
-                cur[f] = x if x > t else t
+                cur[f + LANES] = x if x > t else t
         else:
-            for e in range(n):
-                f = e + LANES
+            for f in range(n):
                 x = acc[f] + _sq4(R, k, f, p0, p1, p2, p3)
-                up = prev[f]
-                dg = prev[e]
-                lf = cur[e]
+                up = prev[f + LANES]
+                dg = prev[f]
+                lf = cur[f]
                 t = dg if dg < up else up
                 t = t if t < lf else lf
-                cur[f] = x if x > t else t
+                cur[f + LANES] = x if x > t else t
 
 
 @njit(cache=True, fastmath=_FASTMATH, boundscheck=False)
 def _group_sq(q, q0, n, R, acc, b1, b2):
-    """Last DP row (squared) of query rows q[q0:q0+n] against one reference group."""
+    """Last DP row (squared, with its guard) of query rows q[q0:q0+n] against one group."""
     E = R.shape[1]
-    prev = b1[:E]
-    cur = b2[:E]
-    if acc is not None:
-        _acc_dims(q, q0, R, acc)
-    _first_row(q, q0, R, acc, prev)
-    for i in range(q0 + 1, q0 + n):
+    prev = b1[: E + LANES]
+    cur = b2[: E + LANES]
+    # The virtual row -1 (see above) in prev; cur's guard is +inf for every row.
+    prev[:LANES] = 0.0
+    prev[LANES:] = np.inf
+    cur[:LANES] = np.inf
+    for i in range(q0, q0 + n):
         if acc is not None:
             _acc_dims(q, i, R, acc)
-        _next_row(q, i, R, acc, prev, cur)
+        _row(q, i, R, acc, prev, cur)
+        if i == q0:
+            prev[:LANES] = np.inf  # the virtual row's buffer now serves real rows
         prev, cur = cur, prev
     return prev
 
@@ -510,14 +469,14 @@ def _pairwise_kernel(q, qoff, R, goff, glen, lane_len, lane_ref, M):
     for t in prange(K * G):
         kq = t // G
         g = t - kq * G
-        b1 = np.empty(emax)
-        b2 = np.empty(emax)
+        b1 = np.empty(LANES + emax)
+        b2 = np.empty(LANES + emax)
         acc = np.empty(emax if q.shape[1] > 8 else 1)
         res = _task(q, qoff, kq, R, goff, glen, g, b1, b2, acc)
         for lane in range(LANES):
             ml = lane_len[g, lane]
             if ml > 0:
-                out[kq, lane_ref[g, lane]] = np.sqrt(res[(ml - 1) * LANES + lane])
+                out[kq, lane_ref[g, lane]] = np.sqrt(res[ml * LANES + lane])
     return out
 
 

@@ -118,42 +118,55 @@ def rollout(
 
 
 def _rollout_chunk(policy, envs, seeds, ids, source, max_steps) -> list[Trajectory]:
+    """One episode per seed on ``envs[k]``, all stepped in lock-step.
+
+    Every live episode is at the same step ``t``, so one (max_steps + 1, n, 8) array holds
+    all observations (episode k's t-th one is ``obs[t, k]``; pages of the ``np.empty``
+    buffers are only touched as episodes get that far) and the per-step work is a few
+    stores, with no per-step allocation beyond the policy's input ``obs[t, alive]``: a
+    fresh float32 (B, 8) array of the live episodes in seed order. Which states are
+    batched together therefore depends only on the seeds and ``len(envs)``.
+    """
     n = len(seeds)
-    obs_buf = [[] for _ in range(n)]
-    act_buf: list[list[int]] = [[] for _ in range(n)]
-    rew_buf: list[list[float]] = [[] for _ in range(n)]
+    obs = np.empty((max_steps + 1, n, OBS_DIM), dtype=np.float32)
+    acts = np.empty((max_steps, n), dtype=np.int64)
+    rews = np.empty((max_steps, n), dtype=np.float64)
+    steps = [max_steps] * n  # episode lengths; max_steps unless terminated earlier
     terminated = [False] * n
-    cur = np.zeros((n, OBS_DIM), dtype=np.float32)
     for k in range(n):
         o, _ = envs[k].reset(seed=seeds[k])
-        cur[k] = o
-        obs_buf[k].append(cur[k].copy())
+        obs[0, k] = o
     alive = list(range(n))
-    for _ in range(max_steps):
+    alive_idx = np.arange(n)  # alive as an index array, rebuilt only when an episode ends
+    for t in range(max_steps):
         if not alive:
             break
-        acts = np.asarray(policy.predict(cur[alive]), dtype=np.int64).reshape(-1)
-        if len(acts) != len(alive):
-            raise ValueError(f"policy returned {len(acts)} actions for {len(alive)} states")
+        a_t = np.asarray(policy.predict(obs[t][alive_idx]), dtype=np.int64).reshape(-1)
+        if len(a_t) != len(alive):
+            raise ValueError(f"policy returned {len(a_t)} actions for {len(alive)} states")
+        acts[t, alive_idx] = a_t
+        obs_next = obs[t + 1]
+        rews_t = rews[t]
         still = []
-        for a, k in zip(acts, alive, strict=True):
+        for a, k in zip(a_t.tolist(), alive, strict=True):
             if not 0 <= a < N_ACTIONS:
                 raise ValueError(f"policy returned action {a}, expected 0..{N_ACTIONS - 1}")
-            o, r, term, _trunc, _ = envs[k].step(int(a))
-            cur[k] = o
-            obs_buf[k].append(cur[k].copy())
-            act_buf[k].append(int(a))
-            rew_buf[k].append(float(r))
+            o, r, term, _trunc, _ = envs[k].step(a)
+            obs_next[k] = o
+            rews_t[k] = r
             if term:
                 terminated[k] = True
+                steps[k] = t + 1
             else:
                 still.append(k)
+        if len(still) != len(alive):
+            alive_idx = np.array(still, dtype=np.intp)
         alive = still
     return [
         Trajectory(
-            obs=np.stack(obs_buf[k]),
-            acts=np.array(act_buf[k]),
-            rews=np.array(rew_buf[k]),
+            obs=obs[: steps[k] + 1, k],
+            acts=acts[: steps[k], k],
+            rews=rews[: steps[k], k],
             id=ids[k],
             seed=seeds[k],
             source=source,

@@ -38,18 +38,59 @@ class ExpertLoadError(ValueError):
     """A model file that cannot serve as a LunarLander expert."""
 
 
+_SCALAR_MAX_BATCH = 96
+"""Batches up to this size take the scalar path of :meth:`HeuristicExpert.predict`."""
+
+
 class HeuristicExpert:
     """gymnasium's LunarLander heuristic (discrete), evaluated on a batch of states.
 
     Steers the angle towards the pad centre and holds a hover height proportional to the
     horizontal offset; after leg contact it only brakes the fall. Agrees action for action
     with ``gymnasium.envs.box2d.lunar_lander.heuristic`` (tested).
+
+    Two implementations of the same float64 arithmetic, in the same order (so they agree
+    bit for bit, tested): a scalar loop for small batches and numpy for large ones. A
+    lock-step rollout calls ``predict`` once per step, mostly with a few dozen live
+    episodes or fewer; there the ~25 numpy calls (a few microseconds each, whatever the
+    batch size) cost more than the scalar loop (well under a microsecond a state).
     """
 
     name = "heuristic"
 
     def predict(self, obs: np.ndarray) -> np.ndarray:
         s = np.atleast_2d(np.asarray(obs, dtype=np.float64))
+        if len(s) <= _SCALAR_MAX_BATCH and s.ndim == 2 and s.shape[1] >= OBS_DIM:
+            return self._predict_scalar(s)
+        return self._predict_numpy(s)
+
+    @staticmethod
+    def _predict_scalar(s: np.ndarray) -> np.ndarray:
+        out = []
+        for x, y, vx, vy, angle, vangle, leg1, leg2 in s[:, :OBS_DIM].tolist():
+            angle_targ = x * 0.5 + vx * 1.0
+            if angle_targ > 0.4:
+                angle_targ = 0.4
+            elif angle_targ < -0.4:
+                angle_targ = -0.4
+            if leg1 or leg2:
+                angle_todo = 0.0
+                hover_todo = -vy * 0.5
+            else:
+                angle_todo = (angle_targ - angle) * 0.5 - vangle * 1.0
+                hover_todo = (0.55 * abs(x) - y) * 0.5 - vy * 0.5
+            if hover_todo > abs(angle_todo) and hover_todo > 0.05:
+                out.append(2)
+            elif angle_todo < -0.05:
+                out.append(3)
+            elif angle_todo > 0.05:
+                out.append(1)
+            else:
+                out.append(0)
+        return np.array(out, dtype=np.int64)
+
+    @staticmethod
+    def _predict_numpy(s: np.ndarray) -> np.ndarray:
         angle_targ = np.clip(s[:, 0] * 0.5 + s[:, 2] * 1.0, -0.4, 0.4)
         hover_targ = 0.55 * np.abs(s[:, 0])
         angle_todo = (angle_targ - s[:, 4]) * 0.5 - s[:, 5] * 1.0

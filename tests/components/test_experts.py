@@ -18,6 +18,34 @@ def test_heuristic_matches_gymnasium(rng):
     assert np.array_equal(ours, theirs)
 
 
+@pytest.mark.parametrize("batch", [1, 2, 15, 96, 97, 500])
+def test_heuristic_small_and_large_batches_match_gymnasium(rng, batch):
+    """Small batches take the scalar path, large ones numpy: both agree with gymnasium."""
+    env = gym.make("LunarLander-v3").unwrapped
+    states = rng.normal(scale=0.4, size=(batch, 8))
+    states[:, 6:] = rng.integers(0, 2, size=(batch, 2))
+    ours = HeuristicExpert().predict(states.astype(np.float32))
+    theirs = np.array([heuristic(env, s) for s in states.astype(np.float32).astype(np.float64)])
+    assert ours.dtype == np.int64 and ours.shape == (batch,)
+    assert np.array_equal(ours, theirs)
+
+
+def test_heuristic_scalar_and_numpy_paths_agree(rng):
+    states = rng.normal(scale=0.3, size=(5000, 8))
+    states[:, 6:] = rng.integers(0, 2, size=(5000, 2))
+    # thresholds hit exactly: angle target at the clip bounds, todo values at +-0.05
+    states[:100, 0], states[:100, 2] = 0.0, 0.4
+    states[100:200, 0], states[100:200, 2] = 0.0, -0.4
+    states[200:300] = 0.0
+    states[200:300, 3] = -0.1
+    states[300:400] = 0.0
+    states[300:400, 5] = rng.choice([-0.05, 0.05], size=100)
+    h = HeuristicExpert()
+    assert np.array_equal(h._predict_scalar(states), h._predict_numpy(states))
+    assert np.array_equal(h.predict(states[0]), h._predict_numpy(states[:1]))
+    assert h.predict(np.zeros((0, 8))).shape == (0,)
+
+
 def test_heuristic_expert_lands(heuristic_pool):
     rets = np.array([t.ret for t in heuristic_pool])
     assert rets.mean() > 200
