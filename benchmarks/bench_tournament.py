@@ -32,7 +32,7 @@ def main() -> int:
     results = {}
     for cpus in (1, 2):
         ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False,
-                 _node_ip_address="127.0.0.1", logging_level="warning")
+                 address="local", _node_ip_address="127.0.0.1", logging_level="warning")
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
             res = run_tournament(cfg, progress=False, out_dir=Path(tmp))

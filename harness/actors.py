@@ -78,12 +78,13 @@ class ExpertActor:
     def pool_trajectories(self):
         return self.pool
 
-    def batch(self, round: int, sigma: float):
+    def batch(self, round: int, sigma: float, ready: Any = None):
         """Demonstrations of one round (the fraction sigma modified) and the ground truth.
 
         Called with ``num_returns=2`` so that the two results are separate objects: the
         demonstrations go to the learner, the modifications only to the referee and the
-        recorder.
+        recorder. ``ready`` is the result of :meth:`setup`, passed so that an error there
+        (e.g. a bad model file) is raised here too.
         """
         rng = np.random.default_rng([self.seed, int(round), 1])
         pick = np.sort(rng.choice(len(self.pool), size=self.cfg["n_demos"], replace=False))
@@ -141,8 +142,10 @@ class LearnerActor:
     def thresholds(self) -> tuple[float, float]:
         return self.base
 
-    def play(self, round: int, demos, o_scale: float, f_scale: float, match: str):
-        """Filter and learn from one round's demonstrations.
+    def play(self, round: int, demos, o_scale: float, f_scale: float, match: str,
+             ready: Any = None):
+        """Filter and learn from one round's demonstrations (``ready``: the result of
+        :meth:`setup` / :meth:`restore`, so that their errors are raised here too).
 
         Returns (info, weights): info holds the decisions and the thresholds used, weights
         the chained policy as nested lists of numpy arrays (for the evaluators).

@@ -45,15 +45,41 @@ def _build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+LOOPBACK_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+"""Ray reads this when it is imported: ``0`` makes a local instance use 127.0.0.1 as its
+node address, so that its servers (GCS, raylet, object manager, workers) listen on the
+loopback interface only. Without it Ray advertises, and listens on, every interface."""
+
+
+def loopback_only() -> bool:
+    """Make a local Ray instance started by this process listen on 127.0.0.1 only.
+
+    Must run before ``ray`` is imported; does nothing (and returns False) when it already
+    is, when the user set the variable, or when the run joins a cluster (``RAY_ADDRESS``),
+    whose nodes must reach this driver over the network."""
+    import os
+
+    if "ray" in sys.modules or LOOPBACK_ENV in os.environ or os.environ.get("RAY_ADDRESS"):
+        return False
+    os.environ[LOOPBACK_ENV] = "0"
+    return True
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = _build_parser()
     args = parser.parse_args(argv)
+    if not getattr(args, "address", None):
+        loopback_only()
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
         print("lfd-arena: interrupted", file=sys.stderr)
         return 130
     except (ValueError, OSError) as exc:
+        # an error raised inside a Ray task arrives wrapped: report the original one
+        cause = getattr(exc, "cause", None)
+        if isinstance(cause, ValueError | OSError):
+            exc = cause
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         print(f"lfd-arena: error: {msg}", file=sys.stderr)
         return 2

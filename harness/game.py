@@ -82,6 +82,7 @@ class Match:
         """(demos, decisions) of every completed round: what a new learner actor re-learns."""
         self.outcomes: list[RoundOutcome] = []
         self.node_ref = None
+        self.expert_ready = self.learner_ready = None
         self.node = ""
 
     @property
@@ -92,10 +93,10 @@ class Match:
         """Take a (expert actor, learner actor) slot and set both up for this match; after
         a fault or on ``--resume`` the learner re-learns the completed rounds first."""
         self.expert_actor, self.learner_actor = slot
-        self.expert_actor.setup.remote(self.seed)
-        self.node_ref = self.learner_actor.setup.remote(self.seed)
+        self.expert_ready = self.expert_actor.setup.remote(self.seed)
+        self.node_ref = self.learner_ready = self.learner_actor.setup.remote(self.seed)
         if self.kept:
-            self.learner_actor.restore.remote(self.kept)
+            self.learner_ready = self.learner_actor.restore.remote(self.kept)
 
     def replay(self, record) -> None:
         """Rebuild the state after the completed rounds of a recording (``--resume``): the
@@ -128,9 +129,10 @@ class Match:
         after a fault reuses their choice."""
         r = self.round
         sigma, o_scale, f_scale = self._choose()
-        demos, mods = self.expert_actor.batch.options(num_returns=2).remote(r, sigma)
+        demos, mods = self.expert_actor.batch.options(num_returns=2).remote(
+            r, sigma, ready=self.expert_ready)
         info, weights = self.learner_actor.play.options(num_returns=2).remote(
-            r, demos, o_scale, f_scale, self.id)
+            r, demos, o_scale, f_scale, self.id, ready=self.learner_ready)
         seeds = eval_seeds(self.cfg.n_eval, offset=r * self.cfg.n_eval)
         episodes = evaluator.evaluate.remote(weights, seeds)
         self.pending = _Pending(sigma, o_scale, f_scale, demos, mods, info, weights, episodes)

@@ -327,7 +327,7 @@ def _run_on_ray(cfg: SweepConfig, jobs, bar) -> dict[tuple, dict]:
         if address:
             ray.init(address=address, **common)
         else:
-            ray.init(num_cpus=cfg.workers, _node_ip_address="127.0.0.1", **common)
+            ray.init(num_cpus=cfg.workers, address="local", _node_ip_address="127.0.0.1", **common)
         started = True
     try:
         task = ray.remote(num_cpus=1, max_retries=2)(run_point)

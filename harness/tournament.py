@@ -38,15 +38,29 @@ def init_ray(cfg: TournamentConfig) -> bool:
     if address:
         ray.init(address=address, **common)
     else:
-        ray.init(num_cpus=cfg.num_cpus or None, _node_ip_address="127.0.0.1", **common)
+        ray.init(num_cpus=cfg.num_cpus or None, address="local", _node_ip_address="127.0.0.1", **common)
     return True
 
 
-def _run_dir(cfg: TournamentConfig, overwrite: bool) -> Path:
+def _first_missing(path: Path) -> Path | None:
+    """The highest ancestor of ``path`` (or ``path`` itself) that does not exist yet."""
+    missing = None
+    for p in [path, *path.parents]:
+        if p.exists():
+            break
+        missing = p
+    return missing
+
+
+def _run_dir(cfg: TournamentConfig, overwrite: bool) -> tuple[Path, Path | None]:
+    """The run's directory, created (refused if it holds a run), and the highest
+    directory this call created (None if the run directory existed)."""
     from harness.outputs import prepare_out_dir
 
     run_id = cfg.run_id or time.strftime("%Y%m%d-%H%M%S")
-    return prepare_out_dir(Path(cfg.out) / run_id, marker="results.json", overwrite=overwrite)
+    target = Path(cfg.out) / run_id
+    created = _first_missing(target.absolute())
+    return prepare_out_dir(target, marker="results.json", overwrite=overwrite), created
 
 
 RETRIES_PER_ROUND = 3
@@ -88,6 +102,7 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
     from harness.outputs import write_atomic
 
     state = None
+    created = None
     if resume is not None:
         from harness.resume import load_resume_state
 
@@ -95,8 +110,12 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
         cfg = TournamentConfig.from_dict({**state.config, **(runtime or {})})
         out = Path(resume)
     else:
-        out = _run_dir(cfg, overwrite) if out_dir is None else Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
+        if out_dir is None:
+            out, created = _run_dir(cfg, overwrite)
+        else:
+            out = Path(out_dir)
+            created = _first_missing(out.absolute())
+            out.mkdir(parents=True, exist_ok=True)
     if progress:
         print("config: " + json.dumps(cfg.to_dict()), file=sys.stderr)
     matches = [Match(cfg, e, learner, s) for e in cfg.expert_strategies
@@ -110,18 +129,22 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
     started = init_ray(cfg)
     t0 = time.perf_counter()
     faults = 0
+    recorder = None
     try:
         node = ray.get_runtime_context().get_node_id()
         from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
-        recorder = None
         if cfg.record:
             resume_arg = None if state is None else {
                 "source": str(state.source), "keep": state.keep, "ended": state.ended}
             recorder = RecorderActor.options(
                 scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=node, soft=False)
             ).remote(str(out / "tournament.mcap"), cfg.to_dict(), resume=resume_arg)
-        evaluators = [EvaluatorActor.remote(cfg.env) for _ in range(cfg.evaluators)]
+        # evaluators live on the driver's node: they survive the loss of any other node
+        # (Ray restarts one whose process dies, and retries its evaluation)
+        evaluators = [EvaluatorActor.options(
+            scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=node, soft=False)
+        ).remote(cfg.env) for _ in range(cfg.evaluators)]
         cpus = int(ray.cluster_resources().get("CPU", 1))
         max_active = cfg.max_active or max(1, cpus)
         cfgd = cfg.to_dict()
@@ -184,7 +207,7 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
                     if progress:
                         print(f"\nmatch {m.id}: round {m.round} lost an actor "
                               f"({type(exc).__name__}); retrying on new actors", file=sys.stderr)
-                    m.start(new_slot())
+                    m.start(free.pop() if free else new_slot())
                     active[m.submit_round(evaluators[n_eval % len(evaluators)])] = m
                     n_eval += 1
                     continue
@@ -194,7 +217,12 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
                 if on_round is not None:
                     on_round(m.id, m.round - 1)
                 if m.done:
-                    free.append(m.stop())
+                    slot = m.stop()
+                    if queue:
+                        free.append(slot)
+                    else:  # release its CPU: a match that lost its actors may be waiting for one
+                        for actor in slot:
+                            ray.kill(actor)
                     done_matches += 1
                     bar.set_postfix_str(f"matches {done_matches}/{len(matches)}")
                     end_event(m)
@@ -212,6 +240,12 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
         for actor in [*evaluators, *(a for slot in free for a in slot)]:
             ray.kill(actor)
         wall = time.perf_counter() - t0
+    except BaseException:
+        if recorder is not None:
+            ray.kill(recorder)
+        if state is None and not any(m.round for m in matches):
+            _discard(out, created)  # nothing completed (e.g. a bad input found by an actor): no half-written run
+        raise
     finally:
         if started:
             ray.shutdown()
@@ -238,6 +272,21 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
             pass
     results["out"] = str(out)
     return results
+
+
+def _discard(out: Path, created: Path | None) -> None:
+    """Remove what a run that completed no round wrote, and the directories it created
+    (up to ``created``) when they are empty."""
+    (out / "tournament.mcap").unlink(missing_ok=True)
+    if created is None:
+        return
+    for p in [out.absolute(), *out.absolute().parents]:
+        try:
+            p.rmdir()
+        except OSError:
+            return
+        if p == created:
+            return
 
 
 def _ci(values: np.ndarray, seed: int = 0) -> tuple[float, float]:

@@ -5,6 +5,9 @@ from __future__ import annotations
 import os
 
 os.environ.setdefault("RERUN_ANALYTICS", "false")
+# a local Ray instance listens on 127.0.0.1 only (as the lfd-arena command sets up; see
+# harness.cli.loopback_only); must be set before ray is imported
+os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
 
 import numpy as np
 import pytest
@@ -47,6 +50,6 @@ def ray_session():
 
     if not ray.is_initialized():
         ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
-                 _node_ip_address="127.0.0.1", logging_level="warning")
+                 address="local", _node_ip_address="127.0.0.1", logging_level="warning")
     yield ray
     ray.shutdown()

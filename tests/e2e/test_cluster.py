@@ -5,11 +5,16 @@ connected to one Ray cluster at a time.
 """
 
 import json
+import os
 import subprocess
 import sys
 import textwrap
 
 import pytest
+
+# a multi-node Cluster needs nodes that advertise a reachable address, so the
+# loopback-only setting of the test session (tests/conftest.py) is not passed on
+CLUSTER_ENV = {k: v for k, v in os.environ.items() if k != "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"}
 
 SCRIPT = textwrap.dedent("""
     import json, sys
@@ -40,7 +45,7 @@ def test_two_node_cluster_matches_single_node(tmp_path):
     (tmp_path / "multi").mkdir()
     (tmp_path / "single").mkdir()
     proc = subprocess.run([sys.executable, "-c", SCRIPT, str(tmp_path)], capture_output=True,
-                          text=True, timeout=1200)
+                          text=True, env=CLUSTER_ENV, timeout=1200)
     assert proc.returncode == 0, proc.stderr[-3000:]
     res = json.loads(proc.stdout.strip().splitlines()[-1])
     nodes = {m["node"] for m in res["multi"]}

@@ -1,0 +1,82 @@
+"""Helpers of the reliability suite: find and kill real Ray worker processes, compare runs."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+
+import psutil
+
+from harness.config import TournamentConfig
+
+# small enough for the default suite, with more rounds than matches in flight
+CONFIG = dict(rounds=3, replay=False)
+
+
+def fast_config(**kw) -> TournamentConfig:
+    return TournamentConfig.fast(**{**CONFIG, **kw})
+
+
+def ray_processes(title: str) -> list[psutil.Process]:
+    """Ray worker processes whose title starts with ``ray::<title>`` (Ray names a worker
+    ``ray::Class`` when idle and ``ray::Class.method`` while it runs that method)."""
+    found = []
+    for p in psutil.process_iter(["cmdline"]):
+        cmd = p.info["cmdline"] or []
+        if cmd and cmd[0].startswith(f"ray::{title}"):
+            found.append(p)
+    return found
+
+
+class Killer(threading.Thread):
+    """Kills (SIGKILL) the first process titled ``ray::<title>`` it sees, once."""
+
+    def __init__(self, title: str, timeout: float = 300.0) -> None:
+        super().__init__(daemon=True)
+        self.title, self.timeout = title, timeout
+        self.killed: list[str] = []
+        self._halt = threading.Event()
+
+    def run(self) -> None:
+        end = time.monotonic() + self.timeout
+        while not self._halt.is_set() and time.monotonic() < end:
+            for p in ray_processes(self.title):
+                try:
+                    name = p.info["cmdline"][0]
+                    os.kill(p.pid, signal.SIGKILL)
+                except (ProcessLookupError, psutil.Error):
+                    continue
+                self.killed.append(name)
+                return
+            time.sleep(0.005)
+
+    def stop(self) -> None:
+        self._halt.set()
+        self.join(timeout=5)
+
+
+def comparable(results: dict) -> list[dict]:
+    """Per-match results without the node each match ran on."""
+    return [{k: v for k, v in m.items() if k != "node"} for m in results["matches"]]
+
+
+def recorded(path: Path) -> dict:
+    """What a recording holds, as sorted lists, to compare two runs and spot duplicates."""
+    from recordings.reader import open_recording
+
+    with open_recording(path) as rec:
+        return {
+            "rounds": sorted((o.match, o.round, o.sigma, o.winner, o.mean_reward) for o in rec.rounds()),
+            "decisions": sorted((d.match, d.round, d.traj_id, d.partition, d.verdict.value, d.beta,
+                                 d.occupancy, d.frechet) for d in rec.decisions()),
+            "episodes": sorted((e.match, e.round, e.seed, e.ret) for e in rec.eval_episodes()),
+            "demos": sorted((e.match, e.round, e.record.id) for e in rec.entries("/demos")),
+            "modifications": sorted((e.match, e.round, e.record.traj_id) for e in rec.entries("/modifications")),
+            "pool": sorted((e.match, e.role, e.record.id) for e in rec.entries("/pool/clean")),
+            "events": sorted((e.match, e.record.event) for e in rec.entries("/matches")),
+        }
+
+
