@@ -403,17 +403,45 @@ class MemorySampler:
         return time.perf_counter() - self._t0
 
 
+def _pinned_cores(num_cpus: int) -> set[int] | None:
+    """The first ``num_cpus`` cores this process may run on (None when they cannot be
+    pinned: no ``sched_setaffinity`` or fewer cores)."""
+    if not hasattr(os, "sched_getaffinity"):
+        return None
+    cores = sorted(os.sched_getaffinity(0))
+    return set(cores[:num_cpus]) if len(cores) >= num_cpus else None
+
+
 def run_local_tournament(cfg, num_cpus: int, *, idle_seconds: float = 2.0) -> dict[str, Any]:
     """``run_tournament`` on a fresh local Ray instance of ``num_cpus`` CPUs, with the RSS of
-    the driver and every Ray process sampled every 0.5 s; ``ray.init`` / ``shutdown`` around."""
+    the driver and every Ray process sampled every 0.5 s; ``ray.init`` / ``shutdown`` around.
+
+    The instance is also confined to ``num_cpus`` physical cores (CPU affinity, inherited
+    by every Ray process): Ray's CPU count is a scheduling label, and actors that take 0
+    CPUs (experts, evaluators) would otherwise run on the other cores too."""
     import ray
 
-    from harness.tournament import run_tournament
 
     if ray.is_initialized():
         raise RuntimeError("Ray is already initialised in this process; the tournament rows "
                            "start their own local instances")
     cfg = dataclasses.replace(cfg, num_cpus=num_cpus, address="")
+    pinned = _pinned_cores(num_cpus)
+    saved = os.sched_getaffinity(0) if pinned is not None else None
+    try:
+        if pinned is not None:
+            os.sched_setaffinity(0, pinned)
+        return _run_local_tournament(cfg, num_cpus, idle_seconds, pinned)
+    finally:
+        if saved is not None:
+            os.sched_setaffinity(0, saved)
+
+
+def _run_local_tournament(cfg, num_cpus: int, idle_seconds: float, pinned) -> dict[str, Any]:
+    import ray
+
+    from harness.tournament import run_tournament
+
     t0 = time.perf_counter()
     with MemorySampler(0.5) as mem, tempfile.TemporaryDirectory(prefix="lfd-bench-") as tmp:
         ray.init(address="local", num_cpus=num_cpus, include_dashboard=False, log_to_driver=False,
@@ -451,6 +479,7 @@ def run_local_tournament(cfg, num_cpus: int, *, idle_seconds: float = 2.0) -> di
         "recorded_messages": int(res.get("recorded_messages", 0)),
         "mcap_bytes": int(mcap_bytes),
         "loadavg": [load0, load1],
+        "cores": sorted(pinned) if pinned is not None else None,
     }
 
 
@@ -769,8 +798,9 @@ def row_tournament_cpus(ctx: _Context) -> dict[str, Any]:
                "around each run are excluded (reported in details)"),
         details={"config": {k: v for k, v in cfg.to_dict().items()
                             if v != _fast_default(k)}, "one_cpu": one, "two_cpus": two},
-        notes=["ExpertActor and EvaluatorActor take 0 CPUs, so a 1-CPU instance can still run "
-               "more than one process at a time: the 1-CPU baseline is not strictly serial",
+        notes=[f"each instance confined to its cores by CPU affinity: 1 CPU on {one['cores']}, "
+               f"2 CPUs on {two['cores']} (ExpertActor and EvaluatorActor take 0 Ray CPUs and "
+               "would otherwise use the second core in the 1-CPU run)",
                f"load average (1 min) during the runs: 1 CPU {one['loadavg']}, "
                f"2 CPUs {two['loadavg']}"],
     )

@@ -13,8 +13,11 @@ A match is R rounds. In round r:
 5. both strategies see the outcome (the expert only the learner's reward in the
    ``reward_only`` variant), and the recorder writes everything.
 
-Steps 1-3 are submitted together as a chain of dependent Ray calls, so a match costs the
-driver one ``ray.wait`` per round.
+Steps 1-2 are submitted together as a chain of dependent Ray calls; step 3 is submitted
+when the policy's weights exist, to the least busy evaluator. (An actor runs the tasks of
+one caller in submission order, so an evaluation submitted early, still waiting for its
+weights, would hold up every evaluation queued behind it on that evaluator, and in a
+cluster that lost a node, deadlock the matches that wait for a CPU.)
 """
 
 from __future__ import annotations
@@ -123,20 +126,31 @@ class Match:
             self.choice = (sigma, o_scale, f_scale)
         return self.choice
 
-    def submit_round(self, evaluator) -> Any:
-        """Submit the expert -> learner -> evaluator chain of the next round; returns the
-        object to wait for. The strategies choose once per round: a round submitted again
-        after a fault reuses their choice."""
+    def submit_round(self) -> Any:
+        """Submit the expert -> learner chain of the next round; returns the policy weights
+        to wait for (then :meth:`submit_eval`). The strategies choose once per round: a
+        round submitted again after a fault reuses their choice."""
         r = self.round
         sigma, o_scale, f_scale = self._choose()
         demos, mods = self.expert_actor.batch.options(num_returns=2).remote(
             r, sigma, ready=self.expert_ready)
         info, weights = self.learner_actor.play.options(num_returns=2).remote(
             r, demos, o_scale, f_scale, self.id, ready=self.learner_ready)
-        seeds = eval_seeds(self.cfg.n_eval, offset=r * self.cfg.n_eval)
-        episodes = evaluator.evaluate.remote(weights, seeds)
-        self.pending = _Pending(sigma, o_scale, f_scale, demos, mods, info, weights, episodes)
-        return episodes
+        self.pending = _Pending(sigma, o_scale, f_scale, demos, mods, info, weights, None)
+        return weights
+
+    def submit_eval(self, evaluator) -> Any:
+        """Evaluate the round's policy, once its weights exist; returns the episodes to
+        wait for (then :meth:`complete_round`)."""
+        p = self.pending
+        assert p is not None and p.episodes is None
+        seeds = eval_seeds(self.cfg.n_eval, offset=self.round * self.cfg.n_eval)
+        p.episodes = evaluator.evaluate.remote(p.weights, seeds)
+        return p.episodes
+
+    @property
+    def evaluating(self) -> bool:
+        return self.pending is not None and self.pending.episodes is not None
 
     def abandon(self) -> tuple[Any, Any]:
         """Drop the round in flight and the slot's actors (one of them died); returns the

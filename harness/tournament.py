@@ -159,7 +159,19 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
         queue = list(todo)
         active: dict[Any, Match] = {}
         acks: list[Any] = []
-        n_eval = 0
+        busy = [0] * len(evaluators)  # evaluations in flight per evaluator
+        eval_of: dict[str, int] = {}
+
+        def submit_eval(m) -> None:
+            i = min(range(len(evaluators)), key=lambda k: (busy[k], k))
+            busy[i] += 1
+            eval_of[m.id] = i
+            active[m.submit_eval(evaluators[i])] = m
+
+        def eval_done(m) -> None:
+            i = eval_of.pop(m.id, None)
+            if i is not None:
+                busy[i] -= 1
         retries: dict[str, int] = {}
         total_rounds = len(matches) * cfg.rounds
         bar = tqdm(total=total_rounds, initial=sum(m.round for m in matches), desc="rounds",
@@ -187,10 +199,13 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
                             seed=m.seed))
                         acks.append(recorder.pool.remote(m.expert_actor.pool_trajectories.remote(),
                                                          m.learner_actor.trusted_set.remote(), m.id))
-                    active[m.submit_round(evaluators[n_eval % len(evaluators)])] = m
-                    n_eval += 1
+                    active[m.submit_round()] = m
                 ready, _ = ray.wait(list(active), num_returns=1)
                 m = active.pop(ready[0])
+                if not m.evaluating:  # the policy is ready (or its chain failed): evaluate it
+                    submit_eval(m)
+                    continue
+                eval_done(m)
                 try:
                     res = m.complete_round(recorder)
                 except Exception as exc:
@@ -208,8 +223,7 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
                         print(f"\nmatch {m.id}: round {m.round} lost an actor "
                               f"({type(exc).__name__}); retrying on new actors", file=sys.stderr)
                     m.start(free.pop() if free else new_slot())
-                    active[m.submit_round(evaluators[n_eval % len(evaluators)])] = m
-                    n_eval += 1
+                    active[m.submit_round()] = m
                     continue
                 if res["ack"] is not None:
                     acks.append(res["ack"])
@@ -227,8 +241,7 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
                     bar.set_postfix_str(f"matches {done_matches}/{len(matches)}")
                     end_event(m)
                 else:
-                    active[m.submit_round(evaluators[n_eval % len(evaluators)])] = m
-                    n_eval += 1
+                    active[m.submit_round()] = m
         finally:
             bar.close()
         if recorder is not None:
