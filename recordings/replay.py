@@ -564,11 +564,17 @@ def _blueprint(rr: Any) -> Any:
     )
 
 
-def _spawn_viewer(path: Path) -> None:
+def viewer_command(path: Path) -> list[str]:
+    """The native viewer on ``path``; its server listens on 127.0.0.1 only (Rerun's default
+    bind address is 0.0.0.0)."""
     exe = shutil.which("rerun")
     cmd = [exe] if exe else [sys.executable, "-m", "rerun_cli"]
+    return [*cmd, "--bind", "127.0.0.1", str(path)]
+
+
+def _spawn_viewer(path: Path) -> None:
     subprocess.Popen(  # detached: the replay never waits for the viewer
-        [*cmd, str(path)],
+        viewer_command(path),
         stdin=subprocess.DEVNULL,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,

@@ -121,3 +121,21 @@ def test_reading_a_recording_never_unpickles(tmp_path, heuristic_pool, no_unpick
     assert main(["audit", str(path)]) == 0
     capsys.readouterr()
     assert not (tmp_path / "pwned").exists()
+
+
+def test_rerun_viewer_binds_loopback(tmp_path):
+    """The native viewer that ``replay --spawn`` opens gets ``--bind 127.0.0.1`` (Rerun
+    binds 0.0.0.0 by default), and the installed CLI accepts that flag with a file."""
+    import shutil
+
+    from recordings.replay import viewer_command
+
+    cmd = viewer_command(tmp_path / "run.rrd")
+    i = cmd.index("--bind")
+    assert cmd[i + 1] == "127.0.0.1" and cmd[-1].endswith("run.rrd")
+    exe = shutil.which("rerun")
+    if exe is None:
+        pytest.skip("rerun CLI not installed")
+    out = subprocess.run([exe, "--bind", "127.0.0.1", "--help"], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0 and "--bind" in out.stdout
