@@ -70,12 +70,20 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import os
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
 import numba
 import numpy as np
 from numba import njit, prange
+
+if "NUMBA_THREADING_LAYER" not in os.environ:
+    # numba's default OpenMP layer leaves its worker threads spinning after a parallel
+    # kernel, and torch's training right after it (the learner scores, then trains) ran
+    # up to 17x slower on 2 cores (1.2 s -> 20.8 s for one policy fit, measured side by
+    # side); the built-in workqueue layer does not spin and runs the kernels as fast.
+    numba.config.THREADING_LAYER = "workqueue"
 
 __all__ = [
     "LANES",
