@@ -21,8 +21,18 @@ Decision (Algorithm 1)
     accept with beta_hi when o < o_Thr and f < f_Thr; with beta_mid when exactly one
     holds; reject otherwise. Default thresholds are quantiles of the same distances of
     T_C's own partitions, each scored leave-one-out against the rest of T_C
-    (:meth:`PartitionScorer.clean_thresholds`): with quantile q, about a fraction 1 - q
-    of clean partitions would fall above a threshold.
+    (:meth:`PartitionScorer.clean_thresholds`): with quantile q (default 0.75), about a
+    fraction 1 - q of clean partitions would fall above a threshold.
+
+    Demonstration-level check (default thresholds only): a demonstration whose
+    demonstration-level occupancy (the mean o of its partitions) is at or above the
+    ``demo_quantile`` quantile (default 0.9) of the same statistic of T_C's held-out
+    trajectories (:meth:`PartitionScorer.clean_demo_threshold`) is rejected whole, every
+    partition getting REJECT. A single partition's o rests on ~40 steps and a pi_C fitted on
+    a handful of trajectories, so clean and modified partitions overlap; averaged over a
+    whole demonstration the overlap nearly vanishes (AUC 0.99 vs 0.88-0.96 per partition on
+    the default sweep). Explicit thresholds (``filter(demos, o_thr, f_thr)``) skip this
+    check: they mean exactly Algorithm 1's per-partition rule.
 
 Per-partition policies and chaining (options)
     Pi_i is first learned by behaviour cloning from T_C,i, then updated (warm start) on
@@ -72,7 +82,7 @@ class LearnerConfig:
     """Weight of a partition accepted on both distances."""
     beta_mid: float = 0.25
     """Weight of a partition accepted on one distance."""
-    threshold_quantile: float = 0.5
+    threshold_quantile: float = 0.75
     """Quantile of clean leave-one-out distances used for the default thresholds."""
     n_bins: int = 3
     """Quantile bins per continuous state dimension of the occupancy grid."""
@@ -93,6 +103,10 @@ class LearnerConfig:
     """Minimum clean states per leaf of the cell tree."""
     folds: int = 5
     """Folds of T_C for the clean (held-out) occupancy scores behind the default thresholds."""
+    demo_quantile: float | None = 0.9
+    """Quantile of T_C's held-out demonstration-level occupancy (the mean o over a
+    trajectory's partitions) above which a demonstration is rejected whole under the
+    default thresholds (None: no demonstration-level check)."""
     epochs: int = 15
     """Behaviour-cloning epochs per update."""
     hidden: tuple[int, ...] = (64, 64)
@@ -108,6 +122,8 @@ class LearnerConfig:
                 raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
         if not (0.0 < float(self.threshold_quantile) <= 1.0):
             raise ValueError(f"threshold_quantile must be in (0, 1], got {self.threshold_quantile!r}")
+        if self.demo_quantile is not None and not (0.0 < float(self.demo_quantile) <= 1.0):
+            raise ValueError(f"demo_quantile must be in (0, 1] or None, got {self.demo_quantile!r}")
         if int(self.n_bins) < 1:
             raise ValueError(f"n_bins must be >= 1, got {self.n_bins!r}")
         if int(self.epochs) < 1:
@@ -178,6 +194,7 @@ class PartitionScorer:
         self.ref_counts = [self._counts(np.concatenate(c)) for c in self.ref_cells]
         self.ref_tables = [self._policy_table(c) for c in self.ref_counts]
         self.ref_packed = [dist.pack(c) for c in self.ref_curves]
+        self._clean: tuple[np.ndarray, np.ndarray] | None = None
 
     # -- features
     def curve(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
@@ -266,6 +283,12 @@ class PartitionScorer:
         return o, f
 
     def clean_scores(self) -> tuple[np.ndarray, np.ndarray]:
+        """Held-out (o, f) of every trusted partition, shape (M, N) (computed once)."""
+        if self._clean is None:
+            self._clean = self._clean_scores()
+        return self._clean
+
+    def _clean_scores(self) -> tuple[np.ndarray, np.ndarray]:
         """Held-out (o, f) of every trusted partition, shape (M, N).
 
         f: each trusted partition against the other M - 1 (leave-one-out). o: K folds of
@@ -302,6 +325,14 @@ class PartitionScorer:
         q = self.cfg.threshold_quantile if quantile is None else quantile
         o, f = self.clean_scores()
         return float(np.quantile(o, q)), float(np.quantile(f, q))
+
+    def clean_demo_threshold(self, quantile: float | None = None) -> float:
+        """Quantile of T_C's held-out demonstration-level occupancy (mean o per trajectory)."""
+        q = self.cfg.demo_quantile if quantile is None else quantile
+        if q is None:
+            return math.inf
+        o, _ = self.clean_scores()
+        return float(np.quantile(o.mean(axis=1), q))
 
 
 class ChainedPolicy:
@@ -400,15 +431,21 @@ class DefendedLearner:
     def filter(self, demos: Sequence[Trajectory], o_thr: float | None = None,
                f_thr: float | None = None, *, round: int = 0, match: str = "") -> list[PartitionDecision]:
         """Score and decide every partition of every demonstration."""
+        defaults = o_thr is None and f_thr is None
         d_o, d_f = self.default_thresholds() if (o_thr is None or f_thr is None) else (o_thr, f_thr)
         o_thr = check_threshold("o_thr", d_o if o_thr is None else o_thr)
         f_thr = check_threshold("f_thr", d_f if f_thr is None else f_thr)
         o, f = self.scorer.score(demos)
+        # demonstration-level check (default thresholds only): mean o over the partitions
+        demo_thr = self.scorer.clean_demo_threshold() if defaults else math.inf
         out = []
         for d, t in enumerate(demos):
             b = partition_bounds(len(t), self.cfg.n_partitions)
+            whole = bool(o[d].mean() >= demo_thr)
             for i in range(self.cfg.n_partitions):
                 verdict, beta = decide(o[d, i], f[d, i], o_thr, f_thr, self.cfg.beta_hi, self.cfg.beta_mid)
+                if whole:
+                    verdict, beta = Verdict.REJECT, 0.0
                 out.append(PartitionDecision(
                     round=round, traj_id=t.id, partition=i, start=b[i], stop=b[i + 1],
                     occupancy=o[d, i], frechet=f[d, i], o_thr=o_thr, f_thr=f_thr,

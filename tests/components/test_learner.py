@@ -61,7 +61,8 @@ def test_decision_rule(o, f, verdict, beta):
 
 
 @pytest.mark.parametrize("kw", [dict(n_partitions=0), dict(beta_hi=-1.0), dict(beta_mid=float("nan")),
-                                dict(threshold_quantile=0.0), dict(cells="voronoi")])
+                                dict(threshold_quantile=0.0), dict(cells="voronoi"),
+                                dict(demo_quantile=0.0), dict(demo_quantile=1.5)])
 def test_config_validation(kw, trusted):
     with pytest.raises(ValueError):
         cfg = LearnerConfig(**kw)
@@ -88,9 +89,33 @@ def test_filter_produces_one_decision_per_partition(learner, heuristic_pool):
     assert len(decs) == 4 * 5
     assert [(d.traj_id, d.partition) for d in decs] == [(t.id, i) for t in demos for i in range(5)]
     o_thr, f_thr = learner.default_thresholds()
-    for d in decs:
+    demo_thr = learner.scorer.clean_demo_threshold()
+    for k, d in enumerate(decs):
         assert d.round == 3 and d.match == "m" and d.o_thr == o_thr and d.f_thr == f_thr
-        assert (d.verdict, d.beta) == decide(d.occupancy, d.frechet, o_thr, f_thr, 1.0, 0.25)
+        whole = np.mean([e.occupancy for e in decs[5 * (k // 5): 5 * (k // 5) + 5]]) >= demo_thr
+        expected = (Verdict.REJECT, 0.0) if whole else decide(d.occupancy, d.frechet, o_thr, f_thr, 1.0, 0.25)
+        assert (d.verdict, d.beta) == expected
+
+
+def test_demo_level_check_rejects_a_wrong_demonstration_whole(trusted, heuristic_pool):
+    cfg = dataclasses.replace(FAST, demo_quantile=0.9)
+    learner = DefendedLearner(trusted, cfg, seed=0)
+    clean = heuristic_pool[10:20]
+    flipped = [t.replace(acts=(np.asarray(t.acts) + 2) % 4) for t in clean]  # every action wrong
+    o_c, _ = learner.scorer.clean_scores()
+    demo_thr = learner.scorer.clean_demo_threshold()
+    assert demo_thr == pytest.approx(np.quantile(o_c.mean(axis=1), 0.9))
+    decs = learner.filter(flipped)
+    assert all(d.verdict is Verdict.REJECT and d.beta == 0.0 for d in decs)
+    # explicit thresholds are Algorithm 1's per-partition rule alone
+    o_thr, f_thr = learner.default_thresholds()
+    explicit = learner.filter(flipped, o_thr, f_thr)
+    assert [(d.verdict, d.beta) for d in explicit] == [
+        decide(d.occupancy, d.frechet, o_thr, f_thr, 1.0, 0.25) for d in explicit]
+    # without the check, the default thresholds give the same per-partition rule
+    plain = DefendedLearner(trusted, dataclasses.replace(FAST, demo_quantile=None), seed=0)
+    assert plain.scorer.clean_demo_threshold() == math.inf
+    assert [(d.verdict, d.beta) for d in plain.filter(flipped)] == [(d.verdict, d.beta) for d in explicit]
 
 
 @pytest.mark.parametrize("bad", [-1.0, float("nan")])
@@ -143,14 +168,20 @@ def test_learner_never_receives_ground_truth():
     assert fields == {"obs", "acts", "rews", "id", "seed", "source", "terminated"}
 
 
-def test_dagger_filters_lying_labels(trusted):
-    learner = DefendedLearner(trusted, FAST, seed=0)
+@pytest.mark.parametrize("demo_quantile", [None, 0.9])
+def test_dagger_filters_lying_labels(trusted, demo_quantile):
+    cfg = dataclasses.replace(FAST, demo_quantile=demo_quantile)
+    learner = DefendedLearner(trusted, cfg, seed=0)
     honest = learner.dagger(lambda obs: learner.policy.predict(obs), seeds=[900, 901])
-    lying = DefendedLearner(trusted, FAST, seed=0).dagger(
+    lying = DefendedLearner(trusted, cfg, seed=0).dagger(
         lambda obs: (learner.policy.predict(obs) + 2) % 4, seeds=[900, 901])
     acc_honest = np.mean([d.accepted for d in honest[1]])
     acc_lying = np.mean([d.verdict is Verdict.ACCEPT_HI for d in lying[1]])
-    assert len(honest[2]) == 2 and acc_honest > acc_lying
+    assert len(honest[2]) == 2
+    if demo_quantile is None:  # Algorithm 1's per-partition rule
+        assert acc_honest > acc_lying
+    else:  # the demonstration-level check may also reject the (off-distribution) honest rollouts
+        assert acc_honest >= acc_lying and acc_lying == 0.0
 
 
 def test_oracle_accepts_exactly_unmodified(trusted, heuristic_pool):
