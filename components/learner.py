@@ -453,6 +453,31 @@ class DefendedLearner:
                 ))
         return out
 
+    def clone(self) -> DefendedLearner:
+        """An independent copy (data lists and policies copied; the read-only scorer,
+        arrays and networks shared: updates never modify them in place)."""
+        twin = object.__new__(DefendedLearner)
+        twin.__dict__.update(self.__dict__)
+        twin.data = [_PartData(list(d.obs), list(d.acts), list(d.w)) for d in self.data]
+        twin.sel_obs, twin.sel_y = list(self.sel_obs), list(self.sel_y)
+        twin.policies = list(self.policies)
+        twin.base = list(self.base)
+        return twin
+
+    def unscored(self, demos: Sequence[Trajectory], *, round: int = 0, match: str = "") -> list[PartitionDecision]:
+        """One ACCEPT_HI decision per partition without scoring it (o and f NaN, thresholds
+        inf): for a caller that decides by other means (the sweep's oracle)."""
+        out = []
+        for t in demos:
+            b = partition_bounds(len(t), self.cfg.n_partitions)
+            for i in range(self.cfg.n_partitions):
+                out.append(PartitionDecision(
+                    round=round, traj_id=t.id, partition=i, start=b[i], stop=b[i + 1],
+                    occupancy=math.nan, frechet=math.nan, o_thr=math.inf, f_thr=math.inf,
+                    verdict=Verdict.ACCEPT_HI, beta=self.cfg.beta_hi, match=match,
+                ))
+        return out
+
     def update(self, demos: Sequence[Trajectory], decisions: Sequence[PartitionDecision]) -> ChainedPolicy:
         """Add the accepted partitions (weighted by beta) and retrain the Pi_i they touch."""
         return self._retrain(self._add(demos, decisions))
@@ -522,19 +547,27 @@ def partition_modified(decisions: Sequence[PartitionDecision], mods: Sequence[Mo
 
 def sweep_learner(name: str, *, trusted: Sequence[Trajectory], demos: Sequence[Trajectory],
                   mods: Sequence[Modification], seed: int, epochs: int,
-                  cfg: LearnerConfig | None = None) -> tuple[ChainedPolicy, list[PartitionDecision]]:
+                  cfg: LearnerConfig | None = None,
+                  base: DefendedLearner | None = None) -> tuple[ChainedPolicy, list[PartitionDecision]]:
     """The sweep's learner variants other than no-defence.
 
     ``mods`` (ground truth) is read only by ``oracle``; ``defended`` never sees it.
+    ``base``: a fresh learner on the same trusted set, config and seed, cloned instead of
+    built again (the variants of one sweep point share it; results are the same).
     """
     cfg = dataclasses.replace(cfg or LearnerConfig(), epochs=epochs)
-    learner = DefendedLearner(trusted, cfg, seed=seed)
+    if base is not None:
+        if base.cfg != cfg or base.seed != int(seed):
+            raise ValueError("base learner was built with another config or seed")
+        learner = base.clone()
+    else:
+        learner = DefendedLearner(trusted, cfg, seed=seed)
     if name == "trusted-only":
         return learner.policy, []
     if name == "defended":
         return learner.fit(demos)
     if name == "oracle":
-        decisions = learner.filter(demos, math.inf, math.inf)
+        decisions = learner.unscored(demos)  # the oracle decides by ground truth, not scores
         truth = partition_modified(decisions, mods)
         decisions = [
             dataclasses.replace(d, verdict=Verdict.REJECT if bad else Verdict.ACCEPT_HI,

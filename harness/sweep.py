@@ -174,6 +174,7 @@ def run_point(cfg: SweepConfig, seed: int, sigma: float, attack: str, learners: 
     atk = make_attack(attack, expert=expert, reward_model=model, scale=scale, flip_frac=cfg.flip_frac)
     demos, mods = atk.apply(pool, sigma, _point_rng(seed, sigma, attack))
     results = []
+    base = None  # the defence's learner variants of this point share one fresh learner
     for name in learners:
         t0 = time.perf_counter()
         if name == "no-defence":
@@ -181,11 +182,14 @@ def run_point(cfg: SweepConfig, seed: int, sigma: float, attack: str, learners: 
             policy = train_bc(obs, acts, w, seed=seed, epochs=cfg.epochs, min_updates=cfg.min_updates)
             decisions: list = []
         else:  # learner variants of the defence (components.learner)
-            from components.learner import LearnerConfig, sweep_learner
+            from components.learner import DefendedLearner, LearnerConfig, sweep_learner
 
+            lcfg = dataclasses.replace(LearnerConfig(min_updates=cfg.min_updates), epochs=cfg.epochs)
+            if base is None:
+                base = DefendedLearner(trusted, lcfg, seed=seed)
             policy, decisions = sweep_learner(
                 name, trusted=trusted, demos=demos, mods=mods, seed=seed, epochs=cfg.epochs,
-                cfg=LearnerConfig(min_updates=cfg.min_updates),
+                cfg=lcfg, base=base,
             )
         stats, episodes = evaluate(policy, cfg.n_eval, return_episodes=True)
         results.append({

@@ -194,3 +194,30 @@ def test_oracle_accepts_exactly_unmodified(trusted, heuristic_pool):
     truth = partition_modified(decs, [mod])
     assert truth.sum() == 1 and truth[0]
     assert [d.accepted for d in decs] == list(~truth)
+
+
+@pytest.mark.parametrize("name", ["trusted-only", "defended", "oracle"])
+def test_sweep_variants_from_a_shared_base_are_identical(name, trusted, heuristic_pool):
+    """The sweep builds one fresh learner per point and clones it for each variant: the
+    policies and decisions equal those of a learner built for the variant alone, and the
+    base is left untouched for the next variant."""
+    demos = heuristic_pool[20:26]
+    t = demos[0]
+    mod = Modification(traj_id=t.id, attack="x", steps=[0, 1], src_steps=[-1, -1],
+                       old_acts=t.acts[:2], new_acts=(t.acts[:2] + 1) % 4, sigma=0.3, n_flips=2,
+                       cost=1.0)
+    cfg = dataclasses.replace(FAST, epochs=1)
+    base = DefendedLearner(trusted, cfg, seed=0)
+    before = [a.copy() for layer in base.policy.weights() for a in layer]
+    alone, d_alone = sweep_learner(name, trusted=trusted, demos=demos, mods=[mod], seed=0, epochs=1, cfg=FAST)
+    shared, d_shared = sweep_learner(name, trusted=trusted, demos=demos, mods=[mod], seed=0, epochs=1,
+                                     cfg=FAST, base=base)
+    wa = [a for layer in alone.weights() for a in layer]
+    ws = [a for layer in shared.weights() for a in layer]
+    assert all(np.array_equal(x, y) for x, y in zip(wa, ws, strict=True))
+    key = [(d.traj_id, d.partition, d.verdict, d.beta) for d in d_alone]
+    assert key == [(d.traj_id, d.partition, d.verdict, d.beta) for d in d_shared]
+    after = [a for layer in base.policy.weights() for a in layer]
+    assert all(np.array_equal(x, y) for x, y in zip(before, after, strict=True))
+    with pytest.raises(ValueError, match="another config or seed"):
+        sweep_learner(name, trusted=trusted, demos=demos, mods=[mod], seed=1, epochs=1, cfg=FAST, base=base)
