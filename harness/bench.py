@@ -909,8 +909,8 @@ def row_sweep(ctx: _Context, full: bool = False) -> dict[str, Any]:
         n_factor = paper.n_trajectories / small.n_trajectories
         estimate = small_wall * w_full / w_small * n_factor
         details = {
-            "small_config": _clean(dataclasses.asdict(small)),
-            "paper_config": _clean(dataclasses.asdict(paper)),
+            "small_config": _clean({**dataclasses.asdict(small), "out": "<tmp>/small"}),
+            "paper_config": _clean({**dataclasses.asdict(paper), "out": "<tmp>/paper"}),
             "small_wall_seconds": small_wall, "small_points": n_small,
             "paper_jobs": len(paper_jobs), "paper_points": n_full,
             "seconds_per_point_by_learner": c,
