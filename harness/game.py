@@ -169,20 +169,27 @@ class Match:
         p = self.pending
         assert p is not None
         info, mods, episodes, demos = ray.get([p.info, p.mods, p.episodes, p.demos])
+        pool = None
+        if recorder is not None and self.round == 0:
+            # the match's data sets, from the actors that just played (recorded before round 0)
+            pool = ray.get([self.expert_actor.pool_trajectories.remote(),
+                            self.learner_actor.trusted_set.remote()])
         verdict = referee([], mods, info["decisions"])
         rets = [float(e["ret"]) for e in episodes]
         row = self._advance(p.sigma, p.o_scale, p.f_scale, info["o_thr"], info["f_thr"],
                             verdict.winner, verdict.n_modified, verdict.n_modified_accepted,
                             info["accepted_fraction"], float(np.mean(rets)), rets)
         self.kept.append((demos, info["decisions"]))
-        ack = None
+        acks = []
         if recorder is not None:
             # values, not references: the recorder never depends on another node's objects
-            ack = recorder.round.remote(self.id, row["round"], demos, mods, info, episodes,
-                                        self.outcomes[-1], self.learner_name)
+            if pool is not None:
+                acks.append(recorder.pool.remote(pool[0], pool[1], self.id))
+            acks.append(recorder.round.remote(self.id, row["round"], demos, mods, info, episodes,
+                                              self.outcomes[-1], self.learner_name))
         self.pending = None
         self.choice = None
-        return {"row": row, "ack": ack}
+        return {"row": row, "acks": acks}
 
     def _advance(self, sigma, o_scale, f_scale, o_thr, f_thr, winner, n_modified,
                  n_modified_accepted, accepted_fraction, mean_reward, returns) -> dict[str, Any]:

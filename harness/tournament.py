@@ -197,8 +197,6 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
                         acks.append(recorder.match_event.remote(
                             match=m.id, event="start", expert=m.expert_name, learner=m.learner_name,
                             seed=m.seed))
-                        acks.append(recorder.pool.remote(m.expert_actor.pool_trajectories.remote(),
-                                                         m.learner_actor.trusted_set.remote(), m.id))
                     active[m.submit_round()] = m
                 ready, _ = ray.wait(list(active), num_returns=1)
                 m = active.pop(ready[0])
@@ -225,8 +223,7 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
                     m.start(free.pop() if free else new_slot())
                     active[m.submit_round()] = m
                     continue
-                if res["ack"] is not None:
-                    acks.append(res["ack"])
+                acks.extend(res["acks"])
                 bar.update()
                 if on_round is not None:
                     on_round(m.id, m.round - 1)

@@ -21,12 +21,17 @@ def fast_config(**kw) -> TournamentConfig:
 
 
 def ray_processes(title: str) -> list[psutil.Process]:
-    """Ray worker processes whose title starts with ``ray::<title>`` (Ray names a worker
-    ``ray::Class`` when idle and ``ray::Class.method`` while it runs that method)."""
+    """Ray worker processes of this test session's local instance (descendants of this
+    process, never another run's) whose title starts with ``ray::<title>`` (Ray names a
+    worker ``ray::Class`` when idle and ``ray::Class.method`` while it runs that method)."""
     found = []
-    for p in psutil.process_iter(["cmdline"]):
-        cmd = p.info["cmdline"] or []
+    for p in psutil.Process().children(recursive=True):
+        try:
+            cmd = p.cmdline()
+        except psutil.Error:
+            continue
         if cmd and cmd[0].startswith(f"ray::{title}"):
+            p.info = {"cmdline": cmd}
             found.append(p)
     return found
 
