@@ -68,7 +68,15 @@ def loopback_only() -> bool:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = _build_parser()
     args = parser.parse_args(argv)
-    if not getattr(args, "address", None):
+    address = getattr(args, "address", None)
+    if not address and getattr(args, "config", None):  # an address in the TOML file
+        try:
+            from harness.config import load_toml
+
+            address = load_toml(args.config).get("address")
+        except ValueError:
+            pass  # reported when the config is read for real
+    if not address:
         loopback_only()
     try:
         return int(args.func(args) or 0)
