@@ -336,17 +336,7 @@ class Recording:
                 if isinstance(rec, Message) and rec.channel_id in wanted:
                     yield self._channels[rec.channel_id], rec
 
-    def entries(
-        self,
-        topics: Iterable[str] | str | None = None,
-        *,
-        match: str | None = None,
-        round: int | None = None,
-    ) -> Iterator[Entry]:
-        """Decoded messages with their context, in write order. ``topics`` selects topics
-        (one name or several); unknown and foreign topics are skipped."""
-        if isinstance(topics, str):
-            topics = [topics]
+    def _decoded(self, topics: Iterable[str] | None) -> Iterator[tuple[Entry, Message]]:
         for ch, msg in self._messages(topics):
             try:
                 entry = codec.decode(
@@ -358,6 +348,20 @@ class Recording:
                 )
             except RecordingError as exc:
                 raise RecordingError(f"{self.path}: {exc}") from None
+            yield entry, msg
+
+    def entries(
+        self,
+        topics: Iterable[str] | str | None = None,
+        *,
+        match: str | None = None,
+        round: int | None = None,
+    ) -> Iterator[Entry]:
+        """Decoded messages with their context, in write order. ``topics`` selects topics
+        (one name or several); unknown and foreign topics are skipped."""
+        if isinstance(topics, str):
+            topics = [topics]
+        for entry, _ in self._decoded(topics):
             if match is not None and entry.match != match:
                 continue
             if round is not None and entry.round != round:
@@ -367,12 +371,7 @@ class Recording:
     def encoded_entries(self) -> Iterator[tuple[Entry, bytes]]:
         """Every lfd-arena message, decoded and as its encoded bytes, in write order
         (for copying records into another recording unchanged)."""
-        for ch, msg in self._messages(None):
-            try:
-                entry = codec.decode(self._types[ch.id], msg.data, topic=ch.topic,
-                                     log_time=msg.log_time, sequence=msg.sequence)
-            except RecordingError as exc:
-                raise RecordingError(f"{self.path}: {exc}") from None
+        for entry, msg in self._decoded(None):
             yield entry, bytes(msg.data)
 
     def trajectories(

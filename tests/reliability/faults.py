@@ -85,3 +85,26 @@ def recorded(path: Path) -> dict:
         }
 
 
+
+
+def assert_same_run(results: dict, mcap: Path, want_results: dict, want_recorded: dict) -> None:
+    """The per-match results and every recorded record equal the reference run's (sorted
+    lists: a missing or duplicated record shows)."""
+    assert comparable(results) == comparable(want_results)
+    got = recorded(mcap)
+    for key, want in want_recorded.items():
+        assert got[key] == want, key
+
+
+def run_killing(title: str, out: Path) -> dict:
+    """A fast tournament while a :class:`Killer` SIGKILLs the first ``ray::<title>`` worker."""
+    from harness.tournament import run_tournament
+
+    killer = Killer(title)
+    killer.start()
+    try:
+        res = run_tournament(fast_config(), progress=False, out_dir=out)
+    finally:
+        killer.stop()
+    assert killer.killed, f"no ray::{title} process was seen to kill"
+    return res

@@ -8,28 +8,15 @@ import os
 import signal
 
 import pytest
-from faults import Killer, comparable, fast_config, ray_processes, recorded
+from faults import assert_same_run, fast_config, ray_processes, run_killing
 
 from harness.tournament import run_tournament
 
 
-def _check_same_as_baseline(res, out, baseline) -> None:
-    assert comparable(res) == comparable(baseline["results"])
-    got = recorded(out / "tournament.mcap")
-    for key, want in baseline["recorded"].items():
-        assert got[key] == want, key
-
-
 def test_evaluator_killed_mid_evaluation(baseline, tmp_path):
     """Ray restarts the evaluator (max_restarts) and retries the evaluation it was running."""
-    killer = Killer("EvaluatorActor.evaluate")
-    killer.start()
-    try:
-        res = run_tournament(fast_config(), progress=False, out_dir=tmp_path)
-    finally:
-        killer.stop()
-    assert killer.killed, "no ray::EvaluatorActor.evaluate process was seen to kill"
-    _check_same_as_baseline(res, tmp_path, baseline)
+    res = run_killing("EvaluatorActor.evaluate", tmp_path)
+    assert_same_run(res, tmp_path / "tournament.mcap", baseline["results"], baseline["recorded"])
     assert res["actor_faults_recovered"] == 0  # Ray itself restarted it and retried the task
 
 
@@ -50,16 +37,10 @@ def test_match_actor_killed_mid_match(actor, baseline, tmp_path):
     res = run_tournament(fast_config(), progress=False, out_dir=tmp_path, on_round=kill_one)
     assert killed
     assert res["actor_faults_recovered"] >= 1
-    _check_same_as_baseline(res, tmp_path, baseline)
+    assert_same_run(res, tmp_path / "tournament.mcap", baseline["results"], baseline["recorded"])
 
 
 def test_learner_killed_mid_play(baseline, tmp_path):
     """Killed while it runs Algorithm 1 (the process titled ``ray::LearnerActor.play``)."""
-    killer = Killer("LearnerActor.play")
-    killer.start()
-    try:
-        res = run_tournament(fast_config(), progress=False, out_dir=tmp_path)
-    finally:
-        killer.stop()
-    assert killer.killed, "no ray::LearnerActor.play process was seen to kill"
-    _check_same_as_baseline(res, tmp_path, baseline)
+    res = run_killing("LearnerActor.play", tmp_path)
+    assert_same_run(res, tmp_path / "tournament.mcap", baseline["results"], baseline["recorded"])

@@ -12,7 +12,7 @@ import subprocess
 import sys
 import time
 
-from faults import comparable, recorded
+from faults import assert_same_run
 
 from harness.cli import main
 from recordings.reader import open_recording
@@ -61,10 +61,7 @@ def test_kill9_then_recover_and_resume(baseline, tmp_path, capsys):
     capsys.readouterr()
     res = json.loads((run / "results.json").read_text())
     assert res["resumed_rounds"] >= 4
-    assert comparable(res) == comparable(baseline["results"])
-    got = recorded(run / "tournament.mcap")
-    for key, want in baseline["recorded"].items():
-        assert got[key] == want, key  # sorted lists: a duplicated round would show here
+    assert_same_run(res, run / "tournament.mcap", baseline["results"], baseline["recorded"])
     assert not (run / "tournament.interrupted.mcap").exists()
 
     # a completed run cannot be resumed, a run directory must exist, flags do not mix

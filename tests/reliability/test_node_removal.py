@@ -67,13 +67,7 @@ def test_worker_node_removed_mid_tournament(tmp_path):
     assert faulty["actor_faults_recovered"] >= 1  # matches were on the removed node
     assert all(m["node"] != res["worker"] for m in faulty["matches"])  # all finished elsewhere
 
-    def strip(r):
-        return [{k: v for k, v in m.items() if k != "node"} for m in r["matches"]]
+    from faults import assert_same_run, recorded
 
-    assert strip(faulty) == strip(base)
-
-    from faults import recorded
-
-    got, want = recorded(tmp_path / "faulty" / "tournament.mcap"), recorded(tmp_path / "base" / "tournament.mcap")
-    for key in want:
-        assert got[key] == want[key], key
+    assert_same_run(faulty, tmp_path / "faulty" / "tournament.mcap", base,
+                    recorded(tmp_path / "base" / "tournament.mcap"))
