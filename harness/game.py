@@ -181,15 +181,18 @@ class Match:
                             info["accepted_fraction"], float(np.mean(rets)), rets)
         self.kept.append((demos, info["decisions"]))
         acks = []
+        recorded = None
         if recorder is not None:
             # values, not references: the recorder never depends on another node's objects
             if pool is not None:
                 acks.append(recorder.pool.remote(pool[0], pool[1], self.id))
-            acks.append(recorder.round.remote(self.id, row["round"], demos, mods, info, episodes,
-                                              self.outcomes[-1], self.learner_name))
+            recorded = recorder.round.remote(self.id, row["round"], demos, mods, info, episodes,
+                                             self.outcomes[-1], self.learner_name)
+            acks.append(recorded)
         self.pending = None
         self.choice = None
-        return {"row": row, "acks": acks}
+        # ``recorded`` resolves once the round is flushed to the file (it survives a kill -9)
+        return {"row": row, "acks": acks, "recorded": recorded}
 
     def _advance(self, sigma, o_scale, f_scale, o_thr, f_thr, winner, n_modified,
                  n_modified_accepted, accepted_fraction, mean_reward, returns) -> dict[str, Any]:

@@ -188,8 +188,10 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
             for m in matches:
                 if m.done and m.id not in state.ended:
                     end_event(m)  # interrupted between its last round and its end event
+        # a round counts as done on the bar once it is on disk: what the bar shows survives a kill -9
+        unrecorded: dict[Any, None] = {}
         try:
-            while queue or active:
+            while queue or active or unrecorded:
                 while queue and free:
                     m = queue.pop(0)
                     m.start(free.pop())
@@ -198,7 +200,12 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
                             match=m.id, event="start", expert=m.expert_name, learner=m.learner_name,
                             seed=m.seed))
                     active[m.submit_round()] = m
-                ready, _ = ray.wait(list(active), num_returns=1)
+                ready, _ = ray.wait([*active, *unrecorded], num_returns=1)
+                if ready[0] in unrecorded:
+                    del unrecorded[ready[0]]
+                    ray.get(ready[0])  # a recorder that failed stops the run here
+                    bar.update()
+                    continue
                 m = active.pop(ready[0])
                 if not m.evaluating:  # the policy is ready (or its chain failed): evaluate it
                     submit_eval(m)
@@ -224,7 +231,10 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
                     active[m.submit_round()] = m
                     continue
                 acks.extend(res["acks"])
-                bar.update()
+                if res["recorded"] is None:
+                    bar.update()
+                else:
+                    unrecorded[res["recorded"]] = None
                 if on_round is not None:
                     on_round(m.id, m.round - 1)
                 if m.done:
