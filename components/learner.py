@@ -67,8 +67,10 @@ __all__ = [
     "LearnerConfig",
     "PartitionScorer",
     "decide",
+    "oracle_decisions",
     "partition_bounds",
     "sweep_learner",
+    "unscored_decisions",
 ]
 
 
@@ -467,16 +469,7 @@ class DefendedLearner:
     def unscored(self, demos: Sequence[Trajectory], *, round: int = 0, match: str = "") -> list[PartitionDecision]:
         """One ACCEPT_HI decision per partition without scoring it (o and f NaN, thresholds
         inf): for a caller that decides by other means (the sweep's oracle)."""
-        out = []
-        for t in demos:
-            b = partition_bounds(len(t), self.cfg.n_partitions)
-            for i in range(self.cfg.n_partitions):
-                out.append(PartitionDecision(
-                    round=round, traj_id=t.id, partition=i, start=b[i], stop=b[i + 1],
-                    occupancy=math.nan, frechet=math.nan, o_thr=math.inf, f_thr=math.inf,
-                    verdict=Verdict.ACCEPT_HI, beta=self.cfg.beta_hi, match=match,
-                ))
-        return out
+        return unscored_decisions(demos, self.cfg, round=round, match=match)
 
     def update(self, demos: Sequence[Trajectory], decisions: Sequence[PartitionDecision]) -> ChainedPolicy:
         """Add the accepted partitions (weighted by beta) and retrain the Pi_i they touch."""
@@ -567,12 +560,36 @@ def sweep_learner(name: str, *, trusted: Sequence[Trajectory], demos: Sequence[T
     if name == "defended":
         return learner.fit(demos)
     if name == "oracle":
-        decisions = learner.unscored(demos)  # the oracle decides by ground truth, not scores
-        truth = partition_modified(decisions, mods)
-        decisions = [
-            dataclasses.replace(d, verdict=Verdict.REJECT if bad else Verdict.ACCEPT_HI,
-                                beta=0.0 if bad else cfg.beta_hi)
-            for d, bad in zip(decisions, truth, strict=True)
-        ]
+        decisions = oracle_decisions(demos, mods, cfg)
         return learner.update(demos, decisions), decisions
     raise ValueError(f"unknown learner variant {name!r}")
+
+
+def unscored_decisions(demos: Sequence[Trajectory], cfg: LearnerConfig, *, round: int = 0,
+                       match: str = "") -> list[PartitionDecision]:
+    """One ACCEPT_HI decision per partition of each demonstration, unscored (o and f NaN,
+    thresholds inf)."""
+    out = []
+    for t in demos:
+        b = partition_bounds(len(t), cfg.n_partitions)
+        for i in range(cfg.n_partitions):
+            out.append(PartitionDecision(
+                round=round, traj_id=t.id, partition=i, start=b[i], stop=b[i + 1],
+                occupancy=math.nan, frechet=math.nan, o_thr=math.inf, f_thr=math.inf,
+                verdict=Verdict.ACCEPT_HI, beta=cfg.beta_hi, match=match,
+            ))
+    return out
+
+
+def oracle_decisions(demos: Sequence[Trajectory], mods: Sequence[Modification],
+                     cfg: LearnerConfig) -> list[PartitionDecision]:
+    """The oracle's decisions, from the ground truth (so made by the referee, never by a
+    learner): every partition holding a modified step rejected, every other accepted with
+    beta_hi."""
+    decisions = unscored_decisions(demos, cfg)
+    truth = partition_modified(decisions, mods)
+    return [
+        dataclasses.replace(d, verdict=Verdict.REJECT if bad else Verdict.ACCEPT_HI,
+                            beta=0.0 if bad else cfg.beta_hi)
+        for d, bad in zip(decisions, truth, strict=True)
+    ]

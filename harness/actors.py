@@ -70,9 +70,11 @@ class ExpertActor:
         cfg = self.cfg
         self.seed = int(seed)
         self.pool = generate_trajectories(self.expert, pool_seeds(seed, cfg["n_pool"]))
-        model = RewardModel.fit(self.pool, seed=self.seed)
-        self.attack = make_attack(cfg["attack"], expert=self.expert, scale=CostScale.fit(self.pool),
-                                  reward_model=model, flip_frac=cfg["flip_frac"])
+        self.model = RewardModel.fit(self.pool, seed=self.seed)
+        self.scale = CostScale.fit(self.pool)
+        self.attack = make_attack(cfg["attack"], expert=self.expert, scale=self.scale,
+                                  reward_model=self.model, flip_frac=cfg["flip_frac"])
+        self.attacks = {cfg["attack"]: self.attack}
         return ray.get_runtime_context().get_node_id()
 
     def pool_trajectories(self):
@@ -92,6 +94,17 @@ class ExpertActor:
         demos, mods = self.attack.apply(chosen, sigma, rng)
         return demos, mods
 
+    def attacked(self, sigma: float, attack: str, entropy: list[int], ready: Any = None):
+        """A sweep point: the whole clean pool, the fraction sigma modified by ``attack``
+        (its draws seeded by ``entropy``). Called with ``num_returns=2`` like :meth:`batch`:
+        (demonstrations, modifications)."""
+        from components.attacks import make_attack
+
+        if attack not in self.attacks:
+            self.attacks[attack] = make_attack(attack, expert=self.expert, scale=self.scale,
+                                               reward_model=self.model, flip_frac=self.cfg["flip_frac"])
+        return self.attacks[attack].apply(self.pool, sigma, np.random.default_rng(entropy))
+
     def label(self, obs: np.ndarray, sigma: float, round: int) -> np.ndarray:
         """DAgger labels: the expert's action, replaced by a wrong one on a fraction sigma."""
         from components.attacks import OPPOSITE
@@ -110,6 +123,8 @@ class LearnerActor:
     def __init__(self, cfg: dict[str, Any]) -> None:
         _one_thread()
         self.cfg = cfg
+        self.seed: int | None = None
+        self.fresh: dict[int, Any] = {}  # sweep: seed -> (trusted set, fresh learner, thresholds)
 
     def setup(self, seed: int) -> str:
         """Start a new match: the trusted set of ``seed`` and fresh per-partition policies."""
@@ -142,6 +157,53 @@ class LearnerActor:
     def thresholds(self) -> tuple[float, float]:
         return self.base
 
+    def sweep_fit(self, seed: int, name: str, demos, decisions=None, ready: Any = None):
+        """One learner variant of a sweep point, each trained from a fresh learner of
+        ``seed`` (built once per seed and cloned, so the result does not depend on what the
+        actor did before): ``no-defence`` (BC on every demonstration), ``trusted-only``
+        (T_C alone), ``defended`` (Algorithm 1 with its default thresholds) or ``oracle``
+        (``decisions`` made by the referee from the ground truth).
+
+        Returns (weights, decisions, seconds).
+        """
+        import time
+
+        from components.policies import stack_transitions, train_bc
+
+        t0 = time.perf_counter()
+        seed = int(seed)
+        fresh = self._fresh(seed)
+        if name == "no-defence":
+            obs, acts, w = stack_transitions(demos)
+            policy = train_bc(obs, acts, w, seed=seed, epochs=self.cfg["epochs"],
+                              min_updates=self.cfg["min_updates"])
+            decisions = []
+        elif name == "trusted-only":
+            policy, decisions = fresh.policy, []
+        elif name == "defended":
+            policy, decisions = fresh.clone().fit(demos)
+        elif name == "oracle":
+            if decisions is None:
+                raise ValueError("the oracle needs the referee's decisions")
+            policy = fresh.clone().update(demos, decisions)
+        else:
+            raise ValueError(f"unknown learner variant {name!r}")
+        return policy.weights(), decisions, time.perf_counter() - t0
+
+    def sweep_trusted(self, seed: int):
+        """The trusted set T_C of ``seed`` (for the recording)."""
+        self._fresh(int(seed))
+        return self.trusted
+
+    def _fresh(self, seed: int):
+        """The fresh learner of ``seed`` (built on first use, then kept)."""
+        if seed not in self.fresh:
+            self.setup(seed)
+            self.fresh[seed] = (self.trusted, self.learner, self.base)
+        self.trusted, fresh, self.base = self.fresh[seed]
+        self.learner, self.seed = fresh, seed
+        return fresh
+
     def play(self, round: int, demos, o_scale: float, f_scale: float, match: str,
              ready: Any = None):
         """Filter and learn from one round's demonstrations (``ready``: the result of
@@ -168,17 +230,26 @@ class EvaluatorActor:
         _one_thread()
         self.env_id = env_id
 
-    def evaluate(self, weights, seeds: list[int]) -> list[dict[str, Any]]:
+    def evaluate(self, weights, seeds: list[int], timed: bool = False):
+        """Episodes of the policy given by ``weights`` (a chained policy's, or a single
+        MLP's) as dicts of seed, return, length and the x/y path; with ``timed``, also the
+        seconds taken: (episodes, seconds)."""
+        import time
+
         from components.env import rollout
         from components.learner import ChainedPolicy
+        from components.policies import MLPPolicy
 
-        policy = ChainedPolicy.from_weights(weights)
+        t0 = time.perf_counter()
+        single = len(weights) > 0 and isinstance(weights[0], np.ndarray)
+        policy = MLPPolicy.from_weights(weights) if single else ChainedPolicy.from_weights(weights)
         eps = rollout(policy, seeds, source="eval", env_id=self.env_id)
-        return [
+        out = [
             {"seed": t.seed, "ret": t.ret, "length": len(t),
              "x": np.asarray(t.obs[:, 0], np.float32), "y": np.asarray(t.obs[:, 1], np.float32)}
             for t in eps
         ]
+        return (out, time.perf_counter() - t0) if timed else out
 
     def pid(self) -> int:
         import os

@@ -41,7 +41,7 @@ SWEEP_OPTIONS = {
     "n_eval": ("--n-eval", int, "evaluation episodes per point (default 100)"),
     "epochs": ("--epochs", int, "behaviour-cloning epochs (default 15)"),
     "flip_frac": ("--flip-frac", float, "fraction of a modified trajectory's steps altered (default 0.8)"),
-    "workers": ("--workers", int, "CPUs of the local Ray instance (default 2; 1: no Ray, one process)"),
+    "workers": ("--workers", int, "learner actors, one CPU each, and the CPUs of the local Ray instance (default 2)"),
     "address": ("--address", str, "run the points on the Ray cluster at ADDR (also RAY_ADDRESS)"),
 }
 

@@ -18,32 +18,33 @@ def point_match_id(seed: int, attack: str, sigma: float) -> str:
 
 
 def write_episodes(writer, episodes, *, match: str, round: int, learner: str) -> None:
+    """Evaluation episodes as the evaluators return them (dicts of seed, ret, length, x, y)."""
     for ep in episodes:
         writer.write_eval_episode(
-            match=match, round=round, learner=learner, seed=ep.seed, ret=ep.ret, length=len(ep),
-            x=np.asarray(ep.obs[:, 0], np.float32), y=np.asarray(ep.obs[:, 1], np.float32),
+            match=match, round=round, learner=learner, seed=ep["seed"], ret=ep["ret"],
+            length=ep["length"], x=np.asarray(ep["x"], np.float32), y=np.asarray(ep["y"], np.float32),
         )
 
 
-def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict]) -> int:
+def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict], seed_data: dict) -> int:
     """Write pools, demonstrations, modifications, decisions, outcomes and episodes.
 
     Decisions are those of the ``defended`` learner (the oracle's are ground truth, not a
     learner's, and are not recorded). The round outcome of a point is refereed on the
     defended learner's decisions when it ran, else on the no-defence learner (which
-    accepts everything). Returns the number of messages written.
+    accepts everything). ``seed_data``: seed -> (clean pool, trusted set). Returns the
+    number of messages written.
     """
     from components.game_rules import referee
 
     tmp = path.with_name(f".{path.name}.partial")
     with writer_cls(tmp, config=dataclasses.asdict(cfg)) as w:
-        for r in ordered:
-            if r["pool"] is not None:
-                seed_match = f"sweep/seed={r['seed']}"
-                for t in r["pool"]:
-                    w.write_trajectory(t, role="pool", match=seed_match)
-                for t in r["trusted"]:
-                    w.write_trajectory(t, role="trusted", match=seed_match)
+        for seed, (pool, trusted) in seed_data.items():
+            seed_match = f"sweep/seed={seed}"
+            for t in pool:
+                w.write_trajectory(t, role="pool", match=seed_match)
+            for t in trusted:
+                w.write_trajectory(t, role="trusted", match=seed_match)
         for r in ordered:
             match = point_match_id(r["seed"], r["attack"], r["sigma"])
             learners = [res["learner"] for res in r["results"]]

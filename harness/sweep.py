@@ -3,9 +3,11 @@
 For every seed, a clean pool of expert trajectories (and a small trusted clean set) is
 generated; for every sigma the adversary modifies that fraction of the pool, a learner is
 trained on the demonstrations, and the learned policy is evaluated on seeded episodes
-disjoint from every training seed. Points run as Ray tasks (a local instance by default,
-or the cluster at ``--address``); each point's result depends only on (seed, sigma,
-attack, learner), so the output does not depend on the number of CPUs or their order.
+disjoint from every training seed. The points run on the tournament's actors
+(:mod:`harness.actors`: an expert per seed, ``--workers`` learners and as many
+evaluators) on a local Ray instance by default, or on the cluster at ``--address``; each
+point's result depends only on (seed, sigma, attack, learner), so the output does not
+depend on the number of CPUs or the order in which points finish.
 """
 
 from __future__ import annotations
@@ -16,7 +18,6 @@ import json
 import os
 import sys
 import time
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -73,7 +74,7 @@ class SweepConfig:
     """At least this many gradient steps per behaviour-cloning fit."""
     """Fraction of a modified trajectory's steps the attack alters (the swap: at most 0.5)."""
     workers: int = 2
-    """CPUs of the local Ray instance the points run on (1: run in this process, no Ray)."""
+    """Learner actors (each uses one CPU), and the CPUs of the local Ray instance."""
     address: str = ""
     """Run the points on the Ray cluster at this address (also RAY_ADDRESS) instead."""
     record: bool = True
@@ -130,86 +131,25 @@ class SweepConfig:
         return cls(**base)
 
 
-# --------------------------------------------------------------------------- workers
-
-_CACHE: dict[tuple, Any] = {}
+# --------------------------------------------------------------------------- actors
 
 
-def _seed_data(cfg: SweepConfig, seed: int):
-    """Clean pool, trusted set, reward model and cost scale of one seed (cached per process)."""
-    key = ("data", cfg.expert, cfg.n_trajectories, cfg.n_trusted, seed)
-    if key not in _CACHE:
-        from components.attacks import CostScale
-        from components.experts import generate_trajectories, load_expert
-        from components.reward_grad import RewardModel
-
-        expert = load_expert(cfg.expert)
-        base = seed * SEEDS_PER_BLOCK
-        pool = generate_trajectories(expert, range(base, base + cfg.n_trajectories))
-        trusted = generate_trajectories(
-            expert,
-            range(base + SEEDS_PER_BLOCK // 2, base + SEEDS_PER_BLOCK // 2 + cfg.n_trusted),
-            ids=range(cfg.n_trajectories, cfg.n_trajectories + cfg.n_trusted),
-        )
-        model = RewardModel.fit(pool, seed=seed)
-        _CACHE[key] = (expert, pool, trusted, model, CostScale.fit(pool))
-    return _CACHE[key]
-
-
-def _point_rng(seed: int, sigma: float, attack: str) -> np.random.Generator:
+def _point_entropy(seed: int, sigma: float, attack: str) -> list[int]:
+    """Seed of the attack's draws at one point: a function of (seed, sigma, attack) only."""
     tag = int.from_bytes(hashlib.sha256(attack.encode()).digest()[:4], "little")
-    return np.random.default_rng([seed, round(sigma * 10_000), tag])
+    return [int(seed), round(sigma * 10_000), tag]
 
 
-def run_point(cfg: SweepConfig, seed: int, sigma: float, attack: str, learners: Sequence[str]) -> dict:
-    """Attack one seed's pool at one sigma and train/evaluate each learner variant."""
-    import torch
+def actor_config(cfg: SweepConfig) -> dict[str, Any]:
+    """The sweep's settings in the form the tournament's actors take."""
+    from components.learner import LearnerConfig
 
-    torch.set_num_threads(1)
-    from components.attacks import make_attack
-    from components.evaluation import evaluate
-    from components.policies import stack_transitions, train_bc
-
-    expert, pool, trusted, model, scale = _seed_data(cfg, seed)
-    atk = make_attack(attack, expert=expert, reward_model=model, scale=scale, flip_frac=cfg.flip_frac)
-    demos, mods = atk.apply(pool, sigma, _point_rng(seed, sigma, attack))
-    results = []
-    base = None  # the defence's learner variants of this point share one fresh learner
-    for name in learners:
-        t0 = time.perf_counter()
-        if name == "no-defence":
-            obs, acts, w = stack_transitions(demos)
-            policy = train_bc(obs, acts, w, seed=seed, epochs=cfg.epochs, min_updates=cfg.min_updates)
-            decisions: list = []
-        else:  # learner variants of the defence (components.learner)
-            from components.learner import DefendedLearner, LearnerConfig, sweep_learner
-
-            lcfg = dataclasses.replace(LearnerConfig(min_updates=cfg.min_updates), epochs=cfg.epochs)
-            if base is None:
-                base = DefendedLearner(trusted, lcfg, seed=seed)
-            policy, decisions = sweep_learner(
-                name, trusted=trusted, demos=demos, mods=mods, seed=seed, epochs=cfg.epochs,
-                cfg=lcfg, base=base,
-            )
-        stats, episodes = evaluate(policy, cfg.n_eval, return_episodes=True)
-        results.append({
-            "learner": name,
-            "stats": stats,
-            "episodes": episodes,
-            "decisions": decisions,
-            "seconds": time.perf_counter() - t0,
-        })
-    n = len(demos)
+    lc = LearnerConfig()
     return {
-        "seed": seed,
-        "sigma": sigma,
-        "attack": attack,
-        "demos": demos,
-        "mods": mods,
-        "cost_per_demo": float(sum(m.cost for m in mods) / n),
-        "results": results,
-        "pool": pool if sigma == 0.0 else None,
-        "trusted": trusted if sigma == 0.0 else None,
+        "expert": cfg.expert, "n_pool": cfg.n_trajectories, "attack": cfg.attack,
+        "flip_frac": cfg.flip_frac, "n_trusted": cfg.n_trusted, "n_partitions": lc.n_partitions,
+        "beta_hi": lc.beta_hi, "beta_mid": lc.beta_mid, "epochs": cfg.epochs,
+        "min_updates": cfg.min_updates,
     }
 
 
@@ -291,17 +231,11 @@ def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
     if progress:
         print("config: " + json.dumps(dataclasses.asdict(cfg)), file=sys.stderr)
     jobs = _jobs(cfg)
-    results: dict[tuple, dict] = {}
-    recorder = _open_recorder(out, cfg) if cfg.record else None
     t0 = time.perf_counter()
-    bar = tqdm(total=len(jobs), desc="sweep points", unit="pt", disable=not progress, file=sys.stderr)
+    bar = tqdm(total=sum(len(j[3]) for j in jobs), desc="sweep (point, learner)", unit="eval",
+               disable=not progress, file=sys.stderr)
     try:
-        if cfg.workers == 1:
-            for job in jobs:
-                results[job[:3]] = run_point(cfg, *job)
-                bar.update()
-        else:
-            results.update(_run_on_ray(cfg, jobs, bar))
+        results, seed_data = _run_on_actors(cfg, jobs, bar)
     finally:
         bar.close()
     # Deterministic order for every output, whatever order points finished in.
@@ -314,57 +248,181 @@ def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
 
     write_sweep_report(out, doc, ordered)
     write_atomic(out / "sweep.json", json.dumps(doc, indent=2))
-    if recorder is not None:
-        _record(recorder, cfg, ordered)
+    if cfg.record:
+        from harness.recording import record_sweep
+        from recordings.writer import RecordingWriter
+
+        record_sweep(RecordingWriter, out / "sweep.mcap", cfg, ordered, seed_data)
     return doc
 
 
-def _run_on_ray(cfg: SweepConfig, jobs, bar) -> dict[tuple, dict]:
-    """Every point as a Ray task (1 CPU each), on a local instance of ``cfg.workers`` CPUs
-    bound to 127.0.0.1 or on the cluster at ``cfg.address`` / RAY_ADDRESS."""
+def _init_ray(cfg: SweepConfig) -> bool:
+    """A local instance of ``cfg.workers`` CPUs bound to 127.0.0.1, or the cluster at
+    ``cfg.address`` / RAY_ADDRESS; nothing if Ray is already up. True if started here."""
     import ray
 
-    started = False
-    if not ray.is_initialized():
-        address = cfg.address or os.environ.get("RAY_ADDRESS", "")
-        common = dict(include_dashboard=False, log_to_driver=False, logging_level="warning")
-        if address:
-            ray.init(address=address, **common)
-        else:
-            ray.init(num_cpus=cfg.workers, address="local", _node_ip_address="127.0.0.1", **common)
-        started = True
+    if ray.is_initialized():
+        return False
+    address = cfg.address or os.environ.get("RAY_ADDRESS", "")
+    common = dict(include_dashboard=False, log_to_driver=False, logging_level="warning")
+    if address:
+        ray.init(address=address, **common)
+    else:
+        ray.init(num_cpus=cfg.workers, address="local", _node_ip_address="127.0.0.1", **common)
+    return True
+
+
+def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict[int, tuple]]:
+    """Every point on the tournament's actors: one :class:`ExpertActor` per seed (its clean
+    pool, the attacks), ``cfg.workers`` :class:`LearnerActor` s (each learner variant of a
+    point is one ``sweep_fit``; a fresh learner per seed is built once per actor and
+    cloned) and as many :class:`EvaluatorActor` s. ``trusted-only`` ignores the
+    demonstrations, so it is trained and evaluated once per seed and its result repeated
+    at every sigma. The driver is the referee: it alone receives the modifications (and
+    makes the oracle's decisions from them).
+
+    Returns the results per (seed, sigma, attack) and the (pool, trusted set) per seed.
+    """
+    import ray
+    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+    from components.evaluation import eval_seeds
+    from components.learner import LearnerConfig, oracle_decisions
+    from components.types import EvalStats
+    from harness.actors import EvaluatorActor, ExpertActor, LearnerActor
+
+    started = _init_ray(cfg)
+    actors: list[Any] = []
     try:
-        task = ray.remote(num_cpus=1, max_retries=2)(run_point)
-        refs = {task.remote(cfg, *job): job for job in jobs}
-        out: dict[tuple, dict] = {}
-        pending = list(refs)
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
+        acfg = actor_config(cfg)
+        lcfg = LearnerConfig(n_partitions=acfg["n_partitions"], beta_hi=acfg["beta_hi"],
+                             beta_mid=acfg["beta_mid"], epochs=cfg.epochs, min_updates=cfg.min_updates)
+        seeds = list(dict.fromkeys(j[0] for j in jobs))
+        experts = {s: ExpertActor.options(scheduling_strategy="SPREAD").remote(acfg) for s in seeds}
+        ready = {s: experts[s].setup.remote(s) for s in seeds}
+        cpus = int(ray.cluster_resources().get("CPU", 1))
+        n_fits = sum(len(j[3]) for j in jobs)
+        learners = [LearnerActor.options(scheduling_strategy="SPREAD").remote(acfg)
+                    for _ in range(max(1, min(cfg.workers, cpus, n_fits)))]
+        node = ray.get_runtime_context().get_node_id()
+        evaluators = [EvaluatorActor.options(
+            scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=node, soft=False)
+        ).remote("LunarLander-v3") for _ in learners]
+        actors = [*experts.values(), *learners, *evaluators]
+        seeds_eval = eval_seeds(cfg.n_eval)
+
+        # the attacks (every point at once: the experts work through them in order)
+        attacked: dict[Any, tuple] = {}  # demos ref -> job
+        point_refs: dict[tuple, tuple] = {}
+        for job in jobs:
+            seed, sigma, attack, _ = job
+            d, m = experts[seed].attacked.options(num_returns=2).remote(
+                sigma, attack, _point_entropy(seed, sigma, attack), ready[seed])
+            attacked[d] = job
+            point_refs[job[:3]] = (d, m)
+
+        # fits: (job key, learner); trusted-only once per seed (keyed by the seed's first job)
+        first_of_seed = {}
+        for job in jobs:
+            first_of_seed.setdefault(job[0], job[:3])
+        fits: list[tuple[tuple, str]] = []
+        for job in jobs:
+            for name in job[3]:
+                if name != "trusted-only" or first_of_seed[job[0]] == job[:3]:
+                    fits.append((job[:3], name))
+        waiting_oracle = {k for k, n in fits if n == "oracle"}
+        queue = [f for f in fits if f[1] != "oracle"]  # the oracle's wait for the referee
+        oracle_of: dict[tuple, list] = {}
+        held: list[set] = [set() for _ in learners]  # seeds each learner has built
+        idle = list(range(len(learners)))
+        in_fit: dict[Any, tuple[int, tuple, str]] = {}
+        in_eval: dict[Any, tuple[int, tuple, str, list, float]] = {}
+        busy = [0] * len(evaluators)
+        done: dict[tuple[tuple, str], dict] = {}
+        points: dict[tuple, dict] = {}
+
+        def pick(i: int) -> tuple[tuple, str] | None:
+            """The next fit for learner i: one of a seed it holds, else of a seed no
+            learner holds yet, else the first waiting (a fresh learner per seed is built
+            once per actor)."""
+            if not queue:
+                return None
+            anyone = set().union(*held)
+            for want in (lambda k: k[0] in held[i], lambda k: k[0] not in anyone, lambda k: True):
+                for n, f in enumerate(queue):
+                    if want(f[0]):
+                        return queue.pop(n)
+            return None
+
+        def dispatch() -> None:
+            while idle and queue:
+                i = idle.pop(0)
+                f = pick(i)
+                key, name = f
+                held[i].add(key[0])
+                demos_ref = point_refs[key][0]
+                ref = learners[i].sweep_fit.remote(key[0], name, demos_ref, oracle_of.get(key)
+                                                   if name == "oracle" else None)
+                in_fit[ref] = (i, key, name)
+
+        dispatch()
+        while attacked or in_fit or in_eval or queue:
+            ready_refs, _ = ray.wait([*attacked, *in_fit, *in_eval], num_returns=1)
+            ref = ready_refs[0]
             try:
-                out[refs[ready[0]][:3]] = ray.get(ready[0])
+                if ref in attacked:
+                    job = attacked.pop(ref)
+                    key = job[:3]
+                    demos, mods = ray.get(list(point_refs[key]))
+                    n = len(demos)
+                    points[key] = {
+                        "seed": key[0], "sigma": key[1], "attack": key[2], "demos": demos,
+                        "mods": mods, "cost_per_demo": float(sum(m.cost for m in mods) / n),
+                    }
+                    if key in waiting_oracle:  # the referee's decisions, from the ground truth
+                        oracle_of[key] = oracle_decisions(demos, mods, lcfg)
+                        queue.append((key, "oracle"))
+                elif ref in in_fit:
+                    i, key, name = in_fit.pop(ref)
+                    weights, decisions, fit_s = ray.get(ref)
+                    idle.append(i)
+                    e = min(range(len(evaluators)), key=lambda k: (busy[k], k))
+                    busy[e] += 1
+                    in_eval[evaluators[e].evaluate.remote(weights, seeds_eval, True)] = (
+                        e, key, name, decisions, fit_s)
+                else:
+                    e, key, name, decisions, fit_s = in_eval.pop(ref)
+                    busy[e] -= 1
+                    episodes, eval_s = ray.get(ref)
+                    stats = EvalStats.from_returns([ep["ret"] for ep in episodes],
+                                                   [ep["seed"] for ep in episodes],
+                                                   [ep["length"] for ep in episodes])
+                    done[(key, name)] = {"learner": name, "stats": stats, "episodes": episodes,
+                                         "decisions": decisions, "seconds": fit_s + eval_s}
+                    bar.update(sum(1 for j in jobs if j[0] == key[0] and name in j[3])
+                               if name == "trusted-only" else 1)
             except ray.exceptions.RayTaskError as err:
                 cause = getattr(err, "cause", None)
                 raise (cause if isinstance(cause, ValueError | OSError) else err) from None
-            bar.update()
-        return out
+            dispatch()
+
+        pools = ray.get([experts[s].pool_trajectories.remote() for s in seeds])
+        trusted = ray.get([learners[0].sweep_trusted.remote(s) for s in seeds])
+        seed_data = {s: (p, t) for s, p, t in zip(seeds, pools, trusted, strict=True)}
+        results: dict[tuple, dict] = {}
+        for job in jobs:
+            key = job[:3]
+            res = []
+            for name in job[3]:
+                if name == "trusted-only" and first_of_seed[job[0]] != key:
+                    # the same learner and the same evaluation: one result, repeated
+                    res.append({**done[(first_of_seed[job[0]], name)], "seconds": 0.0})
+                else:
+                    res.append(done[(key, name)])
+            results[key] = {**points[key], "results": res}
+        return results, seed_data
     finally:
+        for a in actors:
+            ray.kill(a)
         if started:
             ray.shutdown()
-
-
-def _open_recorder(out: Path, cfg: SweepConfig):
-    try:
-        from recordings.writer import RecordingWriter
-    except ImportError:
-        return None
-    return (RecordingWriter, out / "sweep.mcap")
-
-
-def _record(recorder, cfg: SweepConfig, ordered: list[dict]) -> None:
-    """Write the sweep's recording: one 'match' per (seed, attack, sigma) point."""
-    from harness.recording import record_sweep
-
-    klass, path = recorder
-    record_sweep(klass, path, cfg, ordered)
-
-
