@@ -111,8 +111,7 @@ class Sizes:
     idle_seconds: float = 2.0
     # row 8
     sweep_small: dict[str, Any] = dataclasses.field(default_factory=lambda: dict(
-        seeds=(0,), sigmas=(0.0, 0.54), cost_attacks=("reward-gradient",), n_trajectories=300,
-        n_eval=100))
+        seeds=(0,), sigmas=(0.0, 0.54)))
     """Row 8: the measured smaller sweep (overrides of the paper-scale SweepConfig)."""
     # scaling
     scaling_demos: tuple[int, ...] = (50, 100, 200, 400)
@@ -880,6 +879,19 @@ def row_memory(ctx: _Context, full: bool = False) -> dict[str, Any]:
     )
 
 
+def _sweep_fits(cfg) -> list[str]:
+    """The learner fits a sweep runs (its actors train trusted-only once per seed)."""
+    fits, seen = [], set()
+    for seed, _, _, learners in _sweep_jobs(cfg):
+        for name in learners:
+            if name == "trusted-only":
+                if seed in seen:
+                    continue
+                seen.add(seed)
+            fits.append(name)
+    return fits
+
+
 def row_sweep(ctx: _Context, full: bool = False) -> dict[str, Any]:
     from harness.sweep import SweepConfig, run_sweep
 
@@ -887,66 +899,62 @@ def row_sweep(ctx: _Context, full: bool = False) -> dict[str, Any]:
     full_cfg_kw = dict(n_trajectories=PAPER_DEMOS, n_eval=100, workers=2)
     with tempfile.TemporaryDirectory(prefix="lfd-bench-sweep-") as tmp:
         small = SweepConfig(**{**full_cfg_kw, **small_kw, "out": str(Path(tmp) / "small")})
-        ctx.say(f"small sweep ({len(_sweep_jobs(small))} jobs)")
+        small_fits, paper = _sweep_fits(small), SweepConfig(**full_cfg_kw, out=str(Path(tmp) / "paper"))
+        paper_fits = _sweep_fits(paper)
+        ctx.say(f"small sweep ({len(small_fits)} learner fits)")
         t0 = time.perf_counter()
         load0 = _load()
         doc = run_sweep(small, progress=False)
         small_wall = time.perf_counter() - t0
         load1 = _load()
-        paper = SweepConfig(**full_cfg_kw, out=str(Path(tmp) / "paper"))
         per_variant: dict[str, list[float]] = {}
         for p in doc["points"]:
-            per_variant.setdefault(p["learner"], []).append(float(p["seconds"]))
+            if float(p["seconds"]) > 0:  # trusted-only's repeats cost nothing
+                per_variant.setdefault(p["learner"], []).append(float(p["seconds"]))
         c = {v: float(np.mean(x)) for v, x in per_variant.items()}
-        w_small = sum(float(p["seconds"]) for p in doc["points"])
-        paper_jobs = _sweep_jobs(paper)
-        missing = sorted({v for _, _, _, ls in paper_jobs for v in ls} - set(c))
+        missing = sorted(set(paper_fits) - set(c))
         if missing:
             raise ValueError(f"the small sweep has no point of learner(s) {missing}")
-        w_full = sum(c[v] for _, _, _, ls in paper_jobs for v in ls)
-        n_small = len(doc["points"])
-        n_full = sum(len(ls) for *_, ls in paper_jobs)
+        w_small = sum(c[v] for v in small_fits)
+        w_full = sum(c[v] for v in paper_fits)
         n_factor = paper.n_trajectories / small.n_trajectories
         estimate = small_wall * w_full / w_small * n_factor
         details = {
             "small_config": _clean({**dataclasses.asdict(small), "out": "<tmp>/small"}),
             "paper_config": _clean({**dataclasses.asdict(paper), "out": "<tmp>/paper"}),
-            "small_wall_seconds": small_wall, "small_points": n_small,
-            "paper_jobs": len(paper_jobs), "paper_points": n_full,
-            "seconds_per_point_by_learner": c,
+            "small_wall_seconds": small_wall, "small_fits": len(small_fits),
+            "paper_fits": len(paper_fits), "seconds_per_fit_by_learner": c,
             "W_small": w_small, "W_full": w_full, "trajectory_factor": n_factor,
-            "estimate_seconds": estimate,
-            "estimate_unweighted_seconds": small_wall * n_full / n_small * n_factor,
-            "loadavg_small": [load0, load1],
+            "estimate_seconds": estimate, "loadavg_small": [load0, load1],
         }
-        formula = (f"T_paper ~ T_small x (W_paper / W_small) x (n_paper / n_small) = "
-                   f"{small_wall:.0f} s x ({w_full:.0f} / {w_small:.0f}) x ({paper.n_trajectories}"
-                   f" / {small.n_trajectories}) = {estimate / 60:.1f} min, where W sums over a "
-                   "sweep's (job, learner) points the mean measured seconds (train + evaluate) "
-                   "of that learner variant in the small sweep "
-                   f"({', '.join(f'{v} {x:.1f} s' for v, x in c.items())}) and n is the number "
-                   f"of trajectories per point; {n_small} points measured, {n_full} in the "
-                   f"paper-scale sweep; both on {paper.workers} worker processes")
+        formula = ("T_paper ~ T_small x (W_paper / W_small)"
+                   + (" x (n_paper / n_small)" if n_factor != 1 else "")
+                   + f" = {small_wall:.0f} s x ({w_full:.0f} / {w_small:.0f})"
+                   + (f" x {n_factor:g}" if n_factor != 1 else "")
+                   + f" = {estimate / 60:.1f} min, where W sums over a sweep's learner fits "
+                   f"the mean measured seconds (train + evaluate {small.n_eval} episodes, inside the actors) "
+                   f"of that learner variant in the small sweep ({', '.join(f'{v} {x:.1f} s' for v, x in c.items())}); "
+                   f"{len(small_fits)} fits measured, {len(paper_fits)} in the paper-scale sweep "
+                   "(trusted-only once per seed); both with 2 learner actors")
         if not full:
             return make_row(
                 "8", what=("paper-scale sweep (1000 trajectories, 6 sigmas, 4 learner variants, "
                            "3 seeds, 100 evaluation episodes) - EXTRAPOLATED"),
                 measured=estimate / 60, baseline=small_wall / 60, unit="min",
                 measured_label="EXTRAPOLATION of the paper-scale sweep's wall time",
-                baseline_label=f"measured wall time of the small sweep ({n_small} points)",
+                baseline_label=f"measured wall time of the small sweep ({len(small_fits)} fits)",
                 checks=[Check("minutes (extrapolated)", estimate / 60, "<=", 30)],
-                timed=("wall time of run_sweep (spawning the workers, data generation, the "
-                       "attack, training, evaluation, report and recording) of the small sweep "
-                       "(1 seed, 2 sigmas, the 4 learner variants, 100 evaluation episodes, "
-                       "fewer trajectories); --full-sweep runs the real one"),
+                timed=("wall time of run_sweep (starting the actors, data generation, the "
+                       f"attacks, training, evaluation, report and recording) of the small sweep "
+                       f"({small.n_trajectories} trajectories, seeds {list(small.seeds)}, sigmas "
+                       f"{list(small.sigmas)}, the 4 learner variants, the 4 cost attacks, 100 "
+                       "evaluation episodes); --full-sweep runs the real one"),
                 details=details,
-                notes=[formula, "assumes a point's cost grows linearly with its trajectories (data "
-                       "generation, the attack, training and scoring do; the 100 evaluation "
-                       "episodes do not), and the small sweep generates its seed's data in each "
-                       "worker for fewer points: both make the estimate lean high"]
+                notes=[formula, "the small sweep's fixed costs (starting the actors, a seed's "
+                       "pool and reward model) are scaled with the fits, so the estimate leans high"]
                 + ([] if n_factor == 1 else [f"the small sweep uses {small.n_trajectories} "
                                              "trajectories per point, the paper scale "
-                                             f"{paper.n_trajectories}"]),
+                                             f"{paper.n_trajectories}: scaled linearly"]),
             )
         ctx.say("paper-scale sweep (long)")
         t0 = time.perf_counter()
@@ -955,12 +963,12 @@ def row_sweep(ctx: _Context, full: bool = False) -> dict[str, Any]:
         details["paper_wall_seconds"] = real
         return make_row(
             "8", what=("paper-scale sweep (1000 trajectories, 6 sigmas, 4 learner variants, "
-                       "3 seeds, 100 evaluation episodes), RUN"),
+                       "3 seeds, 100 evaluation episodes, and the 4 cost attacks), RUN"),
             measured=real / 60, baseline=estimate / 60, unit="min",
             measured_label="measured wall time of the paper-scale sweep",
             baseline_label="its extrapolation from the small sweep",
             checks=[Check("minutes", real / 60, "<=", 30)],
-            timed="wall time of run_sweep at paper scale, everything included",
+            timed="wall time of run_sweep at paper scale, everything included (recording too)",
             details=details, notes=[formula],
         )
 
