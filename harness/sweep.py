@@ -38,7 +38,8 @@ PAPER_TABLE1 = {
 
 LEARNERS = ("no-defence", "trusted-only", "defended", "oracle")
 SEEDS_PER_BLOCK = 10_000
-"""Seed k's clean pool uses reset seeds k*10000 + i; its trusted set k*10000 + 5000 + i."""
+"""Seed k's clean pool uses reset seeds k*10000 + i; its trusted set k*10000 + 5000 + i
+(the actors' ``harness.actors.SEED_BLOCK``, which draws them)."""
 
 
 @dataclasses.dataclass(frozen=True)
