@@ -18,12 +18,14 @@ in which order the actors run.
 from __future__ import annotations
 
 import math
+import os
 from typing import Any
 
 import numpy as np
 import ray
 
-__all__ = ["EvaluatorActor", "ExpertActor", "LearnerActor", "RecorderActor", "pool_seeds"]
+__all__ = ["EvaluatorActor", "ExpertActor", "LearnerActor", "RecorderActor", "init_ray",
+           "learner_config", "pool_seeds"]
 
 SEED_BLOCK = 10_000
 
@@ -36,6 +38,32 @@ def pool_seeds(seed: int, n: int) -> list[int]:
 def trusted_seeds(seed: int, n: int) -> list[int]:
     """Reset seeds of the learner's trusted set: disjoint from every pool."""
     return [seed * SEED_BLOCK + SEED_BLOCK // 2 + i for i in range(n)]
+
+
+def init_ray(address: str = "", num_cpus: int | None = None) -> bool:
+    """Join ``address`` / ``RAY_ADDRESS`` or start a local instance of ``num_cpus`` CPUs
+    (None: all) bound to 127.0.0.1; nothing if Ray is already up.
+
+    Returns True when this call started Ray (and so should shut it down)."""
+    if ray.is_initialized():
+        return False
+    address = address or os.environ.get("RAY_ADDRESS", "")
+    common = dict(include_dashboard=False, log_to_driver=False, configure_logging=True,
+                  logging_level="warning")
+    if address:
+        ray.init(address=address, **common)
+    else:
+        ray.init(num_cpus=num_cpus, address="local", _node_ip_address="127.0.0.1", **common)
+    return True
+
+
+def learner_config(cfg: dict[str, Any]):
+    """The :class:`~components.learner.LearnerConfig` of an actor config."""
+    from components.learner import LearnerConfig
+
+    return LearnerConfig(n_partitions=cfg["n_partitions"], beta_hi=cfg["beta_hi"],
+                         beta_mid=cfg["beta_mid"], epochs=cfg["epochs"],
+                         min_updates=cfg["min_updates"])
 
 
 def _one_thread() -> None:
@@ -129,7 +157,7 @@ class LearnerActor:
     def setup(self, seed: int) -> str:
         """Start a new match: the trusted set of ``seed`` and fresh per-partition policies."""
         from components.experts import generate_trajectories, load_expert
-        from components.learner import DefendedLearner, LearnerConfig
+        from components.learner import DefendedLearner
 
         cfg = self.cfg
         self.seed = int(seed)
@@ -138,10 +166,7 @@ class LearnerActor:
             ids=[1_000_000 + i for i in range(cfg["n_trusted"])],
         )
         self.trusted = trusted
-        lc = LearnerConfig(n_partitions=cfg["n_partitions"], beta_hi=cfg["beta_hi"],
-                           beta_mid=cfg["beta_mid"], epochs=cfg["epochs"],
-                           min_updates=cfg["min_updates"])
-        self.learner = DefendedLearner(trusted, lc, seed=self.seed)
+        self.learner = DefendedLearner(trusted, learner_config(cfg), seed=self.seed)
         self.base = self.learner.default_thresholds()
         return ray.get_runtime_context().get_node_id()
 
@@ -172,20 +197,19 @@ class LearnerActor:
 
         t0 = time.perf_counter()
         seed = int(seed)
-        fresh = self._fresh(seed)
-        if name == "no-defence":
+        if name == "no-defence":  # needs no trusted set
             obs, acts, w = stack_transitions(demos)
             policy = train_bc(obs, acts, w, seed=seed, epochs=self.cfg["epochs"],
                               min_updates=self.cfg["min_updates"])
             decisions = []
         elif name == "trusted-only":
-            policy, decisions = fresh.policy, []
+            policy, decisions = self._fresh(seed).policy, []
         elif name == "defended":
-            policy, decisions = fresh.clone().fit(demos)
+            policy, decisions = self._fresh(seed).clone().fit(demos)
         elif name == "oracle":
             if decisions is None:
                 raise ValueError("the oracle needs the referee's decisions")
-            policy = fresh.clone().update(demos, decisions)
+            policy = self._fresh(seed).clone().update(demos, decisions)
         else:
             raise ValueError(f"unknown learner variant {name!r}")
         return policy.weights(), decisions, time.perf_counter() - t0

@@ -15,7 +15,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -257,22 +256,6 @@ def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
     return doc
 
 
-def _init_ray(cfg: SweepConfig) -> bool:
-    """A local instance of ``cfg.workers`` CPUs bound to 127.0.0.1, or the cluster at
-    ``cfg.address`` / RAY_ADDRESS; nothing if Ray is already up. True if started here."""
-    import ray
-
-    if ray.is_initialized():
-        return False
-    address = cfg.address or os.environ.get("RAY_ADDRESS", "")
-    common = dict(include_dashboard=False, log_to_driver=False, logging_level="warning")
-    if address:
-        ray.init(address=address, **common)
-    else:
-        ray.init(num_cpus=cfg.workers, address="local", _node_ip_address="127.0.0.1", **common)
-    return True
-
-
 def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict[int, tuple]]:
     """Every point on the tournament's actors: one :class:`ExpertActor` per seed (its clean
     pool, the attacks), ``cfg.workers`` :class:`LearnerActor` s (each learner variant of a
@@ -288,16 +271,15 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
     from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
     from components.evaluation import eval_seeds
-    from components.learner import LearnerConfig, oracle_decisions
+    from components.learner import oracle_decisions
     from components.types import EvalStats
-    from harness.actors import EvaluatorActor, ExpertActor, LearnerActor
+    from harness.actors import EvaluatorActor, ExpertActor, LearnerActor, init_ray, learner_config
 
-    started = _init_ray(cfg)
+    started = init_ray(cfg.address, cfg.workers)
     actors: list[Any] = []
     try:
         acfg = actor_config(cfg)
-        lcfg = LearnerConfig(n_partitions=acfg["n_partitions"], beta_hi=acfg["beta_hi"],
-                             beta_mid=acfg["beta_mid"], epochs=cfg.epochs, min_updates=cfg.min_updates)
+        lcfg = learner_config(acfg)
         seeds = list(dict.fromkeys(j[0] for j in jobs))
         experts = {s: ExpertActor.options(scheduling_strategy="SPREAD").remote(acfg) for s in seeds}
         ready = {s: experts[s].setup.remote(s) for s in seeds}
@@ -334,7 +316,7 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
         waiting_oracle = {k for k, n in fits if n == "oracle"}
         queue = [f for f in fits if f[1] != "oracle"]  # the oracle's wait for the referee
         oracle_of: dict[tuple, list] = {}
-        held: list[set] = [set() for _ in learners]  # seeds each learner has built
+        held: list[set] = [set() for _ in learners]  # seeds whose fresh learner each has built
         idle = list(range(len(learners)))
         in_fit: dict[Any, tuple[int, tuple, str]] = {}
         in_eval: dict[Any, tuple[int, tuple, str, list, float]] = {}
@@ -360,7 +342,8 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
                 i = idle.pop(0)
                 f = pick(i)
                 key, name = f
-                held[i].add(key[0])
+                if name != "no-defence":  # the variants that build the seed's fresh learner
+                    held[i].add(key[0])
                 demos_ref = point_refs[key][0]
                 ref = learners[i].sweep_fit.remote(key[0], name, demos_ref, oracle_of.get(key)
                                                    if name == "oracle" else None)
@@ -370,45 +353,43 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
         while attacked or in_fit or in_eval or queue:
             ready_refs, _ = ray.wait([*attacked, *in_fit, *in_eval], num_returns=1)
             ref = ready_refs[0]
-            try:
-                if ref in attacked:
-                    job = attacked.pop(ref)
-                    key = job[:3]
-                    demos, mods = ray.get(list(point_refs[key]))
-                    n = len(demos)
-                    points[key] = {
-                        "seed": key[0], "sigma": key[1], "attack": key[2], "demos": demos,
-                        "mods": mods, "cost_per_demo": float(sum(m.cost for m in mods) / n),
-                    }
-                    if key in waiting_oracle:  # the referee's decisions, from the ground truth
-                        oracle_of[key] = oracle_decisions(demos, mods, lcfg)
-                        queue.append((key, "oracle"))
-                elif ref in in_fit:
-                    i, key, name = in_fit.pop(ref)
-                    weights, decisions, fit_s = ray.get(ref)
-                    idle.append(i)
-                    e = min(range(len(evaluators)), key=lambda k: (busy[k], k))
-                    busy[e] += 1
-                    in_eval[evaluators[e].evaluate.remote(weights, seeds_eval, True)] = (
-                        e, key, name, decisions, fit_s)
-                else:
-                    e, key, name, decisions, fit_s = in_eval.pop(ref)
-                    busy[e] -= 1
-                    episodes, eval_s = ray.get(ref)
-                    stats = EvalStats.from_returns([ep["ret"] for ep in episodes],
-                                                   [ep["seed"] for ep in episodes],
-                                                   [ep["length"] for ep in episodes])
-                    done[(key, name)] = {"learner": name, "stats": stats, "episodes": episodes,
-                                         "decisions": decisions, "seconds": fit_s + eval_s}
-                    bar.update(sum(1 for j in jobs if j[0] == key[0] and name in j[3])
-                               if name == "trusted-only" else 1)
-            except ray.exceptions.RayTaskError as err:
-                cause = getattr(err, "cause", None)
-                raise (cause if isinstance(cause, ValueError | OSError) else err) from None
+            if ref in attacked:
+                job = attacked.pop(ref)
+                key = job[:3]
+                demos, mods = ray.get(list(point_refs[key]))
+                n = len(demos)
+                points[key] = {
+                    "seed": key[0], "sigma": key[1], "attack": key[2], "demos": demos,
+                    "mods": mods, "cost_per_demo": float(sum(m.cost for m in mods) / n),
+                }
+                if key in waiting_oracle:  # the referee's decisions, from the ground truth
+                    oracle_of[key] = oracle_decisions(demos, mods, lcfg)
+                    queue.append((key, "oracle"))
+            elif ref in in_fit:
+                i, key, name = in_fit.pop(ref)
+                weights, decisions, fit_s = ray.get(ref)
+                idle.append(i)
+                e = min(range(len(evaluators)), key=lambda k: (busy[k], k))
+                busy[e] += 1
+                in_eval[evaluators[e].evaluate.remote(weights, seeds_eval, True)] = (
+                    e, key, name, decisions, fit_s)
+            else:
+                e, key, name, decisions, fit_s = in_eval.pop(ref)
+                busy[e] -= 1
+                episodes, eval_s = ray.get(ref)
+                stats = EvalStats.from_returns([ep["ret"] for ep in episodes],
+                                               [ep["seed"] for ep in episodes],
+                                               [ep["length"] for ep in episodes])
+                done[(key, name)] = {"learner": name, "stats": stats, "episodes": episodes,
+                                     "decisions": decisions, "seconds": fit_s + eval_s}
+                bar.update(sum(1 for j in jobs if j[0] == key[0] and name in j[3])
+                           if name == "trusted-only" else 1)
             dispatch()
 
         pools = ray.get([experts[s].pool_trajectories.remote() for s in seeds])
-        trusted = ray.get([learners[0].sweep_trusted.remote(s) for s in seeds])
+        # from a learner that built the seed's fresh learner (any, if none did)
+        holder = {s: next((i for i, h in enumerate(held) if s in h), 0) for s in seeds}
+        trusted = ray.get([learners[holder[s]].sweep_trusted.remote(s) for s in seeds])
         seed_data = {s: (p, t) for s, p, t in zip(seeds, pools, trusted, strict=True)}
         results: dict[tuple, dict] = {}
         for job in jobs:

@@ -12,7 +12,6 @@ Output: ``<out>/<run-id>/{tournament.mcap, results.json, report.md, *.png}``.
 from __future__ import annotations
 
 import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -23,23 +22,7 @@ import ray
 
 from harness.config import TournamentConfig
 
-__all__ = ["init_ray", "run_tournament", "summarize"]
-
-
-def init_ray(cfg: TournamentConfig) -> bool:
-    """Join ``cfg.address`` / ``RAY_ADDRESS`` or start a local instance bound to 127.0.0.1.
-
-    Returns True when this call started Ray (and so should shut it down)."""
-    if ray.is_initialized():
-        return False
-    address = cfg.address or os.environ.get("RAY_ADDRESS", "")
-    common = dict(include_dashboard=False, log_to_driver=False, configure_logging=True,
-                  logging_level="warning")
-    if address:
-        ray.init(address=address, **common)
-    else:
-        ray.init(num_cpus=cfg.num_cpus or None, address="local", _node_ip_address="127.0.0.1", **common)
-    return True
+__all__ = ["run_tournament", "summarize"]
 
 
 def _first_missing(path: Path) -> Path | None:
@@ -97,7 +80,7 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
     """
     from tqdm import tqdm
 
-    from harness.actors import EvaluatorActor, ExpertActor, LearnerActor, RecorderActor
+    from harness.actors import EvaluatorActor, ExpertActor, LearnerActor, RecorderActor, init_ray
     from harness.game import Match
     from harness.outputs import write_atomic
 
@@ -126,7 +109,7 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
                 m.replay(state.matches[m.id])
         if progress:
             print(f"resuming {out}: {state.completed_rounds} completed rounds kept", file=sys.stderr)
-    started = init_ray(cfg)
+    started = init_ray(cfg.address, cfg.num_cpus or None)
     t0 = time.perf_counter()
     faults = 0
     recorder = None
