@@ -66,12 +66,18 @@ __all__ = [
     "DefendedLearner",
     "LearnerConfig",
     "PartitionScorer",
+    "RoundData",
+    "RoundStats",
     "decide",
     "oracle_decisions",
     "partition_bounds",
     "sweep_learner",
     "unscored_decisions",
 ]
+
+
+MEMORIES = ("aggregate", "redecide")
+"""How a learner carries demonstrations across the rounds of a game (LearnerConfig.memory)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -111,6 +117,15 @@ class LearnerConfig:
     default thresholds (None: no demonstration-level check)."""
     epochs: int = 15
     """Behaviour-cloning epochs per update."""
+    memory: str = "aggregate"
+    """Across the rounds of a game: ``aggregate`` keeps every partition accepted in any
+    round for good; ``redecide`` keeps every demonstration received with its scores and,
+    each round, decides all of them again under that round's thresholds, so that data a
+    stricter round rejects stops counting (see :meth:`DefendedLearner.play`)."""
+    warm_updates: int = 0
+    """``redecide`` only: when a round's accepted data only grew, the policies continue
+    from the previous round's for this many gradient steps (at least one pass over the
+    data) instead of being retrained from the trusted base (0: always from the base)."""
     hidden: tuple[int, ...] = (64, 64)
     min_updates: int = 600
     """At least this many gradient steps per policy fit (small partitions get more epochs)."""
@@ -130,6 +145,10 @@ class LearnerConfig:
             raise ValueError(f"n_bins must be >= 1, got {self.n_bins!r}")
         if int(self.epochs) < 1:
             raise ValueError(f"epochs must be >= 1, got {self.epochs!r}")
+        if self.memory not in MEMORIES:
+            raise ValueError(f"memory must be one of {', '.join(MEMORIES)}, got {self.memory!r}")
+        if int(self.warm_updates) < 0:
+            raise ValueError(f"warm_updates must be >= 0, got {self.warm_updates!r}")
 
 
 def check_threshold(name: str, value: float) -> float:
@@ -379,11 +398,42 @@ class _PartData:
         return (np.concatenate(self.obs), np.concatenate(self.acts), np.concatenate(self.w))
 
 
+DAGGER_SEED_BASE = 5_000_000
+"""Reset seeds of the learner's DAgger rollouts start here: above every training seed of a
+demonstration pool or trusted set, below the evaluation seeds."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RoundData:
+    """What a ``redecide`` learner needs to play a completed round again (resume, faults)."""
+
+    round: int
+    demos: tuple[Trajectory, ...]
+    """Every demonstration of the round, DAgger-labelled rollouts included, in play order."""
+    o_thr: float
+    f_thr: float
+    demo_thr: float
+
+
+@dataclasses.dataclass(frozen=True)
+class RoundStats:
+    """What a round did to the demonstrations of earlier rounds (``redecide``; zeros for
+    ``aggregate``), counted in partitions."""
+
+    kept: int
+    """Earlier partitions accepted before and now, with the same weight."""
+    dropped: int
+    """Partitions accepted before that this round rejects (or weighs differently)."""
+    regained: int
+    """Earlier partitions accepted now that the previous round did not accept."""
+
+
 class DefendedLearner:
     """Algorithm 1 over one or many rounds: filter, update the Pi_i, chain them.
 
-    The learner keeps the partitions it accepted in earlier rounds (the DAgger data set
-    grows round after round).
+    Across rounds the learner either keeps every partition it ever accepted (``memory =
+    "aggregate"``: the DAgger data set grows round after round) or decides every
+    demonstration it holds again each round (``"redecide"``, :meth:`play`).
     """
 
     def __init__(self, trusted: Sequence[Trajectory], cfg: LearnerConfig | None = None, *,
@@ -405,21 +455,36 @@ class DefendedLearner:
                 d.w.append(np.ones(b[i + 1] - b[i], np.float32))
                 sel_obs.append(np.asarray(t.obs[b[i] : b[i + 1]]))
                 sel_y.append(np.full(b[i + 1] - b[i], i))
+        self.trusted_data = [_PartData(list(d.obs), list(d.acts), list(d.w)) for d in self.data]
+        self.trusted_sel = (list(sel_obs), list(sel_y))
         self.selector = self._train_selector()
         self.base = [self._train(i, init=None) for i in range(n)]
+        self.base_selector = self.selector
         self.policies = list(self.base)
         self._thresholds: tuple[float, float] | None = None
+        self.store: list[tuple[Trajectory, np.ndarray, np.ndarray]] = []
+        """``redecide``: every demonstration received, with its (o, f) rows."""
+        self.current: dict[tuple[int, int], float] = {}
+        """``redecide``: (store index, partition) -> beta of what is accepted now."""
 
-    def _train_selector(self) -> MLPPolicy:
-        return train_bc(np.concatenate(self.sel_obs), np.concatenate(self.sel_y), seed=self.seed,
-                        epochs=self.cfg.epochs, n_classes=self.cfg.n_partitions,
-                        hidden=self.cfg.hidden, name="selector", min_updates=self.cfg.min_updates)
+    def _train_selector(self, init: MLPPolicy | None = None, updates: int = 0,
+                        round: int = 0) -> MLPPolicy:
+        """The selector from scratch, or (``updates`` > 0) continued from ``init`` for about
+        that many steps (at least one pass over the data)."""
+        epochs, min_updates = (1, updates) if updates else (self.cfg.epochs, self.cfg.min_updates)
+        return train_bc(np.concatenate(self.sel_obs), np.concatenate(self.sel_y),
+                        seed=self.seed + 7_919 * int(round) * bool(updates), epochs=epochs,
+                        n_classes=self.cfg.n_partitions, hidden=self.cfg.hidden, init=init,
+                        name="selector", min_updates=min_updates)
 
-    def _train(self, i: int, init: MLPPolicy | None) -> MLPPolicy:
+    def _train(self, i: int, init: MLPPolicy | None, updates: int = 0, round: int = 0) -> MLPPolicy:
+        """Pi_i from ``init`` on its data: a full fit, or (``updates`` > 0) about that many
+        steps (at least one pass over the data)."""
         obs, acts, w = self.data[i].arrays()
-        return train_bc(obs, acts, w, seed=self.seed * 101 + i, epochs=self.cfg.epochs,
-                        hidden=self.cfg.hidden, init=init, name=f"pi_{i}",
-                        min_updates=self.cfg.min_updates)
+        epochs, min_updates = (1, updates) if updates else (self.cfg.epochs, self.cfg.min_updates)
+        return train_bc(obs, acts, w, seed=self.seed * 101 + i + 7_919 * int(round) * bool(updates),
+                        epochs=epochs,
+                        hidden=self.cfg.hidden, init=init, name=f"pi_{i}", min_updates=min_updates)
 
     @property
     def policy(self) -> ChainedPolicy:
@@ -430,19 +495,37 @@ class DefendedLearner:
             self._thresholds = self.scorer.clean_thresholds()
         return self._thresholds
 
+    def default_demo_threshold(self) -> float:
+        """The demonstration-level threshold from T_C (inf when ``demo_quantile`` is None)."""
+        return self.scorer.clean_demo_threshold()
+
     def filter(self, demos: Sequence[Trajectory], o_thr: float | None = None,
-               f_thr: float | None = None, *, round: int = 0, match: str = "") -> list[PartitionDecision]:
-        """Score and decide every partition of every demonstration."""
+               f_thr: float | None = None, *, demo_thr: float | None = None, round: int = 0,
+               match: str = "") -> list[PartitionDecision]:
+        """Score and decide every partition of every demonstration.
+
+        ``demo_thr``: the demonstration-level threshold; by default T_C's under the default
+        thresholds and none (inf) when ``o_thr`` / ``f_thr`` are given."""
+        o_thr, f_thr, demo_thr = self._thresholds_of(o_thr, f_thr, demo_thr)
+        o, f = self.scorer.score(demos)
+        return self._decide(demos, o, f, o_thr, f_thr, demo_thr, round=round, match=match)
+
+    def _thresholds_of(self, o_thr: float | None, f_thr: float | None,
+                       demo_thr: float | None) -> tuple[float, float, float]:
         defaults = o_thr is None and f_thr is None
         d_o, d_f = self.default_thresholds() if (o_thr is None or f_thr is None) else (o_thr, f_thr)
         o_thr = check_threshold("o_thr", d_o if o_thr is None else o_thr)
         f_thr = check_threshold("f_thr", d_f if f_thr is None else f_thr)
-        o, f = self.scorer.score(demos)
-        # demonstration-level check (default thresholds only): mean o over the partitions
-        demo_thr = self.scorer.clean_demo_threshold() if defaults else math.inf
+        if demo_thr is None:
+            demo_thr = self.default_demo_threshold() if defaults else math.inf
+        return o_thr, f_thr, check_threshold("demo_thr", demo_thr)
+
+    def _decide(self, demos: Sequence[Trajectory], o: np.ndarray, f: np.ndarray, o_thr: float,
+                f_thr: float, demo_thr: float, *, round: int, match: str) -> list[PartitionDecision]:
         out = []
         for d, t in enumerate(demos):
             b = partition_bounds(len(t), self.cfg.n_partitions)
+            # demonstration-level check: the mean o over the partitions
             whole = bool(o[d].mean() >= demo_thr)
             for i in range(self.cfg.n_partitions):
                 verdict, beta = decide(o[d, i], f[d, i], o_thr, f_thr, self.cfg.beta_hi, self.cfg.beta_mid)
@@ -464,6 +547,8 @@ class DefendedLearner:
         twin.sel_obs, twin.sel_y = list(self.sel_obs), list(self.sel_y)
         twin.policies = list(self.policies)
         twin.base = list(self.base)
+        twin.store = list(self.store)
+        twin.current = dict(self.current)
         return twin
 
     def unscored(self, demos: Sequence[Trajectory], *, round: int = 0, match: str = "") -> list[PartitionDecision]:
@@ -475,12 +560,22 @@ class DefendedLearner:
         """Add the accepted partitions (weighted by beta) and retrain the Pi_i they touch."""
         return self._retrain(self._add(demos, decisions))
 
-    def restore(self, rounds: Sequence[tuple[Sequence[Trajectory], Sequence[PartitionDecision]]]) -> ChainedPolicy:
-        """Rebuild the state after the given rounds (their demonstrations and decisions, in
-        order) on a fresh learner, training each touched Pi_i and the selector once.
+    def restore(self, rounds: Sequence[tuple[Sequence[Trajectory], Sequence[PartitionDecision]]]
+                | Sequence[RoundData]) -> ChainedPolicy:
+        """Rebuild the state after the given rounds, in order, on a fresh learner.
 
-        Every fit is seeded and starts from the same point (``base[i]``, a fresh selector)
-        on the whole data set, so the result equals the state reached round by round."""
+        ``aggregate``: each round's (demonstrations, decisions); every touched Pi_i and the
+        selector are trained once (every fit is seeded and starts from the same point,
+        ``base[i]`` or a fresh selector, on the whole data set, so the result equals the
+        state reached round by round). ``redecide``: each round's :class:`RoundData`,
+        played again in order (:meth:`play`), which reproduces every fit."""
+        if self.cfg.memory == "redecide":
+            policy = self.policy
+            for rd in rounds:
+                if not isinstance(rd, RoundData):
+                    raise TypeError("a redecide learner restores from RoundData records")
+                policy, _, _ = self.play(rd.demos, rd.o_thr, rd.f_thr, rd.demo_thr, round=rd.round)
+            return policy
         touched: set[int] = set()
         for demos, decisions in rounds:
             touched |= self._add(demos, decisions)
@@ -511,9 +606,102 @@ class DefendedLearner:
         return self.policy
 
     def fit(self, demos: Sequence[Trajectory], o_thr: float | None = None, f_thr: float | None = None,
-            *, round: int = 0, match: str = "") -> tuple[ChainedPolicy, list[PartitionDecision]]:
-        decisions = self.filter(demos, o_thr, f_thr, round=round, match=match)
+            *, demo_thr: float | None = None, round: int = 0,
+            match: str = "") -> tuple[ChainedPolicy, list[PartitionDecision]]:
+        decisions = self.filter(demos, o_thr, f_thr, demo_thr=demo_thr, round=round, match=match)
         return self.update(demos, decisions), decisions
+
+    # -- the game: one round
+    def play(self, demos: Sequence[Trajectory], o_thr: float, f_thr: float, demo_thr: float, *,
+             round: int = 0, match: str = "") -> tuple[ChainedPolicy, list[PartitionDecision], RoundStats]:
+        """One round of the game under the thresholds ``(o_thr, f_thr, demo_thr)``.
+
+        Returns the policy, the decisions on this round's demonstrations and what happened
+        to the earlier ones. ``aggregate``: Algorithm 1 on the new demonstrations, whose
+        accepted partitions join the data for good (:meth:`fit`). ``redecide``: the new
+        demonstrations join every earlier one with their scores; all are decided again
+        under this round's thresholds and the data set becomes T_C plus what is accepted
+        now. Each Pi_i (and the selector) whose accepted data is unchanged is kept; one
+        whose data only grew continues from its current weights for ``warm_updates``
+        steps (when > 0); one that lost data is retrained from its trusted base, so a
+        partition a stricter round rejects leaves no trace in the policy.
+        """
+        o_thr, f_thr, demo_thr = self._thresholds_of(o_thr, f_thr, demo_thr)
+        o, f = self.scorer.score(demos) if demos else (np.zeros((0, self.cfg.n_partitions)),) * 2
+        decisions = self._decide(demos, o, f, o_thr, f_thr, demo_thr, round=round, match=match)
+        if self.cfg.memory == "aggregate":
+            return self.update(demos, decisions), decisions, RoundStats(0, 0, 0)
+        n_before = len(self.store)
+        self.store.extend(zip(demos, o, f, strict=True))
+        accepted: dict[tuple[int, int], float] = {}
+        for k, (t, oo, ff) in enumerate(self.store):
+            decs = (self._decide([t], oo[None], ff[None], o_thr, f_thr, demo_thr, round=round, match=match)
+                    if k < n_before else decisions[(k - n_before) * self.cfg.n_partitions:
+                                                   (k - n_before + 1) * self.cfg.n_partitions])
+            for d in decs:
+                if d.accepted and d.beta > 0:
+                    accepted[(k, d.partition)] = d.beta
+        earlier = {key: b for key, b in accepted.items() if key[0] < n_before}
+        kept = sum(1 for key, b in earlier.items() if self.current.get(key) == b)
+        dropped = sum(1 for key, b in self.current.items() if accepted.get(key) != b)
+        regained = len(earlier) - kept
+        self._rebuild(accepted, round)
+        return self.policy, decisions, RoundStats(kept, dropped, regained)
+
+    def _rebuild(self, accepted: dict[tuple[int, int], float], round: int) -> None:
+        """Make T_C plus ``accepted`` the data set and refit what it changed (see :meth:`play`)."""
+        n = self.cfg.n_partitions
+        old = self.current
+        self.data = [_PartData(list(d.obs), list(d.acts), list(d.w)) for d in self.trusted_data]
+        self.sel_obs, self.sel_y = list(self.trusted_sel[0]), list(self.trusted_sel[1])
+        for (k, i), beta in sorted(accepted.items()):
+            t = self.store[k][0]
+            b = partition_bounds(len(t), n)
+            obs = np.asarray(t.obs[b[i] : b[i + 1]])
+            d = self.data[i]
+            d.obs.append(obs)
+            d.acts.append(np.asarray(t.acts[b[i] : b[i + 1]]))
+            d.w.append(np.full(len(obs), beta, np.float32))
+            self.sel_obs.append(obs)
+            self.sel_y.append(np.full(len(obs), i))
+        self.current = dict(accepted)
+        warm = int(self.cfg.warm_updates)
+        changed_any = lost_any = False
+        for i in range(n):
+            was = {key: b for key, b in old.items() if key[1] == i}
+            now = {key: b for key, b in accepted.items() if key[1] == i}
+            if was == now:
+                continue
+            changed_any = True
+            lost = any(now.get(key) != b for key, b in was.items())
+            lost_any |= lost
+            if not now:  # nothing of partition i accepted any more: T_C's policy itself
+                self.policies[i] = self.base[i]
+            elif lost or warm == 0:  # a function of the current data alone
+                self.policies[i] = self._train(i, init=self.base[i])
+            else:
+                self.policies[i] = self._train(i, init=self.policies[i], updates=warm, round=round)
+        if changed_any:
+            if not accepted:
+                self.selector = self.base_selector
+            elif lost_any or warm == 0:
+                self.selector = self._train_selector()
+            else:
+                self.selector = self._train_selector(init=self.selector, updates=warm, round=round)
+
+    def dagger_seeds(self, round: int, n: int) -> list[int]:
+        """Reset seeds of the learner's own rollouts in ``round`` (disjoint from every
+        demonstration and evaluation seed)."""
+        return [DAGGER_SEED_BASE + self.seed * 100_000 + int(round) * 1_000 + k for k in range(n)]
+
+    def rollouts(self, round: int, n: int, *, id_base: int = 2_000_000) -> list[Trajectory]:
+        """DAgger's first half: ``n`` episodes of the current policy, to be labelled by the
+        expert (whose labels pass the same filter as any demonstration)."""
+        from components.env import rollout
+
+        ids = [id_base + int(round) * 1_000 + k for k in range(n)]
+        visits = rollout(self.policy, self.dagger_seeds(round, n), source="dagger", ids=ids)
+        return [t for t in visits if len(t) >= self.cfg.n_partitions]
 
     def dagger(self, label: Callable[[np.ndarray], np.ndarray], seeds: Sequence[int],
                o_thr: float | None = None, f_thr: float | None = None, *, round: int = 0,

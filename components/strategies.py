@@ -40,6 +40,9 @@ Expert strategies (``choose(rng) -> sigma``)
     - :class:`RandomSigma` ("random"): uniform over a sigma grid.
     - :class:`Exp3Sigma` ("exp3"): EXP3 over a sigma grid.
     - :class:`RegretMatchingSigma` ("regret"): bandit regret matching over a sigma grid.
+    - :class:`BestResponse` ("best"): EXP3 over (sigma, attack) arms on the reward-only
+      utility, to minimise the learner's reward.
+    - ``fixed:SIGMA``: a :class:`FixedSigma` of that sigma.
 
 Learner strategies (``choose(rng) -> (o_scale, f_scale)``)
     - :class:`NoDefence` ("no-defence"): always :data:`ACCEPT_ALL`.
@@ -99,6 +102,7 @@ __all__ = [
     "LEARNER_STRATEGIES",
     "REWARD_MAX",
     "REWARD_MIN",
+    "BestResponse",
     "Exp3Sigma",
     "ExpertStrategy",
     "ExpertView",
@@ -115,9 +119,11 @@ __all__ = [
     "RandomSigma",
     "RegretMatchingSigma",
     "RegretMatchingThresholds",
+    "check_expert_strategy",
     "expert_strategy_from_state",
     "expert_utility",
     "exploitability",
+    "fixed_sigma_of",
     "learner_strategy_from_state",
     "learner_utility",
     "make_expert_strategy",
@@ -260,6 +266,8 @@ class ExpertView:
     """``"expert"`` or ``"learner"``; ``None`` in the reward-only variant."""
     learner_reward: float
     """The learner's mean evaluation reward after the round."""
+    attack: str | None = None
+    """The modification strategy the expert played, when its move chose one."""
 
     def __post_init__(self) -> None:
         if int(self.round) < 0:
@@ -437,6 +445,11 @@ class ExpertStrategy(_Strategy):
     @abc.abstractmethod
     def choose(self, rng: np.random.Generator) -> float:
         """The sigma for the next round, in [0, 1]."""
+
+    def move(self, rng: np.random.Generator) -> tuple[float, str | None]:
+        """The next round's move: (sigma, attack), attack None for the run's own attack.
+        Only a strategy that searches over attacks (:class:`BestResponse`) names one."""
+        return self.choose(rng), None
 
     @abc.abstractmethod
     def update(self, view: ExpertView) -> None:
@@ -653,6 +666,67 @@ class RegretMatchingSigma(ExpertStrategy):
         self._core.set(state)
 
 
+class BestResponse(ExpertStrategy):
+    """An expert that searches its moves to minimise the learner's reward: EXP3 over the
+    arms (sigma, attack) of ``grid`` x ``attacks``, on the reward-only utility
+    ``clip((320 - r) / 1120, 0, 1)`` whatever the run tells it about the winner (it tries
+    to hurt the learner, not to win the referee's count).
+
+    To learn within the few rounds of a match, the utility is re-centred on the mean
+    utility seen so far and the learning rate is large (``eta`` = 8 by default): an arm
+    that hurts more than average gains weight fast, one that hurts less loses it. Every
+    arm keeps at least ``gamma / K`` probability. ``attacks`` empty: the run's attack only
+    (the move names none).
+    """
+
+    name = "best"
+
+    def __init__(self, grid: Sequence[float] = (0.27, 0.54, 0.81),
+                 attacks: Sequence[str] = (), gamma: float = 0.2, eta: float = 8.0) -> None:
+        self.grid = _sigma_grid(grid)
+        self.attacks = tuple(str(a) for a in attacks)
+        if len(set(self.attacks)) != len(self.attacks):
+            raise ValueError(f"attacks must be distinct, got {list(self.attacks)}")
+        self.arms: tuple[tuple[float, str | None], ...] = tuple(
+            (s, a) for s in self.grid for a in (self.attacks or (None,)))
+        self._core = _Exp3(len(self.arms), gamma, eta)
+        self.utility_sum = 0.0
+        self.utility_count = 0
+
+    def config(self) -> dict[str, Any]:
+        return {"grid": list(self.grid), "attacks": list(self.attacks), "gamma": self._core.gamma,
+                "eta": self._core.eta_given}
+
+    def probabilities(self) -> np.ndarray:
+        """The mixed strategy of the next round over :attr:`arms`."""
+        return self._core.probs()
+
+    def move(self, rng: np.random.Generator) -> tuple[float, str | None]:
+        return self.arms[_sample(rng, self._core.probs())]
+
+    def choose(self, rng: np.random.Generator) -> float:
+        return self.move(rng)[0]
+
+    def update(self, view: ExpertView) -> None:
+        _check_view(view, ExpertView)
+        arm = _arm_index(self.arms, (view.sigma, view.attack if self.attacks else None),
+                         "(sigma, attack)")
+        u = 1.0 - _normalised_reward(view.learner_reward)
+        ref = self.utility_sum / self.utility_count if self.utility_count else u
+        self._core.update(arm, u - ref)
+        self.utility_sum += u
+        self.utility_count += 1
+
+    def _get_state(self) -> dict[str, Any]:
+        return {**self._core.get(), "utility_sum": self.utility_sum,
+                "utility_count": self.utility_count}
+
+    def _set_state(self, state: dict[str, Any]) -> None:
+        self._core.set(state)
+        self.utility_sum = _finite(state["utility_sum"], "utility_sum")
+        self.utility_count = int(state["utility_count"])
+
+
 # ---------------------------------------------------------------------------------------
 # learner strategies
 
@@ -849,8 +923,10 @@ EXPERT_STRATEGIES: dict[str, Callable[..., ExpertStrategy]] = {
     "random": RandomSigma,
     "exp3": Exp3Sigma,
     "regret": RegretMatchingSigma,
+    "best": BestResponse,
 }
-"""Expert strategy constructors by name."""
+"""Expert strategy constructors by name. ``fixed:SIGMA`` (e.g. ``fixed:0.54``) names a
+fixed expert of that sigma (:func:`make_expert_strategy`)."""
 
 LEARNER_STRATEGIES: dict[str, Callable[..., LearnerStrategy]] = {
     "no-defence": NoDefence,
@@ -872,8 +948,32 @@ def _make(registry: dict[str, Callable[..., Any]], kind: str, name: str, kw: dic
         raise ValueError(f"bad arguments for {kind} strategy {name!r}: {exc}") from None
 
 
+def fixed_sigma_of(name: str) -> float | None:
+    """The sigma of an expert named ``fixed:SIGMA``; None for any other name. A malformed
+    sigma is a ValueError."""
+    if not name.startswith("fixed:"):
+        return None
+    text = name[len("fixed:"):]
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f"expert strategy {name!r}: {text!r} is not a sigma") from None
+    return _sigma(value)
+
+
+def check_expert_strategy(name: str) -> None:
+    """Raise a one-line ValueError unless ``name`` is a known expert strategy."""
+    if fixed_sigma_of(name) is None and name not in EXPERT_STRATEGIES:
+        raise ValueError(f"unknown expert strategy {name!r}; choose from "
+                         f"{', '.join(EXPERT_STRATEGIES)} or fixed:SIGMA")
+
+
 def make_expert_strategy(name: str, **kw: Any) -> ExpertStrategy:
-    """Build the expert strategy registered as ``name`` with keyword arguments ``kw``."""
+    """Build the expert strategy registered as ``name`` with keyword arguments ``kw``
+    (``fixed:SIGMA``: a :class:`FixedSigma` of that sigma)."""
+    sigma = fixed_sigma_of(name)
+    if sigma is not None:
+        return FixedSigma(sigma)
     return _make(EXPERT_STRATEGIES, "expert", name, kw)
 
 

@@ -18,6 +18,7 @@ __all__ = [
     "N_ACTIONS",
     "OBS_DIM",
     "EvalStats",
+    "LearnerRound",
     "Modification",
     "PartitionDecision",
     "RoundOutcome",
@@ -322,11 +323,46 @@ class RoundOutcome(BitExactRecord):
     """``expert`` or ``learner``."""
     mean_reward: float
     """Mean evaluation return of the learner's policy after this round."""
+    demo_thr: float = math.inf
+    """Demonstration-level threshold used (inf: no demonstration-level check)."""
+    attack: str = ""
+    """Modification strategy the expert played this round ('' : the run's only attack)."""
+    kept_earlier: int = 0
+    """Partitions of earlier rounds' demonstrations still accepted with the same weight
+    (a ``redecide`` learner; 0 otherwise)."""
+    dropped_earlier: int = 0
+    """Partitions accepted in the previous round that this round rejects or reweighs."""
 
     def __post_init__(self) -> None:
         if self.winner not in ("expert", "learner"):
             raise ValueError(f"winner must be 'expert' or 'learner', got {self.winner!r}")
-        for name in ("round", "n_demos", "n_modified", "n_modified_accepted"):
+        for name in ("round", "n_demos", "n_modified", "n_modified_accepted", "kept_earlier",
+                     "dropped_earlier"):
             object.__setattr__(self, name, int(getattr(self, name)))
-        for name in ("sigma", "o_thr", "f_thr", "mean_reward"):
+        for name in ("sigma", "o_thr", "f_thr", "mean_reward", "demo_thr"):
             object.__setattr__(self, name, float(getattr(self, name)))
+
+
+@dataclasses.dataclass(frozen=True)
+class LearnerRound:
+    """What the learner actor returns of one round of the game (besides its policy)."""
+
+    decisions: tuple[PartitionDecision, ...]
+    """Its decisions on every partition of the round's demonstrations (DAgger's included)."""
+    o_thr: float
+    f_thr: float
+    demo_thr: float
+    """The thresholds it played (inf: that test disabled)."""
+    accepted_fraction: float
+    """Fraction of the round's partitions accepted."""
+    kept_earlier: int = 0
+    """Partitions of earlier rounds still accepted with the same weight (``redecide``)."""
+    dropped_earlier: int = 0
+    """Partitions accepted in the previous round that this round rejects or reweighs."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "decisions", tuple(self.decisions))
+        for name in ("o_thr", "f_thr", "demo_thr", "accepted_fraction"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+        if not 0.0 <= self.accepted_fraction <= 1.0:
+            raise ValueError(f"accepted_fraction must be in [0, 1], got {self.accepted_fraction!r}")

@@ -63,7 +63,8 @@ def learner_config(cfg: dict[str, Any]):
 
     return LearnerConfig(n_partitions=cfg["n_partitions"], beta_hi=cfg["beta_hi"],
                          beta_mid=cfg["beta_mid"], epochs=cfg["epochs"],
-                         min_updates=cfg["min_updates"])
+                         min_updates=cfg["min_updates"], memory=cfg.get("memory", "aggregate"),
+                         warm_updates=cfg.get("warm_updates", 0))
 
 
 def _one_thread() -> None:
@@ -88,60 +89,73 @@ class ExpertActor:
 
         self.cfg = cfg
         self.expert = load_expert(cfg["expert"])
+        self.by_seed: dict[int, tuple[Any, Any, Any, dict[str, Any]]] = {}
 
     def setup(self, seed: int) -> str:
-        """Start a new match: the clean pool of ``seed`` and the attack fitted on it."""
-        from components.attacks import CostScale, make_attack
+        """Start a new match: the clean pool of ``seed`` and the attack fitted on it (built
+        once per seed and actor, then reused: they depend on the seed alone)."""
+        from components.attacks import CostScale
         from components.experts import generate_trajectories
         from components.reward_grad import RewardModel
 
         cfg = self.cfg
         self.seed = int(seed)
-        self.pool = generate_trajectories(self.expert, pool_seeds(seed, cfg["n_pool"]))
-        self.model = RewardModel.fit(self.pool, seed=self.seed)
-        self.scale = CostScale.fit(self.pool)
-        self.attack = make_attack(cfg["attack"], expert=self.expert, scale=self.scale,
-                                  reward_model=self.model, flip_frac=cfg["flip_frac"])
-        self.attacks = {cfg["attack"]: self.attack}
+        if self.seed not in self.by_seed:
+            pool = generate_trajectories(self.expert, pool_seeds(seed, cfg["n_pool"]))
+            self.by_seed[self.seed] = (pool, RewardModel.fit(pool, seed=self.seed),
+                                       CostScale.fit(pool), {})
+        self.pool, self.model, self.scale, self.attacks = self.by_seed[self.seed]
+        self.attack = self._attack(cfg["attack"])
         return ray.get_runtime_context().get_node_id()
+
+    def _attack(self, name: str | None):
+        from components.attacks import make_attack
+
+        name = name or self.cfg["attack"]
+        if name not in self.attacks:
+            self.attacks[name] = make_attack(name, expert=self.expert, scale=self.scale,
+                                             reward_model=self.model, flip_frac=self.cfg["flip_frac"])
+        return self.attacks[name]
 
     def pool_trajectories(self):
         return self.pool
 
-    def batch(self, round: int, sigma: float, ready: Any = None):
-        """Demonstrations of one round (the fraction sigma modified) and the ground truth.
+    def batch(self, round: int, sigma: float, attack: str | None = None, ready: Any = None):
+        """Demonstrations of one round (the fraction sigma modified by ``attack``, None: the
+        run's) and the ground truth.
 
-        Called with ``num_returns=2`` so that the two results are separate objects: the
-        demonstrations go to the learner, the modifications only to the referee and the
-        recorder. ``ready`` is the result of :meth:`setup`, passed so that an error there
-        (e.g. a bad model file) is raised here too.
+        Round r sends the pool trajectories at positions ``r * n .. (r + 1) * n - 1`` (mod
+        the pool size) of a permutation drawn from the seed, so no demonstration is sent
+        twice while the pool lasts. Called with ``num_returns=2`` so that the two results
+        are separate objects: the demonstrations go to the learner, the modifications only
+        to the referee and the recorder. ``ready`` is the result of :meth:`setup`, passed so
+        that an error there (e.g. a bad model file) is raised here too.
         """
-        rng = np.random.default_rng([self.seed, int(round), 1])
-        pick = np.sort(rng.choice(len(self.pool), size=self.cfg["n_demos"], replace=False))
+        n = self.cfg["n_demos"]
+        order = np.random.default_rng([self.seed, 0, 3]).permutation(len(self.pool))
+        pick = np.sort(order[(int(round) * n + np.arange(n)) % len(self.pool)])
         chosen = [self.pool[i] for i in pick]
-        demos, mods = self.attack.apply(chosen, sigma, rng)
+        rng = np.random.default_rng([self.seed, int(round), 1])
+        demos, mods = self._attack(attack).apply(chosen, sigma, rng)
         return demos, mods
 
     def attacked(self, sigma: float, attack: str, entropy: list[int], ready: Any = None):
         """A sweep point: the whole clean pool, the fraction sigma modified by ``attack``
         (its draws seeded by ``entropy``). Called with ``num_returns=2`` like :meth:`batch`:
         (demonstrations, modifications)."""
-        from components.attacks import make_attack
+        return self._attack(attack).apply(self.pool, sigma, np.random.default_rng(entropy))
 
-        if attack not in self.attacks:
-            self.attacks[attack] = make_attack(attack, expert=self.expert, scale=self.scale,
-                                               reward_model=self.model, flip_frac=self.cfg["flip_frac"])
-        return self.attacks[attack].apply(self.pool, sigma, np.random.default_rng(entropy))
-
-    def label(self, obs: np.ndarray, sigma: float, round: int) -> np.ndarray:
-        """DAgger labels: the expert's action, replaced by a wrong one on a fraction sigma."""
-        from components.attacks import OPPOSITE
-
-        acts = np.asarray(self.expert.predict(obs), np.int64)
+    def label(self, visits, sigma: float, round: int, attack: str | None = None,
+              ready: Any = None):
+        """DAgger labels of the learner's rollouts ``visits``: every visited state labelled
+        with the expert's action, then the fraction sigma of the labelled rollouts modified
+        by ``attack`` (the run's when None), exactly as demonstrations are. Called with
+        ``num_returns=2``: (labelled rollouts, modifications), the second for the referee
+        and the recorder only."""
+        labelled = [t.replace(acts=np.asarray(self.expert.predict(t.obs[:-1]), np.int64))
+                    for t in visits]
         rng = np.random.default_rng([self.seed, int(round), 2])
-        lie = rng.random(len(acts)) < sigma
-        acts[lie] = OPPOSITE[acts[lie]]
-        return acts
+        return self._attack(attack).apply(labelled, sigma, rng)
 
 
 @ray.remote(num_cpus=1)
@@ -155,7 +169,13 @@ class LearnerActor:
         self.fresh: dict[int, Any] = {}  # sweep: seed -> (trusted set, fresh learner, thresholds)
 
     def setup(self, seed: int) -> str:
-        """Start a new match: the trusted set of ``seed`` and fresh per-partition policies."""
+        """Start a new match: the trusted set of ``seed`` and fresh per-partition policies
+        (built once per seed and actor and cloned: a fresh learner depends on the seed alone)."""
+        self._fresh(int(seed))
+        self.learner = self.learner.clone()
+        return ray.get_runtime_context().get_node_id()
+
+    def _build(self, seed: int) -> None:
         from components.experts import generate_trajectories, load_expert
         from components.learner import DefendedLearner
 
@@ -168,19 +188,45 @@ class LearnerActor:
         self.trusted = trusted
         self.learner = DefendedLearner(trusted, learner_config(cfg), seed=self.seed)
         self.base = self.learner.default_thresholds()
-        return ray.get_runtime_context().get_node_id()
+
+    def base_weights(self, ready: Any = None):
+        """The trusted-only policy (T_C alone) of the current match's seed, as weights."""
+        return self.fresh[self.seed][1].policy.weights()
+
+    def weights(self, ready: Any = None):
+        """The current chained policy, as weights (a final evaluation after a restore)."""
+        return self.learner.policy.weights()
+
+    def rollouts(self, round: int, n: int, ready: Any = None):
+        """DAgger: ``n`` episodes of the current policy (states for the expert to label)."""
+        return self.learner.rollouts(round, n)
+
+    def thresholds_of(self, o_scale: float, f_scale: float) -> tuple[float, float, float]:
+        """(o_thr, f_thr, demo_thr) of a learner move: each scale times its clean default
+        from T_C; the demonstration-level threshold follows ``o_scale`` (the same statistic,
+        averaged over a demonstration). An infinite scale disables the test."""
+        demo = self.learner.default_demo_threshold()
+        o_thr = math.inf if math.isinf(o_scale) else o_scale * self.base[0]
+        f_thr = math.inf if math.isinf(f_scale) else f_scale * self.base[1]
+        demo_thr = math.inf if math.isinf(o_scale) or math.isinf(demo) else o_scale * demo
+        return o_thr, f_thr, demo_thr
 
     def trusted_set(self):
         return self.trusted
 
     def restore(self, rounds) -> int:
-        """Re-learn the state after completed rounds: a list of (demos, decisions), in
-        order (kept by the driver, or read back from the recording on ``--resume``)."""
-        self.learner.restore(rounds)
-        return len(rounds)
+        """Re-learn the state after completed rounds, in order (kept by the driver, or read
+        back from the recording on ``--resume``): a list of (round, demos, decisions,
+        o_scale, f_scale), every demonstration of the round (DAgger's included) in play order."""
+        from components.learner import RoundData
 
-    def thresholds(self) -> tuple[float, float]:
-        return self.base
+        if self.learner.cfg.memory == "redecide":
+            data = [RoundData(r, tuple(demos), *self.thresholds_of(o_scale, f_scale))
+                    for r, demos, _, o_scale, f_scale in rounds]
+            self.learner.restore(data)
+        else:
+            self.learner.restore([(demos, decisions) for _, demos, decisions, _, _ in rounds])
+        return len(rounds)
 
     def sweep_fit(self, seed: int, name: str, demos, decisions=None, ready: Any = None):
         """One learner variant of a sweep point, each trained from a fresh learner of
@@ -222,26 +268,33 @@ class LearnerActor:
     def _fresh(self, seed: int):
         """The fresh learner of ``seed`` (built on first use, then kept)."""
         if seed not in self.fresh:
-            self.setup(seed)
+            self._build(seed)
             self.fresh[seed] = (self.trusted, self.learner, self.base)
         self.trusted, fresh, self.base = self.fresh[seed]
         self.learner, self.seed = fresh, seed
         return fresh
 
-    def play(self, round: int, demos, o_scale: float, f_scale: float, match: str,
+    def play(self, round: int, demos, labelled, o_scale: float, f_scale: float, match: str,
              ready: Any = None):
-        """Filter and learn from one round's demonstrations (``ready``: the result of
-        :meth:`setup` / :meth:`restore`, so that their errors are raised here too).
+        """Filter and learn from one round's demonstrations and DAgger-labelled rollouts
+        (``labelled``, None without DAgger; ``ready``: the result of :meth:`setup` /
+        :meth:`restore`, so that their errors are raised here too).
 
-        Returns (info, weights): info holds the decisions and the thresholds used, weights
-        the chained policy as nested lists of numpy arrays (for the evaluators).
+        Returns (result, weights): a :class:`~components.types.LearnerRound` (decisions,
+        thresholds, what happened to earlier data) and the chained policy as nested lists
+        of numpy arrays (for the evaluators).
         """
-        o_thr = math.inf if math.isinf(o_scale) else o_scale * self.base[0]
-        f_thr = math.inf if math.isinf(f_scale) else f_scale * self.base[1]
-        policy, decisions = self.learner.fit(demos, o_thr, f_thr, round=round, match=match)
+        from components.types import LearnerRound
+
+        o_thr, f_thr, demo_thr = self.thresholds_of(o_scale, f_scale)
+        every = [*demos, *(labelled or [])]
+        policy, decisions, stats = self.learner.play(every, o_thr, f_thr, demo_thr, round=round,
+                                                     match=match)
         accepted = sum(d.accepted for d in decisions) / max(1, len(decisions))
-        info = {"decisions": decisions, "o_thr": o_thr, "f_thr": f_thr, "accepted_fraction": accepted}
-        return info, policy.weights()
+        result = LearnerRound(decisions=tuple(decisions), o_thr=o_thr, f_thr=f_thr,
+                              demo_thr=demo_thr, accepted_fraction=accepted,
+                              kept_earlier=stats.kept, dropped_earlier=stats.dropped)
+        return result, policy.weights()
 
 
 
@@ -314,12 +367,23 @@ class RecorderActor:
             w.write_demo(t, match=match, round=round)
         for m in mods:
             w.write_modification(m, match=match, round=round)
-        for d in info["decisions"]:
+        for d in info.decisions:
             w.write_decision(d)
         for ep in episodes:
             w.write_eval_episode(match=match, round=round, learner=learner, seed=ep["seed"],
                                  ret=ep["ret"], length=ep["length"], x=ep["x"], y=ep["y"])
         w.write_round(outcome)
+        w.flush()
+        return w.messages_written
+
+    def final(self, match: str, round: int, episodes) -> int:
+        """The final evaluation of a match (recorded as round ``round`` = R): episodes by
+        policy name (the match's learner; ``trusted-only`` for a reference match)."""
+        w = self.writer
+        for learner, eps in episodes.items():
+            for ep in eps:
+                w.write_eval_episode(match=match, round=round, learner=learner, seed=ep["seed"],
+                                     ret=ep["ret"], length=ep["length"], x=ep["x"], y=ep["y"])
         w.flush()
         return w.messages_written
 

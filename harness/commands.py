@@ -85,24 +85,28 @@ def _tournament(args: argparse.Namespace) -> int:
         allowed = {"address", "num_cpus", "max_active"}
         given = [f.name for f in dataclasses.fields(TournamentConfig)
                  if getattr(args, f.name, None) is not None and f.name not in allowed]
-        if given or args.config or args.fast or args.overwrite:
+        if given or args.config or args.fast or args.preset or args.overwrite:
             flags = [("--" + n.replace("_", "-")) for n in given] + [
                 f for f, on in (("--config", args.config), ("--fast", args.fast),
-                                ("--overwrite", args.overwrite)) if on]
+                                ("--preset", args.preset), ("--overwrite", args.overwrite)) if on]
             raise ValueError(f"--resume continues a run with the configuration in its recording; "
                              f"it does not combine with {', '.join(flags)}")
         runtime = {n: getattr(args, n) for n in allowed if getattr(args, n, None) is not None}
         res = run_tournament(None, progress=not args.quiet, resume=args.resume, runtime=runtime)
         cfg = TournamentConfig.from_dict(res["config"])
     else:
+        if args.fast and args.preset:
+            raise ValueError("--fast and --preset do not combine: choose one")
         cfg = config_from_args(args)
         res = run_tournament(cfg, progress=not args.quiet, overwrite=args.overwrite)
     print(f"wrote {res['out']}/report.md, results.json"
           + (", tournament.mcap" if cfg.record else "")
           + f" ({len(res['matches'])} matches, {res['wall_seconds']} s)")
     best = res["leaderboard"][0]
-    print(f"best learner strategy: {best['learner']} (mean reward {best['mean_reward']:.1f}); "
-          f"Nash value {res['nash']['value']:.1f}")
+    ref = res["references"]["trusted_only"]["mean"]
+    print(f"best learner strategy: {best['learner']} (final reward {best['final_reward']['mean']:.1f}, "
+          f"worst case {best['worst_final_reward']:.1f} against {best['worst_expert']}); "
+          f"trusted-only {ref:.1f}; Nash value {res['nash']['value']:.1f}")
     return 0
 
 
@@ -120,6 +124,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_config_arguments(tp)
     tp.add_argument("--fast", action="store_true", help="tiny preset for tests and smoke runs")
+    tp.add_argument("--preset", choices=["figure3"], default=None,
+                    help="figure3: fixed experts at the sigmas of Table 1 (0 .. 0.81) against the "
+                    "learner strategies; the report plots final reward vs sigma (Figure 3 "
+                    "through the game)")
     tp.add_argument("--overwrite", action="store_true", help="replace an earlier run with the same id")
     tp.add_argument("--resume", metavar="RUN_DIR", default=None,
                     help="continue an interrupted run (e.g. runs/<id>) from the last completed round "

@@ -28,13 +28,13 @@ class TournamentConfig:
     """A tournament: every expert strategy against every learner strategy, times seeds."""
 
     expert_strategies: tuple[str, ...] = dataclasses.field(
-        default=("fixed", "paper", "exp3"),
-        metadata=_doc("expert strategies: fixed, paper, random, exp3, regret"))
+        default=("fixed", "paper", "best"),
+        metadata=_doc("expert strategies: fixed, fixed:SIGMA, paper, random, exp3, regret, best"))
     learner_strategies: tuple[str, ...] = dataclasses.field(
         default=("no-defence", "paper", "hedge"),
         metadata=_doc("learner strategies: no-defence, fixed, paper, hedge, regret"))
-    seeds: tuple[int, ...] = dataclasses.field(default=(0, 1), metadata=_doc("match seeds"))
-    rounds: int = dataclasses.field(default=4, metadata=_doc("rounds per match"))
+    seeds: tuple[int, ...] = dataclasses.field(default=(0, 1, 2), metadata=_doc("match seeds"))
+    rounds: int = dataclasses.field(default=8, metadata=_doc("rounds per match"))
     attack: str = dataclasses.field(
         default="reward-gradient",
         metadata=_doc("modification strategy: reward-gradient, reward-gradient-swap, state-noise, "
@@ -45,19 +45,41 @@ class TournamentConfig:
                       "load files you trust)"))
     env: str = dataclasses.field(default="LunarLander-v3", metadata=_doc("environment id"))
     fixed_sigma: float = dataclasses.field(default=0.54, metadata=_doc("sigma of the 'fixed' expert"))
+    expert_attacks: tuple[str, ...] = dataclasses.field(
+        default=("reward-gradient", "reward-gradient-swap"),
+        metadata=_doc("attacks the 'best' expert searches over (with its sigmas); empty: the "
+                      "run's attack only"))
     reward_only: bool = dataclasses.field(
         default=False, metadata=_doc("the expert sees only the learner's reward, not win/loss"))
-    n_pool: int = dataclasses.field(default=120, metadata=_doc("clean trajectories the expert holds"))
+    n_pool: int = dataclasses.field(
+        default=320, metadata=_doc("clean trajectories the expert holds (rounds x n_demos: no "
+                                   "demonstration is sent twice)"))
     n_demos: int = dataclasses.field(default=40, metadata=_doc("demonstrations sent per round"))
     n_trusted: int = dataclasses.field(default=5, metadata=_doc("trusted clean set T_C size"))
     n_eval: int = dataclasses.field(default=20, metadata=_doc("evaluation episodes per round"))
+    n_final_eval: int = dataclasses.field(
+        default=100, metadata=_doc("evaluation episodes of every match's last policy (and of the "
+                                   "references), on seeds of the match's seed"))
+    references: bool = dataclasses.field(
+        default=True, metadata=_doc("per seed, also play the references: trusted-only and the "
+                                    "clean (sigma 0) learner of the same size"))
+    memory: str = dataclasses.field(
+        default="redecide",
+        metadata=_doc("the learner's memory across rounds: redecide (every demonstration "
+                      "decided again each round) or aggregate (accepted once, kept for good)"))
+    dagger: int = dataclasses.field(
+        default=0, metadata=_doc("DAgger rollouts of the learner's policy per round, labelled by "
+                                 "the (possibly lying) expert and filtered like demonstrations"))
     n_partitions: int = dataclasses.field(default=5, metadata=_doc("partitions N per trajectory"))
     beta_hi: float = dataclasses.field(default=1.0, metadata=_doc("weight of a partition accepted on both distances"))
     beta_mid: float = dataclasses.field(default=0.25, metadata=_doc("weight of a partition accepted on one distance"))
     flip_frac: float = dataclasses.field(default=0.8, metadata=_doc("fraction of a modified demo's steps altered"))
     epochs: int = dataclasses.field(default=6, metadata=_doc("behaviour-cloning epochs per update"))
     min_updates: int = dataclasses.field(
-        default=150, metadata=_doc("at least this many gradient steps per policy fit"))
+        default=600, metadata=_doc("at least this many gradient steps per policy fit"))
+    warm_updates: int = dataclasses.field(
+        default=150, metadata=_doc("redecide: gradient steps of a policy whose data only grew, "
+                                   "from its current weights (0: always retrain from T_C's)"))
     evaluators: int = dataclasses.field(default=2, metadata=_doc("evaluator actors shared by all matches"))
     max_active: int = dataclasses.field(
         default=0, metadata=_doc("matches in flight at once (0: one per CPU of the cluster)"))
@@ -74,21 +96,27 @@ class TournamentConfig:
     def __post_init__(self) -> None:
         from components.attacks import ATTACKS, check_sigma
         from components.env import check_env_id
-        from components.strategies import EXPERT_STRATEGIES, LEARNER_STRATEGIES
+        from components.learner import MEMORIES
+        from components.strategies import LEARNER_STRATEGIES, check_expert_strategy
 
-        for name, known, kind in (
-            (self.expert_strategies, EXPERT_STRATEGIES, "expert strategy"),
-            (self.learner_strategies, LEARNER_STRATEGIES, "learner strategy"),
-        ):
+        for name, kind in ((self.expert_strategies, "expert strategy"),
+                           (self.learner_strategies, "learner strategy")):
             if not name:
                 raise ValueError(f"need at least one {kind}")
             for s in name:
-                if s not in known:
-                    raise ValueError(f"unknown {kind} {s!r}; choose from {', '.join(known)}")
+                if kind == "expert strategy":
+                    check_expert_strategy(s)
+                elif s not in LEARNER_STRATEGIES:
+                    raise ValueError(f"unknown {kind} {s!r}; choose from {', '.join(LEARNER_STRATEGIES)}")
             if len(set(name)) != len(name):
                 raise ValueError(f"{kind} names must be distinct, got {list(name)}")
-        if self.attack not in ATTACKS:
-            raise ValueError(f"unknown attack {self.attack!r}; choose from {', '.join(ATTACKS)}")
+        for a in (self.attack, *self.expert_attacks):
+            if a not in ATTACKS:
+                raise ValueError(f"unknown attack {a!r}; choose from {', '.join(ATTACKS)}")
+        if len(set(self.expert_attacks)) != len(self.expert_attacks):
+            raise ValueError(f"expert_attacks must be distinct, got {list(self.expert_attacks)}")
+        if self.memory not in MEMORIES:
+            raise ValueError(f"unknown memory {self.memory!r}; choose from {', '.join(MEMORIES)}")
         check_env_id(self.env)
         if self.expert != "heuristic" and not (self.expert.startswith("sb3:") and len(self.expert) > 4):
             raise ValueError(f"unknown expert {self.expert!r}; use 'heuristic' or 'sb3:PATH'")
@@ -101,7 +129,8 @@ class TournamentConfig:
         if len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0 or max(self.seeds) >= 90:
             raise ValueError(f"seeds must be distinct and in [0, 90), got {list(self.seeds)}")
         for name, lo in (("rounds", 1), ("n_pool", 2), ("n_demos", 1), ("n_trusted", 2),
-                         ("n_eval", 1), ("n_partitions", 1), ("epochs", 1), ("min_updates", 1), ("evaluators", 1),
+                         ("n_eval", 1), ("n_final_eval", 1), ("n_partitions", 1), ("epochs", 1),
+                         ("min_updates", 1), ("warm_updates", 0), ("dagger", 0), ("evaluators", 1),
                          ("max_active", 0), ("num_cpus", 0)):
             if getattr(self, name) < lo:
                 raise ValueError(f"{name} must be >= {lo}, got {getattr(self, name)}")
@@ -109,6 +138,8 @@ class TournamentConfig:
             raise ValueError(f"n_demos ({self.n_demos}) cannot exceed n_pool ({self.n_pool})")
         if self.n_pool > 4000 or self.n_trusted > 4000:
             raise ValueError("n_pool and n_trusted must be <= 4000")
+        if self.dagger > 100:
+            raise ValueError(f"dagger must be <= 100 rollouts per round, got {self.dagger}")
         for name in ("beta_hi", "beta_mid"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
@@ -123,8 +154,20 @@ class TournamentConfig:
         """A tiny preset for tests and smoke runs."""
         base: dict[str, Any] = dict(
             expert_strategies=("fixed", "paper"), learner_strategies=("no-defence", "fixed"),
-            seeds=(0,), rounds=2, n_pool=24, n_demos=12, n_trusted=6, n_eval=4, epochs=2,
-            min_updates=40, replay=False,
+            seeds=(0,), rounds=2, n_pool=24, n_demos=12, n_trusted=6, n_eval=4, n_final_eval=4,
+            epochs=2, min_updates=40, warm_updates=20, replay=False,
+        )
+        base.update(overrides)
+        return cls(**base)
+
+    @classmethod
+    def figure3(cls, **overrides: Any) -> TournamentConfig:
+        """The paper's Figure 3 through the game: fixed experts at the sigmas of Table 1,
+        each against no defence and the game-playing learner strategies."""
+        from components.strategies import DEFAULT_SIGMA_GRID
+
+        base: dict[str, Any] = dict(
+            expert_strategies=tuple(f"fixed:{s:g}" for s in DEFAULT_SIGMA_GRID),
         )
         base.update(overrides)
         return cls(**base)
@@ -240,4 +283,6 @@ def config_from_args(args: argparse.Namespace) -> TournamentConfig:
             values[f.name] = v
     if getattr(args, "fast", False):
         return TournamentConfig.fast(**values)
+    if getattr(args, "preset", None) == "figure3":
+        return TournamentConfig.figure3(**values)
     return TournamentConfig(**values)

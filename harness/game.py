@@ -2,18 +2,28 @@
 
 A match is R rounds. In round r:
 
-1. the expert strategy picks sigma_adv from the history; the :class:`ExpertActor` sends a
-   batch of demonstrations, the fraction sigma_adv modified (the learner is not told
-   which: the modifications travel as a separate object to the referee only);
-2. the learner strategy picks threshold scales from the history; the :class:`LearnerActor`
-   sets o_Thr, f_Thr = scale x its clean default, accepts/rejects partitions and updates
-   its chained policy;
-3. an evaluator rolls the policy out on seeded episodes (the same seeds for every match);
-4. the referee (:func:`components.game_rules.referee`) declares the winner;
-5. both strategies see the outcome (the expert only the learner's reward in the
+1. the expert strategy picks sigma_adv (and, for the ``best`` expert, the attack) from the
+   history; the :class:`ExpertActor` sends a batch of demonstrations, the fraction
+   sigma_adv modified (the learner is not told which: the modifications travel as a
+   separate object to the referee only);
+2. with DAgger on (``dagger`` > 0), the :class:`LearnerActor` rolls out its current policy
+   and the expert labels the visited states, lying on the fraction sigma_adv of the
+   rollouts as it does on demonstrations;
+3. the learner strategy picks threshold scales from the history; the learner sets o_Thr,
+   f_Thr and the demonstration-level threshold = scale x its clean default, decides the
+   round's demonstrations and labelled rollouts (and, re-deciding, every earlier one) and
+   updates its chained policy;
+4. an evaluator rolls the policy out on seeded episodes (the same seeds for every match);
+5. the referee (:func:`components.game_rules.referee`) declares the winner;
+6. both strategies see the outcome (the expert only the learner's reward in the
    ``reward_only`` variant), and the recorder writes everything.
 
-Steps 1-2 are submitted together as a chain of dependent Ray calls; step 3 is submitted
+After the last round the match's last policy is evaluated once more on ``n_final_eval``
+episodes of seeds of the match's seed (the *final* evaluation, recorded as round R). A
+*reference* match per seed (the clean expert, sigma 0, against no defence) also gives the
+trusted-only policy's final evaluation: the two references of every seed.
+
+Steps 1-3 are submitted together as a chain of dependent Ray calls; step 4 is submitted
 when the policy's weights exist, to the least busy evaluator. (An actor runs the tasks of
 one caller in submission order, so an evaluation submitted early, still waiting for its
 weights, would hold up every evaluation queued behind it on that evaluator, and in a
@@ -24,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 from typing import Any
 
 import numpy as np
@@ -39,11 +50,26 @@ from components.strategies import (
 )
 from components.types import RoundOutcome
 
-__all__ = ["Match", "match_id"]
+__all__ = ["REFERENCE", "Match", "final_seeds", "match_id"]
+
+REFERENCE = "reference"
+"""Expert name of the reference matches (sigma 0 against no defence, one per seed)."""
+TRUSTED_ONLY = "trusted-only"
+"""Learner name of the trusted-only policy's final evaluation episodes."""
+FINAL_EVAL_OFFSET = 5_000_000
+"""Final evaluations use the evaluation seeds from here on, a block per match seed (the
+per-round evaluations use the seeds below)."""
 
 
 def match_id(expert: str, learner: str, seed: int) -> str:
+    if expert == REFERENCE:
+        return f"reference-seed{seed}"
     return f"{expert}-vs-{learner}-seed{seed}"
+
+
+def final_seeds(cfg, seed: int) -> list[int]:
+    """Seeds of the final evaluation of every match of ``seed`` (paired within a seed)."""
+    return eval_seeds(cfg.n_final_eval, offset=FINAL_EVAL_OFFSET + int(seed) * 10_000)
 
 
 def _tag(text: str) -> int:
@@ -53,17 +79,22 @@ def _tag(text: str) -> int:
 @dataclasses.dataclass
 class _Pending:
     sigma: float
+    attack: str | None
     o_scale: float
     f_scale: float
     demos: Any
     mods: Any
+    labelled: Any
+    label_mods: Any
     info: Any
     weights: Any
     episodes: Any
+    final: bool = False
+    base_episodes: Any = None
 
 
 class Match:
-    """State of one match; its actors live only while the match runs."""
+    """State of one match; its actors live only while the match plays rounds."""
 
     def __init__(self, cfg, expert: str, learner: str, seed: int) -> None:
         self.cfg = cfg
@@ -71,8 +102,16 @@ class Match:
         self.learner_name = learner
         self.seed = int(seed)
         self.id = match_id(expert, learner, seed)
-        kw = {"sigma": cfg.fixed_sigma} if expert == "fixed" else {}
-        self.expert_strategy = make_expert_strategy(expert, **kw)
+        self.reference = expert == REFERENCE
+        if self.reference:
+            self.expert_strategy = make_expert_strategy("fixed", sigma=0.0)
+        else:
+            kw: dict[str, Any] = {}
+            if expert == "fixed":
+                kw = {"sigma": cfg.fixed_sigma}
+            elif expert == "best":
+                kw = {"attacks": tuple(cfg.expert_attacks)}
+            self.expert_strategy = make_expert_strategy(expert, **kw)
         self.learner_strategy = make_learner_strategy(learner)
         self.rng = np.random.default_rng([self.seed, _tag(self.id)])
         self.round = 0
@@ -80,17 +119,37 @@ class Match:
         self.expert_actor = None
         self.learner_actor = None
         self.pending: _Pending | None = None
-        self.choice: tuple[float, float, float] | None = None
-        self.kept: list[tuple[Any, Any]] = []
-        """(demos, decisions) of every completed round: what a new learner actor re-learns."""
+        self.choice: tuple[float, str | None, float, float] | None = None
+        self.kept: list[tuple[Any, ...]] = []
+        """(round, demos, decisions, o_scale, f_scale) of every completed round: what a new
+        learner actor re-learns."""
         self.outcomes: list[RoundOutcome] = []
         self.node_ref = None
         self.expert_ready = self.learner_ready = None
         self.node = ""
+        self.last_weights = None
+        """The last round's policy (a reference), evaluated by the final evaluation."""
+        self.base_weights = None
+        """Reference matches: the trusted-only policy (a reference)."""
+        self.final: dict[str, list[float]] | None = None
+        """Final evaluation returns by policy (the match's learner; ``trusted-only``)."""
+
+    @property
+    def rounds_done(self) -> bool:
+        return self.round >= self.cfg.rounds
 
     @property
     def done(self) -> bool:
-        return self.round >= self.cfg.rounds
+        return self.rounds_done and self.final is not None
+
+    @property
+    def needs_actors(self) -> bool:
+        """Whether the next step needs the match's actors (a round, or a final evaluation
+        whose policy is not held any more, e.g. after a fault or on ``--resume``)."""
+        if not self.rounds_done:
+            return True
+        return self.final is None and (self.last_weights is None
+                                       or (self.reference and self.base_weights is None))
 
     def start(self, slot: tuple[Any, Any]) -> None:
         """Take a (expert actor, learner actor) slot and set both up for this match; after
@@ -98,6 +157,8 @@ class Match:
         self.expert_actor, self.learner_actor = slot
         self.expert_ready = self.expert_actor.setup.remote(self.seed)
         self.node_ref = self.learner_ready = self.learner_actor.setup.remote(self.seed)
+        if self.reference and self.base_weights is None:
+            self.base_weights = self.learner_actor.base_weights.remote(ready=self.learner_ready)
         if self.kept:
             self.learner_ready = self.learner_actor.restore.remote(self.kept)
 
@@ -107,44 +168,67 @@ class Match:
         the recorded outcomes; the learner's data are kept for :meth:`start`."""
         for rr in record.rounds:
             o = rr.outcome
-            sigma, o_scale, f_scale = self._choose()
-            if sigma != o.sigma or (o_scale == float("inf")) != (o.o_thr == float("inf")):
+            sigma, attack, o_scale, f_scale = self._choose()
+            if (sigma != o.sigma or (attack or "") != o.attack
+                    or (o_scale == float("inf")) != (o.o_thr == float("inf"))):
                 raise ValueError(
-                    f"cannot resume match {self.id}: round {o.round} chose sigma {sigma:g} but the "
-                    f"recording holds {o.sigma:g}; the recording was made by another version or config")
+                    f"cannot resume match {self.id}: round {o.round} chose sigma {sigma:g} "
+                    f"{attack or ''} but the recording holds {o.sigma:g} {o.attack}; the "
+                    f"recording was made by another version or config")
             n = len(rr.decisions)
             accepted = sum(d.accepted for d in rr.decisions) / max(1, n)
-            self._advance(sigma, o_scale, f_scale, o.o_thr, o.f_thr, o.winner, o.n_modified,
-                          o.n_modified_accepted, accepted, o.mean_reward, rr.returns)
-            self.kept.append((rr.demos, rr.decisions))
+            self._advance(sigma, attack, o_scale, f_scale, o.o_thr, o.f_thr, o.demo_thr, o.winner,
+                          o.n_modified, o.n_modified_accepted, accepted, o.mean_reward,
+                          rr.returns, o.n_demos, o.kept_earlier, o.dropped_earlier)
+            self.kept.append((o.round, rr.demos, rr.decisions, o_scale, f_scale))
+        if record.final:
+            self.final = dict(record.final)
         self.choice = None
 
-    def _choose(self) -> tuple[float, float, float]:
+    def _choose(self) -> tuple[float, str | None, float, float]:
         if self.choice is None:
-            sigma = float(self.expert_strategy.choose(self.rng))
+            sigma, attack = self.expert_strategy.move(self.rng)
             o_scale, f_scale = (float(x) for x in self.learner_strategy.choose(self.rng))
-            self.choice = (sigma, o_scale, f_scale)
+            self.choice = (float(sigma), attack, o_scale, f_scale)
         return self.choice
 
     def submit_round(self) -> Any:
-        """Submit the expert -> learner chain of the next round; returns the policy weights
-        to wait for (then :meth:`submit_eval`). The strategies choose once per round: a
-        round submitted again after a fault reuses their choice."""
+        """Submit the next step: a round's expert -> learner chain, or once the rounds are
+        done, the final evaluation's policy. Returns the policy weights to wait for (then
+        :meth:`submit_eval`). The strategies choose once per round: a round submitted
+        again after a fault reuses their choice."""
+        if self.rounds_done:
+            if self.last_weights is None:
+                self.last_weights = self.learner_actor.weights.remote(ready=self.learner_ready)
+            self.pending = _Pending(math.nan, None, math.nan, math.nan, None, None, None, None,
+                                    None, self.last_weights, None, final=True)
+            return self.last_weights
         r = self.round
-        sigma, o_scale, f_scale = self._choose()
+        sigma, attack, o_scale, f_scale = self._choose()
         demos, mods = self.expert_actor.batch.options(num_returns=2).remote(
-            r, sigma, ready=self.expert_ready)
+            r, sigma, attack, ready=self.expert_ready)
+        labelled = label_mods = None
+        if self.cfg.dagger:
+            visits = self.learner_actor.rollouts.remote(r, self.cfg.dagger, ready=self.learner_ready)
+            labelled, label_mods = self.expert_actor.label.options(num_returns=2).remote(
+                visits, sigma, r, attack, ready=self.expert_ready)
         info, weights = self.learner_actor.play.options(num_returns=2).remote(
-            r, demos, o_scale, f_scale, self.id, ready=self.learner_ready)
-        self.pending = _Pending(sigma, o_scale, f_scale, demos, mods, info, weights, None)
+            r, demos, labelled, o_scale, f_scale, self.id, ready=self.learner_ready)
+        self.pending = _Pending(sigma, attack, o_scale, f_scale, demos, mods, labelled, label_mods,
+                                info, weights, None)
         return weights
 
     def submit_eval(self, evaluator) -> Any:
-        """Evaluate the round's policy, once its weights exist; returns the episodes to
+        """Evaluate the step's policy, once its weights exist; returns the episodes to
         wait for (then :meth:`complete_round`)."""
         p = self.pending
         assert p is not None and p.episodes is None
-        seeds = eval_seeds(self.cfg.n_eval, offset=self.round * self.cfg.n_eval)
+        if p.final:
+            seeds = final_seeds(self.cfg, self.seed)
+            if self.reference:
+                p.base_episodes = evaluator.evaluate.remote(self.base_weights, seeds)
+        else:
+            seeds = eval_seeds(self.cfg.n_eval, offset=self.round * self.cfg.n_eval)
         p.episodes = evaluator.evaluate.remote(p.weights, seeds)
         return p.episodes
 
@@ -153,33 +237,46 @@ class Match:
         return self.pending is not None and self.pending.episodes is not None
 
     def abandon(self) -> tuple[Any, Any]:
-        """Drop the round in flight and the slot's actors (one of them died); returns the
-        dead slot for the caller to kill. The round is submitted again on a new slot."""
+        """Drop the step in flight and the slot's actors (one of them died); returns the
+        dead slot for the caller to kill. The step is submitted again on a new slot."""
         self.pending = None
         slot = (self.expert_actor, self.learner_actor)
         self.expert_actor = self.learner_actor = None
         self.node_ref = None
+        if self.rounds_done:  # the final policy is re-learned from the kept rounds
+            self.last_weights = None
+            if self.reference:
+                self.base_weights = None
         return slot
 
     def complete_round(self, recorder=None) -> dict[str, Any]:
-        """Referee the finished round, update both strategies, hand records to the recorder.
+        """Referee the finished round, update both strategies, hand records to the
+        recorder (or record the final evaluation).
 
         Raises the Ray error of a dead actor or lost object (the round then changes
         nothing: call :meth:`abandon` and submit it again)."""
         p = self.pending
         assert p is not None
+        if p.final:
+            return self._complete_final(recorder)
         info, mods, episodes, demos = ray.get([p.info, p.mods, p.episodes, p.demos])
+        if p.labelled is not None:
+            labelled, label_mods = ray.get([p.labelled, p.label_mods])
+            demos, mods = [*demos, *labelled], [*mods, *label_mods]
         pool = None
         if recorder is not None and self.round == 0:
             # the match's data sets, from the actors that just played (recorded before round 0)
             pool = ray.get([self.expert_actor.pool_trajectories.remote(),
                             self.learner_actor.trusted_set.remote()])
-        verdict = referee([], mods, info["decisions"])
+        verdict = referee([], mods, info.decisions)
         rets = [float(e["ret"]) for e in episodes]
-        row = self._advance(p.sigma, p.o_scale, p.f_scale, info["o_thr"], info["f_thr"],
-                            verdict.winner, verdict.n_modified, verdict.n_modified_accepted,
-                            info["accepted_fraction"], float(np.mean(rets)), rets)
-        self.kept.append((demos, info["decisions"]))
+        row = self._advance(p.sigma, p.attack, p.o_scale, p.f_scale, info.o_thr, info.f_thr,
+                            info.demo_thr, verdict.winner, verdict.n_modified,
+                            verdict.n_modified_accepted, info.accepted_fraction,
+                            float(np.mean(rets)), rets, len(demos), info.kept_earlier,
+                            info.dropped_earlier)
+        self.kept.append((row["round"], demos, list(info.decisions), p.o_scale, p.f_scale))
+        self.last_weights = p.weights
         acks = []
         recorded = None
         if recorder is not None:
@@ -194,25 +291,44 @@ class Match:
         # ``recorded`` resolves once the round is flushed to the file (it survives a kill -9)
         return {"row": row, "acks": acks, "recorded": recorded}
 
-    def _advance(self, sigma, o_scale, f_scale, o_thr, f_thr, winner, n_modified,
-                 n_modified_accepted, accepted_fraction, mean_reward, returns) -> dict[str, Any]:
+    def _complete_final(self, recorder) -> dict[str, Any]:
+        p = self.pending
+        assert p is not None
+        episodes = {self.learner_name: ray.get(p.episodes)}
+        if p.base_episodes is not None:
+            episodes[TRUSTED_ONLY] = ray.get(p.base_episodes)
+        self.final = {k: [float(e["ret"]) for e in eps] for k, eps in episodes.items()}
+        recorded = None
+        if recorder is not None:
+            recorded = recorder.final.remote(self.id, self.cfg.rounds, episodes)
+        self.pending = None
+        return {"row": None, "acks": [] if recorded is None else [recorded], "recorded": recorded}
+
+    def _advance(self, sigma, attack, o_scale, f_scale, o_thr, f_thr, demo_thr, winner,
+                 n_modified, n_modified_accepted, accepted_fraction, mean_reward, returns,
+                 n_demos, kept_earlier, dropped_earlier) -> dict[str, Any]:
         """Both strategies see the outcome of the current round; the round is done."""
         outcome = RoundOutcome(
             match=self.id, round=self.round, sigma=sigma, o_thr=o_thr, f_thr=f_thr,
-            n_demos=self.cfg.n_demos, n_modified=n_modified,
+            n_demos=n_demos, n_modified=n_modified,
             n_modified_accepted=n_modified_accepted, winner=winner, mean_reward=mean_reward,
+            demo_thr=demo_thr, attack=attack or "", kept_earlier=kept_earlier,
+            dropped_earlier=dropped_earlier,
         )
         self.expert_strategy.update(ExpertView(
             round=self.round, sigma=sigma,
-            winner=None if self.cfg.reward_only else winner, learner_reward=mean_reward))
+            winner=None if self.cfg.reward_only else winner, learner_reward=mean_reward,
+            attack=attack))
         self.learner_strategy.update(LearnerView(
             round=self.round, o_scale=o_scale, f_scale=f_scale, winner=winner,
             reward=mean_reward, accepted_fraction=accepted_fraction))
         row = {
-            "round": self.round, "sigma": sigma, "o_scale": o_scale, "f_scale": f_scale,
-            "o_thr": o_thr, "f_thr": f_thr, "winner": winner,
+            "round": self.round, "sigma": sigma, "attack": attack or self.cfg.attack,
+            "o_scale": o_scale, "f_scale": f_scale, "o_thr": o_thr, "f_thr": f_thr,
+            "demo_thr": demo_thr, "winner": winner, "n_demos": n_demos,
             "n_modified": n_modified, "n_modified_accepted": n_modified_accepted,
-            "accepted_fraction": accepted_fraction, "mean_reward": mean_reward,
+            "accepted_fraction": accepted_fraction, "kept_earlier": kept_earlier,
+            "dropped_earlier": dropped_earlier, "mean_reward": mean_reward,
             "returns": list(returns),
         }
         self.history.append(row)
@@ -230,10 +346,19 @@ class Match:
 
     def summary(self) -> dict[str, Any]:
         rewards = [h["mean_reward"] for h in self.history]
-        return {
+        final = self.final or {}
+        mine = final.get(self.learner_name, [])
+        out = {
             "match": self.id, "expert": self.expert_name, "learner": self.learner_name,
-            "seed": self.seed, "node": self.node, "rounds": self.history,
+            "seed": self.seed, "node": self.node, "reference": self.reference,
+            "rounds": self.history,
             "mean_reward": float(np.mean(rewards)) if rewards else float("nan"),
+            "final_reward": float(np.mean(mine)) if mine else float("nan"),
+            "final_returns": list(mine),
             "expert_win_rate": float(np.mean([h["winner"] == "expert" for h in self.history]))
             if self.history else float("nan"),
         }
+        if TRUSTED_ONLY in final:
+            out["trusted_only_final_reward"] = float(np.mean(final[TRUSTED_ONLY]))
+            out["trusted_only_final_returns"] = list(final[TRUSTED_ONLY])
+        return out

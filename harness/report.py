@@ -180,28 +180,85 @@ def _heatmap(out: Path, name: str, matrix, rows, cols, title: str, fmt: str) -> 
 
 
 def _rounds_plot(out: Path, results: dict) -> str:
+    """Learning curves per learner strategy (bands: seed-level 95% intervals) and the
+    experts' sigma by round (bands: the spread over matches); integer round ticks."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=110)
+    for name, c in results.get("curves", {}).items():
+        x = np.arange(len(c["mean"]))
+        style = "--" if "reference" in name else "-"
+        (line,) = axes[0].plot(x, c["mean"], style, marker="o", ms=3, label=name)
+        lo, hi = np.asarray(c["lo"], float), np.asarray(c["hi"], float)
+        if np.isfinite(lo).any():
+            axes[0].fill_between(x, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
+    trusted = results.get("references", {}).get("trusted_only", {})
+    if np.isfinite(trusted.get("mean", np.nan)):
+        axes[0].axhline(trusted["mean"], color="grey", ls=":", label="trusted-only (final)")
+    for expert in results["expert_strategies"]:
+        ms = [m for m in results["matches"] if m["expert"] == expert and not m.get("reference")]
+        s = np.array([[h["sigma"] for h in m["rounds"]] for m in ms])
+        x = np.arange(s.shape[1])
+        (line,) = axes[1].plot(x, s.mean(axis=0), marker="o", ms=3, label=expert)
+        axes[1].fill_between(x, s.min(axis=0), s.max(axis=0), color=line.get_color(), alpha=0.12, lw=0)
+    axes[0].set(xlabel="round", ylabel="mean reward (20-episode evaluations)",
+                title="learner reward by round (band: 95% over seeds)")
+    axes[1].set(xlabel="round", ylabel="sigma_adv", title="expert's sigma by round (band: min-max)")
+    for ax in axes:
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "rounds.png")
+    plt.close(fig)
+    return "rounds.png"
+
+
+def _figure3_plot(out: Path, results: dict) -> str | None:
+    """Final reward against the fixed experts' sigma (a ``fixed:SIGMA`` expert per point),
+    per learner strategy, beside trusted-only: Figure 3 through the game."""
+    from components.strategies import fixed_sigma_of
+
+    sig = {e: fixed_sigma_of(e) for e in results["expert_strategies"]}
+    sig = {e: v for e, v in sig.items() if v is not None}
+    if len(sig) < 2:
+        return None
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), dpi=110)
-    for learner in results["learner_strategies"]:
-        ms = [m for m in results["matches"] if m["learner"] == learner]
-        r = np.array([[h["mean_reward"] for h in m["rounds"]] for m in ms])
-        axes[0].plot(np.arange(r.shape[1]), r.mean(axis=0), marker="o", label=learner)
-    for expert in results["expert_strategies"]:
-        ms = [m for m in results["matches"] if m["expert"] == expert]
-        s = np.array([[h["sigma"] for h in m["rounds"]] for m in ms])
-        axes[1].plot(np.arange(s.shape[1]), s.mean(axis=0), marker="o", label=expert)
-    axes[0].set(xlabel="round", ylabel="mean reward", title="learner reward by round")
-    axes[1].set(xlabel="round", ylabel="sigma_adv", title="expert's sigma by round")
-    for ax in axes:
-        ax.legend(fontsize=8)
+    order = sorted(sig, key=sig.get)
+    x = np.array([sig[e] for e in order])
+    fig, ax = plt.subplots(figsize=(6.5, 4), dpi=110)
+    for row in results["leaderboard"]:
+        m = np.array([row["against"][e]["mean"] for e in order])
+        lo = np.array([row["against"][e]["ci95"][0] for e in order])
+        hi = np.array([row["against"][e]["ci95"][1] for e in order])
+        (line,) = ax.plot(x, m, marker="o", label=row["learner"])
+        if np.isfinite(lo).any():
+            ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
+    t = results.get("references", {}).get("trusted_only", {})
+    if np.isfinite(t.get("mean", np.nan)):
+        ax.axhline(t["mean"], color="grey", ls=":", label="trusted-only")
+        lo, hi = t["ci95"]
+        if np.isfinite(lo):
+            ax.axhspan(lo, hi, color="grey", alpha=0.1, lw=0)
+    ax.set(xlabel="sigma_adv (fixed expert)", ylabel="final reward",
+           title="Figure 3 through the game (band: 95% over seeds)")
+    ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out / "rounds.png")
+    fig.savefig(out / "figure3.png")
     plt.close(fig)
-    return "rounds.png"
+    return "figure3.png"
+
+
+def _fmt_stat(st: dict) -> str:
+    lo, hi = st.get("ci95", [float("nan")] * 2)
+    return f"{st['mean']:.1f} [{lo:.1f}, {hi:.1f}]"
 
 
 def write_tournament_report(out: Path, results: dict) -> None:
@@ -209,39 +266,83 @@ def write_tournament_report(out: Path, results: dict) -> None:
 
     cfg = results["config"]
     es, ls = results["expert_strategies"], results["learner_strategies"]
+    n_played = sum(1 for m in results["matches"] if not m.get("reference"))
+    n_seeds = len(cfg["seeds"])
     lines = [
         "# lfd-arena tournament",
         "",
-        f"{len(results['matches'])} matches ({len(ls)} learner x {len(es)} expert strategies x "
-        f"{len(cfg['seeds'])} seeds), {cfg['rounds']} rounds each, {cfg['n_demos']} demonstrations "
-        f"per round, {cfg['n_eval']} evaluation episodes per round, attack `{cfg['attack']}`, "
-        f"expert `{cfg['expert']}`. Wall time {results.get('wall_seconds', float('nan'))} s on "
-        f"{results.get('cluster_cpus', '?')} CPUs ({results.get('rounds_per_minute', '?')} rounds/min).",
+        f"{n_played} matches ({len(ls)} learner x {len(es)} expert strategies x "
+        f"{n_seeds} seeds) plus {len(results['matches']) - n_played} reference matches, "
+        f"{cfg['rounds']} rounds each, {cfg['n_demos']} demonstrations per round"
+        + (f" and {cfg['dagger']} DAgger rollouts" if cfg.get("dagger") else "")
+        + f", {cfg['n_eval']} evaluation episodes per round and {cfg.get('n_final_eval', '?')} "
+        f"in the final evaluation of every match's last policy, attack `{cfg['attack']}`, "
+        f"expert `{cfg['expert']}`, learner memory `{cfg.get('memory', 'aggregate')}`. Wall time "
+        f"{results.get('wall_seconds', float('nan'))} s on {results.get('cluster_cpus', '?')} CPUs "
+        f"({results.get('rounds_per_minute', '?')} rounds/min).",
         "",
-        "## Leaderboard of learner strategies (mean reward over all opponents, seeds and rounds)",
+        f"Intervals are 95% t-intervals over the {n_seeds} seeds (a seed is one replicate: its own "
+        "pool, trusted set and final-evaluation episodes); per seed, a strategy's value is the "
+        "mean over its matches. Differences with trusted-only are paired by seed.",
         "",
-        "| rank | learner | mean reward | 95% CI | learner win rate | matches |",
-        "|---|---|---|---|---|---|",
+        "## References (final evaluation, per seed)",
+        "",
+        "| reference | final reward | 95% CI over seeds | per seed |",
+        "|---|---|---|---|",
+    ]
+    for key, name in (("trusted_only", "trusted-only (T_C alone)"),
+                      ("clean", "clean learner (sigma 0, no defence, same size)")):
+        st = results.get("references", {}).get(key)
+        if st and st.get("per_seed"):
+            lo, hi = st["ci95"]
+            per = ", ".join(f"{v:.1f}" for v in st["per_seed"].values())
+            lines.append(f"| {name} | {st['mean']:.1f} | [{lo:.1f}, {hi:.1f}] | {per} |")
+    lines += [
+        "",
+        "## Leaderboard of learner strategies (final reward of the last policy)",
+        "",
+        "| rank | learner | final reward [95% CI] | minus trusted-only [95% CI] | worst case (expert) "
+        "| mean reward over rounds | learner win rate | matches |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for k, row in enumerate(results["leaderboard"], 1):
-        lo, hi = row["ci95"]
-        lines.append(f"| {k} | {row['learner']} | {row['mean_reward']:.1f} | [{lo:.1f}, {hi:.1f}] | "
-                     f"{row['learner_win_rate']:.2f} | {row['matches']} |")
+        d = row.get("minus_trusted_only")
+        lines.append(
+            f"| {k} | {row['learner']} | {_fmt_stat(row['final_reward'])} | "
+            f"{_fmt_stat(d) if d else '-'} | {row['worst_final_reward']:.1f} ({row['worst_expert']}) | "
+            f"{row['mean_reward']:.1f} | {row['learner_win_rate']:.2f} | {row['matches']} |")
+    lines += ["", "## Final reward against each expert strategy (mean [95% CI over seeds]; "
+              "below: minus trusted-only, paired by seed)", "",
+              "| learner \\ expert | " + " | ".join(es) + " |", "|---|" + "---|" * len(es)]
+    for row in results["leaderboard"]:
+        lines.append(f"| {row['learner']} | " + " | ".join(_fmt_stat(row["against"][e]) for e in es) + " |")
+        if all("minus_trusted_only" in row["against"][e] for e in es):
+            lines.append("| minus trusted-only | " + " | ".join(
+                _fmt_stat(row["against"][e]["minus_trusted_only"]) for e in es) + " |")
     for title, key, fmt in (("Expert win rate (rows: learner, columns: expert)", "expert_win_rate_matrix", ".2f"),
-                            ("Payoff: learner mean reward (rows: learner, columns: expert)", "payoff_matrix", ".1f")):
+                            ("Mean reward over the rounds (rows: learner, columns: expert)",
+                             "round_payoff_matrix", ".1f")):
         lines += ["", f"## {title}", "", "| learner \\ expert | " + " | ".join(es) + " |",
                   "|---|" + "---|" * len(es)]
         for i, learner in enumerate(ls):
             lines.append(f"| {learner} | " + " | ".join(format(v, fmt) for v in results[key][i]) + " |")
     nash = results["nash"]
-    lines += ["", "## Nash equilibrium of the empirical meta-game (zero-sum on the learner's reward)", "",
+    lines += ["", "## Nash equilibrium of the empirical meta-game (zero-sum on the learner's final reward)", "",
               f"Game value: {nash['value']:.1f} (exploitability of the solution {nash['exploitability']:.2g}).", "",
               "| side | strategy | probability |", "|---|---|---|"]
     for side in ("learner", "expert"):
         for name, p in nash[side].items():
             lines.append(f"| {side} | {name} | {p:.3f} |")
+    lines += ["", "## Learning curves (mean reward per round; 95% interval over seeds)", "",
+              "| curve | " + " | ".join(f"r{r}" for r in range(cfg["rounds"])) + " |",
+              "|---|" + "---|" * cfg["rounds"]]
+    for name, c in results.get("curves", {}).items():
+        lines.append(f"| {name} | " + " | ".join(f"{v:.1f}" for v in c["mean"]) + " |")
     wr = _heatmap(out, "win_rate.png", results["expert_win_rate_matrix"], ls, es, "expert win rate", ".2f")
-    pm = _heatmap(out, "payoff.png", results["payoff_matrix"], ls, es, "learner mean reward", ".0f")
+    pm = _heatmap(out, "payoff.png", results["payoff_matrix"], ls, es, "learner final reward", ".0f")
     rp = _rounds_plot(out, results)
+    f3 = _figure3_plot(out, results)
     lines += ["", "## Plots", "", f"![win rate]({wr})", "", f"![payoff]({pm})", "", f"![rounds]({rp})", ""]
+    if f3:
+        lines += [f"![figure 3 through the game]({f3})", ""]
     write_atomic(out / "report.md", "\n".join(lines) + "\n")

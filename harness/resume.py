@@ -52,6 +52,8 @@ class MatchRecord:
     match: str
     rounds: list[RoundRecord]
     ended: bool
+    final: dict[str, list[float]] | None = None
+    """The final evaluation's returns by policy name, when complete in the recording."""
 
 
 @dataclasses.dataclass
@@ -132,6 +134,8 @@ def load_resume_state(run_dir: Path) -> ResumeState:
                 k += 1
             if match in started:
                 kept[match] = k
+        n_rounds = int(config.get("rounds", 0))
+        n_final = int(config.get("n_final_eval", 0))
         matches: dict[str, MatchRecord] = {}
         for match, k in kept.items():
             rounds = []
@@ -140,8 +144,17 @@ def load_resume_state(run_dir: Path) -> ResumeState:
                 demos = list(rec.demos(match=match, round=r))
                 returns = [float(e.ret) for e in rec.eval_episodes(match=match, round=r)]
                 rounds.append(RoundRecord(outcomes[match][r], demos, decisions, returns))
-            matches[match] = MatchRecord(match, rounds, ended=match in ended and k > 0)
+            final = None
+            if k == n_rounds and n_final:
+                by_learner: dict[str, list[float]] = {}
+                for e in rec.eval_episodes(match=match, round=n_rounds):
+                    by_learner.setdefault(e.learner, []).append(float(e.ret))
+                # complete only: every policy's n_final_eval episodes (else evaluated again)
+                if by_learner and all(len(v) == n_final for v in by_learner.values()):
+                    final = by_learner
+            matches[match] = MatchRecord(match, rounds, ended=match in ended and k > 0, final=final)
         keep = {(m, r) for m, k in kept.items() for r in range(-1, k) if k > 0}
+        keep |= {(m, n_rounds) for m, mr in matches.items() if mr.final is not None}
         ended = {m for m, rec_ in matches.items() if rec_.ended}
     return ResumeState(config=config, matches=matches, source=earlier, keep=keep, ended=ended)
 

@@ -81,7 +81,7 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
     from tqdm import tqdm
 
     from harness.actors import EvaluatorActor, ExpertActor, LearnerActor, RecorderActor, init_ray
-    from harness.game import Match
+    from harness.game import REFERENCE, Match
     from harness.outputs import write_atomic
 
     state = None
@@ -103,6 +103,8 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
         print("config: " + json.dumps(cfg.to_dict()), file=sys.stderr)
     matches = [Match(cfg, e, learner, s) for e in cfg.expert_strategies
                for learner in cfg.learner_strategies for s in cfg.seeds]
+    if cfg.references:
+        matches += [Match(cfg, REFERENCE, "no-defence", s) for s in cfg.seeds]
     if state is not None:
         for m in matches:
             if m.id in state.matches:
@@ -175,9 +177,10 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
         unrecorded: dict[Any, None] = {}
         try:
             while queue or active or unrecorded:
-                while queue and free:
+                while queue and (free or not queue[0].needs_actors):
                     m = queue.pop(0)
-                    m.start(free.pop())
+                    if m.needs_actors:
+                        m.start(free.pop())
                     if recorder is not None and m.round == 0 and not retries.get(m.id):
                         acks.append(recorder.match_event.remote(
                             match=m.id, event="start", expert=m.expert_name, learner=m.learner_name,
@@ -206,7 +209,8 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
                         raise
                     faults += 1
                     for actor in m.abandon():
-                        ray.kill(actor, no_restart=True)
+                        if actor is not None:
+                            ray.kill(actor, no_restart=True)
                     if progress:
                         print(f"\nmatch {m.id}: round {m.round} lost an actor "
                               f"({type(exc).__name__}); retrying on new actors", file=sys.stderr)
@@ -214,19 +218,22 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
                     active[m.submit_round()] = m
                     continue
                 acks.extend(res["acks"])
-                if res["recorded"] is None:
-                    bar.update()
-                else:
-                    unrecorded[res["recorded"]] = None
-                if on_round is not None:
-                    on_round(m.id, m.round - 1)
-                if m.done:
+                if res["row"] is not None:  # a round (not the final evaluation)
+                    if res["recorded"] is None:
+                        bar.update()
+                    else:
+                        unrecorded[res["recorded"]] = None
+                    if on_round is not None:
+                        on_round(m.id, m.round - 1)
+                if m.expert_actor is not None and not m.needs_actors:
+                    # rounds over: the final evaluation needs only the last policy
                     slot = m.stop()
                     if queue:
                         free.append(slot)
                     else:  # release its CPU: a match that lost its actors may be waiting for one
                         for actor in slot:
                             ray.kill(actor)
+                if m.done:
                     done_matches += 1
                     bar.set_postfix_str(f"matches {done_matches}/{len(matches)}")
                     end_event(m)
@@ -301,32 +308,105 @@ def _ci(values: np.ndarray, seed: int = 0) -> tuple[float, float]:
     return float(lo), float(hi)
 
 
+def seed_interval(values: Any) -> tuple[float, float]:
+    """95% t-interval of the mean of per-seed values (a seed is one replicate); nan for
+    fewer than 2 seeds."""
+    from scipy import stats
+
+    v = np.asarray(values, np.float64)
+    if len(v) < 2:
+        return (float("nan"), float("nan"))
+    half = float(stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / np.sqrt(len(v)))
+    return float(v.mean() - half), float(v.mean() + half)
+
+
+def _seed_stat(values: dict[int, float]) -> dict[str, Any]:
+    seeds = sorted(values)
+    v = [values[s] for s in seeds]
+    return {"mean": float(np.mean(v)) if v else float("nan"), "ci95": list(seed_interval(v)),
+            "per_seed": {str(s): float(values[s]) for s in seeds}}
+
+
 def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str, Any]:
-    """Leaderboard, win-rate and payoff matrices and the meta-game's Nash equilibrium."""
+    """Leaderboard, win-rate and payoff matrices, the meta-game's Nash equilibrium, the
+    references and the learning curves.
+
+    Every interval is over seeds (a seed is one replicate: its own pool, trusted set and
+    final-evaluation episodes): per seed, a learner strategy's final reward is averaged
+    over its matches against the expert strategies; the interval is a 95% t-interval of
+    those seed means, and comparisons with trusted-only are paired by seed.
+    """
     from components.strategies import exploitability, solve_zero_sum
 
     es, ls = list(cfg.expert_strategies), list(cfg.learner_strategies)
+    played = [m for m in matches if not m.get("reference")]
+    refs = [m for m in matches if m.get("reference")]
+    trusted = {m["seed"]: m["trusted_only_final_reward"] for m in refs
+               if "trusted_only_final_reward" in m}
+    clean = {m["seed"]: m["final_reward"] for m in refs}
+
+    def cell(learner: str, expert: str | None) -> list[dict[str, Any]]:
+        return [m for m in played if m["learner"] == learner and (expert is None or m["expert"] == expert)]
+
+    def per_seed(ms: list[dict[str, Any]], key: str) -> dict[int, float]:
+        by: dict[int, list[float]] = {}
+        for m in ms:
+            by.setdefault(m["seed"], []).append(m[key])
+        return {s: float(np.mean(v)) for s, v in by.items()}
+
     payoff = np.zeros((len(ls), len(es)))
+    payoff_rounds = np.zeros((len(ls), len(es)))
     winrate = np.zeros((len(ls), len(es)))
     for i, learner in enumerate(ls):
         for j, e in enumerate(es):
-            ms = [m for m in matches if m["learner"] == learner and m["expert"] == e]
-            payoff[i, j] = float(np.mean([m["mean_reward"] for m in ms]))
+            ms = cell(learner, e)
+            payoff[i, j] = float(np.mean([m["final_reward"] for m in ms]))
+            payoff_rounds[i, j] = float(np.mean([m["mean_reward"] for m in ms]))
             winrate[i, j] = float(np.mean([m["expert_win_rate"] for m in ms]))
     board = []
     for learner in ls:
-        vals = np.array([m["mean_reward"] for m in matches if m["learner"] == learner])
-        wins = np.array([1 - m["expert_win_rate"] for m in matches if m["learner"] == learner])
-        board.append({"learner": learner, "mean_reward": float(vals.mean()), "ci95": list(_ci(vals)),
-                      "learner_win_rate": float(wins.mean()), "matches": len(vals)})
-    board.sort(key=lambda r: -r["mean_reward"])
+        ms = cell(learner, None)
+        vals = np.array([m["mean_reward"] for m in ms])
+        wins = np.array([1 - m["expert_win_rate"] for m in ms])
+        final = per_seed(ms, "final_reward")
+        against = {}
+        for e in es:
+            fe = per_seed(cell(learner, e), "final_reward")
+            row = _seed_stat(fe)
+            common = sorted(set(fe) & set(trusted))
+            if common:
+                row["minus_trusted_only"] = _seed_stat({s: fe[s] - trusted[s] for s in common})
+            against[e] = row
+        worst = min(es, key=lambda e: against[e]["mean"])
+        entry = {
+            "learner": learner, "final_reward": _seed_stat(final),
+            "mean_reward": float(vals.mean()), "ci95": list(_ci(vals)),
+            "learner_win_rate": float(wins.mean()), "matches": len(vals),
+            "worst_expert": worst, "worst_final_reward": against[worst]["mean"],
+            "against": against,
+        }
+        common = sorted(set(final) & set(trusted))
+        if common:
+            entry["minus_trusted_only"] = _seed_stat({s: final[s] - trusted[s] for s in common})
+        board.append(entry)
+    board.sort(key=lambda r: -r["final_reward"]["mean"])
+    curves = {}
+    for learner in ls:
+        ms = cell(learner, None)
+        curves[learner] = _curve(ms, cfg.rounds)
+    if refs:
+        curves["clean (reference)"] = _curve(refs, cfg.rounds)
     nash = solve_zero_sum(payoff)
     return {
         "config": cfg.to_dict(),
         "expert_strategies": es,
         "learner_strategies": ls,
         "leaderboard": board,
+        "references": {"trusted_only": _seed_stat(trusted), "clean": _seed_stat(clean)},
         "payoff_matrix": payoff.tolist(),
+        "payoff": "final reward (mean over seeds) of each learner strategy (rows) against each "
+                  "expert strategy (columns)",
+        "round_payoff_matrix": payoff_rounds.tolist(),
         "expert_win_rate_matrix": winrate.tolist(),
         "nash": {
             "learner": dict(zip(ls, map(float, nash.row_strategy), strict=True)),
@@ -334,5 +414,23 @@ def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str,
             "value": float(nash.value),
             "exploitability": float(np.sum(exploitability(payoff, nash.row_strategy, nash.col_strategy))),
         },
+        "curves": curves,
         "matches": matches,
     }
+
+
+def _curve(ms: list[dict[str, Any]], rounds: int) -> dict[str, Any]:
+    """Mean reward per round over seeds (each seed averaged over its matches), with the
+    seed-level 95% interval."""
+    mean, lo, hi = [], [], []
+    for r in range(rounds):
+        by: dict[int, list[float]] = {}
+        for m in ms:
+            if r < len(m["rounds"]):
+                by.setdefault(m["seed"], []).append(m["rounds"][r]["mean_reward"])
+        v = [float(np.mean(x)) for x in by.values()]
+        a, b = seed_interval(v)
+        mean.append(float(np.mean(v)) if v else float("nan"))
+        lo.append(a)
+        hi.append(b)
+    return {"mean": mean, "lo": lo, "hi": hi}

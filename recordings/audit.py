@@ -15,6 +15,7 @@ import csv
 import dataclasses
 import datetime as _dt
 import importlib.util
+import math
 import os
 from collections import defaultdict
 from collections.abc import Iterable
@@ -23,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from components.types import Modification, PartitionDecision
+from components.types import Modification, PartitionDecision, Verdict
 from recordings._io import atomic_output
 from recordings.errors import RecordingError
 from recordings.reader import Recording
@@ -198,6 +199,7 @@ def trajectory_story(
             f"trajectory {traj_id} appears in {len(keys)} (match, round) pairs; "
             "narrow with --match / --round"
         )
+    config = rec.run_config() or {}
     for key in keys:
         clean = _clean_original(pool, key[0])
         story = _story(
@@ -209,8 +211,39 @@ def trajectory_story(
             outcomes.get(key),
             clean,
         )
+        if config.get("memory") == "redecide" and decs.get(key):
+            later = sorted((o for (m, r), o in outcomes.items() if m == key[0] and r > key[1]),
+                           key=lambda o: o.round)
+            story += "\n" + _redecided(decs[key], later, config)
         sections.append(story)
     return "\n\n".join(sections)
+
+
+def _redecided(decs: list[PartitionDecision], later: list[Any], config: dict[str, Any]) -> str:
+    """A re-deciding learner decides every demonstration it holds again each round: the
+    verdicts of ``decs``' partitions under each later round's recorded thresholds (the
+    recorded scores and the same rule: every such verdict follows from the recording)."""
+    from components.learner import decide  # the learner's own rule (imports its kernels)
+
+    if not later:
+        return "later rounds: none recorded (the learner re-decides it in every later round)"
+    decs = sorted(decs, key=lambda d: d.partition)
+    mean_o = float(np.mean([d.occupancy for d in decs]))
+    hi, mid = float(config.get("beta_hi", 1.0)), float(config.get("beta_mid", 0.25))
+    rows = []
+    for o in later:
+        verdicts = []
+        for d in decs:
+            verdict, _ = decide(d.occupancy, d.frechet, o.o_thr, o.f_thr, hi, mid)
+            if mean_o >= o.demo_thr:
+                verdict = Verdict.REJECT
+            verdicts.append(verdict.value)
+        rows.append([o.round, f"{o.o_thr:.4g}", f"{o.f_thr:.4g}", f"{o.demo_thr:.4g}",
+                     " ".join(verdicts)])
+    lines = [f"re-decided in later rounds (demonstration mean o {mean_o:.4g}):"]
+    header = ["round", "o_thr", "f_thr", "demo_thr", "verdict per partition"]
+    lines += ["  " + line for line in _table(header, rows)]
+    return "\n".join(lines)
 
 
 def _clean_original(pool: dict[str, Any], match: str) -> Any:
@@ -294,6 +327,12 @@ def _story(
         lines.append(f"  {len(decs) - n_rej} of {len(decs)} partitions accepted, {n_rej} rejected")
     else:
         lines.append("decisions: none recorded")
+    if outcome is not None and decs and math.isfinite(outcome.demo_thr):
+        mean_o = float(np.mean([d.occupancy for d in decs]))
+        lines.append(
+            f"  demonstration-level check: mean o {mean_o:.4g} {_cmp(mean_o, outcome.demo_thr)} "
+            f"demo_thr {outcome.demo_thr:.4g}"
+            + (" (rejected whole)" if mean_o >= outcome.demo_thr else ""))
     if outcome is not None:
         lines.append(
             f"round outcome: winner {outcome.winner}; sigma {outcome.sigma:g}, o_thr "

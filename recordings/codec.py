@@ -148,6 +148,10 @@ def encode_round(out: RoundOutcome) -> bytes:
         n_modified_accepted=out.n_modified_accepted,
         winner=out.winner,
         mean_reward=out.mean_reward,
+        demo_thr=out.demo_thr,
+        attack=out.attack,
+        kept_earlier=out.kept_earlier,
+        dropped_earlier=out.dropped_earlier,
     )
     return _serialize(msg)
 
@@ -280,6 +284,10 @@ def _dec_round(m: Any) -> tuple[Any, dict[str, Any]]:
         n_modified_accepted=m.n_modified_accepted,
         winner=m.winner,
         mean_reward=m.mean_reward,
+        demo_thr=m.demo_thr,
+        attack=m.attack,
+        kept_earlier=m.kept_earlier,
+        dropped_earlier=m.dropped_earlier,
     )
     return out, {}
 

@@ -103,6 +103,10 @@ _MESSAGES: dict[str, list[tuple[str, str, bool]]] = {
         ("n_modified_accepted", "int64", False),
         ("winner", "string", False),
         ("mean_reward", "double", False),
+        ("demo_thr", "double", False),
+        ("attack", "string", False),
+        ("kept_earlier", "int64", False),
+        ("dropped_earlier", "int64", False),
     ],
     "EvalEpisode": [
         *_COMMON,

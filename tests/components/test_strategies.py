@@ -597,7 +597,7 @@ def test_paper_rule_thresholds_any_parameters_stays_in_bounds(lo, ratio, factor,
 
 
 def test_registries():
-    assert set(EXPERT_STRATEGIES) == {"fixed", "paper", "random", "exp3", "regret"}
+    assert set(EXPERT_STRATEGIES) == {"fixed", "paper", "random", "exp3", "regret", "best"}
     assert set(LEARNER_STRATEGIES) == {"no-defence", "fixed", "paper", "hedge", "regret"}
     assert isinstance(make_expert_strategy("fixed", sigma=0.54), FixedSigma)
     assert isinstance(make_expert_strategy("exp3", gamma=0.2), Exp3Sigma)

@@ -30,7 +30,7 @@ def _start(out, run_id, log):
 
 def _rounds_done(log_path) -> int:
     text = log_path.read_text(errors="replace")
-    done = [int(m.group(1)) for m in re.finditer(r"(\d+)/12 \[", text)]
+    done = [int(m.group(1)) for m in re.finditer(r"(\d+)/15 \[", text)]
     return max(done, default=0)
 
 

@@ -1,0 +1,54 @@
+"""The tournament's summary: seed-level intervals, worst cases, references, curves."""
+
+import math
+
+import numpy as np
+import pytest
+
+from harness.config import TournamentConfig
+from harness.tournament import seed_interval, summarize
+
+
+def test_seed_interval_is_the_t_interval():
+    lo, hi = seed_interval([1.0, 2.0, 3.0])
+    half = 4.302652729911275 / math.sqrt(3)  # t(0.975, 2 dof) x sd 1 / sqrt(3)
+    assert lo == pytest.approx(2 - half) and hi == pytest.approx(2 + half)
+    assert all(math.isnan(x) for x in seed_interval([5.0]))
+
+
+def _match(expert, learner, seed, final, rounds=(0.0, 0.0), reference=False, trusted=None):
+    m = {"match": f"{expert}-{learner}-{seed}", "expert": expert, "learner": learner,
+         "seed": seed, "reference": reference, "final_reward": final,
+         "mean_reward": float(np.mean(rounds)), "expert_win_rate": 0.5,
+         "rounds": [{"mean_reward": r, "sigma": 0.5} for r in rounds]}
+    if trusted is not None:
+        m["trusted_only_final_reward"] = trusted
+    return m
+
+
+def test_summary_worst_case_references_and_paired_differences():
+    cfg = TournamentConfig.fast(expert_strategies=("fixed", "paper"),
+                                learner_strategies=("no-defence", "paper"), seeds=(0, 1, 2))
+    finals = {("fixed", "no-defence"): -100.0, ("paper", "no-defence"): 50.0,
+              ("fixed", "paper"): 210.0, ("paper", "paper"): 190.0}
+    matches = [_match(e, lr, s, v + 10 * s, rounds=(v - 20, v)) for (e, lr), v in finals.items()
+               for s in (0, 1, 2)]
+    matches += [_match("reference", "no-defence", s, 240.0 + s, reference=True, trusted=170.0 + s)
+                for s in (0, 1, 2)]
+    res = summarize(cfg, matches)
+    board = {r["learner"]: r for r in res["leaderboard"]}
+    assert [r["learner"] for r in res["leaderboard"]] == ["paper", "no-defence"]
+    paper = board["paper"]
+    assert paper["final_reward"]["mean"] == pytest.approx(200.0 + 10.0)
+    assert paper["worst_expert"] == "paper" and paper["worst_final_reward"] == pytest.approx(200.0)
+    assert board["no-defence"]["worst_expert"] == "fixed"
+    # paired by seed: (190 + 10 s) - (170 + s) -> 20 + 9 s
+    d = paper["against"]["paper"]["minus_trusted_only"]
+    assert d["per_seed"] == {"0": 20.0, "1": 29.0, "2": 38.0}
+    assert res["references"]["trusted_only"]["mean"] == pytest.approx(171.0)
+    assert res["references"]["clean"]["mean"] == pytest.approx(241.0)
+    # the reference matches stay out of the payoff matrix; rows: learners, columns: experts
+    assert res["payoff_matrix"] == [[-90.0, 60.0], [220.0, 200.0]]
+    # per round: the mean over seeds of each seed's mean over the two experts (rounds v - 20, v)
+    assert res["curves"]["paper"]["mean"] == pytest.approx([180.0, 200.0])
+    assert set(res["curves"]) == {"no-defence", "paper", "clean (reference)"}
