@@ -5,6 +5,12 @@ The replay reads nothing but the MCAP file (plus the environment's fixed geometr
 viewer shows, the entity paths, the colors and the markers are described in the section
 "Replay in Rerun" of ``recordings/README.md``.
 
+Everything is logged in bulk: the demonstrations, partitions, verdict markers, modified
+steps and evaluation episodes of a round are a few batched entities, one call each, and
+each time series and decision log of a match is one ``send_columns`` call. The chunk count
+then grows with the rounds, not with the partitions (a per-partition ``log`` cost a chunk
+each: 43,423 for the default tournament, more than ``rerun rrd verify`` can index).
+
 Rerun is imported lazily: the rest of the package works without it.
 """
 
@@ -248,7 +254,6 @@ class _Replayer:
         self.rec = stream
         self.parts = match_parts
         self.learner_colors: dict[str, tuple[int, int, int]] = {}
-        self.series_styled: set[str] = set()
         from components.env import obs_to_world
 
         self.obs_to_world = obs_to_world
@@ -322,205 +327,317 @@ class _Replayer:
         for root in ("landing_area", "match"):
             self.rec.log(root, rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
 
-    # one round --------------------------------------------------------------------------
+    # one round: a handful of batched entities -------------------------------------------
 
-    def demo(self, rnd: _Round, demo: Trajectory, base: str) -> None:
+    def round_geometry(self, rnd: _Round, base: str) -> None:
+        """The demonstrations of one round as four batched entities (``demos``, ``partitions``,
+        ``verdicts``, ``modified_steps``, plus ``paths`` for demonstrations without decisions),
+        each logged in one call: one row and one chunk per entity, whatever the demo count."""
         rr = self.rr
-        mod = rnd.mods.get(demo.id)
-        decs = rnd.decisions.get(demo.id, [])
-        xy = self.world(demo.obs[:, 0], demo.obs[:, 1])
-        path = f"{base}/demo/{demo.id}"
+        if not rnd.demos:
+            return
         self.at(rnd.round)
+        mods = [rnd.mods.get(d.id) for d in rnd.demos]
         self.rec.log(
-            path,
+            f"{base}/demos",
             rr.AnyValues(
-                traj_id=demo.id,
-                seed=demo.seed,
-                source=demo.source,
-                n_steps=len(demo),
-                ret=demo.ret,
-                modified=mod is not None,
-                attack=mod.attack if mod is not None else "",
-                n_modified_steps=mod.n_steps if mod is not None else 0,
+                traj_id=np.array([d.id for d in rnd.demos], np.int64),
+                seed=np.array([d.seed for d in rnd.demos], np.int64),
+                source=[d.source for d in rnd.demos],
+                n_steps=np.array([len(d) for d in rnd.demos], np.int64),
+                ret=np.array([d.ret for d in rnd.demos], np.float64),
+                modified=np.array([m is not None for m in mods], np.bool_),
+                attack=[m.attack if m is not None else "" for m in mods],
+                n_modified_steps=np.array(
+                    [m.n_steps if m is not None else 0 for m in mods], np.int64
+                ),
             ),
         )
-        if not decs:  # no learner decided on it: one path, colored by the ground truth
-            steps = _modified_steps(mod, 0, len(demo))
-            color = ADVERSARIAL_COLOR if mod is not None else CLEAN_COLOR
-            self.rec.log(
-                f"{path}/path",
-                rr.LineStrips2D([xy], colors=[color], radii=[UNDECIDED_RADIUS]),
-            )
-            if len(steps):
-                self.rec.log(
-                    f"{path}/modified_steps",
-                    rr.Points2D(xy[steps], colors=[MODIFIED_STEP_COLOR], radii=[-1.5]),
+        part = _Strips()  # partitions of decided demonstrations
+        whole = _Strips()  # demonstrations nobody decided on
+        part_values: defaultdict[str, list[Any]] = defaultdict(list)
+        markers: list[np.ndarray] = []
+        marker_colors: list[tuple[int, int, int]] = []
+        marker_labels: list[str] = []
+        dots: list[np.ndarray] = []
+        dot_labels: list[str] = []
+        for demo, mod in zip(rnd.demos, mods, strict=True):
+            decs = rnd.decisions.get(demo.id, [])
+            xy = self.world(demo.obs[:, 0], demo.obs[:, 1])
+            if not decs:  # one path, colored by the ground truth
+                steps = _modified_steps(mod, 0, len(demo))
+                whole.add(
+                    xy,
+                    ADVERSARIAL_COLOR if mod is not None else CLEAN_COLOR,
+                    UNDECIDED_RADIUS,
+                    f"demo {demo.id}: no decision"
+                    + (f", {mod.n_steps} modified steps" if mod is not None else ", clean"),
                 )
-            return
-        for dec in decs:
-            start = min(max(dec.start, 0), len(demo))
-            stop = min(max(dec.stop, start + 1), len(demo))
-            steps = _modified_steps(mod, dec.start, dec.stop)
-            modified = len(steps) > 0
-            seg = xy[start : stop + 1]  # the states of steps start..stop-1 and the next one
-            ppath = f"{path}/partition/{dec.partition}"
-            label = f"demo {demo.id} partition {dec.partition}: {dec.verdict.value}"
+                if len(steps):
+                    dots.append(xy[steps])
+                    dot_labels += [f"demo {demo.id} step {int(s)}" for s in steps]
+                continue
+            for dec in decs:
+                start = min(max(dec.start, 0), len(demo))
+                stop = min(max(dec.stop, start + 1), len(demo))
+                steps = _modified_steps(mod, dec.start, dec.stop)
+                modified = len(steps) > 0
+                seg = xy[start : stop + 1]  # the states of steps start..stop-1 and the next one
+                part.add(
+                    seg,
+                    ADVERSARIAL_COLOR if modified else CLEAN_COLOR,
+                    VERDICT_RADII[dec.verdict],
+                    f"demo {demo.id} partition {dec.partition}: {dec.verdict.value}",
+                )
+                for key, value in (
+                    ("traj_id", demo.id),
+                    ("partition", dec.partition),
+                    ("start", dec.start),
+                    ("stop", dec.stop),
+                    ("occupancy", dec.occupancy),
+                    ("frechet", dec.frechet),
+                    ("o_thr", dec.o_thr),
+                    ("f_thr", dec.f_thr),
+                    ("verdict", dec.verdict.value),
+                    ("beta", dec.beta),
+                    ("modified", modified),
+                    ("n_modified_steps", len(steps)),
+                ):
+                    part_values[key].append(value)
+                markers.append(seg[len(seg) // 2])
+                marker_colors.append(VERDICT_COLORS[dec.verdict])
+                marker_labels.append(dec.verdict.value)
+                if modified:
+                    dots.append(xy[steps])
+                    dot_labels += [f"demo {demo.id} step {int(s)}" for s in steps]
+        if whole:
+            self.rec.log(f"{base}/paths", whole.archetype(rr))
+        if part:
             self.rec.log(
-                ppath,
+                f"{base}/partitions",
+                part.archetype(rr),
+                rr.AnyValues(**{k: _column(v) for k, v in part_values.items()}),
+            )
+            self.rec.log(
+                f"{base}/verdicts",
+                rr.Points2D(
+                    np.array(markers, np.float32),
+                    colors=np.array(marker_colors, np.uint8),
+                    radii=[VERDICT_MARKER_RADIUS],
+                    labels=marker_labels,
+                    show_labels=False,
+                ),
+            )
+        if dots:
+            self.rec.log(
+                f"{base}/modified_steps",
+                rr.Points2D(
+                    np.concatenate(dots),
+                    colors=[MODIFIED_STEP_COLOR],
+                    radii=[-1.5],
+                    labels=dot_labels,
+                    show_labels=False,
+                ),
+            )
+
+    def episodes(self, rnd: _Round, base: str) -> None:
+        """The evaluation episodes of one round, per learner: every path in one batch
+        (``paths``) and the landers of all episodes animated on ``step`` in one
+        ``send_columns`` call (``lander``, instance k = episode k; an episode that ended stays
+        at its last position)."""
+        rr = self.rr
+        by_learner: dict[str, list[tuple[int, EvalEpisode]]] = {}
+        for ep in rnd.episodes:
+            eps = by_learner.setdefault(ep.learner, [])
+            eps.append((len(eps), ep))
+        for learner, eps in by_learner.items():
+            if learner not in self.learner_colors:
+                self.learner_colors[learner] = EVAL_COLORS[
+                    len(self.learner_colors) % len(EVAL_COLORS)
+                ]
+            color = self.learner_colors[learner]
+            drawn = [(k, ep) for k, ep in eps if len(ep.x) > 0]
+            if not drawn:
+                continue
+            xys = [self.world(ep.x, ep.y) for _, ep in drawn]
+            path = f"{base}/eval/{entity_part(learner)}"
+            self.at(rnd.round)
+            self.rec.log(
+                f"{path}/paths",
                 rr.LineStrips2D(
-                    [seg],
-                    colors=[ADVERSARIAL_COLOR if modified else CLEAN_COLOR],
-                    radii=[VERDICT_RADII[dec.verdict]],
-                    labels=[label],
+                    xys,
+                    colors=[color],
+                    radii=[-0.6],
+                    labels=[
+                        f"{ep.learner} seed {ep.seed}: return {_fmt(ep.ret)}" for _, ep in drawn
+                    ],
                     show_labels=False,
                 ),
                 rr.AnyValues(
-                    partition=dec.partition,
-                    start=dec.start,
-                    stop=dec.stop,
-                    occupancy=dec.occupancy,
-                    frechet=dec.frechet,
-                    o_thr=dec.o_thr,
-                    f_thr=dec.f_thr,
-                    verdict=dec.verdict.value,
-                    beta=dec.beta,
-                    modified=modified,
-                    n_modified_steps=len(steps),
+                    episode=np.array([k for k, _ in drawn], np.int64),
+                    learner=[ep.learner for _, ep in drawn],
+                    seed=np.array([ep.seed for _, ep in drawn], np.int64),
+                    ret=np.array([ep.ret for _, ep in drawn], np.float64),
+                    length=np.array([ep.length for _, ep in drawn], np.int64),
                 ),
             )
-            mid = seg[len(seg) // 2]
-            self.rec.log(
-                f"{ppath}/verdict",
-                rr.Points2D(
-                    [mid],
-                    colors=[VERDICT_COLORS[dec.verdict]],
-                    radii=[VERDICT_MARKER_RADIUS],
-                    labels=[dec.verdict.value],
-                    show_labels=False,
-                ),
-            )
-            if modified:
-                self.rec.log(
-                    f"{ppath}/modified_steps",
-                    rr.Points2D(
-                        xy[steps],
-                        colors=[MODIFIED_STEP_COLOR],
-                        radii=[-1.5],
-                        labels=[f"step {int(s)}" for s in steps],
-                        show_labels=False,
-                    ),
-                )
-
-    def decisions_log(self, rnd: _Round, mpart: str) -> None:
-        rr = self.rr
-        self.at(rnd.round)
-        order = [d.id for d in rnd.demos] + sorted(set(rnd.decisions) - {d.id for d in rnd.demos})
-        for traj_id in order:
-            mod = rnd.mods.get(traj_id)
-            for dec in rnd.decisions.get(traj_id, []):
-                modified = len(_modified_steps(mod, dec.start, dec.stop)) > 0
-                self.rec.log(
-                    f"log/{mpart}",
-                    rr.TextLog(decision_line(dec, modified), level=LOG_LEVELS[dec.verdict]),
-                )
-        if rnd.outcome is not None:
-            self.rec.log(
-                f"log/{mpart}",
-                rr.TextLog(outcome_line(rnd.outcome), level="INFO"),
-            )
-
-    def scalar(self, path: str, value: float, name: str) -> None:
-        rr = self.rr
-        if path not in self.series_styled:
-            self.series_styled.add(path)
-            self.rec.log(
-                path,
-                rr.SeriesLines(names=[name], widths=[1.5]),
-                rr.SeriesPoints(names=[name], marker_sizes=[3.0]),
-                static=True,
-            )
-        if _finite(value):
-            self.rec.log(path, rr.Scalars([float(value)]))
-
-    def round_scalars(self, rnd: _Round, mpart: str) -> None:
-        self.at(rnd.round, step=None)
-        out = rnd.outcome
-        if out is not None:
-            self.scalar(f"stats/game/{mpart}/sigma_adv", out.sigma, "sigma_adv")
-            self.scalar(
-                f"stats/game/{mpart}/expert_won",
-                1.0 if out.winner == "expert" else 0.0,
-                "expert won (1) / learner won (0)",
-            )
-            self.scalar(f"stats/reward/{mpart}/mean_reward", out.mean_reward, "mean reward")
-        decs = [d for ds in rnd.decisions.values() for d in ds]
-        o_thr = out.o_thr if out is not None else (decs[0].o_thr if decs else math.nan)
-        f_thr = out.f_thr if out is not None else (decs[0].f_thr if decs else math.nan)
-        if out is not None or decs:
-            self.scalar(f"stats/occupancy/{mpart}/o_thr", o_thr, "o_Thr")
-            self.scalar(f"stats/frechet/{mpart}/f_thr", f_thr, "f_Thr")
-        by_part: defaultdict[int, list[PartitionDecision]] = defaultdict(list)
-        for d in decs:
-            by_part[d.partition].append(d)
-        for i, ds in sorted(by_part.items()):
-            o = [d.occupancy for d in ds if _finite(d.occupancy)]
-            f = [d.frechet for d in ds if _finite(d.frechet)]
-            if o:
-                self.scalar(
-                    f"stats/occupancy/{mpart}/partition_{i}",
-                    float(np.mean(o)),
-                    f"mean o, partition {i}",
-                )
-            if f:
-                self.scalar(
-                    f"stats/frechet/{mpart}/partition_{i}",
-                    float(np.mean(f)),
-                    f"mean f, partition {i}",
-                )
-
-    def episodes(self, rnd: _Round, base: str) -> None:
-        rr = self.rr
-        counters: defaultdict[str, int] = defaultdict(int)
-        for ep in rnd.episodes:
-            k = counters[ep.learner]
-            counters[ep.learner] += 1
-            if ep.learner not in self.learner_colors:
-                self.learner_colors[ep.learner] = EVAL_COLORS[
-                    len(self.learner_colors) % len(EVAL_COLORS)
-                ]
-            color = self.learner_colors[ep.learner]
-            path = f"{base}/eval/{entity_part(ep.learner)}/episode/{k}"
-            if len(ep.x) == 0:
-                continue
-            xy = self.world(ep.x, ep.y)
-            self.at(rnd.round)
-            self.rec.log(
-                path,
-                rr.AnyValues(learner=ep.learner, seed=ep.seed, ret=ep.ret, length=ep.length),
-            )
-            self.rec.log(
-                f"{path}/path",
-                rr.LineStrips2D(
-                    [xy],
-                    colors=[color],
-                    radii=[-0.6],
-                    labels=[f"{ep.learner} seed {ep.seed}: return {_fmt(ep.ret)}"],
-                    show_labels=False,
-                ),
-            )
-            n = len(xy)
+            n = max(len(xy) for xy in xys)
+            pos = np.empty((n, len(xys), 2), np.float32)
+            for i, xy in enumerate(xys):
+                pos[: len(xy), i] = xy
+                pos[len(xy) :, i] = xy[-1]
             self.rec.send_columns(
                 f"{path}/lander",
                 indexes=[
                     rr.TimeColumn("round", sequence=np.full(n, rnd.round, np.int64)),
                     rr.TimeColumn("step", sequence=np.arange(n, dtype=np.int64)),
                 ],
-                columns=rr.Points2D.columns(
-                    positions=xy,
-                    colors=np.tile(np.array(color, np.uint8), (n, 1)),
-                    radii=np.full(n, -3.0, np.float32),
-                ),
+                columns=[
+                    *rr.Points2D.columns(positions=pos.reshape(-1, 2)).partition(
+                        np.full(n, len(xys), np.int64)
+                    ),
+                    *rr.Points2D.columns(
+                        colors=np.tile(np.array(color, np.uint8), (n, 1)),
+                        radii=np.full(n, -3.0, np.float32),
+                    ),
+                ],
             )
+
+    # one match: every round's scalars and log lines in one call per entity ---------------
+
+    def match_scalars(self, rounds: Sequence[_Round], mpart: str) -> None:
+        """Each series of the match sent once with ``send_columns`` on ``round``; non-finite
+        values are left out (not plotted)."""
+        rr = self.rr
+        series: dict[str, tuple[str, list[int], list[float]]] = {}
+
+        def point(path: str, name: str, r: int, value: float) -> None:
+            _, rs, vs = series.setdefault(path, (name, [], []))
+            if _finite(value):
+                rs.append(r)
+                vs.append(float(value))
+
+        for rnd in rounds:
+            r = rnd.round
+            out = rnd.outcome
+            if out is not None:
+                point(f"stats/game/{mpart}/sigma_adv", "sigma_adv", r, out.sigma)
+                point(
+                    f"stats/game/{mpart}/expert_won",
+                    "expert won (1) / learner won (0)",
+                    r,
+                    1.0 if out.winner == "expert" else 0.0,
+                )
+                point(f"stats/reward/{mpart}/mean_reward", "mean reward", r, out.mean_reward)
+            decs = [d for ds in rnd.decisions.values() for d in ds]
+            o_thr = out.o_thr if out is not None else (decs[0].o_thr if decs else math.nan)
+            f_thr = out.f_thr if out is not None else (decs[0].f_thr if decs else math.nan)
+            if out is not None or decs:
+                point(f"stats/occupancy/{mpart}/o_thr", "o_Thr", r, o_thr)
+                point(f"stats/frechet/{mpart}/f_thr", "f_Thr", r, f_thr)
+            by_part: defaultdict[int, list[PartitionDecision]] = defaultdict(list)
+            for d in decs:
+                by_part[d.partition].append(d)
+            for i, ds in sorted(by_part.items()):
+                o = [d.occupancy for d in ds if _finite(d.occupancy)]
+                f = [d.frechet for d in ds if _finite(d.frechet)]
+                if o:
+                    point(
+                        f"stats/occupancy/{mpart}/partition_{i}",
+                        f"mean o, partition {i}",
+                        r,
+                        float(np.mean(o)),
+                    )
+                if f:
+                    point(
+                        f"stats/frechet/{mpart}/partition_{i}",
+                        f"mean f, partition {i}",
+                        r,
+                        float(np.mean(f)),
+                    )
+        for path, (name, rs, vs) in series.items():
+            self.rec.log(
+                path,
+                rr.SeriesLines(names=[name], widths=[1.5]),
+                rr.SeriesPoints(names=[name], marker_sizes=[3.0]),
+                static=True,
+            )
+            if rs:
+                self.rec.send_columns(
+                    path,
+                    indexes=[rr.TimeColumn("round", sequence=np.array(rs, np.int64))],
+                    columns=rr.Scalars.columns(scalars=np.array(vs, np.float64)),
+                )
+
+    def match_log(self, rounds: Sequence[_Round], mpart: str) -> None:
+        """Every decision and outcome line of the match in one ``send_columns`` call."""
+        rr = self.rr
+        texts: list[str] = []
+        levels: list[str] = []
+        at: list[int] = []
+        for rnd in rounds:
+            demo_ids = [d.id for d in rnd.demos]
+            order = demo_ids + sorted(set(rnd.decisions) - set(demo_ids))
+            for traj_id in order:
+                mod = rnd.mods.get(traj_id)
+                for dec in rnd.decisions.get(traj_id, []):
+                    modified = len(_modified_steps(mod, dec.start, dec.stop)) > 0
+                    texts.append(decision_line(dec, modified))
+                    levels.append(LOG_LEVELS[dec.verdict])
+                    at.append(rnd.round)
+            if rnd.outcome is not None:
+                texts.append(outcome_line(rnd.outcome))
+                levels.append("INFO")
+                at.append(rnd.round)
+        if not texts:
+            return
+        self.rec.send_columns(
+            f"log/{mpart}",
+            indexes=[
+                rr.TimeColumn("round", sequence=np.array(at, np.int64)),
+                rr.TimeColumn("step", sequence=np.zeros(len(at), np.int64)),
+            ],
+            columns=rr.TextLog.columns(text=texts, level=levels),
+        )
+
+
+class _Strips:
+    """Line strips of one batched entity, with a color, a radius and a label each."""
+
+    def __init__(self) -> None:
+        self.strips: list[np.ndarray] = []
+        self.colors: list[tuple[int, int, int]] = []
+        self.radii: list[float] = []
+        self.labels: list[str] = []
+
+    def __bool__(self) -> bool:
+        return bool(self.strips)
+
+    def add(self, xy: np.ndarray, color: tuple[int, int, int], radius: float, label: str) -> None:
+        self.strips.append(xy)
+        self.colors.append(color)
+        self.radii.append(radius)
+        self.labels.append(label)
+
+    def archetype(self, rr: Any) -> Any:
+        return rr.LineStrips2D(
+            self.strips,
+            colors=np.array(self.colors, np.uint8),
+            radii=np.array(self.radii, np.float32),
+            labels=self.labels,
+            show_labels=False,
+        )
+
+
+def _column(values: list[Any]) -> Any:
+    """A per-instance ``AnyValues`` column: numbers as numpy arrays, anything else as a list."""
+    if all(isinstance(v, bool | np.bool_) for v in values):
+        return np.array(values, np.bool_)
+    if all(isinstance(v, int | np.integer) and not isinstance(v, bool) for v in values):
+        return np.array(values, np.int64)
+    if all(isinstance(v, float | int | np.floating | np.integer) for v in values):
+        return np.array(values, np.float64)
+    return list(values)
 
 
 def _blueprint(rr: Any) -> Any:
@@ -686,15 +803,16 @@ def _write(
         ) as bar:
             # the small things first, so a viewer streaming the file fills the plots and
             # the log before the many paths arrive
+            by_match: defaultdict[str, list[_Round]] = defaultdict(list)
             for (m, _r), rnd in rounds.items():
-                rep.round_scalars(rnd, parts[m])
-                rep.decisions_log(rnd, parts[m])
+                by_match[m].append(rnd)
+            for m, rnds in by_match.items():
+                rep.match_scalars(rnds, parts[m])
+                rep.match_log(rnds, parts[m])
             for (m, r), rnd in rounds.items():
                 base = f"match/{parts[m]}/round/{r}"
-                for demo in rnd.demos:
-                    rep.demo(rnd, demo, base)
-                    bar.update(1)
+                rep.round_geometry(rnd, base)
                 rep.episodes(rnd, base)
-                bar.update(len(rnd.episodes))
+                bar.update(rnd.n_records)
         stream.flush()
     del stream

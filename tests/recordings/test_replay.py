@@ -235,35 +235,59 @@ def test_rerun_rrd_verify_accepts_the_file(run):
 # -- the 2-D view --------------------------------------------------------------------------
 
 
+def _partitions(rows: dict[str, list[dict[str, Any]]], r: int) -> dict[tuple[int, int], dict]:
+    """The partitions of round ``r``, one batched ``LineStrips2D`` row: by (demo, partition),
+    each strip with its own color, radius, label and ``AnyValues``."""
+    row = _one(rows, f"/match/{MPART}/round/{r}/partitions")
+    assert row["round"] == r and row["step"] == 0
+    n = len(row["LineStrips2D:strips"])
+    per_strip = [k for k, v in row.items() if isinstance(v, list) and len(v) == n]
+    out = {}
+    for j in range(n):
+        item = {k: row[k][j] for k in per_strip}
+        key = (item["traj_id"], item["partition"])
+        assert key not in out, f"partition {key} drawn twice"
+        out[key] = item
+    return out
+
+
 def test_one_path_per_demonstration_and_partition(run):
     rows = run["rows"]
-    expected = {
-        f"/match/{MPART}/round/{r}/demo/{traj_id}/partition/{i}"
-        for r, mods in MODIFIED.items()
-        for traj_id in mods
-        for i in range(N)
-    }
-    got = {p for p, rs in rows.items() if any("LineStrips2D:strips" in row for row in rs)}
-    got = {p for p in got if "/demo/" in p}
-    assert got == expected
-    for (r, traj_id), demo in run["demos"].items():
-        xy = _world(demo.obs[:, 0], demo.obs[:, 1])
-        for i, (start, stop) in enumerate(BOUNDS):
-            row = _one(rows, f"/match/{MPART}/round/{r}/demo/{traj_id}/partition/{i}")
-            assert row["round"] == r and row["step"] == 0
-            (strip,) = row["LineStrips2D:strips"]
-            # the states of the partition's steps and the one after: the pieces join up
-            np.testing.assert_allclose(np.array(strip), xy[start : stop + 1], rtol=1e-5)
+    assert not any("/demo/" in p for p in rows), "no entity per demonstration any more"
+    for r, mods in MODIFIED.items():
+        parts = _partitions(rows, r)
+        assert set(parts) == {(traj_id, i) for traj_id in mods for i in range(N)}
+        for traj_id in mods:
+            demo = run["demos"][(r, traj_id)]
+            xy = _world(demo.obs[:, 0], demo.obs[:, 1])
+            for i, (start, stop) in enumerate(BOUNDS):
+                item = parts[(traj_id, i)]
+                # the states of the partition's steps and the one after: the pieces join up
+                np.testing.assert_allclose(
+                    np.array(item["LineStrips2D:strips"]), xy[start : stop + 1], rtol=1e-5
+                )
+                assert (item["start"], item["stop"]) == (start, stop)
+                assert item["occupancy"] == pytest.approx(_occupancy(traj_id, i))
+                assert item["frechet"] == pytest.approx(_frechet(traj_id, i))
+                assert item["LineStrips2D:labels"] == (
+                    f"demo {traj_id} partition {i}: {_verdict(traj_id, i).value}"
+                )
+    demos = _one(rows, f"/match/{MPART}/round/1/demos")
+    assert demos["traj_id"] == [10, 11, 12]
+    assert demos["modified"] == [True, False, True]
+    assert demos["n_modified_steps"] == [3, 0, 1]
+    assert demos["n_steps"] == [T, T, T]
 
 
 def test_partition_colors_match_the_ground_truth(run):
     rows = run["rows"]
     seen = set()
     for r, mods in MODIFIED.items():
+        parts = _partitions(rows, r)
         for traj_id in mods:
             for i, (start, stop) in enumerate(BOUNDS):
-                row = _one(rows, f"/match/{MPART}/round/{r}/demo/{traj_id}/partition/{i}")
-                rgb = _rgb(row["LineStrips2D:colors"][0])
+                item = parts[(traj_id, i)]
+                rgb = _rgb(item["LineStrips2D:colors"])
                 modified = bool(_truth_modified(r, traj_id, start, stop))
                 seen.add(modified)
                 if modified:
@@ -272,49 +296,52 @@ def test_partition_colors_match_the_ground_truth(run):
                 else:
                     assert rgb == replay.CLEAN_COLOR
                     assert rgb[1] > 150 > rgb[0], f"{traj_id}/{i} should be green, is {rgb}"
-                assert row["modified"] == [modified]
+                assert item["modified"] == modified
+                assert item["n_modified_steps"] == len(_truth_modified(r, traj_id, start, stop))
     assert seen == {True, False}
 
 
 def test_modified_steps_are_red_dots_at_the_overwritten_states(run):
     rows = run["rows"]
-    for (r, traj_id), demo in run["demos"].items():
-        xy = _world(demo.obs[:, 0], demo.obs[:, 1])
-        for i, (start, stop) in enumerate(BOUNDS):
-            path = f"/match/{MPART}/round/{r}/demo/{traj_id}/partition/{i}/modified_steps"
-            steps = _truth_modified(r, traj_id, start, stop)
-            if not steps:
-                assert path not in rows
-                continue
-            row = _one(rows, path)
-            np.testing.assert_allclose(np.array(row["Points2D:positions"]), xy[steps], rtol=1e-5)
-            assert all(_rgb(c)[0] > 200 and _rgb(c)[1] < 160 for c in row["Points2D:colors"])
+    for r, mods in MODIFIED.items():
+        want_xy, want_labels = [], []
+        for traj_id, steps in mods.items():
+            demo = run["demos"][(r, traj_id)]
+            xy = _world(demo.obs[:, 0], demo.obs[:, 1])
+            want_xy += [xy[s] for s in sorted(steps)]
+            want_labels += [f"demo {traj_id} step {s}" for s in sorted(steps)]
+        row = _one(rows, f"/match/{MPART}/round/{r}/modified_steps")
+        assert row["Points2D:labels"] == want_labels
+        np.testing.assert_allclose(np.array(row["Points2D:positions"]), want_xy, rtol=1e-5)
+        assert all(_rgb(c)[0] > 200 and _rgb(c)[1] < 160 for c in row["Points2D:colors"])
 
 
 def test_verdicts_set_line_width_and_have_their_own_marker(run):
     rows = run["rows"]
     width: dict[Verdict, float] = {}
     seen = set()
-    for r, mods in MODIFIED.items():
-        for traj_id in mods:
-            for i in range(N):
-                verdict = _verdict(traj_id, i)
-                seen.add(verdict)
-                base = f"/match/{MPART}/round/{r}/demo/{traj_id}/partition/{i}"
-                line = _one(rows, base)
-                width.setdefault(verdict, abs(line["LineStrips2D:radii"][0]))
-                assert abs(line["LineStrips2D:radii"][0]) == width[verdict]
-                assert line["verdict"] == [verdict.value]
-                marker = _one(rows, f"{base}/verdict")
-                assert marker["Points2D:labels"] == [verdict.value]
-                assert _rgb(marker["Points2D:colors"][0]) == replay.VERDICT_COLORS[verdict]
-                (pos,) = marker["Points2D:positions"]
-                (strip,) = line["LineStrips2D:strips"]
-                assert any(np.allclose(pos, p) for p in strip), "marker off its partition"
+    marker_colors = set()
+    for r in MODIFIED:
+        parts = _partitions(rows, r)
+        markers = _one(rows, f"/match/{MPART}/round/{r}/verdicts")
+        assert len(markers["Points2D:positions"]) == len(parts)  # one marker per partition
+        for j, ((traj_id, i), item) in enumerate(parts.items()):
+            verdict = _verdict(traj_id, i)
+            seen.add(verdict)
+            radius = abs(item["LineStrips2D:radii"])
+            width.setdefault(verdict, radius)
+            assert radius == width[verdict]
+            assert item["verdict"] == verdict.value
+            # marker j belongs to strip j: its verdict, its color, on its partition
+            assert markers["Points2D:labels"][j] == verdict.value
+            color = _rgb(markers["Points2D:colors"][j])
+            assert color == replay.VERDICT_COLORS[verdict]
+            marker_colors.add(color)
+            pos = markers["Points2D:positions"][j]
+            assert any(np.allclose(pos, p) for p in item["LineStrips2D:strips"]), "marker off"
     assert seen == set(Verdict)
     assert width[Verdict.ACCEPT_HI] > width[Verdict.ACCEPT_MID] > width[Verdict.REJECT] > 0
-    markers = {tuple(_one(rows, p)["Points2D:colors"]) for p in rows if p.endswith("/verdict")}
-    assert len(markers) == 3, "one marker color per verdict"
+    assert len(marker_colors) == 3, "one marker color per verdict"
 
 
 def test_landing_area_in_world_coordinates(run):
@@ -339,18 +366,26 @@ def test_landing_area_in_world_coordinates(run):
 def test_eval_episodes_animated_on_the_step_timeline(run):
     rows = run["rows"]
     for r, lengths in EVAL_LENGTHS.items():
-        for k, length in enumerate(lengths):
-            base = f"/match/{MPART}/round/{r}/eval/defended/episode/{k}"
+        base = f"/match/{MPART}/round/{r}/eval/defended"
+        xys = []
+        for length in lengths:
             p = np.arange(length + 1, dtype=np.float32)
-            xy = _world(0.02 * p, 1.0 - p / (length + 1))
-            path = _one(rows, f"{base}/path")
-            np.testing.assert_allclose(path["LineStrips2D:strips"][0], xy, rtol=1e-5)
-            lander = sorted(rows[f"{base}/lander"], key=lambda row: row["step"])
-            assert [row["step"] for row in lander] == list(range(length + 1))
-            assert {row["round"] for row in lander} == {r}
-            got = np.array([row["Points2D:positions"][0] for row in lander])
-            np.testing.assert_allclose(got, xy, rtol=1e-5)
-        assert f"/match/{MPART}/round/{r}/eval/defended/episode/{len(lengths)}/path" not in rows
+            xys.append(_world(0.02 * p, 1.0 - p / (length + 1)))
+        paths = _one(rows, f"{base}/paths")  # all episodes of the round, one strip each
+        assert len(paths["LineStrips2D:strips"]) == len(lengths)
+        for strip, xy in zip(paths["LineStrips2D:strips"], xys, strict=True):
+            np.testing.assert_allclose(strip, xy, rtol=1e-5)
+        assert paths["episode"] == list(range(len(lengths)))
+        assert paths["length"] == lengths
+        # one row per step; instance k is episode k, which stays where it ended
+        lander = sorted(rows[f"{base}/lander"], key=lambda row: row["step"])
+        n = max(lengths) + 1
+        assert [row["step"] for row in lander] == list(range(n))
+        assert {row["round"] for row in lander} == {r}
+        for row in lander:
+            got = np.array(row["Points2D:positions"])
+            want = [xy[min(row["step"], len(xy) - 1)] for xy in xys]
+            np.testing.assert_allclose(got, want, rtol=1e-5)
 
 
 # -- scalars and the log -------------------------------------------------------------------
@@ -418,12 +453,14 @@ def test_filters_select_round_and_trajectory(run, tmp_path):
     out = replay.replay_to_rrd(run["mcap"], tmp_path / "r2.rrd", round=2, progress=False)
     rows = _load(out)
     assert not any("/round/1/" in p for p in rows)
-    assert f"/match/{MPART}/round/2/demo/20/partition/2" in rows
+    assert (20, 2) in _partitions(rows, 2)
     assert set(_series(rows, f"/stats/game/{MPART}/sigma_adv")) == {2}
 
     out = replay.replay_to_rrd(run["mcap"], tmp_path / "t10.rrd", trajectory=10, progress=False)
-    demos = {p.split("/partition/")[0] for p in _load(out) if "/partition/" in p}
-    assert demos == {f"/match/{MPART}/round/1/demo/10"}
+    rows = _load(out)
+    assert [p for p in rows if p.endswith("/partitions")] == [f"/match/{MPART}/round/1/partitions"]
+    assert {traj_id for traj_id, _ in _partitions(rows, 1)} == {10}
+    assert _one(rows, f"/match/{MPART}/round/1/demos")["traj_id"] == [10]
 
     with pytest.raises(RecordingError, match="nothing to replay for match nope"):
         replay.replay_to_rrd(run["mcap"], tmp_path / "none.rrd", match="nope")
