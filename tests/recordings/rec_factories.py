@@ -216,3 +216,134 @@ def walk_records(data: bytes) -> list[tuple[int, int, int, int]]:
             break
         pos = end
     return out
+
+
+TOURNAMENT_EXPERTS = ("fixed", "paper", "exp3")
+TOURNAMENT_LEARNERS = ("no-defence", "paper", "hedge")
+
+
+def write_tournament_sized_run(
+    path: Path,
+    *,
+    seed: int = 0,
+    rounds: int = 4,
+    demos: int = 40,
+    partitions: int = 5,
+    episodes: int = 20,
+    pool: int = 125,
+) -> dict[str, int]:
+    """A recording with the message counts of a default ``lfd-arena tournament`` (3 experts x
+    3 learners x 2 seeds = 18 matches of 4 rounds; per round 40 demonstrations of 88 to 1000
+    steps cut into 5 partitions, about half of them modified in 80% of their steps, and 20
+    evaluation episodes; 125 pool trajectories per match), built from synthetic lander-like
+    paths in a few seconds. Returns the message counts written, by topic."""
+    rng = np.random.default_rng(seed)
+    verdicts = (Verdict.ACCEPT_HI, Verdict.ACCEPT_MID, Verdict.REJECT)
+    counts: dict[str, int] = {}
+
+    def count(topic: str, n: int = 1) -> None:
+        counts[topic] = counts.get(topic, 0) + n
+
+    def lander_path(steps: int) -> np.ndarray:
+        k = np.linspace(0.0, 1.0, steps + 1)
+        x = rng.uniform(-0.6, 0.6) * (1 - k) + np.cumsum(rng.normal(scale=0.004, size=steps + 1))
+        y = 1.4 * (1 - k) ** 1.5 + np.abs(np.cumsum(rng.normal(scale=0.002, size=steps + 1)))
+        return np.column_stack([x, y]).astype(np.float32)
+
+    with RecordingWriter(path, config={"synthetic": "tournament-sized", "seed": seed}) as w:
+        for expert in TOURNAMENT_EXPERTS:
+            for learner in TOURNAMENT_LEARNERS:
+                for match_seed in (0, 1):
+                    match = f"{expert}-vs-{learner}-seed{match_seed}"
+                    w.write_match_event(
+                        match=match, event="start", expert=expert, learner=learner, seed=match_seed
+                    )
+                    count("/matches")
+                    trajs = []
+                    for i in range(pool):
+                        steps = int(np.clip(rng.gamma(4.0, 64.0), 88, 1000))
+                        traj = make_traj(rng, i, steps=steps)
+                        obs = traj.obs.copy()
+                        obs[:, :2] = lander_path(steps)
+                        trajs.append(traj.replace(obs=obs))
+                        w.write_trajectory(
+                            trajs[-1], role="trusted" if i < 5 else "pool", match=match
+                        )
+                        count("/pool/clean")
+                    for r in range(1, rounds + 1):
+                        picked = rng.choice(pool, size=demos, replace=False)
+                        n_mod = 0
+                        for j, idx in enumerate(picked):
+                            clean = trajs[int(idx)]
+                            demo = clean.replace(id=1000 * r + j)
+                            w.write_demo(demo, match=match, round=r)
+                            count("/demos")
+                            if rng.random() < 0.47:
+                                n_mod += 1
+                                w.write_modification(
+                                    make_mod(rng, demo, k=int(0.8 * len(demo))),
+                                    match=match,
+                                    round=r,
+                                )
+                                count("/modifications")
+                            bounds = np.linspace(0, len(demo), partitions + 1).astype(int)
+                            for p in range(partitions):
+                                verdict = verdicts[int(rng.integers(0, 3))]
+                                w.write_decision(
+                                    PartitionDecision(
+                                        round=r,
+                                        traj_id=demo.id,
+                                        partition=p,
+                                        start=int(bounds[p]),
+                                        stop=int(bounds[p + 1]),
+                                        occupancy=float(rng.random()),
+                                        frechet=float(rng.random() * 10),
+                                        o_thr=0.5,
+                                        f_thr=5.0,
+                                        verdict=verdict,
+                                        beta={"accept_hi": 1.0, "accept_mid": 0.25, "reject": 0.0}[
+                                            verdict.value
+                                        ],
+                                        match=match,
+                                    )
+                                )
+                                count("/decisions")
+                        for k in range(episodes):
+                            steps = int(np.clip(rng.gamma(3.0, 70.0), 60, 1000))
+                            xy = lander_path(steps)
+                            w.write_eval_episode(
+                                match=match,
+                                round=r,
+                                learner=learner,
+                                seed=10_000 + k,
+                                ret=float(rng.normal(100, 80)),
+                                length=steps,
+                                x=xy[:, 0],
+                                y=xy[:, 1],
+                            )
+                            count("/eval/episodes")
+                        w.write_round(
+                            RoundOutcome(
+                                match=match,
+                                round=r,
+                                sigma=float(rng.random()),
+                                o_thr=0.5,
+                                f_thr=5.0,
+                                n_demos=demos,
+                                n_modified=n_mod,
+                                n_modified_accepted=int(rng.integers(0, n_mod + 1)),
+                                winner="expert" if rng.random() < 0.5 else "learner",
+                                mean_reward=float(rng.normal(0, 100)),
+                            )
+                        )
+                        count("/rounds")
+                    w.write_match_event(
+                        match=match,
+                        event="end",
+                        expert=expert,
+                        learner=learner,
+                        seed=match_seed,
+                        status="ok",
+                    )
+                    count("/matches")
+    return counts
