@@ -1,0 +1,203 @@
+"""Replay of a recording to Rerun: the per-point writer vs the bulk writer, side by side.
+
+    lfd-arena tournament --out /tmp/t --replay false          # a default tournament, ~3 min
+    python benchmarks/bench_replay.py /tmp/t/<run-id>/tournament.mcap
+    python benchmarks/bench_replay.py --synthetic             # a tournament-sized synthetic run
+    python benchmarks/bench_replay.py RUN.mcap --skip-old      # the bulk writer only
+
+Both writers run in this process on the same recording. The bulk writer is the committed
+``recordings/replay.py``; the per-point writer (one ``log`` call per partition, verdict
+marker and modified-step set) is ``recordings/replay.py`` as of commit ``--old-ref``, read
+with ``git show`` and imported under another name, so nothing of it is copied here. For each
+it prints the seconds to write the ``.rrd``, its size, the MCAP size, their ratio, the chunk
+count (from ``rerun rrd stats``, else by reading the file with ``rerun.chunk.RrdReader``) and
+whether ``rerun rrd verify`` and ``rerun rrd stats`` accept the file. Figures are printed,
+not asserted; the ``.rrd`` files are written to a temporary directory and deleted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+OLD_REF = "95a0dab70dcc63752c92f888721495bc935a39bd"
+"""The last commit whose replay logged one entity per partition."""
+
+
+def _error(msg: str) -> int:
+    print(f"lfd-arena: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def old_replay(ref: str) -> ModuleType:
+    """``recordings/replay.py`` at ``ref``, imported as ``_replay_per_point``."""
+    src = subprocess.run(
+        ["git", "-C", str(ROOT), "show", f"{ref}:recordings/replay.py"],
+        capture_output=True,
+        text=True,
+    )
+    if src.returncode != 0:
+        raise ValueError(f"git show {ref}:recordings/replay.py failed: {src.stderr.strip()}")
+    spec = importlib.util.spec_from_loader("_replay_per_point", loader=None)
+    assert spec is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    exec(compile(src.stdout, f"{ref[:8]}:recordings/replay.py", "exec"), mod.__dict__)
+    return mod
+
+
+def _rerun(*args: str) -> subprocess.CompletedProcess[str]:
+    exe = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+    return subprocess.run(
+        [exe, *args],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        env=dict(os.environ, RERUN_ANALYTICS="false"),
+    )
+
+
+def _first_line(out: subprocess.CompletedProcess[str]) -> str:
+    lines = [ln for ln in (out.stdout + out.stderr).splitlines() if ln.strip()]
+    return lines[0] if lines else ""
+
+
+def _last_line(out: subprocess.CompletedProcess[str]) -> str:
+    lines = [ln for ln in (out.stdout + out.stderr).splitlines() if ln.strip()]
+    return (lines[-1] if lines else "")[-110:]
+
+
+def _stats_verdict(stats: subprocess.CompletedProcess[str]) -> str:
+    """``rerun rrd stats`` exits 0 even when it cannot read the chunk index: it logs an
+    ERROR line and counts chunks the slow way. Both count as failures here."""
+    errors = [ln for ln in stats.stderr.splitlines() if "ERROR" in ln]
+    if stats.returncode != 0:
+        return f"FAILED: {_last_line(stats)}"
+    if errors:
+        return "ERROR: " + _gist(re.sub(r"\x1b\[[0-9;]*m", "", errors[0]).split(": ", 1)[-1])
+    return "ok"
+
+
+def _gist(line: str) -> str:
+    """``what failed ... : root cause`` of a long error line, without the file's path."""
+    line = re.sub(r'^"[^"]*": ', "", line)
+    head = line.split(' from "', 1)[0]
+    cause = line.rsplit(": ", 1)[-1]
+    return f"{head[:60]}: {cause[:40]}" if cause != line else head[:100]
+
+
+def measure(name: str, module: Any, mcap: Path, out_dir: Path) -> dict[str, Any]:
+    rrd = out_dir / f"{name}.rrd"
+    t0 = time.perf_counter()
+    module.replay_to_rrd(mcap, rrd, progress=False)
+    seconds = time.perf_counter() - t0
+    verify = _rerun("rrd", "verify", str(rrd))
+    stats = _rerun("rrd", "stats", str(rrd))
+    found = re.search(r"^num_chunks = (\d.*)$", stats.stdout, flags=re.M)
+    if stats.returncode == 0 and found:
+        chunks, how = int(re.sub(r"\D", "", found.group(1))), "rrd stats"
+    else:
+        try:
+            from rerun.chunk import RrdReader
+
+            chunks, how = sum(1 for _ in RrdReader(rrd).stream()), "RrdReader"
+        except Exception as exc:  # the file may be unreadable: that is a finding
+            chunks, how = -1, f"unreadable: {exc}"[:80]
+    row = {
+        "writer": name,
+        "seconds": seconds,
+        "rrd_mb": rrd.stat().st_size / 1e6,
+        "mcap_mb": mcap.stat().st_size / 1e6,
+        "chunks": chunks,
+        "chunks_from": how,
+        "verify": "ok" if verify.returncode == 0 else f"FAILED: {_gist(_first_line(verify))}",
+        "stats": _stats_verdict(stats),
+    }
+    rrd.unlink()
+    return row
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("recording", nargs="?", help="RUN.mcap (e.g. a default tournament's)")
+    ap.add_argument(
+        "--synthetic",
+        action="store_true",
+        help="build a recording with a default tournament's message counts instead",
+    )
+    ap.add_argument("--old-ref", default=OLD_REF, help="git commit of the per-point writer")
+    ap.add_argument("--skip-old", action="store_true", help="measure the bulk writer only")
+    args = ap.parse_args(argv)
+    os.environ.setdefault("RERUN_ANALYTICS", "false")
+
+    import rerun
+
+    from recordings import replay as bulk
+
+    with tempfile.TemporaryDirectory(prefix="bench_replay.") as tmp:
+        if args.synthetic:
+            sys.path.insert(0, str(ROOT / "tests" / "recordings"))
+            from rec_factories import write_tournament_sized_run
+
+            mcap = Path(tmp) / "synthetic.mcap"
+            write_tournament_sized_run(mcap)
+        elif args.recording:
+            mcap = Path(args.recording)
+            if not mcap.is_file():
+                return _error(f"{mcap}: no such file")
+        else:
+            return _error("give RUN.mcap or --synthetic")
+        writers: list[tuple[str, Any]] = []
+        if not args.skip_old:
+            try:
+                writers.append(("per-point", old_replay(args.old_ref)))
+            except ValueError as exc:
+                return _error(str(exc))
+        writers.append(("bulk", bulk))
+        try:
+            rows = [measure(name, mod, mcap, Path(tmp)) for name, mod in writers]
+        except ValueError as exc:  # RecordingError: a bad recording
+            return _error(str(exc))
+
+    print(
+        f"recording: {mcap.name if args.synthetic else mcap} ({rows[0]['mcap_mb']:.1f} MB); "
+        f"rerun-sdk {rerun.__version__}; {os.cpu_count()} cores; "
+        f"load average {', '.join(f'{x:.2f}' for x in os.getloadavg())}"
+    )
+    print(
+        "| writer | seconds | .rrd MB | .mcap MB | .rrd / .mcap | chunks | rrd verify | rrd stats |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        chunks = f"{r['chunks']:,}" if r["chunks"] >= 0 else "?"
+        if r["chunks_from"] != "rrd stats":
+            chunks += f" ({r['chunks_from']})"
+        print(
+            f"| {r['writer']} | {r['seconds']:.1f} | {r['rrd_mb']:.1f} | {r['mcap_mb']:.1f} | "
+            f"{r['rrd_mb'] / r['mcap_mb']:.2f} | {chunks} | {r['verify']} | {r['stats']} |"
+        )
+    if len(rows) == 2:
+        old, new = rows
+        print(
+            f"bulk vs per-point: {old['seconds'] / new['seconds']:.1f}x faster, "
+            f"{old['rrd_mb'] / new['rrd_mb']:.1f}x smaller, "
+            f"{old['chunks'] / max(new['chunks'], 1):.0f}x fewer chunks"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
