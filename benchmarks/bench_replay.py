@@ -94,7 +94,7 @@ def _stats_verdict(stats: subprocess.CompletedProcess[str]) -> str:
 def _gist(line: str) -> str:
     """``what failed ... : root cause`` of a long error line, without the file's path."""
     line = re.sub(r'^"[^"]*": ', "", line)
-    head = line.split(' from "', 1)[0]
+    head = line.split(' from "', 1)[0].split(": ", 1)[0]
     cause = line.rsplit(": ", 1)[-1]
     return f"{head[:60]}: {cause[:40]}" if cause != line else head[:100]
 
