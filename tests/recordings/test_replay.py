@@ -510,3 +510,44 @@ def test_cli_bad_input_is_one_line_and_exit_2(run, tmp_path, capsys, kind):
     assert err.startswith("lfd-arena: error: ") and err.count("\n") == 1, err
     assert str(src) in err
     assert not (tmp_path / "bad.rrd").exists()
+
+
+def test_demonstrations_without_decisions_are_whole_paths_colored_by_ground_truth(tmp_path):
+    """A ``no-defence``-like round: demonstrations, one of them modified, and no decision."""
+    mcap = tmp_path / "undecided.mcap"
+    modified = {1: [2, 7], 2: []}
+    demos = {i: _demo(i, seed=0) for i in modified}
+    with RecordingWriter(mcap, config={"test": "undecided"}) as w:
+        for traj_id, demo in demos.items():
+            w.write_demo(demo, match="nd", round=1)
+            if steps := modified[traj_id]:
+                w.write_modification(
+                    Modification(
+                        traj_id=traj_id,
+                        attack="reward-gradient",
+                        steps=steps,
+                        src_steps=[-1] * len(steps),
+                        old_acts=demo.acts[steps],
+                        new_acts=(demo.acts[steps] + 1) % 4,
+                        sigma=0.5,
+                        n_flips=len(steps),
+                        cost=1.0,
+                    ),
+                    match="nd",
+                    round=1,
+                )
+    rows = _load(replay.replay_to_rrd(mcap, progress=False))
+    assert "/match/nd/round/1/partitions" not in rows
+    assert "/match/nd/round/1/verdicts" not in rows
+    paths = _one(rows, "/match/nd/round/1/paths")
+    assert [_rgb(c) for c in paths["LineStrips2D:colors"]] == [
+        replay.ADVERSARIAL_COLOR,
+        replay.CLEAN_COLOR,
+    ]
+    assert paths["LineStrips2D:radii"] == [replay.UNDECIDED_RADIUS] * 2
+    for strip, demo in zip(paths["LineStrips2D:strips"], demos.values(), strict=True):
+        np.testing.assert_allclose(strip, _world(demo.obs[:, 0], demo.obs[:, 1]), rtol=1e-5)
+    dots = _one(rows, "/match/nd/round/1/modified_steps")
+    xy = _world(demos[1].obs[:, 0], demos[1].obs[:, 1])
+    np.testing.assert_allclose(dots["Points2D:positions"], xy[[2, 7]], rtol=1e-5)
+    assert dots["Points2D:labels"] == ["demo 1 step 2", "demo 1 step 7"]
