@@ -681,7 +681,7 @@ class BestResponse(ExpertStrategy):
 
     name = "best"
 
-    def __init__(self, grid: Sequence[float] = (0.27, 0.54, 0.81),
+    def __init__(self, grid: Sequence[float] = (0.54, 0.81),
                  attacks: Sequence[str] = (), gamma: float = 0.2, eta: float = 8.0) -> None:
         self.grid = _sigma_grid(grid)
         self.attacks = tuple(str(a) for a in attacks)
@@ -780,12 +780,17 @@ class PaperRuleThresholds(LearnerStrategy):
     (tighter); after a win ``scales <- min(hi, scale / factor)`` (looser); both start at
     ``start`` (a number, or an ``(o, f)`` pair) and are rounded to 12 decimals after
     each update. ``0 < factor < 1``.
+
+    The default ``hi`` = 1.25 allows one step above the clean defaults: with a learner
+    that re-decides all its data every round, the last round's thresholds decide what
+    the final policy learns from, and scales of 2 and more (reached after a few wins with
+    ``hi`` = 4) let most modified demonstrations in (measured on development seeds).
     """
 
     name = "paper"
 
     def __init__(self, start: float | tuple[float, float] = 1.0, factor: float = 0.8,
-                 lo: float = 0.25, hi: float = 4.0) -> None:
+                 lo: float = 0.25, hi: float = 1.25) -> None:
         self.lo = _scale(lo, "lo", finite=True)
         self.hi = _scale(hi, "hi", finite=True)
         if self.lo > self.hi:

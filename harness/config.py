@@ -46,7 +46,7 @@ class TournamentConfig:
     env: str = dataclasses.field(default="LunarLander-v3", metadata=_doc("environment id"))
     fixed_sigma: float = dataclasses.field(default=0.54, metadata=_doc("sigma of the 'fixed' expert"))
     expert_attacks: tuple[str, ...] = dataclasses.field(
-        default=("reward-gradient", "reward-gradient-swap"),
+        default=("reward-gradient", "action-noise"),
         metadata=_doc("attacks the 'best' expert searches over (with its sigmas); empty: the "
                       "run's attack only"))
     reward_only: bool = dataclasses.field(

@@ -324,6 +324,14 @@ def test_sampling_follows_the_probabilities():
     ("W" * 7, 4.0), ("LW", 1.0), ("WWL", 1.25), ("L" * 10 + "W", 0.3125),
 ])
 def test_paper_rule_thresholds(history, expected):
+    s = PaperRuleThresholds(hi=4.0)
+    for h in history:
+        s.update(lv("learner" if h == "W" else "expert"))
+    assert s.choose(np.random.default_rng(0)) == (expected, expected)
+
+
+@pytest.mark.parametrize(("history", "expected"), [("W", 1.25), ("WWW", 1.25), ("WWL", 1.0)])
+def test_paper_rule_default_allows_one_step_above_the_clean_defaults(history, expected):
     s = PaperRuleThresholds()
     for h in history:
         s.update(lv("learner" if h == "W" else "expert"))
