@@ -58,7 +58,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from components import distances as dist
-from components.policies import MLPPolicy, train_bc
+from components.policies import MLPPolicy, train_bc, train_bc_stacked
 from components.types import N_ACTIONS, Modification, PartitionDecision, Trajectory, Verdict
 
 __all__ = [
@@ -124,8 +124,9 @@ class LearnerConfig:
     stricter round rejects stops counting (see :meth:`DefendedLearner.play`)."""
     warm_updates: int = 0
     """``redecide`` only: when a round's accepted data only grew, the policies continue
-    from the previous round's for this many gradient steps (at least one pass over the
-    data) instead of being retrained from the trusted base (0: always from the base)."""
+    from the previous round's for this many gradient steps (the Pi_i together as one
+    stacked model; the selector at least one pass over its data) instead of being
+    retrained from the trusted base (0: always from the base)."""
     hidden: tuple[int, ...] = (64, 64)
     min_updates: int = 600
     """At least this many gradient steps per policy fit (small partitions get more epochs)."""
@@ -667,6 +668,7 @@ class DefendedLearner:
         self.current = dict(accepted)
         warm = int(self.cfg.warm_updates)
         changed_any = lost_any = False
+        grown: list[int] = []
         for i in range(n):
             was = {key: b for key, b in old.items() if key[1] == i}
             now = {key: b for key, b in accepted.items() if key[1] == i}
@@ -680,7 +682,14 @@ class DefendedLearner:
             elif lost or warm == 0:  # a function of the current data alone
                 self.policies[i] = self._train(i, init=self.base[i])
             else:
-                self.policies[i] = self._train(i, init=self.policies[i], updates=warm, round=round)
+                grown.append(i)
+        if grown:  # the policies whose data only grew continue together, as one stacked model
+            fitted = train_bc_stacked(
+                [self.data[i].arrays() for i in grown], [self.policies[i] for i in grown],
+                seeds=[self.seed * 101 + i + 7_919 * int(round) for i in grown], updates=warm,
+                names=[f"pi_{i}" for i in grown])
+            for i, pol in zip(grown, fitted, strict=True):
+                self.policies[i] = pol
         if changed_any:
             if not accepted:
                 self.selector = self.base_selector

@@ -17,7 +17,7 @@ from torch import nn
 
 from components.types import N_ACTIONS, OBS_DIM, Trajectory
 
-__all__ = ["MLPPolicy", "stack_transitions", "train_bc"]
+__all__ = ["MLPPolicy", "stack_transitions", "train_bc", "train_bc_stacked"]
 
 
 class MLPPolicy:
@@ -153,3 +153,88 @@ def train_bc(
             loss.backward()
             opt.step()
     return MLPPolicy.from_torch(net, name=name)
+
+
+def train_bc_stacked(
+    data: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    inits: Sequence[MLPPolicy],
+    *,
+    seeds: Sequence[int],
+    updates: int,
+    batch_size: int = 512,
+    lr: float = 3e-3,
+    names: Sequence[str] | None = None,
+) -> list[MLPPolicy]:
+    """Continue K policies of the same shape, policy k on its own (obs, acts, weights), for
+    exactly ``updates`` gradient steps each, as one stacked model.
+
+    Each step draws every policy's next minibatch from its own seeded stream of epoch
+    permutations (as :func:`train_bc` does, the last batch of an epoch smaller), pads the
+    batches to one size with zero-weight rows, and minimises the sum over k of policy k's
+    weighted mean cross-entropy. The parameters of different policies never mix (Adam is
+    elementwise), so this is K independent weighted behaviour-cloning runs computed in one
+    batched forward and backward pass per step. Deterministic for given seeds and data.
+    """
+    k = len(data)
+    if not (k == len(inits) == len(seeds)):
+        raise ValueError(f"need one init and one seed per data set, got {k}, {len(inits)}, {len(seeds)}")
+    if k == 0:
+        return []
+    shapes = [[w.shape for w, _ in p.layers] for p in inits]
+    if any(s != shapes[0] for s in shapes):
+        raise ValueError("stacked policies must have the same layer shapes")
+    names = list(names) if names is not None else [p.name for p in inits]
+    xs, ys, ws = [], [], []
+    for obs, acts, w in data:
+        keep = np.asarray(w, np.float32) > 0
+        xs.append(torch.from_numpy(np.asarray(obs, np.float32)[keep]))
+        ys.append(torch.from_numpy(np.asarray(acts, np.int64)[keep]))
+        ws.append(torch.from_numpy(np.asarray(w, np.float32)[keep]))
+    if any(len(y) == 0 for y in ys):
+        raise ValueError("every stacked policy needs at least one sample of positive weight")
+    params = []
+    for layer in range(len(shapes[0])):
+        wt = torch.from_numpy(np.stack([p.layers[layer][0] for p in inits])).clone().requires_grad_(True)
+        bt = torch.from_numpy(np.stack([p.layers[layer][1] for p in inits])[:, None, :]).clone().requires_grad_(True)
+        params += [wt, bt]
+    opt = torch.optim.Adam(params, lr=lr)
+    # every policy's minibatch indices for all the steps, into one concatenated data set
+    # whose extra last row (weight 0) pads the short batches
+    bsz = min(batch_size, max(len(y) for y in ys))
+    steps = int(updates)
+    index = np.full((k, max(steps, 0), bsz), sum(len(y) for y in ys), np.int64)
+    offset = 0
+    for j in range(k):
+        gen, n = torch.Generator().manual_seed(int(seeds[j])), len(ys[j])
+        batches: list[np.ndarray] = []
+        while len(batches) < steps:
+            perm = torch.randperm(n, generator=gen).numpy()
+            batches += [perm[lo : lo + batch_size] for lo in range(0, n, batch_size)]
+        for t, b in enumerate(batches[:steps]):
+            index[j, t, : len(b)] = b + offset
+        offset += n
+    x_all = torch.cat([*xs, torch.zeros((1, OBS_DIM))])
+    y_all = torch.cat([*ys, torch.zeros(1, dtype=torch.int64)])
+    w_all = torch.cat([*ws, torch.zeros(1)])
+    index_t = torch.from_numpy(index)
+    n_layers = len(params) // 2
+    for t in range(steps):
+        idx = index_t[:, t, :]
+        xb, yb, wb = x_all[idx], y_all[idx], w_all[idx]
+        h = xb
+        for layer in range(n_layers):
+            h = torch.baddbmm(params[2 * layer + 1], h, params[2 * layer])
+            if layer < n_layers - 1:
+                h = torch.tanh(h)
+        ce = nn.functional.cross_entropy(h.reshape(k * bsz, -1), yb.reshape(-1),
+                                         reduction="none").reshape(k, bsz)
+        loss = ((ce * wb).sum(dim=1) / wb.sum(dim=1)).sum()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    out = []
+    for j in range(k):
+        layers = [(params[2 * i][j].detach().numpy().copy(), params[2 * i + 1][j, 0].detach().numpy().copy())
+                  for i in range(n_layers)]
+        out.append(MLPPolicy(layers, name=names[j]))
+    return out

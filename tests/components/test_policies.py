@@ -58,3 +58,41 @@ def test_evaluate_heuristic_table1_stats():
     assert list(st.seeds) == eval_seeds(6)
     again = evaluate(HeuristicExpert(), 6)
     assert again == st
+
+
+def test_stacked_training_is_independent_runs():
+    """Policies trained together as one stacked model do not interact: each equals the
+    same policy trained alone (same seed, data and number of steps), up to float rounding."""
+    from components.policies import train_bc_stacked
+
+    rng = np.random.default_rng(0)
+    data, inits = [], []
+    for k, n in enumerate((700, 1300, 90)):
+        x = rng.normal(size=(n, 8)).astype(np.float32)
+        y = ((x[:, 0] > 0) + 2 * (x[:, 1] > 0)).astype(np.int64)
+        w = rng.choice([0.0, 0.25, 1.0], size=n).astype(np.float32)
+        data.append((x, y, w))
+        inits.append(train_bc(x, y, seed=k, epochs=1, min_updates=1, hidden=(16,)))
+    together = train_bc_stacked(data, inits, seeds=[5, 6, 7], updates=30)
+    for j in range(3):
+        (alone,) = train_bc_stacked([data[j]], [inits[j]], seeds=[5 + j], updates=30)
+        for a, b in zip(together[j].weights(), alone.weights(), strict=True):
+            np.testing.assert_allclose(a, b, atol=2e-5)
+        assert not np.allclose(together[j].weights()[0], inits[j].weights()[0])
+
+
+def test_stacked_training_ignores_zero_weight_samples():
+    from components.policies import train_bc_stacked
+
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=(400, 8)).astype(np.float32)
+    y = (x[:, 0] > 0).astype(np.int64)
+    w = np.ones(400, np.float32)
+    init = train_bc(x, y, seed=0, epochs=1, min_updates=1, hidden=(16,))
+    noise_x = rng.normal(size=(300, 8)).astype(np.float32)
+    padded = (np.concatenate([x, noise_x]), np.concatenate([y, np.full(300, 3)]),
+              np.concatenate([w, np.zeros(300, np.float32)]))
+    (a,) = train_bc_stacked([(x, y, w)], [init], seeds=[3], updates=20)
+    (b,) = train_bc_stacked([padded], [init], seeds=[3], updates=20)
+    for p, q in zip(a.weights(), b.weights(), strict=True):
+        np.testing.assert_allclose(p, q, atol=2e-5)
