@@ -123,10 +123,10 @@ class LearnerConfig:
     each round, decides all of them again under that round's thresholds, so that data a
     stricter round rejects stops counting (see :meth:`DefendedLearner.play`)."""
     warm_updates: int = 0
-    """``redecide`` only: when a round's accepted data only grew, the policies continue
-    from the previous round's for this many gradient steps (the Pi_i together as one
-    stacked model; the selector at least one pass over its data) instead of being
-    retrained from the trusted base (0: always from the base)."""
+    """``redecide`` only: gradient steps of each refit (the Pi_i together as one stacked
+    model; the selector at least one pass over its data): from the previous round's
+    weights when the data only grew, from T_C's base when data was dropped (0: every
+    refit a full fit from the base, ``epochs`` / ``min_updates``)."""
     hidden: tuple[int, ...] = (64, 64)
     min_updates: int = 600
     """At least this many gradient steps per policy fit (small partitions get more epochs)."""
@@ -624,8 +624,11 @@ class DefendedLearner:
         under this round's thresholds and the data set becomes T_C plus what is accepted
         now. Each Pi_i (and the selector) whose accepted data is unchanged is kept; one
         whose data only grew continues from its current weights for ``warm_updates``
-        steps (when > 0); one that lost data is retrained from its trusted base, so a
-        partition a stricter round rejects leaves no trace in the policy.
+        steps; one that lost data is refitted from its trusted base (T_C's policy) for as
+        many steps, seeded by the partition alone, so that it is a function of the
+        current data and a partition a stricter round rejects leaves no trace; one with
+        nothing accepted is T_C's policy itself. ``warm_updates`` = 0: every refit is a
+        full fit from the trusted base.
         """
         o_thr, f_thr, demo_thr = self._thresholds_of(o_thr, f_thr, demo_thr)
         o, f = self.scorer.score(demos) if demos else (np.zeros((0, self.cfg.n_partitions)),) * 2
@@ -668,7 +671,7 @@ class DefendedLearner:
         self.current = dict(accepted)
         warm = int(self.cfg.warm_updates)
         changed_any = lost_any = False
-        grown: list[int] = []
+        fits: list[tuple[int, MLPPolicy, int]] = []  # (partition, start, seed) of the warm-budget fits
         for i in range(n):
             was = {key: b for key, b in old.items() if key[1] == i}
             now = {key: b for key, b in accepted.items() if key[1] == i}
@@ -679,22 +682,26 @@ class DefendedLearner:
             lost_any |= lost
             if not now:  # nothing of partition i accepted any more: T_C's policy itself
                 self.policies[i] = self.base[i]
-            elif lost or warm == 0:  # a function of the current data alone
+            elif warm == 0:  # a full fit from T_C's policy
                 self.policies[i] = self._train(i, init=self.base[i])
-            else:
-                grown.append(i)
-        if grown:  # the policies whose data only grew continue together, as one stacked model
+            elif lost:  # from T_C's policy, seeded by the partition: a function of the data alone
+                fits.append((i, self.base[i], self.seed * 101 + i))
+            else:  # the data only grew: continue
+                fits.append((i, self.policies[i], self.seed * 101 + i + 7_919 * int(round)))
+        if fits:  # the Pi_i to refit train together, as one stacked model
             fitted = train_bc_stacked(
-                [self.data[i].arrays() for i in grown], [self.policies[i] for i in grown],
-                seeds=[self.seed * 101 + i + 7_919 * int(round) for i in grown], updates=warm,
-                names=[f"pi_{i}" for i in grown])
-            for i, pol in zip(grown, fitted, strict=True):
+                [self.data[i].arrays() for i, _, _ in fits], [init for _, init, _ in fits],
+                seeds=[seed for _, _, seed in fits], updates=warm,
+                names=[f"pi_{i}" for i, _, _ in fits])
+            for (i, _, _), pol in zip(fits, fitted, strict=True):
                 self.policies[i] = pol
         if changed_any:
             if not accepted:
                 self.selector = self.base_selector
-            elif lost_any or warm == 0:
+            elif warm == 0:
                 self.selector = self._train_selector()
+            elif lost_any:
+                self.selector = self._train_selector(init=self.base_selector, updates=warm, round=0)
             else:
                 self.selector = self._train_selector(init=self.selector, updates=warm, round=round)
 

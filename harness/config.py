@@ -16,7 +16,14 @@ import typing
 from pathlib import Path
 from typing import Any
 
-__all__ = ["TournamentConfig", "add_config_arguments", "config_from_args", "load_toml"]
+__all__ = ["DEVELOPMENT_SEEDS", "TournamentConfig", "add_config_arguments", "config_from_args",
+           "load_toml"]
+
+
+DEVELOPMENT_SEEDS: tuple[int, ...] = (60, 61, 62)
+"""Match seeds on which the game's defaults (memory, warm updates, the strategies' bounds
+and arms, DAgger) were chosen. The default seeds (0, 1, 2), disjoint from these, are the
+ones the README reports: no constant was chosen on them."""
 
 
 def _doc(text: str) -> dict[str, str]:
@@ -163,11 +170,13 @@ class TournamentConfig:
     @classmethod
     def figure3(cls, **overrides: Any) -> TournamentConfig:
         """The paper's Figure 3 through the game: fixed experts at the sigmas of Table 1,
-        each against no defence and the game-playing learner strategies."""
+        each against no defence and the paper's threshold rule (the best defending learner
+        strategy on the development seeds); the references as in every tournament."""
         from components.strategies import DEFAULT_SIGMA_GRID
 
         base: dict[str, Any] = dict(
             expert_strategies=tuple(f"fixed:{s:g}" for s in DEFAULT_SIGMA_GRID),
+            learner_strategies=("no-defence", "paper"),
         )
         base.update(overrides)
         return cls(**base)

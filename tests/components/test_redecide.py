@@ -76,8 +76,8 @@ def test_a_refit_from_base_depends_on_the_data_alone(trusted, heuristic_pool):
     a.play(demos, *LOOSE, round=0)
     _, _, st = a.play([], math.inf, math.inf, thr, round=1)
     assert st.dropped > 0 and st.kept > 0
-    b = DefendedLearner(trusted, dataclasses.replace(FAST, warm_updates=0), seed=0)
-    b.play(demos, math.inf, math.inf, thr, round=0)
+    b = DefendedLearner(trusted, FAST, seed=0)
+    b.play(demos, math.inf, math.inf, thr, round=0)  # round 0: from T_C's policies as well
     assert a.current == b.current
     assert _policies_equal(a.policy, b.policy)
 

@@ -8,9 +8,26 @@ from harness.config import TournamentConfig, load_toml
 def test_defaults_are_valid_and_fast_preset_small():
     cfg = TournamentConfig()
     assert len(cfg.expert_strategies) >= 3 and len(cfg.learner_strategies) >= 3
-    assert len(cfg.seeds) >= 2 and cfg.rounds >= 3
+    # sized for signal: >= 3 seeds (replicates) and >= 8 rounds; a best-response expert
+    assert len(cfg.seeds) >= 3 and cfg.rounds >= 8 and "best" in cfg.expert_strategies
+    # no demonstration is sent twice in a match
+    assert cfg.n_pool >= cfg.rounds * cfg.n_demos
     fast = TournamentConfig.fast()
     assert fast.rounds <= cfg.rounds and fast.n_pool < cfg.n_pool
+
+
+def test_report_seeds_are_not_development_seeds():
+    from harness.config import DEVELOPMENT_SEEDS
+
+    assert not set(TournamentConfig().seeds) & set(DEVELOPMENT_SEEDS)
+
+
+def test_figure3_preset_plays_the_table1_sigmas():
+    from components.strategies import DEFAULT_SIGMA_GRID, fixed_sigma_of
+
+    cfg = TournamentConfig.figure3()
+    assert [fixed_sigma_of(e) for e in cfg.expert_strategies] == list(DEFAULT_SIGMA_GRID)
+    assert "no-defence" in cfg.learner_strategies and cfg.references
 
 
 @pytest.mark.parametrize(
@@ -23,6 +40,13 @@ def test_defaults_are_valid_and_fast_preset_small():
         (dict(run_id="../x"), "plain directory name"),
         (dict(expert="dqn.zip"), "unknown expert"),
         (dict(attack="x"), "unknown attack"),
+        (dict(expert_attacks=("x",)), "unknown attack"),
+        (dict(expert_strategies=("fixed:2",)), "sigma"),
+        (dict(expert_strategies=("fixed:x",)), "not a sigma"),
+        (dict(memory="forever"), "unknown memory"),
+        (dict(dagger=-1), "dagger"),
+        (dict(n_final_eval=0), "n_final_eval"),
+        (dict(warm_updates=-1), "warm_updates"),
     ],
 )
 def test_validation(kw, needle):
