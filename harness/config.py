@@ -75,7 +75,7 @@ class TournamentConfig:
         metadata=_doc("the learner's memory across rounds: redecide (every demonstration "
                       "decided again each round) or aggregate (accepted once, kept for good)"))
     dagger: int = dataclasses.field(
-        default=0, metadata=_doc("DAgger rollouts of the learner's policy per round, labelled by "
+        default=8, metadata=_doc("DAgger rollouts of the learner's policy per round, labelled by "
                                  "the (possibly lying) expert and filtered like demonstrations"))
     n_partitions: int = dataclasses.field(default=5, metadata=_doc("partitions N per trajectory"))
     beta_hi: float = dataclasses.field(default=1.0, metadata=_doc("weight of a partition accepted on both distances"))
@@ -162,7 +162,7 @@ class TournamentConfig:
         base: dict[str, Any] = dict(
             expert_strategies=("fixed", "paper"), learner_strategies=("no-defence", "fixed"),
             seeds=(0,), rounds=2, n_pool=24, n_demos=12, n_trusted=6, n_eval=4, n_final_eval=4,
-            epochs=2, min_updates=40, warm_updates=20, replay=False,
+            epochs=2, min_updates=40, warm_updates=20, dagger=0, replay=False,
         )
         base.update(overrides)
         return cls(**base)
