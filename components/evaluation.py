@@ -11,7 +11,7 @@ import numpy as np
 from components.env import ENV_ID, MAX_EPISODE_STEPS, Policy, rollout
 from components.types import EvalStats, Trajectory
 
-__all__ = ["EVAL_SEED_BASE", "MAX_TRAIN_SEED", "eval_seeds", "evaluate", "stats_of"]
+__all__ = ["EVAL_SEED_BASE", "MAX_TRAIN_SEED", "eval_seeds", "evaluate", "seed_interval", "stats_of"]
 
 MAX_TRAIN_SEED = 999_999
 EVAL_SEED_BASE = 10_000_000
@@ -22,6 +22,18 @@ def eval_seeds(n: int, offset: int = 0) -> list[int]:
     if n < 1:
         raise ValueError(f"number of evaluation episodes must be >= 1, got {n}")
     return [EVAL_SEED_BASE + offset + k for k in range(n)]
+
+
+def seed_interval(values) -> tuple[float, float]:
+    """95% t-interval of the mean of per-seed values (a seed is one replicate: its own data,
+    trusted set and evaluation episodes); nan for fewer than 2 seeds."""
+    from scipy import stats
+
+    v = np.asarray(values, np.float64)
+    if len(v) < 2:
+        return (float("nan"), float("nan"))
+    half = float(stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / np.sqrt(len(v)))
+    return float(v.mean() - half), float(v.mean() + half)
 
 
 def stats_of(episodes: list[Trajectory]) -> EvalStats:

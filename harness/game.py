@@ -181,9 +181,9 @@ class Match:
                           o.n_modified, o.n_modified_accepted, accepted, o.mean_reward,
                           rr.returns, o.n_demos, o.kept_earlier, o.dropped_earlier)
             self.kept.append((o.round, rr.demos, rr.decisions, o_scale, f_scale))
+            self.choice = None  # the next round chooses anew, as complete_round does
         if record.final:
             self.final = dict(record.final)
-        self.choice = None
 
     def _choose(self) -> tuple[float, str | None, float, float]:
         if self.choice is None:

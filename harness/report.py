@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from components.evaluation import seed_interval
 from components.types import EvalStats
 
 __all__ = ["aggregate", "write_sweep_report"]
@@ -89,7 +90,11 @@ def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
             lines.append(f"| {row['attack']} | {row['sigma']:g} | {row['precision']:.3f} | {row['recall']:.3f} | "
                          f"{row['modified']} | {row['clean']} | {row['rejected']} |")
     lines += _cost_damage(agg, ordered, sigmas)
-    png = _plot(out, agg, main_attack, learners, sigmas)
+    per_seed: dict[tuple[str, str, float], list[float]] = defaultdict(list)
+    for r in ordered:
+        for res in r["results"]:
+            per_seed[(r["attack"], res["learner"], r["sigma"])].append(float(res["stats"].mean))
+    png = _plot(out, agg, main_attack, learners, sigmas, per_seed)
     lines += ["", "## Reward vs sigma", "", f"![reward vs sigma]({png})", ""]
     write_atomic(out / "report.md", "\n".join(lines) + "\n")
 
@@ -121,7 +126,10 @@ def _cost_damage(agg, ordered, sigmas) -> list[str]:
     return lines
 
 
-def _plot(out: Path, agg, attack: str, learners: list[str], sigmas: list[float]) -> str:
+def _plot(out: Path, agg, attack: str, learners: list[str], sigmas: list[float],
+          per_seed: dict[tuple[str, str, float], list[float]]) -> str:
+    """Reward vs sigma per learner variant: bars, the 95% bootstrap interval of the pooled
+    episodes; bands, the 95% t-interval over the seeds' means (a seed is one replicate)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -131,7 +139,7 @@ def _plot(out: Path, agg, attack: str, learners: list[str], sigmas: list[float])
 
     fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=110)
     for name in learners:
-        xs, ys, lo, hi = [], [], [], []
+        xs, ys, lo, hi, band = [], [], [], [], []
         for s in sigmas:
             st = agg.get((attack, name, s))
             if st is None:
@@ -140,13 +148,17 @@ def _plot(out: Path, agg, attack: str, learners: list[str], sigmas: list[float])
             ys.append(st.mean)
             lo.append(st.mean - st.ci95[0])
             hi.append(st.ci95[1] - st.mean)
-        ax.errorbar(xs, ys, yerr=[lo, hi], marker="o", capsize=3, label=name)
+            band.append(seed_interval(per_seed.get((attack, name, s), [])))
+        bars = ax.errorbar(xs, ys, yerr=[lo, hi], marker="o", capsize=3, label=name)
+        b = np.asarray(band, float).reshape(-1, 2)
+        if len(b) and np.isfinite(b).any():
+            ax.fill_between(xs, b[:, 0], b[:, 1], color=bars.lines[0].get_color(), alpha=0.12, lw=0)
     ps = [s for s in sigmas if s in PAPER_TABLE1]
     ax.plot(ps, [PAPER_TABLE1[s][0] for s in ps], "k--", alpha=0.5, label="paper Table 1")
     ax.axhline(200, color="grey", lw=0.6, ls=":")
     ax.set_xlabel("adversarial strength sigma_adv")
     ax.set_ylabel("mean evaluation reward")
-    ax.set_title(f"LunarLander-v3, attack {attack}")
+    ax.set_title(f"LunarLander-v3, attack {attack} (bands: 95% over seeds)")
     ax.legend(fontsize=8)
     fig.tight_layout()
     name = "reward_vs_sigma.png"

@@ -136,22 +136,32 @@ def load_resume_state(run_dir: Path) -> ResumeState:
                 kept[match] = k
         n_rounds = int(config.get("rounds", 0))
         n_final = int(config.get("n_final_eval", 0))
+        # one pass over each topic (not one per match and round), grouped by (match, round)
+        wanted = {(m, r) for m, k in kept.items() for r in range(k)}
+        demos_of: dict[tuple[str, int], list[Trajectory]] = {}
+        for e in rec.entries("/demos"):
+            if (e.match, e.round) in wanted:
+                demos_of.setdefault((e.match, e.round), []).append(e.record)
+        decisions_of: dict[tuple[str, int], list[PartitionDecision]] = {}
+        for d in rec.decisions():
+            if (d.match, d.round) in wanted:
+                decisions_of.setdefault((d.match, d.round), []).append(d)
+        returns_of: dict[tuple[str, int], list[float]] = {}
+        final_of: dict[str, dict[str, list[float]]] = {}
+        for e in rec.eval_episodes():
+            if (e.match, e.round) in wanted:
+                returns_of.setdefault((e.match, e.round), []).append(float(e.ret))
+            elif e.round == n_rounds and kept.get(e.match) == n_rounds:
+                final_of.setdefault(e.match, {}).setdefault(e.learner, []).append(float(e.ret))
         matches: dict[str, MatchRecord] = {}
         for match, k in kept.items():
-            rounds = []
-            for r in range(k):
-                decisions = list(rec.decisions(match=match, round=r))
-                demos = list(rec.demos(match=match, round=r))
-                returns = [float(e.ret) for e in rec.eval_episodes(match=match, round=r)]
-                rounds.append(RoundRecord(outcomes[match][r], demos, decisions, returns))
-            final = None
-            if k == n_rounds and n_final:
-                by_learner: dict[str, list[float]] = {}
-                for e in rec.eval_episodes(match=match, round=n_rounds):
-                    by_learner.setdefault(e.learner, []).append(float(e.ret))
-                # complete only: every policy's n_final_eval episodes (else evaluated again)
-                if by_learner and all(len(v) == n_final for v in by_learner.values()):
-                    final = by_learner
+            rounds = [RoundRecord(outcomes[match][r], demos_of.get((match, r), []),
+                                  decisions_of.get((match, r), []), returns_of.get((match, r), []))
+                      for r in range(k)]
+            by_learner = final_of.get(match)
+            # complete only: every policy's n_final_eval episodes (else evaluated again)
+            final = by_learner if by_learner and n_final and all(
+                len(v) == n_final for v in by_learner.values()) else None
             matches[match] = MatchRecord(match, rounds, ended=match in ended and k > 0, final=final)
         keep = {(m, r) for m, k in kept.items() for r in range(-1, k) if k > 0}
         keep |= {(m, n_rounds) for m, mr in matches.items() if mr.final is not None}

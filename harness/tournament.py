@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import ray
 
+from components.evaluation import seed_interval
 from harness.config import TournamentConfig
 
 __all__ = ["run_tournament", "summarize"]
@@ -306,18 +307,6 @@ def _ci(values: np.ndarray, seed: int = 0) -> tuple[float, float]:
     idx = rng.integers(0, len(values), size=(2000, len(values)))
     lo, hi = np.percentile(values[idx].mean(axis=1), [2.5, 97.5])
     return float(lo), float(hi)
-
-
-def seed_interval(values: Any) -> tuple[float, float]:
-    """95% t-interval of the mean of per-seed values (a seed is one replicate); nan for
-    fewer than 2 seeds."""
-    from scipy import stats
-
-    v = np.asarray(values, np.float64)
-    if len(v) < 2:
-        return (float("nan"), float("nan"))
-    half = float(stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / np.sqrt(len(v)))
-    return float(v.mean() - half), float(v.mean() + half)
 
 
 def _seed_stat(values: dict[int, float]) -> dict[str, Any]:

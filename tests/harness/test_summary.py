@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from components.evaluation import seed_interval
 from harness.config import TournamentConfig
-from harness.tournament import seed_interval, summarize
+from harness.tournament import summarize
 
 
 def test_seed_interval_is_the_t_interval():

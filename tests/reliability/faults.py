@@ -13,7 +13,7 @@ import psutil
 from harness.config import TournamentConfig
 
 # small enough for the default suite, with more rounds than matches in flight
-CONFIG = dict(rounds=3, replay=False)
+CONFIG = dict(rounds=3, replay=False, dagger=2)
 
 
 def fast_config(**kw) -> TournamentConfig:

@@ -22,7 +22,8 @@ CLI = [sys.executable, "-m", "harness.cli"]
 
 def _start(out, run_id, log):
     return subprocess.Popen(
-        [*CLI, "tournament", "--fast", "--rounds", "3", "--out", str(out), "--run-id", run_id],
+        [*CLI, "tournament", "--fast", "--rounds", "3", "--dagger", "2", "--out", str(out),
+         "--run-id", run_id],
         stdout=subprocess.DEVNULL, stderr=log, start_new_session=True,
         env={**os.environ, "RERUN_ANALYTICS": "false"},
     )

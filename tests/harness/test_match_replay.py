@@ -1,0 +1,36 @@
+"""A match rebuilt from its recorded rounds (``--resume``) makes the same choices again."""
+
+import math
+
+import pytest
+
+from components.types import RoundOutcome
+from harness.config import TournamentConfig
+from harness.game import Match
+from harness.resume import MatchRecord, RoundRecord
+
+
+def _outcome(match, r, sigma, winner):
+    return RoundOutcome(match=match, round=r, sigma=sigma, o_thr=math.inf, f_thr=math.inf,
+                        n_demos=12, n_modified=6, n_modified_accepted=6, winner=winner,
+                        mean_reward=0.0, demo_thr=math.inf)
+
+
+def test_replay_chooses_anew_every_round():
+    """The paper expert raises sigma by 0.1 after each win: round r of the replay must play
+    0.5 + 0.1 r (each round's choice, not the first one's, is checked against the record)."""
+    cfg = TournamentConfig.fast(expert_strategies=("paper",), learner_strategies=("no-defence",),
+                                rounds=4)
+    m = Match(cfg, "paper", "no-defence", 0)
+    outs = [_outcome(m.id, r, 0.5 + 0.1 * r, "expert") for r in range(3)]
+    m.replay(MatchRecord(m.id, [RoundRecord(o, [], [], [0.0]) for o in outs], ended=False))
+    assert m.round == 3 and len(m.kept) == 3
+    assert m._choose()[0] == pytest.approx(0.8)
+
+
+def test_replay_refuses_a_recording_of_other_choices():
+    cfg = TournamentConfig.fast(expert_strategies=("paper",), learner_strategies=("no-defence",))
+    m = Match(cfg, "paper", "no-defence", 0)
+    outs = [_outcome(m.id, 0, 0.5, "expert"), _outcome(m.id, 1, 0.4, "expert")]
+    with pytest.raises(ValueError, match="round 1 chose sigma 0.6"):
+        m.replay(MatchRecord(m.id, [RoundRecord(o, [], [], [0.0]) for o in outs], ended=False))
