@@ -32,5 +32,5 @@ def test_replay_refuses_a_recording_of_other_choices():
     cfg = TournamentConfig.fast(expert_strategies=("paper",), learner_strategies=("no-defence",))
     m = Match(cfg, "paper", "no-defence", 0)
     outs = [_outcome(m.id, 0, 0.5, "expert"), _outcome(m.id, 1, 0.4, "expert")]
-    with pytest.raises(ValueError, match="round 1 chose sigma 0.6"):
+    with pytest.raises(ValueError, match=r"round 1 chose sigma 0\.6"):
         m.replay(MatchRecord(m.id, [RoundRecord(o, [], [], [0.0]) for o in outs], ended=False))
