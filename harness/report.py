@@ -291,7 +291,10 @@ def write_tournament_report(out: Path, results: dict) -> None:
         f"in the final evaluation of every match's last policy, attack `{cfg['attack']}`, "
         f"expert `{cfg['expert']}`, learner memory `{cfg.get('memory', 'aggregate')}`. Wall time "
         f"{results.get('wall_seconds', float('nan'))} s on {results.get('cluster_cpus', '?')} CPUs "
-        f"({results.get('rounds_per_minute', '?')} rounds/min).",
+        f"({results.get('rounds_per_minute', '?')} rounds/min)"
+        + (f"; a resumed run: {results['resumed_rounds']} of its rounds came from the "
+           "interrupted run's recording, so the wall time covers only the rest."
+           if results.get("resumed_rounds") else "."),
         "",
         f"Intervals are 95% t-intervals over the {n_seeds} seeds (a seed is one replicate: its own "
         "pool, trusted set and final-evaluation episodes); per seed, a strategy's value is the "
