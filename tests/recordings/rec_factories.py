@@ -226,17 +226,19 @@ def write_tournament_sized_run(
     path: Path,
     *,
     seed: int = 0,
-    rounds: int = 4,
-    demos: int = 40,
+    rounds: int = 8,
+    demos: int = 48,
     partitions: int = 5,
     episodes: int = 20,
-    pool: int = 125,
+    pool: int = 325,
+    seeds: tuple[int, ...] = (0, 1, 2),
 ) -> dict[str, int]:
     """A recording with the message counts of a default ``lfd-arena tournament`` (3 experts x
-    3 learners x 2 seeds = 18 matches of 4 rounds; per round 40 demonstrations of 88 to 1000
-    steps cut into 5 partitions, about half of them modified in 80% of their steps, and 20
-    evaluation episodes; 125 pool trajectories per match), built from synthetic lander-like
-    paths in a few seconds. Returns the message counts written, by topic."""
+    3 learners x 3 seeds = 27 matches of 8 rounds; per round 48 demonstrations (40 and 8
+    DAgger rollouts) of 88 to 1000 steps cut into 5 partitions, about half of them modified
+    in 80% of their steps, and 20 evaluation episodes; 325 pool and trusted trajectories per
+    match), built from synthetic lander-like paths. Returns the message counts written, by
+    topic."""
     rng = np.random.default_rng(seed)
     verdicts = (Verdict.ACCEPT_HI, Verdict.ACCEPT_MID, Verdict.REJECT)
     counts: dict[str, int] = {}
@@ -253,7 +255,7 @@ def write_tournament_sized_run(
     with RecordingWriter(path, config={"synthetic": "tournament-sized", "seed": seed}) as w:
         for expert in TOURNAMENT_EXPERTS:
             for learner in TOURNAMENT_LEARNERS:
-                for match_seed in (0, 1):
+                for match_seed in seeds:
                     match = f"{expert}-vs-{learner}-seed{match_seed}"
                     w.write_match_event(
                         match=match, event="start", expert=expert, learner=learner, seed=match_seed

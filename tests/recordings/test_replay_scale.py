@@ -29,13 +29,13 @@ from recordings import replay
 
 MAX_CHUNKS = 5_000
 MAX_SIZE_RATIO = 2.0  # .rrd bytes / .mcap bytes
-TOURNAMENT_COUNTS = {
-    "/matches": 36,
-    "/pool/clean": 2250,
-    "/demos": 2880,
-    "/decisions": 14400,
-    "/eval/episodes": 1440,
-    "/rounds": 72,
+TOURNAMENT_COUNTS = {  # the 27 matches of the default tournament (3 x 3 x 3 seeds, 8 rounds)
+    "/matches": 54,
+    "/pool/clean": 8775,
+    "/demos": 10368,
+    "/decisions": 51840,
+    "/eval/episodes": 4320,
+    "/rounds": 216,
 }
 
 
@@ -69,7 +69,8 @@ def test_the_recording_has_the_size_of_a_default_tournament(big):
     counts = big["counts"]
     for topic, n in TOURNAMENT_COUNTS.items():
         assert counts[topic] == n, topic
-    assert 0.35 * 2880 < counts["/modifications"] < 0.6 * 2880
+    n = TOURNAMENT_COUNTS["/demos"]
+    assert 0.35 * n < counts["/modifications"] < 0.6 * n
 
 
 def test_rerun_rrd_verify_accepts_it(big):
@@ -118,5 +119,6 @@ def test_everything_is_drawn(big):
     assert strips == markers == TOURNAMENT_COUNTS["/decisions"]
     assert paths == TOURNAMENT_COUNTS["/eval/episodes"]
     assert landers == TOURNAMENT_COUNTS["/rounds"]  # one learner per match
-    assert sum(p.startswith("/log/") for p in entities) == 18
-    assert sum(p.endswith("/sigma_adv") for p in entities) == 18
+    n_matches = TOURNAMENT_COUNTS["/matches"] // 2  # a start and an end event each
+    assert sum(p.startswith("/log/") for p in entities) == n_matches
+    assert sum(p.endswith("/sigma_adv") for p in entities) == n_matches
