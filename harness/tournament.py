@@ -38,13 +38,55 @@ def _first_missing(path: Path) -> Path | None:
 
 def _run_dir(cfg: TournamentConfig, overwrite: bool) -> tuple[Path, Path | None]:
     """The run's directory, created (refused if it holds a run), and the highest
-    directory this call created (None if the run directory existed)."""
+    directory this call created (None if the run directory existed).
+
+    Without a ``run_id`` the id is the start time; runs started in the same second claim
+    distinct directories (``<time>``, ``<time>-2``, ...: creating a directory is atomic)."""
     from harness.outputs import prepare_out_dir
 
-    run_id = cfg.run_id or time.strftime("%Y%m%d-%H%M%S")
-    target = Path(cfg.out) / run_id
-    created = _first_missing(target.absolute())
-    return prepare_out_dir(target, marker="results.json", overwrite=overwrite), created
+    if cfg.run_id:
+        target = Path(cfg.out) / cfg.run_id
+        created = _first_missing(target.absolute())
+        return prepare_out_dir(target, marker="results.json", overwrite=overwrite), created
+    parent = Path(cfg.out)
+    created = _first_missing(parent.absolute())
+    prepare_out_dir(parent, marker="results.json", overwrite=False)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    for k in range(1, 1000):
+        target = parent / (stamp if k == 1 else f"{stamp}-{k}")
+        try:
+            target.mkdir()
+        except FileExistsError:
+            continue
+        return prepare_out_dir(target, marker="results.json", overwrite=False), created or target.absolute()
+    raise ValueError(f"too many runs started at {stamp} in {str(parent)!r}")
+
+
+LOCK = ".lfd-arena.lock"
+"""A run holds an exclusive lock on this file of its directory while it runs (released by
+the system if the process dies, so a killed run can be resumed)."""
+
+
+def _lock(out: Path) -> int:
+    """Lock ``out`` for this run; a one-line error if another run holds it."""
+    import fcntl
+    import os
+
+    fd = os.open(out / LOCK, os.O_CREAT | os.O_RDWR, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise ValueError(f"{str(out)!r} is in use by another lfd-arena run; choose another "
+                         f"--run-id or wait for it to finish") from None
+    return fd
+
+
+def _unlock(out: Path, fd: int) -> None:
+    import os
+
+    (out / LOCK).unlink(missing_ok=True)
+    os.close(fd)
 
 
 RETRIES_PER_ROUND = 3
@@ -78,19 +120,24 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
     match's expert or learner actor (or its node) dies, the round in flight is dropped,
     a new slot of actors re-learns the match's completed rounds and the round is
     submitted again, at most ``RETRIES_PER_ROUND`` times. Results do not change.
+
+    Concurrent runs: a run locks its directory (:data:`LOCK`); another run of the same
+    directory is refused with a one-line error, and runs without a ``run_id`` started in
+    the same second get distinct directories.
     """
-    from tqdm import tqdm
-
-    from harness.actors import EvaluatorActor, ExpertActor, LearnerActor, RecorderActor, init_ray
-    from harness.game import REFERENCE, Match
-    from harness.outputs import write_atomic
-
     state = None
     created = None
     if resume is not None:
         from harness.resume import load_resume_state
 
-        state = load_resume_state(Path(resume))
+        if not Path(resume).is_dir():
+            raise ValueError(f"{str(resume)!r} is not a run directory")
+        lock = _lock(Path(resume))
+        try:
+            state = load_resume_state(Path(resume))
+        except BaseException:
+            _unlock(Path(resume), lock)
+            raise
         cfg = TournamentConfig.from_dict({**state.config, **(runtime or {})})
         out = Path(resume)
     else:
@@ -100,6 +147,22 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
             out = Path(out_dir)
             created = _first_missing(out.absolute())
             out.mkdir(parents=True, exist_ok=True)
+        lock = _lock(out)
+    try:
+        return _run(cfg, out, created, state, progress=progress, on_round=on_round)
+    finally:
+        _unlock(out, lock)
+
+
+def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
+         progress: bool, on_round: Any) -> dict[str, Any]:
+    """The tournament proper, in the locked run directory ``out``."""
+    from tqdm import tqdm
+
+    from harness.actors import EvaluatorActor, ExpertActor, LearnerActor, RecorderActor, init_ray
+    from harness.game import REFERENCE, Match
+    from harness.outputs import write_atomic
+
     if progress:
         print("config: " + json.dumps(cfg.to_dict()), file=sys.stderr)
     matches = [Match(cfg, e, learner, s) for e in cfg.expert_strategies
@@ -289,6 +352,7 @@ def _discard(out: Path, created: Path | None) -> None:
     """Remove what a run that completed no round wrote, and the directories it created
     (up to ``created``) when they are empty."""
     (out / "tournament.mcap").unlink(missing_ok=True)
+    (out / LOCK).unlink(missing_ok=True)
     if created is None:
         return
     for p in [out.absolute(), *out.absolute().parents]:
