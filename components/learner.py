@@ -32,7 +32,8 @@ Decision (Algorithm 1)
     a handful of trajectories, so clean and modified partitions overlap; averaged over a
     whole demonstration the overlap nearly vanishes (AUC 0.99 vs 0.88-0.96 per partition on
     the default sweep). Explicit thresholds (``filter(demos, o_thr, f_thr)``) skip this
-    check: they mean exactly Algorithm 1's per-partition rule.
+    check, meaning exactly Algorithm 1's per-partition rule, unless a ``demo_thr`` is given
+    too (the game's learner moves scale all three thresholds).
 
 Per-partition policies and chaining (options)
     Pi_i is first learned by behaviour cloning from T_C,i, then updated (warm start) on
@@ -43,6 +44,14 @@ Per-partition policies and chaining (options)
     another partition. The running policy therefore knows its partition from the state
     alone: no step counter, so it needs no knowledge of the episode's length and works
     on any batch of states.
+
+Across the rounds of a game (:meth:`DefendedLearner.play`)
+    ``memory = "aggregate"`` keeps every partition accepted in any round; ``"redecide"``
+    keeps every demonstration with its scores, decides all of them again under each
+    round's thresholds and refits the policies whose accepted data changed (see
+    :meth:`DefendedLearner.play`). DAgger rollouts of the current policy
+    (:meth:`DefendedLearner.rollouts`), labelled by the expert, are decided like any
+    demonstration.
 
 The learner receives demonstrations only (plain :class:`Trajectory` records); it never
 receives :class:`Modification` records. Only :func:`sweep_learner`'s ``oracle`` variant,
