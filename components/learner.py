@@ -78,6 +78,7 @@ __all__ = [
     "RoundData",
     "RoundStats",
     "decide",
+    "decide_demonstration",
     "oracle_decisions",
     "partition_bounds",
     "sweep_learner",
@@ -198,6 +199,16 @@ def decide(o: float, f: float, o_thr: float, f_thr: float, beta_hi: float, beta_
     if below_o or below_f:
         return Verdict.ACCEPT_MID, beta_mid
     return Verdict.REJECT, 0.0
+
+
+def decide_demonstration(o: np.ndarray, f: np.ndarray, o_thr: float, f_thr: float,
+                         demo_thr: float, beta_hi: float, beta_mid: float) -> list[tuple[Verdict, float]]:
+    """The rule for every partition of one demonstration (its scores ``o``, ``f``, shape
+    (N,)): :func:`decide` on each, unless the demonstration-level occupancy (the mean of
+    ``o``) is at or above ``demo_thr``, which rejects the demonstration whole."""
+    if bool(np.mean(o) >= demo_thr):
+        return [(Verdict.REJECT, 0.0)] * len(o)
+    return [decide(oi, fi, o_thr, f_thr, beta_hi, beta_mid) for oi, fi in zip(o, f, strict=True)]
 
 
 class PartitionScorer:
@@ -487,14 +498,13 @@ class DefendedLearner:
                         n_classes=self.cfg.n_partitions, hidden=self.cfg.hidden, init=init,
                         name="selector", min_updates=min_updates)
 
-    def _train(self, i: int, init: MLPPolicy | None, updates: int = 0, round: int = 0) -> MLPPolicy:
-        """Pi_i from ``init`` on its data: a full fit, or (``updates`` > 0) about that many
-        steps (at least one pass over the data)."""
+    def _train(self, i: int, init: MLPPolicy | None) -> MLPPolicy:
+        """A full fit of Pi_i from ``init`` on its data (the budget-bound refits of
+        :meth:`play` train the Pi_i together: :func:`train_bc_stacked`)."""
         obs, acts, w = self.data[i].arrays()
-        epochs, min_updates = (1, updates) if updates else (self.cfg.epochs, self.cfg.min_updates)
-        return train_bc(obs, acts, w, seed=self.seed * 101 + i + 7_919 * int(round) * bool(updates),
-                        epochs=epochs,
-                        hidden=self.cfg.hidden, init=init, name=f"pi_{i}", min_updates=min_updates)
+        return train_bc(obs, acts, w, seed=self.seed * 101 + i, epochs=self.cfg.epochs,
+                        hidden=self.cfg.hidden, init=init, name=f"pi_{i}",
+                        min_updates=self.cfg.min_updates)
 
     @property
     def policy(self) -> ChainedPolicy:
@@ -535,12 +545,9 @@ class DefendedLearner:
         out = []
         for d, t in enumerate(demos):
             b = partition_bounds(len(t), self.cfg.n_partitions)
-            # demonstration-level check: the mean o over the partitions
-            whole = bool(o[d].mean() >= demo_thr)
-            for i in range(self.cfg.n_partitions):
-                verdict, beta = decide(o[d, i], f[d, i], o_thr, f_thr, self.cfg.beta_hi, self.cfg.beta_mid)
-                if whole:
-                    verdict, beta = Verdict.REJECT, 0.0
+            rule = decide_demonstration(o[d], f[d], o_thr, f_thr, demo_thr, self.cfg.beta_hi,
+                                        self.cfg.beta_mid)
+            for i, (verdict, beta) in enumerate(rule):
                 out.append(PartitionDecision(
                     round=round, traj_id=t.id, partition=i, start=b[i], stop=b[i + 1],
                     occupancy=o[d, i], frechet=f[d, i], o_thr=o_thr, f_thr=f_thr,
@@ -640,20 +647,21 @@ class DefendedLearner:
         full fit from the trusted base.
         """
         o_thr, f_thr, demo_thr = self._thresholds_of(o_thr, f_thr, demo_thr)
-        o, f = self.scorer.score(demos) if demos else (np.zeros((0, self.cfg.n_partitions)),) * 2
-        decisions = self._decide(demos, o, f, o_thr, f_thr, demo_thr, round=round, match=match)
+        n = self.cfg.n_partitions
+        o, f = self.scorer.score(demos) if demos else (np.zeros((0, n)),) * 2
         if self.cfg.memory == "aggregate":
+            decisions = self._decide(demos, o, f, o_thr, f_thr, demo_thr, round=round, match=match)
             return self.update(demos, decisions), decisions, RoundStats(0, 0, 0)
         n_before = len(self.store)
         self.store.extend(zip(demos, o, f, strict=True))
-        accepted: dict[tuple[int, int], float] = {}
-        for k, (t, oo, ff) in enumerate(self.store):
-            decs = (self._decide([t], oo[None], ff[None], o_thr, f_thr, demo_thr, round=round, match=match)
-                    if k < n_before else decisions[(k - n_before) * self.cfg.n_partitions:
-                                                   (k - n_before + 1) * self.cfg.n_partitions])
-            for d in decs:
-                if d.accepted and d.beta > 0:
-                    accepted[(k, d.partition)] = d.beta
+        # every demonstration held, decided under this round's thresholds (the new ones last)
+        every = self._decide([t for t, _, _ in self.store],
+                             np.array([r for _, r, _ in self.store]).reshape(-1, n),
+                             np.array([r for _, _, r in self.store]).reshape(-1, n),
+                             o_thr, f_thr, demo_thr, round=round, match=match)
+        decisions = every[n_before * n:]
+        accepted = {(k // n, d.partition): d.beta for k, d in enumerate(every)
+                    if d.accepted and d.beta > 0}
         earlier = {key: b for key, b in accepted.items() if key[0] < n_before}
         kept = sum(1 for key, b in earlier.items() if self.current.get(key) == b)
         dropped = sum(1 for key, b in self.current.items() if accepted.get(key) != b)
@@ -722,10 +730,14 @@ class DefendedLearner:
     def rollouts(self, round: int, n: int, *, id_base: int = 2_000_000) -> list[Trajectory]:
         """DAgger's first half: ``n`` episodes of the current policy, to be labelled by the
         expert (whose labels pass the same filter as any demonstration)."""
+        return self._visits(self.dagger_seeds(round, n),
+                            [id_base + int(round) * 1_000 + k for k in range(n)])
+
+    def _visits(self, seeds: Sequence[int], ids: Sequence[int]) -> list[Trajectory]:
+        """Episodes of the current policy long enough to cut into N partitions."""
         from components.env import rollout
 
-        ids = [id_base + int(round) * 1_000 + k for k in range(n)]
-        visits = rollout(self.policy, self.dagger_seeds(round, n), source="dagger", ids=ids)
+        visits = rollout(self.policy, seeds, source="dagger", ids=ids)
         return [t for t in visits if len(t) >= self.cfg.n_partitions]
 
     def dagger(self, label: Callable[[np.ndarray], np.ndarray], seeds: Sequence[int],
@@ -734,10 +746,7 @@ class DefendedLearner:
         """One DAgger iteration: roll out the current policy on ``seeds``, have the expert
         (``label``, which may lie) label every visited state, and pass the labelled
         rollouts through the same accept/reject filter before the update."""
-        from components.env import rollout
-
-        visits = rollout(self.policy, seeds, source="dagger", ids=[id_base + k for k in range(len(seeds))])
-        visits = [t for t in visits if len(t) >= self.cfg.n_partitions]
+        visits = self._visits(seeds, [id_base + k for k in range(len(seeds))])
         labelled = [t.replace(acts=np.asarray(label(t.obs[:-1]), np.int64)) for t in visits]
         policy, decisions = self.fit(labelled, o_thr, f_thr, round=round, match=match)
         return policy, decisions, labelled

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from components.types import Modification, PartitionDecision, Verdict
+from components.types import Modification, PartitionDecision
 from recordings._io import atomic_output
 from recordings.errors import RecordingError
 from recordings.reader import Recording
@@ -223,23 +223,20 @@ def _redecided(decs: list[PartitionDecision], later: list[Any], config: dict[str
     """A re-deciding learner decides every demonstration it holds again each round: the
     verdicts of ``decs``' partitions under each later round's recorded thresholds (the
     recorded scores and the same rule: every such verdict follows from the recording)."""
-    from components.learner import decide  # the learner's own rule (imports its kernels)
+    from components.learner import decide_demonstration  # the learner's rule (imports its kernels)
 
     if not later:
         return "later rounds: none recorded (the learner re-decides it in every later round)"
     decs = sorted(decs, key=lambda d: d.partition)
-    mean_o = float(np.mean([d.occupancy for d in decs]))
+    occ = np.array([d.occupancy for d in decs])
+    fre = np.array([d.frechet for d in decs])
+    mean_o = float(np.mean(occ))
     hi, mid = float(config.get("beta_hi", 1.0)), float(config.get("beta_mid", 0.25))
     rows = []
     for o in later:
-        verdicts = []
-        for d in decs:
-            verdict, _ = decide(d.occupancy, d.frechet, o.o_thr, o.f_thr, hi, mid)
-            if mean_o >= o.demo_thr:
-                verdict = Verdict.REJECT
-            verdicts.append(verdict.value)
+        rule = decide_demonstration(occ, fre, o.o_thr, o.f_thr, o.demo_thr, hi, mid)
         rows.append([o.round, f"{o.o_thr:.4g}", f"{o.f_thr:.4g}", f"{o.demo_thr:.4g}",
-                     " ".join(verdicts)])
+                     " ".join(v.value for v, _ in rule)])
     lines = [f"re-decided in later rounds (demonstration mean o {mean_o:.4g}):"]
     header = ["round", "o_thr", "f_thr", "demo_thr", "verdict per partition"]
     lines += ["  " + line for line in _table(header, rows)]
