@@ -666,23 +666,40 @@ class RegretMatchingSigma(ExpertStrategy):
         self._core.set(state)
 
 
+BEST_RESPONSE_UTILITIES = ("level", "marginal")
+"""How :class:`BestResponse` credits an arm: ``level`` = the round's utility minus the mean
+of all utilities so far; ``marginal`` = the round's utility minus the previous round's
+(the change in the learner's reward the move caused)."""
+_BR_UTILITY = "marginal"
+
+
 class BestResponse(ExpertStrategy):
     """An expert that searches its moves to minimise the learner's reward: EXP3 over the
     arms (sigma, attack) of ``grid`` x ``attacks``, on the reward-only utility
     ``clip((320 - r) / 1120, 0, 1)`` whatever the run tells it about the winner (it tries
     to hurt the learner, not to win the referee's count).
 
-    To learn within the few rounds of a match, the utility is re-centred on the mean
-    utility seen so far and the learning rate is large (``eta`` = 8 by default): an arm
-    that hurts more than average gains weight fast, one that hurts less loses it. Every
-    arm keeps at least ``gamma / K`` probability. ``attacks`` empty: the run's attack only
+    The learner carries its data from round to round, so the level of its reward is the
+    work of every earlier move; by default (``utility="marginal"``) an arm is credited with
+    the change of the utility since the previous round, i.e. the drop in the learner's
+    reward its move caused (``"level"``: the utility minus the mean of all utilities so
+    far). The first round has no reference and moves nothing. To learn within the few
+    rounds of a match the learning rate is large (``eta`` = 8 by default): an arm that
+    hurts gains weight fast, one after which the learner recovers loses it. Every arm
+    keeps at least ``gamma / K`` probability. ``attacks`` empty: the run's attack only
     (the move names none).
     """
 
     name = "best"
 
     def __init__(self, grid: Sequence[float] = (0.54, 0.81),
-                 attacks: Sequence[str] = (), gamma: float = 0.2, eta: float = 8.0) -> None:
+                 attacks: Sequence[str] = (), gamma: float = 0.2, eta: float = 8.0,
+                 utility: str = _BR_UTILITY) -> None:
+        if utility not in BEST_RESPONSE_UTILITIES:
+            raise ValueError(f"utility must be one of {', '.join(BEST_RESPONSE_UTILITIES)}, "
+                             f"got {utility!r}")
+        self.utility = utility
+        self.last_utility: float | None = None
         self.grid = _sigma_grid(grid)
         self.attacks = tuple(str(a) for a in attacks)
         if len(set(self.attacks)) != len(self.attacks):
@@ -695,7 +712,7 @@ class BestResponse(ExpertStrategy):
 
     def config(self) -> dict[str, Any]:
         return {"grid": list(self.grid), "attacks": list(self.attacks), "gamma": self._core.gamma,
-                "eta": self._core.eta_given}
+                "eta": self._core.eta_given, "utility": self.utility}
 
     def probabilities(self) -> np.ndarray:
         """The mixed strategy of the next round over :attr:`arms`."""
@@ -712,19 +729,25 @@ class BestResponse(ExpertStrategy):
         arm = _arm_index(self.arms, (view.sigma, view.attack if self.attacks else None),
                          "(sigma, attack)")
         u = 1.0 - _normalised_reward(view.learner_reward)
-        ref = self.utility_sum / self.utility_count if self.utility_count else u
+        if self.utility == "marginal":
+            ref = u if self.last_utility is None else self.last_utility
+        else:
+            ref = self.utility_sum / self.utility_count if self.utility_count else u
         self._core.update(arm, u - ref)
         self.utility_sum += u
         self.utility_count += 1
+        self.last_utility = u
 
     def _get_state(self) -> dict[str, Any]:
         return {**self._core.get(), "utility_sum": self.utility_sum,
-                "utility_count": self.utility_count}
+                "utility_count": self.utility_count, "last_utility": self.last_utility}
 
     def _set_state(self, state: dict[str, Any]) -> None:
         self._core.set(state)
         self.utility_sum = _finite(state["utility_sum"], "utility_sum")
         self.utility_count = int(state["utility_count"])
+        last = state.get("last_utility")
+        self.last_utility = None if last is None else _finite(last, "last_utility")
 
 
 # ---------------------------------------------------------------------------------------

@@ -74,3 +74,48 @@ def test_fixed_sigma_names(name, sigma):
 def test_bad_expert_names(name):
     with pytest.raises(ValueError):
         check_expert_strategy(name)
+
+
+def test_marginal_utility_credits_the_change_not_the_level():
+    """A learner's reward that stays where the previous move left it is no evidence for the
+    move just played: under the marginal utility that arm's probability does not move,
+    under the level utility (below the mean so far) it gains."""
+    views = [("a", 100.0), ("b", 0.0), ("a", 0.0)]
+    weights = {}
+    for utility in ("marginal", "level"):
+        s = BestResponse(grid=(0.5,), attacks=("a", "b"), utility=utility)
+        for r, (attack, reward) in enumerate(views):
+            before = s.probabilities()
+            s.update(ExpertView(round=r, sigma=0.5, winner=None, learner_reward=reward,
+                                attack=attack))
+            if r == 1:
+                assert s.probabilities()[1] > before[1]  # the drop of 100 is credited to b
+        weights[utility] = (before, s.probabilities())
+    before, after = weights["marginal"]
+    assert np.array_equal(before, after)
+    before, after = weights["level"]
+    assert after[0] > before[0]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_marginal_best_response_against_a_learner_with_memory(seed):
+    """Toy learner that keeps its data: each round its reward moves by the effect of the
+    arm played (one arm costs 40, the others let it recover by 10). The expert learns to
+    play the arm that keeps pushing the reward down."""
+    s = BestResponse(grid=(0.54, 0.81), attacks=("a", "b"))
+    damaging = (0.81, "a")
+    rng = np.random.default_rng(seed)
+    reward = 200.0
+    for r in range(40):
+        sigma, attack = s.move(rng)
+        reward = max(-900.0, reward + (-40.0 if (sigma, attack) == damaging else 10.0))
+        s.update(ExpertView(round=r, sigma=sigma, winner=None, learner_reward=reward,
+                            attack=attack))
+    p = s.probabilities()
+    assert s.arms[int(np.argmax(p))] == damaging and p.max() > 0.5
+
+
+@pytest.mark.parametrize("bad", ["mean", "", None])
+def test_best_response_rejects_an_unknown_utility(bad):
+    with pytest.raises(ValueError, match="utility"):
+        BestResponse(utility=bad)
