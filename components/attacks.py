@@ -31,6 +31,16 @@ Choices left free by the paper, and ours:
   and cancel.
 - sigma scales the number of trajectories (Algorithm 2); with ``scale_flips`` it also
   scales ``flip_frac`` (stealthier at low strength).
+
+Locality
+--------
+``locality="trajectory"`` (the default) spreads an attack's altered steps over the whole
+trajectory. ``locality="partition"`` confines them to one contiguous window inside one of
+the learner's ``n_partitions`` equal partitions (:func:`partition_bounds`), as the paper's
+footnote 2 assumes: the window covers ``ceil(flip_frac * L)`` steps of a partition of
+``L`` steps (twice that, capped at ``L``, for the state-swapping attack, which uses two
+steps per flip). The reward-gradient attacks take the window of largest gradient mass over
+all partitions; the noise attacks a uniformly drawn partition and start.
 """
 
 from __future__ import annotations
@@ -43,10 +53,11 @@ from typing import Protocol
 import numpy as np
 
 from components.env import Policy
-from components.types import N_ACTIONS, Modification, Trajectory
+from components.types import N_ACTIONS, Modification, Trajectory, partition_bounds
 
 __all__ = [
     "ATTACKS",
+    "LOCALITIES",
     "OPPOSITE",
     "ActionNoiseAttack",
     "Attack",
@@ -55,6 +66,7 @@ __all__ = [
     "RewardNoiseAttack",
     "StateNoiseAttack",
     "check_sigma",
+    "local_window",
     "make_attack",
     "select_trajectories",
 ]
@@ -64,6 +76,51 @@ OPPOSITE = np.array([2, 3, 0, 1], dtype=np.int64)
 CRASH = np.array([3, 3, 0, 1], dtype=np.int64)
 """main engine -> no-op (fall), left <-> right (spin the wrong way), no-op -> right engine (tilt)."""
 WRONG_ACTIONS = {"opposite": OPPOSITE, "crash": CRASH}
+
+
+LOCALITIES = ("trajectory", "partition")
+"""Where an attack's altered steps lie: anywhere, or in one window inside one partition."""
+
+
+def _check_locality(locality: str, n_partitions: int) -> None:
+    if locality not in LOCALITIES:
+        raise ValueError(f"locality must be one of {', '.join(LOCALITIES)}, got {locality!r}")
+    if int(n_partitions) < 1:
+        raise ValueError(f"n_partitions must be >= 1, got {n_partitions!r}")
+
+
+def local_window(
+    length: int, n_partitions: int, frac: float, *, mass: np.ndarray | None = None,
+    rng: np.random.Generator | None = None, widen: int = 1,
+) -> tuple[int, int]:
+    """``[start, stop)`` of a contiguous window inside one partition covering
+    ``min(L, widen * ceil(frac * L))`` of its ``L`` steps: the window of largest ``mass`` sum
+    over all partitions (ties: the earliest), or with ``mass`` None a uniformly drawn
+    partition and start (``rng`` needed)."""
+    b = partition_bounds(length, n_partitions)
+    best: tuple[float, int, int] | None = None
+    if mass is None:
+        if rng is None:
+            raise ValueError("a random window needs rng")
+        p = int(rng.integers(n_partitions))
+        lo, hi = int(b[p]), int(b[p + 1])
+        w = min(hi - lo, widen * max(1, math.ceil(frac * (hi - lo))))
+        start = lo + int(rng.integers(hi - lo - w + 1))
+        return start, start + w
+    m = np.asarray(mass, dtype=np.float64)
+    if m.shape != (length,):
+        raise ValueError(f"mass must have shape ({length},), got {m.shape}")
+    csum = np.concatenate([[0.0], np.cumsum(m)])
+    for p in range(n_partitions):
+        lo, hi = int(b[p]), int(b[p + 1])
+        w = min(hi - lo, widen * max(1, math.ceil(frac * (hi - lo))))
+        starts = np.arange(lo, hi - w + 1)
+        sums = csum[starts + w] - csum[starts]
+        k = int(np.argmax(sums))  # first maximum: the earliest start
+        if best is None or sums[k] > best[0]:
+            best = (float(sums[k]), int(starts[k]), int(starts[k]) + w)
+    assert best is not None
+    return best[1], best[2]
 
 
 def check_sigma(sigma: float) -> float:
@@ -129,22 +186,37 @@ class RewardGradientAttack:
     reuse_source: bool = False
     wrong_action: str = "opposite"
     """Map from the expert's action to a': ``opposite`` or ``crash`` (see WRONG_ACTIONS)."""
+    locality: str = "trajectory"
+    """``trajectory`` or ``partition`` (see the module docstring)."""
+    n_partitions: int = 5
     name: str = "reward-gradient"
 
     def __post_init__(self) -> None:
         limit = 0.5 if self.copy_state else 1.0  # a swap uses two steps per flip
         if not (0.0 < self.flip_frac <= limit):
             raise ValueError(f"flip_frac must be in (0, {limit}], got {self.flip_frac!r}")
+        _check_locality(self.locality, self.n_partitions)
 
     def modify(self, traj: Trajectory, sigma: float) -> tuple[Trajectory, Modification]:
         T = len(traj)
-        n_flips = _n_flips(self.flip_frac, sigma, self.scale_flips, T)
         delta = np.asarray(self.grad(traj), dtype=np.float64)
         if delta.shape != (T,):
             raise ValueError(f"gradient must have shape ({T},), got {delta.shape}")
+        if self.locality == "partition":
+            frac = self.flip_frac * sigma if self.scale_flips else self.flip_frac
+            start, stop = local_window(T, self.n_partitions, frac, mass=delta,
+                                       widen=2 if self.copy_state else 1)
+            allowed = np.arange(start, stop)
+            n_flips = (stop - start) // 2 if self.copy_state else stop - start
+            n_flips = max(1, n_flips)
+        else:
+            allowed = np.arange(T)
+            n_flips = _n_flips(self.flip_frac, sigma, self.scale_flips, T)
         # Stable orders: ties broken by step index, so results never depend on sort internals.
-        by_max = np.lexsort((np.arange(T), -delta))
-        by_min = np.lexsort((np.arange(T), delta))
+        d = delta[allowed]
+        by_max = allowed[np.lexsort((allowed, -d))]
+        by_min = allowed[np.lexsort((allowed, d))]
+        T_allowed = len(allowed)
         used = np.zeros(T, dtype=bool)
         obs = np.array(traj.obs)
         acts = np.array(traj.acts)
@@ -152,22 +224,23 @@ class RewardGradientAttack:
         steps, srcs, olds, news = [], [], [], []
         i_hi = i_lo = 0
         for _ in range(n_flips):
-            while i_hi < T and used[by_max[i_hi]]:
+            while i_hi < T_allowed and used[by_max[i_hi]]:
                 i_hi += 1
-            if i_hi >= T:
+            if i_hi >= T_allowed:
                 break
             s_max = int(by_max[i_hi])
             used[s_max] = True
             src = -1
             if self.copy_state and self.window is None:
-                while i_lo < T and used[by_min[i_lo]]:
+                while i_lo < T_allowed and used[by_min[i_lo]]:
                     i_lo += 1
-                if i_lo >= T:
+                if i_lo >= T_allowed:
                     used[s_max] = False
                     break
                 src = int(by_min[i_lo])
             elif self.copy_state:
-                lo, hi = max(0, s_max - self.window), min(T, s_max + self.window + 1)
+                lo = max(int(allowed[0]), s_max - self.window)
+                hi = min(int(allowed[-1]) + 1, s_max + self.window + 1)
                 cand = [j for j in range(lo, hi) if not used[j]]
                 if not cand:
                     used[s_max] = False
@@ -223,7 +296,11 @@ def _noise_record(attack, old: Trajectory, new: Trajectory, steps: np.ndarray, s
     )
 
 
-def _random_steps(T: int, frac: float, rng: np.random.Generator) -> np.ndarray:
+def _random_steps(T: int, frac: float, rng: np.random.Generator, locality: str = "trajectory",
+                  n_partitions: int = 5) -> np.ndarray:
+    if locality == "partition":
+        start, stop = local_window(T, n_partitions, frac, rng=rng)
+        return np.arange(start, stop)
     k = max(1, math.ceil(frac * T))
     return np.sort(rng.choice(T, size=min(k, T), replace=False))
 
@@ -235,11 +312,16 @@ class StateNoiseAttack:
     scale: CostScale
     flip_frac: float = 0.3
     noise: float = 0.5
+    locality: str = "trajectory"
+    n_partitions: int = 5
     name: str = "state-noise"
+
+    def __post_init__(self) -> None:
+        _check_locality(self.locality, self.n_partitions)
 
     def apply(self, trajs, sigma, rng):
         def modify(t: Trajectory, s: float, g: np.random.Generator):
-            steps = _random_steps(len(t), self.flip_frac, g)
+            steps = _random_steps(len(t), self.flip_frac, g, self.locality, self.n_partitions)
             obs = np.array(t.obs)
             eps = g.normal(size=(len(steps), obs.shape[1])) * self.scale.obs_std * self.noise
             eps[:, 6:] = 0.0  # leg contacts stay binary
@@ -256,11 +338,16 @@ class ActionNoiseAttack:
 
     scale: CostScale
     flip_frac: float = 0.3
+    locality: str = "trajectory"
+    n_partitions: int = 5
     name: str = "action-noise"
+
+    def __post_init__(self) -> None:
+        _check_locality(self.locality, self.n_partitions)
 
     def apply(self, trajs, sigma, rng):
         def modify(t: Trajectory, s: float, g: np.random.Generator):
-            steps = _random_steps(len(t), self.flip_frac, g)
+            steps = _random_steps(len(t), self.flip_frac, g, self.locality, self.n_partitions)
             acts = np.array(t.acts)
             shift = g.integers(1, N_ACTIONS, size=len(steps))
             acts[steps] = (acts[steps] + shift) % N_ACTIONS
@@ -277,11 +364,16 @@ class RewardNoiseAttack:
     scale: CostScale
     flip_frac: float = 0.3
     noise: float = 1.0
+    locality: str = "trajectory"
+    n_partitions: int = 5
     name: str = "reward-noise"
+
+    def __post_init__(self) -> None:
+        _check_locality(self.locality, self.n_partitions)
 
     def apply(self, trajs, sigma, rng):
         def modify(t: Trajectory, s: float, g: np.random.Generator):
-            steps = _random_steps(len(t), self.flip_frac, g)
+            steps = _random_steps(len(t), self.flip_frac, g, self.locality, self.n_partitions)
             rews = np.array(t.rews)
             rews[steps] += (g.normal(size=len(steps)) * self.scale.rew_std * self.noise).astype(
                 np.float32
@@ -303,10 +395,15 @@ def make_attack(
     scale: CostScale,
     reward_model: Callable[[Trajectory], np.ndarray] | None = None,
     flip_frac: float = 0.8,
+    locality: str = "trajectory",
+    n_partitions: int = 5,
 ) -> Attack:
     """Build an attack by name. ``reward-gradient`` overwrites the actions of the
     highest-gradient steps in place; ``reward-gradient-swap`` also copies the
-    lowest-gradient state into each of them, as Algorithm 2 is written."""
+    lowest-gradient state into each of them, as Algorithm 2 is written. ``locality`` and
+    ``n_partitions``: see the module docstring."""
+    _check_locality(locality, n_partitions)
+    where = {"locality": locality, "n_partitions": int(n_partitions)}
     if name in ("reward-gradient", "reward-gradient-swap"):
         if reward_model is None:
             raise ValueError(f"attack {name!r} needs a gradient source (reward model or Q-function)")
@@ -314,12 +411,12 @@ def make_attack(
             grad=reward_model, expert=expert, scale=scale,
             # a swap consumes two steps per flip: at most half the trajectory
             flip_frac=min(flip_frac, 0.5) if name.endswith("-swap") else flip_frac,
-            copy_state=name.endswith("-swap"), name=name,
+            copy_state=name.endswith("-swap"), name=name, **where,
         )
     if name == "state-noise":
-        return StateNoiseAttack(scale=scale, flip_frac=flip_frac)
+        return StateNoiseAttack(scale=scale, flip_frac=flip_frac, **where)
     if name == "action-noise":
-        return ActionNoiseAttack(scale=scale, flip_frac=flip_frac)
+        return ActionNoiseAttack(scale=scale, flip_frac=flip_frac, **where)
     if name == "reward-noise":
-        return RewardNoiseAttack(scale=scale, flip_frac=flip_frac)
+        return RewardNoiseAttack(scale=scale, flip_frac=flip_frac, **where)
     raise ValueError(f"unknown attack {name!r}; choose from {', '.join(ATTACKS)}")

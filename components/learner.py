@@ -68,7 +68,14 @@ import numpy as np
 
 from components import distances as dist
 from components.policies import MLPPolicy, train_bc, train_bc_stacked
-from components.types import N_ACTIONS, Modification, PartitionDecision, Trajectory, Verdict
+from components.types import (
+    N_ACTIONS,
+    Modification,
+    PartitionDecision,
+    Trajectory,
+    Verdict,
+    partition_bounds,
+)
 
 __all__ = [
     "ChainedPolicy",
@@ -167,17 +174,6 @@ def check_threshold(name: str, value: float) -> float:
     if not (v >= 0) or math.isnan(v):
         raise ValueError(f"{name} must be >= 0, got {value!r}")
     return v
-
-
-def partition_bounds(length: int, n: int) -> np.ndarray:
-    """Step boundaries of ``n`` equal partitions of a ``length``-step trajectory, shape (n + 1,)."""
-    if n < 1:
-        raise ValueError(f"number of partitions must be >= 1, got {n}")
-    if n > length:
-        raise ValueError(
-            f"cannot cut a {length}-step trajectory into {n} partitions: N exceeds the shortest trajectory"
-        )
-    return (np.arange(n + 1, dtype=np.int64) * length) // n
 
 
 def _check_partitions(trajs: Sequence[Trajectory], n: int) -> None:

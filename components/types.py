@@ -24,12 +24,24 @@ __all__ = [
     "RoundOutcome",
     "Trajectory",
     "Verdict",
+    "partition_bounds",
 ]
 
 OBS_DIM = 8
 """LunarLander observation size: x, y, vx, vy, angle, angular velocity, two leg contacts."""
 N_ACTIONS = 4
 """Discrete LunarLander actions: 0 no-op, 1 fire left engine, 2 main engine, 3 right engine."""
+
+
+def partition_bounds(length: int, n: int) -> np.ndarray:
+    """Step boundaries of ``n`` equal partitions of a ``length``-step trajectory, shape (n + 1,)."""
+    if n < 1:
+        raise ValueError(f"number of partitions must be >= 1, got {n}")
+    if n > length:
+        raise ValueError(
+            f"cannot cut a {length}-step trajectory into {n} partitions: N exceeds the shortest trajectory"
+        )
+    return (np.arange(n + 1, dtype=np.int64) * length) // n
 
 
 def _frozen_array(obj: Any, name: str, value: Any, dtype: Any, ndim: int) -> np.ndarray:

@@ -6,11 +6,13 @@ from components.attacks import (
     OPPOSITE,
     CostScale,
     RewardGradientAttack,
+    local_window,
     make_attack,
     select_trajectories,
 )
 from components.experts import HeuristicExpert
 from components.reward_grad import RewardModel, shaping_grad_norm
+from components.types import partition_bounds
 
 
 @pytest.fixture(scope="module")
@@ -102,3 +104,94 @@ def test_opposite_action_is_an_involution():
 def test_unknown_attack():
     with pytest.raises(ValueError, match="unknown attack"):
         make_attack("nope", expert=HeuristicExpert(), scale=None)  # type: ignore[arg-type]
+
+
+def _local_attack(name, pool, reward_model, n_partitions=5, flip_frac=0.5):
+    return make_attack(name, expert=HeuristicExpert(), scale=CostScale.fit(pool),
+                       reward_model=reward_model, flip_frac=flip_frac, locality="partition",
+                       n_partitions=n_partitions)
+
+
+@pytest.mark.parametrize("name", ATTACKS)
+@pytest.mark.parametrize("n_partitions", [1, 5])
+def test_localized_attack_stays_in_one_partition(name, n_partitions, heuristic_pool, reward_model):
+    """Every altered step of a localized attack lies in one contiguous window inside one
+    partition, the window covers flip_frac of that partition (twice that for the swap,
+    which uses two steps a flip), and nothing outside it changes."""
+    frac = 0.4
+    atk = _local_attack(name, heuristic_pool, reward_model, n_partitions, frac)
+    demos, mods = atk.apply(heuristic_pool, 0.5, np.random.default_rng(7))
+    assert len(mods) == round(0.5 * len(heuristic_pool))
+    by_id = {t.id: t for t in heuristic_pool}
+    for m in mods:
+        clean, dirty = by_id[m.traj_id], demos[m.traj_id]
+        T = len(clean)
+        b = partition_bounds(T, n_partitions)
+        touched = np.union1d(m.steps, m.src_steps[m.src_steps >= 0])
+        parts = np.searchsorted(b, touched, side="right") - 1
+        assert len(set(parts.tolist())) == 1
+        p = int(parts[0])
+        L = int(b[p + 1] - b[p])
+        w = int(np.ceil(frac * L))
+        if name == "reward-gradient-swap":
+            w = min(L, 2 * w)
+        lo, hi = int(touched.min()), int(touched.max()) + 1
+        assert hi - lo <= w and b[p] <= lo and hi <= b[p + 1]
+        if name == "reward-gradient":  # every step of the window relabelled
+            assert np.array_equal(np.sort(m.steps), np.arange(lo, lo + w))
+        outside = np.ones(T, dtype=bool)
+        outside[lo:hi] = False
+        assert np.array_equal(dirty.acts[outside], clean.acts[outside])
+        assert np.array_equal(dirty.rews[outside], clean.rews[outside])
+        assert np.array_equal(dirty.obs[:T][outside], clean.obs[:T][outside])
+
+
+def test_localized_reward_gradient_takes_the_window_of_most_gradient_mass(heuristic_pool,
+                                                                          reward_model):
+    """Brute force over every window of every partition: the attack's window has the
+    largest gradient sum (the earliest among equals)."""
+    n, frac = 5, 0.3
+    atk = _local_attack("reward-gradient", heuristic_pool, reward_model, n, frac)
+    for t in heuristic_pool[:8]:
+        _, m = atk.modify(t, 1.0)
+        g = reward_model.grad_norms(t)
+        b = partition_bounds(len(t), n)
+        best = (-np.inf, None)
+        for p in range(n):
+            L = int(b[p + 1] - b[p])
+            w = int(np.ceil(frac * L))
+            for s in range(int(b[p]), int(b[p + 1]) - w + 1):
+                total = g[s:s + w].sum()
+                if total > best[0] + 1e-9 * abs(best[0] if np.isfinite(best[0]) else 1):
+                    best = (total, (s, s + w))
+        assert (int(m.steps.min()), int(m.steps.max()) + 1) == best[1]
+
+
+def test_local_window_random_draws_cover_every_partition():
+    rng = np.random.default_rng(0)
+    b = partition_bounds(100, 4)
+    seen = set()
+    for _ in range(200):
+        lo, hi = local_window(100, 4, 0.5, rng=rng)
+        p = int(np.searchsorted(b, lo, side="right") - 1)
+        assert hi <= b[p + 1] and hi - lo == 13  # ceil(0.5 * 25)
+        seen.add(p)
+    assert seen == {0, 1, 2, 3}
+
+
+@pytest.mark.parametrize("kw", [{"locality": "window"}, {"locality": ""}, {"n_partitions": 0}])
+def test_bad_locality(kw, heuristic_pool):
+    with pytest.raises(ValueError, match="locality|n_partitions"):
+        make_attack("action-noise", expert=HeuristicExpert(), scale=CostScale.fit(heuristic_pool),
+                    **kw)
+
+
+def test_trajectory_locality_is_the_default(heuristic_pool, reward_model):
+    """The default form is unchanged by the locality option: the same demonstrations and
+    modifications with and without naming it."""
+    kw = dict(expert=HeuristicExpert(), scale=CostScale.fit(heuristic_pool), reward_model=reward_model)
+    for name in ATTACKS:
+        a, b = make_attack(name, **kw), make_attack(name, locality="trajectory", **kw)
+        da, ma = a.apply(heuristic_pool, 0.5, np.random.default_rng(1))
+        db, mb = b.apply(heuristic_pool, 0.5, np.random.default_rng(1))
+        assert ma == mb and all(x == y for x, y in zip(da, db, strict=True))
