@@ -21,7 +21,7 @@ s_max, and overwrite that step's action with a' != Pi(s_max); both steps are the
 Choices left free by the paper, and ours:
 
 - Gradient source: a learned reward model r(s, a) (the analytic shaping gradient has the
-  same norm almost everywhere), or an SB3 DQN expert's Q-function.
+  same norm almost everywhere).
 - n_flips: a fraction ``flip_frac`` of each selected trajectory's steps. A few dozen flips
   per trajectory are outvoted by the clean neighbours of each poisoned state; the attack
   bites when a large share of a trajectory is relabelled.

@@ -69,7 +69,6 @@ are exact in floating point.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import os
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
@@ -87,21 +86,16 @@ if "NUMBA_THREADING_LAYER" not in os.environ:
 
 __all__ = [
     "LANES",
-    "CellDistribution",
     "OccupancyGrid",
     "average_frechet",
     "average_frechet_packed",
     "frechet",
-    "frechet_nb",
     "frechet_reference",
     "get_threads",
-    "occupancy_distance",
-    "occupancy_distances",
     "pack",
     "pairwise_frechet",
     "pairwise_frechet_packed",
     "set_threads",
-    "total_variation",
     "warmup",
 ]
 
@@ -263,18 +257,6 @@ def _frechet_sq_rows(a: np.ndarray, b: np.ndarray) -> float:
     return row[m - 1]
 
 
-@njit(cache=True)
-def frechet_nb(a: np.ndarray, b: np.ndarray) -> float:
-    """Numba-compiled core of :func:`frechet`, callable from other numba code.
-
-    ``a`` (n, d) and ``b`` (m, d) must be float64 2-D arrays with n, m, d >= 1 and finite
-    values (unchecked). Memory O(min(n, m)).
-    """
-    if a.shape[0] >= b.shape[0]:
-        return np.sqrt(_frechet_sq_rows(a, b))
-    return np.sqrt(_frechet_sq_rows(b, a))
-
-
 def frechet(a: Any, b: Any) -> float:
     """Discrete Fréchet distance between curves (n, d) and (m, d), Euclidean ground metric.
 
@@ -286,7 +268,9 @@ def frechet(a: Any, b: Any) -> float:
     b = _as_curve(b, "b")
     if a.shape[1] != b.shape[1]:
         raise ValueError(f"dimension mismatch: {a.shape[1]} and {b.shape[1]}")
-    return float(frechet_nb(a, b))
+    if a.shape[0] >= b.shape[0]:
+        return float(np.sqrt(_frechet_sq_rows(a, b)))
+    return float(np.sqrt(_frechet_sq_rows(b, a)))
 
 
 # --------------------------------------------------------------------------------------
@@ -622,42 +606,6 @@ def _as_states(states: Any, name: str = "states") -> np.ndarray:
     return arr
 
 
-@dataclasses.dataclass(frozen=True, eq=False)
-class CellDistribution:
-    """Visitation counts of a set of states over the cells of an :class:`OccupancyGrid`."""
-
-    cells: np.ndarray
-    """int64 (C,): visited cell ids, sorted, distinct."""
-    counts: np.ndarray
-    """int64 (C,): number of states in each cell, all > 0."""
-
-    def __post_init__(self) -> None:
-        cells = np.array(self.cells, dtype=np.int64, copy=True)
-        counts = np.array(self.counts, dtype=np.int64, copy=True)
-        if cells.ndim != 1 or cells.shape != counts.shape or len(cells) == 0:
-            raise ValueError("cells and counts must be non-empty 1-D arrays of one length")
-        if np.any(np.diff(cells) <= 0) or np.any(counts <= 0):
-            raise ValueError("cells must be sorted and distinct, counts positive")
-        cells.setflags(write=False)
-        counts.setflags(write=False)
-        object.__setattr__(self, "cells", cells)
-        object.__setattr__(self, "counts", counts)
-
-    @property
-    def total(self) -> int:
-        """Number of states."""
-        return int(self.counts.sum())
-
-    @property
-    def probs(self) -> np.ndarray:
-        """float64 (C,): fraction of the states in each cell (the occupancy measure)."""
-        return self.counts / self.total
-
-    def as_dict(self) -> dict[int, float]:
-        """``{cell: fraction of visits}``."""
-        return {int(c): float(p) for c, p in zip(self.cells, self.probs, strict=True)}
-
-
 class OccupancyGrid:
     """Discretisation of the state space, fitted on clean states only (see module docs).
 
@@ -744,11 +692,6 @@ class OccupancyGrid:
             out += np.searchsorted(e, x[:, d], side="right").astype(np.int64) * s
         return out
 
-    def distribution(self, states: Any) -> CellDistribution:
-        """Occupancy measure (visitation counts per cell) of a set of states."""
-        cells, counts = np.unique(self.cells(states), return_counts=True)
-        return CellDistribution(cells, counts)
-
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly description; :meth:`from_dict` rebuilds an identical grid."""
         return {
@@ -763,58 +706,3 @@ class OccupancyGrid:
 
     def __repr__(self) -> str:
         return f"OccupancyGrid(dims={self.dims}, radix={self.radix}, n_cells={self.n_cells})"
-
-
-def _as_distribution(grid: OccupancyGrid, ref: Any) -> CellDistribution:
-    return ref if isinstance(ref, CellDistribution) else grid.distribution(ref)
-
-
-def total_variation(p: CellDistribution, q: CellDistribution) -> float:
-    """Total-variation distance 1/2 sum_c |p(c) - q(c)| between two occupancy measures."""
-    _, ip, iq = np.intersect1d(p.cells, q.cells, assume_unique=True, return_indices=True)
-    n, big_n = p.total, q.total
-    if n * big_n < 2**62:
-        overlap = int(np.minimum(p.counts[ip] * big_n, q.counts[iq] * n).sum())
-        return (n * big_n - overlap) / (n * big_n)
-    overlap_f = float(np.minimum(p.counts[ip] / n, q.counts[iq] / big_n).sum())
-    return min(1.0, max(0.0, 1.0 - overlap_f))
-
-
-def occupancy_distance(grid: OccupancyGrid, states: Any, ref: Any) -> float:
-    """Occupancy distance in [0, 1] between a set of states and a reference.
-
-    ``ref`` is a :class:`CellDistribution` (e.g. ``grid.distribution(pooled_clean)``), or
-    the reference states themselves: an array (N, state_dim) or a list of arrays, pooled.
-    """
-    return total_variation(grid.distribution(states), _as_distribution(grid, ref))
-
-
-def occupancy_distances(grid: OccupancyGrid, state_sets: Sequence[Any], ref: Any) -> np.ndarray:
-    """float64 (K,): :func:`occupancy_distance` of each of K state sets to one reference.
-
-    Vectorised over all sets at once (one ``np.unique`` over the (set, cell) pairs).
-    """
-    if len(state_sets) == 0:
-        return np.zeros(0)
-    q = _as_distribution(grid, ref)
-    arrs = [_as_states(s, f"state set {k}") for k, s in enumerate(state_sets)]
-    lens = np.array([len(a) for a in arrs], dtype=np.int64)
-    K = len(arrs)
-    cells = grid.cells(np.concatenate(arrs, axis=0))
-    owner = np.repeat(np.arange(K, dtype=np.int64), lens)
-    uniq, inv = np.unique(cells, return_inverse=True)
-    U = len(uniq)
-    keys, counts = np.unique(owner * U + inv.reshape(-1), return_counts=True)
-    k_of = keys // U
-    c_of = uniq[keys - k_of * U]
-    pos = np.minimum(np.searchsorted(q.cells, c_of), len(q.cells) - 1)
-    ref_counts = np.where(q.cells[pos] == c_of, q.counts[pos], 0)
-    n_k = lens[k_of]
-    big_n = q.total
-    starts = np.searchsorted(k_of, np.arange(K))  # every set has at least one entry
-    if int(lens.max()) * big_n < 2**62:
-        overlap = np.add.reduceat(np.minimum(counts * big_n, ref_counts * n_k), starts)
-        denom = lens * big_n
-        return (denom - overlap) / denom
-    overlap_f = np.add.reduceat(np.minimum(counts / n_k, ref_counts / big_n), starts)
-    return np.clip(1.0 - overlap_f, 0.0, 1.0)

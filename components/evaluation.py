@@ -57,8 +57,3 @@ def evaluate(
     st = stats_of(eps)
     return (st, eps) if return_episodes else st
 
-
-def train_seed_check(seeds: np.ndarray | list[int]) -> None:
-    s = np.asarray(seeds)
-    if s.size and (s.min() < 0 or s.max() > MAX_TRAIN_SEED):
-        raise ValueError(f"training seeds must be in [0, {MAX_TRAIN_SEED}]")

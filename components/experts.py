@@ -121,12 +121,6 @@ class SB3Expert:
         acts, _ = self.model.predict(np.atleast_2d(np.asarray(obs, np.float32)), deterministic=True)
         return np.asarray(acts, dtype=np.int64).reshape(-1)
 
-    def q_values(self, obs):
-        """Q(s, .) as a differentiable torch function of ``obs`` (DQN only)."""
-        if self.algo != "dqn":
-            raise ValueError(f"Q-values need a DQN expert, this one is {self.algo}")
-        return self.model.q_net(obs)
-
     @classmethod
     def load(cls, path: str | Path) -> SB3Expert:
         path = Path(path)

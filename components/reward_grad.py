@@ -12,8 +12,6 @@ velocity (:func:`shaping_grad_norm`): ranking by it is meaningless. We therefore
   transitions (s_t, a_t, r_t); Delta_t = |d r(s_t, a_t) / d s_t| by torch autograd. The
   fitted model must explain the large terminal and contact rewards, so its gradient peaks
   around touchdown and crashes — the states that decide the outcome.
-- :class:`QGradient`: for SB3 DQN experts, Delta_t = |d max_a Q(s_t, a) / d s_t|, the
-  expert's own value sensitivity.
 """
 
 from __future__ import annotations
@@ -26,7 +24,7 @@ from torch import nn
 
 from components.types import N_ACTIONS, OBS_DIM, Trajectory
 
-__all__ = ["QGradient", "RewardModel", "shaping_grad_norm"]
+__all__ = ["RewardModel", "shaping_grad_norm"]
 
 
 def shaping_grad_norm(obs: np.ndarray) -> np.ndarray:
@@ -113,19 +111,3 @@ class RewardModel:
 
     __call__ = grad_norms
 
-
-class QGradient:
-    """|d max_a Q(s, a) / d s| of an SB3 DQN expert (see :class:`components.experts.SB3Expert`)."""
-
-    def __init__(self, expert) -> None:
-        if getattr(expert, "algo", None) != "dqn":
-            raise ValueError("the Q-function gradient needs an SB3 DQN expert ('sb3:PATH' of a DQN zip)")
-        self.expert = expert
-
-    def grad_norms(self, traj: Trajectory) -> np.ndarray:
-        s = torch.from_numpy(np.array(traj.obs[:-1])).requires_grad_(True)
-        q = self.expert.q_values(s).max(dim=1).values
-        (g,) = torch.autograd.grad(q.sum(), s)
-        return g.norm(dim=1).detach().numpy().astype(np.float64)
-
-    __call__ = grad_norms

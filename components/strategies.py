@@ -68,14 +68,6 @@ Bandit algorithms (shared by the expert's and the learner's versions; K arms)
     every arm i. ``explore = 0`` is pure regret matching, which with bandit feedback
     locks onto the first arm that scores; the default ``explore = 0.1`` keeps probing.
 
-State
-    Every strategy has ``state_dict()`` / ``load_state_dict(d)`` exchanging a plain,
-    strictly JSON-serialisable dict ``{"name", "config", "state"}`` (infinite scales are
-    written as the string ``"inf"``). Loading it into a strategy built with the same
-    config (or building one with :func:`expert_strategy_from_state` /
-    :func:`learner_strategy_from_state`) reproduces the future choices bit-exactly,
-    given the same ``numpy.random.Generator`` state, which the caller owns.
-
 Meta-game
     :func:`solve_zero_sum` solves a matrix game exactly by linear programming (rows:
     the learner, maximising; columns: the expert, minimising), and
@@ -120,11 +112,9 @@ __all__ = [
     "RegretMatchingSigma",
     "RegretMatchingThresholds",
     "check_expert_strategy",
-    "expert_strategy_from_state",
     "expert_utility",
     "exploitability",
     "fixed_sigma_of",
-    "learner_strategy_from_state",
     "learner_utility",
     "make_expert_strategy",
     "make_learner_strategy",
@@ -244,13 +234,6 @@ def _arm_index(values: Sequence[Any], value: Any, what: str) -> int:
     raise ValueError(f"{what} {value!r} is not an arm of the grid {tuple(values)!r}")
 
 
-def _float_list(values: Any, n: int, name: str) -> np.ndarray:
-    arr = np.array([float(v) for v in values], dtype=np.float64)
-    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"state {name!r} must be {n} finite numbers, got {values!r}")
-    return arr
-
-
 # ---------------------------------------------------------------------------------------
 # observations and utilities
 
@@ -356,11 +339,6 @@ class _Exp3:
         p = self.probs()[arm]
         self.log_w[arm] += self.eta * u / p
 
-    def get(self) -> dict[str, Any]:
-        return {"log_weights": self.log_w.tolist()}
-
-    def set(self, state: dict[str, Any]) -> None:
-        self.log_w = _float_list(state["log_weights"], self.k, "log_weights")
 
 
 class _RegretMatching:
@@ -390,12 +368,6 @@ class _RegretMatching:
         est[arm] = u / q
         self.regrets += est - u
 
-    def get(self) -> dict[str, Any]:
-        return {"regrets": self.regrets.tolist()}
-
-    def set(self, state: dict[str, Any]) -> None:
-        self.regrets = _float_list(state["regrets"], self.k, "regrets")
-
 
 # ---------------------------------------------------------------------------------------
 # common base
@@ -403,34 +375,11 @@ class _RegretMatching:
 
 class _Strategy(abc.ABC):
     name: ClassVar[str]
-    _kind: ClassVar[str]
 
     @abc.abstractmethod
     def config(self) -> dict[str, Any]:
         """Constructor keyword arguments, JSON-serialisable: ``make_*_strategy(self.name,
         **self.config())`` builds an equivalent fresh strategy."""
-
-    def _get_state(self) -> dict[str, Any]:
-        return {}
-
-    def _set_state(self, state: dict[str, Any]) -> None:
-        del state
-
-    def state_dict(self) -> dict[str, Any]:
-        """``{"name", "config", "state"}``: plain, strictly JSON-serialisable."""
-        return {"name": self.name, "config": self.config(), "state": self._get_state()}
-
-    def load_state_dict(self, d: dict[str, Any]) -> None:
-        """Restore the state saved by :meth:`state_dict` of a strategy with the same name
-        and config."""
-        if d.get("name") != self.name:
-            raise ValueError(f"state is for {self._kind} strategy {d.get('name')!r}, not {self.name!r}")
-        if d.get("config") != self.config():
-            raise ValueError(f"state config {d.get('config')!r} differs from {self.config()!r}")
-        try:
-            self._set_state(dict(d["state"]))
-        except (KeyError, TypeError) as exc:
-            raise ValueError(f"malformed state for {self._kind} strategy {self.name!r}: {exc!r}") from None
 
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self.config().items())
@@ -439,8 +388,6 @@ class _Strategy(abc.ABC):
 
 class ExpertStrategy(_Strategy):
     """An expert (adversary) strategy: picks sigma in [0, 1] each round."""
-
-    _kind = "expert"
 
     @abc.abstractmethod
     def choose(self, rng: np.random.Generator) -> float:
@@ -458,8 +405,6 @@ class ExpertStrategy(_Strategy):
 
 class LearnerStrategy(_Strategy):
     """A learner (defence) strategy: picks threshold scales ``(o_scale, f_scale)``."""
-
-    _kind = "learner"
 
     @abc.abstractmethod
     def choose(self, rng: np.random.Generator) -> tuple[float, float]:
@@ -551,20 +496,6 @@ class PaperRule(ExpertStrategy):
         self.reward_sum += view.learner_reward
         self.reward_count += 1
 
-    def _get_state(self) -> dict[str, Any]:
-        return {"sigma": self.sigma, "reward_sum": self.reward_sum,
-                "reward_count": self.reward_count}
-
-    def _set_state(self, state: dict[str, Any]) -> None:
-        sigma = _sigma(state["sigma"])
-        if not self.lo <= sigma <= self.hi:
-            raise ValueError(f"state sigma {sigma!r} outside [{self.lo!r}, {self.hi!r}]")
-        count = int(state["reward_count"])
-        if count < 0:
-            raise ValueError(f"state reward_count must be >= 0, got {count!r}")
-        self.sigma = sigma
-        self.reward_sum = _finite(state["reward_sum"], "reward_sum")
-        self.reward_count = count
 
 
 class RandomSigma(ExpertStrategy):
@@ -618,11 +549,6 @@ class Exp3Sigma(ExpertStrategy):
         _check_view(view, ExpertView)
         self._core.update(_arm_index(self.grid, view.sigma, "sigma"), expert_utility(view))
 
-    def _get_state(self) -> dict[str, Any]:
-        return self._core.get()
-
-    def _set_state(self, state: dict[str, Any]) -> None:
-        self._core.set(state)
 
 
 class RegretMatchingSigma(ExpertStrategy):
@@ -659,11 +585,6 @@ class RegretMatchingSigma(ExpertStrategy):
         _check_view(view, ExpertView)
         self._core.update(_arm_index(self.grid, view.sigma, "sigma"), expert_utility(view))
 
-    def _get_state(self) -> dict[str, Any]:
-        return self._core.get()
-
-    def _set_state(self, state: dict[str, Any]) -> None:
-        self._core.set(state)
 
 
 BEST_RESPONSE_UTILITIES = ("level", "marginal")
@@ -738,16 +659,6 @@ class BestResponse(ExpertStrategy):
         self.utility_count += 1
         self.last_utility = u
 
-    def _get_state(self) -> dict[str, Any]:
-        return {**self._core.get(), "utility_sum": self.utility_sum,
-                "utility_count": self.utility_count, "last_utility": self.last_utility}
-
-    def _set_state(self, state: dict[str, Any]) -> None:
-        self._core.set(state)
-        self.utility_sum = _finite(state["utility_sum"], "utility_sum")
-        self.utility_count = int(state["utility_count"])
-        last = state.get("last_utility")
-        self.last_utility = None if last is None else _finite(last, "last_utility")
 
 
 # ---------------------------------------------------------------------------------------
@@ -849,15 +760,6 @@ class PaperRuleThresholds(LearnerStrategy):
         self.o_scale = self._move(self.o_scale, won)
         self.f_scale = self._move(self.f_scale, won)
 
-    def _get_state(self) -> dict[str, Any]:
-        return {"o_scale": self.o_scale, "f_scale": self.f_scale}
-
-    def _set_state(self, state: dict[str, Any]) -> None:
-        o = _scale(state["o_scale"], "o_scale", finite=True)
-        f = _scale(state["f_scale"], "f_scale", finite=True)
-        if not (self.lo <= o <= self.hi and self.lo <= f <= self.hi):
-            raise ValueError(f"state scales ({o!r}, {f!r}) outside [{self.lo!r}, {self.hi!r}]")
-        self.o_scale, self.f_scale = o, f
 
 
 class _GridLearner(LearnerStrategy):
@@ -880,11 +782,6 @@ class _GridLearner(LearnerStrategy):
         arm = _arm_index(self.grid, (view.o_scale, view.f_scale), "(o_scale, f_scale)")
         self._core.update(arm, learner_utility(view, self.win_weight))
 
-    def _get_state(self) -> dict[str, Any]:
-        return self._core.get()
-
-    def _set_state(self, state: dict[str, Any]) -> None:
-        self._core.set(state)
 
 
 def _grid_arg(grid: Any) -> tuple[tuple[float, float], ...]:
@@ -1008,24 +905,6 @@ def make_expert_strategy(name: str, **kw: Any) -> ExpertStrategy:
 def make_learner_strategy(name: str, **kw: Any) -> LearnerStrategy:
     """Build the learner strategy registered as ``name`` with keyword arguments ``kw``."""
     return _make(LEARNER_STRATEGIES, "learner", name, kw)
-
-
-def _from_state(make: Callable[..., Any], d: dict[str, Any]) -> Any:
-    if not isinstance(d, dict) or "name" not in d or "config" not in d:
-        raise ValueError(f"not a strategy state dict: {d!r}")
-    s = make(d["name"], **d["config"])
-    s.load_state_dict(d)
-    return s
-
-
-def expert_strategy_from_state(d: dict[str, Any]) -> ExpertStrategy:
-    """Rebuild an expert strategy, state included, from its :meth:`state_dict`."""
-    return _from_state(make_expert_strategy, d)
-
-
-def learner_strategy_from_state(d: dict[str, Any]) -> LearnerStrategy:
-    """Rebuild a learner strategy, state included, from its :meth:`state_dict`."""
-    return _from_state(make_learner_strategy, d)
 
 
 # ---------------------------------------------------------------------------------------

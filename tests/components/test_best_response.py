@@ -54,11 +54,12 @@ def test_best_response_without_attacks_names_none():
         s.update(ExpertView(round=0, sigma=0.3, winner=None, learner_reward=0.0))
 
 
-def test_best_response_state_round_trips():
+def test_best_response_rebuilt_from_config_replays_to_the_same_state():
     s = BestResponse(attacks=("a", "b"))
-    _play(s, {arm: float(k) for k, arm in enumerate(s.arms)}, 5)
+    payoff = {arm: float(k) for k, arm in enumerate(s.arms)}
+    _play(s, payoff, 5)
     t = make_expert_strategy("best", **s.config())
-    t.load_state_dict(s.state_dict())
+    _play(t, payoff, 5)
     assert np.array_equal(t.probabilities(), s.probabilities())
 
 

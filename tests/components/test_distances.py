@@ -281,63 +281,25 @@ def line_grid() -> dist.OccupancyGrid:
     return dist.OccupancyGrid(dims=[0], edges=[[0.0, 1.0, 2.0]], binary=[False])
 
 
-def col(*xs: float) -> np.ndarray:
-    return np.array(xs, dtype=np.float64)[:, None]
-
-
-def test_identical_sets_give_zero(rng):
-    clean = lunar_like_states(rng, 500)
-    grid = dist.OccupancyGrid.fit(clean)
-    part = clean[:60]
-    assert dist.occupancy_distance(grid, part, part) == 0.0
-    assert dist.occupancy_distance(grid, part, grid.distribution(part)) == 0.0
-    np.testing.assert_array_equal(dist.occupancy_distances(grid, [part, part[::-1]], part), [0, 0])
-
-
-def test_disjoint_supports_give_one():
+def test_line_grid_bins():
     grid = line_grid()
-    assert dist.occupancy_distance(grid, col(0.5, 0.7), col(1.5, 2.5, -3.0)) == 1.0
+    x = np.array([-5.0, -1e-9, 0.0, 0.5, 1.0, 1.999, 2.0, 7.0])[:, None]
+    np.testing.assert_array_equal(grid.cells(x), [0, 0, 1, 1, 2, 2, 3, 3])
+    assert grid.radix == (4,) and grid.n_cells == 4
 
 
-@pytest.mark.parametrize(
-    "states, ref, expected",
-    [
-        (col(0.5, 0.5, 1.5, 1.5), col(0.5, 0.5), 0.5),  # half the mass moved to another cell
-        (col(0.5, 1.5), col(1.5, 0.5, 0.2, 1.1), 0.0),  # same frequencies, different sizes
-        (col(0.5, 0.5, 0.5, 1.5), col(0.5, 1.5), 0.25),  # 3/4 vs 1/2 in cell 1
-        (col(-1.0, 0.5, 1.5), col(0.5, 1.5, 2.5), 1.0 / 3.0),  # underflow vs overflow bins
-    ],
-)
-def test_hand_computed_cases(states, ref, expected):
-    grid = line_grid()
-    assert dist.occupancy_distance(grid, states, ref) == pytest.approx(expected, abs=1e-15)
-    assert dist.occupancy_distances(grid, [states], ref)[0] == pytest.approx(expected, abs=1e-15)
-    # Symmetric in its two arguments.
-    assert dist.occupancy_distance(grid, ref, states) == pytest.approx(expected, abs=1e-15)
-
-
-def test_duplication_invariance(rng):
-    clean = lunar_like_states(rng, 400)
-    grid = dist.OccupancyGrid.fit(clean, n_bins=3)
-    part = lunar_like_states(rng, 50) * 1.3
-    base = dist.occupancy_distance(grid, part, clean[:200])
-    assert 0.0 < base < 1.0
-    assert dist.occupancy_distance(grid, np.concatenate([part, part]), clean[:200]) == base
-    assert dist.occupancy_distance(grid, part, np.concatenate([clean[:200]] * 3)) == base
-
-
-def test_states_outside_the_clean_range_count_fully(rng):
+def test_states_outside_the_clean_range_fall_in_cells_no_clean_state_occupies(rng):
     clean = lunar_like_states(rng, 500)
     grid = dist.OccupancyGrid.fit(clean)  # fitted on the clean set only
+    occupied = set(grid.cells(clean).tolist())
     for shift in (+1e3, -1e3):
         far = clean[:50].copy()
         far[:, 0] += shift
-        assert dist.occupancy_distance(grid, far, clean[:100]) == 1.0
-    # One state of 50 outside: exactly 1/50 of the mass is missing from the clean side.
-    part = clean[:50].copy()
-    part[0, 3] = 1e6
-    with_out = dist.occupancy_distance(grid, part, clean[:50])
-    assert with_out == pytest.approx(1.0 / 50.0)
+        assert occupied.isdisjoint(grid.cells(far).tolist())
+    # the clean extremes are inside the range: the top edge lies just above the largest
+    top = float(clean[:, 3].max())
+    bins = np.searchsorted(grid.edges[3], [top, np.nextafter(top, np.inf)], side="right")
+    assert bins.tolist() == [grid.radix[3] - 2, grid.radix[3] - 1]
 
 
 def test_fit_uses_quantiles_of_clean_states(rng):
@@ -362,44 +324,20 @@ def test_binary_dims_and_dims_selection(rng):
     a = clean[:40].copy()
     b = a.copy()
     b[:, 1:6] += 100.0  # dims not in the grid: ignored
-    assert dist.occupancy_distance(grid, a, b) == 0.0
+    np.testing.assert_array_equal(grid.cells(a), grid.cells(b))
     a[:, 6] = 0.0
     b[:, 6] = 1.0  # leg contact flips: disjoint cells
-    assert dist.occupancy_distance(grid, a, b) == 1.0
+    assert set(grid.cells(a).tolist()).isdisjoint(grid.cells(b).tolist())
     with pytest.raises(ValueError, match="out of range"):
         dist.OccupancyGrid.fit(clean, dims=[8])
 
 
-def test_batched_equals_single_and_brute_force(rng):
-    clean = lunar_like_states(rng, 600)
-    grid = dist.OccupancyGrid.fit(clean, n_bins=3)
-    ref_parts = [clean[i : i + 60] for i in range(0, 600, 60)]
-    sets = [
-        lunar_like_states(rng, int(rng.integers(1, 80))) * rng.uniform(0.5, 2.0) for _ in range(30)
-    ]
-    sets.append(clean[:60])
-    batched = dist.occupancy_distances(grid, sets, ref_parts)  # list of clean partitions: pooled
-    pooled = np.concatenate(ref_parts)
-    q = grid.distribution(pooled).as_dict()
-    for k, s in enumerate(sets):
-        single = dist.occupancy_distance(grid, s, pooled)
-        assert batched[k] == single
-        p = grid.distribution(s).as_dict()
-        brute = 0.5 * sum(abs(p.get(c, 0.0) - q.get(c, 0.0)) for c in set(p) | set(q))
-        assert batched[k] == pytest.approx(brute, abs=1e-12)
-    assert np.all((batched >= 0.0) & (batched <= 1.0))
-    assert dist.occupancy_distances(grid, [], pooled).shape == (0,)
-
-
-def test_distribution_and_serialisation(rng):
+def test_serialisation_and_checks(rng):
     clean = lunar_like_states(rng, 200)
     grid = dist.OccupancyGrid.fit(clean, n_bins=[2, 3, 4, 5, 6, 7, 1, 1])
-    distn = grid.distribution(clean[:30])
-    assert distn.total == 30 and distn.probs.sum() == pytest.approx(1.0)
-    assert np.all(np.diff(distn.cells) > 0)
     again = dist.OccupancyGrid.from_dict(grid.to_dict())
     np.testing.assert_array_equal(again.cells(clean), grid.cells(clean))
     with pytest.raises(ValueError, match="empty"):
-        grid.distribution(np.zeros((0, 8)))
+        grid.cells(np.zeros((0, 8)))
     with pytest.raises(ValueError, match="int64"):
         dist.OccupancyGrid(dims=range(8), edges=[np.arange(300.0)] * 8, binary=[False] * 8)

@@ -1,4 +1,3 @@
-import copy
 import json
 import math
 
@@ -27,10 +26,8 @@ from components.strategies import (
     RandomSigma,
     RegretMatchingSigma,
     RegretMatchingThresholds,
-    expert_strategy_from_state,
     expert_utility,
     exploitability,
-    learner_strategy_from_state,
     learner_utility,
     make_expert_strategy,
     make_learner_strategy,
@@ -232,7 +229,7 @@ def test_exp3_sigma_hand_computed():
     l2 = 0.1 * 0.5 / p[2]
     w = np.array([1.0, e, math.exp(l2)])
     np.testing.assert_allclose(s.probabilities(), 0.7 * w / w.sum() + 0.1, rtol=0, atol=1e-14)
-    assert s.state_dict()["state"]["log_weights"] == pytest.approx([0.0, 0.3, l2], abs=1e-15)
+    assert s._core.log_w.tolist() == pytest.approx([0.0, 0.3, l2], abs=1e-15)
 
 
 def test_exp3_explicit_eta():
@@ -240,7 +237,7 @@ def test_exp3_explicit_eta():
     s.update(ev("expert", sigma=0.4))
     # gamma = 1: always uniform play, but the weights still move by eta * u / p = 10
     np.testing.assert_allclose(s.probabilities(), [0.5, 0.5])
-    assert s.state_dict()["state"]["log_weights"] == [0.0, 10.0]
+    assert s._core.log_w.tolist() == [0.0, 10.0]
 
 
 def test_regret_matching_sigma_hand_computed():
@@ -293,7 +290,7 @@ def test_oblivious_experts_ignore_outcomes(factory):
     a, b = factory(), factory()
     for r in range(5):
         a.update(ev("expert", 300.0 - r, rnd=r))
-    assert a.state_dict() == b.state_dict()
+    assert a.config() == b.config()
     assert run_expert(a, np.random.default_rng(1), 20) == run_expert(b, np.random.default_rng(1), 20)
 
 
@@ -363,7 +360,7 @@ def test_hedge_thresholds_hand_computed():
 def test_hedge_default_eta_is_gamma_over_k():
     s = HedgeThresholds(gamma=0.25)  # K = 5: eta = 0.05
     s.update(lv("learner", 320.0, (2.0, 2.0)))  # u = 1, p = 0.2
-    assert s.state_dict()["state"]["log_weights"] == pytest.approx([0, 0, 0, 0, 0.25], abs=1e-15)
+    assert s._core.log_w.tolist() == pytest.approx([0, 0, 0, 0, 0.25], abs=1e-15)
 
 
 def test_regret_matching_thresholds_hand_computed():
@@ -428,7 +425,7 @@ def test_learner_update_wrong_view_type(name):
 
 
 # --------------------------------------------------------------------------------------
-# determinism and checkpointing
+# determinism and rebuilding from the config
 
 
 @pytest.mark.parametrize("reward_only", [False, True])
@@ -462,75 +459,38 @@ def _json(d):
 
 @pytest.mark.parametrize("reward_only", [False, True])
 @pytest.mark.parametrize("name", sorted(EXPERT_FACTORIES))
-def test_expert_state_round_trip(name, reward_only):
-    f = EXPERT_FACTORIES[name]
-    s, rng = f(), np.random.default_rng(21)
-    run_expert(s, rng, 17, reward_only=reward_only)
-    saved, rng_saved = _json(s.state_dict()), copy.deepcopy(rng)
+def test_expert_rebuilt_from_config_replays_to_the_same_future(name, reward_only):
+    """A resumed match rebuilds each strategy from its JSON ``config()`` and replays the
+    recorded rounds with the same generator: the choices after the replay are the same."""
+    s = EXPERT_FACTORIES[name]()
+    rng = np.random.default_rng(21)
+    past = run_expert(s, rng, 17, reward_only=reward_only)
     future = run_expert(s, rng, 25, start=17, reward_only=reward_only)
 
-    fresh = f()
-    fresh.load_state_dict(saved)
-    rebuilt = expert_strategy_from_state(saved)
-    for t in (fresh, rebuilt):
-        assert run_expert(t, copy.deepcopy(rng_saved), 25, start=17,
-                          reward_only=reward_only) == future
-        assert t.state_dict() == s.state_dict()
+    t = make_expert_strategy(s.name, **_json(s.config()))
+    rng = np.random.default_rng(21)
+    assert run_expert(t, rng, 17, reward_only=reward_only) == past
+    assert run_expert(t, rng, 25, start=17, reward_only=reward_only) == future
 
 
 @pytest.mark.parametrize("name", sorted(LEARNER_FACTORIES))
-def test_learner_state_round_trip(name):
-    f = LEARNER_FACTORIES[name]
-    s, rng = f(), np.random.default_rng(22)
-    run_learner(s, rng, 17)
-    saved, rng_saved = _json(s.state_dict()), copy.deepcopy(rng)
+def test_learner_rebuilt_from_config_replays_to_the_same_future(name):
+    s = LEARNER_FACTORIES[name]()
+    rng = np.random.default_rng(22)
+    past = run_learner(s, rng, 17)
     future = run_learner(s, rng, 25, start=17)
 
-    fresh = f()
-    fresh.load_state_dict(saved)
-    rebuilt = learner_strategy_from_state(saved)
-    for t in (fresh, rebuilt):
-        assert run_learner(t, copy.deepcopy(rng_saved), 25, start=17) == future
-        assert t.state_dict() == s.state_dict()
-
-
-def test_state_dict_actually_carries_state():
-    s = Exp3Sigma()
-    run_expert(s, np.random.default_rng(0), 10)
-    assert s.state_dict() != Exp3Sigma().state_dict()
-    p = PaperRule()
-    p.update(ev("expert"))
-    q = PaperRule()
-    q.load_state_dict(p.state_dict())
-    assert q.sigma == 0.6
-
-
-@pytest.mark.parametrize(("target", "state"), [
-    (PaperRule(), FixedSigma(0.5).state_dict()),  # wrong name
-    (PaperRule(step=0.2), PaperRule().state_dict()),  # other config
-    (Exp3Sigma(), {**Exp3Sigma().state_dict(), "state": {"log_weights": [0.0]}}),
-    (Exp3Sigma(), {**Exp3Sigma().state_dict(), "state": {}}),
-    (RegretMatchingSigma(), {**RegretMatchingSigma().state_dict(), "state": {"regrets": [math.nan] * 6}}),
-    (PaperRule(), {**PaperRule().state_dict(), "state": {"sigma": 2.0, "reward_sum": 0.0, "reward_count": 0}}),
-    (PaperRuleThresholds(), {**PaperRuleThresholds().state_dict(), "state": {"o_scale": 9.0, "f_scale": 1.0}}),
-    (HedgeThresholds(), RegretMatchingThresholds().state_dict()),
-])
-def test_load_state_dict_rejects(target, state):
-    with pytest.raises(ValueError):
-        target.load_state_dict(state)
-
-
-@pytest.mark.parametrize("d", [{}, {"name": "paper"}, {"name": "nope", "config": {}, "state": {}}])
-def test_from_state_rejects(d):
-    with pytest.raises(ValueError):
-        expert_strategy_from_state(d)
+    t = make_learner_strategy(s.name, **_json(s.config()))
+    rng = np.random.default_rng(22)
+    assert run_learner(t, rng, 17) == past
+    assert run_learner(t, rng, 25, start=17) == future
 
 
 def test_infinite_scales_serialise_as_strict_json():
     s = HedgeThresholds(grid=((math.inf, math.inf), (1.0, 1.0)))
-    d = _json(s.state_dict())
-    assert d["config"]["grid"][0] == ["inf", "inf"]
-    assert learner_strategy_from_state(d).grid == s.grid
+    d = _json(s.config())
+    assert d["grid"][0] == ["inf", "inf"]
+    assert make_learner_strategy("hedge", **d).grid == s.grid
     assert make_learner_strategy("fixed", o_scale="inf").o_scale == math.inf
 
 
@@ -615,11 +575,13 @@ def test_registries():
         kw = {"sigma": 0.1} if name == "fixed" else {}
         s = ctor(**kw)
         assert s.name == name
-        assert make_expert_strategy(name, **s.config()).state_dict() == s.state_dict()
+        t = make_expert_strategy(name, **s.config())
+        assert type(t) is type(s) and t.config() == s.config()
     for name, ctor in LEARNER_STRATEGIES.items():
         s = ctor()
         assert s.name == name
-        assert make_learner_strategy(name, **s.config()).state_dict() == s.state_dict()
+        t = make_learner_strategy(name, **s.config())
+        assert type(t) is type(s) and t.config() == s.config()
 
 
 def test_unknown_expert_strategy():
