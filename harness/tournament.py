@@ -389,7 +389,7 @@ def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str,
     over its matches against the expert strategies; the interval is a 95% t-interval of
     those seed means, and comparisons with trusted-only are paired by seed.
     """
-    from components.strategies import exploitability, solve_zero_sum
+    from components.metagame import exploitability, solve_zero_sum
 
     es, ls = list(cfg.expert_strategies), list(cfg.learner_strategies)
     played = [m for m in matches if not m.get("reference")]

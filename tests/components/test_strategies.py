@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from components.metagame import Exploitability, exploitability, solve_zero_sum
 from components.strategies import (
     ACCEPT_ALL,
     DEFAULT_SIGMA_GRID,
@@ -15,7 +16,6 @@ from components.strategies import (
     LEARNER_STRATEGIES,
     Exp3Sigma,
     ExpertView,
-    Exploitability,
     FixedSigma,
     FixedThresholds,
     HedgeThresholds,
@@ -27,11 +27,9 @@ from components.strategies import (
     RegretMatchingSigma,
     RegretMatchingThresholds,
     expert_utility,
-    exploitability,
     learner_utility,
     make_expert_strategy,
     make_learner_strategy,
-    solve_zero_sum,
 )
 
 # --------------------------------------------------------------------------------------

@@ -1,0 +1,82 @@
+"""Strategies of the two players of the demonstration game (views, bandits, expert, learner, registry).
+
+``from components.strategies import X`` gives every public name of the submodules:
+:mod:`~components.strategies.views` (what a player observes, utilities),
+:mod:`~components.strategies.bandits` (EXP3, regret matching),
+:mod:`~components.strategies.base` (the strategy interfaces),
+:mod:`~components.strategies.expert` (the expert's strategies),
+:mod:`~components.strategies.learner` (the learner's strategies) and
+:mod:`~components.strategies.registry` (strategies by name). The meta-game solver is
+:mod:`components.metagame`.
+"""
+
+from __future__ import annotations
+
+from components.strategies.base import ExpertStrategy, LearnerStrategy
+from components.strategies.expert import (
+    BEST_RESPONSE_UTILITIES,
+    DEFAULT_SIGMA_GRID,
+    BestResponse,
+    Exp3Sigma,
+    FixedSigma,
+    PaperRule,
+    RandomSigma,
+    RegretMatchingSigma,
+)
+from components.strategies.learner import (
+    ACCEPT_ALL,
+    DEFAULT_THRESHOLD_GRID,
+    FixedThresholds,
+    HedgeThresholds,
+    NoDefence,
+    PaperRuleThresholds,
+    RegretMatchingThresholds,
+)
+from components.strategies.registry import (
+    EXPERT_STRATEGIES,
+    LEARNER_STRATEGIES,
+    check_expert_strategy,
+    fixed_sigma_of,
+    make_expert_strategy,
+    make_learner_strategy,
+)
+from components.strategies.views import (
+    REWARD_MAX,
+    REWARD_MIN,
+    ExpertView,
+    LearnerView,
+    expert_utility,
+    learner_utility,
+)
+
+__all__ = [
+    "ACCEPT_ALL",
+    "BEST_RESPONSE_UTILITIES",
+    "DEFAULT_SIGMA_GRID",
+    "DEFAULT_THRESHOLD_GRID",
+    "EXPERT_STRATEGIES",
+    "LEARNER_STRATEGIES",
+    "REWARD_MAX",
+    "REWARD_MIN",
+    "BestResponse",
+    "Exp3Sigma",
+    "ExpertStrategy",
+    "ExpertView",
+    "FixedSigma",
+    "FixedThresholds",
+    "HedgeThresholds",
+    "LearnerStrategy",
+    "LearnerView",
+    "NoDefence",
+    "PaperRule",
+    "PaperRuleThresholds",
+    "RandomSigma",
+    "RegretMatchingSigma",
+    "RegretMatchingThresholds",
+    "check_expert_strategy",
+    "expert_utility",
+    "fixed_sigma_of",
+    "learner_utility",
+    "make_expert_strategy",
+    "make_learner_strategy",
+]

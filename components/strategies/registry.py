@@ -1,0 +1,97 @@
+"""The strategies by name: registries, constructors and name checks."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from components.strategies.base import ExpertStrategy, LearnerStrategy
+from components.strategies.expert import (
+    BestResponse,
+    Exp3Sigma,
+    FixedSigma,
+    PaperRule,
+    RandomSigma,
+    RegretMatchingSigma,
+)
+from components.strategies.learner import (
+    FixedThresholds,
+    HedgeThresholds,
+    NoDefence,
+    PaperRuleThresholds,
+    RegretMatchingThresholds,
+)
+from components.strategies.params import sigma_value
+
+__all__ = [
+    "EXPERT_STRATEGIES",
+    "LEARNER_STRATEGIES",
+    "check_expert_strategy",
+    "fixed_sigma_of",
+    "make_expert_strategy",
+    "make_learner_strategy",
+]
+
+EXPERT_STRATEGIES: dict[str, Callable[..., ExpertStrategy]] = {
+    "fixed": FixedSigma,
+    "paper": PaperRule,
+    "random": RandomSigma,
+    "exp3": Exp3Sigma,
+    "regret": RegretMatchingSigma,
+    "best": BestResponse,
+}
+"""Expert strategy constructors by name. ``fixed:SIGMA`` (e.g. ``fixed:0.54``) names a
+fixed expert of that sigma (:func:`make_expert_strategy`)."""
+
+LEARNER_STRATEGIES: dict[str, Callable[..., LearnerStrategy]] = {
+    "no-defence": NoDefence,
+    "fixed": FixedThresholds,
+    "paper": PaperRuleThresholds,
+    "hedge": HedgeThresholds,
+    "regret": RegretMatchingThresholds,
+}
+"""Learner strategy constructors by name (they accept the JSON ``config()`` forms,
+e.g. ``"inf"`` for an infinite scale)."""
+
+
+def _make(registry: dict[str, Callable[..., Any]], kind: str, name: str, kw: dict[str, Any]) -> Any:
+    if name not in registry:
+        raise ValueError(f"unknown {kind} strategy {name!r}; choose from {', '.join(registry)}")
+    try:
+        return registry[name](**kw)
+    except TypeError as exc:
+        raise ValueError(f"bad arguments for {kind} strategy {name!r}: {exc}") from None
+
+
+def fixed_sigma_of(name: str) -> float | None:
+    """The sigma of an expert named ``fixed:SIGMA``; None for any other name. A malformed
+    sigma is a ValueError."""
+    if not name.startswith("fixed:"):
+        return None
+    text = name[len("fixed:"):]
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f"expert strategy {name!r}: {text!r} is not a sigma") from None
+    return sigma_value(value)
+
+
+def check_expert_strategy(name: str) -> None:
+    """Raise a one-line ValueError unless ``name`` is a known expert strategy."""
+    if fixed_sigma_of(name) is None and name not in EXPERT_STRATEGIES:
+        raise ValueError(f"unknown expert strategy {name!r}; choose from "
+                         f"{', '.join(EXPERT_STRATEGIES)} or fixed:SIGMA")
+
+
+def make_expert_strategy(name: str, **kw: Any) -> ExpertStrategy:
+    """Build the expert strategy registered as ``name`` with keyword arguments ``kw``
+    (``fixed:SIGMA``: a :class:`FixedSigma` of that sigma)."""
+    sigma = fixed_sigma_of(name)
+    if sigma is not None:
+        return FixedSigma(sigma)
+    return _make(EXPERT_STRATEGIES, "expert", name, kw)
+
+
+def make_learner_strategy(name: str, **kw: Any) -> LearnerStrategy:
+    """Build the learner strategy registered as ``name`` with keyword arguments ``kw``."""
+    return _make(LEARNER_STRATEGIES, "learner", name, kw)
