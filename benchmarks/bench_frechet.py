@@ -10,10 +10,10 @@ partition). In one process it times
 
 * ``similaritymeasures.frechet_dist`` on ``--sm-pairs`` pairs (and checks that our values
   agree with it);
-* our single-pair :func:`components.distances.frechet` on the same pairs;
-* our batched kernel (:func:`components.distances.pairwise_frechet_packed`) on
+* our single-pair :func:`components.frechet.frechet` on the same pairs;
+* our batched kernel (:func:`components.frechet.pairwise_frechet_packed`) on
   ``--queries`` x ``--refs`` pairs, on 1 thread and on all threads;
-* one paper-scale-ish :func:`components.distances.average_frechet_packed` call
+* one paper-scale-ish :func:`components.frechet.average_frechet_packed` call
   (``--scale-queries`` x ``--scale-refs``), extrapolated linearly to
   ``--extrapolate-queries`` queries (the paper: 1000 demonstrations x 5 partitions
   against 1000 clean trajectories).
@@ -41,7 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numba
 
-from components import distances as dist
+from components import frechet as dist
 
 
 def random_walks(rng: np.random.Generator, k: int, n: int, d: int) -> list[np.ndarray]:

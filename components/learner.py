@@ -6,7 +6,7 @@ Partitions
     with partition i of every trajectory of the trusted clean set T_C. N larger than the
     shortest trajectory is an error (a partition would be empty).
 
-Distances (see :mod:`components.distances` for the kernels)
+Distances (see :mod:`components.frechet` and :mod:`components.occupancy`)
     Both distances see the state *and* the action of each step, since an adversary may
     change either. States are standardised with the mean and standard deviation of T_C
     (never of the demonstrations).
@@ -66,7 +66,8 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from components import distances as dist
+from components.frechet import average_frechet_packed, pack, pairwise_frechet
+from components.occupancy import ActionTree, OccupancyGrid
 from components.policies import MLPPolicy, train_bc, train_bc_stacked
 from components.types import N_ACTIONS, Modification, PartitionDecision, Trajectory, Verdict
 
@@ -234,7 +235,7 @@ class PartitionScorer:
                 self.ref_cells[i].append(cells)
         self.ref_counts = [self._counts(np.concatenate(c)) for c in self.ref_cells]
         self.ref_tables = [self._policy_table(c) for c in self.ref_counts]
-        self.ref_packed = [dist.pack(c) for c in self.ref_curves]
+        self.ref_packed = [pack(c) for c in self.ref_curves]
         self._clean: tuple[np.ndarray, np.ndarray] | None = None
 
     # -- features
@@ -254,11 +255,9 @@ class PartitionScorer:
     def _fit_cells(self, trusted: Sequence[Trajectory]):
         states = np.concatenate([t.obs[:-1] for t in trusted]).astype(np.float64)
         if self.cfg.cells == "grid":
-            grid = dist.OccupancyGrid.fit(states, n_bins=self.cfg.n_bins, dims=self.cfg.occupancy_dims)
+            grid = OccupancyGrid.fit(states, n_bins=self.cfg.n_bins, dims=self.cfg.occupancy_dims)
             return grid.cells
         if self.cfg.cells == "tree":
-            from components.tree import ActionTree
-
             acts = np.concatenate([t.acts for t in trusted])
             tree = ActionTree.fit(states[:, list(self.cfg.occupancy_dims)], acts, n_classes=N_ACTIONS,
                                   max_depth=self.cfg.tree_depth, min_leaf=self.cfg.tree_min_leaf)
@@ -319,8 +318,8 @@ class PartitionScorer:
         f = np.zeros((len(demos), n))
         if demos:
             for i in range(n):
-                qflat, qoff = dist.pack(queries[i])
-                f[:, i] = dist.average_frechet_packed(qflat, qoff, *self.ref_packed[i])
+                qflat, qoff = pack(queries[i])
+                f[:, i] = average_frechet_packed(qflat, qoff, *self.ref_packed[i])
         return o, f
 
     def clean_scores(self) -> tuple[np.ndarray, np.ndarray]:
@@ -340,7 +339,7 @@ class PartitionScorer:
         o = np.zeros((m, n))
         f = np.zeros((m, n))
         for i in range(n):
-            pw = dist.pairwise_frechet(self.ref_curves[i], self.ref_curves[i])
+            pw = pairwise_frechet(self.ref_curves[i], self.ref_curves[i])
             f[:, i] = (pw.sum(axis=1) - np.diag(pw)) / (m - 1)
         k = max(2, min(self.cfg.folds, m))
         fold = np.arange(m) % k

@@ -72,9 +72,9 @@ def _one_thread() -> None:
 
     torch.set_num_threads(1)
     try:
-        from components import distances
+        from components import frechet
 
-        distances.set_threads(1)
+        frechet.set_threads(1)
     except Exception:
         pass
 

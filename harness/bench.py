@@ -494,7 +494,7 @@ def row_frechet(ctx: _Context) -> dict[str, Any]:
     import numba
     import similaritymeasures
 
-    from components import distances as dist
+    from components import frechet as dist
 
     s = ctx.sizes
     n, d = s.frechet_len, s.frechet_dim
@@ -560,7 +560,7 @@ def row_frechet(ctx: _Context) -> dict[str, Any]:
 def frechet_inputs(scorer, demos) -> list[tuple[np.ndarray, np.ndarray]]:
     """Per partition index, the packed Fréchet curves of ``demos`` exactly as
     ``scorer.score`` builds them."""
-    from components import distances as dist
+    from components import frechet as dist
     from components.learner import partition_bounds
 
     n = scorer.cfg.n_partitions
@@ -574,7 +574,7 @@ def frechet_inputs(scorer, demos) -> list[tuple[np.ndarray, np.ndarray]]:
 
 def frechet_part(scorer, packed) -> list[np.ndarray]:
     """The Fréchet kernel calls of ``scorer.score`` alone (one per partition index)."""
-    from components import distances as dist
+    from components import frechet as dist
 
     return [dist.average_frechet_packed(qf, qo, *scorer.ref_packed[i])
             for i, (qf, qo) in enumerate(packed)]
@@ -583,7 +583,7 @@ def frechet_part(scorer, packed) -> list[np.ndarray]:
 def row_learner_round(ctx: _Context) -> dict[str, Any]:
     import numba
 
-    from components import distances as dist
+    from components import frechet as dist
     from components.learner import LearnerConfig, PartitionScorer, partition_bounds
 
     s = ctx.sizes

@@ -1,10 +1,9 @@
-"""Trajectory distances of the learner (paper, section 3.1): discrete Fréchet and occupancy measure.
+"""The discrete Fréchet distance of the learner (paper, section 3.1): compiled kernels and their threads.
 
 The learner compares each partition tau_{d,i} of a demonstration with the matching clean
-partitions T_{C,i} in two ways; this module computes both.
+partitions T_{C,i}; this module computes the Fréchet side of that comparison
+(:mod:`components.occupancy` the occupancy side).
 
-Discrete Fréchet distance
--------------------------
 Between curves ``a`` (n, d) and ``b`` (m, d), with the Euclidean ground metric
 ``c(i, j) = ||a_i - b_j||``, the discrete Fréchet distance (Eiter and Mannila, 1994) is
 ``F(a, b) = ca(n-1, m-1)`` where ``ca(0, 0) = c(0, 0)`` and otherwise
@@ -34,43 +33,13 @@ references of a group are zero-padded: padding cells lie to the right of a refer
 last column, and the recurrence never looks right, so they do not change its result.
 Dimensions are zero-padded to a multiple of 4 (an exact no-op for the distances); the
 last 8 (or 4) are fused with the recurrence, earlier ones are summed in a first pass.
-
-Occupancy-measure distance
---------------------------
-The 8-D LunarLander state space is continuous, so occupancy is measured on a grid
-(:class:`OccupancyGrid`) fitted **only on the trusted clean states**, never on
-demonstrations:
-
-* a continuous dimension (by default 0..5: x, y, vx, vy, angle, angular velocity) with
-  clean values in ``[lo, hi]`` gets the cut points ``lo``, the interior quantiles
-  ``1/B, ..., (B-1)/B`` of the clean values (``B = n_bins``; ties merged) and ``hi``.
-  That gives ``B`` bins covering ``[lo, hi]`` plus one *underflow* bin (``x < lo``) and one
-  *overflow* bin (``x > hi``) that no clean state occupies;
-* a binary dimension (by default 6 and 7, the leg contacts) has two bins, ``x < 0.5`` and
-  ``x >= 0.5``.
-
-A state's cell is the mixed-radix integer of its per-dimension bins (``dims`` selects the
-dimensions used; default all 8). The occupancy measure of a set of states S is the
-empirical distribution ``p_S(c) = |{s in S : cell(s) = c}| / |S|`` over cells.
-
-The occupancy distance between a demonstration partition S and the clean partitions
-T_{C,i} is the total-variation distance between ``p_S`` and the visitation distribution
-``q`` of the *pooled* states of T_{C,i}::
-
-    o(S, T_{C,i}) = 1/2 * sum_c |p_S(c) - q(c)| = 1 - sum_c min(p_S(c), q(c))   in [0, 1].
-
-It is 0 for identical visitation frequencies, 1 for disjoint supports; mass in cells the
-clean states never visit (in particular anything outside the clean range) counts fully.
-It depends on S only through its frequencies (duplicating S changes nothing). The value is
-computed from integer counts, ``(n N - sum_c min(n_c N, N_c n)) / (n N)``, so these cases
-are exact in floating point.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numba
@@ -86,7 +55,6 @@ if "NUMBA_THREADING_LAYER" not in os.environ:
 
 __all__ = [
     "LANES",
-    "OccupancyGrid",
     "average_frechet",
     "average_frechet_packed",
     "frechet",
@@ -582,127 +550,3 @@ def warmup() -> None:
         frechet(a, b)
         pairwise_frechet([a], [b, a])
         average_frechet([a], [b, a])
-
-
-# --------------------------------------------------------------------------------------
-# Occupancy measure
-# --------------------------------------------------------------------------------------
-
-
-def _as_states(states: Any, name: str = "states") -> np.ndarray:
-    if isinstance(states, np.ndarray):
-        arr = states
-    elif isinstance(states, Sequence) and len(states) > 0 and np.ndim(states[0]) == 2:
-        arr = np.concatenate([np.asarray(s) for s in states], axis=0)
-    else:
-        arr = np.asarray(states)
-    arr = np.asarray(arr, dtype=np.float64)
-    if arr.ndim != 2:
-        raise ValueError(f"{name} must have shape (n, state_dim), got shape {arr.shape}")
-    if len(arr) == 0:
-        raise ValueError(f"{name} is empty: an occupancy measure needs at least one state")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} has non-finite values")
-    return arr
-
-
-class OccupancyGrid:
-    """Discretisation of the state space, fitted on clean states only (see module docs).
-
-    ``edges[i]`` are the sorted cut points of dimension ``dims[i]``: a value x falls in bin
-    ``searchsorted(edges[i], x, side="right")``, one of ``len(edges[i]) + 1`` bins. Cell ids
-    are mixed-radix integers of the bins, the last dimension varying fastest.
-    """
-
-    def __init__(self, dims: Sequence[int], edges: Sequence[Any], binary: Sequence[bool]):
-        self.dims = tuple(int(d) for d in dims)
-        self.edges = tuple(np.array(e, dtype=np.float64, copy=True) for e in edges)
-        self.binary = tuple(bool(b) for b in binary)
-        if not self.dims or len(set(self.dims)) != len(self.dims) or min(self.dims) < 0:
-            raise ValueError(f"dims must be distinct non-negative integers, got {self.dims}")
-        if not len(self.edges) == len(self.binary) == len(self.dims):
-            raise ValueError("need one edge array and one binary flag per dimension")
-        for d, e in zip(self.dims, self.edges, strict=True):
-            if e.ndim != 1 or len(e) == 0 or np.any(np.diff(e) <= 0) or not np.isfinite(e).all():
-                raise ValueError(f"edges of dim {d} must be finite, strictly increasing, non-empty")
-            e.setflags(write=False)
-        self.radix = tuple(len(e) + 1 for e in self.edges)
-        n_cells = 1
-        for r in self.radix:
-            n_cells *= r
-        if n_cells >= 2**62:
-            raise ValueError(f"{n_cells} cells do not fit an int64 cell id: use fewer bins or dims")
-        self.n_cells = n_cells
-        strides = []
-        s = 1
-        for r in reversed(self.radix):
-            strides.append(s)
-            s *= r
-        self.strides = tuple(reversed(strides))
-
-    @classmethod
-    def fit(
-        cls,
-        clean_states: Any,
-        n_bins: int | Sequence[int] = 4,
-        *,
-        dims: Sequence[int] | None = None,
-        binary_dims: Sequence[int] = (6, 7),
-    ) -> OccupancyGrid:
-        """Fit the grid on trusted clean states (n, state_dim), or a list of such arrays.
-
-        ``n_bins``: quantile bins per continuous dimension inside the clean range (an int,
-        or one per entry of ``dims``); each continuous dimension also gets an underflow and
-        an overflow bin. ``dims``: state dimensions used (default all). ``binary_dims``:
-        dimensions split at 0.5 instead (LunarLander's leg contacts); ignored if not used.
-        """
-        x = _as_states(clean_states, "clean_states")
-        dims_t = tuple(range(x.shape[1])) if dims is None else tuple(int(d) for d in dims)
-        if not dims_t or max(dims_t) >= x.shape[1] or min(dims_t) < 0:
-            raise ValueError(f"dims {dims_t} out of range for states with {x.shape[1]} columns")
-        if np.ndim(n_bins) > 0:
-            bins = [int(b) for b in np.asarray(n_bins).ravel()]
-        else:
-            bins = [int(n_bins)] * len(dims_t)  # type: ignore[arg-type]
-        if len(bins) != len(dims_t) or min(bins) < 1:
-            raise ValueError(f"n_bins must be >= 1, one per dim, got {n_bins!r}")
-        binset = {int(d) for d in binary_dims}
-        edges = []
-        binary = []
-        for d, b in zip(dims_t, bins, strict=True):
-            if d in binset:
-                edges.append(np.array([0.5]))
-                binary.append(True)
-                continue
-            col = x[:, d]
-            lo, hi = float(col.min()), float(col.max())
-            inner = np.quantile(col, np.linspace(0.0, 1.0, b + 1)[1:-1]) if b > 1 else np.zeros(0)
-            e = np.unique(np.concatenate([[lo], inner, [np.nextafter(hi, np.inf)]]))
-            edges.append(e)
-            binary.append(False)
-        return cls(dims_t, edges, binary)
-
-    def cells(self, states: Any) -> np.ndarray:
-        """int64 (n,): cell id of each state (n, state_dim)."""
-        x = _as_states(states)
-        if x.shape[1] <= max(self.dims):
-            raise ValueError(f"states have {x.shape[1]} columns, the grid uses dims {self.dims}")
-        out = np.zeros(len(x), dtype=np.int64)
-        for d, e, s in zip(self.dims, self.edges, self.strides, strict=True):
-            out += np.searchsorted(e, x[:, d], side="right").astype(np.int64) * s
-        return out
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-friendly description; :meth:`from_dict` rebuilds an identical grid."""
-        return {
-            "dims": list(self.dims),
-            "edges": [e.tolist() for e in self.edges],
-            "binary": list(self.binary),
-        }
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> OccupancyGrid:
-        return cls(data["dims"], data["edges"], data["binary"])
-
-    def __repr__(self) -> str:
-        return f"OccupancyGrid(dims={self.dims}, radix={self.radix}, n_cells={self.n_cells})"
