@@ -1,7 +1,19 @@
-"""The cells of the occupancy distance: a quantile grid or a CART tree, both fitted on clean states.
+"""The learner's occupancy distance and its state cells (quantile grid or CART tree, fitted on clean states).
 
 The 8-D LunarLander state space is continuous, so occupancy is measured on cells fitted
 **only on the trusted clean states**, never on demonstrations.
+
+Occupancy distance (:func:`occupancy_distance`)
+-----------------------------------------------
+A step is the state-action key ``cell(s) * N_ACTIONS + a``. From the keys of the clean
+partitions T_C,i, :func:`policy_table` estimates the clean policy pi_C(a | cell), smoothed
+towards the partitions' action mix; the distance of a partition is the total variation
+between its state-action visitation p(c, a) and the visitation the clean policy would
+produce on the same state visitation p(c)::
+
+    o = 1/2 * sum_{c, a} |p(c, a) - p(c) pi_C(a | c)|   in [0, 1].
+
+A cell no clean state visits gets the prior action mix.
 
 Quantile grid (:class:`OccupancyGrid`)
 --------------------------------------
@@ -34,7 +46,15 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ActionTree", "OccupancyGrid"]
+from components.types import N_ACTIONS
+
+__all__ = [
+    "ActionTree",
+    "OccupancyGrid",
+    "cell_counts",
+    "occupancy_distance",
+    "policy_table",
+]
 
 
 def _as_states(states: Any, name: str = "states") -> np.ndarray:
@@ -246,3 +266,40 @@ def _best_split(x: np.ndarray, y: np.ndarray, k: int, min_leaf: int):
             best_gain = float(gain[i])
             best = (f, float((xs[i] + xs[i + 1]) / 2))
     return best
+
+
+# -- the learner's occupancy distance on state-action cells ------------------------------
+
+
+def cell_counts(cells: np.ndarray) -> dict[int, int]:
+    """Visits per state-action key (``state cell * N_ACTIONS + action``)."""
+    u, c = np.unique(cells, return_counts=True)
+    return dict(zip(u.tolist(), c.tolist(), strict=True))
+
+
+def policy_table(counts: Mapping[int, int], smoothing: float) -> tuple[dict[int, np.ndarray], np.ndarray]:
+    """pi_C(a | cell) from state-action counts, smoothed towards the partition's action mix."""
+    per_cell: dict[int, np.ndarray] = {}
+    for key, c in counts.items():
+        per_cell.setdefault(key // N_ACTIONS, np.zeros(N_ACTIONS))[key % N_ACTIONS] += c
+    prior = np.zeros(N_ACTIONS)
+    for v in per_cell.values():
+        prior += v
+    prior = (prior + 1.0) / (prior.sum() + N_ACTIONS)
+    a = smoothing
+    table = {k: (v + a * prior) / (v.sum() + a) for k, v in per_cell.items()}
+    return table, prior
+
+
+def occupancy_distance(cells: np.ndarray, table: dict[int, np.ndarray], prior: np.ndarray) -> float:
+    """TV between the partition's state-action visitation and the clean policy's on the
+    same state visitation: 1/2 sum_{c,a} |p(c, a) - p(c) pi_C(a | c)|."""
+    n = len(cells)
+    state = cells // N_ACTIONS
+    act = cells % N_ACTIONS
+    u, inv = np.unique(state, return_inverse=True)
+    joint = np.zeros((len(u), N_ACTIONS))
+    np.add.at(joint, (inv, act), 1.0)
+    marg = joint.sum(axis=1, keepdims=True)
+    pi = np.stack([table.get(int(c), prior) for c in u])
+    return float(0.5 * np.abs(joint - marg * pi).sum() / n)

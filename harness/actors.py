@@ -59,7 +59,7 @@ def init_ray(address: str = "", num_cpus: int | None = None) -> bool:
 
 def learner_config(cfg: dict[str, Any]):
     """The :class:`~components.learner.LearnerConfig` of an actor config."""
-    from components.learner import LearnerConfig
+    from components.learner_config import LearnerConfig
 
     return LearnerConfig(n_partitions=cfg["n_partitions"], beta_hi=cfg["beta_hi"],
                          beta_mid=cfg["beta_mid"], epochs=cfg["epochs"],
@@ -313,8 +313,8 @@ class EvaluatorActor:
         seconds taken: (episodes, seconds)."""
         import time
 
+        from components.chained_policy import ChainedPolicy
         from components.env import rollout
-        from components.learner import ChainedPolicy
         from components.policies import MLPPolicy
 
         t0 = time.perf_counter()

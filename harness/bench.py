@@ -561,7 +561,7 @@ def frechet_inputs(scorer, demos) -> list[tuple[np.ndarray, np.ndarray]]:
     """Per partition index, the packed Fréchet curves of ``demos`` exactly as
     ``scorer.score`` builds them."""
     from components import frechet as dist
-    from components.learner import partition_bounds
+    from components.scoring import partition_bounds
 
     n = scorer.cfg.n_partitions
     queries: list[list[np.ndarray]] = [[] for _ in range(n)]
@@ -584,7 +584,8 @@ def row_learner_round(ctx: _Context) -> dict[str, Any]:
     import numba
 
     from components import frechet as dist
-    from components.learner import LearnerConfig, PartitionScorer, partition_bounds
+    from components.learner_config import LearnerConfig
+    from components.scoring import PartitionScorer, partition_bounds
 
     s = ctx.sizes
     demos = ctx.heuristic("demos", s.round_demos)
@@ -700,7 +701,8 @@ def _interleaved(ctx: _Context, subject: Callable[[int], tuple[float, int]], lab
 
 def row_policy_eval(ctx: _Context) -> dict[str, Any]:
     from components.evaluation import evaluate
-    from components.learner import DefendedLearner, LearnerConfig
+    from components.learner import DefendedLearner
+    from components.learner_config import LearnerConfig
 
     s = ctx.sizes
     trusted = ctx.heuristic("trusted", s.eval_trusted)
@@ -988,7 +990,8 @@ def _slope(x: Sequence[float], y: Sequence[float]) -> float:
 
 def run_scaling(ctx: _Context) -> dict[str, Any]:
     """Cost of ``score()`` vs the number of demonstrations and vs the partition length."""
-    from components.learner import LearnerConfig, PartitionScorer
+    from components.learner_config import LearnerConfig
+    from components.scoring import PartitionScorer
 
     s = ctx.sizes
     load0 = _load()

@@ -103,7 +103,7 @@ class TournamentConfig:
     def __post_init__(self) -> None:
         from components.attacks import ATTACKS, check_sigma
         from components.env import check_env_id
-        from components.learner import MEMORIES
+        from components.learner_config import MEMORIES
         from components.strategies import LEARNER_STRATEGIES, check_expert_strategy
 
         for name, kind in ((self.expert_strategies, "expert strategy"),

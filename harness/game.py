@@ -41,7 +41,7 @@ import numpy as np
 import ray
 
 from components.evaluation import eval_seeds
-from components.game_rules import referee
+from components.referee import referee
 from components.strategies import (
     ExpertView,
     LearnerView,

@@ -35,7 +35,7 @@ def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict], seed_data: di
     accepts everything). ``seed_data``: seed -> (clean pool, trusted set). Returns the
     number of messages written.
     """
-    from components.game_rules import referee
+    from components.referee import referee
 
     tmp = path.with_name(f".{path.name}.partial")
     with writer_cls(tmp, config=dataclasses.asdict(cfg)) as w:

@@ -142,7 +142,7 @@ def _point_entropy(seed: int, sigma: float, attack: str) -> list[int]:
 
 def actor_config(cfg: SweepConfig) -> dict[str, Any]:
     """The sweep's settings in the form the tournament's actors take."""
-    from components.learner import LearnerConfig
+    from components.learner_config import LearnerConfig
 
     lc = LearnerConfig()
     return {
@@ -170,7 +170,7 @@ def _jobs(cfg: SweepConfig) -> list[tuple[int, float, str, tuple[str, ...]]]:
 
 def _confusion(decisions, mods) -> dict[str, int]:
     """Modified/clean partitions vs rejected/accepted, from the ground truth (referee side)."""
-    from components.learner import partition_modified
+    from components.referee import partition_modified
 
     truth = partition_modified(decisions, mods)
     rejected = np.array([not d.accepted for d in decisions], bool)
@@ -271,7 +271,7 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
     from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
     from components.evaluation import eval_seeds
-    from components.learner import oracle_decisions
+    from components.referee import oracle_decisions
     from components.types import EvalStats
     from harness.actors import EvaluatorActor, ExpertActor, LearnerActor, init_ray, learner_config
 

@@ -223,7 +223,7 @@ def _redecided(decs: list[PartitionDecision], later: list[Any], config: dict[str
     """A re-deciding learner decides every demonstration it holds again each round: the
     verdicts of ``decs``' partitions under each later round's recorded thresholds (the
     recorded scores and the same rule: every such verdict follows from the recording)."""
-    from components.learner import decide_demonstration  # the learner's rule (imports its kernels)
+    from components.scoring import decide_demonstration  # the learner's rule (imports its kernels)
 
     if not later:
         return "later rounds: none recorded (the learner re-decides it in every later round)"

@@ -5,16 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from components.learner import (
-    ChainedPolicy,
-    DefendedLearner,
-    LearnerConfig,
-    PartitionScorer,
-    decide,
-    oracle_decisions,
-    partition_bounds,
-    partition_modified,
-)
+from components.chained_policy import ChainedPolicy
+from components.learner import DefendedLearner
+from components.learner_config import LearnerConfig
+from components.referee import oracle_decisions, partition_modified
+from components.scoring import PartitionScorer, decide, partition_bounds
 from components.types import Modification, Trajectory, Verdict
 
 FAST = LearnerConfig(epochs=1, hidden=(16,), min_updates=50)

@@ -9,7 +9,8 @@ import pytest
 
 from components.attacks import ActionNoiseAttack, CostScale
 from components.experts import HeuristicExpert
-from components.learner import DefendedLearner, LearnerConfig, RoundData
+from components.learner import DefendedLearner, RoundData
+from components.learner_config import LearnerConfig
 
 FAST = LearnerConfig(epochs=1, hidden=(16,), min_updates=50, memory="redecide", warm_updates=20)
 LOOSE = (math.inf, math.inf, math.inf)
