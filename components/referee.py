@@ -40,10 +40,8 @@ class RoundWinner:
 
 
 def partition_is_modified(dec: PartitionDecision, mod: Modification | None) -> bool:
-    if mod is None or mod.n_steps == 0:
-        return False
-    s = np.asarray(mod.steps)
-    return bool(np.any((s >= dec.start) & (s < dec.stop)))
+    """Whether a step of ``mod`` lies in the partition of ``dec`` (False without a ``mod``)."""
+    return mod is not None and len(mod.steps_in(dec.start, dec.stop)) > 0
 
 
 def referee(demos: Sequence[Trajectory], mods: Sequence[Modification],

@@ -171,6 +171,11 @@ class Modification(BitExactRecord):
     def n_steps(self) -> int:
         return len(self.steps)
 
+    def steps_in(self, start: int, stop: int) -> np.ndarray:
+        """int64: the altered steps in ``[start, stop)``, sorted."""
+        steps = np.sort(self.steps)
+        return steps[(steps >= start) & (steps < stop)]
+
 
 class Verdict(enum.StrEnum):
     """The learner's decision on one partition (Algorithm 1)."""

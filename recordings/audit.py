@@ -142,8 +142,10 @@ def _modifications(
 
 
 def _steps_in(mods: list[Modification], start: int, stop: int) -> int:
-    steps = np.unique(np.concatenate([m.steps for m in mods])) if mods else np.empty(0, np.int64)
-    return int(np.count_nonzero((steps >= start) & (steps < stop)))
+    """How many distinct steps of ``mods`` lie in ``[start, stop)``."""
+    if not mods:
+        return 0
+    return len(np.unique(np.concatenate([m.steps_in(start, stop) for m in mods])))
 
 
 # -- one demonstration ----------------------------------------------------------------------

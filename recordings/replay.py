@@ -216,11 +216,9 @@ def _collect(
     return dict(sorted(rounds.items()))
 
 
-def _modified_steps(mod: Modification | None, start: int, stop: int) -> np.ndarray:
-    if mod is None:
-        return np.zeros(0, np.int64)
-    steps = np.sort(mod.steps)
-    return steps[(steps >= start) & (steps < stop)]
+def _steps_in(mod: Modification | None, start: int, stop: int) -> np.ndarray:
+    """The modified steps in ``[start, stop)`` (none without a modification)."""
+    return np.zeros(0, np.int64) if mod is None else mod.steps_in(start, stop)
 
 
 def decision_line(dec: PartitionDecision, modified: bool) -> str:
@@ -365,7 +363,7 @@ class _Replayer:
             decs = rnd.decisions.get(demo.id, [])
             xy = self.world(demo.obs[:, 0], demo.obs[:, 1])
             if not decs:  # one path, colored by the ground truth
-                steps = _modified_steps(mod, 0, len(demo))
+                steps = _steps_in(mod, 0, len(demo))
                 whole.add(
                     xy,
                     ADVERSARIAL_COLOR if mod is not None else CLEAN_COLOR,
@@ -380,7 +378,7 @@ class _Replayer:
             for dec in decs:
                 start = min(max(dec.start, 0), len(demo))
                 stop = min(max(dec.stop, start + 1), len(demo))
-                steps = _modified_steps(mod, dec.start, dec.stop)
+                steps = _steps_in(mod, dec.start, dec.stop)
                 modified = len(steps) > 0
                 seg = xy[start : stop + 1]  # the states of steps start..stop-1 and the next one
                 part.add(
@@ -581,7 +579,7 @@ class _Replayer:
             for traj_id in order:
                 mod = rnd.mods.get(traj_id)
                 for dec in rnd.decisions.get(traj_id, []):
-                    modified = len(_modified_steps(mod, dec.start, dec.stop)) > 0
+                    modified = len(_steps_in(mod, dec.start, dec.stop)) > 0
                     texts.append(decision_line(dec, modified))
                     levels.append(LOG_LEVELS[dec.verdict])
                     at.append(rnd.round)

@@ -74,6 +74,15 @@ def test_modification_checks():
         dataclasses.replace(m, new_acts=[1])
 
 
+def test_modification_steps_in_a_half_open_range():
+    m = Modification(traj_id=1, attack="x", steps=[9, 0, 4, 5], src_steps=[-1] * 4,
+                     old_acts=[0] * 4, new_acts=[1] * 4, sigma=0.5, n_flips=4, cost=1.0)
+    got = m.steps_in(4, 9)  # stop excluded, start included, sorted
+    assert got.dtype == np.int64 and got.tolist() == [4, 5]
+    assert m.steps_in(0, 10).tolist() == [0, 4, 5, 9]
+    assert m.steps_in(6, 9).tolist() == [] and m.steps_in(9, 9).tolist() == []
+
+
 def test_partition_decision_and_round_outcome():
     d = PartitionDecision(round=1, traj_id=2, partition=0, start=0, stop=10, occupancy=0.1,
                           frechet=0.2, o_thr=0.3, f_thr=0.4, verdict="accept_mid", beta=0.5)
