@@ -20,8 +20,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 __all__ = ["PAPER_TABLE1", "SweepConfig", "run_sweep"]
 
 PAPER_SIGMAS = (0.0, 0.09, 0.27, 0.36, 0.54, 0.81)
@@ -170,22 +168,25 @@ def _jobs(cfg: SweepConfig) -> list[tuple[int, float, str, tuple[str, ...]]]:
 
 def _confusion(decisions, mods) -> dict[str, int]:
     """Modified/clean partitions vs rejected/accepted, from the ground truth (referee side)."""
+    from components.detection import Confusion
     from components.referee import partition_modified
 
-    truth = partition_modified(decisions, mods)
-    rejected = np.array([not d.accepted for d in decisions], bool)
+    c = Confusion.of(partition_modified(decisions, mods), [not d.accepted for d in decisions])
     return {
-        "modified": int(truth.sum()), "clean": int((~truth).sum()),
-        "rejected": int(rejected.sum()),
-        "tp": int((truth & rejected).sum()), "fp": int((~truth & rejected).sum()),
-        "fn": int((truth & ~rejected).sum()), "tn": int((~truth & ~rejected).sum()),
+        "modified": c.modified, "clean": c.clean, "rejected": c.rejected,
+        "tp": c.modified_rejected, "fp": c.clean_rejected,
+        "fn": c.modified_accepted, "tn": c.clean_accepted,
     }
 
 
 def _rates(c: dict[str, int]) -> dict[str, float]:
-    prec = c["tp"] / (c["tp"] + c["fp"]) if c["tp"] + c["fp"] else float("nan")
-    rec = c["tp"] / (c["tp"] + c["fn"]) if c["tp"] + c["fn"] else float("nan")
-    return {"precision": prec, "recall": rec}
+    """Precision and recall of the summed counts ``c``; NaN where undefined (sweep.json's form)."""
+    from components.detection import Confusion
+
+    conf = Confusion(modified_rejected=c["tp"], modified_accepted=c["fn"],
+                     clean_rejected=c["fp"], clean_accepted=c["tn"])
+    return {k: float("nan") if v is None else v
+            for k, v in (("precision", conf.precision), ("recall", conf.recall))}
 
 
 def detection_table(ordered: list[dict], learner: str = "defended") -> list[dict]:

@@ -5,8 +5,8 @@ the ``lfd-arena audit`` command (:mod:`recordings.cli`) prints them.
 
 A partition counts as *modified* when any step of the ground-truth ``Modification`` of its
 demonstration (same match, round and trajectory id) lies in ``[start, stop)``. Detection
-treats "rejected" as the positive prediction: precision = modified-and-rejected / rejected,
-recall = modified-and-rejected / modified.
+treats "rejected" as the positive prediction (:class:`components.detection.Confusion`):
+precision = modified-and-rejected / rejected, recall = modified-and-rejected / modified.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from components.detection import Confusion
 from components.types import Modification, PartitionDecision
 from recordings._io import atomic_output
 from recordings.errors import RecordingError
@@ -31,7 +32,6 @@ from recordings.reader import Recording
 
 __all__ = [
     "EXPORT_COLUMNS",
-    "Confusion",
     "DetectionReport",
     "decision_rows",
     "detection",
@@ -345,46 +345,6 @@ def _story(
 
 
 # -- detection ------------------------------------------------------------------------------
-
-
-@dataclasses.dataclass
-class Confusion:
-    """Partitions by ground truth (modified/clean) and verdict (rejected/accepted)."""
-
-    modified_rejected: int = 0
-    modified_accepted: int = 0
-    clean_rejected: int = 0
-    clean_accepted: int = 0
-
-    def add(self, modified: bool, accepted: bool) -> None:
-        name = f"{'modified' if modified else 'clean'}_{'accepted' if accepted else 'rejected'}"
-        setattr(self, name, getattr(self, name) + 1)
-
-    def __iadd__(self, other: Confusion) -> Confusion:
-        for f in dataclasses.fields(self):
-            setattr(self, f.name, getattr(self, f.name) + getattr(other, f.name))
-        return self
-
-    @property
-    def total(self) -> int:
-        return (
-            self.modified_rejected
-            + self.modified_accepted
-            + self.clean_rejected
-            + self.clean_accepted
-        )
-
-    @property
-    def precision(self) -> float | None:
-        """Of the rejected partitions, the fraction that were modified (None: none rejected)."""
-        rejected = self.modified_rejected + self.clean_rejected
-        return self.modified_rejected / rejected if rejected else None
-
-    @property
-    def recall(self) -> float | None:
-        """Of the modified partitions, the fraction rejected (None: none modified)."""
-        modified = self.modified_rejected + self.modified_accepted
-        return self.modified_rejected / modified if modified else None
 
 
 @dataclasses.dataclass
