@@ -32,7 +32,7 @@ from components.types import (  # noqa: E402
     Verdict,
 )
 from harness.cli import main as cli_main  # noqa: E402
-from recordings import replay  # noqa: E402
+from recordings import replay, replay_scene  # noqa: E402
 from recordings.errors import RecordingError  # noqa: E402
 from recordings.reader import open_recording  # noqa: E402
 from recordings.writer import RecordingWriter  # noqa: E402
@@ -291,10 +291,10 @@ def test_partition_colors_match_the_ground_truth(run):
                 modified = bool(_truth_modified(r, traj_id, start, stop))
                 seen.add(modified)
                 if modified:
-                    assert rgb == replay.ADVERSARIAL_COLOR
+                    assert rgb == replay_scene.ADVERSARIAL_COLOR
                     assert rgb[0] > 150 > rgb[1], f"{traj_id}/{i} should be red, is {rgb}"
                 else:
-                    assert rgb == replay.CLEAN_COLOR
+                    assert rgb == replay_scene.CLEAN_COLOR
                     assert rgb[1] > 150 > rgb[0], f"{traj_id}/{i} should be green, is {rgb}"
                 assert item["modified"] == modified
                 assert item["n_modified_steps"] == len(_truth_modified(r, traj_id, start, stop))
@@ -335,7 +335,7 @@ def test_verdicts_set_line_width_and_have_their_own_marker(run):
             # marker j belongs to strip j: its verdict, its color, on its partition
             assert markers["Points2D:labels"][j] == verdict.value
             color = _rgb(markers["Points2D:colors"][j])
-            assert color == replay.VERDICT_COLORS[verdict]
+            assert color == replay_scene.VERDICT_COLORS[verdict]
             marker_colors.add(color)
             pos = markers["Points2D:positions"][j]
             assert any(np.allclose(pos, p) for p in item["LineStrips2D:strips"]), "marker off"
@@ -541,10 +541,10 @@ def test_demonstrations_without_decisions_are_whole_paths_colored_by_ground_trut
     assert "/match/nd/round/1/verdicts" not in rows
     paths = _one(rows, "/match/nd/round/1/paths")
     assert [_rgb(c) for c in paths["LineStrips2D:colors"]] == [
-        replay.ADVERSARIAL_COLOR,
-        replay.CLEAN_COLOR,
+        replay_scene.ADVERSARIAL_COLOR,
+        replay_scene.CLEAN_COLOR,
     ]
-    assert paths["LineStrips2D:radii"] == [replay.UNDECIDED_RADIUS] * 2
+    assert paths["LineStrips2D:radii"] == [replay_scene.UNDECIDED_RADIUS] * 2
     for strip, demo in zip(paths["LineStrips2D:strips"], demos.values(), strict=True):
         np.testing.assert_allclose(strip, _world(demo.obs[:, 0], demo.obs[:, 1]), rtol=1e-5)
     dots = _one(rows, "/match/nd/round/1/modified_steps")
