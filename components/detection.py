@@ -1,4 +1,4 @@
-"""Detection quality of the learner's filter: the confusion matrix of rejecting modified partitions.
+"""Detection quality of the filter: the confusion matrix of rejecting modified partitions.
 
 A partition is *modified* when it holds a step of the ground-truth modification of its
 demonstration (:meth:`components.types.Modification.steps_in`). A rejection is the

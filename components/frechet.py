@@ -1,4 +1,4 @@
-"""The discrete Fréchet distance of the learner (paper, section 3.1): compiled kernels and their threads.
+"""The learner's discrete Fréchet distance (paper, section 3.1): compiled kernels, threads.
 
 The learner compares each partition tau_{d,i} of a demonstration with the matching clean
 partitions T_{C,i}; this module computes the Fréchet side of that comparison

@@ -1,4 +1,4 @@
-"""The learner's occupancy distance and its state cells (quantile grid or CART tree, fitted on clean states).
+"""The learner's occupancy distance and its state cells (quantile grid or CART tree).
 
 The 8-D LunarLander state space is continuous, so occupancy is measured on cells fitted
 **only on the trusted clean states**, never on demonstrations.

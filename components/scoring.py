@@ -1,4 +1,4 @@
-"""Algorithm 1's filter: partitions, their two distances to the clean partitions, and the decision rule.
+"""Algorithm 1's filter: partitions, their distances to the clean partitions, the decision rule.
 
 Partitions
     A trajectory of T steps is cut into N equal partitions of steps

@@ -1,5 +1,4 @@
-"""``lfd-arena audit``, ``lfd-arena recover`` and ``lfd-arena replay``: registered by
-:func:`register`.
+"""The recording subcommands ``lfd-arena audit``, ``recover`` and ``replay`` (:func:`register`).
 
 Every handler returns an exit code; user mistakes raise :class:`RecordingError` (a
 ``ValueError``), which the top-level ``lfd-arena`` command prints as one line and turns into

@@ -73,9 +73,9 @@ class MatchEvent(BitExactRecord):
     """Learner (defence) strategy."""
     seed: int
     status: str = ""
-    """E.g. ``running`` at start; ``ok``, ``failed`` or ``cancelled`` at the end."""
+    """Free text; the harness writes ``""`` at the start and ``complete`` at the end."""
     detail: str = ""
-    """Free text, e.g. the error of a failed match."""
+    """Free text; the harness writes none."""
 
     def __post_init__(self) -> None:
         if self.event not in MATCH_EVENTS:

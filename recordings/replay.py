@@ -1,4 +1,4 @@
-"""Replay a recording in the Rerun viewer: :func:`replay_to_rrd` turns ``RUN.mcap`` into ``RUN.rrd``.
+"""Replay a recording in the Rerun viewer: :func:`replay_to_rrd`, ``RUN.mcap`` -> ``RUN.rrd``.
 
 The replay reads nothing but the MCAP file (plus the environment's fixed geometry from
 :mod:`components.env`), so a run can be inspected offline long after it ran. What the

@@ -1,4 +1,4 @@
-"""The Rerun side of a replay: colors, markers, the batched entities of each round and match, the blueprint."""
+"""The Rerun side of a replay: colors, markers, batched entities per round and match, blueprint."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Strategies of the two players of the demonstration game (views, bandits, expert, learner, registry).
+"""The two players' strategies in the demonstration game: views, bandits, expert, learner, registry.
 
 ``from components.strategies import X`` gives every public name of the submodules:
 :mod:`~components.strategies.views` (what a player observes, utilities),
