@@ -149,8 +149,7 @@ def main(argv: list[str] | None = None) -> int:
 
     with tempfile.TemporaryDirectory(prefix="bench_replay.") as tmp:
         if args.synthetic:
-            sys.path.insert(0, str(ROOT / "tests" / "recordings"))
-            from rec_factories import write_tournament_sized_run
+            from tests.recordings.factories import write_tournament_sized_run
 
             mcap = Path(tmp) / "synthetic.mcap"
             write_tournament_sized_run(mcap)

@@ -1,3 +1,5 @@
+"""The defended learner: filter, update, DAgger, clones (components.learner)."""
+
 import dataclasses
 import inspect
 import math
@@ -5,77 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from components.chained_policy import ChainedPolicy
 from components.learner import DefendedLearner
-from components.learner_config import LearnerConfig
-from components.referee import oracle_decisions, partition_modified
-from components.scoring import PartitionScorer, decide, partition_bounds
+from components.referee import oracle_decisions
+from components.scoring import PartitionScorer, decide
 from components.types import Modification, Trajectory, Verdict
-
-FAST = LearnerConfig(epochs=1, hidden=(16,), min_updates=50)
-
-
-@pytest.fixture(scope="module")
-def trusted(heuristic_pool):
-    return heuristic_pool[:6]
-
-
-@pytest.fixture(scope="module")
-def learner(trusted):
-    return DefendedLearner(trusted, FAST, seed=0)
-
-
-@pytest.mark.parametrize("length, n", [(10, 1), (10, 3), (250, 5), (7, 7)])
-def test_partition_bounds_are_equal_and_cover(length, n):
-    b = partition_bounds(length, n)
-    assert b[0] == 0 and b[-1] == length and len(b) == n + 1
-    sizes = np.diff(b)
-    assert sizes.min() >= 1 and sizes.max() - sizes.min() <= 1
-
-
-@pytest.mark.parametrize("length, n", [(5, 6), (5, 0)])
-def test_partition_bounds_errors(length, n):
-    with pytest.raises(ValueError):
-        partition_bounds(length, n)
-
-
-def test_n_exceeding_shortest_trajectory_is_a_clear_error(trusted):
-    n = min(len(t) for t in trusted) + 1
-    with pytest.raises(ValueError, match="exceeds the shortest trajectory"):
-        PartitionScorer(trusted, dataclasses.replace(FAST, n_partitions=n))
-
-
-@pytest.mark.parametrize(
-    "o, f, verdict, beta",
-    [(0.1, 1.0, Verdict.ACCEPT_HI, 1.0), (0.1, 9.0, Verdict.ACCEPT_MID, 0.25),
-     (0.9, 1.0, Verdict.ACCEPT_MID, 0.25), (0.9, 9.0, Verdict.REJECT, 0.0),
-     (0.5, 5.0, Verdict.REJECT, 0.0)],  # thresholds are strict: o < o_thr
-)
-def test_decision_rule(o, f, verdict, beta):
-    assert decide(o, f, 0.5, 5.0, 1.0, 0.25) == (verdict, beta)
-
-
-@pytest.mark.parametrize("kw", [dict(n_partitions=0), dict(beta_hi=-1.0), dict(beta_mid=float("nan")),
-                                dict(threshold_quantile=0.0), dict(cells="voronoi"),
-                                dict(demo_quantile=0.0), dict(demo_quantile=1.5)])
-def test_config_validation(kw, trusted):
-    with pytest.raises(ValueError):
-        cfg = LearnerConfig(**kw)
-        PartitionScorer(trusted, cfg)
-
-
-def test_clean_demo_scores_near_clean_and_modified_far(trusted, heuristic_pool):
-    scorer = PartitionScorer(trusted, FAST)
-    clean = heuristic_pool[10:20]
-    flipped = [t.replace(acts=(np.asarray(t.acts) + 2) % 4) for t in clean]  # every action wrong
-    o_c, f_c = scorer.score(clean)
-    o_m, f_m = scorer.score(flipped)
-    assert o_c.shape == (10, 5)
-    assert np.median(o_m) > np.median(o_c) + 0.3
-    assert np.median(f_m) > np.median(f_c)
-    # identical demo of a trusted trajectory: its occupancy is the clean pool's own
-    o_self, _ = scorer.score(trusted[:1])
-    assert np.all(o_self < np.median(o_m))
+from tests.components.helpers import FAST
 
 
 def test_filter_produces_one_decision_per_partition(learner, heuristic_pool):
@@ -124,19 +60,6 @@ def test_accept_all_with_infinite_thresholds(learner, heuristic_pool):
     assert all(d.verdict is Verdict.ACCEPT_HI for d in decs)
 
 
-def test_chained_policy_uses_partition_policies(learner, rng):
-    pol = learner.policy
-    obs = rng.normal(size=(64, 8)).astype(np.float32)
-    part = pol.partition_of(obs)
-    acts = pol.predict(obs)
-    for i, p in enumerate(pol.policies):
-        sel = part == i
-        if sel.any():
-            assert np.array_equal(acts[sel], p.predict(obs[sel]))
-    again = ChainedPolicy.from_weights(pol.weights())
-    assert np.array_equal(again.predict(obs), acts)
-
-
 def test_update_uses_only_accepted_partitions(trusted, heuristic_pool):
     a = DefendedLearner(trusted, FAST, seed=0)
     b = DefendedLearner(trusted, FAST, seed=0)
@@ -177,17 +100,6 @@ def test_dagger_filters_lying_labels(trusted, demo_quantile):
         assert acc_honest > acc_lying
     else:  # the demonstration-level check may also reject the (off-distribution) honest rollouts
         assert acc_honest >= acc_lying and acc_lying == 0.0
-
-
-def test_oracle_accepts_exactly_unmodified(heuristic_pool):
-    demos = heuristic_pool[20:23]
-    t = demos[0]
-    mod = Modification(traj_id=t.id, attack="x", steps=[0], src_steps=[-1], old_acts=[t.acts[0]],
-                       new_acts=[(t.acts[0] + 1) % 4], sigma=0.3, n_flips=1, cost=1.0)
-    decs = oracle_decisions(demos, [mod], FAST)
-    truth = partition_modified(decs, [mod])
-    assert truth.sum() == 1 and truth[0]
-    assert [d.accepted for d in decs] == list(~truth)
 
 
 @pytest.mark.parametrize("variant", ["defended", "oracle"])

@@ -1,17 +1,14 @@
-"""Fixtures for recordings tests; the factories live in ``rec_factories``."""
+"""Fixtures for recordings tests; the factories live in :mod:`tests.recordings.factories`."""
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))  # for any pytest import mode
-
-from rec_factories import SampleRun, write_sample_run
+from tests.recordings.factories import SampleRun, write_sample_run
 
 
 @pytest.fixture

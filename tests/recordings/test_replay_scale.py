@@ -22,10 +22,10 @@ from typing import Any
 import pytest
 
 pytest.importorskip("rerun")
-from rec_factories import write_tournament_sized_run
 from rerun.chunk import RrdReader
 
 from recordings import replay
+from tests.recordings.factories import write_tournament_sized_run
 
 MAX_CHUNKS = 5_000
 MAX_SIZE_RATIO = 2.0  # .rrd bytes / .mcap bytes

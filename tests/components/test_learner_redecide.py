@@ -16,11 +16,6 @@ FAST = LearnerConfig(epochs=1, hidden=(16,), min_updates=50, memory="redecide", 
 LOOSE = (math.inf, math.inf, math.inf)
 
 
-@pytest.fixture(scope="module")
-def trusted(heuristic_pool):
-    return heuristic_pool[:6]
-
-
 def _weights_equal(a, b) -> bool:
     return all(np.array_equal(x, y) for x, y in zip(a.weights(), b.weights(), strict=True))
 

@@ -6,12 +6,12 @@ import csv
 
 import numpy as np
 import pytest
-from rec_factories import make_traj
 
 from components.types import Modification, PartitionDecision, RoundOutcome, Verdict
 from harness.cli import main
 from recordings import RecordingWriter, open_recording
 from recordings.audit import EXPORT_COLUMNS, decision_rows, detection
+from tests.recordings.factories import make_traj
 
 
 def _dec(match, rnd, tid, part, start, stop, verdict, o=0.1, f=0.9):

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 from mcap.reader import make_reader
-from rec_factories import walk_records
 
 from harness.cli import main
 from recordings import RecordingError, open_recording, recover
+from tests.recordings.factories import walk_records
 
 CHUNK = 0x06
 DATA_END = 0x0F

@@ -9,9 +9,9 @@ import time
 
 import numpy as np
 import pytest
-from rec_factories import make_traj
 
 from recordings import RecordingWriter, open_recording, recover
+from tests.recordings.factories import make_traj
 
 
 def _snapshot_and_recover(path, tmp_path, name: str) -> int:

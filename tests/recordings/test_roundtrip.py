@@ -7,12 +7,12 @@ import struct
 
 import numpy as np
 import pytest
-from rec_factories import make_mod, make_traj
 
 from components.types import EvalStats, PartitionDecision, RoundOutcome, Verdict
 from recordings import RecordingError, RecordingWriter, open_recording
 from recordings.records import EvalEpisode, MatchEvent
 from recordings.schema import TOPICS
+from tests.recordings.factories import make_mod, make_traj
 
 
 def test_sample_run_round_trips_every_topic(sample_run):

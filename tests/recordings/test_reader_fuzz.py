@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from rec_factories import write_sample_run
 
 from recordings import RecordingError, open_recording, recover
+from tests.recordings.factories import write_sample_run
 
 MAGIC = b"\x89MCAP0\r\n"
 FUZZ = settings(

@@ -1,7 +1,4 @@
-"""Factories for recordings tests: records built directly from numpy arrays (no env).
-
-A uniquely named module (not ``conftest``) so that ``import`` never picks up another
-test directory's helpers."""
+"""Factories for recordings tests: records built directly from numpy arrays (no env)."""
 
 from __future__ import annotations
 

@@ -1,0 +1,82 @@
+"""The strategies by name (components.strategies.registry)."""
+
+
+import numpy as np
+import pytest
+
+from components.strategies import (
+    EXPERT_STRATEGIES,
+    LEARNER_STRATEGIES,
+    Exp3Sigma,
+    FixedSigma,
+    FixedThresholds,
+    HedgeThresholds,
+    NoDefence,
+    RandomSigma,
+    check_expert_strategy,
+    fixed_sigma_of,
+    make_expert_strategy,
+    make_learner_strategy,
+)
+
+
+def test_registries():
+    assert set(EXPERT_STRATEGIES) == {"fixed", "paper", "random", "exp3", "regret", "best"}
+    assert set(LEARNER_STRATEGIES) == {"no-defence", "fixed", "paper", "hedge", "regret"}
+    assert isinstance(make_expert_strategy("fixed", sigma=0.54), FixedSigma)
+    assert isinstance(make_expert_strategy("exp3", gamma=0.2), Exp3Sigma)
+    assert isinstance(make_learner_strategy("no-defence"), NoDefence)
+    assert isinstance(make_learner_strategy("hedge", eta=0.3), HedgeThresholds)
+    for name, ctor in EXPERT_STRATEGIES.items():
+        kw = {"sigma": 0.1} if name == "fixed" else {}
+        s = ctor(**kw)
+        assert s.name == name
+        t = make_expert_strategy(name, **s.config())
+        assert type(t) is type(s) and t.config() == s.config()
+    for name, ctor in LEARNER_STRATEGIES.items():
+        s = ctor()
+        assert s.name == name
+        t = make_learner_strategy(name, **s.config())
+        assert type(t) is type(s) and t.config() == s.config()
+
+
+def test_unknown_expert_strategy():
+    with pytest.raises(ValueError, match=r"unknown expert strategy 'nope'; choose from .*exp3"):
+        make_expert_strategy("nope")
+
+
+def test_unknown_learner_strategy():
+    with pytest.raises(ValueError, match=r"unknown learner strategy 'hedgehog'; choose from .*no-defence"):
+        make_learner_strategy("hedgehog")
+
+
+@pytest.mark.parametrize(("maker", "name", "kw"), [
+    (make_expert_strategy, "fixed", {}),
+    (make_expert_strategy, "paper", {"speed": 2}),
+    (make_learner_strategy, "no-defence", {"o_scale": 1.0}),
+])
+def test_bad_strategy_arguments(maker, name, kw):
+    with pytest.raises(ValueError, match="bad arguments"):
+        maker(name, **kw)
+
+
+@pytest.mark.parametrize("name, sigma", [("fixed:0.54", 0.54), ("fixed:0", 0.0), ("fixed:1", 1.0)])
+def test_fixed_sigma_names(name, sigma):
+    assert fixed_sigma_of(name) == sigma
+    s = make_expert_strategy(name)
+    assert isinstance(s, FixedSigma) and s.choose(np.random.default_rng(0)) == sigma
+    check_expert_strategy(name)
+
+
+@pytest.mark.parametrize("name", ["fixed:abc", "fixed:1.5", "fixed:-0.1", "fixed:", "nope"])
+def test_bad_expert_names(name):
+    with pytest.raises(ValueError):
+        check_expert_strategy(name)
+
+
+def test_validation_messages_are_one_line():
+    for build in (lambda: FixedSigma(2.0), lambda: Exp3Sigma(gamma=0), lambda: RandomSigma([]),
+                  lambda: FixedThresholds(-1.0), lambda: HedgeThresholds(grid=[(1, 2, 3)])):
+        with pytest.raises(ValueError) as info:
+            build()
+        assert "\n" not in str(info.value) and str(info.value)

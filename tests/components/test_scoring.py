@@ -1,0 +1,75 @@
+"""Partitions, the two distances of a partition and the decision rule (components.scoring)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from components.learner_config import LearnerConfig
+from components.scoring import PartitionScorer, decide, decide_demonstration, partition_bounds
+from components.types import Verdict
+from tests.components.helpers import FAST
+
+
+@pytest.mark.parametrize("length, n", [(10, 1), (10, 3), (250, 5), (7, 7)])
+def test_partition_bounds_are_equal_and_cover(length, n):
+    b = partition_bounds(length, n)
+    assert b[0] == 0 and b[-1] == length and len(b) == n + 1
+    sizes = np.diff(b)
+    assert sizes.min() >= 1 and sizes.max() - sizes.min() <= 1
+
+
+@pytest.mark.parametrize("length, n", [(5, 6), (5, 0)])
+def test_partition_bounds_errors(length, n):
+    with pytest.raises(ValueError):
+        partition_bounds(length, n)
+
+
+def test_n_exceeding_shortest_trajectory_is_a_clear_error(trusted):
+    n = min(len(t) for t in trusted) + 1
+    with pytest.raises(ValueError, match="exceeds the shortest trajectory"):
+        PartitionScorer(trusted, dataclasses.replace(FAST, n_partitions=n))
+
+
+@pytest.mark.parametrize(
+    "o, f, verdict, beta",
+    [(0.1, 1.0, Verdict.ACCEPT_HI, 1.0), (0.1, 9.0, Verdict.ACCEPT_MID, 0.25),
+     (0.9, 1.0, Verdict.ACCEPT_MID, 0.25), (0.9, 9.0, Verdict.REJECT, 0.0),
+     (0.5, 5.0, Verdict.REJECT, 0.0)],  # thresholds are strict: o < o_thr
+)
+def test_decision_rule(o, f, verdict, beta):
+    assert decide(o, f, 0.5, 5.0, 1.0, 0.25) == (verdict, beta)
+
+
+@pytest.mark.parametrize(("demo_thr", "expected"), [
+    (0.41, [(Verdict.ACCEPT_HI, 1.0), (Verdict.ACCEPT_MID, 0.25), (Verdict.ACCEPT_MID, 0.25)]),
+    (float("inf"), [(Verdict.ACCEPT_HI, 1.0), (Verdict.ACCEPT_MID, 0.25), (Verdict.ACCEPT_MID, 0.25)]),
+    (0.4, [(Verdict.REJECT, 0.0)] * 3),  # mean o = 0.4 at the threshold: rejected whole
+    (0.1, [(Verdict.REJECT, 0.0)] * 3),
+])
+def test_decide_demonstration(demo_thr, expected):
+    o, f = np.array([0.1, 0.2, 0.9]), np.array([1.0, 9.0, 1.0])
+    assert decide_demonstration(o, f, 0.5, 5.0, demo_thr, 1.0, 0.25) == expected
+
+
+@pytest.mark.parametrize("kw", [dict(n_partitions=0), dict(beta_hi=-1.0), dict(beta_mid=float("nan")),
+                                dict(threshold_quantile=0.0), dict(cells="voronoi"),
+                                dict(demo_quantile=0.0), dict(demo_quantile=1.5)])
+def test_config_validation(kw, trusted):
+    with pytest.raises(ValueError):
+        cfg = LearnerConfig(**kw)
+        PartitionScorer(trusted, cfg)
+
+
+def test_clean_demo_scores_near_clean_and_modified_far(trusted, heuristic_pool):
+    scorer = PartitionScorer(trusted, FAST)
+    clean = heuristic_pool[10:20]
+    flipped = [t.replace(acts=(np.asarray(t.acts) + 2) % 4) for t in clean]  # every action wrong
+    o_c, f_c = scorer.score(clean)
+    o_m, f_m = scorer.score(flipped)
+    assert o_c.shape == (10, 5)
+    assert np.median(o_m) > np.median(o_c) + 0.3
+    assert np.median(f_m) > np.median(f_c)
+    # identical demo of a trusted trajectory: its occupancy is the clean pool's own
+    o_self, _ = scorer.score(trusted[:1])
+    assert np.all(o_self < np.median(o_m))
