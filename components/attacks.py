@@ -166,7 +166,7 @@ class RewardGradientAttack:
                     used[s_max] = False
                     break
                 src = int(by_min[i_lo])
-            elif self.copy_state:
+            elif self.copy_state and self.window is not None:
                 lo, hi = max(0, s_max - self.window), min(T, s_max + self.window + 1)
                 cand = [j for j in range(lo, hi) if not used[j]]
                 if not cand:
@@ -190,8 +190,10 @@ class RewardGradientAttack:
             acts[s_max] = a_new
         new = traj.replace(obs=obs, acts=acts)
         mod = Modification(
-            traj_id=traj.id, attack=self.name, steps=steps, src_steps=srcs, old_acts=olds,
-            new_acts=news, sigma=sigma, n_flips=n_flips, cost=self.scale.cost(traj, new),
+            traj_id=traj.id, attack=self.name, steps=np.array(steps, np.int64),
+            src_steps=np.array(srcs, np.int64), old_acts=np.array(olds, np.int64),
+            new_acts=np.array(news, np.int64), sigma=sigma, n_flips=n_flips,
+            cost=self.scale.cost(traj, new),
         )
         return new, mod
 

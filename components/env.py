@@ -8,7 +8,7 @@ what keeps evaluation close to the raw environment step rate.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import gymnasium as gym
 import numpy as np
@@ -63,15 +63,16 @@ def terrain(seed: int, env_id: str = ENV_ID) -> dict[str, np.ndarray | float]:
     """
     env = make_env(env_id)
     env.reset(seed=int(seed))
-    polys = env.sky_polys  # type: ignore[attr-defined]
+    lander: Any = env  # LunarLander's own attributes: the terrain of the reset
+    polys = lander.sky_polys
     xs = [p[0][0] for p in polys] + [polys[-1][1][0]]
     ys = [p[0][1] for p in polys] + [polys[-1][1][1]]
     out: dict[str, np.ndarray | float] = {
         "ground_x": np.array(xs),
         "ground_y": np.array(ys),
-        "pad_x1": float(env.helipad_x1),  # type: ignore[attr-defined]
-        "pad_x2": float(env.helipad_x2),  # type: ignore[attr-defined]
-        "pad_y": float(env.helipad_y),  # type: ignore[attr-defined]
+        "pad_x1": float(lander.helipad_x1),
+        "pad_x2": float(lander.helipad_x2),
+        "pad_y": float(lander.helipad_y),
     }
     env.close()
     return out

@@ -43,6 +43,7 @@ from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numba
+import numba.core.config as numba_config
 import numpy as np
 from numba import njit, prange
 
@@ -51,7 +52,7 @@ if "NUMBA_THREADING_LAYER" not in os.environ:
     # kernel, and torch's training right after it (the learner scores, then trains) ran
     # up to 17x slower on 2 cores (1.2 s -> 20.8 s for one policy fit, measured side by
     # side); the built-in workqueue layer does not spin and runs the kernels as fast.
-    numba.config.THREADING_LAYER = "workqueue"
+    numba_config.THREADING_LAYER = "workqueue"  # pyright: ignore[reportAttributeAccessIssue]
 
 __all__ = [
     "LANES",
@@ -91,7 +92,8 @@ def set_threads(n: int) -> int:
     applies to parallel calls made from the calling Python thread.
     """
     n = int(n)
-    limit = int(numba.config.NUMBA_NUM_THREADS)
+    # numba's config module sets its attributes from the environment at import
+    limit = int(numba_config.NUMBA_NUM_THREADS)  # pyright: ignore[reportAttributeAccessIssue]
     if not 1 <= n <= limit:
         raise ValueError(f"threads must be in [1, {limit}], got {n}")
     prev = get_threads()
@@ -222,7 +224,7 @@ def _frechet_sq_rows(a: np.ndarray, b: np.ndarray) -> float:
             left = x if x > t else t
             row[j] = left
             diag = up
-    return row[m - 1]
+    return float(row[m - 1])
 
 
 def frechet(a: Any, b: Any) -> float:

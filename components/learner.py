@@ -228,7 +228,10 @@ class DefendedLearner:
                 policy, _, _ = self.play(rd.demos, rd.o_thr, rd.f_thr, rd.demo_thr, round=rd.round)
             return policy
         touched: set[int] = set()
-        for demos, decisions in rounds:
+        for rd in rounds:
+            if isinstance(rd, RoundData):
+                raise TypeError("an aggregate learner restores from (demonstrations, decisions) pairs")
+            demos, decisions = rd
             touched |= self._add(demos, decisions)
         return self._retrain(touched)
 

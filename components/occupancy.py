@@ -42,7 +42,7 @@ exactly there. Its leaves are the cells; nothing about the demonstrations enters
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -131,7 +131,7 @@ class OccupancyGrid:
         if np.ndim(n_bins) > 0:
             bins = [int(b) for b in np.asarray(n_bins).ravel()]
         else:
-            bins = [int(n_bins)] * len(dims_t)  # type: ignore[arg-type]
+            bins = [int(cast(int, n_bins))] * len(dims_t)
         if len(bins) != len(dims_t) or min(bins) < 1:
             raise ValueError(f"n_bins must be >= 1, one per dim, got {n_bins!r}")
         binset = {int(d) for d in binary_dims}

@@ -18,14 +18,14 @@ import importlib.util
 import math
 import os
 from collections import defaultdict
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from components.detection import Confusion
-from components.types import Modification, PartitionDecision
+from components.types import Modification, PartitionDecision, Trajectory
 from recordings._io import atomic_output
 from recordings.errors import RecordingError
 from recordings.reader import Recording
@@ -40,7 +40,7 @@ __all__ = [
     "trajectory_story",
 ]
 
-EXPORT_COLUMNS = (
+EXPORT_COLUMNS: tuple[str, ...] = (
     "match",
     "round",
     "traj_id",
@@ -62,11 +62,11 @@ EXPORT_COLUMNS = (
 modified steps fall in the partition) are the ground truth, ``attack`` its strategy."""
 
 
-def _fmt_bytes(n: int) -> str:
+def _fmt_bytes(n: float) -> str:
     for unit in ("B", "KB", "MB", "GB"):
         if n < 1024 or unit == "GB":
             return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
-        n /= 1024  # type: ignore[assignment]
+        n /= 1024
     return f"{n} B"  # pragma: no cover
 
 
@@ -80,7 +80,7 @@ def _match_name(m: str) -> str:
     return m if m else "(none)"
 
 
-def _table(header: list[str], rows: Iterable[list[str]]) -> list[str]:
+def _table(header: list[str], rows: Iterable[Sequence[Any]]) -> list[str]:
     rows = [list(map(str, r)) for r in rows]
     widths = [max([len(h)] + [len(r[i]) for r in rows]) for i, h in enumerate(header)]
     fmt = "  ".join(f"{{:<{w}}}" for w in widths)
@@ -136,7 +136,7 @@ def _modifications(
 ) -> dict[tuple[str, int, int], list[Modification]]:
     out: dict[tuple[str, int, int], list[Modification]] = defaultdict(list)
     for e in rec.entries("/modifications", match=match, round=round):
-        mod: Modification = e.record  # type: ignore[assignment]
+        mod = cast(Modification, e.record)
         out[(e.match, int(e.round or 0), mod.traj_id)].append(mod)
     return out
 
@@ -168,7 +168,7 @@ def trajectory_story(
     keys: dict[tuple[str, int], None] = {}
     demos: dict[tuple[str, int], Any] = {}
     for e in rec.entries("/demos", match=match, round=round):
-        if e.record.id == traj_id:  # type: ignore[union-attr]
+        if cast(Trajectory, e.record).id == traj_id:
             key = (e.match, int(e.round or 0))
             keys.setdefault(key)
             demos.setdefault(key, e.record)
@@ -193,7 +193,7 @@ def trajectory_story(
     outcomes = {(o.match, o.round): o for o in rec.rounds(match=match)}
     pool = {}
     for e in rec.entries("/pool/clean"):
-        if e.record.id == traj_id:  # type: ignore[union-attr]
+        if cast(Trajectory, e.record).id == traj_id:
             pool.setdefault(e.match, e.record)
     sections = []
     if len(keys) > 1:

@@ -16,7 +16,7 @@ from collections import Counter
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import IO, Any, cast
 
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import EndOfFile, RecordLengthLimitExceeded
@@ -134,8 +134,9 @@ class Recording:
         self._end_ns: int | None = None
         self._first_msg: dict[int, Message] = {}
         stream = StrictStream(buf)
-        reader = StreamReader(
-            stream, emit_chunks=True, validate_crcs=True, record_size_limit=len(buf)
+        reader = StreamReader(  # a StrictStream reads like a binary file
+            cast("IO[bytes]", stream), emit_chunks=True, validate_crcs=True,
+            record_size_limit=len(buf),
         )
         in_data = True
         footer = False
@@ -326,7 +327,7 @@ class Recording:
             if not (item.channels & wanted):
                 continue
             try:
-                stream = ReadDataStream(StrictStream(buf[item.start + 9 : item.end]))  # type: ignore[arg-type]
+                stream = ReadDataStream(cast("IO[bytes]", StrictStream(buf[item.start + 9 : item.end])))
                 records = breakup_chunk(Chunk.read(stream), validate_crc=True)
             except Exception as exc:  # the file changed under us
                 raise RecordingError(
@@ -380,45 +381,45 @@ class Recording:
         """Clean pool (``role="pool"``) and trusted (``"trusted"``) trajectories."""
         for e in self.entries("/pool/clean", match=match):
             if role is None or e.role == role:
-                yield e.record  # type: ignore[misc]
+                yield cast(Trajectory, e.record)
 
     def demos(self, *, match: str | None = None, round: int | None = None) -> Iterator[Trajectory]:
         for e in self.entries("/demos", match=match, round=round):
-            yield e.record  # type: ignore[misc]
+            yield cast(Trajectory, e.record)
 
     def modifications(
         self, *, match: str | None = None, round: int | None = None
     ) -> Iterator[Modification]:
         for e in self.entries("/modifications", match=match, round=round):
-            yield e.record  # type: ignore[misc]
+            yield cast(Modification, e.record)
 
     def decisions(
         self, *, match: str | None = None, round: int | None = None
     ) -> Iterator[PartitionDecision]:
         for e in self.entries("/decisions", match=match, round=round):
-            yield e.record  # type: ignore[misc]
+            yield cast(PartitionDecision, e.record)
 
     def rounds(self, *, match: str | None = None) -> Iterator[RoundOutcome]:
         for e in self.entries("/rounds", match=match):
-            yield e.record  # type: ignore[misc]
+            yield cast(RoundOutcome, e.record)
 
     def eval_episodes(
         self, *, match: str | None = None, round: int | None = None, learner: str | None = None
     ) -> Iterator[EvalEpisode]:
         for e in self.entries("/eval/episodes", match=match, round=round):
             if learner is None or e.learner == learner:
-                yield e.record  # type: ignore[misc]
+                yield cast(EvalEpisode, e.record)
 
     def eval_stats(
         self, *, match: str | None = None, round: int | None = None, learner: str | None = None
     ) -> Iterator[EvalStats]:
         for e in self.entries("/eval/stats", match=match, round=round):
             if learner is None or e.learner == learner:
-                yield e.record  # type: ignore[misc]
+                yield cast(EvalStats, e.record)
 
     def match_events(self, *, match: str | None = None) -> Iterator[MatchEvent]:
         for e in self.entries("/matches", match=match):
-            yield e.record  # type: ignore[misc]
+            yield cast(MatchEvent, e.record)
 
     # -- summary ------------------------------------------------------------------------
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import os
 from pathlib import Path
-from typing import Any
+from typing import IO, Any, cast
 
 from mcap.exceptions import EndOfFile, RecordLengthLimitExceeded
 from mcap.records import (
@@ -135,8 +135,9 @@ def recover(
     try:
         buf = loaded.buf
         stream = StrictStream(buf)
-        reader = StreamReader(
-            stream, emit_chunks=True, validate_crcs=False, record_size_limit=len(buf)
+        reader = StreamReader(  # a StrictStream reads like a binary file
+            cast("IO[bytes]", stream), emit_chunks=True, validate_crcs=False,
+            record_size_limit=len(buf),
         )
         records = iter(reader.records)
         with atomic_output(dst_p, overwrite=overwrite) as fh:

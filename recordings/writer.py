@@ -448,7 +448,7 @@ class RecordingWriter:
         if flush is not None:  # mcap >= 1.6
             flush()
         else:  # older mcap: close the chunk in progress by hand
-            self._mcap._Writer__finalize_chunk()  # type: ignore[attr-defined]
+            self._mcap._Writer__finalize_chunk()  # pyright: ignore[reportAttributeAccessIssue]
         self._flush_file()
         self._unflushed = 0
         self._last_flush = time.monotonic()

@@ -184,6 +184,7 @@ class HedgeThresholds(_GridLearner):
     """
 
     name = "hedge"
+    _core: Exp3
 
     def __init__(self, grid: Sequence[tuple[float, float]] = DEFAULT_THRESHOLD_GRID,
                  gamma: float = 0.1, eta: float | None = None, win_weight: float = 0.5) -> None:
@@ -206,6 +207,7 @@ class RegretMatchingThresholds(_GridLearner):
     """
 
     name = "regret"
+    _core: RegretMatching
 
     def __init__(self, grid: Sequence[tuple[float, float]] = DEFAULT_THRESHOLD_GRID,
                  explore: float = 0.1, win_weight: float = 0.5) -> None:
