@@ -5,22 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+from components.strategies import expert, learner
 from components.strategies.base import ExpertStrategy, LearnerStrategy
-from components.strategies.expert import (
-    BestResponse,
-    Exp3Sigma,
-    FixedSigma,
-    PaperRule,
-    RandomSigma,
-    RegretMatchingSigma,
-)
-from components.strategies.learner import (
-    FixedThresholds,
-    HedgeThresholds,
-    NoDefence,
-    PaperRuleThresholds,
-    RegretMatchingThresholds,
-)
 from components.strategies.params import sigma_value
 
 __all__ = [
@@ -33,22 +19,22 @@ __all__ = [
 ]
 
 EXPERT_STRATEGIES: dict[str, Callable[..., ExpertStrategy]] = {
-    "fixed": FixedSigma,
-    "paper": PaperRule,
-    "random": RandomSigma,
-    "exp3": Exp3Sigma,
-    "regret": RegretMatchingSigma,
-    "best": BestResponse,
+    "fixed": expert.FixedSigma,
+    "paper": expert.PaperRule,
+    "random": expert.RandomSigma,
+    "exp3": expert.Exp3Sigma,
+    "regret": expert.RegretMatchingSigma,
+    "best": expert.BestResponse,
 }
 """Expert strategy constructors by name. ``fixed:SIGMA`` (e.g. ``fixed:0.54``) names a
 fixed expert of that sigma (:func:`make_expert_strategy`)."""
 
 LEARNER_STRATEGIES: dict[str, Callable[..., LearnerStrategy]] = {
-    "no-defence": NoDefence,
-    "fixed": FixedThresholds,
-    "paper": PaperRuleThresholds,
-    "hedge": HedgeThresholds,
-    "regret": RegretMatchingThresholds,
+    "no-defence": learner.NoDefence,
+    "fixed": learner.FixedThresholds,
+    "paper": learner.PaperRuleThresholds,
+    "hedge": learner.HedgeThresholds,
+    "regret": learner.RegretMatchingThresholds,
 }
 """Learner strategy constructors by name (they accept the JSON ``config()`` forms,
 e.g. ``"inf"`` for an infinite scale)."""
@@ -88,7 +74,7 @@ def make_expert_strategy(name: str, **kw: Any) -> ExpertStrategy:
     (``fixed:SIGMA``: a :class:`FixedSigma` of that sigma)."""
     sigma = fixed_sigma_of(name)
     if sigma is not None:
-        return FixedSigma(sigma)
+        return expert.FixedSigma(sigma)
     return _make(EXPERT_STRATEGIES, "expert", name, kw)
 
 
