@@ -21,7 +21,7 @@ s_max, and overwrite that step's action with a' != Pi(s_max); both steps are the
 Choices left free by the paper, and ours:
 
 - Gradient source: a learned reward model r(s, a) (the analytic shaping gradient has the
-  same norm almost everywhere), or an SB3 DQN expert's Q-function.
+  same norm almost everywhere).
 - n_flips: a fraction ``flip_frac`` of each selected trajectory's steps. A few dozen flips
   per trajectory are outvoted by the clean neighbours of each poisoned state; the attack
   bites when a large share of a trajectory is relabelled.
@@ -238,7 +238,7 @@ class RewardGradientAttack:
                     used[s_max] = False
                     break
                 src = int(by_min[i_lo])
-            elif self.copy_state:
+            elif self.copy_state and self.window is not None:
                 lo = max(int(allowed[0]), s_max - self.window)
                 hi = min(int(allowed[-1]) + 1, s_max + self.window + 1)
                 cand = [j for j in range(lo, hi) if not used[j]]
@@ -263,8 +263,10 @@ class RewardGradientAttack:
             acts[s_max] = a_new
         new = traj.replace(obs=obs, acts=acts)
         mod = Modification(
-            traj_id=traj.id, attack=self.name, steps=steps, src_steps=srcs, old_acts=olds,
-            new_acts=news, sigma=sigma, n_flips=n_flips, cost=self.scale.cost(traj, new),
+            traj_id=traj.id, attack=self.name, steps=np.array(steps, np.int64),
+            src_steps=np.array(srcs, np.int64), old_acts=np.array(olds, np.int64),
+            new_acts=np.array(news, np.int64), sigma=sigma, n_flips=n_flips,
+            cost=self.scale.cost(traj, new),
         )
         return new, mod
 

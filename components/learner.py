@@ -1,49 +1,11 @@
-"""Algorithm 1: the learner's partition filter, per-partition policies and their chaining.
+"""The defended learner: Algorithm 1 over the rounds of a game, its policies and its memory.
 
-Partitions
-    A trajectory of T steps is cut into N equal partitions of steps
-    ``[floor(i T / N), floor((i + 1) T / N))``; partition i of a demonstration is compared
-    with partition i of every trajectory of the trusted clean set T_C. N larger than the
-    shortest trajectory is an error (a partition would be empty).
+The filter (partitions, distances, decision) is :mod:`components.scoring`; the policy the
+learner returns is a :class:`~components.chained_policy.ChainedPolicy`.
 
-Distances (see :mod:`components.distances` for the kernels)
-    Both distances see the state *and* the action of each step, since an adversary may
-    change either. States are standardised with the mean and standard deviation of T_C
-    (never of the demonstrations).
-
-    - o, the occupancy distance: total variation between the partition's empirical
-      state-action visitation distribution and the pooled one of T_C,i, over the cells of
-      a quantile grid fitted on T_C's states times the 4 actions.
-    - f, the average discrete Fréchet distance between the partition's curve and each
-      curve of T_C,i, where a step is the point [standardised state, lambda * onehot(a)].
-
-Decision (Algorithm 1)
-    accept with beta_hi when o < o_Thr and f < f_Thr; with beta_mid when exactly one
-    holds; reject otherwise. Default thresholds are quantiles of the same distances of
-    T_C's own partitions, each scored leave-one-out against the rest of T_C
-    (:meth:`PartitionScorer.clean_thresholds`): with quantile q (default 0.75), about a
-    fraction 1 - q of clean partitions would fall above a threshold.
-
-    Demonstration-level check (default thresholds only): a demonstration whose
-    demonstration-level occupancy (the mean o of its partitions) is at or above the
-    ``demo_quantile`` quantile (default 0.9) of the same statistic of T_C's held-out
-    trajectories (:meth:`PartitionScorer.clean_demo_threshold`) is rejected whole, every
-    partition getting REJECT. A single partition's o rests on ~40 steps and a pi_C fitted on
-    a handful of trajectories, so clean and modified partitions overlap; averaged over a
-    whole demonstration the overlap nearly vanishes (AUC 0.99 vs 0.88-0.96 per partition on
-    the default sweep). Explicit thresholds (``filter(demos, o_thr, f_thr)``) skip this
-    check, meaning exactly Algorithm 1's per-partition rule, unless a ``demo_thr`` is given
-    too (the game's learner moves scale all three thresholds).
-
-Per-partition policies and chaining (options)
+Per-partition policies
     Pi_i is first learned by behaviour cloning from T_C,i, then updated (warm start) on
-    T_C,i plus the accepted partitions i, each accepted step weighted by its beta. The
-    chained policy runs Pi_i as an option whose initiation set is the set of states a
-    selector network, trained on T_C's states labelled with their partition index,
-    assigns to partition i; an option terminates when the selector assigns the state to
-    another partition. The running policy therefore knows its partition from the state
-    alone: no step counter, so it needs no knowledge of the episode's length and works
-    on any batch of states.
+    T_C,i plus the accepted partitions i, each accepted step weighted by its beta.
 
 Across the rounds of a game (:meth:`DefendedLearner.play`)
     ``memory = "aggregate"`` keeps every partition accepted in any round; ``"redecide"``
@@ -54,8 +16,8 @@ Across the rounds of a game (:meth:`DefendedLearner.play`)
     demonstration.
 
 The learner receives demonstrations only (plain :class:`Trajectory` records); it never
-receives :class:`Modification` records. Only :func:`sweep_learner`'s ``oracle`` variant,
-a reference line, reads the ground truth.
+receives :class:`Modification` records. Only :func:`components.referee.oracle_decisions`
+(the sweep's ``oracle`` reference line, decided by the referee) reads the ground truth.
 """
 
 from __future__ import annotations
@@ -66,343 +28,19 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from components import distances as dist
+from components.chained_policy import ChainedPolicy
+from components.learner_config import LearnerConfig
 from components.policies import MLPPolicy, train_bc, train_bc_stacked
-from components.types import (
-    N_ACTIONS,
-    Modification,
-    PartitionDecision,
-    Trajectory,
-    Verdict,
+from components.scoring import (
+    PartitionScorer,
+    check_threshold,
+    decide_demonstration,
     partition_bounds,
+    unscored_decisions,
 )
+from components.types import PartitionDecision, Trajectory
 
-__all__ = [
-    "ChainedPolicy",
-    "DefendedLearner",
-    "LearnerConfig",
-    "PartitionScorer",
-    "RoundData",
-    "RoundStats",
-    "decide",
-    "decide_demonstration",
-    "oracle_decisions",
-    "partition_bounds",
-    "sweep_learner",
-    "unscored_decisions",
-]
-
-
-MEMORIES = ("aggregate", "redecide")
-"""How a learner carries demonstrations across the rounds of a game (LearnerConfig.memory)."""
-
-
-@dataclasses.dataclass(frozen=True)
-class LearnerConfig:
-    """Parameters of Algorithm 1."""
-
-    n_partitions: int = 5
-    """N, the number of equal partitions per trajectory."""
-    beta_hi: float = 1.0
-    """Weight of a partition accepted on both distances."""
-    beta_mid: float = 0.25
-    """Weight of a partition accepted on one distance."""
-    threshold_quantile: float = 0.75
-    """Quantile of clean leave-one-out distances used for the default thresholds."""
-    n_bins: int = 3
-    """Quantile bins per continuous state dimension of the occupancy grid."""
-    action_weight: float = 6.0
-    """lambda: weight of the action features in the Fréchet ground metric."""
-    action_window: int = 10
-    """Steps over which the action one-hot is averaged for the Fréchet curve (1: raw)."""
-    occupancy_dims: tuple[int, ...] = (0, 1, 2, 3, 4, 5, 6, 7)
-    """State dimensions of the occupancy grid (its cells are state cells x actions)."""
-    smoothing: float = 1.0
-    """Pseudo-count pulling pi_C(a | cell) towards the partition's clean action mix."""
-    cells: str = "tree"
-    """Discretisation of the state space: ``tree`` (leaves of a CART tree fitted on T_C's
-    state -> action) or ``grid`` (quantile grid fitted on T_C's states)."""
-    tree_depth: int = 10
-    """Maximum depth of the cell tree."""
-    tree_min_leaf: int = 5
-    """Minimum clean states per leaf of the cell tree."""
-    folds: int = 5
-    """Folds of T_C for the clean (held-out) occupancy scores behind the default thresholds."""
-    demo_quantile: float | None = 0.9
-    """Quantile of T_C's held-out demonstration-level occupancy (the mean o over a
-    trajectory's partitions) above which a demonstration is rejected whole under the
-    default thresholds (None: no demonstration-level check)."""
-    epochs: int = 15
-    """Behaviour-cloning epochs per update."""
-    memory: str = "aggregate"
-    """Across the rounds of a game: ``aggregate`` keeps every partition accepted in any
-    round for good; ``redecide`` keeps every demonstration received with its scores and,
-    each round, decides all of them again under that round's thresholds, so that data a
-    stricter round rejects stops counting (see :meth:`DefendedLearner.play`)."""
-    warm_updates: int = 0
-    """``redecide`` only: gradient steps of each refit (the Pi_i together as one stacked
-    model; the selector at least one pass over its data): from the previous round's
-    weights when the data only grew, from T_C's base when data was dropped (0: every
-    refit a full fit from the base, ``epochs`` / ``min_updates``)."""
-    hidden: tuple[int, ...] = (64, 64)
-    min_updates: int = 600
-    """At least this many gradient steps per policy fit (small partitions get more epochs)."""
-
-    def __post_init__(self) -> None:
-        if int(self.n_partitions) < 1:
-            raise ValueError(f"n_partitions must be >= 1, got {self.n_partitions!r}")
-        for name in ("beta_hi", "beta_mid", "action_weight"):
-            v = float(getattr(self, name))
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
-        if not (0.0 < float(self.threshold_quantile) <= 1.0):
-            raise ValueError(f"threshold_quantile must be in (0, 1], got {self.threshold_quantile!r}")
-        if self.demo_quantile is not None and not (0.0 < float(self.demo_quantile) <= 1.0):
-            raise ValueError(f"demo_quantile must be in (0, 1] or None, got {self.demo_quantile!r}")
-        if int(self.n_bins) < 1:
-            raise ValueError(f"n_bins must be >= 1, got {self.n_bins!r}")
-        if int(self.epochs) < 1:
-            raise ValueError(f"epochs must be >= 1, got {self.epochs!r}")
-        if self.memory not in MEMORIES:
-            raise ValueError(f"memory must be one of {', '.join(MEMORIES)}, got {self.memory!r}")
-        if int(self.warm_updates) < 0:
-            raise ValueError(f"warm_updates must be >= 0, got {self.warm_updates!r}")
-
-
-def check_threshold(name: str, value: float) -> float:
-    v = float(value)
-    if not (v >= 0) or math.isnan(v):
-        raise ValueError(f"{name} must be >= 0, got {value!r}")
-    return v
-
-
-def _check_partitions(trajs: Sequence[Trajectory], n: int) -> None:
-    if not trajs:
-        return
-    shortest = min(len(t) for t in trajs)
-    if n > shortest:
-        raise ValueError(
-            f"N = {n} partitions exceeds the shortest trajectory ({shortest} steps)"
-        )
-
-
-def decide(o: float, f: float, o_thr: float, f_thr: float, beta_hi: float, beta_mid: float
-           ) -> tuple[Verdict, float]:
-    """Algorithm 1's rule for one partition."""
-    below_o, below_f = o < o_thr, f < f_thr
-    if below_o and below_f:
-        return Verdict.ACCEPT_HI, beta_hi
-    if below_o or below_f:
-        return Verdict.ACCEPT_MID, beta_mid
-    return Verdict.REJECT, 0.0
-
-
-def decide_demonstration(o: np.ndarray, f: np.ndarray, o_thr: float, f_thr: float,
-                         demo_thr: float, beta_hi: float, beta_mid: float) -> list[tuple[Verdict, float]]:
-    """The rule for every partition of one demonstration (its scores ``o``, ``f``, shape
-    (N,)): :func:`decide` on each, unless the demonstration-level occupancy (the mean of
-    ``o``) is at or above ``demo_thr``, which rejects the demonstration whole."""
-    if bool(np.mean(o) >= demo_thr):
-        return [(Verdict.REJECT, 0.0)] * len(o)
-    return [decide(oi, fi, o_thr, f_thr, beta_hi, beta_mid) for oi, fi in zip(o, f, strict=True)]
-
-
-class PartitionScorer:
-    """Distances of demonstration partitions to the trusted clean partitions T_C,i."""
-
-    def __init__(self, trusted: Sequence[Trajectory], cfg: LearnerConfig) -> None:
-        if len(trusted) < 2:
-            raise ValueError("the trusted clean set needs at least 2 trajectories")
-        self.cfg = cfg
-        n = cfg.n_partitions
-        _check_partitions(trusted, n)
-        states = np.concatenate([t.obs[:-1] for t in trusted]).astype(np.float64)
-        self.mu = states.mean(axis=0)
-        self.sd = states.std(axis=0)
-        self.sd[self.sd < 1e-6] = 1.0
-        self.trusted = list(trusted)
-        self.cell_fn = self._fit_cells(self.trusted)
-        # Per partition: the clean curves and the pooled clean visitation counts.
-        self.ref_curves: list[list[np.ndarray]] = [[] for _ in range(n)]
-        self.ref_cells: list[list[np.ndarray]] = [[] for _ in range(n)]
-        for t in trusted:
-            for i, (curve, cells) in enumerate(self._parts(t)):
-                self.ref_curves[i].append(curve)
-                self.ref_cells[i].append(cells)
-        self.ref_counts = [self._counts(np.concatenate(c)) for c in self.ref_cells]
-        self.ref_tables = [self._policy_table(c) for c in self.ref_counts]
-        self.ref_packed = [dist.pack(c) for c in self.ref_curves]
-        self._clean: tuple[np.ndarray, np.ndarray] | None = None
-
-    # -- features
-    def curve(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
-        z = (np.asarray(obs, np.float64) - self.mu) / self.sd
-        onehot = np.eye(N_ACTIONS)[np.asarray(acts)]
-        w = int(self.cfg.action_window)
-        if w > 1:
-            # centred moving average of the one-hot actions: the local action frequencies
-            c = np.cumsum(np.vstack([np.zeros((1, N_ACTIONS)), onehot]), axis=0)
-            n = len(onehot)
-            lo = np.clip(np.arange(n) - w // 2, 0, n)
-            hi = np.clip(np.arange(n) + (w - w // 2), 0, n)
-            onehot = (c[hi] - c[lo]) / (hi - lo)[:, None]
-        return np.ascontiguousarray(np.concatenate([z, onehot * self.cfg.action_weight], axis=1))
-
-    def _fit_cells(self, trusted: Sequence[Trajectory]):
-        states = np.concatenate([t.obs[:-1] for t in trusted]).astype(np.float64)
-        if self.cfg.cells == "grid":
-            grid = dist.OccupancyGrid.fit(states, n_bins=self.cfg.n_bins, dims=self.cfg.occupancy_dims)
-            return grid.cells
-        if self.cfg.cells == "tree":
-            from components.tree import ActionTree
-
-            acts = np.concatenate([t.acts for t in trusted])
-            tree = ActionTree.fit(states[:, list(self.cfg.occupancy_dims)], acts, n_classes=N_ACTIONS,
-                                  max_depth=self.cfg.tree_depth, min_leaf=self.cfg.tree_min_leaf)
-            dims = list(self.cfg.occupancy_dims)
-            return lambda x: tree.cells(np.asarray(x, np.float64)[:, dims])
-        raise ValueError(f"unknown cells {self.cfg.cells!r}; use 'tree' or 'grid'")
-
-    def cells(self, obs: np.ndarray, acts: np.ndarray, cell_fn=None) -> np.ndarray:
-        fn = cell_fn or self.cell_fn
-        return fn(np.asarray(obs, np.float64)) * N_ACTIONS + np.asarray(acts)
-
-    def _counts(self, cells: np.ndarray) -> dict[int, int]:
-        u, c = np.unique(cells, return_counts=True)
-        return dict(zip(u.tolist(), c.tolist(), strict=True))
-
-    def _parts(self, t: Trajectory):
-        b = partition_bounds(len(t), self.cfg.n_partitions)
-        for i in range(self.cfg.n_partitions):
-            obs, acts = t.obs[b[i] : b[i + 1]], t.acts[b[i] : b[i + 1]]
-            yield self.curve(obs, acts), self.cells(obs, acts)
-
-    def _policy_table(self, counts: dict[int, int]) -> tuple[dict[int, np.ndarray], np.ndarray]:
-        """pi_C(a | cell) from state-action counts, smoothed towards the partition's action mix."""
-        per_cell: dict[int, np.ndarray] = {}
-        for key, c in counts.items():
-            per_cell.setdefault(key // N_ACTIONS, np.zeros(N_ACTIONS))[key % N_ACTIONS] += c
-        prior = np.zeros(N_ACTIONS)
-        for v in per_cell.values():
-            prior += v
-        prior = (prior + 1.0) / (prior.sum() + N_ACTIONS)
-        a = self.cfg.smoothing
-        table = {k: (v + a * prior) / (v.sum() + a) for k, v in per_cell.items()}
-        return table, prior
-
-    def _occupancy(self, cells: np.ndarray, table: dict[int, np.ndarray], prior: np.ndarray) -> float:
-        """TV between the partition's state-action visitation and the clean policy's on the
-        same state visitation: 1/2 sum_{c,a} |p(c, a) - p(c) pi_C(a | c)|."""
-        n = len(cells)
-        state = cells // N_ACTIONS
-        act = cells % N_ACTIONS
-        u, inv = np.unique(state, return_inverse=True)
-        joint = np.zeros((len(u), N_ACTIONS))
-        np.add.at(joint, (inv, act), 1.0)
-        marg = joint.sum(axis=1, keepdims=True)
-        pi = np.stack([table.get(int(c), prior) for c in u])
-        return float(0.5 * np.abs(joint - marg * pi).sum() / n)
-
-    def score(self, demos: Sequence[Trajectory]) -> tuple[np.ndarray, np.ndarray]:
-        """(o, f), each of shape (len(demos), N)."""
-        n = self.cfg.n_partitions
-        _check_partitions(demos, n)
-        o = np.zeros((len(demos), n))
-        queries: list[list[np.ndarray]] = [[] for _ in range(n)]
-        for d, t in enumerate(demos):
-            for i, (curve, cells) in enumerate(self._parts(t)):
-                o[d, i] = self._occupancy(cells, *self.ref_tables[i])
-                queries[i].append(curve)
-        f = np.zeros((len(demos), n))
-        if demos:
-            for i in range(n):
-                qflat, qoff = dist.pack(queries[i])
-                f[:, i] = dist.average_frechet_packed(qflat, qoff, *self.ref_packed[i])
-        return o, f
-
-    def clean_scores(self) -> tuple[np.ndarray, np.ndarray]:
-        """Held-out (o, f) of every trusted partition, shape (M, N) (computed once)."""
-        if self._clean is None:
-            self._clean = self._clean_scores()
-        return self._clean
-
-    def _clean_scores(self) -> tuple[np.ndarray, np.ndarray]:
-        """Held-out (o, f) of every trusted partition, shape (M, N).
-
-        f: each trusted partition against the other M - 1 (leave-one-out). o: K folds of
-        T_C; the cells and pi_C are refitted on the other folds, so a clean partition is
-        scored exactly as an unseen clean demonstration would be.
-        """
-        m, n = len(self.trusted), self.cfg.n_partitions
-        o = np.zeros((m, n))
-        f = np.zeros((m, n))
-        for i in range(n):
-            pw = dist.pairwise_frechet(self.ref_curves[i], self.ref_curves[i])
-            f[:, i] = (pw.sum(axis=1) - np.diag(pw)) / (m - 1)
-        k = max(2, min(self.cfg.folds, m))
-        fold = np.arange(m) % k
-        for j in range(k):
-            train = [t for t, g in zip(self.trusted, fold, strict=True) if g != j]
-            fn = self._fit_cells(train)
-            counts = [dict() for _ in range(n)]
-            for t in train:
-                b = partition_bounds(len(t), n)
-                for i in range(n):
-                    for key, c in self._counts(self.cells(t.obs[b[i]:b[i + 1]], t.acts[b[i]:b[i + 1]], fn)).items():
-                        counts[i][key] = counts[i].get(key, 0) + c
-            tables = [self._policy_table(c) for c in counts]
-            for row in np.flatnonzero(fold == j):
-                t = self.trusted[row]
-                b = partition_bounds(len(t), n)
-                for i in range(n):
-                    o[row, i] = self._occupancy(self.cells(t.obs[b[i]:b[i + 1]], t.acts[b[i]:b[i + 1]], fn),
-                                                *tables[i])
-        return o, f
-
-    def clean_thresholds(self, quantile: float | None = None) -> tuple[float, float]:
-        q = self.cfg.threshold_quantile if quantile is None else quantile
-        o, f = self.clean_scores()
-        return float(np.quantile(o, q)), float(np.quantile(f, q))
-
-    def clean_demo_threshold(self, quantile: float | None = None) -> float:
-        """Quantile of T_C's held-out demonstration-level occupancy (mean o per trajectory)."""
-        q = self.cfg.demo_quantile if quantile is None else quantile
-        if q is None:
-            return math.inf
-        o, _ = self.clean_scores()
-        return float(np.quantile(o.mean(axis=1), q))
-
-
-class ChainedPolicy:
-    """Per-partition policies Pi_i chained as options, selected by partition from the state."""
-
-    def __init__(self, selector: MLPPolicy, policies: Sequence[MLPPolicy], name: str = "chained") -> None:
-        self.selector = selector
-        self.policies = list(policies)
-        self.name = name
-
-    def partition_of(self, obs: np.ndarray) -> np.ndarray:
-        """The option (partition index) whose initiation set holds each state."""
-        return self.selector.predict(obs)
-
-    def predict(self, obs: np.ndarray) -> np.ndarray:
-        obs = np.atleast_2d(np.asarray(obs, np.float32))
-        part = self.partition_of(obs)
-        acts = np.zeros(len(obs), np.int64)
-        for i, pol in enumerate(self.policies):
-            sel = part == i
-            if sel.any():
-                acts[sel] = pol.predict(obs[sel])
-        return acts
-
-    def weights(self) -> list[list[np.ndarray]]:
-        """[selector weights, Pi_0 weights, ...]: plain numpy arrays, no Python objects."""
-        return [self.selector.weights()] + [p.weights() for p in self.policies]
-
-    @classmethod
-    def from_weights(cls, arrays: Sequence[Sequence[np.ndarray]], name: str = "chained") -> ChainedPolicy:
-        return cls(MLPPolicy.from_weights(arrays[0]), [MLPPolicy.from_weights(a) for a in arrays[1:]],
-                   name=name)
+__all__ = ["DAGGER_SEED_BASE", "DefendedLearner", "RoundData", "RoundStats"]
 
 
 @dataclasses.dataclass
@@ -590,7 +228,10 @@ class DefendedLearner:
                 policy, _, _ = self.play(rd.demos, rd.o_thr, rd.f_thr, rd.demo_thr, round=rd.round)
             return policy
         touched: set[int] = set()
-        for demos, decisions in rounds:
+        for rd in rounds:
+            if isinstance(rd, RoundData):
+                raise TypeError("an aggregate learner restores from (demonstrations, decisions) pairs")
+            demos, decisions = rd
             touched |= self._add(demos, decisions)
         return self._retrain(touched)
 
@@ -746,68 +387,3 @@ class DefendedLearner:
         labelled = [t.replace(acts=np.asarray(label(t.obs[:-1]), np.int64)) for t in visits]
         policy, decisions = self.fit(labelled, o_thr, f_thr, round=round, match=match)
         return policy, decisions, labelled
-
-
-def partition_modified(decisions: Sequence[PartitionDecision], mods: Sequence[Modification]) -> np.ndarray:
-    """Ground truth per decision: does the partition contain a modified step? (referee only)"""
-    from components.game_rules import partition_is_modified
-
-    by_id = {m.traj_id: m for m in mods}
-    return np.array([partition_is_modified(d, by_id.get(d.traj_id)) for d in decisions], bool)
-
-
-def sweep_learner(name: str, *, trusted: Sequence[Trajectory], demos: Sequence[Trajectory],
-                  mods: Sequence[Modification], seed: int, epochs: int,
-                  cfg: LearnerConfig | None = None,
-                  base: DefendedLearner | None = None) -> tuple[ChainedPolicy, list[PartitionDecision]]:
-    """The sweep's learner variants other than no-defence.
-
-    ``mods`` (ground truth) is read only by ``oracle``; ``defended`` never sees it.
-    ``base``: a fresh learner on the same trusted set, config and seed, cloned instead of
-    built again (the variants of one sweep point share it; results are the same).
-    """
-    cfg = dataclasses.replace(cfg or LearnerConfig(), epochs=epochs)
-    if base is not None:
-        if base.cfg != cfg or base.seed != int(seed):
-            raise ValueError("base learner was built with another config or seed")
-        learner = base.clone()
-    else:
-        learner = DefendedLearner(trusted, cfg, seed=seed)
-    if name == "trusted-only":
-        return learner.policy, []
-    if name == "defended":
-        return learner.fit(demos)
-    if name == "oracle":
-        decisions = oracle_decisions(demos, mods, cfg)
-        return learner.update(demos, decisions), decisions
-    raise ValueError(f"unknown learner variant {name!r}")
-
-
-def unscored_decisions(demos: Sequence[Trajectory], cfg: LearnerConfig, *, round: int = 0,
-                       match: str = "") -> list[PartitionDecision]:
-    """One ACCEPT_HI decision per partition of each demonstration, unscored (o and f NaN,
-    thresholds inf)."""
-    out = []
-    for t in demos:
-        b = partition_bounds(len(t), cfg.n_partitions)
-        for i in range(cfg.n_partitions):
-            out.append(PartitionDecision(
-                round=round, traj_id=t.id, partition=i, start=b[i], stop=b[i + 1],
-                occupancy=math.nan, frechet=math.nan, o_thr=math.inf, f_thr=math.inf,
-                verdict=Verdict.ACCEPT_HI, beta=cfg.beta_hi, match=match,
-            ))
-    return out
-
-
-def oracle_decisions(demos: Sequence[Trajectory], mods: Sequence[Modification],
-                     cfg: LearnerConfig) -> list[PartitionDecision]:
-    """The oracle's decisions, from the ground truth (so made by the referee, never by a
-    learner): every partition holding a modified step rejected, every other accepted with
-    beta_hi."""
-    decisions = unscored_decisions(demos, cfg)
-    truth = partition_modified(decisions, mods)
-    return [
-        dataclasses.replace(d, verdict=Verdict.REJECT if bad else Verdict.ACCEPT_HI,
-                            beta=0.0 if bad else cfg.beta_hi)
-        for d, bad in zip(decisions, truth, strict=True)
-    ]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -75,10 +75,10 @@ class BitExactRecord:
             return NotImplemented
         return all(
             _arrays_equal(getattr(self, f.name), getattr(other, f.name))
-            for f in dataclasses.fields(self)  # type: ignore[arg-type]
+            for f in dataclasses.fields(cast(Any, self))  # every subclass is a dataclass
         )
 
-    __hash__ = None  # type: ignore[assignment]
+    __hash__ = None  # pyright: ignore[reportAssignmentType]  # records with arrays are unhashable
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -182,6 +182,11 @@ class Modification(BitExactRecord):
     @property
     def n_steps(self) -> int:
         return len(self.steps)
+
+    def steps_in(self, start: int, stop: int) -> np.ndarray:
+        """int64: the altered steps in ``[start, stop)``, sorted."""
+        steps = np.sort(self.steps)
+        return steps[(steps >= start) & (steps < stop)]
 
 
 class Verdict(enum.StrEnum):

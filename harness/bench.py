@@ -494,7 +494,7 @@ def row_frechet(ctx: _Context) -> dict[str, Any]:
     import numba
     import similaritymeasures
 
-    from components import distances as dist
+    from components import frechet as dist
 
     s = ctx.sizes
     n, d = s.frechet_len, s.frechet_dim
@@ -560,8 +560,8 @@ def row_frechet(ctx: _Context) -> dict[str, Any]:
 def frechet_inputs(scorer, demos) -> list[tuple[np.ndarray, np.ndarray]]:
     """Per partition index, the packed Fréchet curves of ``demos`` exactly as
     ``scorer.score`` builds them."""
-    from components import distances as dist
-    from components.learner import partition_bounds
+    from components import frechet as dist
+    from components.scoring import partition_bounds
 
     n = scorer.cfg.n_partitions
     queries: list[list[np.ndarray]] = [[] for _ in range(n)]
@@ -574,7 +574,7 @@ def frechet_inputs(scorer, demos) -> list[tuple[np.ndarray, np.ndarray]]:
 
 def frechet_part(scorer, packed) -> list[np.ndarray]:
     """The Fréchet kernel calls of ``scorer.score`` alone (one per partition index)."""
-    from components import distances as dist
+    from components import frechet as dist
 
     return [dist.average_frechet_packed(qf, qo, *scorer.ref_packed[i])
             for i, (qf, qo) in enumerate(packed)]
@@ -583,8 +583,9 @@ def frechet_part(scorer, packed) -> list[np.ndarray]:
 def row_learner_round(ctx: _Context) -> dict[str, Any]:
     import numba
 
-    from components import distances as dist
-    from components.learner import LearnerConfig, PartitionScorer, partition_bounds
+    from components import frechet as dist
+    from components.learner_config import LearnerConfig
+    from components.scoring import PartitionScorer, partition_bounds
 
     s = ctx.sizes
     demos = ctx.heuristic("demos", s.round_demos)
@@ -700,7 +701,8 @@ def _interleaved(ctx: _Context, subject: Callable[[int], tuple[float, int]], lab
 
 def row_policy_eval(ctx: _Context) -> dict[str, Any]:
     from components.evaluation import evaluate
-    from components.learner import DefendedLearner, LearnerConfig
+    from components.learner import DefendedLearner
+    from components.learner_config import LearnerConfig
 
     s = ctx.sizes
     trusted = ctx.heuristic("trusted", s.eval_trusted)
@@ -988,7 +990,8 @@ def _slope(x: Sequence[float], y: Sequence[float]) -> float:
 
 def run_scaling(ctx: _Context) -> dict[str, Any]:
     """Cost of ``score()`` vs the number of demonstrations and vs the partition length."""
-    from components.learner import LearnerConfig, PartitionScorer
+    from components.learner_config import LearnerConfig
+    from components.scoring import PartitionScorer
 
     s = ctx.sizes
     load0 = _load()

@@ -5,8 +5,8 @@ the ``lfd-arena audit`` command (:mod:`recordings.cli`) prints them.
 
 A partition counts as *modified* when any step of the ground-truth ``Modification`` of its
 demonstration (same match, round and trajectory id) lies in ``[start, stop)``. Detection
-treats "rejected" as the positive prediction: precision = modified-and-rejected / rejected,
-recall = modified-and-rejected / modified.
+treats "rejected" as the positive prediction (:class:`components.detection.Confusion`):
+precision = modified-and-rejected / rejected, recall = modified-and-rejected / modified.
 """
 
 from __future__ import annotations
@@ -18,20 +18,20 @@ import importlib.util
 import math
 import os
 from collections import defaultdict
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
-from components.types import Modification, PartitionDecision
+from components.detection import Confusion
+from components.types import Modification, PartitionDecision, Trajectory
 from recordings._io import atomic_output
 from recordings.errors import RecordingError
 from recordings.reader import Recording
 
 __all__ = [
     "EXPORT_COLUMNS",
-    "Confusion",
     "DetectionReport",
     "decision_rows",
     "detection",
@@ -40,7 +40,7 @@ __all__ = [
     "trajectory_story",
 ]
 
-EXPORT_COLUMNS = (
+EXPORT_COLUMNS: tuple[str, ...] = (
     "match",
     "round",
     "traj_id",
@@ -62,11 +62,11 @@ EXPORT_COLUMNS = (
 modified steps fall in the partition) are the ground truth, ``attack`` its strategy."""
 
 
-def _fmt_bytes(n: int) -> str:
+def _fmt_bytes(n: float) -> str:
     for unit in ("B", "KB", "MB", "GB"):
         if n < 1024 or unit == "GB":
             return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
-        n /= 1024  # type: ignore[assignment]
+        n /= 1024
     return f"{n} B"  # pragma: no cover
 
 
@@ -80,7 +80,7 @@ def _match_name(m: str) -> str:
     return m if m else "(none)"
 
 
-def _table(header: list[str], rows: Iterable[list[str]]) -> list[str]:
+def _table(header: list[str], rows: Iterable[Sequence[Any]]) -> list[str]:
     rows = [list(map(str, r)) for r in rows]
     widths = [max([len(h)] + [len(r[i]) for r in rows]) for i, h in enumerate(header)]
     fmt = "  ".join(f"{{:<{w}}}" for w in widths)
@@ -136,14 +136,16 @@ def _modifications(
 ) -> dict[tuple[str, int, int], list[Modification]]:
     out: dict[tuple[str, int, int], list[Modification]] = defaultdict(list)
     for e in rec.entries("/modifications", match=match, round=round):
-        mod: Modification = e.record  # type: ignore[assignment]
+        mod = cast(Modification, e.record)
         out[(e.match, int(e.round or 0), mod.traj_id)].append(mod)
     return out
 
 
 def _steps_in(mods: list[Modification], start: int, stop: int) -> int:
-    steps = np.unique(np.concatenate([m.steps for m in mods])) if mods else np.empty(0, np.int64)
-    return int(np.count_nonzero((steps >= start) & (steps < stop)))
+    """How many distinct steps of ``mods`` lie in ``[start, stop)``."""
+    if not mods:
+        return 0
+    return len(np.unique(np.concatenate([m.steps_in(start, stop) for m in mods])))
 
 
 # -- one demonstration ----------------------------------------------------------------------
@@ -166,7 +168,7 @@ def trajectory_story(
     keys: dict[tuple[str, int], None] = {}
     demos: dict[tuple[str, int], Any] = {}
     for e in rec.entries("/demos", match=match, round=round):
-        if e.record.id == traj_id:  # type: ignore[union-attr]
+        if cast(Trajectory, e.record).id == traj_id:
             key = (e.match, int(e.round or 0))
             keys.setdefault(key)
             demos.setdefault(key, e.record)
@@ -191,7 +193,7 @@ def trajectory_story(
     outcomes = {(o.match, o.round): o for o in rec.rounds(match=match)}
     pool = {}
     for e in rec.entries("/pool/clean"):
-        if e.record.id == traj_id:  # type: ignore[union-attr]
+        if cast(Trajectory, e.record).id == traj_id:
             pool.setdefault(e.match, e.record)
     sections = []
     if len(keys) > 1:
@@ -223,7 +225,7 @@ def _redecided(decs: list[PartitionDecision], later: list[Any], config: dict[str
     """A re-deciding learner decides every demonstration it holds again each round: the
     verdicts of ``decs``' partitions under each later round's recorded thresholds (the
     recorded scores and the same rule: every such verdict follows from the recording)."""
-    from components.learner import decide_demonstration  # the learner's rule (imports its kernels)
+    from components.scoring import decide_demonstration  # the learner's rule (imports its kernels)
 
     if not later:
         return "later rounds: none recorded (the learner re-decides it in every later round)"
@@ -343,46 +345,6 @@ def _story(
 
 
 # -- detection ------------------------------------------------------------------------------
-
-
-@dataclasses.dataclass
-class Confusion:
-    """Partitions by ground truth (modified/clean) and verdict (rejected/accepted)."""
-
-    modified_rejected: int = 0
-    modified_accepted: int = 0
-    clean_rejected: int = 0
-    clean_accepted: int = 0
-
-    def add(self, modified: bool, accepted: bool) -> None:
-        name = f"{'modified' if modified else 'clean'}_{'accepted' if accepted else 'rejected'}"
-        setattr(self, name, getattr(self, name) + 1)
-
-    def __iadd__(self, other: Confusion) -> Confusion:
-        for f in dataclasses.fields(self):
-            setattr(self, f.name, getattr(self, f.name) + getattr(other, f.name))
-        return self
-
-    @property
-    def total(self) -> int:
-        return (
-            self.modified_rejected
-            + self.modified_accepted
-            + self.clean_rejected
-            + self.clean_accepted
-        )
-
-    @property
-    def precision(self) -> float | None:
-        """Of the rejected partitions, the fraction that were modified (None: none rejected)."""
-        rejected = self.modified_rejected + self.clean_rejected
-        return self.modified_rejected / rejected if rejected else None
-
-    @property
-    def recall(self) -> float | None:
-        """Of the modified partitions, the fraction rejected (None: none modified)."""
-        modified = self.modified_rejected + self.modified_accepted
-        return self.modified_rejected / modified if modified else None
 
 
 @dataclasses.dataclass

@@ -1,10 +1,9 @@
-"""Trajectory distances of the learner (paper, section 3.1): discrete Fréchet and occupancy measure.
+"""The learner's discrete Fréchet distance (paper, section 3.1): compiled kernels, threads.
 
 The learner compares each partition tau_{d,i} of a demonstration with the matching clean
-partitions T_{C,i} in two ways; this module computes both.
+partitions T_{C,i}; this module computes the Fréchet side of that comparison
+(:mod:`components.occupancy` the occupancy side).
 
-Discrete Fréchet distance
--------------------------
 Between curves ``a`` (n, d) and ``b`` (m, d), with the Euclidean ground metric
 ``c(i, j) = ||a_i - b_j||``, the discrete Fréchet distance (Eiter and Mannila, 1994) is
 ``F(a, b) = ca(n-1, m-1)`` where ``ca(0, 0) = c(0, 0)`` and otherwise
@@ -34,47 +33,17 @@ references of a group are zero-padded: padding cells lie to the right of a refer
 last column, and the recurrence never looks right, so they do not change its result.
 Dimensions are zero-padded to a multiple of 4 (an exact no-op for the distances); the
 last 8 (or 4) are fused with the recurrence, earlier ones are summed in a first pass.
-
-Occupancy-measure distance
---------------------------
-The 8-D LunarLander state space is continuous, so occupancy is measured on a grid
-(:class:`OccupancyGrid`) fitted **only on the trusted clean states**, never on
-demonstrations:
-
-* a continuous dimension (by default 0..5: x, y, vx, vy, angle, angular velocity) with
-  clean values in ``[lo, hi]`` gets the cut points ``lo``, the interior quantiles
-  ``1/B, ..., (B-1)/B`` of the clean values (``B = n_bins``; ties merged) and ``hi``.
-  That gives ``B`` bins covering ``[lo, hi]`` plus one *underflow* bin (``x < lo``) and one
-  *overflow* bin (``x > hi``) that no clean state occupies;
-* a binary dimension (by default 6 and 7, the leg contacts) has two bins, ``x < 0.5`` and
-  ``x >= 0.5``.
-
-A state's cell is the mixed-radix integer of its per-dimension bins (``dims`` selects the
-dimensions used; default all 8). The occupancy measure of a set of states S is the
-empirical distribution ``p_S(c) = |{s in S : cell(s) = c}| / |S|`` over cells.
-
-The occupancy distance between a demonstration partition S and the clean partitions
-T_{C,i} is the total-variation distance between ``p_S`` and the visitation distribution
-``q`` of the *pooled* states of T_{C,i}::
-
-    o(S, T_{C,i}) = 1/2 * sum_c |p_S(c) - q(c)| = 1 - sum_c min(p_S(c), q(c))   in [0, 1].
-
-It is 0 for identical visitation frequencies, 1 for disjoint supports; mass in cells the
-clean states never visit (in particular anything outside the clean range) counts fully.
-It depends on S only through its frequencies (duplicating S changes nothing). The value is
-computed from integer counts, ``(n N - sum_c min(n_c N, N_c n)) / (n N)``, so these cases
-are exact in floating point.
 """
 
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import os
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numba
+import numba.core.config as numba_config
 import numpy as np
 from numba import njit, prange
 
@@ -83,25 +52,19 @@ if "NUMBA_THREADING_LAYER" not in os.environ:
     # kernel, and torch's training right after it (the learner scores, then trains) ran
     # up to 17x slower on 2 cores (1.2 s -> 20.8 s for one policy fit, measured side by
     # side); the built-in workqueue layer does not spin and runs the kernels as fast.
-    numba.config.THREADING_LAYER = "workqueue"
+    numba_config.THREADING_LAYER = "workqueue"  # pyright: ignore[reportAttributeAccessIssue]
 
 __all__ = [
     "LANES",
-    "CellDistribution",
-    "OccupancyGrid",
     "average_frechet",
     "average_frechet_packed",
     "frechet",
-    "frechet_nb",
     "frechet_reference",
     "get_threads",
-    "occupancy_distance",
-    "occupancy_distances",
     "pack",
     "pairwise_frechet",
     "pairwise_frechet_packed",
     "set_threads",
-    "total_variation",
     "warmup",
 ]
 
@@ -129,7 +92,8 @@ def set_threads(n: int) -> int:
     applies to parallel calls made from the calling Python thread.
     """
     n = int(n)
-    limit = int(numba.config.NUMBA_NUM_THREADS)
+    # numba's config module sets its attributes from the environment at import
+    limit = int(numba_config.NUMBA_NUM_THREADS)  # pyright: ignore[reportAttributeAccessIssue]
     if not 1 <= n <= limit:
         raise ValueError(f"threads must be in [1, {limit}], got {n}")
     prev = get_threads()
@@ -260,19 +224,7 @@ def _frechet_sq_rows(a: np.ndarray, b: np.ndarray) -> float:
             left = x if x > t else t
             row[j] = left
             diag = up
-    return row[m - 1]
-
-
-@njit(cache=True)
-def frechet_nb(a: np.ndarray, b: np.ndarray) -> float:
-    """Numba-compiled core of :func:`frechet`, callable from other numba code.
-
-    ``a`` (n, d) and ``b`` (m, d) must be float64 2-D arrays with n, m, d >= 1 and finite
-    values (unchecked). Memory O(min(n, m)).
-    """
-    if a.shape[0] >= b.shape[0]:
-        return np.sqrt(_frechet_sq_rows(a, b))
-    return np.sqrt(_frechet_sq_rows(b, a))
+    return float(row[m - 1])
 
 
 def frechet(a: Any, b: Any) -> float:
@@ -286,7 +238,9 @@ def frechet(a: Any, b: Any) -> float:
     b = _as_curve(b, "b")
     if a.shape[1] != b.shape[1]:
         raise ValueError(f"dimension mismatch: {a.shape[1]} and {b.shape[1]}")
-    return float(frechet_nb(a, b))
+    if a.shape[0] >= b.shape[0]:
+        return float(np.sqrt(_frechet_sq_rows(a, b)))
+    return float(np.sqrt(_frechet_sq_rows(b, a)))
 
 
 # --------------------------------------------------------------------------------------
@@ -598,223 +552,3 @@ def warmup() -> None:
         frechet(a, b)
         pairwise_frechet([a], [b, a])
         average_frechet([a], [b, a])
-
-
-# --------------------------------------------------------------------------------------
-# Occupancy measure
-# --------------------------------------------------------------------------------------
-
-
-def _as_states(states: Any, name: str = "states") -> np.ndarray:
-    if isinstance(states, np.ndarray):
-        arr = states
-    elif isinstance(states, Sequence) and len(states) > 0 and np.ndim(states[0]) == 2:
-        arr = np.concatenate([np.asarray(s) for s in states], axis=0)
-    else:
-        arr = np.asarray(states)
-    arr = np.asarray(arr, dtype=np.float64)
-    if arr.ndim != 2:
-        raise ValueError(f"{name} must have shape (n, state_dim), got shape {arr.shape}")
-    if len(arr) == 0:
-        raise ValueError(f"{name} is empty: an occupancy measure needs at least one state")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} has non-finite values")
-    return arr
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class CellDistribution:
-    """Visitation counts of a set of states over the cells of an :class:`OccupancyGrid`."""
-
-    cells: np.ndarray
-    """int64 (C,): visited cell ids, sorted, distinct."""
-    counts: np.ndarray
-    """int64 (C,): number of states in each cell, all > 0."""
-
-    def __post_init__(self) -> None:
-        cells = np.array(self.cells, dtype=np.int64, copy=True)
-        counts = np.array(self.counts, dtype=np.int64, copy=True)
-        if cells.ndim != 1 or cells.shape != counts.shape or len(cells) == 0:
-            raise ValueError("cells and counts must be non-empty 1-D arrays of one length")
-        if np.any(np.diff(cells) <= 0) or np.any(counts <= 0):
-            raise ValueError("cells must be sorted and distinct, counts positive")
-        cells.setflags(write=False)
-        counts.setflags(write=False)
-        object.__setattr__(self, "cells", cells)
-        object.__setattr__(self, "counts", counts)
-
-    @property
-    def total(self) -> int:
-        """Number of states."""
-        return int(self.counts.sum())
-
-    @property
-    def probs(self) -> np.ndarray:
-        """float64 (C,): fraction of the states in each cell (the occupancy measure)."""
-        return self.counts / self.total
-
-    def as_dict(self) -> dict[int, float]:
-        """``{cell: fraction of visits}``."""
-        return {int(c): float(p) for c, p in zip(self.cells, self.probs, strict=True)}
-
-
-class OccupancyGrid:
-    """Discretisation of the state space, fitted on clean states only (see module docs).
-
-    ``edges[i]`` are the sorted cut points of dimension ``dims[i]``: a value x falls in bin
-    ``searchsorted(edges[i], x, side="right")``, one of ``len(edges[i]) + 1`` bins. Cell ids
-    are mixed-radix integers of the bins, the last dimension varying fastest.
-    """
-
-    def __init__(self, dims: Sequence[int], edges: Sequence[Any], binary: Sequence[bool]):
-        self.dims = tuple(int(d) for d in dims)
-        self.edges = tuple(np.array(e, dtype=np.float64, copy=True) for e in edges)
-        self.binary = tuple(bool(b) for b in binary)
-        if not self.dims or len(set(self.dims)) != len(self.dims) or min(self.dims) < 0:
-            raise ValueError(f"dims must be distinct non-negative integers, got {self.dims}")
-        if not len(self.edges) == len(self.binary) == len(self.dims):
-            raise ValueError("need one edge array and one binary flag per dimension")
-        for d, e in zip(self.dims, self.edges, strict=True):
-            if e.ndim != 1 or len(e) == 0 or np.any(np.diff(e) <= 0) or not np.isfinite(e).all():
-                raise ValueError(f"edges of dim {d} must be finite, strictly increasing, non-empty")
-            e.setflags(write=False)
-        self.radix = tuple(len(e) + 1 for e in self.edges)
-        n_cells = 1
-        for r in self.radix:
-            n_cells *= r
-        if n_cells >= 2**62:
-            raise ValueError(f"{n_cells} cells do not fit an int64 cell id: use fewer bins or dims")
-        self.n_cells = n_cells
-        strides = []
-        s = 1
-        for r in reversed(self.radix):
-            strides.append(s)
-            s *= r
-        self.strides = tuple(reversed(strides))
-
-    @classmethod
-    def fit(
-        cls,
-        clean_states: Any,
-        n_bins: int | Sequence[int] = 4,
-        *,
-        dims: Sequence[int] | None = None,
-        binary_dims: Sequence[int] = (6, 7),
-    ) -> OccupancyGrid:
-        """Fit the grid on trusted clean states (n, state_dim), or a list of such arrays.
-
-        ``n_bins``: quantile bins per continuous dimension inside the clean range (an int,
-        or one per entry of ``dims``); each continuous dimension also gets an underflow and
-        an overflow bin. ``dims``: state dimensions used (default all). ``binary_dims``:
-        dimensions split at 0.5 instead (LunarLander's leg contacts); ignored if not used.
-        """
-        x = _as_states(clean_states, "clean_states")
-        dims_t = tuple(range(x.shape[1])) if dims is None else tuple(int(d) for d in dims)
-        if not dims_t or max(dims_t) >= x.shape[1] or min(dims_t) < 0:
-            raise ValueError(f"dims {dims_t} out of range for states with {x.shape[1]} columns")
-        if np.ndim(n_bins) > 0:
-            bins = [int(b) for b in np.asarray(n_bins).ravel()]
-        else:
-            bins = [int(n_bins)] * len(dims_t)  # type: ignore[arg-type]
-        if len(bins) != len(dims_t) or min(bins) < 1:
-            raise ValueError(f"n_bins must be >= 1, one per dim, got {n_bins!r}")
-        binset = {int(d) for d in binary_dims}
-        edges = []
-        binary = []
-        for d, b in zip(dims_t, bins, strict=True):
-            if d in binset:
-                edges.append(np.array([0.5]))
-                binary.append(True)
-                continue
-            col = x[:, d]
-            lo, hi = float(col.min()), float(col.max())
-            inner = np.quantile(col, np.linspace(0.0, 1.0, b + 1)[1:-1]) if b > 1 else np.zeros(0)
-            e = np.unique(np.concatenate([[lo], inner, [np.nextafter(hi, np.inf)]]))
-            edges.append(e)
-            binary.append(False)
-        return cls(dims_t, edges, binary)
-
-    def cells(self, states: Any) -> np.ndarray:
-        """int64 (n,): cell id of each state (n, state_dim)."""
-        x = _as_states(states)
-        if x.shape[1] <= max(self.dims):
-            raise ValueError(f"states have {x.shape[1]} columns, the grid uses dims {self.dims}")
-        out = np.zeros(len(x), dtype=np.int64)
-        for d, e, s in zip(self.dims, self.edges, self.strides, strict=True):
-            out += np.searchsorted(e, x[:, d], side="right").astype(np.int64) * s
-        return out
-
-    def distribution(self, states: Any) -> CellDistribution:
-        """Occupancy measure (visitation counts per cell) of a set of states."""
-        cells, counts = np.unique(self.cells(states), return_counts=True)
-        return CellDistribution(cells, counts)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-friendly description; :meth:`from_dict` rebuilds an identical grid."""
-        return {
-            "dims": list(self.dims),
-            "edges": [e.tolist() for e in self.edges],
-            "binary": list(self.binary),
-        }
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> OccupancyGrid:
-        return cls(data["dims"], data["edges"], data["binary"])
-
-    def __repr__(self) -> str:
-        return f"OccupancyGrid(dims={self.dims}, radix={self.radix}, n_cells={self.n_cells})"
-
-
-def _as_distribution(grid: OccupancyGrid, ref: Any) -> CellDistribution:
-    return ref if isinstance(ref, CellDistribution) else grid.distribution(ref)
-
-
-def total_variation(p: CellDistribution, q: CellDistribution) -> float:
-    """Total-variation distance 1/2 sum_c |p(c) - q(c)| between two occupancy measures."""
-    _, ip, iq = np.intersect1d(p.cells, q.cells, assume_unique=True, return_indices=True)
-    n, big_n = p.total, q.total
-    if n * big_n < 2**62:
-        overlap = int(np.minimum(p.counts[ip] * big_n, q.counts[iq] * n).sum())
-        return (n * big_n - overlap) / (n * big_n)
-    overlap_f = float(np.minimum(p.counts[ip] / n, q.counts[iq] / big_n).sum())
-    return min(1.0, max(0.0, 1.0 - overlap_f))
-
-
-def occupancy_distance(grid: OccupancyGrid, states: Any, ref: Any) -> float:
-    """Occupancy distance in [0, 1] between a set of states and a reference.
-
-    ``ref`` is a :class:`CellDistribution` (e.g. ``grid.distribution(pooled_clean)``), or
-    the reference states themselves: an array (N, state_dim) or a list of arrays, pooled.
-    """
-    return total_variation(grid.distribution(states), _as_distribution(grid, ref))
-
-
-def occupancy_distances(grid: OccupancyGrid, state_sets: Sequence[Any], ref: Any) -> np.ndarray:
-    """float64 (K,): :func:`occupancy_distance` of each of K state sets to one reference.
-
-    Vectorised over all sets at once (one ``np.unique`` over the (set, cell) pairs).
-    """
-    if len(state_sets) == 0:
-        return np.zeros(0)
-    q = _as_distribution(grid, ref)
-    arrs = [_as_states(s, f"state set {k}") for k, s in enumerate(state_sets)]
-    lens = np.array([len(a) for a in arrs], dtype=np.int64)
-    K = len(arrs)
-    cells = grid.cells(np.concatenate(arrs, axis=0))
-    owner = np.repeat(np.arange(K, dtype=np.int64), lens)
-    uniq, inv = np.unique(cells, return_inverse=True)
-    U = len(uniq)
-    keys, counts = np.unique(owner * U + inv.reshape(-1), return_counts=True)
-    k_of = keys // U
-    c_of = uniq[keys - k_of * U]
-    pos = np.minimum(np.searchsorted(q.cells, c_of), len(q.cells) - 1)
-    ref_counts = np.where(q.cells[pos] == c_of, q.counts[pos], 0)
-    n_k = lens[k_of]
-    big_n = q.total
-    starts = np.searchsorted(k_of, np.arange(K))  # every set has at least one entry
-    if int(lens.max()) * big_n < 2**62:
-        overlap = np.add.reduceat(np.minimum(counts * big_n, ref_counts * n_k), starts)
-        denom = lens * big_n
-        return (denom - overlap) / denom
-    overlap_f = np.add.reduceat(np.minimum(counts / n_k, ref_counts / big_n), starts)
-    return np.clip(1.0 - overlap_f, 0.0, 1.0)
