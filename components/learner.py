@@ -54,8 +54,8 @@ Across the rounds of a game (:meth:`DefendedLearner.play`)
     demonstration.
 
 The learner receives demonstrations only (plain :class:`Trajectory` records); it never
-receives :class:`Modification` records. Only :func:`sweep_learner`'s ``oracle`` variant,
-a reference line, reads the ground truth.
+receives :class:`Modification` records. Only :func:`oracle_decisions`, made by the referee
+for the sweep's ``oracle`` reference line, reads the ground truth.
 """
 
 from __future__ import annotations
@@ -81,7 +81,6 @@ __all__ = [
     "decide_demonstration",
     "oracle_decisions",
     "partition_bounds",
-    "sweep_learner",
     "unscored_decisions",
 ]
 
@@ -758,33 +757,6 @@ def partition_modified(decisions: Sequence[PartitionDecision], mods: Sequence[Mo
 
     by_id = {m.traj_id: m for m in mods}
     return np.array([partition_is_modified(d, by_id.get(d.traj_id)) for d in decisions], bool)
-
-
-def sweep_learner(name: str, *, trusted: Sequence[Trajectory], demos: Sequence[Trajectory],
-                  mods: Sequence[Modification], seed: int, epochs: int,
-                  cfg: LearnerConfig | None = None,
-                  base: DefendedLearner | None = None) -> tuple[ChainedPolicy, list[PartitionDecision]]:
-    """The sweep's learner variants other than no-defence.
-
-    ``mods`` (ground truth) is read only by ``oracle``; ``defended`` never sees it.
-    ``base``: a fresh learner on the same trusted set, config and seed, cloned instead of
-    built again (the variants of one sweep point share it; results are the same).
-    """
-    cfg = dataclasses.replace(cfg or LearnerConfig(), epochs=epochs)
-    if base is not None:
-        if base.cfg != cfg or base.seed != int(seed):
-            raise ValueError("base learner was built with another config or seed")
-        learner = base.clone()
-    else:
-        learner = DefendedLearner(trusted, cfg, seed=seed)
-    if name == "trusted-only":
-        return learner.policy, []
-    if name == "defended":
-        return learner.fit(demos)
-    if name == "oracle":
-        decisions = oracle_decisions(demos, mods, cfg)
-        return learner.update(demos, decisions), decisions
-    raise ValueError(f"unknown learner variant {name!r}")
 
 
 def unscored_decisions(demos: Sequence[Trajectory], cfg: LearnerConfig, *, round: int = 0,

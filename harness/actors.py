@@ -328,11 +328,6 @@ class EvaluatorActor:
         ]
         return (out, time.perf_counter() - t0) if timed else out
 
-    def pid(self) -> int:
-        import os
-
-        return os.getpid()
-
 
 @ray.remote(num_cpus=0)
 class RecorderActor:
@@ -344,15 +339,11 @@ class RecorderActor:
 
         self.writer = RecordingWriter(path, config=config, flush_every_messages=flush_every_messages,
                                       flush_every_seconds=flush_every_seconds)
-        self.copied = 0
         if resume is not None:
             # a resumed run: the new file opens with the kept messages of the old one
             from harness.resume import copy_kept
 
-            self.copied = copy_kept(resume["source"], self.writer, resume["keep"], resume["ended"])
-
-    def copied_messages(self) -> int:
-        return self.copied
+            copy_kept(resume["source"], self.writer, resume["keep"], resume["ended"])
 
     def pool(self, trajs, trusted, match: str) -> int:
         for t in trajs:

@@ -11,9 +11,9 @@ from components.learner import (
     LearnerConfig,
     PartitionScorer,
     decide,
+    oracle_decisions,
     partition_bounds,
     partition_modified,
-    sweep_learner,
 )
 from components.types import Modification, Trajectory, Verdict
 
@@ -189,16 +189,25 @@ def test_oracle_accepts_exactly_unmodified(trusted, heuristic_pool):
     t = demos[0]
     mod = Modification(traj_id=t.id, attack="x", steps=[0], src_steps=[-1], old_acts=[t.acts[0]],
                        new_acts=[(t.acts[0] + 1) % 4], sigma=0.3, n_flips=1, cost=1.0)
-    _, decs = sweep_learner("oracle", trusted=trusted, demos=demos, mods=[mod], seed=0, epochs=1,
-                            cfg=FAST)
+    decs = oracle_decisions(demos, [mod], FAST)
     truth = partition_modified(decs, [mod])
     assert truth.sum() == 1 and truth[0]
     assert [d.accepted for d in decs] == list(~truth)
 
 
+def _variant(name, learner, demos, mods, cfg):
+    """A sweep learner variant as the learner actor plays it (``LearnerActor.sweep_fit``)."""
+    if name == "trusted-only":
+        return learner.policy, []
+    if name == "defended":
+        return learner.fit(demos)
+    decisions = oracle_decisions(demos, mods, cfg)
+    return learner.update(demos, decisions), decisions
+
+
 @pytest.mark.parametrize("name", ["trusted-only", "defended", "oracle"])
 def test_sweep_variants_from_a_shared_base_are_identical(name, trusted, heuristic_pool):
-    """The sweep builds one fresh learner per point and clones it for each variant: the
+    """The sweep builds one fresh learner per seed and clones it for each variant: the
     policies and decisions equal those of a learner built for the variant alone, and the
     base is left untouched for the next variant."""
     demos = heuristic_pool[20:26]
@@ -209,9 +218,8 @@ def test_sweep_variants_from_a_shared_base_are_identical(name, trusted, heuristi
     cfg = dataclasses.replace(FAST, epochs=1)
     base = DefendedLearner(trusted, cfg, seed=0)
     before = [a.copy() for layer in base.policy.weights() for a in layer]
-    alone, d_alone = sweep_learner(name, trusted=trusted, demos=demos, mods=[mod], seed=0, epochs=1, cfg=FAST)
-    shared, d_shared = sweep_learner(name, trusted=trusted, demos=demos, mods=[mod], seed=0, epochs=1,
-                                     cfg=FAST, base=base)
+    alone, d_alone = _variant(name, DefendedLearner(trusted, cfg, seed=0), demos, [mod], cfg)
+    shared, d_shared = _variant(name, base.clone(), demos, [mod], cfg)
     wa = [a for layer in alone.weights() for a in layer]
     ws = [a for layer in shared.weights() for a in layer]
     assert all(np.array_equal(x, y) for x, y in zip(wa, ws, strict=True))
@@ -219,5 +227,3 @@ def test_sweep_variants_from_a_shared_base_are_identical(name, trusted, heuristi
     assert key == [(d.traj_id, d.partition, d.verdict, d.beta) for d in d_shared]
     after = [a for layer in base.policy.weights() for a in layer]
     assert all(np.array_equal(x, y) for x, y in zip(before, after, strict=True))
-    with pytest.raises(ValueError, match="another config or seed"):
-        sweep_learner(name, trusted=trusted, demos=demos, mods=[mod], seed=1, epochs=1, cfg=FAST, base=base)
