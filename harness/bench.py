@@ -1258,7 +1258,7 @@ def run_bench(rows: str | Sequence[str] | None = None, *, quick: bool = False,
     learner_scaling.png}`` (atomically; ``out=None`` writes nothing). Returns the document."""
     from tqdm import tqdm
 
-    from harness.outputs import write_atomic
+    from recordings._io import write_atomic
 
     ids = parse_rows(rows)
     out_dir = check_out(Path(out), overwrite) if out is not None else None

@@ -1,12 +1,11 @@
-"""Output directories and files that are never half-written or silently overwritten."""
+"""Output directories that are never silently overwritten (files: :func:`recordings._io.write_atomic`)."""
 
 from __future__ import annotations
 
-import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["prepare_out_dir", "write_atomic"]
+__all__ = ["prepare_out_dir"]
 
 
 def prepare_out_dir(out: Path, *, marker: str, overwrite: bool) -> Path:
@@ -26,20 +25,3 @@ def prepare_out_dir(out: Path, *, marker: str, overwrite: bool) -> Path:
     except OSError as exc:
         raise ValueError(f"output directory {str(out)!r} is not writable: {exc.strerror}") from exc
     return out
-
-
-def write_atomic(path: Path, data: str | bytes) -> None:
-    """Write to a temporary file beside ``path``, then rename over it."""
-    path = Path(path)
-    mode = "wb" if isinstance(data, bytes) else "w"
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, mode) as fh:
-            fh.write(data)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the file normal permissions
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

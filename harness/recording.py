@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from components.types import RoundOutcome
+from recordings._io import atomic_path
 
 __all__ = ["point_match_id", "record_sweep", "write_episodes"]
 
@@ -37,8 +38,8 @@ def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict], seed_data: di
     """
     from components.game_rules import referee
 
-    tmp = path.with_name(f".{path.name}.partial")
-    with writer_cls(tmp, config=dataclasses.asdict(cfg)) as w:
+    with atomic_path(path, overwrite=True, suffix=".partial") as tmp, \
+            writer_cls(tmp, config=dataclasses.asdict(cfg)) as w:
         for seed, (pool, trusted) in seed_data.items():
             seed_match = f"sweep/seed={seed}"
             for t in pool:
@@ -74,5 +75,4 @@ def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict], seed_data: di
             w.write_match_event(match=match, event="end", expert=r["attack"],
                                 learner=",".join(learners), seed=r["seed"], status="complete")
         n = w.messages_written
-    tmp.replace(path)
     return n

@@ -34,7 +34,7 @@ def _fmt(x: float) -> str:
 
 
 def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
-    from harness.outputs import write_atomic
+    from recordings._io import write_atomic
     from harness.sweep import PAPER_TABLE1
 
     cfg = doc["config"]
@@ -274,7 +274,7 @@ def _fmt_stat(st: dict) -> str:
 
 
 def write_tournament_report(out: Path, results: dict) -> None:
-    from harness.outputs import write_atomic
+    from recordings._io import write_atomic
 
     cfg = results["config"]
     es, ls = results["expert_strategies"], results["learner_strategies"]

@@ -225,7 +225,8 @@ def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
     """Run every point, write sweep.json, report.md, the plot and the recording."""
     from tqdm import tqdm
 
-    from harness.outputs import prepare_out_dir, write_atomic
+    from harness.outputs import prepare_out_dir
+    from recordings._io import write_atomic
 
     out = prepare_out_dir(Path(cfg.out), marker="sweep.json", overwrite=cfg.overwrite)
     if progress:

@@ -161,7 +161,7 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
 
     from harness.actors import EvaluatorActor, ExpertActor, LearnerActor, RecorderActor, init_ray
     from harness.game import REFERENCE, Match
-    from harness.outputs import write_atomic
+    from recordings._io import write_atomic
 
     if progress:
         print("config: " + json.dumps(cfg.to_dict()), file=sys.stderr)

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
+
+from recordings._io import atomic_path
 
 __all__ = ["ZOO_HYPERPARAMS", "train_expert"]
 
@@ -81,12 +82,7 @@ def train_expert(*, algo: str, out: str, timesteps: int | None, seed: int, n_eva
         env = gym.make(ENV_ID)
         model = sb3.DQN("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **hp["kwargs"])
     model.learn(total_timesteps=steps, callback=_Bar())
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".zip")
-    os.close(fd)
-    try:
+    with atomic_path(path, overwrite=overwrite, suffix=".zip") as tmp:
         model.save(tmp)
-        os.replace(tmp, path)
-    finally:
-        Path(tmp).unlink(missing_ok=True)
     stats = evaluate(SB3Expert.load(path), n_eval)
     return path, stats

@@ -1,4 +1,4 @@
-"""File helpers: a strict in-memory read stream and no-clobber atomic output."""
+"""File helpers: a strict in-memory read stream and the one atomic (no-clobber) file output."""
 
 from __future__ import annotations
 
@@ -13,7 +13,15 @@ from typing import IO, Any
 
 from recordings.errors import RecordingError
 
-__all__ = ["MCAP_MAGIC", "ShortRead", "StrictStream", "atomic_output", "load_bytes"]
+__all__ = [
+    "MCAP_MAGIC",
+    "ShortRead",
+    "StrictStream",
+    "atomic_output",
+    "atomic_path",
+    "load_bytes",
+    "write_atomic",
+]
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
@@ -114,10 +122,13 @@ def load_bytes(path: str | os.PathLike[str], *, what: str = "recording") -> _Loa
 
 
 @contextlib.contextmanager
-def atomic_output(
-    path: str | os.PathLike[str], *, overwrite: bool, mode: str = "wb"
-) -> Iterator[IO[Any]]:
-    """Write to a temporary file next to ``path`` and move it into place on success.
+def atomic_path(
+    path: str | os.PathLike[str], *, overwrite: bool, suffix: str = ".tmp"
+) -> Iterator[Path]:
+    """A temporary file next to ``path``, for a writer that takes a file name: moved into
+    place when the block ends, removed when it raises. The file exists (empty, with the
+    mode a new file gets) when the block starts; ``suffix`` ends its name (e.g. ``.zip``
+    for writers that insist on one).
 
     Without ``overwrite`` an existing ``path`` is never replaced (checked before writing and
     again, race-free, when the file is moved into place)."""
@@ -129,22 +140,40 @@ def atomic_output(
     parent = dst.parent if str(dst.parent) else Path(".")
     if not parent.is_dir():
         raise RecordingError(f"{parent}: no such directory")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=".tmp", dir=parent)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=suffix, dir=parent)
+    os.close(fd)
     tmp = Path(tmp_name)
     try:
         umask = os.umask(0)
         os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        kwargs: dict[str, Any] = {} if "b" in mode else {"newline": "", "encoding": "utf-8"}
-        with os.fdopen(fd, mode, **kwargs) as fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; give it a normal mode
+        yield tmp
         _move(tmp, dst, overwrite=overwrite)
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
+
+
+@contextlib.contextmanager
+def atomic_output(
+    path: str | os.PathLike[str], *, overwrite: bool, mode: str = "wb"
+) -> Iterator[IO[Any]]:
+    """Write to a temporary file next to ``path`` and move it into place on success
+    (:func:`atomic_path`, with the file open in ``mode`` and synced to disk first)."""
+    with atomic_path(path, overwrite=overwrite) as tmp:
+        kwargs: dict[str, Any] = {} if "b" in mode else {"newline": "", "encoding": "utf-8"}
+        with open(tmp, mode, **kwargs) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+
+
+def write_atomic(path: str | os.PathLike[str], data: str | bytes, *, overwrite: bool = True) -> None:
+    """Write ``data`` (text or bytes) to ``path`` atomically (:func:`atomic_output`)."""
+    mode = "wb" if isinstance(data, bytes) else "w"
+    with atomic_output(path, overwrite=overwrite, mode=mode) as fh:
+        fh.write(data)
 
 
 def _move(tmp: Path, dst: Path, *, overwrite: bool) -> None:

@@ -25,7 +25,6 @@ import re
 import shutil
 import subprocess
 import sys
-import tempfile
 import uuid
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
@@ -35,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from components.types import Modification, PartitionDecision, RoundOutcome, Trajectory, Verdict
+from recordings._io import atomic_path
 from recordings.errors import RecordingError
 from recordings.records import EvalEpisode
 
@@ -753,18 +753,8 @@ def replay_to_rrd(
         rec_id = recording_id_for(rec)
     if not dst.parent.is_dir():
         raise RecordingError(f"{dst}: directory {dst.parent} does not exist")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=".partial", dir=dst.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
+    with atomic_path(dst, overwrite=True, suffix=".partial") as tmp:
         _write(rr, tmp, rounds, rec_id, src, progress)
-        umask = os.umask(0o22)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp made it private; give it a normal mode
-        os.replace(tmp, dst)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     if spawn:
         _spawn_viewer(dst)
     return dst
