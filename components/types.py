@@ -24,6 +24,7 @@ __all__ = [
     "RoundOutcome",
     "Trajectory",
     "Verdict",
+    "bootstrap_ci",
 ]
 
 OBS_DIM = 8
@@ -226,6 +227,18 @@ class PartitionDecision(BitExactRecord):
         return self.verdict is not Verdict.REJECT
 
 
+def bootstrap_ci(values: Any, *, n_boot: int = 2000, seed: int = 0) -> tuple[float, float]:
+    """95% bootstrap confidence interval of the mean of ``values`` (percentile method,
+    ``n_boot`` resamples drawn from ``seed``); nan for no values."""
+    v = np.asarray(values, dtype=np.float64)
+    if v.size == 0:
+        return (math.nan, math.nan)
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, len(v), size=(n_boot, len(v)))
+    lo, hi = np.percentile(v[idx].mean(axis=1), [2.5, 97.5])
+    return float(lo), float(hi)
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class EvalStats(BitExactRecord):
     """Returns of K seeded evaluation episodes and their Table-1 statistics."""
@@ -276,10 +289,7 @@ class EvalStats(BitExactRecord):
         r = np.asarray(returns, dtype=np.float64)
         if r.size == 0:
             raise ValueError("need at least one episode")
-        rng = np.random.default_rng(boot_seed)
-        idx = rng.integers(0, len(r), size=(n_boot, len(r)))
-        means = r[idx].mean(axis=1)
-        lo, hi = np.percentile(means, [2.5, 97.5])
+        lo, hi = bootstrap_ci(r, n_boot=n_boot, seed=boot_seed)
         return cls(
             returns=r,
             seeds=seeds,

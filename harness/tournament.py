@@ -21,6 +21,7 @@ import numpy as np
 import ray
 
 from components.evaluation import seed_interval
+from components.types import bootstrap_ci
 from harness.config import TournamentConfig
 
 __all__ = ["run_tournament", "summarize"]
@@ -364,15 +365,6 @@ def _discard(out: Path, created: Path | None) -> None:
             return
 
 
-def _ci(values: np.ndarray, seed: int = 0) -> tuple[float, float]:
-    if len(values) == 0:
-        return (float("nan"), float("nan"))
-    rng = np.random.default_rng(seed)
-    idx = rng.integers(0, len(values), size=(2000, len(values)))
-    lo, hi = np.percentile(values[idx].mean(axis=1), [2.5, 97.5])
-    return float(lo), float(hi)
-
-
 def _seed_stat(values: dict[int, float]) -> dict[str, Any]:
     seeds = sorted(values)
     v = [values[s] for s in seeds]
@@ -433,7 +425,7 @@ def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str,
         worst = min(es, key=lambda e: against[e]["mean"])
         entry = {
             "learner": learner, "final_reward": _seed_stat(final),
-            "mean_reward": float(vals.mean()), "ci95": list(_ci(vals)),
+            "mean_reward": float(vals.mean()), "ci95": list(bootstrap_ci(vals)),
             "learner_win_rate": float(wins.mean()), "matches": len(vals),
             "worst_expert": worst, "worst_final_reward": against[worst]["mean"],
             "against": against,
