@@ -24,21 +24,10 @@ from typing import Any
 import numpy as np
 import ray
 
+from harness.seeds import pool_seeds, trusted_seeds
+
 __all__ = ["EvaluatorActor", "ExpertActor", "LearnerActor", "RecorderActor", "init_ray",
-           "learner_config", "pool_seeds"]
-
-SEED_BLOCK = 10_000
-
-
-def pool_seeds(seed: int, n: int) -> list[int]:
-    """Reset seeds of a match's clean pool (the expert's data)."""
-    return [seed * SEED_BLOCK + i for i in range(n)]
-
-
-def trusted_seeds(seed: int, n: int) -> list[int]:
-    """Reset seeds of the learner's trusted set: disjoint from every pool."""
-    return [seed * SEED_BLOCK + SEED_BLOCK // 2 + i for i in range(n)]
-
+           "learner_config"]
 
 def init_ray(address: str = "", num_cpus: int | None = None) -> bool:
     """Join ``address`` / ``RAY_ADDRESS`` or start a local instance of ``num_cpus`` CPUs

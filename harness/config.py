@@ -16,6 +16,8 @@ import typing
 from pathlib import Path
 from typing import Any
 
+from harness.seeds import check_seeds
+
 __all__ = ["DEVELOPMENT_SEEDS", "TournamentConfig", "add_config_arguments", "config_from_args",
            "load_toml"]
 
@@ -131,10 +133,7 @@ class TournamentConfig:
 
         load_expert(self.expert)  # a bad model file is named before any actor starts
         check_sigma(self.fixed_sigma)
-        if not self.seeds:
-            raise ValueError("need at least one seed")
-        if len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0 or max(self.seeds) >= 90:
-            raise ValueError(f"seeds must be distinct and in [0, 90), got {list(self.seeds)}")
+        check_seeds(self.seeds)
         for name, lo in (("rounds", 1), ("n_pool", 2), ("n_demos", 1), ("n_trusted", 2),
                          ("n_eval", 1), ("n_final_eval", 1), ("n_partitions", 1), ("epochs", 1),
                          ("min_updates", 1), ("warm_updates", 0), ("dagger", 0), ("evaluators", 1),

@@ -9,6 +9,7 @@ import numpy as np
 
 from components.evaluation import seed_interval
 from components.types import EvalStats
+from harness.paper import PAPER_TABLE1
 
 __all__ = ["aggregate", "write_sweep_report"]
 
@@ -35,8 +36,6 @@ def _fmt(x: float) -> str:
 
 def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
     from recordings._io import write_atomic
-    from harness.sweep import PAPER_TABLE1
-
     cfg = doc["config"]
     agg = aggregate(ordered)
     main_attack = cfg["attack"]
@@ -134,8 +133,6 @@ def _plot(out: Path, agg, attack: str, learners: list[str], sigmas: list[float],
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from harness.sweep import PAPER_TABLE1
 
     fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=110)
     for name in learners:

@@ -22,23 +22,12 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["PAPER_TABLE1", "SweepConfig", "run_sweep"]
+from harness.paper import PAPER_SIGMAS
+from harness.seeds import MAX_SET_SIZE, check_seeds
 
-PAPER_SIGMAS = (0.0, 0.09, 0.27, 0.36, 0.54, 0.81)
-PAPER_TABLE1 = {
-    0.0: (255.442, 59.684, 269.892, 321.466, 4.208),
-    0.09: (249.317, 72.815, 273.523, 317.399, -24.531),
-    0.27: (223.216, 108.883, 269.182, 319.449, -205.077),
-    0.36: (12.594, 116.8456, 10.6957, 307.636, -348.0903),
-    0.54: (-223.1203, 152.946, -197.742, 47.818, -645.412),
-    0.81: (-492.673, 199.096, -569.918, 55.339, -773.953),
-}
-"""The paper's Table 1: sigma -> (average, std, median, max, min)."""
+__all__ = ["SweepConfig", "run_sweep"]
 
 LEARNERS = ("no-defence", "trusted-only", "defended", "oracle")
-SEEDS_PER_BLOCK = 10_000
-"""Seed k's clean pool uses reset seeds k*10000 + i; its trusted set k*10000 + 5000 + i
-(the actors' ``harness.actors.SEED_BLOCK``, which draws them)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,21 +79,17 @@ class SweepConfig:
             raise ValueError("need at least one sigma")
         for s in self.sigmas:
             check_sigma(s)
-        if not self.seeds:
-            raise ValueError("need at least one seed")
-        for s in self.seeds:
-            if not (0 <= int(s) < 99):
-                raise ValueError(f"seeds must be in [0, 99), got {s!r}")
+        check_seeds(self.seeds)
         for a in (self.attack, *self.cost_attacks):
             if a not in ATTACKS:
                 raise ValueError(f"unknown attack {a!r}; choose from {', '.join(ATTACKS)}")
         for name in self.learners:
             if name not in LEARNERS:
                 raise ValueError(f"unknown learner {name!r}; choose from {', '.join(LEARNERS)}")
-        if not (2 <= self.n_trajectories <= SEEDS_PER_BLOCK // 2):
-            raise ValueError(f"n_trajectories must be in [2, {SEEDS_PER_BLOCK // 2}], got {self.n_trajectories}")
-        if not (1 <= self.n_trusted <= SEEDS_PER_BLOCK // 2):
-            raise ValueError(f"n_trusted must be in [1, {SEEDS_PER_BLOCK // 2}], got {self.n_trusted}")
+        if not (2 <= self.n_trajectories <= MAX_SET_SIZE):
+            raise ValueError(f"n_trajectories must be in [2, {MAX_SET_SIZE}], got {self.n_trajectories}")
+        if not (1 <= self.n_trusted <= MAX_SET_SIZE):
+            raise ValueError(f"n_trusted must be in [1, {MAX_SET_SIZE}], got {self.n_trusted}")
         if self.n_eval < 1:
             raise ValueError(f"n_eval must be >= 1, got {self.n_eval}")
         if self.epochs < 1:

@@ -63,12 +63,3 @@ def test_sweep_records_every_seed_pool_even_without_a_clean_point(ray_session, t
     assert len(demos) == 2 * 12
     saved = json.loads((tmp_path / "rec" / "sweep.json").read_text())
     assert _without_seconds(saved["points"]) == _without_seconds(doc["points"])
-
-
-def test_sweep_seed_blocks_are_the_actors():
-    from harness import actors, sweep
-
-    assert sweep.SEEDS_PER_BLOCK == actors.SEED_BLOCK
-    n = sweep.SEEDS_PER_BLOCK // 2  # the largest pool and trusted set the config allows
-    assert max(actors.pool_seeds(1, n)) < min(actors.trusted_seeds(1, n))
-    assert max(actors.trusted_seeds(1, n)) < min(actors.pool_seeds(2, 1))
