@@ -15,10 +15,13 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "MATCH_EVENTS",
     "N_ACTIONS",
     "OBS_DIM",
+    "EvalEpisode",
     "EvalStats",
     "LearnerRound",
+    "MatchEvent",
     "Modification",
     "PartitionDecision",
     "RoundOutcome",
@@ -376,3 +379,63 @@ class LearnerRound:
             object.__setattr__(self, name, float(getattr(self, name)))
         if not 0.0 <= self.accepted_fraction <= 1.0:
             raise ValueError(f"accepted_fraction must be in [0, 1], got {self.accepted_fraction!r}")
+
+
+MATCH_EVENTS = ("start", "end")
+"""The events of a match on the ``/matches`` topic."""
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class EvalEpisode(BitExactRecord):
+    """One evaluation episode of a learner's policy, with the lander's x/y path."""
+
+    match: str
+    round: int
+    learner: str
+    """Name of the learner (strategy) that was evaluated."""
+    seed: int
+    """Reset seed of the episode."""
+    ret: float
+    """Undiscounted return."""
+    length: int
+    """Number of steps."""
+    x: np.ndarray
+    """float32 (P,): lander x position at each recorded point (usually P = length + 1)."""
+    y: np.ndarray
+    """float32 (P,): lander y position, same length as ``x``."""
+
+    def __post_init__(self) -> None:
+        x = _frozen_array(self, "x", self.x, np.float32, 1)
+        y = _frozen_array(self, "y", self.y, np.float32, 1)
+        if len(x) != len(y):
+            raise ValueError(f"x and y must have equal length, got {len(x)} and {len(y)}")
+        for name in ("round", "seed", "length"):
+            object.__setattr__(self, name, int(getattr(self, name)))
+        object.__setattr__(self, "ret", float(self.ret))
+        object.__setattr__(self, "match", str(self.match))
+        object.__setattr__(self, "learner", str(self.learner))
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class MatchEvent(BitExactRecord):
+    """Start or end of one match of a tournament (or of one point of a sweep)."""
+
+    match: str
+    event: str
+    """``start`` or ``end``."""
+    expert: str
+    """Expert (adversary) strategy."""
+    learner: str
+    """Learner (defence) strategy."""
+    seed: int
+    status: str = ""
+    """``complete`` on the end event of a match that played every round; '' on its start."""
+    detail: str = ""
+    """Free text ('' in the harness's recordings)."""
+
+    def __post_init__(self) -> None:
+        if self.event not in MATCH_EVENTS:
+            raise ValueError(f"event must be one of {MATCH_EVENTS}, got {self.event!r}")
+        object.__setattr__(self, "seed", int(self.seed))
+        for name in ("match", "expert", "learner", "status", "detail"):
+            object.__setattr__(self, name, str(getattr(self, name)))

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 import ray
 
+from components.types import EvalEpisode, MatchEvent
 from harness.seeds import pool_seeds, trusted_seeds
 
 __all__ = ["EvaluatorActor", "ExpertActor", "LearnerActor", "RecorderActor", "init_ray",
@@ -350,8 +351,9 @@ class RecorderActor:
         for d in info.decisions:
             w.write_decision(d)
         for ep in episodes:
-            w.write_eval_episode(match=match, round=round, learner=learner, seed=ep["seed"],
-                                 ret=ep["ret"], length=ep["length"], x=ep["x"], y=ep["y"])
+            w.write_eval_episode(EvalEpisode(
+                match=match, round=round, learner=learner, seed=ep["seed"], ret=ep["ret"],
+                length=ep["length"], x=ep["x"], y=ep["y"]))
         w.write_round(outcome)
         w.flush()
         return w.messages_written
@@ -362,13 +364,14 @@ class RecorderActor:
         w = self.writer
         for learner, eps in episodes.items():
             for ep in eps:
-                w.write_eval_episode(match=match, round=round, learner=learner, seed=ep["seed"],
-                                     ret=ep["ret"], length=ep["length"], x=ep["x"], y=ep["y"])
+                w.write_eval_episode(EvalEpisode(
+                    match=match, round=round, learner=learner, seed=ep["seed"], ret=ep["ret"],
+                    length=ep["length"], x=ep["x"], y=ep["y"]))
         w.flush()
         return w.messages_written
 
-    def match_event(self, **kw) -> int:
-        self.writer.write_match_event(**kw)
+    def match_event(self, event: MatchEvent) -> int:
+        self.writer.write_match_event(event)
         return self.writer.messages_written
 
     def finish(self) -> int:

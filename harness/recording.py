@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from components.types import RoundOutcome
+from components.types import EvalEpisode, MatchEvent, RoundOutcome
 from recordings._io import atomic_path
 
 __all__ = ["point_match_id", "record_sweep", "write_episodes"]
@@ -21,10 +21,10 @@ def point_match_id(seed: int, attack: str, sigma: float) -> str:
 def write_episodes(writer, episodes, *, match: str, round: int, learner: str) -> None:
     """Evaluation episodes as the evaluators return them (dicts of seed, ret, length, x, y)."""
     for ep in episodes:
-        writer.write_eval_episode(
+        writer.write_eval_episode(EvalEpisode(
             match=match, round=round, learner=learner, seed=ep["seed"], ret=ep["ret"],
             length=ep["length"], x=np.asarray(ep["x"], np.float32), y=np.asarray(ep["y"], np.float32),
-        )
+        ))
 
 
 def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict], seed_data: dict) -> int:
@@ -49,8 +49,8 @@ def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict], seed_data: di
         for r in ordered:
             match = point_match_id(r["seed"], r["attack"], r["sigma"])
             learners = [res["learner"] for res in r["results"]]
-            w.write_match_event(match=match, event="start", expert=r["attack"],
-                                learner=",".join(learners), seed=r["seed"])
+            w.write_match_event(MatchEvent(match=match, event="start", expert=r["attack"],
+                                learner=",".join(learners), seed=r["seed"]))
             for t in r["demos"]:
                 w.write_demo(t, match=match)
             for m in r["mods"]:
@@ -72,7 +72,7 @@ def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict], seed_data: di
                 n_modified_accepted=verdict.n_modified_accepted, winner=verdict.winner,
                 mean_reward=refereed["stats"].mean,
             ))
-            w.write_match_event(match=match, event="end", expert=r["attack"],
-                                learner=",".join(learners), seed=r["seed"], status="complete")
+            w.write_match_event(MatchEvent(match=match, event="end", expert=r["attack"],
+                                learner=",".join(learners), seed=r["seed"], status="complete"))
         n = w.messages_written
     return n

@@ -21,7 +21,7 @@ import numpy as np
 import ray
 
 from components.evaluation import seed_interval
-from components.types import bootstrap_ci
+from components.types import MatchEvent, bootstrap_ci
 from harness.config import TournamentConfig
 
 __all__ = ["run_tournament", "summarize"]
@@ -230,9 +230,9 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
 
         def end_event(m) -> None:
             if recorder is not None:
-                acks.append(recorder.match_event.remote(
+                acks.append(recorder.match_event.remote(MatchEvent(
                     match=m.id, event="end", expert=m.expert_name, learner=m.learner_name,
-                    seed=m.seed, status="complete"))
+                    seed=m.seed, status="complete")))
 
         if state is not None:
             for m in matches:
@@ -247,9 +247,9 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
                     if m.needs_actors:
                         m.start(free.pop())
                     if recorder is not None and m.round == 0 and not retries.get(m.id):
-                        acks.append(recorder.match_event.remote(
+                        acks.append(recorder.match_event.remote(MatchEvent(
                             match=m.id, event="start", expert=m.expert_name, learner=m.learner_name,
-                            seed=m.seed))
+                            seed=m.seed)))
                     active[m.submit_round()] = m
                 ready, _ = ray.wait([*active, *unrecorded], num_returns=1)
                 if ready[0] in unrecorded:

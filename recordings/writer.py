@@ -32,10 +32,17 @@ from mcap.writer import LIBRARY_IDENTIFIER as _MCAP_LIBRARY
 from mcap.writer import CompressionType
 from mcap.writer import Writer as _McapWriter
 
-from components.types import EvalStats, Modification, PartitionDecision, RoundOutcome, Trajectory
+from components.types import (
+    EvalEpisode,
+    EvalStats,
+    MatchEvent,
+    Modification,
+    PartitionDecision,
+    RoundOutcome,
+    Trajectory,
+)
 from recordings import codec
 from recordings.errors import RecordingError
-from recordings.records import EvalEpisode, MatchEvent
 from recordings.schema import SCHEMA_VERSION, TOPIC_TYPES, file_descriptor_set, schema_name
 
 __all__ = ["FORMAT_METADATA", "LIBRARY", "RUN_METADATA", "RecordingWriter", "package_versions"]
@@ -221,32 +228,10 @@ class RecordingWriter:
         """The referee's outcome of one round, on ``/rounds``."""
         return self._emit("/rounds", codec.encode_round(outcome))
 
-    def write_eval_episode(
-        self,
-        *,
-        match: str,
-        round: int,
-        learner: str,
-        seed: int,
-        ret: float,
-        length: int,
-        x: Any,
-        y: Any,
-    ) -> int:
+    def write_eval_episode(self, ep: EvalEpisode) -> int:
         """One evaluation episode with the lander's x/y path, on ``/eval/episodes``."""
-        try:
-            ep = EvalEpisode(
-                match=match,
-                round=round,
-                learner=learner,
-                seed=seed,
-                ret=ret,
-                length=length,
-                x=x,
-                y=y,
-            )
-        except (TypeError, ValueError) as exc:
-            raise RecordingError(f"bad evaluation episode: {exc}") from exc
+        if not isinstance(ep, EvalEpisode):
+            raise RecordingError(f"expected an EvalEpisode, got {type(ep).__name__}")
         return self._emit("/eval/episodes", codec.encode_eval_episode(ep))
 
     def write_eval_stats(
@@ -256,30 +241,10 @@ class RecordingWriter:
         data = codec.encode_eval_stats(stats, match=match, round=round, learner=learner)
         return self._emit("/eval/stats", data)
 
-    def write_match_event(
-        self,
-        *,
-        match: str,
-        event: str,
-        expert: str,
-        learner: str,
-        seed: int,
-        status: str = "",
-        detail: str = "",
-    ) -> int:
+    def write_match_event(self, ev: MatchEvent) -> int:
         """Start (``event="start"``) or end (``"end"``) of a match, on ``/matches``."""
-        try:
-            ev = MatchEvent(
-                match=match,
-                event=event,
-                expert=expert,
-                learner=learner,
-                seed=seed,
-                status=status,
-                detail=detail,
-            )
-        except (TypeError, ValueError) as exc:
-            raise RecordingError(f"bad match event: {exc}") from exc
+        if not isinstance(ev, MatchEvent):
+            raise RecordingError(f"expected a MatchEvent, got {type(ev).__name__}")
         return self._emit("/matches", codec.encode_match_event(ev))
 
     def write_metadata(self, name: str, data: Mapping[str, Any]) -> None:

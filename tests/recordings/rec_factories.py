@@ -99,7 +99,7 @@ def write_sample_run(
         ev = MatchEvent(
             match=m, event="start", expert="greedy", learner="robust", seed=7, status="running"
         )
-        w.write_match_event(**dataclasses.asdict(ev))
+        w.write_match_event(ev)
         written.append(("/matches", ev, {"match": m}))
         for r in range(rounds):
             sigma = float(rng.random())
@@ -162,9 +162,7 @@ def write_sample_run(
                     x=rng.normal(size=n + 1).astype(np.float32),
                     y=rng.random(n + 1).astype(np.float32),
                 )
-                w.write_eval_episode(
-                    **{f.name: getattr(ep, f.name) for f in dataclasses.fields(ep)}
-                )
+                w.write_eval_episode(ep)
                 written.append(
                     ("/eval/episodes", ep, {"match": m, "round": r, "learner": "robust"})
                 )
@@ -190,7 +188,7 @@ def write_sample_run(
         ev = MatchEvent(
             match=m, event="end", expert="greedy", learner="robust", seed=7, status="ok"
         )
-        w.write_match_event(**dataclasses.asdict(ev))
+        w.write_match_event(ev)
         written.append(("/matches", ev, {"match": m}))
     if finish:
         w.finish()
@@ -257,9 +255,9 @@ def write_tournament_sized_run(
             for learner in TOURNAMENT_LEARNERS:
                 for match_seed in seeds:
                     match = f"{expert}-vs-{learner}-seed{match_seed}"
-                    w.write_match_event(
+                    w.write_match_event(MatchEvent(
                         match=match, event="start", expert=expert, learner=learner, seed=match_seed
-                    )
+                    ))
                     count("/matches")
                     trajs = []
                     for i in range(pool):
@@ -313,7 +311,7 @@ def write_tournament_sized_run(
                         for k in range(episodes):
                             steps = int(np.clip(rng.gamma(3.0, 70.0), 60, 1000))
                             xy = lander_path(steps)
-                            w.write_eval_episode(
+                            w.write_eval_episode(EvalEpisode(
                                 match=match,
                                 round=r,
                                 learner=learner,
@@ -322,7 +320,7 @@ def write_tournament_sized_run(
                                 length=steps,
                                 x=xy[:, 0],
                                 y=xy[:, 1],
-                            )
+                            ))
                             count("/eval/episodes")
                         w.write_round(
                             RoundOutcome(
@@ -339,13 +337,13 @@ def write_tournament_sized_run(
                             )
                         )
                         count("/rounds")
-                    w.write_match_event(
+                    w.write_match_event(MatchEvent(
                         match=match,
                         event="end",
                         expert=expert,
                         learner=learner,
                         seed=match_seed,
                         status="ok",
-                    )
+                    ))
                     count("/matches")
     return counts

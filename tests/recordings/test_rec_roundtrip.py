@@ -112,15 +112,10 @@ def test_edge_records(tmp_path):
         w.write_modification(empty_mod)
         w.write_decision(dec)
         w.write_round(out)
-        w.write_eval_episode(
-            **{
-                k: getattr(ep, k)
-                for k in ("match", "round", "learner", "seed", "ret", "length", "x", "y")
-            }
-        )
-        w.write_match_event(
+        w.write_eval_episode(ep)
+        w.write_match_event(MatchEvent(
             match="m", event="end", expert="", learner="", seed=-5, status="failed", detail="x\ny"
-        )
+        ))
     with open_recording(path) as rec:
         entries = list(rec.entries())
         assert [e.record for e in entries[:5]] == [one_step, empty_mod, dec, out, ep]
@@ -171,8 +166,10 @@ def test_writer_rejects_bad_input(tmp_path):
             w.write_trajectory(make_traj(rng, 1), role="demo")
         with pytest.raises(RecordingError, match=r"int64|range"):
             w.write_demo(make_traj(rng, 2**64))
-        with pytest.raises(RecordingError, match="event"):
-            w.write_match_event(match="m", event="middle", expert="", learner="", seed=0)
+        with pytest.raises(ValueError, match="event"):
+            MatchEvent(match="m", event="middle", expert="", learner="", seed=0)
+        with pytest.raises(RecordingError, match="expected a MatchEvent"):
+            w.write_match_event({"match": "m", "event": "end"})
         with pytest.raises(RecordingError, match="reserved"):
             w.write_metadata("lfd_arena.format", {})
     with pytest.raises(RecordingError, match="finished"):
