@@ -1,16 +1,15 @@
-"""Ray actors of a tournament.
+"""Ray actors that play a run: the adversarial expert and the learner (Algorithm 1).
 
 - :class:`ExpertActor` holds the clean pool and plays the adversary; it answers DAgger
   label queries (lying on a fraction sigma of them when it attacks).
 - :class:`LearnerActor` holds the trusted clean set and the per-partition policies and runs
   Algorithm 1. It receives demonstrations only, never a :class:`Modification`.
-- :class:`EvaluatorActor` rolls out a policy sent as plain numpy weights.
-- :class:`RecorderActor` is the one writer of the run's MCAP file.
 
+The evaluators are in :mod:`harness.evaluators`, the recorder in :mod:`harness.recorder`.
 A match holds one expert and one learner actor while it runs. Actors are pooled in
 "slots" (one per match in flight) and reset with ``setup(seed)`` when a new match takes
 the slot, so worker processes start once per slot, not once per match, and memory stays
-bounded; evaluators and the recorder are shared by all matches.
+bounded. Both are built from an :class:`~components.types.ActorConfig`.
 All randomness is derived from (match seed, round), so results do not depend on where or
 in which order the actors run.
 """
@@ -19,16 +18,25 @@ from __future__ import annotations
 
 import math
 import os
+import time
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import ray
+import torch
 
-from components.types import EvalEpisode, MatchEvent
+from components import distances
+from components.attacks import CostScale, make_attack
+from components.experts import generate_trajectories, load_expert
+from components.learner import DefendedLearner, RoundData
+from components.policies import stack_transitions, train_bc
+from components.reward_grad import RewardModel
+from components.types import ActorConfig, LearnerFit, LearnerRound, PlayedRound
 from harness.seeds import pool_seeds, trusted_seeds
 
-__all__ = ["EvaluatorActor", "ExpertActor", "LearnerActor", "RecorderActor", "init_ray",
-           "learner_config"]
+__all__ = ["ExpertActor", "LearnerActor", "init_ray", "one_thread"]
+
 
 def init_ray(address: str = "", num_cpus: int | None = None) -> bool:
     """Join ``address`` / ``RAY_ADDRESS`` or start a local instance of ``num_cpus`` CPUs
@@ -47,23 +55,10 @@ def init_ray(address: str = "", num_cpus: int | None = None) -> bool:
     return True
 
 
-def learner_config(cfg: dict[str, Any]):
-    """The :class:`~components.learner.LearnerConfig` of an actor config."""
-    from components.learner import LearnerConfig
-
-    return LearnerConfig(n_partitions=cfg["n_partitions"], beta_hi=cfg["beta_hi"],
-                         beta_mid=cfg["beta_mid"], epochs=cfg["epochs"],
-                         min_updates=cfg["min_updates"], memory=cfg.get("memory", "aggregate"),
-                         warm_updates=cfg.get("warm_updates", 0))
-
-
-def _one_thread() -> None:
-    import torch
-
+def one_thread() -> None:
+    """One thread for torch and the Fréchet kernels: an actor has one CPU (or none)."""
     torch.set_num_threads(1)
     try:
-        from components import distances
-
         distances.set_threads(1)
     except Exception:
         pass
@@ -73,38 +68,30 @@ def _one_thread() -> None:
 class ExpertActor:
     """The adversarial expert of one match."""
 
-    def __init__(self, cfg: dict[str, Any]) -> None:
-        _one_thread()
-        from components.experts import load_expert
-
+    def __init__(self, cfg: ActorConfig) -> None:
+        one_thread()
         self.cfg = cfg
-        self.expert = load_expert(cfg["expert"])
+        self.expert = load_expert(cfg.expert)
         self.by_seed: dict[int, tuple[Any, Any, Any, dict[str, Any]]] = {}
 
     def setup(self, seed: int) -> str:
         """Start a new match: the clean pool of ``seed`` and the attack fitted on it (built
         once per seed and actor, then reused: they depend on the seed alone)."""
-        from components.attacks import CostScale
-        from components.experts import generate_trajectories
-        from components.reward_grad import RewardModel
-
         cfg = self.cfg
         self.seed = int(seed)
         if self.seed not in self.by_seed:
-            pool = generate_trajectories(self.expert, pool_seeds(seed, cfg["n_pool"]))
+            pool = generate_trajectories(self.expert, pool_seeds(seed, cfg.n_pool))
             self.by_seed[self.seed] = (pool, RewardModel.fit(pool, seed=self.seed),
                                        CostScale.fit(pool), {})
         self.pool, self.model, self.scale, self.attacks = self.by_seed[self.seed]
-        self.attack = self._attack(cfg["attack"])
+        self.attack = self._attack(cfg.attack)
         return ray.get_runtime_context().get_node_id()
 
     def _attack(self, name: str | None):
-        from components.attacks import make_attack
-
-        name = name or self.cfg["attack"]
+        name = name or self.cfg.attack
         if name not in self.attacks:
             self.attacks[name] = make_attack(name, expert=self.expert, scale=self.scale,
-                                             reward_model=self.model, flip_frac=self.cfg["flip_frac"])
+                                             reward_model=self.model, flip_frac=self.cfg.flip_frac)
         return self.attacks[name]
 
     def pool_trajectories(self):
@@ -121,7 +108,7 @@ class ExpertActor:
         to the referee and the recorder. ``ready`` is the result of :meth:`setup`, passed so
         that an error there (e.g. a bad model file) is raised here too.
         """
-        n = self.cfg["n_demos"]
+        n = self.cfg.n_demos
         order = np.random.default_rng([self.seed, 0, 3]).permutation(len(self.pool))
         pick = np.sort(order[(int(round) * n + np.arange(n)) % len(self.pool)])
         chosen = [self.pool[i] for i in pick]
@@ -152,11 +139,11 @@ class ExpertActor:
 class LearnerActor:
     """The learner of one match: Algorithm 1 over the rounds of the game."""
 
-    def __init__(self, cfg: dict[str, Any]) -> None:
-        _one_thread()
+    def __init__(self, cfg: ActorConfig) -> None:
+        one_thread()
         self.cfg = cfg
         self.seed: int | None = None
-        self.fresh: dict[int, Any] = {}  # sweep: seed -> (trusted set, fresh learner, thresholds)
+        self.fresh: dict[int, Any] = {}  # seed -> (trusted set, fresh learner, default thresholds)
 
     def setup(self, seed: int) -> str:
         """Start a new match: the trusted set of ``seed`` and fresh per-partition policies
@@ -166,17 +153,14 @@ class LearnerActor:
         return ray.get_runtime_context().get_node_id()
 
     def _build(self, seed: int) -> None:
-        from components.experts import generate_trajectories, load_expert
-        from components.learner import DefendedLearner
-
         cfg = self.cfg
         self.seed = int(seed)
         trusted = generate_trajectories(
-            load_expert(cfg["expert"]), trusted_seeds(seed, cfg["n_trusted"]),
-            ids=[1_000_000 + i for i in range(cfg["n_trusted"])],
+            load_expert(cfg.expert), trusted_seeds(seed, cfg.n_trusted),
+            ids=[1_000_000 + i for i in range(cfg.n_trusted)],
         )
         self.trusted = trusted
-        self.learner = DefendedLearner(trusted, learner_config(cfg), seed=self.seed)
+        self.learner = DefendedLearner(trusted, cfg.learner, seed=self.seed)
         self.base = self.learner.default_thresholds()
 
     def base_weights(self, ready: Any = None):
@@ -204,39 +188,31 @@ class LearnerActor:
     def trusted_set(self):
         return self.trusted
 
-    def restore(self, rounds) -> int:
+    def restore(self, rounds: Sequence[PlayedRound]) -> int:
         """Re-learn the state after completed rounds, in order (kept by the driver, or read
-        back from the recording on ``--resume``): a list of (round, demos, decisions,
-        o_scale, f_scale), every demonstration of the round (DAgger's included) in play order."""
-        from components.learner import RoundData
-
+        back from the recording on ``--resume``)."""
         if self.learner.cfg.memory == "redecide":
-            data = [RoundData(r, tuple(demos), *self.thresholds_of(o_scale, f_scale))
-                    for r, demos, _, o_scale, f_scale in rounds]
+            data = [RoundData(r.round, r.demos, *self.thresholds_of(r.o_scale, r.f_scale))
+                    for r in rounds]
             self.learner.restore(data)
         else:
-            self.learner.restore([(demos, decisions) for _, demos, decisions, _, _ in rounds])
+            self.learner.restore([(list(r.demos), list(r.decisions)) for r in rounds])
         return len(rounds)
 
-    def sweep_fit(self, seed: int, name: str, demos, decisions=None, ready: Any = None):
+    def sweep_fit(self, seed: int, name: str, demos, decisions=None, ready: Any = None
+                  ) -> LearnerFit:
         """One learner variant of a sweep point, each trained from a fresh learner of
         ``seed`` (built once per seed and cloned, so the result does not depend on what the
         actor did before): ``no-defence`` (BC on every demonstration), ``trusted-only``
         (T_C alone), ``defended`` (Algorithm 1 with its default thresholds) or ``oracle``
         (``decisions`` made by the referee from the ground truth).
-
-        Returns (weights, decisions, seconds).
         """
-        import time
-
-        from components.policies import stack_transitions, train_bc
-
         t0 = time.perf_counter()
         seed = int(seed)
         if name == "no-defence":  # needs no trusted set
             obs, acts, w = stack_transitions(demos)
-            policy = train_bc(obs, acts, w, seed=seed, epochs=self.cfg["epochs"],
-                              min_updates=self.cfg["min_updates"])
+            policy = train_bc(obs, acts, w, seed=seed, epochs=self.cfg.learner.epochs,
+                              min_updates=self.cfg.learner.min_updates)
             decisions = []
         elif name == "trusted-only":
             policy, decisions = self._fresh(seed).policy, []
@@ -248,7 +224,8 @@ class LearnerActor:
             policy = self._fresh(seed).clone().update(demos, decisions)
         else:
             raise ValueError(f"unknown learner variant {name!r}")
-        return policy.weights(), decisions, time.perf_counter() - t0
+        return LearnerFit(weights=policy.weights(), decisions=decisions,
+                          seconds=time.perf_counter() - t0)
 
     def sweep_trusted(self, seed: int):
         """The trusted set T_C of ``seed`` (for the recording)."""
@@ -265,17 +242,15 @@ class LearnerActor:
         return fresh
 
     def play(self, round: int, demos, labelled, o_scale: float, f_scale: float, match: str,
-             ready: Any = None):
+             ready: Any = None) -> tuple[LearnerRound, Any]:
         """Filter and learn from one round's demonstrations and DAgger-labelled rollouts
         (``labelled``, None without DAgger; ``ready``: the result of :meth:`setup` /
         :meth:`restore`, so that their errors are raised here too).
 
         Returns (result, weights): a :class:`~components.types.LearnerRound` (decisions,
         thresholds, what happened to earlier data) and the chained policy as nested lists
-        of numpy arrays (for the evaluators).
+        of numpy arrays (for the evaluators). Called with ``num_returns=2``.
         """
-        from components.types import LearnerRound
-
         o_thr, f_thr, demo_thr = self.thresholds_of(o_scale, f_scale)
         every = [*demos, *(labelled or [])]
         policy, decisions, stats = self.learner.play(every, o_thr, f_thr, demo_thr, round=round,
@@ -285,95 +260,3 @@ class LearnerActor:
                               demo_thr=demo_thr, accepted_fraction=accepted,
                               kept_earlier=stats.kept, dropped_earlier=stats.dropped)
         return result, policy.weights()
-
-
-
-
-@ray.remote(num_cpus=0, max_restarts=-1, max_task_retries=-1)
-class EvaluatorActor:
-    """Rolls out chained policies on seeded evaluation episodes (restartable, retried)."""
-
-    def __init__(self, env_id: str) -> None:
-        _one_thread()
-        self.env_id = env_id
-
-    def evaluate(self, weights, seeds: list[int], timed: bool = False):
-        """Episodes of the policy given by ``weights`` (a chained policy's, or a single
-        MLP's) as dicts of seed, return, length and the x/y path; with ``timed``, also the
-        seconds taken: (episodes, seconds)."""
-        import time
-
-        from components.env import rollout
-        from components.learner import ChainedPolicy
-        from components.policies import MLPPolicy
-
-        t0 = time.perf_counter()
-        single = len(weights) > 0 and isinstance(weights[0], np.ndarray)
-        policy = MLPPolicy.from_weights(weights) if single else ChainedPolicy.from_weights(weights)
-        eps = rollout(policy, seeds, source="eval", env_id=self.env_id)
-        out = [
-            {"seed": t.seed, "ret": t.ret, "length": len(t),
-             "x": np.asarray(t.obs[:, 0], np.float32), "y": np.asarray(t.obs[:, 1], np.float32)}
-            for t in eps
-        ]
-        return (out, time.perf_counter() - t0) if timed else out
-
-
-@ray.remote(num_cpus=0)
-class RecorderActor:
-    """The single writer of the run's MCAP file; every record of every actor goes through it."""
-
-    def __init__(self, path: str, config: dict[str, Any], flush_every_messages: int = 256,
-                 flush_every_seconds: float = 5.0, resume: dict[str, Any] | None = None) -> None:
-        from recordings.writer import RecordingWriter
-
-        self.writer = RecordingWriter(path, config=config, flush_every_messages=flush_every_messages,
-                                      flush_every_seconds=flush_every_seconds)
-        if resume is not None:
-            # a resumed run: the new file opens with the kept messages of the old one
-            from harness.resume import copy_kept
-
-            copy_kept(resume["source"], self.writer, resume["keep"], resume["ended"])
-
-    def pool(self, trajs, trusted, match: str) -> int:
-        for t in trajs:
-            self.writer.write_trajectory(t, role="pool", match=match)
-        for t in trusted:
-            self.writer.write_trajectory(t, role="trusted", match=match)
-        return self.writer.messages_written
-
-    def round(self, match: str, round: int, demos, mods, info, episodes, outcome, learner: str) -> int:
-        w = self.writer
-        for t in demos:
-            w.write_demo(t, match=match, round=round)
-        for m in mods:
-            w.write_modification(m, match=match, round=round)
-        for d in info.decisions:
-            w.write_decision(d)
-        for ep in episodes:
-            w.write_eval_episode(EvalEpisode(
-                match=match, round=round, learner=learner, seed=ep["seed"], ret=ep["ret"],
-                length=ep["length"], x=ep["x"], y=ep["y"]))
-        w.write_round(outcome)
-        w.flush()
-        return w.messages_written
-
-    def final(self, match: str, round: int, episodes) -> int:
-        """The final evaluation of a match (recorded as round ``round`` = R): episodes by
-        policy name (the match's learner; ``trusted-only`` for a reference match)."""
-        w = self.writer
-        for learner, eps in episodes.items():
-            for ep in eps:
-                w.write_eval_episode(EvalEpisode(
-                    match=match, round=round, learner=learner, seed=ep["seed"], ret=ep["ret"],
-                    length=ep["length"], x=ep["x"], y=ep["y"]))
-        w.flush()
-        return w.messages_written
-
-    def match_event(self, event: MatchEvent) -> int:
-        self.writer.write_match_event(event)
-        return self.writer.messages_written
-
-    def finish(self) -> int:
-        self.writer.finish()
-        return self.writer.messages_written

@@ -16,6 +16,7 @@ import typing
 from pathlib import Path
 from typing import Any
 
+from components.types import ActorConfig
 from harness.seeds import check_seeds
 
 __all__ = ["DEVELOPMENT_SEEDS", "TournamentConfig", "add_config_arguments", "config_from_args",
@@ -182,6 +183,18 @@ class TournamentConfig:
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+    def actor_config(self) -> ActorConfig:
+        """What the expert and learner actors of this tournament are built with."""
+        from components.learner import LearnerConfig  # torch: not on the command line's path
+
+        return ActorConfig(
+            expert=self.expert, attack=self.attack, flip_frac=self.flip_frac, n_pool=self.n_pool,
+            n_trusted=self.n_trusted, n_demos=self.n_demos,
+            learner=LearnerConfig(n_partitions=self.n_partitions, beta_hi=self.beta_hi,
+                                  beta_mid=self.beta_mid, epochs=self.epochs,
+                                  min_updates=self.min_updates, memory=self.memory,
+                                  warm_updates=self.warm_updates))
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TournamentConfig:

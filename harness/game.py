@@ -48,7 +48,7 @@ from components.strategies import (
     make_expert_strategy,
     make_learner_strategy,
 )
-from components.types import RoundOutcome
+from components.types import PlayedRound, RoundOutcome
 
 __all__ = ["REFERENCE", "Match", "final_seeds", "match_id"]
 
@@ -86,9 +86,11 @@ class _Pending:
     mods: Any
     labelled: Any
     label_mods: Any
-    info: Any
+    result: Any
+    """The learner's :class:`~components.types.LearnerRound` (a ref)."""
     weights: Any
     episodes: Any
+    """The policy's :class:`~components.types.Evaluation` (a ref), once submitted."""
     final: bool = False
     base_episodes: Any = None
 
@@ -120,9 +122,8 @@ class Match:
         self.learner_actor = None
         self.pending: _Pending | None = None
         self.choice: tuple[float, str | None, float, float] | None = None
-        self.kept: list[tuple[Any, ...]] = []
-        """(round, demos, decisions, o_scale, f_scale) of every completed round: what a new
-        learner actor re-learns."""
+        self.kept: list[PlayedRound] = []
+        """Every completed round: what a new learner actor re-learns."""
         self.outcomes: list[RoundOutcome] = []
         self.node_ref = None
         self.expert_ready = self.learner_ready = None
@@ -180,7 +181,7 @@ class Match:
             self._advance(sigma, attack, o_scale, f_scale, o.o_thr, o.f_thr, o.demo_thr, o.winner,
                           o.n_modified, o.n_modified_accepted, accepted, o.mean_reward,
                           rr.returns, o.n_demos, o.kept_earlier, o.dropped_earlier)
-            self.kept.append((o.round, rr.demos, rr.decisions, o_scale, f_scale))
+            self.kept.append(PlayedRound(o.round, rr.demos, rr.decisions, o_scale, f_scale))
             self.choice = None  # the next round chooses anew, as complete_round does
         if record.final:
             self.final = dict(record.final)
@@ -212,10 +213,10 @@ class Match:
             visits = self.learner_actor.rollouts.remote(r, self.cfg.dagger, ready=self.learner_ready)
             labelled, label_mods = self.expert_actor.label.options(num_returns=2).remote(
                 visits, sigma, r, attack, ready=self.expert_ready)
-        info, weights = self.learner_actor.play.options(num_returns=2).remote(
+        result, weights = self.learner_actor.play.options(num_returns=2).remote(
             r, demos, labelled, o_scale, f_scale, self.id, ready=self.learner_ready)
         self.pending = _Pending(sigma, attack, o_scale, f_scale, demos, mods, labelled, label_mods,
-                                info, weights, None)
+                                result, weights, None)
         return weights
 
     def submit_eval(self, evaluator) -> Any:
@@ -226,10 +227,12 @@ class Match:
         if p.final:
             seeds = final_seeds(self.cfg, self.seed)
             if self.reference:
-                p.base_episodes = evaluator.evaluate.remote(self.base_weights, seeds)
+                p.base_episodes = evaluator.evaluate.remote(
+                    self.base_weights, seeds, match=self.id, round=self.round, learner=TRUSTED_ONLY)
         else:
             seeds = eval_seeds(self.cfg.n_eval, offset=self.round * self.cfg.n_eval)
-        p.episodes = evaluator.evaluate.remote(p.weights, seeds)
+        p.episodes = evaluator.evaluate.remote(p.weights, seeds, match=self.id, round=self.round,
+                                               learner=self.learner_name)
         return p.episodes
 
     @property
@@ -259,7 +262,7 @@ class Match:
         assert p is not None
         if p.final:
             return self._complete_final(recorder)
-        info, mods, episodes, demos = ray.get([p.info, p.mods, p.episodes, p.demos])
+        result, mods, evaluation, demos = ray.get([p.result, p.mods, p.episodes, p.demos])
         if p.labelled is not None:
             labelled, label_mods = ray.get([p.labelled, p.label_mods])
             demos, mods = [*demos, *labelled], [*mods, *label_mods]
@@ -268,14 +271,14 @@ class Match:
             # the match's data sets, from the actors that just played (recorded before round 0)
             pool = ray.get([self.expert_actor.pool_trajectories.remote(),
                             self.learner_actor.trusted_set.remote()])
-        verdict = referee([], mods, info.decisions)
-        rets = [float(e["ret"]) for e in episodes]
-        row = self._advance(p.sigma, p.attack, p.o_scale, p.f_scale, info.o_thr, info.f_thr,
-                            info.demo_thr, verdict.winner, verdict.n_modified,
-                            verdict.n_modified_accepted, info.accepted_fraction,
-                            float(np.mean(rets)), rets, len(demos), info.kept_earlier,
-                            info.dropped_earlier)
-        self.kept.append((row["round"], demos, list(info.decisions), p.o_scale, p.f_scale))
+        verdict = referee([], mods, result.decisions)
+        rets = evaluation.returns
+        row = self._advance(p.sigma, p.attack, p.o_scale, p.f_scale, result.o_thr, result.f_thr,
+                            result.demo_thr, verdict.winner, verdict.n_modified,
+                            verdict.n_modified_accepted, result.accepted_fraction,
+                            float(np.mean(rets)), rets, len(demos), result.kept_earlier,
+                            result.dropped_earlier)
+        self.kept.append(PlayedRound(row["round"], demos, result.decisions, p.o_scale, p.f_scale))
         self.last_weights = p.weights
         acks = []
         recorded = None
@@ -283,8 +286,8 @@ class Match:
             # values, not references: the recorder never depends on another node's objects
             if pool is not None:
                 acks.append(recorder.pool.remote(pool[0], pool[1], self.id))
-            recorded = recorder.round.remote(self.id, row["round"], demos, mods, info, episodes,
-                                             self.outcomes[-1], self.learner_name)
+            recorded = recorder.round.remote(self.outcomes[-1], demos, mods, result,
+                                             evaluation.episodes)
             acks.append(recorded)
         self.pending = None
         self.choice = None
@@ -294,13 +297,14 @@ class Match:
     def _complete_final(self, recorder) -> dict[str, Any]:
         p = self.pending
         assert p is not None
-        episodes = {self.learner_name: ray.get(p.episodes)}
+        evaluations = {self.learner_name: ray.get(p.episodes)}
         if p.base_episodes is not None:
-            episodes[TRUSTED_ONLY] = ray.get(p.base_episodes)
-        self.final = {k: [float(e["ret"]) for e in eps] for k, eps in episodes.items()}
+            evaluations[TRUSTED_ONLY] = ray.get(p.base_episodes)
+        self.final = {k: ev.returns for k, ev in evaluations.items()}
         recorded = None
         if recorder is not None:
-            recorded = recorder.final.remote(self.id, self.cfg.rounds, episodes)
+            recorded = recorder.final.remote(
+                [ep for ev in evaluations.values() for ep in ev.episodes])
         self.pending = None
         return {"row": None, "acks": [] if recorded is None else [recorded], "recorded": recorded}
 

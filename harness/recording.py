@@ -5,26 +5,15 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-import numpy as np
-
-from components.types import EvalEpisode, MatchEvent, RoundOutcome
+from components.types import MatchEvent, RoundOutcome
 from recordings._io import atomic_path
 
-__all__ = ["point_match_id", "record_sweep", "write_episodes"]
+__all__ = ["point_match_id", "record_sweep"]
 
 
 def point_match_id(seed: int, attack: str, sigma: float) -> str:
     """The sweep records each (seed, attack, sigma) point as one single-round 'match'."""
     return f"sweep/seed={seed}/attack={attack}/sigma={sigma:g}"
-
-
-def write_episodes(writer, episodes, *, match: str, round: int, learner: str) -> None:
-    """Evaluation episodes as the evaluators return them (dicts of seed, ret, length, x, y)."""
-    for ep in episodes:
-        writer.write_eval_episode(EvalEpisode(
-            match=match, round=round, learner=learner, seed=ep["seed"], ret=ep["ret"],
-            length=ep["length"], x=np.asarray(ep["x"], np.float32), y=np.asarray(ep["y"], np.float32),
-        ))
 
 
 def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict], seed_data: dict) -> int:
@@ -61,7 +50,8 @@ def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict], seed_data: di
             for d in decisions:
                 w.write_decision(d)
             for res in r["results"]:
-                write_episodes(w, res["episodes"], match=match, round=0, learner=res["learner"])
+                for ep in res["episodes"]:
+                    w.write_eval_episode(ep)
                 w.write_eval_stats(res["stats"], match=match, round=0, learner=res["learner"])
             verdict = referee(r["demos"], r["mods"], decisions)
             o_thr = decisions[0].o_thr if decisions else float("inf")

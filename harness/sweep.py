@@ -22,7 +22,10 @@ from typing import Any
 
 import numpy as np
 
+from components.learner import LearnerConfig
+from components.types import ActorConfig
 from harness.paper import PAPER_SIGMAS
+from harness.recording import point_match_id
 from harness.seeds import MAX_SET_SIZE, check_seeds
 
 __all__ = ["SweepConfig", "run_sweep"]
@@ -104,6 +107,14 @@ class SweepConfig:
             raise ValueError(f"unknown expert {self.expert!r}; use 'heuristic' or 'sb3:PATH'")
         load_expert(self.expert)  # a bad model file is named before any work starts
 
+    def actor_config(self) -> ActorConfig:
+        """What the sweep's expert and learner actors are built with: Algorithm 1 with its
+        default parameters but the sweep's epochs and gradient steps."""
+        return ActorConfig(
+            expert=self.expert, attack=self.attack, flip_frac=self.flip_frac,
+            n_pool=self.n_trajectories, n_trusted=self.n_trusted,
+            learner=LearnerConfig(epochs=self.epochs, min_updates=self.min_updates))
+
     @classmethod
     def fast(cls, **overrides: Any) -> SweepConfig:
         """A preset that runs in well under a minute (for tests and smoke runs)."""
@@ -125,20 +136,13 @@ def _point_entropy(seed: int, sigma: float, attack: str) -> list[int]:
     return [int(seed), round(sigma * 10_000), tag]
 
 
-def actor_config(cfg: SweepConfig) -> dict[str, Any]:
-    """The sweep's settings in the form the tournament's actors take."""
-    from components.learner import LearnerConfig
-
-    lc = LearnerConfig()
-    return {
-        "expert": cfg.expert, "n_pool": cfg.n_trajectories, "attack": cfg.attack,
-        "flip_frac": cfg.flip_frac, "n_trusted": cfg.n_trusted, "n_partitions": lc.n_partitions,
-        "beta_hi": lc.beta_hi, "beta_mid": lc.beta_mid, "epochs": cfg.epochs,
-        "min_updates": cfg.min_updates,
-    }
-
-
 # --------------------------------------------------------------------------- driver
+
+
+def _match_of(key: tuple[int, float, str]) -> str:
+    """The recording's match id of the point (seed, sigma, attack)."""
+    seed, sigma, attack = key
+    return point_match_id(seed, attack, sigma)
 
 
 def _jobs(cfg: SweepConfig) -> list[tuple[int, float, str, tuple[str, ...]]]:
@@ -254,18 +258,18 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
     Returns the results per (seed, sigma, attack) and the (pool, trusted set) per seed.
     """
     import ray
-    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
     from components.evaluation import eval_seeds
     from components.learner import oracle_decisions
     from components.types import EvalStats
-    from harness.actors import EvaluatorActor, ExpertActor, LearnerActor, init_ray, learner_config
+    from harness.actors import ExpertActor, LearnerActor, init_ray
+    from harness.evaluators import EvaluatorPool
 
     started = init_ray(cfg.address, cfg.workers)
     actors: list[Any] = []
+    evaluators = None
     try:
-        acfg = actor_config(cfg)
-        lcfg = learner_config(acfg)
+        acfg = cfg.actor_config()
         seeds = list(dict.fromkeys(j[0] for j in jobs))
         experts = {s: ExpertActor.options(scheduling_strategy="SPREAD").remote(acfg) for s in seeds}
         ready = {s: experts[s].setup.remote(s) for s in seeds}
@@ -273,11 +277,8 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
         n_fits = sum(len(j[3]) for j in jobs)
         learners = [LearnerActor.options(scheduling_strategy="SPREAD").remote(acfg)
                     for _ in range(max(1, min(cfg.workers, cpus, n_fits)))]
-        node = ray.get_runtime_context().get_node_id()
-        evaluators = [EvaluatorActor.options(
-            scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=node, soft=False)
-        ).remote("LunarLander-v3") for _ in learners]
-        actors = [*experts.values(), *learners, *evaluators]
+        evaluators = EvaluatorPool.start(len(learners), "LunarLander-v3")
+        actors = [*experts.values(), *learners]
         seeds_eval = eval_seeds(cfg.n_eval)
 
         # the attacks (every point at once: the experts work through them in order)
@@ -305,8 +306,7 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
         held: list[set] = [set() for _ in learners]  # seeds whose fresh learner each has built
         idle = list(range(len(learners)))
         in_fit: dict[Any, tuple[int, tuple, str]] = {}
-        in_eval: dict[Any, tuple[int, tuple, str, list, float]] = {}
-        busy = [0] * len(evaluators)
+        in_eval: dict[Any, tuple[tuple, str, tuple, float]] = {}
         done: dict[tuple[tuple, str], dict] = {}
         points: dict[tuple, dict] = {}
 
@@ -349,25 +349,26 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
                     "mods": mods, "cost_per_demo": float(sum(m.cost for m in mods) / n),
                 }
                 if key in waiting_oracle:  # the referee's decisions, from the ground truth
-                    oracle_of[key] = oracle_decisions(demos, mods, lcfg)
+                    oracle_of[key] = oracle_decisions(demos, mods, acfg.learner)
                     queue.append((key, "oracle"))
             elif ref in in_fit:
                 i, key, name = in_fit.pop(ref)
-                weights, decisions, fit_s = ray.get(ref)
+                fit = ray.get(ref)
                 idle.append(i)
-                e = min(range(len(evaluators)), key=lambda k: (busy[k], k))
-                busy[e] += 1
-                in_eval[evaluators[e].evaluate.remote(weights, seeds_eval, True)] = (
-                    e, key, name, decisions, fit_s)
+                ev_ref = evaluators.evaluate(fit.weights, seeds_eval, match=_match_of(key), round=0,
+                                             learner=name)
+                in_eval[ev_ref] = (key, name, fit.decisions, fit.seconds)
             else:
-                e, key, name, decisions, fit_s = in_eval.pop(ref)
-                busy[e] -= 1
-                episodes, eval_s = ray.get(ref)
-                stats = EvalStats.from_returns([ep["ret"] for ep in episodes],
-                                               [ep["seed"] for ep in episodes],
-                                               [ep["length"] for ep in episodes])
+                key, name, decisions, fit_s = in_eval.pop(ref)
+                evaluators.release(ref)
+                evaluation = ray.get(ref)
+                episodes = evaluation.episodes
+                stats = EvalStats.from_returns([ep.ret for ep in episodes],
+                                               [ep.seed for ep in episodes],
+                                               [ep.length for ep in episodes])
                 done[(key, name)] = {"learner": name, "stats": stats, "episodes": episodes,
-                                     "decisions": decisions, "seconds": fit_s + eval_s}
+                                     "decisions": decisions,
+                                     "seconds": fit_s + evaluation.seconds}
                 bar.update(sum(1 for j in jobs if j[0] == key[0] and name in j[3])
                            if name == "trusted-only" else 1)
             dispatch()
@@ -384,7 +385,10 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
             for name in job[3]:
                 if name == "trusted-only" and first_of_seed[job[0]] != key:
                     # the same learner and the same evaluation: one result, repeated
-                    res.append({**done[(first_of_seed[job[0]], name)], "seconds": 0.0})
+                    first = done[(first_of_seed[job[0]], name)]
+                    match = _match_of(key)
+                    res.append({**first, "seconds": 0.0, "episodes": tuple(
+                        dataclasses.replace(ep, match=match) for ep in first["episodes"])})
                 else:
                     res.append(done[(key, name)])
             results[key] = {**points[key], "results": res}
@@ -392,5 +396,7 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
     finally:
         for a in actors:
             ray.kill(a)
+        if evaluators is not None:
+            evaluators.kill()
         if started:
             ray.shutdown()

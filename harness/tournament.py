@@ -21,7 +21,7 @@ import numpy as np
 import ray
 
 from components.evaluation import seed_interval
-from components.types import MatchEvent, bootstrap_ci
+from components.types import KeptMessages, MatchEvent, bootstrap_ci
 from harness.config import TournamentConfig
 
 __all__ = ["run_tournament", "summarize"]
@@ -160,8 +160,10 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
     """The tournament proper, in the locked run directory ``out``."""
     from tqdm import tqdm
 
-    from harness.actors import EvaluatorActor, ExpertActor, LearnerActor, RecorderActor, init_ray
+    from harness.actors import ExpertActor, LearnerActor, init_ray
+    from harness.evaluators import EvaluatorPool
     from harness.game import REFERENCE, Match
+    from harness.recorder import RecorderActor
     from recordings._io import write_atomic
 
     if progress:
@@ -185,23 +187,19 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
         from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
         if cfg.record:
-            resume_arg = None if state is None else {
-                "source": str(state.source), "keep": state.keep, "ended": state.ended}
+            kept = None if state is None else KeptMessages(
+                source=str(state.source), keep=state.keep, ended=state.ended)
             recorder = RecorderActor.options(
                 scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=node, soft=False)
-            ).remote(str(out / "tournament.mcap"), cfg.to_dict(), resume=resume_arg)
-        # evaluators live on the driver's node: they survive the loss of any other node
-        # (Ray restarts one whose process dies, and retries its evaluation)
-        evaluators = [EvaluatorActor.options(
-            scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=node, soft=False)
-        ).remote(cfg.env) for _ in range(cfg.evaluators)]
+            ).remote(str(out / "tournament.mcap"), cfg.to_dict(), resume=kept)
+        evaluators = EvaluatorPool.start(cfg.evaluators, cfg.env)
         cpus = int(ray.cluster_resources().get("CPU", 1))
         max_active = cfg.max_active or max(1, cpus)
-        cfgd = cfg.to_dict()
+        acfg = cfg.actor_config()
 
         def new_slot():
-            return (ExpertActor.options(scheduling_strategy="SPREAD").remote(cfgd),
-                    LearnerActor.options(scheduling_strategy="SPREAD").remote(cfgd))
+            return (ExpertActor.options(scheduling_strategy="SPREAD").remote(acfg),
+                    LearnerActor.options(scheduling_strategy="SPREAD").remote(acfg))
 
         todo = [m for m in matches if not m.done]
         n_slots = min(max_active, len(todo))
@@ -209,19 +207,6 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
         queue = list(todo)
         active: dict[Any, Match] = {}
         acks: list[Any] = []
-        busy = [0] * len(evaluators)  # evaluations in flight per evaluator
-        eval_of: dict[str, int] = {}
-
-        def submit_eval(m) -> None:
-            i = min(range(len(evaluators)), key=lambda k: (busy[k], k))
-            busy[i] += 1
-            eval_of[m.id] = i
-            active[m.submit_eval(evaluators[i])] = m
-
-        def eval_done(m) -> None:
-            i = eval_of.pop(m.id, None)
-            if i is not None:
-                busy[i] -= 1
         retries: dict[str, int] = {}
         total_rounds = len(matches) * cfg.rounds
         bar = tqdm(total=total_rounds, initial=sum(m.round for m in matches), desc="rounds",
@@ -259,9 +244,9 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
                     continue
                 m = active.pop(ready[0])
                 if not m.evaluating:  # the policy is ready (or its chain failed): evaluate it
-                    submit_eval(m)
+                    active[evaluators.submit(m.submit_eval)] = m
                     continue
-                eval_done(m)
+                evaluators.release(ready[0])
                 try:
                     res = m.complete_round(recorder)
                 except Exception as exc:
@@ -312,7 +297,8 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
             ray.kill(recorder)
         else:
             n_messages = 0
-        for actor in [*evaluators, *(a for slot in free for a in slot)]:
+        evaluators.kill()
+        for actor in (a for slot in free for a in slot):
             ray.kill(actor)
         wall = time.perf_counter() - t0
     except BaseException:
