@@ -881,15 +881,9 @@ def row_memory(ctx: _Context, full: bool = False) -> dict[str, Any]:
 
 def _sweep_fits(cfg) -> list[str]:
     """The learner fits a sweep runs (its actors train trusted-only once per seed)."""
-    fits, seen = [], set()
-    for seed, _, _, learners in _sweep_jobs(cfg):
-        for name in learners:
-            if name == "trusted-only":
-                if seed in seen:
-                    continue
-                seen.add(seed)
-            fits.append(name)
-    return fits
+    from harness.sweep import learner_fits, point_jobs
+
+    return [name for _, name in learner_fits(point_jobs(cfg))]
 
 
 def row_sweep(ctx: _Context, full: bool = False) -> dict[str, Any]:
@@ -971,12 +965,6 @@ def row_sweep(ctx: _Context, full: bool = False) -> dict[str, Any]:
             timed="wall time of run_sweep at paper scale, everything included (recording too)",
             details=details, notes=[formula],
         )
-
-
-def _sweep_jobs(cfg) -> list[tuple[int, float, str, tuple[str, ...]]]:
-    from harness import sweep
-
-    return sweep._jobs(cfg)
 
 
 # --------------------------------------------------------------------------- scaling

@@ -163,7 +163,7 @@ class Match:
         if self.kept:
             self.learner_ready = self.learner_actor.restore.remote(self.kept)
 
-    def replay(self, record) -> None:
+    def fast_forward(self, record) -> None:
         """Rebuild the state after the completed rounds of a recording (``--resume``): the
         strategies make their choices again (they must equal the recorded ones) and see
         the recorded outcomes; the learner's data are kept for :meth:`start`."""

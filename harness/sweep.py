@@ -25,10 +25,10 @@ import numpy as np
 from components.learner import LearnerConfig
 from components.types import ActorConfig
 from harness.paper import PAPER_SIGMAS
-from harness.recording import point_match_id
 from harness.seeds import MAX_SET_SIZE, check_seeds
+from harness.sweep_recording import point_match_id
 
-__all__ = ["SweepConfig", "run_sweep"]
+__all__ = ["Job", "SweepConfig", "first_points", "learner_fits", "point_jobs", "run_sweep"]
 
 LEARNERS = ("no-defence", "trusted-only", "defended", "oracle")
 
@@ -62,9 +62,9 @@ class SweepConfig:
     epochs: int = 15
     """Behaviour-cloning epochs."""
     flip_frac: float = 0.8
+    """Fraction of a modified trajectory's steps the attack alters (the swap: at most 0.5)."""
     min_updates: int = 600
     """At least this many gradient steps per behaviour-cloning fit."""
-    """Fraction of a modified trajectory's steps the attack alters (the swap: at most 0.5)."""
     workers: int = 2
     """Learner actors (each uses one CPU), and the CPUs of the local Ray instance."""
     address: str = ""
@@ -145,7 +145,14 @@ def _match_of(key: tuple[int, float, str]) -> str:
     return point_match_id(seed, attack, sigma)
 
 
-def _jobs(cfg: SweepConfig) -> list[tuple[int, float, str, tuple[str, ...]]]:
+Job = tuple[int, float, str, tuple[str, ...]]
+"""A sweep point: (seed, sigma, attack, the learner variants trained on it)."""
+
+
+def point_jobs(cfg: SweepConfig) -> list[Job]:
+    """Every point of the sweep, in the order of its outputs: per seed and sigma, the run's
+    attack with every learner variant, then (sigma > 0) each other cost attack with the
+    no-defence learner."""
     jobs = []
     for seed in cfg.seeds:
         for sigma in cfg.sigmas:
@@ -155,6 +162,23 @@ def _jobs(cfg: SweepConfig) -> list[tuple[int, float, str, tuple[str, ...]]]:
                     if a != cfg.attack:
                         jobs.append((seed, sigma, a, ("no-defence",)))
     return jobs
+
+
+def first_points(jobs: list[Job]) -> dict[int, tuple[int, float, str]]:
+    """Seed -> its first point, where its ``trusted-only`` learner is trained (that learner
+    ignores the demonstrations: one fit per seed, its result repeated at every point)."""
+    first: dict[int, tuple[int, float, str]] = {}
+    for job in jobs:
+        first.setdefault(job[0], job[:3])
+    return first
+
+
+def learner_fits(jobs: list[Job]) -> list[tuple[tuple[int, float, str], str]]:
+    """The learner fits the sweep runs, as (point, learner variant): every variant of every
+    point, but ``trusted-only`` once per seed."""
+    first = first_points(jobs)
+    return [(job[:3], name) for job in jobs for name in job[3]
+            if name != "trusted-only" or first[job[0]] == job[:3]]
 
 
 def _confusion(decisions, mods) -> dict[str, int]:
@@ -220,7 +244,7 @@ def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
     out = prepare_out_dir(Path(cfg.out), marker="sweep.json", overwrite=cfg.overwrite)
     if progress:
         print("config: " + json.dumps(dataclasses.asdict(cfg)), file=sys.stderr)
-    jobs = _jobs(cfg)
+    jobs = point_jobs(cfg)
     t0 = time.perf_counter()
     bar = tqdm(total=sum(len(j[3]) for j in jobs), desc="sweep (point, learner)", unit="eval",
                disable=not progress, file=sys.stderr)
@@ -239,10 +263,9 @@ def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
     write_sweep_report(out, doc, ordered)
     write_atomic(out / "sweep.json", json.dumps(doc, indent=2))
     if cfg.record:
-        from harness.recording import record_sweep
-        from recordings.writer import RecordingWriter
+        from harness.sweep_recording import record_sweep
 
-        record_sweep(RecordingWriter, out / "sweep.mcap", cfg, ordered, seed_data)
+        record_sweep(out / "sweep.mcap", cfg, ordered, seed_data)
     return doc
 
 
@@ -291,15 +314,8 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
             attacked[d] = job
             point_refs[job[:3]] = (d, m)
 
-        # fits: (job key, learner); trusted-only once per seed (keyed by the seed's first job)
-        first_of_seed = {}
-        for job in jobs:
-            first_of_seed.setdefault(job[0], job[:3])
-        fits: list[tuple[tuple, str]] = []
-        for job in jobs:
-            for name in job[3]:
-                if name != "trusted-only" or first_of_seed[job[0]] == job[:3]:
-                    fits.append((job[:3], name))
+        first_of_seed = first_points(jobs)
+        fits = learner_fits(jobs)
         waiting_oracle = {k for k, n in fits if n == "oracle"}
         queue = [f for f in fits if f[1] != "oracle"]  # the oracle's wait for the referee
         oracle_of: dict[tuple, list] = {}

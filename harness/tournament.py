@@ -175,7 +175,7 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
     if state is not None:
         for m in matches:
             if m.id in state.matches:
-                m.replay(state.matches[m.id])
+                m.fast_forward(state.matches[m.id])
         if progress:
             print(f"resuming {out}: {state.completed_rounds} completed rounds kept", file=sys.stderr)
     started = init_ray(cfg.address, cfg.num_cpus or None)

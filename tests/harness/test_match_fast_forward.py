@@ -23,7 +23,7 @@ def test_replay_chooses_anew_every_round():
                                 rounds=4)
     m = Match(cfg, "paper", "no-defence", 0)
     outs = [_outcome(m.id, r, 0.5 + 0.1 * r, "expert") for r in range(3)]
-    m.replay(MatchRecord(m.id, [RoundRecord(o, [], [], [0.0]) for o in outs], ended=False))
+    m.fast_forward(MatchRecord(m.id, [RoundRecord(o, [], [], [0.0]) for o in outs], ended=False))
     assert m.round == 3 and len(m.kept) == 3
     assert m._choose()[0] == pytest.approx(0.8)
 
@@ -33,4 +33,4 @@ def test_replay_refuses_a_recording_of_other_choices():
     m = Match(cfg, "paper", "no-defence", 0)
     outs = [_outcome(m.id, 0, 0.5, "expert"), _outcome(m.id, 1, 0.4, "expert")]
     with pytest.raises(ValueError, match=r"round 1 chose sigma 0\.6"):
-        m.replay(MatchRecord(m.id, [RoundRecord(o, [], [], [0.0]) for o in outs], ended=False))
+        m.fast_forward(MatchRecord(m.id, [RoundRecord(o, [], [], [0.0]) for o in outs], ended=False))

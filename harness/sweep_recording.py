@@ -1,4 +1,4 @@
-"""Writing a sweep's results to its MCAP recording (one file per run)."""
+"""The sweep's MCAP recording: every point of a sweep written as a one-round match."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from pathlib import Path
 
 from components.types import MatchEvent, RoundOutcome
 from recordings._io import atomic_path
+from recordings.writer import RecordingWriter
 
 __all__ = ["point_match_id", "record_sweep"]
 
@@ -16,7 +17,7 @@ def point_match_id(seed: int, attack: str, sigma: float) -> str:
     return f"sweep/seed={seed}/attack={attack}/sigma={sigma:g}"
 
 
-def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict], seed_data: dict) -> int:
+def record_sweep(path: Path, cfg, ordered: list[dict], seed_data: dict) -> int:
     """Write pools, demonstrations, modifications, decisions, outcomes and episodes.
 
     Decisions are those of the ``defended`` learner (the oracle's are ground truth, not a
@@ -28,7 +29,7 @@ def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict], seed_data: di
     from components.game_rules import referee
 
     with atomic_path(path, overwrite=True, suffix=".partial") as tmp, \
-            writer_cls(tmp, config=dataclasses.asdict(cfg)) as w:
+            RecordingWriter(tmp, config=dataclasses.asdict(cfg)) as w:
         for seed, (pool, trusted) in seed_data.items():
             seed_match = f"sweep/seed={seed}"
             for t in pool:
