@@ -1,14 +1,13 @@
-"""Typed, validated configuration of a tournament (TOML file + command-line overrides).
+"""Typed, validated configuration of a tournament, and its TOML file.
 
 Every field of :class:`TournamentConfig` can be set in a TOML file (``--config``, keys at
-the top level or under ``[tournament]``) and overridden on the command line
-(``--rounds 6``, ``--expert-strategies fixed,paper``). Unknown keys, wrong types and values
-out of range are one-line errors.
+the top level or under ``[tournament]``, :func:`load_toml`) and overridden on the command
+line (:mod:`harness.cli.tournament`). Unknown keys, wrong types and values out of range are
+one-line errors.
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import tomllib
@@ -19,8 +18,7 @@ from typing import Any
 from components.types import ActorConfig
 from harness.seeds import check_seeds
 
-__all__ = ["DEVELOPMENT_SEEDS", "TournamentConfig", "add_config_arguments", "config_from_args",
-           "load_toml"]
+__all__ = ["DEVELOPMENT_SEEDS", "TOURNAMENT_HINTS", "TournamentConfig", "load_toml"]
 
 
 DEVELOPMENT_SEEDS: tuple[int, ...] = (60, 61, 62)
@@ -206,12 +204,13 @@ class TournamentConfig:
         return cls(**{k: _coerce(k, v) for k, v in data.items()})
 
 
-_HINTS = typing.get_type_hints(TournamentConfig)
+TOURNAMENT_HINTS = typing.get_type_hints(TournamentConfig)
+"""Field name -> type of :class:`TournamentConfig` (what a TOML value or a flag must be)."""
 
 
 def _coerce(name: str, value: Any) -> Any:
     """Check a TOML value against the field's type (no silent conversions)."""
-    hint = _HINTS[name]
+    hint = TOURNAMENT_HINTS[name]
     origin = typing.get_origin(hint)
     if origin is tuple:
         (item,) = {a for a in typing.get_args(hint) if a is not Ellipsis}
@@ -257,53 +256,3 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     if unknown:
         raise ValueError(f"unknown config key(s) in {str(p)!r}: {', '.join(unknown)}")
     return {k: _coerce(k, v) for k, v in data.items()}
-
-
-def _cli_type(name: str):
-    hint = _HINTS[name]
-    if typing.get_origin(hint) is tuple:
-        (item,) = {a for a in typing.get_args(hint) if a is not Ellipsis}
-
-        def parse(text: str):
-            parts = [x for x in text.replace(",", " ").split() if x]
-            try:
-                return tuple(item(x) for x in parts)
-            except ValueError:
-                raise argparse.ArgumentTypeError(
-                    f"expected a comma-separated list of {item.__name__}, got {text!r}") from None
-
-        return parse
-    if hint is bool:
-        def parse_bool(text: str) -> bool:
-            t = text.lower()
-            if t in ("1", "true", "yes", "on"):
-                return True
-            if t in ("0", "false", "no", "off"):
-                return False
-            raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
-
-        return parse_bool
-    return hint
-
-
-def add_config_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", metavar="FILE", help="TOML file with any of the options below")
-    for f in dataclasses.fields(TournamentConfig):
-        flag = "--" + f.name.replace("_", "-")
-        default = f.default
-        shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
-        p.add_argument(flag, dest=f.name, type=_cli_type(f.name), default=None,
-                       metavar=f.name.upper(), help=f"{f.metadata.get('help', '')} (default: {shown!r})")
-
-
-def config_from_args(args: argparse.Namespace) -> TournamentConfig:
-    values: dict[str, Any] = load_toml(args.config) if getattr(args, "config", None) else {}
-    for f in dataclasses.fields(TournamentConfig):
-        v = getattr(args, f.name, None)
-        if v is not None:
-            values[f.name] = v
-    if getattr(args, "fast", False):
-        return TournamentConfig.fast(**values)
-    if getattr(args, "preset", None) == "figure3":
-        return TournamentConfig.figure3(**values)
-    return TournamentConfig(**values)
