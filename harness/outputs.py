@@ -3,21 +3,27 @@
 from __future__ import annotations
 
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 __all__ = ["prepare_out_dir"]
 
 
-def prepare_out_dir(out: Path, *, marker: str, overwrite: bool) -> Path:
+def prepare_out_dir(out: Path, *, marker: str | Sequence[str], overwrite: bool,
+                    what: str = "a run") -> Path:
     """Create ``out`` (or reuse it) and check it is writable.
 
-    Refuses a directory that already holds a result (``marker``) unless ``overwrite``.
+    Refuses a directory that already holds a result (any file of ``marker``: ``what``)
+    unless ``overwrite``.
     """
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"output path {str(out)!r} exists and is not a directory")
-    if (out / marker).exists() and not overwrite:
-        raise ValueError(f"{str(out)!r} already holds a run ({marker}); pass --overwrite to replace it")
+    markers = (marker,) if isinstance(marker, str) else tuple(marker)
+    present = [m for m in markers if (out / m).exists()]
+    if present and not overwrite:
+        raise ValueError(f"{str(out)!r} already holds {what} ({', '.join(present)}); pass "
+                         "--overwrite to replace it")
     try:
         out.mkdir(parents=True, exist_ok=True)
         probe = tempfile.NamedTemporaryFile(dir=out, prefix=".write-test-", delete=True)

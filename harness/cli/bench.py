@@ -15,10 +15,10 @@ __all__ = ["register"]
 
 def run(args: argparse.Namespace) -> int:
     loopback_only()
-    from harness.bench import run_bench
+    from harness.bench.run import run_bench  # imports ray, torch: after loopback_only
 
     command = "lfd-arena bench" + "".join(f" {shlex.quote(a)}" for a in _argv_of(args))
-    doc = run_bench(args.only, quick=args.quick, out=args.out, overwrite=args.overwrite,
+    doc = run_bench(args.only, fast=args.fast, out=args.out, overwrite=args.overwrite,
                     full_sweep=args.full_sweep, full_memory=args.full_memory,
                     progress=not args.quiet, command=command)
     print(console_table(doc["rows"]))
@@ -45,8 +45,8 @@ def _display_path(path: str | Path) -> str:
 
 def _argv_of(args: argparse.Namespace) -> list[str]:
     parts = []
-    if args.quick:
-        parts.append("--quick")
+    if args.fast:
+        parts.append("--fast")
     parts += ["--out", _display_path(args.out)]
     if args.only:
         parts += ["--only", ",".join(args.only)]
@@ -70,7 +70,7 @@ def register(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                      "side by side; write DIR/BENCHMARKS.md, DIR/benchmarks.json and "
                      "DIR/learner_scaling.png. Rows: "
                      + ", ".join(f"{k} {v}" for k, v in ROWS.items()) + "."))
-    p.add_argument("--quick", action="store_true", help="small sizes for CI (a few minutes)")
+    p.add_argument("--fast", action="store_true", help="small sizes for CI (a few minutes)")
     p.add_argument("--out", default=".", metavar="DIR", help="output directory (default: .)")
     p.add_argument("--overwrite", action="store_true", help="replace earlier results in DIR")
     p.add_argument("--only", type=_rows_arg, default=None, metavar="ROW[,ROW]",

@@ -9,13 +9,18 @@ import math
 import pytest
 
 from harness import bench
+from harness.bench.frechet import slope
+from harness.bench.measure import machine_info
+from harness.bench.render import plot_scaling
+from harness.bench.run import run_bench
+from harness.cli import bench as bench_cli
 
 ROW_FIELDS = ("id", "name", "status", "what", "measured", "baseline", "unit", "ratio",
               "target", "checks", "met", "timed", "details", "notes", "seconds", "loadavg")
 
 
 def _tiny() -> bench.Sizes:
-    return bench.Sizes.quick(sm_pairs=4, kernel_queries=8, kernel_refs=48, kernel_repeat=1,
+    return bench.Sizes.fast(sm_pairs=4, kernel_queries=8, kernel_refs=48, kernel_repeat=1,
                              eval_trusted=3, eval_episodes=3, raw_steps=1500, step_repeat=1,
                              gen_trajectories=4)
 
@@ -23,7 +28,7 @@ def _tiny() -> bench.Sizes:
 @pytest.fixture(scope="module")
 def cheap_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench")
-    doc = bench.run_bench(["1", "policy-eval", "4"], quick=True, out=out, progress=False,
+    doc = run_bench(["1", "policy-eval", "4"], fast=True, out=out, progress=False,
                           sizes=_tiny())
     return out, doc
 
@@ -32,7 +37,7 @@ def test_cheap_rows_json_structure(cheap_run):
     out, doc = cheap_run
     on_disk = json.loads((out / "benchmarks.json").read_text())
     assert on_disk["rows"] == doc["rows"]
-    assert on_disk["mode"] == "quick"
+    assert on_disk["mode"] == "fast"
     for key in ("cpu_count", "cpu_model", "numba_threads"):
         assert key in on_disk["machine"]
     assert len(on_disk["loadavg_start"]) == 3 and len(on_disk["loadavg_end"]) == 3
@@ -78,7 +83,7 @@ def test_refuses_to_overwrite(cheap_run):
     out, _ = cheap_run
     before = (out / "benchmarks.json").read_text()
     with pytest.raises(ValueError, match="--overwrite"):
-        bench.run_bench(["1"], quick=True, out=out, progress=False, sizes=_tiny())
+        run_bench(["1"], fast=True, out=out, progress=False, sizes=_tiny())
     assert (out / "benchmarks.json").read_text() == before
 
 
@@ -93,19 +98,19 @@ def test_only_parsing():
 def test_register_adds_bench_subcommand(tmp_path):
     parser = argparse.ArgumentParser(prog="lfd-arena")
     sub = parser.add_subparsers(dest="command", required=True)
-    bench.register(sub)
-    args = parser.parse_args(["bench", "--quick", "--out", str(tmp_path), "--only", "4,1"])
-    assert args.quick and args.only == ["1", "4"] and args.out == str(tmp_path)
+    bench_cli.register(sub)
+    args = parser.parse_args(["bench", "--fast", "--out", str(tmp_path), "--only", "4,1"])
+    assert args.fast and args.only == ["1", "4"] and args.out == str(tmp_path)
     assert not args.overwrite and not args.full_sweep
     assert callable(args.func)
     defaults = parser.parse_args(["bench"])
-    assert defaults.out == "." and defaults.only is None and not defaults.quick
+    assert defaults.out == "." and defaults.only is None and not defaults.fast
     with pytest.raises(SystemExit):
         parser.parse_args(["bench", "--only", "42"])
 
 
-def test_quick_mode_skips_the_sweep_row_with_every_field(tmp_path):
-    doc = bench.run_bench(["8"], quick=True, out=None, progress=False)
+def test_fast_mode_skips_the_sweep_row_with_every_field(tmp_path):
+    doc = run_bench(["8"], fast=True, out=None, progress=False)
     (row,) = doc["rows"]
     assert row["status"] == "skipped" and row["met"] is None
     for f in ROW_FIELDS:
@@ -129,11 +134,11 @@ def test_scaling_plot_and_section():
                       "points": [{"length": L, "seconds": 1e-4 * L * L} for L in (25, 50, 100)]},
         "timed": "t", "loadavg": [0.1, 0.2],
     }
-    png = bench.plot_scaling(scaling)
+    png = plot_scaling(scaling)
     assert png.startswith(b"\x89PNG")
-    assert bench._slope([10, 20, 40], [0.1, 0.2, 0.4]) == pytest.approx(1.0)
-    doc = {"command": "c", "date": "d", "mode": "quick", "wall_seconds": 1.0,
-           "machine": bench.machine_info(), "loadavg_start": [0, 0, 0], "loadavg_end": [0, 0, 0],
+    assert slope([10, 20, 40], [0.1, 0.2, 0.4]) == pytest.approx(1.0)
+    doc = {"command": "c", "date": "d", "mode": "fast", "wall_seconds": 1.0,
+           "machine": machine_info(), "loadavg_start": [0, 0, 0], "loadavg_end": [0, 0, 0],
            "rows": [], "scaling": scaling}
     md = bench.markdown(doc, with_plot=True)
     assert "![learner scaling](learner_scaling.png)" in md and "slope **2.00**" in md

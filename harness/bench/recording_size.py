@@ -1,9 +1,9 @@
 """Size and speed of recordings: bytes per trajectory step, write/read throughput.
 
-Run from the repository root::
+Run::
 
-    python benchmarks/bench_recordings.py            # real LunarLander episodes if gymnasium is installed
-    python benchmarks/bench_recordings.py --synthetic
+    python -m harness.bench.recording_size           # real LunarLander episodes if gymnasium is installed
+    python -m harness.bench.recording_size --synthetic
 
 Trajectories come from gymnasium's heuristic LunarLander controller (real physics, so
 realistic compressibility); with ``--synthetic`` (or without gymnasium) from smooth random
@@ -14,14 +14,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from components.types import PartitionDecision, Trajectory, Verdict
 from recordings import RecordingWriter, open_recording

@@ -1,7 +1,7 @@
 """Check that a replay (``RUN.rrd``) renders in Rerun's web viewer, in headless Chromium.
 
-    python benchmarks/browser_check.py RUN.rrd [--screenshot docs/replay.png] [--timeout 240]
-    python benchmarks/browser_check.py RUN.mcap ...   # replays it to a temporary .rrd first
+    python tests/checks/browser_check.py RUN.rrd [--screenshot docs/replay.png] [--timeout 240]
+    python tests/checks/browser_check.py RUN.mcap ...   # replays it to a temporary .rrd first
 
 What it does:
 

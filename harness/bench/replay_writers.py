@@ -1,9 +1,9 @@
 """Replay of a recording to Rerun: the per-point writer vs the bulk writer, side by side.
 
     lfd-arena tournament --out /tmp/t --replay false          # a default tournament, ~3 min
-    python benchmarks/bench_replay.py /tmp/t/<run-id>/tournament.mcap
-    python benchmarks/bench_replay.py --synthetic             # a tournament-sized synthetic run
-    python benchmarks/bench_replay.py RUN.mcap --skip-old      # the bulk writer only
+    python -m harness.bench.replay_writers /tmp/t/<run-id>/tournament.mcap
+    python -m harness.bench.replay_writers --synthetic    # a tournament-sized synthetic run
+    python -m harness.bench.replay_writers RUN.mcap --skip-old  # the bulk writer only
 
 Both writers run in this process on the same recording. The bulk writer is the committed
 ``recordings/replay.py``; the per-point writer (one ``log`` call per partition, verdict
@@ -12,7 +12,8 @@ with ``git show`` and imported under another name, so nothing of it is copied he
 it prints the seconds to write the ``.rrd``, its size, the MCAP size, their ratio, the chunk
 count (from ``rerun rrd stats``, else by reading the file with ``rerun.chunk.RrdReader``) and
 whether ``rerun rrd verify`` and ``rerun rrd stats`` accept the file. Figures are printed,
-not asserted; the ``.rrd`` files are written to a temporary directory and deleted.
+not asserted; the ``.rrd`` files are written to a temporary directory and deleted. Needs a
+source checkout (``git`` history; ``--synthetic`` also the tests' recording factories).
 """
 
 from __future__ import annotations
@@ -30,8 +31,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+ROOT = Path(__file__).resolve().parents[2]
+"""The source checkout (for ``git show`` and, with ``--synthetic``, the tests' factories)."""
 
 OLD_REF = "95a0dab70dcc63752c92f888721495bc935a39bd"
 """The last commit whose replay logged one entity per partition."""
@@ -147,9 +148,9 @@ def main(argv: list[str] | None = None) -> int:
 
     from recordings import replay as bulk
 
-    with tempfile.TemporaryDirectory(prefix="bench_replay.") as tmp:
+    with tempfile.TemporaryDirectory(prefix="replay_writers.") as tmp:
         if args.synthetic:
-            sys.path.insert(0, str(ROOT / "tests" / "recordings"))
+            sys.path.insert(0, str(ROOT / "tests" / "recordings"))  # test code, not installed
             from rec_factories import write_tournament_sized_run
 
             mcap = Path(tmp) / "synthetic.mcap"

@@ -1,0 +1,93 @@
+"""A tournament on a fresh local Ray instance confined to N cores, its memory sampled: what
+rows 5-7 of ``lfd-arena bench`` measure."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import ray
+
+from harness.bench.measure import loadavg_1min
+from harness.bench.memory import MemorySampler
+from harness.tournament import run_tournament
+
+__all__ = ["pinned_cores", "run_local_tournament"]
+
+
+def pinned_cores(num_cpus: int) -> set[int] | None:
+    """The first ``num_cpus`` cores this process may run on (None when they cannot be
+    pinned: no ``sched_setaffinity`` or fewer cores)."""
+    if not hasattr(os, "sched_getaffinity"):
+        return None
+    cores = sorted(os.sched_getaffinity(0))
+    return set(cores[:num_cpus]) if len(cores) >= num_cpus else None
+
+
+def run_local_tournament(cfg, num_cpus: int, *, idle_seconds: float = 2.0) -> dict[str, Any]:
+    """``run_tournament`` on a fresh local Ray instance of ``num_cpus`` CPUs, with the RSS of
+    the driver and every Ray process sampled every 0.5 s; ``ray.init`` / ``shutdown`` around.
+
+    The instance is also confined to ``num_cpus`` physical cores (CPU affinity, inherited
+    by every Ray process): Ray's CPU count is a scheduling label, and actors that take 0
+    CPUs (experts, evaluators) would otherwise run on the other cores too."""
+    if ray.is_initialized():
+        raise RuntimeError("Ray is already initialised in this process; the tournament rows "
+                           "start their own local instances")
+    cfg = dataclasses.replace(cfg, num_cpus=num_cpus, address="")
+    pinned = pinned_cores(num_cpus)
+    saved = os.sched_getaffinity(0) if pinned is not None else None
+    try:
+        if pinned is not None:
+            os.sched_setaffinity(0, pinned)
+        return _run_local_tournament(cfg, num_cpus, idle_seconds, pinned)
+    finally:
+        if saved is not None:
+            os.sched_setaffinity(0, saved)
+
+
+def _run_local_tournament(cfg, num_cpus: int, idle_seconds: float, pinned) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    with MemorySampler(0.5) as mem, tempfile.TemporaryDirectory(prefix="lfd-bench-") as tmp:
+        ray.init(address="local", num_cpus=num_cpus, include_dashboard=False, log_to_driver=False,
+                 _node_ip_address="127.0.0.1", configure_logging=True, logging_level="warning")
+        try:
+            t_init = time.perf_counter() - t0
+            idle_from = mem.now()
+            time.sleep(idle_seconds)
+            idle = [r for t, r, _, _ in mem.samples if t >= idle_from]
+            run_from = mem.now()
+            load0 = loadavg_1min()
+            res = run_tournament(cfg, progress=False, out_dir=Path(tmp))
+            load1 = loadavg_1min()
+            mcap = Path(tmp) / "tournament.mcap"
+            mcap_bytes = mcap.stat().st_size if mcap.exists() else 0
+        finally:
+            ray.shutdown()
+    peak, nproc, peak_pss = mem.peak(run_from)
+    n_rounds = len(res["matches"]) * cfg.rounds
+    return {
+        "config": cfg.to_dict(),
+        "num_cpus": num_cpus,
+        "cluster_cpus": res.get("cluster_cpus"),
+        "matches": len(res["matches"]),
+        "rounds": n_rounds,
+        "wall_seconds": float(res["wall_seconds"]),
+        "rounds_per_minute": float(res["rounds_per_minute"]),
+        "ray_init_seconds": t_init,
+        "total_seconds": time.perf_counter() - t0,
+        "idle_rss_bytes": int(np.median(idle)) if idle else 0,
+        "peak_rss_bytes": int(peak),
+        "peak_pss_bytes": int(peak_pss),
+        "processes_at_peak": int(nproc),
+        "samples": len(mem.samples),
+        "recorded_messages": int(res.get("recorded_messages", 0)),
+        "mcap_bytes": int(mcap_bytes),
+        "loadavg": [load0, load1],
+        "cores": sorted(pinned) if pinned is not None else None,
+    }

@@ -1,0 +1,77 @@
+"""Problem sizes of every row of ``lfd-arena bench``: the default and fast presets."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+__all__ = ["GIB", "PAPER_DEMOS", "PAPER_TRUSTED", "Sizes"]
+
+PAPER_DEMOS = 1000
+PAPER_TRUSTED = 1000
+GIB = 1024**3
+
+
+@dataclasses.dataclass(frozen=True)
+class Sizes:
+    """Problem sizes of every row (the fast and default presets, or your own)."""
+
+    # row 1
+    frechet_len: int = 50
+    frechet_dim: int = 8
+    sm_pairs: int = 100
+    kernel_queries: int = 64
+    kernel_refs: int = 1024
+    kernel_repeat: int = 3
+    # row 2
+    round_demos: int = PAPER_DEMOS
+    round_trusted: int = PAPER_TRUSTED
+    round_repeat: int = 1
+    # row 3
+    eval_trusted: int = 20
+    eval_episodes: int = 50
+    # rows 3 and 4
+    raw_steps: int = 25_000
+    step_repeat: int = 3
+    # row 4
+    gen_trajectories: int = 100
+    # rows 5-7
+    tournament: dict[str, Any] = dataclasses.field(
+        default_factory=lambda: dict(rounds=4, seeds=(0, 1)))
+    """Overrides of ``TournamentConfig.fast(record=False, replay=False)`` for rows 5 and 6
+    (default: 8 matches x 4 rounds, so that actor start-up does not dominate)."""
+    memory_default: bool = True
+    """Row 7 on the default tournament config (True) or on the row-6 config (False)."""
+    memory_matches: int = 2
+    """Row 7: matches of the default config run (0: all of them)."""
+    idle_seconds: float = 2.0
+    # row 8
+    sweep_small: dict[str, Any] = dataclasses.field(default_factory=lambda: dict(
+        seeds=(0,), sigmas=(0.0, 0.54)))
+    """Row 8: the measured smaller sweep (overrides of the paper-scale SweepConfig)."""
+    # scaling
+    scaling_demos: tuple[int, ...] = (50, 100, 200, 400)
+    scaling_trusted: int = 200
+    scaling_lengths: tuple[int, ...] = (25, 50, 100)
+    scaling_length_demos: int = 200
+    scaling_length_trusted: int = 200
+    scaling_repeat: int = 3
+
+    @classmethod
+    def default(cls, **kw: Any) -> Sizes:
+        return cls(**kw)
+
+    @classmethod
+    def fast(cls, **kw: Any) -> Sizes:
+        base: dict[str, Any] = dict(
+            sm_pairs=20, kernel_queries=32, kernel_refs=512, kernel_repeat=3,
+            round_demos=200, round_trusted=200, round_repeat=2,
+            eval_trusted=10, eval_episodes=20, raw_steps=8000, step_repeat=2,
+            gen_trajectories=30,
+            tournament=dict(rounds=1),
+            memory_default=False, idle_seconds=1.5,
+            scaling_demos=(25, 50, 100, 200), scaling_trusted=100,
+            scaling_length_demos=100, scaling_length_trusted=100, scaling_repeat=2,
+        )
+        base.update(kw)
+        return cls(**base)
