@@ -15,6 +15,10 @@ import typing
 from pathlib import Path
 from typing import Any
 
+from components.attacks import ATTACKS, check_sigma
+from components.env import check_env_id
+from components.experts import load_expert
+from components.strategies import DEFAULT_SIGMA_GRID, LEARNER_STRATEGIES, check_expert_strategy
 from components.types import ActorConfig
 from harness.seeds import check_seeds
 
@@ -102,10 +106,7 @@ class TournamentConfig:
     replay: bool = dataclasses.field(default=True, metadata=_doc("write the Rerun .rrd replay"))
 
     def __post_init__(self) -> None:
-        from components.attacks import ATTACKS, check_sigma
-        from components.env import check_env_id
-        from components.learner import MEMORIES
-        from components.strategies import LEARNER_STRATEGIES, check_expert_strategy
+        from components.learner import MEMORIES  # torch: not on the command line's path
 
         for name, kind in ((self.expert_strategies, "expert strategy"),
                            (self.learner_strategies, "learner strategy")):
@@ -128,8 +129,6 @@ class TournamentConfig:
         check_env_id(self.env)
         if self.expert != "heuristic" and not (self.expert.startswith("sb3:") and len(self.expert) > 4):
             raise ValueError(f"unknown expert {self.expert!r}; use 'heuristic' or 'sb3:PATH'")
-        from components.experts import load_expert
-
         load_expert(self.expert)  # a bad model file is named before any actor starts
         check_sigma(self.fixed_sigma)
         check_seeds(self.seeds)
@@ -170,8 +169,6 @@ class TournamentConfig:
         """The paper's Figure 3 through the game: fixed experts at the sigmas of Table 1,
         each against no defence and the paper's threshold rule (the best defending learner
         strategy on the development seeds); the references as in every tournament."""
-        from components.strategies import DEFAULT_SIGMA_GRID
-
         base: dict[str, Any] = dict(
             expert_strategies=tuple(f"fixed:{s:g}" for s in DEFAULT_SIGMA_GRID),
             learner_strategies=("no-defence", "paper"),

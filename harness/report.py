@@ -4,14 +4,17 @@ from __future__ import annotations
 
 from collections import defaultdict
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from components.evaluation import seed_interval
+from components.strategies import fixed_sigma_of
 from components.types import EvalStats
 from harness.paper import PAPER_TABLE1
+from recordings._io import write_atomic
 
-__all__ = ["aggregate", "write_sweep_report"]
+__all__ = ["aggregate", "write_sweep_report", "write_tournament_report"]
 
 
 def aggregate(ordered: list[dict]) -> dict[tuple[str, str, float], EvalStats]:
@@ -30,12 +33,21 @@ def aggregate(ordered: list[dict]) -> dict[tuple[str, str, float], EvalStats]:
     return out
 
 
+def _pyplot() -> Any:
+    """matplotlib's pyplot on the Agg backend (imported on first use: it is heavy)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
 def _fmt(x: float) -> str:
     return f"{x:.1f}"
 
 
 def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
-    from recordings._io import write_atomic
     cfg = doc["config"]
     agg = aggregate(ordered)
     main_attack = cfg["attack"]
@@ -129,11 +141,7 @@ def _plot(out: Path, agg, attack: str, learners: list[str], sigmas: list[float],
           per_seed: dict[tuple[str, str, float], list[float]]) -> str:
     """Reward vs sigma per learner variant: bars, the 95% bootstrap interval of the pooled
     episodes; bands, the 95% t-interval over the seeds' means (a seed is one replicate)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=110)
     for name in learners:
         xs, ys, lo, hi, band = [], [], [], [], []
@@ -165,11 +173,7 @@ def _plot(out: Path, agg, attack: str, learners: list[str], sigmas: list[float],
 
 
 def _heatmap(out: Path, name: str, matrix, rows, cols, title: str, fmt: str) -> str:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     m = np.asarray(matrix, float)
     fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(cols), 1.2 + 0.7 * len(rows)), dpi=110)
     im = ax.imshow(m, cmap="viridis", aspect="auto")
@@ -191,11 +195,8 @@ def _heatmap(out: Path, name: str, matrix, rows, cols, title: str, fmt: str) -> 
 def _rounds_plot(out: Path, results: dict) -> str:
     """Learning curves per learner strategy (bands: seed-level 95% intervals) and the
     experts' sigma by round (bands: the spread over matches); integer round ticks."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.ticker import MaxNLocator
+    plt = _pyplot()
+    from matplotlib.ticker import MaxNLocator  # with pyplot: heavy, imported when plotting
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=110)
     for name, c in results.get("curves", {}).items():
@@ -229,17 +230,11 @@ def _rounds_plot(out: Path, results: dict) -> str:
 def _figure3_plot(out: Path, results: dict) -> str | None:
     """Final reward against the fixed experts' sigma (a ``fixed:SIGMA`` expert per point),
     per learner strategy, beside trusted-only: Figure 3 through the game."""
-    from components.strategies import fixed_sigma_of
-
     sig = {e: fixed_sigma_of(e) for e in results["expert_strategies"]}
     sig = {e: v for e, v in sig.items() if v is not None}
     if len(sig) < 2:
         return None
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     order = sorted(sig, key=sig.get)
     x = np.array([sig[e] for e in order])
     fig, ax = plt.subplots(figsize=(6.5, 4), dpi=110)
@@ -271,8 +266,6 @@ def _fmt_stat(st: dict) -> str:
 
 
 def write_tournament_report(out: Path, results: dict) -> None:
-    from recordings._io import write_atomic
-
     cfg = results["config"]
     es, ls = results["expert_strategies"], results["learner_strategies"]
     n_played = sum(1 for m in results["matches"] if not m.get("reference"))

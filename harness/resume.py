@@ -30,6 +30,9 @@ from pathlib import Path
 from typing import Any
 
 from components.types import PartitionDecision, RoundOutcome, Trajectory
+from recordings.errors import RecordingError
+from recordings.reader import open_recording
+from recordings.recovery import recover
 
 __all__ = ["INTERRUPTED", "MatchRecord", "ResumeState", "copy_kept", "load_resume_state"]
 
@@ -75,23 +78,16 @@ class ResumeState:
 
 
 def _recover_into(src: Path, dst: Path) -> None:
-    from recordings.recovery import recover
-
     recover(src, dst, overwrite=True)
 
 
 def _completed(path: Path) -> int:
-    from recordings.reader import open_recording
-
     with open_recording(path) as rec:
         return sum(1 for _ in rec.rounds())
 
 
 def load_resume_state(run_dir: Path) -> ResumeState:
     """Recover the run's recording and read what can be kept (see the module docstring)."""
-    from recordings.errors import RecordingError
-    from recordings.reader import open_recording
-
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise ValueError(f"{str(run_dir)!r} is not a run directory")
@@ -182,8 +178,6 @@ def _kept(entry, keep: set[tuple[str, int]], ended: set[str]) -> bool:
 
 def copy_kept(source: Path, writer, keep: set[tuple[str, int]], ended: set[str]) -> int:
     """Copy the kept messages of ``source`` into ``writer`` unchanged; returns how many."""
-    from recordings.reader import open_recording
-
     n = 0
     with open_recording(source) as rec:
         for entry, data in rec.encoded_entries():

@@ -21,12 +21,22 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import ray
+from tqdm import tqdm
 
-from components.learner import LearnerConfig
-from components.types import ActorConfig
+from components.attacks import ATTACKS, check_sigma
+from components.evaluation import eval_seeds
+from components.experts import load_expert
+from components.learner import LearnerConfig, oracle_decisions, partition_modified
+from components.types import ActorConfig, EvalStats
+from harness.actors import ExpertActor, LearnerActor, init_ray
+from harness.evaluators import EvaluatorPool
+from harness.outputs import prepare_out_dir
 from harness.paper import PAPER_SIGMAS
+from harness.report import write_sweep_report
 from harness.seeds import MAX_SET_SIZE, check_seeds
-from harness.sweep_recording import point_match_id
+from harness.sweep_recording import point_match_id, record_sweep
+from recordings._io import write_atomic
 
 __all__ = ["Job", "SweepConfig", "first_points", "learner_fits", "point_jobs", "run_sweep"]
 
@@ -75,9 +85,6 @@ class SweepConfig:
     """Replace the results of an earlier sweep in ``out``."""
 
     def __post_init__(self) -> None:
-        from components.attacks import ATTACKS, check_sigma
-        from components.experts import load_expert
-
         if not self.sigmas:
             raise ValueError("need at least one sigma")
         for s in self.sigmas:
@@ -183,8 +190,6 @@ def learner_fits(jobs: list[Job]) -> list[tuple[tuple[int, float, str], str]]:
 
 def _confusion(decisions, mods) -> dict[str, int]:
     """Modified/clean partitions vs rejected/accepted, from the ground truth (referee side)."""
-    from components.learner import partition_modified
-
     truth = partition_modified(decisions, mods)
     rejected = np.array([not d.accepted for d in decisions], bool)
     return {
@@ -236,11 +241,6 @@ def _point_record(job_result: dict, res: dict) -> dict:
 
 def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
     """Run every point, write sweep.json, report.md, the plot and the recording."""
-    from tqdm import tqdm
-
-    from harness.outputs import prepare_out_dir
-    from recordings._io import write_atomic
-
     out = prepare_out_dir(Path(cfg.out), marker="sweep.json", overwrite=cfg.overwrite)
     if progress:
         print("config: " + json.dumps(dataclasses.asdict(cfg)), file=sys.stderr)
@@ -258,13 +258,9 @@ def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
     doc = {"config": dataclasses.asdict(cfg), "points": points,
            "detection": detection_table(ordered),
            "wall_seconds": round(time.perf_counter() - t0, 1)}
-    from harness.report import write_sweep_report
-
     write_sweep_report(out, doc, ordered)
     write_atomic(out / "sweep.json", json.dumps(doc, indent=2))
     if cfg.record:
-        from harness.sweep_recording import record_sweep
-
         record_sweep(out / "sweep.mcap", cfg, ordered, seed_data)
     return doc
 
@@ -280,14 +276,6 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
 
     Returns the results per (seed, sigma, attack) and the (pool, trusted set) per seed.
     """
-    import ray
-
-    from components.evaluation import eval_seeds
-    from components.learner import oracle_decisions
-    from components.types import EvalStats
-    from harness.actors import ExpertActor, LearnerActor, init_ray
-    from harness.evaluators import EvaluatorPool
-
     started = init_ray(cfg.address, cfg.workers)
     actors: list[Any] = []
     evaluators = None

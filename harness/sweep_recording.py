@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+from components.game_rules import referee
 from components.types import MatchEvent, RoundOutcome
 from recordings._io import atomic_path
 from recordings.writer import RecordingWriter
@@ -26,8 +27,6 @@ def record_sweep(path: Path, cfg, ordered: list[dict], seed_data: dict) -> int:
     accepts everything). ``seed_data``: seed -> (clean pool, trusted set). Returns the
     number of messages written.
     """
-    from components.game_rules import referee
-
     with atomic_path(path, overwrite=True, suffix=".partial") as tmp, \
             RecordingWriter(tmp, config=dataclasses.asdict(cfg)) as w:
         for seed, (pool, trusted) in seed_data.items():

@@ -11,7 +11,9 @@ Output: ``<out>/<run-id>/{tournament.mcap, results.json, report.md, *.png}``.
 
 from __future__ import annotations
 
+import fcntl
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -19,10 +21,23 @@ from typing import Any
 
 import numpy as np
 import ray
+from ray import exceptions as rex
+from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+from tqdm import tqdm
 
 from components.evaluation import seed_interval
+from components.strategies import exploitability, solve_zero_sum
 from components.types import KeptMessages, MatchEvent, bootstrap_ci
+from harness.actors import ExpertActor, LearnerActor, init_ray
 from harness.config import TournamentConfig
+from harness.evaluators import EvaluatorPool
+from harness.game import REFERENCE, Match
+from harness.outputs import prepare_out_dir
+from harness.recorder import RecorderActor
+from harness.report import write_tournament_report
+from harness.resume import load_resume_state
+from recordings._io import write_atomic
+from recordings.replay import replay_to_rrd
 
 __all__ = ["run_tournament", "summarize"]
 
@@ -43,8 +58,6 @@ def _run_dir(cfg: TournamentConfig, overwrite: bool) -> tuple[Path, Path | None]
 
     Without a ``run_id`` the id is the start time; runs started in the same second claim
     distinct directories (``<time>``, ``<time>-2``, ...: creating a directory is atomic)."""
-    from harness.outputs import prepare_out_dir
-
     if cfg.run_id:
         target = Path(cfg.out) / cfg.run_id
         created = _first_missing(target.absolute())
@@ -70,9 +83,6 @@ the system if the process dies, so a killed run can be resumed)."""
 
 def _lock(out: Path) -> int:
     """Lock ``out`` for this run; a one-line error if another run holds it."""
-    import fcntl
-    import os
-
     fd = os.open(out / LOCK, os.O_CREAT | os.O_RDWR, 0o644)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -84,8 +94,6 @@ def _lock(out: Path) -> int:
 
 
 def _unlock(out: Path, fd: int) -> None:
-    import os
-
     (out / LOCK).unlink(missing_ok=True)
     os.close(fd)
 
@@ -97,8 +105,6 @@ RETRIES_PER_ROUND = 3
 def _actor_failure(exc: BaseException) -> bool:
     """Whether a Ray error means an actor (or a node, or an object) was lost, rather than
     a bug in the round's code (which is raised, not retried)."""
-    from ray import exceptions as rex
-
     lost = (rex.RayActorError, rex.ObjectLostError, rex.OwnerDiedError, rex.NodeDiedError,
             rex.WorkerCrashedError, rex.ActorUnavailableError)
     if isinstance(exc, lost):
@@ -129,8 +135,6 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
     state = None
     created = None
     if resume is not None:
-        from harness.resume import load_resume_state
-
         if not Path(resume).is_dir():
             raise ValueError(f"{str(resume)!r} is not a run directory")
         lock = _lock(Path(resume))
@@ -158,14 +162,6 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
 def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
          progress: bool, on_round: Any) -> dict[str, Any]:
     """The tournament proper, in the locked run directory ``out``."""
-    from tqdm import tqdm
-
-    from harness.actors import ExpertActor, LearnerActor, init_ray
-    from harness.evaluators import EvaluatorPool
-    from harness.game import REFERENCE, Match
-    from harness.recorder import RecorderActor
-    from recordings._io import write_atomic
-
     if progress:
         print("config: " + json.dumps(cfg.to_dict()), file=sys.stderr)
     matches = [Match(cfg, e, learner, s) for e in cfg.expert_strategies
@@ -184,8 +180,6 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
     recorder = None
     try:
         node = ray.get_runtime_context().get_node_id()
-        from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
-
         if cfg.record:
             kept = None if state is None else KeptMessages(
                 source=str(state.source), keep=state.keep, ended=state.ended)
@@ -318,19 +312,12 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
     results["actor_faults_recovered"] = faults
     if state is not None:
         results["resumed_rounds"] = state.completed_rounds
-    from harness.report import write_tournament_report
-
     write_tournament_report(out, results)
     write_atomic(out / "results.json", json.dumps(results, indent=2, default=float))
     if state is not None:
         state.source.unlink(missing_ok=True)
     if cfg.record and cfg.replay:
-        try:
-            from recordings.replay import replay_to_rrd
-
-            replay_to_rrd(out / "tournament.mcap", out / "tournament.rrd", progress=False)
-        except ImportError:
-            pass
+        replay_to_rrd(out / "tournament.mcap", out / "tournament.rrd", progress=False)
     results["out"] = str(out)
     return results
 
@@ -367,8 +354,6 @@ def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str,
     over its matches against the expert strategies; the interval is a 95% t-interval of
     those seed means, and comparisons with trusted-only are paired by seed.
     """
-    from components.strategies import exploitability, solve_zero_sum
-
     es, ls = list(cfg.expert_strategies), list(cfg.learner_strategies)
     played = [m for m in matches if not m.get("reference")]
     refs = [m for m in matches if m.get("reference")]

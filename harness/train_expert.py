@@ -5,6 +5,16 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import gymnasium as gym
+import stable_baselines3 as sb3
+import torch
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.env_util import make_vec_env
+from tqdm import tqdm
+
+from components.env import ENV_ID
+from components.evaluation import evaluate
+from components.experts import SB3Expert
 from recordings._io import atomic_path
 
 __all__ = ["ZOO_HYPERPARAMS", "train_expert"]
@@ -31,17 +41,6 @@ ZOO_HYPERPARAMS = {
 
 def train_expert(*, algo: str, out: str, timesteps: int | None, seed: int, n_eval: int,
                  overwrite: bool, progress: bool):
-    import gymnasium as gym
-    import stable_baselines3 as sb3
-    import torch
-    from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.env_util import make_vec_env
-    from tqdm import tqdm
-
-    from components.env import ENV_ID
-    from components.evaluation import evaluate
-    from components.experts import SB3Expert
-
     if algo not in ZOO_HYPERPARAMS:
         raise ValueError(f"unknown algorithm {algo!r}; choose dqn or ppo")
     hp = ZOO_HYPERPARAMS[algo]

@@ -31,6 +31,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+from recordings import replay as bulk
+
 ROOT = Path(__file__).resolve().parents[2]
 """The source checkout (for ``git show`` and, with ``--synthetic``, the tests' factories)."""
 
@@ -144,9 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     os.environ.setdefault("RERUN_ANALYTICS", "false")
 
-    import rerun
-
-    from recordings import replay as bulk
+    import rerun  # heavy: imported once the arguments are read
 
     with tempfile.TemporaryDirectory(prefix="replay_writers.") as tmp:
         if args.synthetic:

@@ -86,18 +86,19 @@ def _check_resume(args: argparse.Namespace) -> dict[str, Any]:
 def run(args: argparse.Namespace) -> int:
     if args.resume:
         runtime = _check_resume(args)
-        loopback_only(runtime.get("address"))
-        from harness.tournament import run_tournament  # imports ray: after loopback_only
-
-        res = run_tournament(None, progress=not args.quiet, resume=args.resume, runtime=runtime)
-        cfg = TournamentConfig.from_dict(res["config"])
+        address = runtime.get("address")
     else:
         if args.fast and args.preset:
             raise ValueError("--fast and --preset do not combine: choose one")
         cfg = config_from_args(args)
-        loopback_only(cfg.address)
-        from harness.tournament import run_tournament  # imports ray: after loopback_only
+        address = cfg.address
+    loopback_only(address)
+    from harness.tournament import run_tournament  # imports ray: after loopback_only
 
+    if args.resume:
+        res = run_tournament(None, progress=not args.quiet, resume=args.resume, runtime=runtime)
+        cfg = TournamentConfig.from_dict(res["config"])
+    else:
         res = run_tournament(cfg, progress=not args.quiet, overwrite=args.overwrite)
     print(f"wrote {res['out']}/report.md, results.json"
           + (", tournament.mcap" if cfg.record else "")
