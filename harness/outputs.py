@@ -1,4 +1,4 @@
-"""Output directories that are never silently overwritten (files: :func:`recordings._io.write_atomic`)."""
+"""Output directories that are never silently overwritten (files: :func:`recordings.write_atomic`)."""
 
 from __future__ import annotations
 

@@ -12,7 +12,7 @@ from components.evaluation import seed_interval
 from components.strategies import fixed_sigma_of
 from components.types import EvalStats
 from harness.paper import PAPER_TABLE1
-from recordings._io import write_atomic
+from recordings import write_atomic
 
 __all__ = ["aggregate", "write_sweep_report", "write_tournament_report"]
 

@@ -36,7 +36,7 @@ from harness.paper import PAPER_SIGMAS
 from harness.report import write_sweep_report
 from harness.seeds import MAX_SET_SIZE, check_seeds
 from harness.sweep_recording import point_match_id, record_sweep
-from recordings._io import write_atomic
+from recordings import write_atomic
 
 __all__ = ["Job", "SweepConfig", "first_points", "learner_fits", "point_jobs", "run_sweep"]
 

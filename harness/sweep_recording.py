@@ -7,7 +7,7 @@ from pathlib import Path
 
 from components.game_rules import referee
 from components.types import MatchEvent, RoundOutcome
-from recordings._io import atomic_path
+from recordings import atomic_path
 from recordings.writer import RecordingWriter
 
 __all__ = ["point_match_id", "record_sweep"]

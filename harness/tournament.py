@@ -36,7 +36,7 @@ from harness.outputs import prepare_out_dir
 from harness.recorder import RecorderActor
 from harness.report import write_tournament_report
 from harness.resume import load_resume_state
-from recordings._io import write_atomic
+from recordings import write_atomic
 from recordings.replay import replay_to_rrd
 
 __all__ = ["run_tournament", "summarize"]

@@ -15,7 +15,7 @@ from tqdm import tqdm
 from components.env import ENV_ID
 from components.evaluation import evaluate
 from components.experts import SB3Expert
-from recordings._io import atomic_path
+from recordings import atomic_path
 
 __all__ = ["ZOO_HYPERPARAMS", "train_expert"]
 

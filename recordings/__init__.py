@@ -1,8 +1,10 @@
-"""The lfd-arena log format: MCAP schemas, writer, reader, audit and recovery.
+"""The lfd-arena log format: MCAP schemas, writer, reader, audit and recovery (and the one
+atomic file output, :func:`write_atomic` / :func:`atomic_path`, the harness uses too).
 
 See ``recordings/README.md`` for the format (topics, fields, versioning, flush policy).
 """
 
+from recordings._io import atomic_path, write_atomic
 from recordings.errors import RecordingError
 from recordings.reader import Recording, RecordingSummary, open_recording
 from recordings.records import Entry, EvalEpisode, MatchEvent
@@ -21,6 +23,8 @@ __all__ = [
     "RecordingSummary",
     "RecordingWriter",
     "RecoveryReport",
+    "atomic_path",
     "open_recording",
     "recover",
+    "write_atomic",
 ]

@@ -25,7 +25,7 @@ from harness.bench.sizes import Sizes
 from harness.bench.sweep import row_sweep
 from harness.bench.tournament import row_memory, row_recording, row_tournament_cpus
 from harness.outputs import prepare_out_dir
-from recordings._io import write_atomic
+from recordings import write_atomic
 
 __all__ = ["OUTPUT_FILES", "run_bench"]
 
