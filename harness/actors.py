@@ -24,9 +24,7 @@ from typing import Any
 
 import numpy as np
 import ray
-import torch
 
-from components import distances
 from components.attacks import CostScale, make_attack
 from components.experts import generate_trajectories, load_expert
 from components.learner import DefendedLearner, RoundData
@@ -34,8 +32,9 @@ from components.policies import stack_transitions, train_bc
 from components.reward_grad import RewardModel
 from components.types import ActorConfig, LearnerFit, LearnerRound, PlayedRound
 from harness.seeds import pool_seeds, trusted_seeds
+from harness.workers import one_thread
 
-__all__ = ["ExpertActor", "LearnerActor", "init_ray", "one_thread"]
+__all__ = ["ExpertActor", "LearnerActor", "init_ray"]
 
 
 def init_ray(address: str = "", num_cpus: int | None = None) -> bool:
@@ -53,15 +52,6 @@ def init_ray(address: str = "", num_cpus: int | None = None) -> bool:
     else:
         ray.init(num_cpus=num_cpus, address="local", _node_ip_address="127.0.0.1", **common)
     return True
-
-
-def one_thread() -> None:
-    """One thread for torch and the Fréchet kernels: an actor has one CPU (or none)."""
-    torch.set_num_threads(1)
-    try:
-        distances.set_threads(1)
-    except Exception:
-        pass
 
 
 @ray.remote(num_cpus=0)

@@ -23,7 +23,7 @@ from components.env import rollout
 from components.learner import ChainedPolicy
 from components.policies import MLPPolicy
 from components.types import EvalEpisode, Evaluation
-from harness.actors import one_thread
+from harness.workers import one_thread
 
 __all__ = ["EvaluatorActor", "EvaluatorPool"]
 
