@@ -32,17 +32,10 @@ from mcap.writer import LIBRARY_IDENTIFIER as _MCAP_LIBRARY
 from mcap.writer import CompressionType
 from mcap.writer import Writer as _McapWriter
 
-from components.types import (
-    EvalEpisode,
-    EvalStats,
-    MatchEvent,
-    Modification,
-    PartitionDecision,
-    RoundOutcome,
-    Trajectory,
-)
+from components.types import EvalStats, Modification, PartitionDecision, RoundOutcome, Trajectory
 from recordings import codec
 from recordings.errors import RecordingError
+from recordings.records import EvalEpisode, MatchEvent
 from recordings.schema import SCHEMA_VERSION, TOPIC_TYPES, file_descriptor_set, schema_name
 
 __all__ = ["FORMAT_METADATA", "LIBRARY", "RUN_METADATA", "RecordingWriter", "package_versions"]

@@ -4,7 +4,7 @@ trajectories generated), each against raw random-action stepping of the environm
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -44,16 +44,26 @@ def raw_step_rate(n_steps: int, seed: int = 0) -> tuple[float, int]:
     return n_steps / dt, n_steps
 
 
+def _step_rate(run: Callable[[], Sequence[Any]]) -> tuple[float, int]:
+    """(steps/s, steps) of one call of ``run``, which returns the episodes it rolled out."""
+    t = time.perf_counter()
+    episodes = run()
+    dt = time.perf_counter() - t
+    steps = sum(len(e) for e in episodes)
+    return steps / dt, steps
+
+
 def _interleaved(ctx: Context, subject: Callable[[int], tuple[float, int]], label: str
-                 ) -> tuple[list[tuple[float, int]], list[tuple[float, int]]]:
-    """Alternate raw stepping and ``subject`` ``step_repeat`` times: (subject runs, raw runs)."""
+                 ) -> tuple[list[tuple[float, int]], list[tuple[float, int]], float, float]:
+    """Alternate raw stepping and ``subject`` ``step_repeat`` times: (subject runs, raw runs,
+    the best subject rate, the best raw rate)."""
     subj, raw = [], []
     for r in range(ctx.sizes.step_repeat):
         ctx.say(f"raw stepping ({r + 1}/{ctx.sizes.step_repeat})")
         raw.append(raw_step_rate(ctx.sizes.raw_steps, seed=1000 + r))
         ctx.say(f"{label} ({r + 1}/{ctx.sizes.step_repeat})")
         subj.append(subject(r))
-    return subj, raw
+    return subj, raw, max(r for r, _ in subj), max(r for r, _ in raw)
 
 
 def row_policy_eval(ctx: Context) -> dict[str, Any]:
@@ -71,15 +81,10 @@ def row_policy_eval(ctx: Context) -> dict[str, Any]:
     t_build = time.perf_counter() - t0
 
     def subject(r: int) -> tuple[float, int]:
-        t = time.perf_counter()
-        _, eps = evaluate(policy, s.eval_episodes, offset=r * s.eval_episodes, return_episodes=True)
-        dt = time.perf_counter() - t
-        steps = sum(len(e) for e in eps)
-        return steps / dt, steps
+        return _step_rate(lambda: evaluate(policy, s.eval_episodes, offset=r * s.eval_episodes,
+                                           return_episodes=True)[1])
 
-    subj, raw = _interleaved(ctx, subject, "policy evaluation")
-    measured = max(r for r, _ in subj)
-    baseline = max(r for r, _ in raw)
+    subj, raw, measured, baseline = _interleaved(ctx, subject, "policy evaluation")
     return make_row(
         "3", what="policy evaluation: learned chained policy acting",
         measured=measured, baseline=baseline, unit="steps/s",
@@ -102,15 +107,9 @@ def row_generation(ctx: Context) -> dict[str, Any]:
 
     def subject(r: int) -> tuple[float, int]:
         seeds = range(900_000 + r * s.gen_trajectories, 900_000 + (r + 1) * s.gen_trajectories)
-        t = time.perf_counter()
-        trajs = generate_trajectories(expert, seeds)
-        dt = time.perf_counter() - t
-        steps = sum(len(x) for x in trajs)
-        return steps / dt, steps
+        return _step_rate(lambda: generate_trajectories(expert, seeds))
 
-    subj, raw = _interleaved(ctx, subject, "heuristic generation")
-    measured = max(r for r, _ in subj)
-    baseline = max(r for r, _ in raw)
+    subj, raw, measured, baseline = _interleaved(ctx, subject, "heuristic generation")
     return make_row(
         "4", what="clean-trajectory generation with the heuristic expert",
         measured=measured, baseline=baseline, unit="steps/s",
