@@ -11,10 +11,11 @@ modifications, decisions and evaluation episodes first and flushes after the out
 2. takes the run's configuration from the recording's run metadata;
 3. for each match, keeps its completed rounds 0..k-1 (the longest run of consecutive
    completed rounds) and drops every other message of it (a half-written round);
-4. rebuilds each side's state: the strategies replay their choices and updates from the
-   recorded outcomes (the choices must equal the recorded ones, else the recording does
-   not belong to this code and config), and the learner actor re-learns from the recorded
-   demonstrations and decisions of those rounds (:meth:`DefendedLearner.restore`);
+4. rebuilds each side's state (:meth:`Match.fast_forward`): the strategies make their
+   choices again and see the recorded outcomes (the choices must equal the recorded ones,
+   else the recording does not belong to this code and config), and the learner actor
+   re-learns from the recorded demonstrations and decisions of those rounds
+   (:meth:`DefendedLearner.restore`);
 5. writes a new ``tournament.mcap`` that starts with the kept messages, unchanged, and
    continues with the remaining rounds; ``tournament.interrupted.mcap`` is deleted when
    the run completes.

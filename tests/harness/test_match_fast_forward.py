@@ -16,8 +16,8 @@ def _outcome(match, r, sigma, winner):
                         mean_reward=0.0, demo_thr=math.inf)
 
 
-def test_replay_chooses_anew_every_round():
-    """The paper expert raises sigma by 0.1 after each win: round r of the replay must play
+def test_fast_forward_chooses_anew_every_round():
+    """The paper expert raises sigma by 0.1 after each win: round r of the fast-forward must play
     0.5 + 0.1 r (each round's choice, not the first one's, is checked against the record)."""
     cfg = TournamentConfig.fast(expert_strategies=("paper",), learner_strategies=("no-defence",),
                                 rounds=4)
@@ -28,7 +28,7 @@ def test_replay_chooses_anew_every_round():
     assert m._choose()[0] == pytest.approx(0.8)
 
 
-def test_replay_refuses_a_recording_of_other_choices():
+def test_fast_forward_refuses_a_recording_of_other_choices():
     cfg = TournamentConfig.fast(expert_strategies=("paper",), learner_strategies=("no-defence",))
     m = Match(cfg, "paper", "no-defence", 0)
     outs = [_outcome(m.id, 0, 0.5, "expert"), _outcome(m.id, 1, 0.4, "expert")]
