@@ -10,20 +10,32 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
-from typing import Any, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+if TYPE_CHECKING:  # the learner's module imports this one
+    from components.learner_config import LearnerConfig
+
 __all__ = [
+    "MATCH_EVENTS",
     "N_ACTIONS",
     "OBS_DIM",
+    "ActorConfig",
+    "EvalEpisode",
     "EvalStats",
+    "Evaluation",
+    "KeptMessages",
+    "LearnerFit",
     "LearnerRound",
+    "MatchEvent",
     "Modification",
     "PartitionDecision",
+    "PlayedRound",
     "RoundOutcome",
     "Trajectory",
     "Verdict",
+    "bootstrap_ci",
     "partition_bounds",
 ]
 
@@ -243,6 +255,18 @@ class PartitionDecision(BitExactRecord):
         return self.verdict is not Verdict.REJECT
 
 
+def bootstrap_ci(values: Any, *, n_boot: int = 2000, seed: int = 0) -> tuple[float, float]:
+    """95% bootstrap confidence interval of the mean of ``values`` (percentile method,
+    ``n_boot`` resamples drawn from ``seed``); nan for no values."""
+    v = np.asarray(values, dtype=np.float64)
+    if v.size == 0:
+        return (math.nan, math.nan)
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, len(v), size=(n_boot, len(v)))
+    lo, hi = np.percentile(v[idx].mean(axis=1), [2.5, 97.5])
+    return float(lo), float(hi)
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class EvalStats(BitExactRecord):
     """Returns of K seeded evaluation episodes and their Table-1 statistics."""
@@ -293,10 +317,7 @@ class EvalStats(BitExactRecord):
         r = np.asarray(returns, dtype=np.float64)
         if r.size == 0:
             raise ValueError("need at least one episode")
-        rng = np.random.default_rng(boot_seed)
-        idx = rng.integers(0, len(r), size=(n_boot, len(r)))
-        means = r[idx].mean(axis=1)
-        lo, hi = np.percentile(means, [2.5, 97.5])
+        lo, hi = bootstrap_ci(r, n_boot=n_boot, seed=boot_seed)
         return cls(
             returns=r,
             seeds=seeds,
@@ -383,3 +404,161 @@ class LearnerRound:
             object.__setattr__(self, name, float(getattr(self, name)))
         if not 0.0 <= self.accepted_fraction <= 1.0:
             raise ValueError(f"accepted_fraction must be in [0, 1], got {self.accepted_fraction!r}")
+
+
+MATCH_EVENTS = ("start", "end")
+"""The events of a match on the ``/matches`` topic."""
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class EvalEpisode(BitExactRecord):
+    """One evaluation episode of a learner's policy, with the lander's x/y path."""
+
+    match: str
+    round: int
+    learner: str
+    """Name of the learner (strategy) that was evaluated."""
+    seed: int
+    """Reset seed of the episode."""
+    ret: float
+    """Undiscounted return."""
+    length: int
+    """Number of steps."""
+    x: np.ndarray
+    """float32 (P,): lander x position at each recorded point (usually P = length + 1)."""
+    y: np.ndarray
+    """float32 (P,): lander y position, same length as ``x``."""
+
+    def __post_init__(self) -> None:
+        x = _frozen_array(self, "x", self.x, np.float32, 1)
+        y = _frozen_array(self, "y", self.y, np.float32, 1)
+        if len(x) != len(y):
+            raise ValueError(f"x and y must have equal length, got {len(x)} and {len(y)}")
+        for name in ("round", "seed", "length"):
+            object.__setattr__(self, name, int(getattr(self, name)))
+        object.__setattr__(self, "ret", float(self.ret))
+        object.__setattr__(self, "match", str(self.match))
+        object.__setattr__(self, "learner", str(self.learner))
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class MatchEvent(BitExactRecord):
+    """Start or end of one match of a tournament (or of one point of a sweep)."""
+
+    match: str
+    event: str
+    """``start`` or ``end``."""
+    expert: str
+    """Expert (adversary) strategy."""
+    learner: str
+    """Learner (defence) strategy."""
+    seed: int
+    status: str = ""
+    """``complete`` on the end event of a match that played every round; '' on its start."""
+    detail: str = ""
+    """Free text ('' in the harness's recordings)."""
+
+    def __post_init__(self) -> None:
+        if self.event not in MATCH_EVENTS:
+            raise ValueError(f"event must be one of {MATCH_EVENTS}, got {self.event!r}")
+        object.__setattr__(self, "seed", int(self.seed))
+        for name in ("match", "expert", "learner", "status", "detail"):
+            object.__setattr__(self, name, str(getattr(self, name)))
+
+
+@dataclasses.dataclass(frozen=True)
+class Evaluation:
+    """What an evaluator returns: the episodes of one policy and the seconds they took."""
+
+    episodes: tuple[EvalEpisode, ...]
+    seconds: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "episodes", tuple(self.episodes))
+        object.__setattr__(self, "seconds", float(self.seconds))
+
+    @property
+    def returns(self) -> list[float]:
+        return [ep.ret for ep in self.episodes]
+
+
+@dataclasses.dataclass(frozen=True)
+class ActorConfig:
+    """What the expert and learner actors of a run (a tournament's or a sweep's) are built
+    with."""
+
+    expert: str
+    """``heuristic`` or ``sb3:PATH``: the expert of the clean pool and the trusted set."""
+    attack: str
+    """The run's modification strategy."""
+    flip_frac: float
+    """Fraction of a modified trajectory's steps the attacks alter."""
+    n_pool: int
+    """Clean trajectories the expert holds."""
+    n_trusted: int
+    """Size of the learner's trusted clean set T_C."""
+    learner: LearnerConfig
+    """Algorithm 1's parameters."""
+    n_demos: int = 0
+    """Demonstrations sent per round of a game (0: the actors play no rounds, a sweep's)."""
+
+    def __post_init__(self) -> None:
+        for name in ("n_pool", "n_trusted", "n_demos"):
+            object.__setattr__(self, name, int(getattr(self, name)))
+        object.__setattr__(self, "flip_frac", float(self.flip_frac))
+
+
+@dataclasses.dataclass(frozen=True)
+class PlayedRound:
+    """A completed round of a match, as a new learner actor re-learns it (after a fault,
+    or on resume)."""
+
+    round: int
+    demos: tuple[Trajectory, ...]
+    """Every demonstration of the round (DAgger's included), in play order."""
+    decisions: tuple[PartitionDecision, ...]
+    """The learner's decisions on them that round."""
+    o_scale: float
+    f_scale: float
+    """The learner strategy's threshold scales that round."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "round", int(self.round))
+        object.__setattr__(self, "demos", tuple(self.demos))
+        object.__setattr__(self, "decisions", tuple(self.decisions))
+        object.__setattr__(self, "o_scale", float(self.o_scale))
+        object.__setattr__(self, "f_scale", float(self.f_scale))
+
+
+@dataclasses.dataclass(frozen=True)
+class LearnerFit:
+    """What a learner actor returns of one fit of a sweep point."""
+
+    weights: Any
+    """The learned policy as weights (a chained policy's nested lists of arrays, or a
+    single MLP's list), for the evaluators."""
+    decisions: tuple[PartitionDecision, ...]
+    """Its partition decisions (none for the variants that decide nothing)."""
+    seconds: float
+    """Wall time of the fit."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "decisions", tuple(self.decisions))
+        object.__setattr__(self, "seconds", float(self.seconds))
+
+
+@dataclasses.dataclass(frozen=True)
+class KeptMessages:
+    """The messages of an interrupted recording that open the recording of its resumed run."""
+
+    source: str
+    """Path of the recovered recording to copy from."""
+    keep: frozenset[tuple[str, int]]
+    """(match, round) of every kept message; round -1 for a match's start event and pool."""
+    ended: frozenset[str]
+    """Matches whose end event is kept."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "source", str(self.source))
+        object.__setattr__(self, "keep", frozenset(self.keep))
+        object.__setattr__(self, "ended", frozenset(self.ended))

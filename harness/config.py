@@ -1,14 +1,13 @@
-"""Typed, validated configuration of a tournament (TOML file + command-line overrides).
+"""Typed, validated configuration of a tournament, and its TOML file.
 
 Every field of :class:`TournamentConfig` can be set in a TOML file (``--config``, keys at
-the top level or under ``[tournament]``) and overridden on the command line
-(``--rounds 6``, ``--expert-strategies fixed,paper``). Unknown keys, wrong types and values
-out of range are one-line errors.
+the top level or under ``[tournament]``, :func:`load_toml`) and overridden on the command
+line (:mod:`harness.cli.tournament`). Unknown keys, wrong types and values out of range are
+one-line errors.
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import tomllib
@@ -16,8 +15,14 @@ import typing
 from pathlib import Path
 from typing import Any
 
-__all__ = ["DEVELOPMENT_SEEDS", "TournamentConfig", "add_config_arguments", "config_from_args",
-           "load_toml"]
+from components.attacks import ATTACKS, check_sigma
+from components.env import check_env_id
+from components.experts import load_expert
+from components.strategies import DEFAULT_SIGMA_GRID, LEARNER_STRATEGIES, check_expert_strategy
+from components.types import ActorConfig
+from harness.seeds import check_seeds
+
+__all__ = ["DEVELOPMENT_SEEDS", "TOURNAMENT_HINTS", "TournamentConfig", "load_toml"]
 
 
 DEVELOPMENT_SEEDS: tuple[int, ...] = (60, 61, 62)
@@ -101,10 +106,7 @@ class TournamentConfig:
     replay: bool = dataclasses.field(default=True, metadata=_doc("write the Rerun .rrd replay"))
 
     def __post_init__(self) -> None:
-        from components.attacks import ATTACKS, check_sigma
-        from components.env import check_env_id
         from components.learner_config import MEMORIES
-        from components.strategies import LEARNER_STRATEGIES, check_expert_strategy
 
         for name, kind in ((self.expert_strategies, "expert strategy"),
                            (self.learner_strategies, "learner strategy")):
@@ -127,14 +129,9 @@ class TournamentConfig:
         check_env_id(self.env)
         if self.expert != "heuristic" and not (self.expert.startswith("sb3:") and len(self.expert) > 4):
             raise ValueError(f"unknown expert {self.expert!r}; use 'heuristic' or 'sb3:PATH'")
-        from components.experts import load_expert
-
         load_expert(self.expert)  # a bad model file is named before any actor starts
         check_sigma(self.fixed_sigma)
-        if not self.seeds:
-            raise ValueError("need at least one seed")
-        if len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0 or max(self.seeds) >= 90:
-            raise ValueError(f"seeds must be distinct and in [0, 90), got {list(self.seeds)}")
+        check_seeds(self.seeds)
         for name, lo in (("rounds", 1), ("n_pool", 2), ("n_demos", 1), ("n_trusted", 2),
                          ("n_eval", 1), ("n_final_eval", 1), ("n_partitions", 1), ("epochs", 1),
                          ("min_updates", 1), ("warm_updates", 0), ("dagger", 0), ("evaluators", 1),
@@ -172,8 +169,6 @@ class TournamentConfig:
         """The paper's Figure 3 through the game: fixed experts at the sigmas of Table 1,
         each against no defence and the paper's threshold rule (the best defending learner
         strategy on the development seeds); the references as in every tournament."""
-        from components.strategies import DEFAULT_SIGMA_GRID
-
         base: dict[str, Any] = dict(
             expert_strategies=tuple(f"fixed:{s:g}" for s in DEFAULT_SIGMA_GRID),
             learner_strategies=("no-defence", "paper"),
@@ -183,6 +178,18 @@ class TournamentConfig:
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+    def actor_config(self) -> ActorConfig:
+        """What the expert and learner actors of this tournament are built with."""
+        from components.learner_config import LearnerConfig
+
+        return ActorConfig(
+            expert=self.expert, attack=self.attack, flip_frac=self.flip_frac, n_pool=self.n_pool,
+            n_trusted=self.n_trusted, n_demos=self.n_demos,
+            learner=LearnerConfig(n_partitions=self.n_partitions, beta_hi=self.beta_hi,
+                                  beta_mid=self.beta_mid, epochs=self.epochs,
+                                  min_updates=self.min_updates, memory=self.memory,
+                                  warm_updates=self.warm_updates))
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TournamentConfig:
@@ -194,12 +201,13 @@ class TournamentConfig:
         return cls(**{k: _coerce(k, v) for k, v in data.items()})
 
 
-_HINTS = typing.get_type_hints(TournamentConfig)
+TOURNAMENT_HINTS = typing.get_type_hints(TournamentConfig)
+"""Field name -> type of :class:`TournamentConfig` (what a TOML value or a flag must be)."""
 
 
 def _coerce(name: str, value: Any) -> Any:
     """Check a TOML value against the field's type (no silent conversions)."""
-    hint = _HINTS[name]
+    hint = TOURNAMENT_HINTS[name]
     origin = typing.get_origin(hint)
     if origin is tuple:
         (item,) = {a for a in typing.get_args(hint) if a is not Ellipsis}
@@ -245,53 +253,3 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     if unknown:
         raise ValueError(f"unknown config key(s) in {str(p)!r}: {', '.join(unknown)}")
     return {k: _coerce(k, v) for k, v in data.items()}
-
-
-def _cli_type(name: str):
-    hint = _HINTS[name]
-    if typing.get_origin(hint) is tuple:
-        (item,) = {a for a in typing.get_args(hint) if a is not Ellipsis}
-
-        def parse(text: str):
-            parts = [x for x in text.replace(",", " ").split() if x]
-            try:
-                return tuple(item(x) for x in parts)
-            except ValueError:
-                raise argparse.ArgumentTypeError(
-                    f"expected a comma-separated list of {item.__name__}, got {text!r}") from None
-
-        return parse
-    if hint is bool:
-        def parse_bool(text: str) -> bool:
-            t = text.lower()
-            if t in ("1", "true", "yes", "on"):
-                return True
-            if t in ("0", "false", "no", "off"):
-                return False
-            raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
-
-        return parse_bool
-    return hint
-
-
-def add_config_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", metavar="FILE", help="TOML file with any of the options below")
-    for f in dataclasses.fields(TournamentConfig):
-        flag = "--" + f.name.replace("_", "-")
-        default = f.default
-        shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
-        p.add_argument(flag, dest=f.name, type=_cli_type(f.name), default=None,
-                       metavar=f.name.upper(), help=f"{f.metadata.get('help', '')} (default: {shown!r})")
-
-
-def config_from_args(args: argparse.Namespace) -> TournamentConfig:
-    values: dict[str, Any] = load_toml(args.config) if getattr(args, "config", None) else {}
-    for f in dataclasses.fields(TournamentConfig):
-        v = getattr(args, f.name, None)
-        if v is not None:
-            values[f.name] = v
-    if getattr(args, "fast", False):
-        return TournamentConfig.fast(**values)
-    if getattr(args, "preset", None) == "figure3":
-        return TournamentConfig.figure3(**values)
-    return TournamentConfig(**values)

@@ -1,24 +1,29 @@
-"""Output directories and files that are never half-written or silently overwritten."""
+"""Output directories that are never silently overwritten (files: :func:`recordings.write_atomic`)."""
 
 from __future__ import annotations
 
-import os
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
-__all__ = ["prepare_out_dir", "write_atomic"]
+__all__ = ["prepare_out_dir"]
 
 
-def prepare_out_dir(out: Path, *, marker: str, overwrite: bool) -> Path:
+def prepare_out_dir(out: Path, *, marker: str | Sequence[str], overwrite: bool,
+                    what: str = "a run") -> Path:
     """Create ``out`` (or reuse it) and check it is writable.
 
-    Refuses a directory that already holds a result (``marker``) unless ``overwrite``.
+    Refuses a directory that already holds a result (any file of ``marker``: ``what``)
+    unless ``overwrite``.
     """
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"output path {str(out)!r} exists and is not a directory")
-    if (out / marker).exists() and not overwrite:
-        raise ValueError(f"{str(out)!r} already holds a run ({marker}); pass --overwrite to replace it")
+    markers = (marker,) if isinstance(marker, str) else tuple(marker)
+    present = [m for m in markers if (out / m).exists()]
+    if present and not overwrite:
+        raise ValueError(f"{str(out)!r} already holds {what} ({', '.join(present)}); pass "
+                         "--overwrite to replace it")
     try:
         out.mkdir(parents=True, exist_ok=True)
         probe = tempfile.NamedTemporaryFile(dir=out, prefix=".write-test-", delete=True)
@@ -26,20 +31,3 @@ def prepare_out_dir(out: Path, *, marker: str, overwrite: bool) -> Path:
     except OSError as exc:
         raise ValueError(f"output directory {str(out)!r} is not writable: {exc.strerror}") from exc
     return out
-
-
-def write_atomic(path: Path, data: str | bytes) -> None:
-    """Write to a temporary file beside ``path``, then rename over it."""
-    path = Path(path)
-    mode = "wb" if isinstance(data, bytes) else "w"
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, mode) as fh:
-            fh.write(data)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the file normal permissions
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

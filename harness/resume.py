@@ -11,10 +11,11 @@ modifications, decisions and evaluation episodes first and flushes after the out
 2. takes the run's configuration from the recording's run metadata;
 3. for each match, keeps its completed rounds 0..k-1 (the longest run of consecutive
    completed rounds) and drops every other message of it (a half-written round);
-4. rebuilds each side's state: the strategies replay their choices and updates from the
-   recorded outcomes (the choices must equal the recorded ones, else the recording does
-   not belong to this code and config), and the learner actor re-learns from the recorded
-   demonstrations and decisions of those rounds (:meth:`DefendedLearner.restore`);
+4. rebuilds each side's state (:meth:`Match.fast_forward`): the strategies make their
+   choices again and see the recorded outcomes (the choices must equal the recorded ones,
+   else the recording does not belong to this code and config), and the learner actor
+   re-learns from the recorded demonstrations and decisions of those rounds
+   (:meth:`DefendedLearner.restore`);
 5. writes a new ``tournament.mcap`` that starts with the kept messages, unchanged, and
    continues with the remaining rounds; ``tournament.interrupted.mcap`` is deleted when
    the run completes.
@@ -30,6 +31,9 @@ from pathlib import Path
 from typing import Any
 
 from components.types import PartitionDecision, RoundOutcome, Trajectory
+from recordings.errors import RecordingError
+from recordings.reader import open_recording
+from recordings.recovery import recover
 
 __all__ = ["INTERRUPTED", "MatchRecord", "ResumeState", "copy_kept", "load_resume_state"]
 
@@ -75,23 +79,16 @@ class ResumeState:
 
 
 def _recover_into(src: Path, dst: Path) -> None:
-    from recordings.recovery import recover
-
     recover(src, dst, overwrite=True)
 
 
 def _completed(path: Path) -> int:
-    from recordings.reader import open_recording
-
     with open_recording(path) as rec:
         return sum(1 for _ in rec.rounds())
 
 
 def load_resume_state(run_dir: Path) -> ResumeState:
     """Recover the run's recording and read what can be kept (see the module docstring)."""
-    from recordings.errors import RecordingError
-    from recordings.reader import open_recording
-
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise ValueError(f"{str(run_dir)!r} is not a run directory")
@@ -182,8 +179,6 @@ def _kept(entry, keep: set[tuple[str, int]], ended: set[str]) -> bool:
 
 def copy_kept(source: Path, writer, keep: set[tuple[str, int]], ended: set[str]) -> int:
     """Copy the kept messages of ``source`` into ``writer`` unchanged; returns how many."""
-    from recordings.reader import open_recording
-
     n = 0
     with open_recording(source) as rec:
         for entry, data in rec.encoded_entries():

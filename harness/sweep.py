@@ -20,23 +20,27 @@ import time
 from pathlib import Path
 from typing import Any
 
-__all__ = ["PAPER_TABLE1", "SweepConfig", "run_sweep"]
+import ray
+from tqdm import tqdm
 
-PAPER_SIGMAS = (0.0, 0.09, 0.27, 0.36, 0.54, 0.81)
-PAPER_TABLE1 = {
-    0.0: (255.442, 59.684, 269.892, 321.466, 4.208),
-    0.09: (249.317, 72.815, 273.523, 317.399, -24.531),
-    0.27: (223.216, 108.883, 269.182, 319.449, -205.077),
-    0.36: (12.594, 116.8456, 10.6957, 307.636, -348.0903),
-    0.54: (-223.1203, 152.946, -197.742, 47.818, -645.412),
-    0.81: (-492.673, 199.096, -569.918, 55.339, -773.953),
-}
-"""The paper's Table 1: sigma -> (average, std, median, max, min)."""
+from components.attacks import ATTACKS, check_sigma
+from components.evaluation import eval_seeds
+from components.experts import load_expert
+from components.learner_config import LearnerConfig
+from components.referee import oracle_decisions
+from components.types import ActorConfig, EvalStats
+from harness.actors import ExpertActor, LearnerActor, init_ray
+from harness.evaluators import EvaluatorPool
+from harness.outputs import prepare_out_dir
+from harness.paper import PAPER_SIGMAS
+from harness.report import write_sweep_report
+from harness.seeds import MAX_SET_SIZE, check_seeds
+from harness.sweep_recording import point_match_id, record_sweep
+from recordings import write_atomic
+
+__all__ = ["Job", "SweepConfig", "first_points", "learner_fits", "point_jobs", "run_sweep"]
 
 LEARNERS = ("no-defence", "trusted-only", "defended", "oracle")
-SEEDS_PER_BLOCK = 10_000
-"""Seed k's clean pool uses reset seeds k*10000 + i; its trusted set k*10000 + 5000 + i
-(the actors' ``harness.actors.SEED_BLOCK``, which draws them)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,9 +72,9 @@ class SweepConfig:
     epochs: int = 15
     """Behaviour-cloning epochs."""
     flip_frac: float = 0.8
+    """Fraction of a modified trajectory's steps the attack alters (the swap: at most 0.5)."""
     min_updates: int = 600
     """At least this many gradient steps per behaviour-cloning fit."""
-    """Fraction of a modified trajectory's steps the attack alters (the swap: at most 0.5)."""
     workers: int = 2
     """Learner actors (each uses one CPU), and the CPUs of the local Ray instance."""
     address: str = ""
@@ -81,28 +85,21 @@ class SweepConfig:
     """Replace the results of an earlier sweep in ``out``."""
 
     def __post_init__(self) -> None:
-        from components.attacks import ATTACKS, check_sigma
-        from components.experts import load_expert
-
         if not self.sigmas:
             raise ValueError("need at least one sigma")
         for s in self.sigmas:
             check_sigma(s)
-        if not self.seeds:
-            raise ValueError("need at least one seed")
-        for s in self.seeds:
-            if not (0 <= int(s) < 99):
-                raise ValueError(f"seeds must be in [0, 99), got {s!r}")
+        check_seeds(self.seeds)
         for a in (self.attack, *self.cost_attacks):
             if a not in ATTACKS:
                 raise ValueError(f"unknown attack {a!r}; choose from {', '.join(ATTACKS)}")
         for name in self.learners:
             if name not in LEARNERS:
                 raise ValueError(f"unknown learner {name!r}; choose from {', '.join(LEARNERS)}")
-        if not (2 <= self.n_trajectories <= SEEDS_PER_BLOCK // 2):
-            raise ValueError(f"n_trajectories must be in [2, {SEEDS_PER_BLOCK // 2}], got {self.n_trajectories}")
-        if not (1 <= self.n_trusted <= SEEDS_PER_BLOCK // 2):
-            raise ValueError(f"n_trusted must be in [1, {SEEDS_PER_BLOCK // 2}], got {self.n_trusted}")
+        if not (2 <= self.n_trajectories <= MAX_SET_SIZE):
+            raise ValueError(f"n_trajectories must be in [2, {MAX_SET_SIZE}], got {self.n_trajectories}")
+        if not (1 <= self.n_trusted <= MAX_SET_SIZE):
+            raise ValueError(f"n_trusted must be in [1, {MAX_SET_SIZE}], got {self.n_trusted}")
         if self.n_eval < 1:
             raise ValueError(f"n_eval must be >= 1, got {self.n_eval}")
         if self.epochs < 1:
@@ -116,6 +113,14 @@ class SweepConfig:
         if self.expert != "heuristic" and not self.expert.startswith("sb3:"):
             raise ValueError(f"unknown expert {self.expert!r}; use 'heuristic' or 'sb3:PATH'")
         load_expert(self.expert)  # a bad model file is named before any work starts
+
+    def actor_config(self) -> ActorConfig:
+        """What the sweep's expert and learner actors are built with: Algorithm 1 with its
+        default parameters but the sweep's epochs and gradient steps."""
+        return ActorConfig(
+            expert=self.expert, attack=self.attack, flip_frac=self.flip_frac,
+            n_pool=self.n_trajectories, n_trusted=self.n_trusted,
+            learner=LearnerConfig(epochs=self.epochs, min_updates=self.min_updates))
 
     @classmethod
     def fast(cls, **overrides: Any) -> SweepConfig:
@@ -138,23 +143,23 @@ def _point_entropy(seed: int, sigma: float, attack: str) -> list[int]:
     return [int(seed), round(sigma * 10_000), tag]
 
 
-def actor_config(cfg: SweepConfig) -> dict[str, Any]:
-    """The sweep's settings in the form the tournament's actors take."""
-    from components.learner_config import LearnerConfig
-
-    lc = LearnerConfig()
-    return {
-        "expert": cfg.expert, "n_pool": cfg.n_trajectories, "attack": cfg.attack,
-        "flip_frac": cfg.flip_frac, "n_trusted": cfg.n_trusted, "n_partitions": lc.n_partitions,
-        "beta_hi": lc.beta_hi, "beta_mid": lc.beta_mid, "epochs": cfg.epochs,
-        "min_updates": cfg.min_updates,
-    }
-
-
 # --------------------------------------------------------------------------- driver
 
 
-def _jobs(cfg: SweepConfig) -> list[tuple[int, float, str, tuple[str, ...]]]:
+def _match_of(key: tuple[int, float, str]) -> str:
+    """The recording's match id of the point (seed, sigma, attack)."""
+    seed, sigma, attack = key
+    return point_match_id(seed, attack, sigma)
+
+
+Job = tuple[int, float, str, tuple[str, ...]]
+"""A sweep point: (seed, sigma, attack, the learner variants trained on it)."""
+
+
+def point_jobs(cfg: SweepConfig) -> list[Job]:
+    """Every point of the sweep, in the order of its outputs: per seed and sigma, the run's
+    attack with every learner variant, then (sigma > 0) each other cost attack with the
+    no-defence learner."""
     jobs = []
     for seed in cfg.seeds:
         for sigma in cfg.sigmas:
@@ -164,6 +169,23 @@ def _jobs(cfg: SweepConfig) -> list[tuple[int, float, str, tuple[str, ...]]]:
                     if a != cfg.attack:
                         jobs.append((seed, sigma, a, ("no-defence",)))
     return jobs
+
+
+def first_points(jobs: list[Job]) -> dict[int, tuple[int, float, str]]:
+    """Seed -> its first point, where its ``trusted-only`` learner is trained (that learner
+    ignores the demonstrations: one fit per seed, its result repeated at every point)."""
+    first: dict[int, tuple[int, float, str]] = {}
+    for job in jobs:
+        first.setdefault(job[0], job[:3])
+    return first
+
+
+def learner_fits(jobs: list[Job]) -> list[tuple[tuple[int, float, str], str]]:
+    """The learner fits the sweep runs, as (point, learner variant): every variant of every
+    point, but ``trusted-only`` once per seed."""
+    first = first_points(jobs)
+    return [(job[:3], name) for job in jobs for name in job[3]
+            if name != "trusted-only" or first[job[0]] == job[:3]]
 
 
 def _confusion(decisions, mods) -> dict[str, int]:
@@ -224,14 +246,10 @@ def _point_record(job_result: dict, res: dict) -> dict:
 
 def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
     """Run every point, write sweep.json, report.md, the plot and the recording."""
-    from tqdm import tqdm
-
-    from harness.outputs import prepare_out_dir, write_atomic
-
     out = prepare_out_dir(Path(cfg.out), marker="sweep.json", overwrite=cfg.overwrite)
     if progress:
         print("config: " + json.dumps(dataclasses.asdict(cfg)), file=sys.stderr)
-    jobs = _jobs(cfg)
+    jobs = point_jobs(cfg)
     t0 = time.perf_counter()
     bar = tqdm(total=sum(len(j[3]) for j in jobs), desc="sweep (point, learner)", unit="eval",
                disable=not progress, file=sys.stderr)
@@ -245,15 +263,10 @@ def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
     doc = {"config": dataclasses.asdict(cfg), "points": points,
            "detection": detection_table(ordered),
            "wall_seconds": round(time.perf_counter() - t0, 1)}
-    from harness.report import write_sweep_report
-
     write_sweep_report(out, doc, ordered)
     write_atomic(out / "sweep.json", json.dumps(doc, indent=2))
     if cfg.record:
-        from harness.recording import record_sweep
-        from recordings.writer import RecordingWriter
-
-        record_sweep(RecordingWriter, out / "sweep.mcap", cfg, ordered, seed_data)
+        record_sweep(out / "sweep.mcap", cfg, ordered, seed_data)
     return doc
 
 
@@ -268,19 +281,11 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
 
     Returns the results per (seed, sigma, attack) and the (pool, trusted set) per seed.
     """
-    import ray
-    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
-
-    from components.evaluation import eval_seeds
-    from components.referee import oracle_decisions
-    from components.types import EvalStats
-    from harness.actors import EvaluatorActor, ExpertActor, LearnerActor, init_ray, learner_config
-
     started = init_ray(cfg.address, cfg.workers)
     actors: list[Any] = []
+    evaluators = None
     try:
-        acfg = actor_config(cfg)
-        lcfg = learner_config(acfg)
+        acfg = cfg.actor_config()
         seeds = list(dict.fromkeys(j[0] for j in jobs))
         experts = {s: ExpertActor.options(scheduling_strategy="SPREAD").remote(acfg) for s in seeds}
         ready = {s: experts[s].setup.remote(s) for s in seeds}
@@ -288,11 +293,8 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
         n_fits = sum(len(j[3]) for j in jobs)
         learners = [LearnerActor.options(scheduling_strategy="SPREAD").remote(acfg)
                     for _ in range(max(1, min(cfg.workers, cpus, n_fits)))]
-        node = ray.get_runtime_context().get_node_id()
-        evaluators = [EvaluatorActor.options(
-            scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=node, soft=False)
-        ).remote("LunarLander-v3") for _ in learners]
-        actors = [*experts.values(), *learners, *evaluators]
+        evaluators = EvaluatorPool.start(len(learners), "LunarLander-v3")
+        actors = [*experts.values(), *learners]
         seeds_eval = eval_seeds(cfg.n_eval)
 
         # the attacks (every point at once: the experts work through them in order)
@@ -305,23 +307,15 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
             attacked[d] = job
             point_refs[job[:3]] = (d, m)
 
-        # fits: (job key, learner); trusted-only once per seed (keyed by the seed's first job)
-        first_of_seed = {}
-        for job in jobs:
-            first_of_seed.setdefault(job[0], job[:3])
-        fits: list[tuple[tuple, str]] = []
-        for job in jobs:
-            for name in job[3]:
-                if name != "trusted-only" or first_of_seed[job[0]] == job[:3]:
-                    fits.append((job[:3], name))
+        first_of_seed = first_points(jobs)
+        fits = learner_fits(jobs)
         waiting_oracle = {k for k, n in fits if n == "oracle"}
         queue = [f for f in fits if f[1] != "oracle"]  # the oracle's wait for the referee
         oracle_of: dict[tuple, list] = {}
         held: list[set] = [set() for _ in learners]  # seeds whose fresh learner each has built
         idle = list(range(len(learners)))
         in_fit: dict[Any, tuple[int, tuple, str]] = {}
-        in_eval: dict[Any, tuple[int, tuple, str, list, float]] = {}
-        busy = [0] * len(evaluators)
+        in_eval: dict[Any, tuple[tuple, str, tuple, float]] = {}
         done: dict[tuple[tuple, str], dict] = {}
         points: dict[tuple, dict] = {}
 
@@ -364,25 +358,26 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
                     "mods": mods, "cost_per_demo": float(sum(m.cost for m in mods) / n),
                 }
                 if key in waiting_oracle:  # the referee's decisions, from the ground truth
-                    oracle_of[key] = oracle_decisions(demos, mods, lcfg)
+                    oracle_of[key] = oracle_decisions(demos, mods, acfg.learner)
                     queue.append((key, "oracle"))
             elif ref in in_fit:
                 i, key, name = in_fit.pop(ref)
-                weights, decisions, fit_s = ray.get(ref)
+                fit = ray.get(ref)
                 idle.append(i)
-                e = min(range(len(evaluators)), key=lambda k: (busy[k], k))
-                busy[e] += 1
-                in_eval[evaluators[e].evaluate.remote(weights, seeds_eval, True)] = (
-                    e, key, name, decisions, fit_s)
+                ev_ref = evaluators.evaluate(fit.weights, seeds_eval, match=_match_of(key), round=0,
+                                             learner=name)
+                in_eval[ev_ref] = (key, name, fit.decisions, fit.seconds)
             else:
-                e, key, name, decisions, fit_s = in_eval.pop(ref)
-                busy[e] -= 1
-                episodes, eval_s = ray.get(ref)
-                stats = EvalStats.from_returns([ep["ret"] for ep in episodes],
-                                               [ep["seed"] for ep in episodes],
-                                               [ep["length"] for ep in episodes])
+                key, name, decisions, fit_s = in_eval.pop(ref)
+                evaluators.release(ref)
+                evaluation = ray.get(ref)
+                episodes = evaluation.episodes
+                stats = EvalStats.from_returns([ep.ret for ep in episodes],
+                                               [ep.seed for ep in episodes],
+                                               [ep.length for ep in episodes])
                 done[(key, name)] = {"learner": name, "stats": stats, "episodes": episodes,
-                                     "decisions": decisions, "seconds": fit_s + eval_s}
+                                     "decisions": decisions,
+                                     "seconds": fit_s + evaluation.seconds}
                 bar.update(sum(1 for j in jobs if j[0] == key[0] and name in j[3])
                            if name == "trusted-only" else 1)
             dispatch()
@@ -399,7 +394,10 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
             for name in job[3]:
                 if name == "trusted-only" and first_of_seed[job[0]] != key:
                     # the same learner and the same evaluation: one result, repeated
-                    res.append({**done[(first_of_seed[job[0]], name)], "seconds": 0.0})
+                    first = done[(first_of_seed[job[0]], name)]
+                    match = _match_of(key)
+                    res.append({**first, "seconds": 0.0, "episodes": tuple(
+                        dataclasses.replace(ep, match=match) for ep in first["episodes"])})
                 else:
                     res.append(done[(key, name)])
             results[key] = {**points[key], "results": res}
@@ -407,5 +405,7 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
     finally:
         for a in actors:
             ray.kill(a)
+        if evaluators is not None:
+            evaluators.kill()
         if started:
             ray.shutdown()

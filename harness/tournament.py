@@ -11,7 +11,9 @@ Output: ``<out>/<run-id>/{tournament.mcap, results.json, report.md, *.png}``.
 
 from __future__ import annotations
 
+import fcntl
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -19,9 +21,23 @@ from typing import Any
 
 import numpy as np
 import ray
+from ray import exceptions as rex
+from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+from tqdm import tqdm
 
 from components.evaluation import seed_interval
+from components.metagame import exploitability, solve_zero_sum
+from components.types import KeptMessages, MatchEvent, bootstrap_ci
+from harness.actors import ExpertActor, LearnerActor, init_ray
 from harness.config import TournamentConfig
+from harness.evaluators import EvaluatorPool
+from harness.game import REFERENCE, Match
+from harness.outputs import prepare_out_dir
+from harness.recorder import RecorderActor
+from harness.report import write_tournament_report
+from harness.resume import load_resume_state
+from recordings import write_atomic
+from recordings.replay import replay_to_rrd
 
 __all__ = ["run_tournament", "summarize"]
 
@@ -42,8 +58,6 @@ def _run_dir(cfg: TournamentConfig, overwrite: bool) -> tuple[Path, Path | None]
 
     Without a ``run_id`` the id is the start time; runs started in the same second claim
     distinct directories (``<time>``, ``<time>-2``, ...: creating a directory is atomic)."""
-    from harness.outputs import prepare_out_dir
-
     if cfg.run_id:
         target = Path(cfg.out) / cfg.run_id
         created = _first_missing(target.absolute())
@@ -69,9 +83,6 @@ the system if the process dies, so a killed run can be resumed)."""
 
 def _lock(out: Path) -> int:
     """Lock ``out`` for this run; a one-line error if another run holds it."""
-    import fcntl
-    import os
-
     fd = os.open(out / LOCK, os.O_CREAT | os.O_RDWR, 0o644)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -83,8 +94,6 @@ def _lock(out: Path) -> int:
 
 
 def _unlock(out: Path, fd: int) -> None:
-    import os
-
     (out / LOCK).unlink(missing_ok=True)
     os.close(fd)
 
@@ -96,8 +105,6 @@ RETRIES_PER_ROUND = 3
 def _actor_failure(exc: BaseException) -> bool:
     """Whether a Ray error means an actor (or a node, or an object) was lost, rather than
     a bug in the round's code (which is raised, not retried)."""
-    from ray import exceptions as rex
-
     lost = (rex.RayActorError, rex.ObjectLostError, rex.OwnerDiedError, rex.NodeDiedError,
             rex.WorkerCrashedError, rex.ActorUnavailableError)
     if isinstance(exc, lost):
@@ -128,8 +135,6 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
     state = None
     created = None
     if resume is not None:
-        from harness.resume import load_resume_state
-
         if not Path(resume).is_dir():
             raise ValueError(f"{str(resume)!r} is not a run directory")
         lock = _lock(Path(resume))
@@ -157,12 +162,6 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
 def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
          progress: bool, on_round: Any) -> dict[str, Any]:
     """The tournament proper, in the locked run directory ``out``."""
-    from tqdm import tqdm
-
-    from harness.actors import EvaluatorActor, ExpertActor, LearnerActor, RecorderActor, init_ray
-    from harness.game import REFERENCE, Match
-    from harness.outputs import write_atomic
-
     if progress:
         print("config: " + json.dumps(cfg.to_dict()), file=sys.stderr)
     matches = [Match(cfg, e, learner, s) for e in cfg.expert_strategies
@@ -172,7 +171,7 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
     if state is not None:
         for m in matches:
             if m.id in state.matches:
-                m.replay(state.matches[m.id])
+                m.fast_forward(state.matches[m.id])
         if progress:
             print(f"resuming {out}: {state.completed_rounds} completed rounds kept", file=sys.stderr)
     started = init_ray(cfg.address, cfg.num_cpus or None)
@@ -181,26 +180,20 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
     recorder = None
     try:
         node = ray.get_runtime_context().get_node_id()
-        from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
-
         if cfg.record:
-            resume_arg = None if state is None else {
-                "source": str(state.source), "keep": state.keep, "ended": state.ended}
+            kept = None if state is None else KeptMessages(
+                source=str(state.source), keep=state.keep, ended=state.ended)
             recorder = RecorderActor.options(
                 scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=node, soft=False)
-            ).remote(str(out / "tournament.mcap"), cfg.to_dict(), resume=resume_arg)
-        # evaluators live on the driver's node: they survive the loss of any other node
-        # (Ray restarts one whose process dies, and retries its evaluation)
-        evaluators = [EvaluatorActor.options(
-            scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=node, soft=False)
-        ).remote(cfg.env) for _ in range(cfg.evaluators)]
+            ).remote(str(out / "tournament.mcap"), cfg.to_dict(), resume=kept)
+        evaluators = EvaluatorPool.start(cfg.evaluators, cfg.env)
         cpus = int(ray.cluster_resources().get("CPU", 1))
         max_active = cfg.max_active or max(1, cpus)
-        cfgd = cfg.to_dict()
+        acfg = cfg.actor_config()
 
         def new_slot():
-            return (ExpertActor.options(scheduling_strategy="SPREAD").remote(cfgd),
-                    LearnerActor.options(scheduling_strategy="SPREAD").remote(cfgd))
+            return (ExpertActor.options(scheduling_strategy="SPREAD").remote(acfg),
+                    LearnerActor.options(scheduling_strategy="SPREAD").remote(acfg))
 
         todo = [m for m in matches if not m.done]
         n_slots = min(max_active, len(todo))
@@ -208,19 +201,6 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
         queue = list(todo)
         active: dict[Any, Match] = {}
         acks: list[Any] = []
-        busy = [0] * len(evaluators)  # evaluations in flight per evaluator
-        eval_of: dict[str, int] = {}
-
-        def submit_eval(m) -> None:
-            i = min(range(len(evaluators)), key=lambda k: (busy[k], k))
-            busy[i] += 1
-            eval_of[m.id] = i
-            active[m.submit_eval(evaluators[i])] = m
-
-        def eval_done(m) -> None:
-            i = eval_of.pop(m.id, None)
-            if i is not None:
-                busy[i] -= 1
         retries: dict[str, int] = {}
         total_rounds = len(matches) * cfg.rounds
         bar = tqdm(total=total_rounds, initial=sum(m.round for m in matches), desc="rounds",
@@ -229,9 +209,9 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
 
         def end_event(m) -> None:
             if recorder is not None:
-                acks.append(recorder.match_event.remote(
+                acks.append(recorder.match_event.remote(MatchEvent(
                     match=m.id, event="end", expert=m.expert_name, learner=m.learner_name,
-                    seed=m.seed, status="complete"))
+                    seed=m.seed, status="complete")))
 
         if state is not None:
             for m in matches:
@@ -246,9 +226,9 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
                     if m.needs_actors:
                         m.start(free.pop())
                     if recorder is not None and m.round == 0 and not retries.get(m.id):
-                        acks.append(recorder.match_event.remote(
+                        acks.append(recorder.match_event.remote(MatchEvent(
                             match=m.id, event="start", expert=m.expert_name, learner=m.learner_name,
-                            seed=m.seed))
+                            seed=m.seed)))
                     active[m.submit_round()] = m
                 ready, _ = ray.wait([*active, *unrecorded], num_returns=1)
                 if ready[0] in unrecorded:
@@ -258,9 +238,9 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
                     continue
                 m = active.pop(ready[0])
                 if not m.evaluating:  # the policy is ready (or its chain failed): evaluate it
-                    submit_eval(m)
+                    active[evaluators.submit(m.submit_eval)] = m
                     continue
-                eval_done(m)
+                evaluators.release(ready[0])
                 try:
                     res = m.complete_round(recorder)
                 except Exception as exc:
@@ -311,7 +291,8 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
             ray.kill(recorder)
         else:
             n_messages = 0
-        for actor in [*evaluators, *(a for slot in free for a in slot)]:
+        evaluators.kill()
+        for actor in (a for slot in free for a in slot):
             ray.kill(actor)
         wall = time.perf_counter() - t0
     except BaseException:
@@ -331,19 +312,12 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
     results["actor_faults_recovered"] = faults
     if state is not None:
         results["resumed_rounds"] = state.completed_rounds
-    from harness.report import write_tournament_report
-
     write_tournament_report(out, results)
     write_atomic(out / "results.json", json.dumps(results, indent=2, default=float))
     if state is not None:
         state.source.unlink(missing_ok=True)
     if cfg.record and cfg.replay:
-        try:
-            from recordings.replay import replay_to_rrd
-
-            replay_to_rrd(out / "tournament.mcap", out / "tournament.rrd", progress=False)
-        except ImportError:
-            pass
+        replay_to_rrd(out / "tournament.mcap", out / "tournament.rrd", progress=False)
     results["out"] = str(out)
     return results
 
@@ -364,15 +338,6 @@ def _discard(out: Path, created: Path | None) -> None:
             return
 
 
-def _ci(values: np.ndarray, seed: int = 0) -> tuple[float, float]:
-    if len(values) == 0:
-        return (float("nan"), float("nan"))
-    rng = np.random.default_rng(seed)
-    idx = rng.integers(0, len(values), size=(2000, len(values)))
-    lo, hi = np.percentile(values[idx].mean(axis=1), [2.5, 97.5])
-    return float(lo), float(hi)
-
-
 def _seed_stat(values: dict[int, float]) -> dict[str, Any]:
     seeds = sorted(values)
     v = [values[s] for s in seeds]
@@ -389,8 +354,6 @@ def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str,
     over its matches against the expert strategies; the interval is a 95% t-interval of
     those seed means, and comparisons with trusted-only are paired by seed.
     """
-    from components.metagame import exploitability, solve_zero_sum
-
     es, ls = list(cfg.expert_strategies), list(cfg.learner_strategies)
     played = [m for m in matches if not m.get("reference")]
     refs = [m for m in matches if m.get("reference")]
@@ -433,7 +396,7 @@ def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str,
         worst = min(es, key=lambda e: against[e]["mean"])
         entry = {
             "learner": learner, "final_reward": _seed_stat(final),
-            "mean_reward": float(vals.mean()), "ci95": list(_ci(vals)),
+            "mean_reward": float(vals.mean()), "ci95": list(bootstrap_ci(vals)),
             "learner_win_rate": float(wins.mean()), "matches": len(vals),
             "worst_expert": worst, "worst_final_reward": against[worst]["mean"],
             "against": against,

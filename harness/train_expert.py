@@ -3,8 +3,19 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
+
+import gymnasium as gym
+import stable_baselines3 as sb3
+import torch
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.env_util import make_vec_env
+from tqdm import tqdm
+
+from components.env import ENV_ID
+from components.evaluation import evaluate
+from components.experts import SB3Expert
+from recordings import atomic_path
 
 __all__ = ["ZOO_HYPERPARAMS", "train_expert"]
 
@@ -30,17 +41,6 @@ ZOO_HYPERPARAMS = {
 
 def train_expert(*, algo: str, out: str, timesteps: int | None, seed: int, n_eval: int,
                  overwrite: bool, progress: bool):
-    import gymnasium as gym
-    import stable_baselines3 as sb3
-    import torch
-    from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.env_util import make_vec_env
-    from tqdm import tqdm
-
-    from components.env import ENV_ID
-    from components.evaluation import evaluate
-    from components.experts import SB3Expert
-
     if algo not in ZOO_HYPERPARAMS:
         raise ValueError(f"unknown algorithm {algo!r}; choose dqn or ppo")
     hp = ZOO_HYPERPARAMS[algo]
@@ -81,12 +81,7 @@ def train_expert(*, algo: str, out: str, timesteps: int | None, seed: int, n_eva
         env = gym.make(ENV_ID)
         model = sb3.DQN("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **hp["kwargs"])
     model.learn(total_timesteps=steps, callback=_Bar())
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".zip")
-    os.close(fd)
-    try:
+    with atomic_path(path, overwrite=overwrite, suffix=".zip") as tmp:
         model.save(tmp)
-        os.replace(tmp, path)
-    finally:
-        Path(tmp).unlink(missing_ok=True)
     stats = evaluate(SB3Expert.load(path), n_eval)
     return path, stats

@@ -21,12 +21,12 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 import uuid
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
+from recordings._io import atomic_path
 from recordings.errors import RecordingError
 from recordings.replay_rounds import ReplayRound, collect_rounds, match_parts
 from recordings.replay_scene import Replayer, blueprint
@@ -153,18 +153,8 @@ def replay_to_rrd(
         rec_id = recording_id_for(rec)
     if not dst.parent.is_dir():
         raise RecordingError(f"{dst}: directory {dst.parent} does not exist")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=".partial", dir=dst.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
+    with atomic_path(dst, overwrite=True, suffix=".partial") as tmp:
         _write(rr, tmp, rounds, rec_id, src, progress)
-        umask = os.umask(0o22)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp made it private; give it a normal mode
-        os.replace(tmp, dst)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     if spawn:
         _spawn_viewer(dst)
     return dst

@@ -156,7 +156,7 @@ def test_local_window_random_draws_cover_every_partition():
 
 @pytest.mark.parametrize("kw", [{"locality": "window"}, {"locality": ""}, {"n_partitions": 0}])
 def test_bad_locality(kw, heuristic_pool):
-    with pytest.raises(ValueError, match="locality|n_partitions"):
+    with pytest.raises(ValueError, match=r"locality|n_partitions"):
         make_attack("action-noise", expert=HeuristicExpert(), scale=CostScale.fit(heuristic_pool),
                     **kw)
 

@@ -1,15 +1,16 @@
-"""Writing a sweep's results to its MCAP recording (one file per run)."""
+"""The sweep's MCAP recording: every point of a sweep written as a one-round match."""
 
 from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
 
-import numpy as np
+from components.referee import referee
+from components.types import MatchEvent, RoundOutcome
+from recordings import atomic_path
+from recordings.writer import RecordingWriter
 
-from components.types import RoundOutcome
-
-__all__ = ["point_match_id", "record_sweep", "write_episodes"]
+__all__ = ["point_match_id", "record_sweep"]
 
 
 def point_match_id(seed: int, attack: str, sigma: float) -> str:
@@ -17,16 +18,7 @@ def point_match_id(seed: int, attack: str, sigma: float) -> str:
     return f"sweep/seed={seed}/attack={attack}/sigma={sigma:g}"
 
 
-def write_episodes(writer, episodes, *, match: str, round: int, learner: str) -> None:
-    """Evaluation episodes as the evaluators return them (dicts of seed, ret, length, x, y)."""
-    for ep in episodes:
-        writer.write_eval_episode(
-            match=match, round=round, learner=learner, seed=ep["seed"], ret=ep["ret"],
-            length=ep["length"], x=np.asarray(ep["x"], np.float32), y=np.asarray(ep["y"], np.float32),
-        )
-
-
-def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict], seed_data: dict) -> int:
+def record_sweep(path: Path, cfg, ordered: list[dict], seed_data: dict) -> int:
     """Write pools, demonstrations, modifications, decisions, outcomes and episodes.
 
     Decisions are those of the ``defended`` learner (the oracle's are ground truth, not a
@@ -35,10 +27,8 @@ def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict], seed_data: di
     accepts everything). ``seed_data``: seed -> (clean pool, trusted set). Returns the
     number of messages written.
     """
-    from components.referee import referee
-
-    tmp = path.with_name(f".{path.name}.partial")
-    with writer_cls(tmp, config=dataclasses.asdict(cfg)) as w:
+    with atomic_path(path, overwrite=True, suffix=".partial") as tmp, \
+            RecordingWriter(tmp, config=dataclasses.asdict(cfg)) as w:
         for seed, (pool, trusted) in seed_data.items():
             seed_match = f"sweep/seed={seed}"
             for t in pool:
@@ -48,8 +38,8 @@ def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict], seed_data: di
         for r in ordered:
             match = point_match_id(r["seed"], r["attack"], r["sigma"])
             learners = [res["learner"] for res in r["results"]]
-            w.write_match_event(match=match, event="start", expert=r["attack"],
-                                learner=",".join(learners), seed=r["seed"])
+            w.write_match_event(MatchEvent(match=match, event="start", expert=r["attack"],
+                                learner=",".join(learners), seed=r["seed"]))
             for t in r["demos"]:
                 w.write_demo(t, match=match)
             for m in r["mods"]:
@@ -60,7 +50,8 @@ def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict], seed_data: di
             for d in decisions:
                 w.write_decision(d)
             for res in r["results"]:
-                write_episodes(w, res["episodes"], match=match, round=0, learner=res["learner"])
+                for ep in res["episodes"]:
+                    w.write_eval_episode(ep)
                 w.write_eval_stats(res["stats"], match=match, round=0, learner=res["learner"])
             verdict = referee(r["demos"], r["mods"], decisions)
             o_thr = decisions[0].o_thr if decisions else float("inf")
@@ -71,8 +62,7 @@ def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict], seed_data: di
                 n_modified_accepted=verdict.n_modified_accepted, winner=verdict.winner,
                 mean_reward=refereed["stats"].mean,
             ))
-            w.write_match_event(match=match, event="end", expert=r["attack"],
-                                learner=",".join(learners), seed=r["seed"], status="complete")
+            w.write_match_event(MatchEvent(match=match, event="end", expert=r["attack"],
+                                learner=",".join(learners), seed=r["seed"], status="complete"))
         n = w.messages_written
-    tmp.replace(path)
     return n
