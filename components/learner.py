@@ -35,10 +35,9 @@ from components.scoring import (
     PartitionScorer,
     check_threshold,
     decide_demonstration,
-    partition_bounds,
     unscored_decisions,
 )
-from components.types import PartitionDecision, Trajectory
+from components.types import PartitionDecision, Trajectory, partition_bounds
 
 __all__ = ["DAGGER_SEED_BASE", "DefendedLearner", "RoundData", "RoundStats"]
 

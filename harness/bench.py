@@ -561,7 +561,7 @@ def frechet_inputs(scorer, demos) -> list[tuple[np.ndarray, np.ndarray]]:
     """Per partition index, the packed Fréchet curves of ``demos`` exactly as
     ``scorer.score`` builds them."""
     from components import frechet as dist
-    from components.scoring import partition_bounds
+    from components.types import partition_bounds
 
     n = scorer.cfg.n_partitions
     queries: list[list[np.ndarray]] = [[] for _ in range(n)]
@@ -585,7 +585,8 @@ def row_learner_round(ctx: _Context) -> dict[str, Any]:
 
     from components import frechet as dist
     from components.learner_config import LearnerConfig
-    from components.scoring import PartitionScorer, partition_bounds
+    from components.scoring import PartitionScorer
+    from components.types import partition_bounds
 
     s = ctx.sizes
     demos = ctx.heuristic("demos", s.round_demos)

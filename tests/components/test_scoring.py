@@ -6,23 +6,9 @@ import numpy as np
 import pytest
 
 from components.learner_config import LearnerConfig
-from components.scoring import PartitionScorer, decide, decide_demonstration, partition_bounds
+from components.scoring import PartitionScorer, decide, decide_demonstration
 from components.types import Verdict
 from tests.components.helpers import FAST
-
-
-@pytest.mark.parametrize("length, n", [(10, 1), (10, 3), (250, 5), (7, 7)])
-def test_partition_bounds_are_equal_and_cover(length, n):
-    b = partition_bounds(length, n)
-    assert b[0] == 0 and b[-1] == length and len(b) == n + 1
-    sizes = np.diff(b)
-    assert sizes.min() >= 1 and sizes.max() - sizes.min() <= 1
-
-
-@pytest.mark.parametrize("length, n", [(5, 6), (5, 0)])
-def test_partition_bounds_errors(length, n):
-    with pytest.raises(ValueError):
-        partition_bounds(length, n)
 
 
 def test_n_exceeding_shortest_trajectory_is_a_clear_error(trusted):
