@@ -60,11 +60,7 @@ def sigma_grid(grid: Any) -> tuple[float, ...]:
         values = tuple(sigma_value(s, "sigma grid value") for s in grid)
     except TypeError:
         raise ValueError(f"sigma grid must be a sequence of numbers, got {grid!r}") from None
-    if not values:
-        raise ValueError("sigma grid must not be empty")
-    if len(set(values)) != len(values):
-        raise ValueError(f"sigma grid values must be distinct, got {values!r}")
-    return values
+    return _distinct_arms(values, "sigma grid", "values")
 
 
 def threshold_grid(grid: Any) -> tuple[tuple[float, float], ...]:
@@ -76,11 +72,15 @@ def threshold_grid(grid: Any) -> tuple[tuple[float, float], ...]:
             arms.append((scale_value(pair[0], "o_scale"), scale_value(pair[1], "f_scale")))
     except TypeError:
         raise ValueError(f"threshold grid must be a sequence of pairs, got {grid!r}") from None
+    return _distinct_arms(tuple(arms), "threshold grid", "arms")
+
+
+def _distinct_arms(arms: tuple[Any, ...], grid: str, what: str) -> tuple[Any, ...]:
     if not arms:
-        raise ValueError("threshold grid must not be empty")
+        raise ValueError(f"{grid} must not be empty")
     if len(set(arms)) != len(arms):
-        raise ValueError(f"threshold grid arms must be distinct, got {tuple(arms)!r}")
-    return tuple(arms)
+        raise ValueError(f"{grid} {what} must be distinct, got {arms!r}")
+    return arms
 
 
 def encode_inf(x: float) -> float | str:
