@@ -62,7 +62,6 @@ __all__ = [
     "check_threshold",
     "decide",
     "decide_demonstration",
-    "partition_bounds",
     "unscored_decisions",
 ]
 

@@ -10,6 +10,7 @@ from components.types import (
     RoundOutcome,
     Trajectory,
     Verdict,
+    partition_bounds,
 )
 
 
@@ -101,3 +102,17 @@ def test_eval_stats_match_numpy():
     assert st.std == pytest.approx(np.std(r)) and st.max == 10 and st.min == 1
     assert st.ci95[0] <= st.mean <= st.ci95[1]
     assert st.episodes == 4
+
+
+@pytest.mark.parametrize("length, n", [(10, 1), (10, 3), (250, 5), (7, 7)])
+def test_partition_bounds_are_equal_and_cover(length, n):
+    b = partition_bounds(length, n)
+    assert b[0] == 0 and b[-1] == length and len(b) == n + 1
+    sizes = np.diff(b)
+    assert sizes.min() >= 1 and sizes.max() - sizes.min() <= 1
+
+
+@pytest.mark.parametrize("length, n", [(5, 6), (5, 0)])
+def test_partition_bounds_errors(length, n):
+    with pytest.raises(ValueError):
+        partition_bounds(length, n)
