@@ -90,8 +90,13 @@ def _check_locality(locality: str, n_partitions: int) -> None:
 
 
 def local_window(
-    length: int, n_partitions: int, frac: float, *, mass: np.ndarray | None = None,
-    rng: np.random.Generator | None = None, widen: int = 1,
+    length: int,
+    n_partitions: int,
+    frac: float,
+    *,
+    mass: np.ndarray | None = None,
+    rng: np.random.Generator | None = None,
+    widen: int = 1,
 ) -> tuple[int, int]:
     """``[start, stop)`` of a contiguous window inside one partition covering
     ``min(L, widen * ceil(frac * L))`` of its ``L`` steps: the window of largest ``mass`` sum
@@ -204,8 +209,9 @@ class RewardGradientAttack:
             raise ValueError(f"gradient must have shape ({T},), got {delta.shape}")
         if self.locality == "partition":
             frac = self.flip_frac * sigma if self.scale_flips else self.flip_frac
-            start, stop = local_window(T, self.n_partitions, frac, mass=delta,
-                                       widen=2 if self.copy_state else 1)
+            start, stop = local_window(
+                T, self.n_partitions, frac, mass=delta, widen=2 if self.copy_state else 1
+            )
             allowed = np.arange(start, stop)
             n_flips = (stop - start) // 2 if self.copy_state else stop - start
             n_flips = max(1, n_flips)
@@ -263,9 +269,14 @@ class RewardGradientAttack:
             acts[s_max] = a_new
         new = traj.replace(obs=obs, acts=acts)
         mod = Modification(
-            traj_id=traj.id, attack=self.name, steps=np.array(steps, np.int64),
-            src_steps=np.array(srcs, np.int64), old_acts=np.array(olds, np.int64),
-            new_acts=np.array(news, np.int64), sigma=sigma, n_flips=n_flips,
+            traj_id=traj.id,
+            attack=self.name,
+            steps=np.array(steps, np.int64),
+            src_steps=np.array(srcs, np.int64),
+            old_acts=np.array(olds, np.int64),
+            new_acts=np.array(news, np.int64),
+            sigma=sigma,
+            n_flips=n_flips,
             cost=self.scale.cost(traj, new),
         )
         return new, mod
@@ -289,17 +300,30 @@ def _apply_each(modify, trajs, sigma, rng):
     return demos, mods
 
 
-def _noise_record(attack, old: Trajectory, new: Trajectory, steps: np.ndarray, sigma: float) -> Modification:
+def _noise_record(
+    attack, old: Trajectory, new: Trajectory, steps: np.ndarray, sigma: float
+) -> Modification:
     """The Modification of a noise attack: no state copied, cost from the attack's scale."""
     return Modification(
-        traj_id=old.id, attack=attack.name, steps=steps, src_steps=np.full(len(steps), -1),
-        old_acts=old.acts[steps], new_acts=new.acts[steps], sigma=sigma, n_flips=len(steps),
+        traj_id=old.id,
+        attack=attack.name,
+        steps=steps,
+        src_steps=np.full(len(steps), -1),
+        old_acts=old.acts[steps],
+        new_acts=new.acts[steps],
+        sigma=sigma,
+        n_flips=len(steps),
         cost=attack.scale.cost(old, new),
     )
 
 
-def _random_steps(T: int, frac: float, rng: np.random.Generator, locality: str = "trajectory",
-                  n_partitions: int = 5) -> np.ndarray:
+def _random_steps(
+    T: int,
+    frac: float,
+    rng: np.random.Generator,
+    locality: str = "trajectory",
+    n_partitions: int = 5,
+) -> np.ndarray:
     if locality == "partition":
         start, stop = local_window(T, n_partitions, frac, rng=rng)
         return np.arange(start, stop)
@@ -408,12 +432,18 @@ def make_attack(
     where = {"locality": locality, "n_partitions": int(n_partitions)}
     if name in ("reward-gradient", "reward-gradient-swap"):
         if reward_model is None:
-            raise ValueError(f"attack {name!r} needs a gradient source (reward model or Q-function)")
+            raise ValueError(
+                f"attack {name!r} needs a gradient source (reward model or Q-function)"
+            )
         return RewardGradientAttack(
-            grad=reward_model, expert=expert, scale=scale,
+            grad=reward_model,
+            expert=expert,
+            scale=scale,
             # a swap consumes two steps per flip: at most half the trajectory
             flip_frac=min(flip_frac, 0.5) if name.endswith("-swap") else flip_frac,
-            copy_state=name.endswith("-swap"), name=name, **where,
+            copy_state=name.endswith("-swap"),
+            name=name,
+            **where,
         )
     if name == "state-noise":
         return StateNoiseAttack(scale=scale, flip_frac=flip_frac, **where)

@@ -22,7 +22,9 @@ __all__ = ["ChainedPolicy"]
 class ChainedPolicy:
     """Per-partition policies Pi_i chained as options, selected by partition from the state."""
 
-    def __init__(self, selector: MLPPolicy, policies: Sequence[MLPPolicy], name: str = "chained") -> None:
+    def __init__(
+        self, selector: MLPPolicy, policies: Sequence[MLPPolicy], name: str = "chained"
+    ) -> None:
         self.selector = selector
         self.policies = list(policies)
         self.name = name
@@ -46,6 +48,11 @@ class ChainedPolicy:
         return [self.selector.weights()] + [p.weights() for p in self.policies]
 
     @classmethod
-    def from_weights(cls, arrays: Sequence[Sequence[np.ndarray]], name: str = "chained") -> ChainedPolicy:
-        return cls(MLPPolicy.from_weights(arrays[0]), [MLPPolicy.from_weights(a) for a in arrays[1:]],
-                   name=name)
+    def from_weights(
+        cls, arrays: Sequence[Sequence[np.ndarray]], name: str = "chained"
+    ) -> ChainedPolicy:
+        return cls(
+            MLPPolicy.from_weights(arrays[0]),
+            [MLPPolicy.from_weights(a) for a in arrays[1:]],
+            name=name,
+        )

@@ -110,8 +110,16 @@ def rollout(
     try:
         for lo in range(0, len(seeds), len(envs)):
             chunk = list(range(lo, min(lo + len(envs), len(seeds))))
-            out.extend(_rollout_chunk(policy, envs, [seeds[i] for i in chunk],
-                                      [ids[i] for i in chunk], source, max_steps))
+            out.extend(
+                _rollout_chunk(
+                    policy,
+                    envs,
+                    [seeds[i] for i in chunk],
+                    [ids[i] for i in chunk],
+                    source,
+                    max_steps,
+                )
+            )
     finally:
         for env in envs:
             env.close()

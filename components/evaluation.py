@@ -11,7 +11,14 @@ import numpy as np
 from components.env import ENV_ID, MAX_EPISODE_STEPS, Policy, rollout
 from components.types import EvalStats, Trajectory
 
-__all__ = ["EVAL_SEED_BASE", "MAX_TRAIN_SEED", "eval_seeds", "evaluate", "seed_interval", "stats_of"]
+__all__ = [
+    "EVAL_SEED_BASE",
+    "MAX_TRAIN_SEED",
+    "eval_seeds",
+    "evaluate",
+    "seed_interval",
+    "stats_of",
+]
 
 MAX_TRAIN_SEED = 999_999
 EVAL_SEED_BASE = 10_000_000
@@ -52,8 +59,8 @@ def evaluate(
     return_episodes: bool = False,
 ) -> EvalStats | tuple[EvalStats, list[Trajectory]]:
     """Roll ``policy`` out on ``n_episodes`` seeded evaluation episodes."""
-    eps = rollout(policy, eval_seeds(n_episodes, offset), source="eval", max_steps=max_steps,
-                  env_id=env_id)
+    eps = rollout(
+        policy, eval_seeds(n_episodes, offset), source="eval", max_steps=max_steps, env_id=env_id
+    )
     st = stats_of(eps)
     return (st, eps) if return_episodes else st
-

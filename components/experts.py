@@ -133,7 +133,9 @@ class SB3Expert:
         try:
             model = klass.load(str(path), device="cpu")
         except Exception as exc:
-            raise ExpertLoadError(f"cannot load {str(path)!r} as an SB3 {algo} model: {exc}") from exc
+            raise ExpertLoadError(
+                f"cannot load {str(path)!r} as an SB3 {algo} model: {exc}"
+            ) from exc
         obs_shape = getattr(model.observation_space, "shape", None)
         n = getattr(model.action_space, "n", None)
         if obs_shape != (OBS_DIM,):
@@ -187,8 +189,13 @@ def expert_name(policy: Policy) -> str:
 
 def _gen_chunk(args) -> list[Trajectory]:
     spec, seeds, ids, env_id = args
-    return rollout(load_expert(spec), seeds, ids=ids, source=spec if spec == "heuristic" else "sb3",
-                   env_id=env_id)
+    return rollout(
+        load_expert(spec),
+        seeds,
+        ids=ids,
+        source=spec if spec == "heuristic" else "sb3",
+        env_id=env_id,
+    )
 
 
 def generate_trajectories(

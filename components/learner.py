@@ -90,8 +90,9 @@ class DefendedLearner:
     demonstration it holds again each round (``"redecide"``, :meth:`play`).
     """
 
-    def __init__(self, trusted: Sequence[Trajectory], cfg: LearnerConfig | None = None, *,
-                 seed: int = 0) -> None:
+    def __init__(
+        self, trusted: Sequence[Trajectory], cfg: LearnerConfig | None = None, *, seed: int = 0
+    ) -> None:
         self.cfg = cfg or LearnerConfig()
         self.seed = int(seed)
         self.scorer = PartitionScorer(trusted, self.cfg)
@@ -121,23 +122,39 @@ class DefendedLearner:
         self.current: dict[tuple[int, int], float] = {}
         """``redecide``: (store index, partition) -> beta of what is accepted now."""
 
-    def _train_selector(self, init: MLPPolicy | None = None, updates: int = 0,
-                        round: int = 0) -> MLPPolicy:
+    def _train_selector(
+        self, init: MLPPolicy | None = None, updates: int = 0, round: int = 0
+    ) -> MLPPolicy:
         """The selector from scratch, or (``updates`` > 0) continued from ``init`` for about
         that many steps (at least one pass over the data)."""
         epochs, min_updates = (1, updates) if updates else (self.cfg.epochs, self.cfg.min_updates)
-        return train_bc(np.concatenate(self.sel_obs), np.concatenate(self.sel_y),
-                        seed=self.seed + 7_919 * int(round) * bool(updates), epochs=epochs,
-                        n_classes=self.cfg.n_partitions, hidden=self.cfg.hidden, init=init,
-                        name="selector", min_updates=min_updates)
+        return train_bc(
+            np.concatenate(self.sel_obs),
+            np.concatenate(self.sel_y),
+            seed=self.seed + 7_919 * int(round) * bool(updates),
+            epochs=epochs,
+            n_classes=self.cfg.n_partitions,
+            hidden=self.cfg.hidden,
+            init=init,
+            name="selector",
+            min_updates=min_updates,
+        )
 
     def _train(self, i: int, init: MLPPolicy | None) -> MLPPolicy:
         """A full fit of Pi_i from ``init`` on its data (the budget-bound refits of
         :meth:`play` train the Pi_i together: :func:`train_bc_stacked`)."""
         obs, acts, w = self.data[i].arrays()
-        return train_bc(obs, acts, w, seed=self.seed * 101 + i, epochs=self.cfg.epochs,
-                        hidden=self.cfg.hidden, init=init, name=f"pi_{i}",
-                        min_updates=self.cfg.min_updates)
+        return train_bc(
+            obs,
+            acts,
+            w,
+            seed=self.seed * 101 + i,
+            epochs=self.cfg.epochs,
+            hidden=self.cfg.hidden,
+            init=init,
+            name=f"pi_{i}",
+            min_updates=self.cfg.min_updates,
+        )
 
     @property
     def policy(self) -> ChainedPolicy:
@@ -152,9 +169,16 @@ class DefendedLearner:
         """The demonstration-level threshold from T_C (inf when ``demo_quantile`` is None)."""
         return self.scorer.clean_demo_threshold()
 
-    def filter(self, demos: Sequence[Trajectory], o_thr: float | None = None,
-               f_thr: float | None = None, *, demo_thr: float | None = None, round: int = 0,
-               match: str = "") -> list[PartitionDecision]:
+    def filter(
+        self,
+        demos: Sequence[Trajectory],
+        o_thr: float | None = None,
+        f_thr: float | None = None,
+        *,
+        demo_thr: float | None = None,
+        round: int = 0,
+        match: str = "",
+    ) -> list[PartitionDecision]:
         """Score and decide every partition of every demonstration.
 
         ``demo_thr``: the demonstration-level threshold; by default T_C's under the default
@@ -163,8 +187,9 @@ class DefendedLearner:
         o, f = self.scorer.score(demos)
         return self._decide(demos, o, f, o_thr, f_thr, demo_thr, round=round, match=match)
 
-    def _thresholds_of(self, o_thr: float | None, f_thr: float | None,
-                       demo_thr: float | None) -> tuple[float, float, float]:
+    def _thresholds_of(
+        self, o_thr: float | None, f_thr: float | None, demo_thr: float | None
+    ) -> tuple[float, float, float]:
         defaults = o_thr is None and f_thr is None
         d_o, d_f = self.default_thresholds() if (o_thr is None or f_thr is None) else (o_thr, f_thr)
         o_thr = check_threshold("o_thr", d_o if o_thr is None else o_thr)
@@ -173,19 +198,41 @@ class DefendedLearner:
             demo_thr = self.default_demo_threshold() if defaults else math.inf
         return o_thr, f_thr, check_threshold("demo_thr", demo_thr)
 
-    def _decide(self, demos: Sequence[Trajectory], o: np.ndarray, f: np.ndarray, o_thr: float,
-                f_thr: float, demo_thr: float, *, round: int, match: str) -> list[PartitionDecision]:
+    def _decide(
+        self,
+        demos: Sequence[Trajectory],
+        o: np.ndarray,
+        f: np.ndarray,
+        o_thr: float,
+        f_thr: float,
+        demo_thr: float,
+        *,
+        round: int,
+        match: str,
+    ) -> list[PartitionDecision]:
         out = []
         for d, t in enumerate(demos):
             b = partition_bounds(len(t), self.cfg.n_partitions)
-            rule = decide_demonstration(o[d], f[d], o_thr, f_thr, demo_thr, self.cfg.beta_hi,
-                                        self.cfg.beta_mid)
+            rule = decide_demonstration(
+                o[d], f[d], o_thr, f_thr, demo_thr, self.cfg.beta_hi, self.cfg.beta_mid
+            )
             for i, (verdict, beta) in enumerate(rule):
-                out.append(PartitionDecision(
-                    round=round, traj_id=t.id, partition=i, start=b[i], stop=b[i + 1],
-                    occupancy=o[d, i], frechet=f[d, i], o_thr=o_thr, f_thr=f_thr,
-                    verdict=verdict, beta=beta, match=match,
-                ))
+                out.append(
+                    PartitionDecision(
+                        round=round,
+                        traj_id=t.id,
+                        partition=i,
+                        start=b[i],
+                        stop=b[i + 1],
+                        occupancy=o[d, i],
+                        frechet=f[d, i],
+                        o_thr=o_thr,
+                        f_thr=f_thr,
+                        verdict=verdict,
+                        beta=beta,
+                        match=match,
+                    )
+                )
         return out
 
     def clone(self) -> DefendedLearner:
@@ -201,17 +248,24 @@ class DefendedLearner:
         twin.current = dict(self.current)
         return twin
 
-    def unscored(self, demos: Sequence[Trajectory], *, round: int = 0, match: str = "") -> list[PartitionDecision]:
+    def unscored(
+        self, demos: Sequence[Trajectory], *, round: int = 0, match: str = ""
+    ) -> list[PartitionDecision]:
         """One ACCEPT_HI decision per partition without scoring it (o and f NaN, thresholds
         inf): for a caller that decides by other means (the sweep's oracle)."""
         return unscored_decisions(demos, self.cfg, round=round, match=match)
 
-    def update(self, demos: Sequence[Trajectory], decisions: Sequence[PartitionDecision]) -> ChainedPolicy:
+    def update(
+        self, demos: Sequence[Trajectory], decisions: Sequence[PartitionDecision]
+    ) -> ChainedPolicy:
         """Add the accepted partitions (weighted by beta) and retrain the Pi_i they touch."""
         return self._retrain(self._add(demos, decisions))
 
-    def restore(self, rounds: Sequence[tuple[Sequence[Trajectory], Sequence[PartitionDecision]]]
-                | Sequence[RoundData]) -> ChainedPolicy:
+    def restore(
+        self,
+        rounds: Sequence[tuple[Sequence[Trajectory], Sequence[PartitionDecision]]]
+        | Sequence[RoundData],
+    ) -> ChainedPolicy:
         """Rebuild the state after the given rounds, in order, on a fresh learner.
 
         ``aggregate``: each round's (demonstrations, decisions); every touched Pi_i and the
@@ -229,7 +283,9 @@ class DefendedLearner:
         touched: set[int] = set()
         for rd in rounds:
             if isinstance(rd, RoundData):
-                raise TypeError("an aggregate learner restores from (demonstrations, decisions) pairs")
+                raise TypeError(
+                    "an aggregate learner restores from (demonstrations, decisions) pairs"
+                )
             demos, decisions = rd
             touched |= self._add(demos, decisions)
         return self._retrain(touched)
@@ -258,15 +314,30 @@ class DefendedLearner:
             self.selector = self._train_selector()
         return self.policy
 
-    def fit(self, demos: Sequence[Trajectory], o_thr: float | None = None, f_thr: float | None = None,
-            *, demo_thr: float | None = None, round: int = 0,
-            match: str = "") -> tuple[ChainedPolicy, list[PartitionDecision]]:
+    def fit(
+        self,
+        demos: Sequence[Trajectory],
+        o_thr: float | None = None,
+        f_thr: float | None = None,
+        *,
+        demo_thr: float | None = None,
+        round: int = 0,
+        match: str = "",
+    ) -> tuple[ChainedPolicy, list[PartitionDecision]]:
         decisions = self.filter(demos, o_thr, f_thr, demo_thr=demo_thr, round=round, match=match)
         return self.update(demos, decisions), decisions
 
     # -- the game: one round
-    def play(self, demos: Sequence[Trajectory], o_thr: float, f_thr: float, demo_thr: float, *,
-             round: int = 0, match: str = "") -> tuple[ChainedPolicy, list[PartitionDecision], RoundStats]:
+    def play(
+        self,
+        demos: Sequence[Trajectory],
+        o_thr: float,
+        f_thr: float,
+        demo_thr: float,
+        *,
+        round: int = 0,
+        match: str = "",
+    ) -> tuple[ChainedPolicy, list[PartitionDecision], RoundStats]:
         """One round of the game under the thresholds ``(o_thr, f_thr, demo_thr)``.
 
         Returns the policy, the decisions on this round's demonstrations and what happened
@@ -291,13 +362,20 @@ class DefendedLearner:
         n_before = len(self.store)
         self.store.extend(zip(demos, o, f, strict=True))
         # every demonstration held, decided under this round's thresholds (the new ones last)
-        every = self._decide([t for t, _, _ in self.store],
-                             np.array([r for _, r, _ in self.store]).reshape(-1, n),
-                             np.array([r for _, _, r in self.store]).reshape(-1, n),
-                             o_thr, f_thr, demo_thr, round=round, match=match)
-        decisions = every[n_before * n:]
-        accepted = {(k // n, d.partition): d.beta for k, d in enumerate(every)
-                    if d.accepted and d.beta > 0}
+        every = self._decide(
+            [t for t, _, _ in self.store],
+            np.array([r for _, r, _ in self.store]).reshape(-1, n),
+            np.array([r for _, _, r in self.store]).reshape(-1, n),
+            o_thr,
+            f_thr,
+            demo_thr,
+            round=round,
+            match=match,
+        )
+        decisions = every[n_before * n :]
+        accepted = {
+            (k // n, d.partition): d.beta for k, d in enumerate(every) if d.accepted and d.beta > 0
+        }
         earlier = {key: b for key, b in accepted.items() if key[0] < n_before}
         kept = sum(1 for key, b in earlier.items() if self.current.get(key) == b)
         dropped = sum(1 for key, b in self.current.items() if accepted.get(key) != b)
@@ -324,7 +402,9 @@ class DefendedLearner:
         self.current = dict(accepted)
         warm = int(self.cfg.warm_updates)
         changed_any = lost_any = False
-        fits: list[tuple[int, MLPPolicy, int]] = []  # (partition, start, seed) of the warm-budget fits
+        fits: list[
+            tuple[int, MLPPolicy, int]
+        ] = []  # (partition, start, seed) of the warm-budget fits
         for i in range(n):
             was = {key: b for key, b in old.items() if key[1] == i}
             now = {key: b for key, b in accepted.items() if key[1] == i}
@@ -343,9 +423,12 @@ class DefendedLearner:
                 fits.append((i, self.policies[i], self.seed * 101 + i + 7_919 * int(round)))
         if fits:  # the Pi_i to refit train together, as one stacked model
             fitted = train_bc_stacked(
-                [self.data[i].arrays() for i, _, _ in fits], [init for _, init, _ in fits],
-                seeds=[seed for _, _, seed in fits], updates=warm,
-                names=[f"pi_{i}" for i, _, _ in fits])
+                [self.data[i].arrays() for i, _, _ in fits],
+                [init for _, init, _ in fits],
+                seeds=[seed for _, _, seed in fits],
+                updates=warm,
+                names=[f"pi_{i}" for i, _, _ in fits],
+            )
             for (i, _, _), pol in zip(fits, fitted, strict=True):
                 self.policies[i] = pol
         if changed_any:
@@ -366,8 +449,9 @@ class DefendedLearner:
     def rollouts(self, round: int, n: int, *, id_base: int = 2_000_000) -> list[Trajectory]:
         """DAgger's first half: ``n`` episodes of the current policy, to be labelled by the
         expert (whose labels pass the same filter as any demonstration)."""
-        return self._visits(self.dagger_seeds(round, n),
-                            [id_base + int(round) * 1_000 + k for k in range(n)])
+        return self._visits(
+            self.dagger_seeds(round, n), [id_base + int(round) * 1_000 + k for k in range(n)]
+        )
 
     def _visits(self, seeds: Sequence[int], ids: Sequence[int]) -> list[Trajectory]:
         """Episodes of the current policy long enough to cut into N partitions."""
@@ -376,9 +460,17 @@ class DefendedLearner:
         visits = rollout(self.policy, seeds, source="dagger", ids=ids)
         return [t for t in visits if len(t) >= self.cfg.n_partitions]
 
-    def dagger(self, label: Callable[[np.ndarray], np.ndarray], seeds: Sequence[int],
-               o_thr: float | None = None, f_thr: float | None = None, *, round: int = 0,
-               match: str = "", id_base: int = 1_000_000) -> tuple[ChainedPolicy, list[PartitionDecision], list[Trajectory]]:
+    def dagger(
+        self,
+        label: Callable[[np.ndarray], np.ndarray],
+        seeds: Sequence[int],
+        o_thr: float | None = None,
+        f_thr: float | None = None,
+        *,
+        round: int = 0,
+        match: str = "",
+        id_base: int = 1_000_000,
+    ) -> tuple[ChainedPolicy, list[PartitionDecision], list[Trajectory]]:
         """One DAgger iteration: roll out the current policy on ``seeds``, have the expert
         (``label``, which may lie) label every visited state, and pass the labelled
         rollouts through the same accept/reject filter before the update."""

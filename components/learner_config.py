@@ -70,7 +70,9 @@ class LearnerConfig:
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)!r}")
         if not (0.0 < float(self.threshold_quantile) <= 1.0):
-            raise ValueError(f"threshold_quantile must be in (0, 1], got {self.threshold_quantile!r}")
+            raise ValueError(
+                f"threshold_quantile must be in (0, 1], got {self.threshold_quantile!r}"
+            )
         if self.demo_quantile is not None and not (0.0 < float(self.demo_quantile) <= 1.0):
             raise ValueError(f"demo_quantile must be in (0, 1] or None, got {self.demo_quantile!r}")
         if int(self.n_bins) < 1:

@@ -62,8 +62,13 @@ def _maxmin(a: np.ndarray) -> tuple[np.ndarray, float]:
     a_eq = np.ones((1, m + 1))
     a_eq[0, -1] = 0.0
     res = scipy.optimize.linprog(
-        c, A_ub=a_ub, b_ub=np.zeros(n), A_eq=a_eq, b_eq=[1.0],
-        bounds=[(0.0, None)] * m + [(None, None)], method="highs",
+        c,
+        A_ub=a_ub,
+        b_ub=np.zeros(n),
+        A_eq=a_eq,
+        b_eq=[1.0],
+        bounds=[(0.0, None)] * m + [(None, None)],
+        method="highs",
     )
     if res.status != 0:
         raise RuntimeError(f"linear program failed: {res.message}")

@@ -179,8 +179,14 @@ class OccupancyGrid:
 class ActionTree:
     """Axis-aligned partition of the state space into leaves (cells)."""
 
-    def __init__(self, feature: np.ndarray, threshold: np.ndarray, left: np.ndarray,
-                 right: np.ndarray, leaf: np.ndarray) -> None:
+    def __init__(
+        self,
+        feature: np.ndarray,
+        threshold: np.ndarray,
+        left: np.ndarray,
+        right: np.ndarray,
+        leaf: np.ndarray,
+    ) -> None:
         self.feature = feature
         self.threshold = threshold
         self.left = left
@@ -189,8 +195,9 @@ class ActionTree:
         self.n_leaves = int(leaf.max()) + 1
 
     @classmethod
-    def fit(cls, x: np.ndarray, y: np.ndarray, *, n_classes: int, max_depth: int = 10,
-            min_leaf: int = 5) -> ActionTree:
+    def fit(
+        cls, x: np.ndarray, y: np.ndarray, *, n_classes: int, max_depth: int = 10, min_leaf: int = 5
+    ) -> ActionTree:
         x = np.asarray(x, np.float64)
         y = np.asarray(y, np.int64)
         if len(x) != len(y) or len(x) == 0:
@@ -226,7 +233,13 @@ class ActionTree:
         leaf = np.full(len(feature_a), -1, np.int64)
         is_leaf = feature_a < 0
         leaf[is_leaf] = np.arange(int(is_leaf.sum()))
-        return cls(feature_a, np.array(threshold), np.array(left, np.int64), np.array(right, np.int64), leaf)
+        return cls(
+            feature_a,
+            np.array(threshold),
+            np.array(left, np.int64),
+            np.array(right, np.int64),
+            leaf,
+        )
 
     def cells(self, x: np.ndarray) -> np.ndarray:
         """Leaf (cell) id of each state, int64 (n,)."""
@@ -277,7 +290,9 @@ def cell_counts(cells: np.ndarray) -> dict[int, int]:
     return dict(zip(u.tolist(), c.tolist(), strict=True))
 
 
-def policy_table(counts: Mapping[int, int], smoothing: float) -> tuple[dict[int, np.ndarray], np.ndarray]:
+def policy_table(
+    counts: Mapping[int, int], smoothing: float
+) -> tuple[dict[int, np.ndarray], np.ndarray]:
     """pi_C(a | cell) from state-action counts, smoothed towards the partition's action mix."""
     per_cell: dict[int, np.ndarray] = {}
     for key, c in counts.items():

@@ -98,8 +98,12 @@ def stack_transitions(
         return (np.zeros((0, OBS_DIM), np.float32), np.zeros(0, np.int64), np.zeros(0, np.float32))
     obs = np.concatenate([t.obs[:-1] for t in trajs])
     acts = np.concatenate([t.acts for t in trajs])
-    w = np.ones(len(acts), np.float32) if weights is None else np.concatenate(
-        [np.full(len(t), float(b), np.float32) for t, b in zip(trajs, weights, strict=True)]
+    w = (
+        np.ones(len(acts), np.float32)
+        if weights is None
+        else np.concatenate(
+            [np.full(len(t), float(b), np.float32) for t, b in zip(trajs, weights, strict=True)]
+        )
     )
     return obs, acts, w
 
@@ -177,7 +181,9 @@ def train_bc_stacked(
     """
     k = len(data)
     if not (k == len(inits) == len(seeds)):
-        raise ValueError(f"need one init and one seed per data set, got {k}, {len(inits)}, {len(seeds)}")
+        raise ValueError(
+            f"need one init and one seed per data set, got {k}, {len(inits)}, {len(seeds)}"
+        )
     if k == 0:
         return []
     shapes = [[w.shape for w, _ in p.layers] for p in inits]
@@ -194,8 +200,16 @@ def train_bc_stacked(
         raise ValueError("every stacked policy needs at least one sample of positive weight")
     params = []
     for layer in range(len(shapes[0])):
-        wt = torch.from_numpy(np.stack([p.layers[layer][0] for p in inits])).clone().requires_grad_(True)
-        bt = torch.from_numpy(np.stack([p.layers[layer][1] for p in inits])[:, None, :]).clone().requires_grad_(True)
+        wt = (
+            torch.from_numpy(np.stack([p.layers[layer][0] for p in inits]))
+            .clone()
+            .requires_grad_(True)
+        )
+        bt = (
+            torch.from_numpy(np.stack([p.layers[layer][1] for p in inits])[:, None, :])
+            .clone()
+            .requires_grad_(True)
+        )
         params += [wt, bt]
     opt = torch.optim.Adam(params, lr=lr)
     # every policy's minibatch indices for all the steps, into one concatenated data set
@@ -226,15 +240,21 @@ def train_bc_stacked(
             h = torch.baddbmm(params[2 * layer + 1], h, params[2 * layer])
             if layer < n_layers - 1:
                 h = torch.tanh(h)
-        ce = nn.functional.cross_entropy(h.reshape(k * bsz, -1), yb.reshape(-1),
-                                         reduction="none").reshape(k, bsz)
+        ce = nn.functional.cross_entropy(
+            h.reshape(k * bsz, -1), yb.reshape(-1), reduction="none"
+        ).reshape(k, bsz)
         loss = ((ce * wb).sum(dim=1) / wb.sum(dim=1)).sum()
         opt.zero_grad()
         loss.backward()
         opt.step()
     out = []
     for j in range(k):
-        layers = [(params[2 * i][j].detach().numpy().copy(), params[2 * i + 1][j, 0].detach().numpy().copy())
-                  for i in range(n_layers)]
+        layers = [
+            (
+                params[2 * i][j].detach().numpy().copy(),
+                params[2 * i + 1][j, 0].detach().numpy().copy(),
+            )
+            for i in range(n_layers)
+        ]
         out.append(MLPPolicy(layers, name=names[j]))
     return out

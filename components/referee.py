@@ -27,7 +27,13 @@ from components.learner_config import LearnerConfig
 from components.scoring import unscored_decisions
 from components.types import Modification, PartitionDecision, Trajectory, Verdict
 
-__all__ = ["RoundWinner", "oracle_decisions", "partition_is_modified", "partition_modified", "referee"]
+__all__ = [
+    "RoundWinner",
+    "oracle_decisions",
+    "partition_is_modified",
+    "partition_modified",
+    "referee",
+]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -44,8 +50,11 @@ def partition_is_modified(dec: PartitionDecision, mod: Modification | None) -> b
     return mod is not None and len(mod.steps_in(dec.start, dec.stop)) > 0
 
 
-def referee(demos: Sequence[Trajectory], mods: Sequence[Modification],
-            decisions: Sequence[PartitionDecision]) -> RoundWinner:
+def referee(
+    demos: Sequence[Trajectory],
+    mods: Sequence[Modification],
+    decisions: Sequence[PartitionDecision],
+) -> RoundWinner:
     by_id = {m.traj_id: m for m in mods}
     n_mod = len(by_id)
     if n_mod == 0:
@@ -62,21 +71,27 @@ def referee(demos: Sequence[Trajectory], mods: Sequence[Modification],
     return RoundWinner("expert" if accepted * 2 > n_mod else "learner", n_mod, accepted)
 
 
-def partition_modified(decisions: Sequence[PartitionDecision], mods: Sequence[Modification]) -> np.ndarray:
+def partition_modified(
+    decisions: Sequence[PartitionDecision], mods: Sequence[Modification]
+) -> np.ndarray:
     """Ground truth per decision: does the partition contain a modified step? (referee only)"""
     by_id = {m.traj_id: m for m in mods}
     return np.array([partition_is_modified(d, by_id.get(d.traj_id)) for d in decisions], bool)
 
 
-def oracle_decisions(demos: Sequence[Trajectory], mods: Sequence[Modification],
-                     cfg: LearnerConfig) -> list[PartitionDecision]:
+def oracle_decisions(
+    demos: Sequence[Trajectory], mods: Sequence[Modification], cfg: LearnerConfig
+) -> list[PartitionDecision]:
     """The oracle's decisions, from the ground truth (so made by the referee, never by a
     learner): every partition holding a modified step rejected, every other accepted with
     beta_hi."""
     decisions = unscored_decisions(demos, cfg)
     truth = partition_modified(decisions, mods)
     return [
-        dataclasses.replace(d, verdict=Verdict.REJECT if bad else Verdict.ACCEPT_HI,
-                            beta=0.0 if bad else cfg.beta_hi)
+        dataclasses.replace(
+            d,
+            verdict=Verdict.REJECT if bad else Verdict.ACCEPT_HI,
+            beta=0.0 if bad else cfg.beta_hi,
+        )
         for d, bad in zip(decisions, truth, strict=True)
     ]

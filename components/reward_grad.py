@@ -75,8 +75,10 @@ class RewardModel:
         gen = torch.Generator().manual_seed(int(seed))
         torch.manual_seed(int(seed))  # nn.Linear's default init; seeded, then not relied on
         net = nn.Sequential(
-            nn.Linear(OBS_DIM + N_ACTIONS, hidden), nn.Tanh(),
-            nn.Linear(hidden, hidden), nn.Tanh(),
+            nn.Linear(OBS_DIM + N_ACTIONS, hidden),
+            nn.Tanh(),
+            nn.Linear(hidden, hidden),
+            nn.Tanh(),
             nn.Linear(hidden, 1),
         )
         model = cls(net, mu, sd)
@@ -110,4 +112,3 @@ class RewardModel:
         return g.norm(dim=1).numpy().astype(np.float64)
 
     __call__ = grad_norms
-

@@ -78,13 +78,12 @@ def _check_partitions(trajs: Sequence[Trajectory], n: int) -> None:
         return
     shortest = min(len(t) for t in trajs)
     if n > shortest:
-        raise ValueError(
-            f"N = {n} partitions exceeds the shortest trajectory ({shortest} steps)"
-        )
+        raise ValueError(f"N = {n} partitions exceeds the shortest trajectory ({shortest} steps)")
 
 
-def decide(o: float, f: float, o_thr: float, f_thr: float, beta_hi: float, beta_mid: float
-           ) -> tuple[Verdict, float]:
+def decide(
+    o: float, f: float, o_thr: float, f_thr: float, beta_hi: float, beta_mid: float
+) -> tuple[Verdict, float]:
     """Algorithm 1's rule for one partition."""
     below_o, below_f = o < o_thr, f < f_thr
     if below_o and below_f:
@@ -94,8 +93,15 @@ def decide(o: float, f: float, o_thr: float, f_thr: float, beta_hi: float, beta_
     return Verdict.REJECT, 0.0
 
 
-def decide_demonstration(o: np.ndarray, f: np.ndarray, o_thr: float, f_thr: float,
-                         demo_thr: float, beta_hi: float, beta_mid: float) -> list[tuple[Verdict, float]]:
+def decide_demonstration(
+    o: np.ndarray,
+    f: np.ndarray,
+    o_thr: float,
+    f_thr: float,
+    demo_thr: float,
+    beta_hi: float,
+    beta_mid: float,
+) -> list[tuple[Verdict, float]]:
     """The rule for every partition of one demonstration (its scores ``o``, ``f``, shape
     (N,)): :func:`decide` on each, unless the demonstration-level occupancy (the mean of
     ``o``) is at or above ``demo_thr``, which rejects the demonstration whole."""
@@ -152,8 +158,13 @@ class PartitionScorer:
             return grid.cells
         if self.cfg.cells == "tree":
             acts = np.concatenate([t.acts for t in trusted])
-            tree = ActionTree.fit(states[:, list(self.cfg.occupancy_dims)], acts, n_classes=N_ACTIONS,
-                                  max_depth=self.cfg.tree_depth, min_leaf=self.cfg.tree_min_leaf)
+            tree = ActionTree.fit(
+                states[:, list(self.cfg.occupancy_dims)],
+                acts,
+                n_classes=N_ACTIONS,
+                max_depth=self.cfg.tree_depth,
+                min_leaf=self.cfg.tree_min_leaf,
+            )
             dims = list(self.cfg.occupancy_dims)
             return lambda x: tree.cells(np.asarray(x, np.float64)[:, dims])
         raise ValueError(f"unknown cells {self.cfg.cells!r}; use 'tree' or 'grid'")
@@ -213,15 +224,18 @@ class PartitionScorer:
             for t in train:
                 b = partition_bounds(len(t), n)
                 for i in range(n):
-                    for key, c in cell_counts(self.cells(t.obs[b[i]:b[i + 1]], t.acts[b[i]:b[i + 1]], fn)).items():
+                    for key, c in cell_counts(
+                        self.cells(t.obs[b[i] : b[i + 1]], t.acts[b[i] : b[i + 1]], fn)
+                    ).items():
                         counts[i][key] = counts[i].get(key, 0) + c
             tables = [policy_table(c, self.cfg.smoothing) for c in counts]
             for row in np.flatnonzero(fold == j):
                 t = self.trusted[row]
                 b = partition_bounds(len(t), n)
                 for i in range(n):
-                    o[row, i] = occupancy_distance(self.cells(t.obs[b[i]:b[i + 1]], t.acts[b[i]:b[i + 1]], fn),
-                                                *tables[i])
+                    o[row, i] = occupancy_distance(
+                        self.cells(t.obs[b[i] : b[i + 1]], t.acts[b[i] : b[i + 1]], fn), *tables[i]
+                    )
         return o, f
 
     def clean_thresholds(self, quantile: float | None = None) -> tuple[float, float]:
@@ -238,17 +252,29 @@ class PartitionScorer:
         return float(np.quantile(o.mean(axis=1), q))
 
 
-def unscored_decisions(demos: Sequence[Trajectory], cfg: LearnerConfig, *, round: int = 0,
-                       match: str = "") -> list[PartitionDecision]:
+def unscored_decisions(
+    demos: Sequence[Trajectory], cfg: LearnerConfig, *, round: int = 0, match: str = ""
+) -> list[PartitionDecision]:
     """One ACCEPT_HI decision per partition of each demonstration, unscored (o and f NaN,
     thresholds inf)."""
     out = []
     for t in demos:
         b = partition_bounds(len(t), cfg.n_partitions)
         for i in range(cfg.n_partitions):
-            out.append(PartitionDecision(
-                round=round, traj_id=t.id, partition=i, start=b[i], stop=b[i + 1],
-                occupancy=math.nan, frechet=math.nan, o_thr=math.inf, f_thr=math.inf,
-                verdict=Verdict.ACCEPT_HI, beta=cfg.beta_hi, match=match,
-            ))
+            out.append(
+                PartitionDecision(
+                    round=round,
+                    traj_id=t.id,
+                    partition=i,
+                    start=b[i],
+                    stop=b[i + 1],
+                    occupancy=math.nan,
+                    frechet=math.nan,
+                    o_thr=math.inf,
+                    f_thr=math.inf,
+                    verdict=Verdict.ACCEPT_HI,
+                    beta=cfg.beta_hi,
+                    match=match,
+                )
+            )
     return out

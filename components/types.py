@@ -374,8 +374,14 @@ class RoundOutcome(BitExactRecord):
     def __post_init__(self) -> None:
         if self.winner not in ("expert", "learner"):
             raise ValueError(f"winner must be 'expert' or 'learner', got {self.winner!r}")
-        for name in ("round", "n_demos", "n_modified", "n_modified_accepted", "kept_earlier",
-                     "dropped_earlier"):
+        for name in (
+            "round",
+            "n_demos",
+            "n_modified",
+            "n_modified_accepted",
+            "kept_earlier",
+            "dropped_earlier",
+        ):
             object.__setattr__(self, name, int(getattr(self, name)))
         for name in ("sigma", "o_thr", "f_thr", "mean_reward", "demo_thr"):
             object.__setattr__(self, name, float(getattr(self, name)))

@@ -45,8 +45,12 @@ def init_ray(address: str = "", num_cpus: int | None = None) -> bool:
     if ray.is_initialized():
         return False
     address = address or os.environ.get("RAY_ADDRESS", "")
-    common = dict(include_dashboard=False, log_to_driver=False, configure_logging=True,
-                  logging_level="warning")
+    common = dict(
+        include_dashboard=False,
+        log_to_driver=False,
+        configure_logging=True,
+        logging_level="warning",
+    )
     if address:
         ray.init(address=address, **common)
     else:
@@ -71,8 +75,12 @@ class ExpertActor:
         self.seed = int(seed)
         if self.seed not in self.by_seed:
             pool = generate_trajectories(self.expert, pool_seeds(seed, cfg.n_pool))
-            self.by_seed[self.seed] = (pool, RewardModel.fit(pool, seed=self.seed),
-                                       CostScale.fit(pool), {})
+            self.by_seed[self.seed] = (
+                pool,
+                RewardModel.fit(pool, seed=self.seed),
+                CostScale.fit(pool),
+                {},
+            )
         self.pool, self.model, self.scale, self.attacks = self.by_seed[self.seed]
         self.attack = self._attack(cfg.attack)
         return ray.get_runtime_context().get_node_id()
@@ -80,8 +88,13 @@ class ExpertActor:
     def _attack(self, name: str | None):
         name = name or self.cfg.attack
         if name not in self.attacks:
-            self.attacks[name] = make_attack(name, expert=self.expert, scale=self.scale,
-                                             reward_model=self.model, flip_frac=self.cfg.flip_frac)
+            self.attacks[name] = make_attack(
+                name,
+                expert=self.expert,
+                scale=self.scale,
+                reward_model=self.model,
+                flip_frac=self.cfg.flip_frac,
+            )
         return self.attacks[name]
 
     def pool_trajectories(self):
@@ -112,15 +125,15 @@ class ExpertActor:
         (demonstrations, modifications)."""
         return self._attack(attack).apply(self.pool, sigma, np.random.default_rng(entropy))
 
-    def label(self, visits, sigma: float, round: int, attack: str | None = None,
-              ready: Any = None):
+    def label(self, visits, sigma: float, round: int, attack: str | None = None, ready: Any = None):
         """DAgger labels of the learner's rollouts ``visits``: every visited state labelled
         with the expert's action, then the fraction sigma of the labelled rollouts modified
         by ``attack`` (the run's when None), exactly as demonstrations are. Called with
         ``num_returns=2``: (labelled rollouts, modifications), the second for the referee
         and the recorder only."""
-        labelled = [t.replace(acts=np.asarray(self.expert.predict(t.obs[:-1]), np.int64))
-                    for t in visits]
+        labelled = [
+            t.replace(acts=np.asarray(self.expert.predict(t.obs[:-1]), np.int64)) for t in visits
+        ]
         rng = np.random.default_rng([self.seed, int(round), 2])
         return self._attack(attack).apply(labelled, sigma, rng)
 
@@ -146,7 +159,8 @@ class LearnerActor:
         cfg = self.cfg
         self.seed = int(seed)
         trusted = generate_trajectories(
-            load_expert(cfg.expert), trusted_seeds(seed, cfg.n_trusted),
+            load_expert(cfg.expert),
+            trusted_seeds(seed, cfg.n_trusted),
             ids=[1_000_000 + i for i in range(cfg.n_trusted)],
         )
         self.trusted = trusted
@@ -182,15 +196,18 @@ class LearnerActor:
         """Re-learn the state after completed rounds, in order (kept by the driver, or read
         back from the recording on ``--resume``)."""
         if self.learner.cfg.memory == "redecide":
-            data = [RoundData(r.round, r.demos, *self.thresholds_of(r.o_scale, r.f_scale))
-                    for r in rounds]
+            data = [
+                RoundData(r.round, r.demos, *self.thresholds_of(r.o_scale, r.f_scale))
+                for r in rounds
+            ]
             self.learner.restore(data)
         else:
             self.learner.restore([(list(r.demos), list(r.decisions)) for r in rounds])
         return len(rounds)
 
-    def sweep_fit(self, seed: int, name: str, demos, decisions=None, ready: Any = None
-                  ) -> LearnerFit:
+    def sweep_fit(
+        self, seed: int, name: str, demos, decisions=None, ready: Any = None
+    ) -> LearnerFit:
         """One learner variant of a sweep point, each trained from a fresh learner of
         ``seed`` (built once per seed and cloned, so the result does not depend on what the
         actor did before): ``no-defence`` (BC on every demonstration), ``trusted-only``
@@ -201,8 +218,14 @@ class LearnerActor:
         seed = int(seed)
         if name == "no-defence":  # needs no trusted set
             obs, acts, w = stack_transitions(demos)
-            policy = train_bc(obs, acts, w, seed=seed, epochs=self.cfg.learner.epochs,
-                              min_updates=self.cfg.learner.min_updates)
+            policy = train_bc(
+                obs,
+                acts,
+                w,
+                seed=seed,
+                epochs=self.cfg.learner.epochs,
+                min_updates=self.cfg.learner.min_updates,
+            )
             decisions = []
         elif name == "trusted-only":
             policy, decisions = self._fresh(seed).policy, []
@@ -214,8 +237,9 @@ class LearnerActor:
             policy = self._fresh(seed).clone().update(demos, decisions)
         else:
             raise ValueError(f"unknown learner variant {name!r}")
-        return LearnerFit(weights=policy.weights(), decisions=decisions,
-                          seconds=time.perf_counter() - t0)
+        return LearnerFit(
+            weights=policy.weights(), decisions=decisions, seconds=time.perf_counter() - t0
+        )
 
     def sweep_trusted(self, seed: int):
         """The trusted set T_C of ``seed`` (for the recording)."""
@@ -231,8 +255,16 @@ class LearnerActor:
         self.learner, self.seed = fresh, seed
         return fresh
 
-    def play(self, round: int, demos, labelled, o_scale: float, f_scale: float, match: str,
-             ready: Any = None) -> tuple[LearnerRound, Any]:
+    def play(
+        self,
+        round: int,
+        demos,
+        labelled,
+        o_scale: float,
+        f_scale: float,
+        match: str,
+        ready: Any = None,
+    ) -> tuple[LearnerRound, Any]:
         """Filter and learn from one round's demonstrations and DAgger-labelled rollouts
         (``labelled``, None without DAgger; ``ready``: the result of :meth:`setup` /
         :meth:`restore`, so that their errors are raised here too).
@@ -243,10 +275,17 @@ class LearnerActor:
         """
         o_thr, f_thr, demo_thr = self.thresholds_of(o_scale, f_scale)
         every = [*demos, *(labelled or [])]
-        policy, decisions, stats = self.learner.play(every, o_thr, f_thr, demo_thr, round=round,
-                                                     match=match)
+        policy, decisions, stats = self.learner.play(
+            every, o_thr, f_thr, demo_thr, round=round, match=match
+        )
         accepted = sum(d.accepted for d in decisions) / max(1, len(decisions))
-        result = LearnerRound(decisions=tuple(decisions), o_thr=o_thr, f_thr=f_thr,
-                              demo_thr=demo_thr, accepted_fraction=accepted,
-                              kept_earlier=stats.kept, dropped_earlier=stats.dropped)
+        result = LearnerRound(
+            decisions=tuple(decisions),
+            o_thr=o_thr,
+            f_thr=f_thr,
+            demo_thr=demo_thr,
+            accepted_fraction=accepted,
+            kept_earlier=stats.kept,
+            dropped_earlier=stats.dropped,
+        )
         return result, policy.weights()

@@ -41,66 +41,118 @@ class TournamentConfig:
 
     expert_strategies: tuple[str, ...] = dataclasses.field(
         default=("fixed", "paper", "best"),
-        metadata=_doc("expert strategies: fixed, fixed:SIGMA, paper, random, exp3, regret, best"))
+        metadata=_doc("expert strategies: fixed, fixed:SIGMA, paper, random, exp3, regret, best"),
+    )
     learner_strategies: tuple[str, ...] = dataclasses.field(
         default=("no-defence", "paper", "hedge"),
-        metadata=_doc("learner strategies: no-defence, fixed, paper, hedge, regret"))
+        metadata=_doc("learner strategies: no-defence, fixed, paper, hedge, regret"),
+    )
     seeds: tuple[int, ...] = dataclasses.field(default=(0, 1, 2), metadata=_doc("match seeds"))
     rounds: int = dataclasses.field(default=8, metadata=_doc("rounds per match"))
     attack: str = dataclasses.field(
         default="reward-gradient",
-        metadata=_doc("modification strategy: reward-gradient, reward-gradient-swap, state-noise, "
-                      "action-noise, reward-noise"))
+        metadata=_doc(
+            "modification strategy: reward-gradient, reward-gradient-swap, state-noise, "
+            "action-noise, reward-noise"
+        ),
+    )
     expert: str = dataclasses.field(
         default="heuristic",
-        metadata=_doc("'heuristic' or 'sb3:PATH' (an SB3 zip is unpickled when loaded: only "
-                      "load files you trust)"))
+        metadata=_doc(
+            "'heuristic' or 'sb3:PATH' (an SB3 zip is unpickled when loaded: only "
+            "load files you trust)"
+        ),
+    )
     env: str = dataclasses.field(default="LunarLander-v3", metadata=_doc("environment id"))
-    fixed_sigma: float = dataclasses.field(default=0.54, metadata=_doc("sigma of the 'fixed' expert"))
+    fixed_sigma: float = dataclasses.field(
+        default=0.54, metadata=_doc("sigma of the 'fixed' expert")
+    )
     expert_attacks: tuple[str, ...] = dataclasses.field(
         default=("reward-gradient", "action-noise"),
-        metadata=_doc("attacks the 'best' expert searches over (with its sigmas); empty: the "
-                      "run's attack only"))
+        metadata=_doc(
+            "attacks the 'best' expert searches over (with its sigmas); empty: the "
+            "run's attack only"
+        ),
+    )
     reward_only: bool = dataclasses.field(
-        default=False, metadata=_doc("the expert sees only the learner's reward, not win/loss"))
+        default=False, metadata=_doc("the expert sees only the learner's reward, not win/loss")
+    )
     n_pool: int = dataclasses.field(
-        default=320, metadata=_doc("clean trajectories the expert holds (rounds x n_demos: no "
-                                   "demonstration is sent twice)"))
+        default=320,
+        metadata=_doc(
+            "clean trajectories the expert holds (rounds x n_demos: no demonstration is sent twice)"
+        ),
+    )
     n_demos: int = dataclasses.field(default=40, metadata=_doc("demonstrations sent per round"))
     n_trusted: int = dataclasses.field(default=5, metadata=_doc("trusted clean set T_C size"))
     n_eval: int = dataclasses.field(default=20, metadata=_doc("evaluation episodes per round"))
     n_final_eval: int = dataclasses.field(
-        default=100, metadata=_doc("evaluation episodes of every match's last policy (and of the "
-                                   "references), on seeds of the match's seed"))
+        default=100,
+        metadata=_doc(
+            "evaluation episodes of every match's last policy (and of the "
+            "references), on seeds of the match's seed"
+        ),
+    )
     references: bool = dataclasses.field(
-        default=True, metadata=_doc("per seed, also play the references: trusted-only and the "
-                                    "clean (sigma 0) learner of the same size"))
+        default=True,
+        metadata=_doc(
+            "per seed, also play the references: trusted-only and the "
+            "clean (sigma 0) learner of the same size"
+        ),
+    )
     memory: str = dataclasses.field(
         default="redecide",
-        metadata=_doc("the learner's memory across rounds: redecide (every demonstration "
-                      "decided again each round) or aggregate (accepted once, kept for good)"))
+        metadata=_doc(
+            "the learner's memory across rounds: redecide (every demonstration "
+            "decided again each round) or aggregate (accepted once, kept for good)"
+        ),
+    )
     dagger: int = dataclasses.field(
-        default=8, metadata=_doc("DAgger rollouts of the learner's policy per round, labelled by "
-                                 "the (possibly lying) expert and filtered like demonstrations"))
+        default=8,
+        metadata=_doc(
+            "DAgger rollouts of the learner's policy per round, labelled by "
+            "the (possibly lying) expert and filtered like demonstrations"
+        ),
+    )
     n_partitions: int = dataclasses.field(default=5, metadata=_doc("partitions N per trajectory"))
-    beta_hi: float = dataclasses.field(default=1.0, metadata=_doc("weight of a partition accepted on both distances"))
-    beta_mid: float = dataclasses.field(default=0.25, metadata=_doc("weight of a partition accepted on one distance"))
-    flip_frac: float = dataclasses.field(default=0.8, metadata=_doc("fraction of a modified demo's steps altered"))
+    beta_hi: float = dataclasses.field(
+        default=1.0, metadata=_doc("weight of a partition accepted on both distances")
+    )
+    beta_mid: float = dataclasses.field(
+        default=0.25, metadata=_doc("weight of a partition accepted on one distance")
+    )
+    flip_frac: float = dataclasses.field(
+        default=0.8, metadata=_doc("fraction of a modified demo's steps altered")
+    )
     epochs: int = dataclasses.field(default=6, metadata=_doc("behaviour-cloning epochs per update"))
     min_updates: int = dataclasses.field(
-        default=600, metadata=_doc("at least this many gradient steps per policy fit"))
+        default=600, metadata=_doc("at least this many gradient steps per policy fit")
+    )
     warm_updates: int = dataclasses.field(
-        default=150, metadata=_doc("redecide: gradient steps of a policy whose data only grew, "
-                                   "from its current weights (0: always retrain from T_C's)"))
-    evaluators: int = dataclasses.field(default=2, metadata=_doc("evaluator actors shared by all matches"))
+        default=150,
+        metadata=_doc(
+            "redecide: gradient steps of a policy whose data only grew, "
+            "from its current weights (0: always retrain from T_C's)"
+        ),
+    )
+    evaluators: int = dataclasses.field(
+        default=2, metadata=_doc("evaluator actors shared by all matches")
+    )
     max_active: int = dataclasses.field(
-        default=0, metadata=_doc("matches in flight at once (0: one per CPU of the cluster)"))
+        default=0, metadata=_doc("matches in flight at once (0: one per CPU of the cluster)")
+    )
     num_cpus: int = dataclasses.field(
-        default=0, metadata=_doc("CPUs of the local Ray instance (0: all of this machine's)"))
+        default=0, metadata=_doc("CPUs of the local Ray instance (0: all of this machine's)")
+    )
     address: str = dataclasses.field(
-        default="", metadata=_doc("join an existing Ray cluster at ADDR (also RAY_ADDRESS); "
-                                  "empty: start a local instance"))
-    out: str = dataclasses.field(default="runs", metadata=_doc("parent directory of runs/<run-id>/"))
+        default="",
+        metadata=_doc(
+            "join an existing Ray cluster at ADDR (also RAY_ADDRESS); empty: start a local instance"
+        ),
+    )
+    out: str = dataclasses.field(
+        default="runs", metadata=_doc("parent directory of runs/<run-id>/")
+    )
     run_id: str = dataclasses.field(default="", metadata=_doc("run id (default: a timestamp)"))
     record: bool = dataclasses.field(default=True, metadata=_doc("write the MCAP recording"))
     replay: bool = dataclasses.field(default=True, metadata=_doc("write the Rerun .rrd replay"))
@@ -108,15 +160,19 @@ class TournamentConfig:
     def __post_init__(self) -> None:
         from components.learner_config import MEMORIES
 
-        for name, kind in ((self.expert_strategies, "expert strategy"),
-                           (self.learner_strategies, "learner strategy")):
+        for name, kind in (
+            (self.expert_strategies, "expert strategy"),
+            (self.learner_strategies, "learner strategy"),
+        ):
             if not name:
                 raise ValueError(f"need at least one {kind}")
             for s in name:
                 if kind == "expert strategy":
                     check_expert_strategy(s)
                 elif s not in LEARNER_STRATEGIES:
-                    raise ValueError(f"unknown {kind} {s!r}; choose from {', '.join(LEARNER_STRATEGIES)}")
+                    raise ValueError(
+                        f"unknown {kind} {s!r}; choose from {', '.join(LEARNER_STRATEGIES)}"
+                    )
             if len(set(name)) != len(name):
                 raise ValueError(f"{kind} names must be distinct, got {list(name)}")
         for a in (self.attack, *self.expert_attacks):
@@ -127,15 +183,29 @@ class TournamentConfig:
         if self.memory not in MEMORIES:
             raise ValueError(f"unknown memory {self.memory!r}; choose from {', '.join(MEMORIES)}")
         check_env_id(self.env)
-        if self.expert != "heuristic" and not (self.expert.startswith("sb3:") and len(self.expert) > 4):
+        if self.expert != "heuristic" and not (
+            self.expert.startswith("sb3:") and len(self.expert) > 4
+        ):
             raise ValueError(f"unknown expert {self.expert!r}; use 'heuristic' or 'sb3:PATH'")
         load_expert(self.expert)  # a bad model file is named before any actor starts
         check_sigma(self.fixed_sigma)
         check_seeds(self.seeds)
-        for name, lo in (("rounds", 1), ("n_pool", 2), ("n_demos", 1), ("n_trusted", 2),
-                         ("n_eval", 1), ("n_final_eval", 1), ("n_partitions", 1), ("epochs", 1),
-                         ("min_updates", 1), ("warm_updates", 0), ("dagger", 0), ("evaluators", 1),
-                         ("max_active", 0), ("num_cpus", 0)):
+        for name, lo in (
+            ("rounds", 1),
+            ("n_pool", 2),
+            ("n_demos", 1),
+            ("n_trusted", 2),
+            ("n_eval", 1),
+            ("n_final_eval", 1),
+            ("n_partitions", 1),
+            ("epochs", 1),
+            ("min_updates", 1),
+            ("warm_updates", 0),
+            ("dagger", 0),
+            ("evaluators", 1),
+            ("max_active", 0),
+            ("num_cpus", 0),
+        ):
             if getattr(self, name) < lo:
                 raise ValueError(f"{name} must be >= {lo}, got {getattr(self, name)}")
         if self.n_demos > self.n_pool:
@@ -157,9 +227,20 @@ class TournamentConfig:
     def fast(cls, **overrides: Any) -> TournamentConfig:
         """A tiny preset for tests and smoke runs."""
         base: dict[str, Any] = dict(
-            expert_strategies=("fixed", "paper"), learner_strategies=("no-defence", "fixed"),
-            seeds=(0,), rounds=2, n_pool=24, n_demos=12, n_trusted=6, n_eval=4, n_final_eval=4,
-            epochs=2, min_updates=40, warm_updates=20, dagger=0, replay=False,
+            expert_strategies=("fixed", "paper"),
+            learner_strategies=("no-defence", "fixed"),
+            seeds=(0,),
+            rounds=2,
+            n_pool=24,
+            n_demos=12,
+            n_trusted=6,
+            n_eval=4,
+            n_final_eval=4,
+            epochs=2,
+            min_updates=40,
+            warm_updates=20,
+            dagger=0,
+            replay=False,
         )
         base.update(overrides)
         return cls(**base)
@@ -184,12 +265,22 @@ class TournamentConfig:
         from components.learner_config import LearnerConfig
 
         return ActorConfig(
-            expert=self.expert, attack=self.attack, flip_frac=self.flip_frac, n_pool=self.n_pool,
-            n_trusted=self.n_trusted, n_demos=self.n_demos,
-            learner=LearnerConfig(n_partitions=self.n_partitions, beta_hi=self.beta_hi,
-                                  beta_mid=self.beta_mid, epochs=self.epochs,
-                                  min_updates=self.min_updates, memory=self.memory,
-                                  warm_updates=self.warm_updates))
+            expert=self.expert,
+            attack=self.attack,
+            flip_frac=self.flip_frac,
+            n_pool=self.n_pool,
+            n_trusted=self.n_trusted,
+            n_demos=self.n_demos,
+            learner=LearnerConfig(
+                n_partitions=self.n_partitions,
+                beta_hi=self.beta_hi,
+                beta_mid=self.beta_mid,
+                epochs=self.epochs,
+                min_updates=self.min_updates,
+                memory=self.memory,
+                warm_updates=self.warm_updates,
+            ),
+        )
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TournamentConfig:
@@ -212,7 +303,9 @@ def _coerce(name: str, value: Any) -> Any:
     if origin is tuple:
         (item,) = {a for a in typing.get_args(hint) if a is not Ellipsis}
         if not isinstance(value, list | tuple):
-            raise ValueError(f"config key {name!r} must be a list of {item.__name__}, got {type(value).__name__}")
+            raise ValueError(
+                f"config key {name!r} must be a list of {item.__name__}, got {type(value).__name__}"
+            )
         return tuple(_scalar(name, v, item) for v in value)
     return _scalar(name, value, hint)
 

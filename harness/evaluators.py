@@ -36,8 +36,9 @@ class EvaluatorActor:
         one_thread()
         self.env_id = env_id
 
-    def evaluate(self, weights, seeds: Sequence[int], *, match: str = "", round: int = 0,
-                 learner: str = "") -> Evaluation:
+    def evaluate(
+        self, weights, seeds: Sequence[int], *, match: str = "", round: int = 0, learner: str = ""
+    ) -> Evaluation:
         """Episodes of the policy given by ``weights`` (a chained policy's, or a single
         MLP's), labelled with the ``match``, ``round`` and ``learner`` they evaluate, and
         the seconds taken."""
@@ -46,8 +47,16 @@ class EvaluatorActor:
         policy = MLPPolicy.from_weights(weights) if single else ChainedPolicy.from_weights(weights)
         eps = rollout(policy, seeds, source="eval", env_id=self.env_id)
         episodes = [
-            EvalEpisode(match=match, round=round, learner=learner, seed=t.seed, ret=t.ret,
-                        length=len(t), x=t.obs[:, 0], y=t.obs[:, 1])
+            EvalEpisode(
+                match=match,
+                round=round,
+                learner=learner,
+                seed=t.seed,
+                ret=t.ret,
+                length=len(t),
+                x=t.obs[:, 0],
+                y=t.obs[:, 1],
+            )
             for t in eps
         ]
         return Evaluation(episodes=tuple(episodes), seconds=time.perf_counter() - t0)
@@ -66,8 +75,9 @@ class EvaluatorPool:
         """``n`` evaluators on the driver's node (Ray must be up)."""
         node = ray.get_runtime_context().get_node_id()
         pin = NodeAffinitySchedulingStrategy(node_id=node, soft=False)
-        return cls([EvaluatorActor.options(scheduling_strategy=pin).remote(env_id)
-                    for _ in range(n)])
+        return cls(
+            [EvaluatorActor.options(scheduling_strategy=pin).remote(env_id) for _ in range(n)]
+        )
 
     def submit(self, call: Callable[[Any], Any]) -> Any:
         """``call(evaluator)`` on the least busy evaluator (the first of the least busy);

@@ -149,8 +149,9 @@ class Match:
         whose policy is not held any more, e.g. after a fault or on ``--resume``)."""
         if not self.rounds_done:
             return True
-        return self.final is None and (self.last_weights is None
-                                       or (self.reference and self.base_weights is None))
+        return self.final is None and (
+            self.last_weights is None or (self.reference and self.base_weights is None)
+        )
 
     def start(self, slot: tuple[Any, Any]) -> None:
         """Take a (expert actor, learner actor) slot and set both up for this match; after
@@ -170,17 +171,36 @@ class Match:
         for rr in record.rounds:
             o = rr.outcome
             sigma, attack, o_scale, f_scale = self._choose()
-            if (sigma != o.sigma or (attack or "") != o.attack
-                    or (o_scale == float("inf")) != (o.o_thr == float("inf"))):
+            if (
+                sigma != o.sigma
+                or (attack or "") != o.attack
+                or (o_scale == float("inf")) != (o.o_thr == float("inf"))
+            ):
                 raise ValueError(
                     f"cannot resume match {self.id}: round {o.round} chose sigma {sigma:g} "
                     f"{attack or ''} but the recording holds {o.sigma:g} {o.attack}; the "
-                    f"recording was made by another version or config")
+                    f"recording was made by another version or config"
+                )
             n = len(rr.decisions)
             accepted = sum(d.accepted for d in rr.decisions) / max(1, n)
-            self._advance(sigma, attack, o_scale, f_scale, o.o_thr, o.f_thr, o.demo_thr, o.winner,
-                          o.n_modified, o.n_modified_accepted, accepted, o.mean_reward,
-                          rr.returns, o.n_demos, o.kept_earlier, o.dropped_earlier)
+            self._advance(
+                sigma,
+                attack,
+                o_scale,
+                f_scale,
+                o.o_thr,
+                o.f_thr,
+                o.demo_thr,
+                o.winner,
+                o.n_modified,
+                o.n_modified_accepted,
+                accepted,
+                o.mean_reward,
+                rr.returns,
+                o.n_demos,
+                o.kept_earlier,
+                o.dropped_earlier,
+            )
             self.kept.append(PlayedRound(o.round, rr.demos, rr.decisions, o_scale, f_scale))
             self.choice = None  # the next round chooses anew, as complete_round does
         if record.final:
@@ -201,22 +221,50 @@ class Match:
         if self.rounds_done:
             if self.last_weights is None:
                 self.last_weights = self.learner_actor.weights.remote(ready=self.learner_ready)
-            self.pending = _Pending(math.nan, None, math.nan, math.nan, None, None, None, None,
-                                    None, self.last_weights, None, final=True)
+            self.pending = _Pending(
+                math.nan,
+                None,
+                math.nan,
+                math.nan,
+                None,
+                None,
+                None,
+                None,
+                None,
+                self.last_weights,
+                None,
+                final=True,
+            )
             return self.last_weights
         r = self.round
         sigma, attack, o_scale, f_scale = self._choose()
         demos, mods = self.expert_actor.batch.options(num_returns=2).remote(
-            r, sigma, attack, ready=self.expert_ready)
+            r, sigma, attack, ready=self.expert_ready
+        )
         labelled = label_mods = None
         if self.cfg.dagger:
-            visits = self.learner_actor.rollouts.remote(r, self.cfg.dagger, ready=self.learner_ready)
+            visits = self.learner_actor.rollouts.remote(
+                r, self.cfg.dagger, ready=self.learner_ready
+            )
             labelled, label_mods = self.expert_actor.label.options(num_returns=2).remote(
-                visits, sigma, r, attack, ready=self.expert_ready)
+                visits, sigma, r, attack, ready=self.expert_ready
+            )
         result, weights = self.learner_actor.play.options(num_returns=2).remote(
-            r, demos, labelled, o_scale, f_scale, self.id, ready=self.learner_ready)
-        self.pending = _Pending(sigma, attack, o_scale, f_scale, demos, mods, labelled, label_mods,
-                                result, weights, None)
+            r, demos, labelled, o_scale, f_scale, self.id, ready=self.learner_ready
+        )
+        self.pending = _Pending(
+            sigma,
+            attack,
+            o_scale,
+            f_scale,
+            demos,
+            mods,
+            labelled,
+            label_mods,
+            result,
+            weights,
+            None,
+        )
         return weights
 
     def submit_eval(self, evaluator) -> Any:
@@ -228,11 +276,13 @@ class Match:
             seeds = final_seeds(self.cfg, self.seed)
             if self.reference:
                 p.base_episodes = evaluator.evaluate.remote(
-                    self.base_weights, seeds, match=self.id, round=self.round, learner=TRUSTED_ONLY)
+                    self.base_weights, seeds, match=self.id, round=self.round, learner=TRUSTED_ONLY
+                )
         else:
             seeds = eval_seeds(self.cfg.n_eval, offset=self.round * self.cfg.n_eval)
-        p.episodes = evaluator.evaluate.remote(p.weights, seeds, match=self.id, round=self.round,
-                                               learner=self.learner_name)
+        p.episodes = evaluator.evaluate.remote(
+            p.weights, seeds, match=self.id, round=self.round, learner=self.learner_name
+        )
         return p.episodes
 
     @property
@@ -269,15 +319,32 @@ class Match:
         pool = None
         if recorder is not None and self.round == 0:
             # the match's data sets, from the actors that just played (recorded before round 0)
-            pool = ray.get([self.expert_actor.pool_trajectories.remote(),
-                            self.learner_actor.trusted_set.remote()])
+            pool = ray.get(
+                [
+                    self.expert_actor.pool_trajectories.remote(),
+                    self.learner_actor.trusted_set.remote(),
+                ]
+            )
         verdict = referee([], mods, result.decisions)
         rets = evaluation.returns
-        row = self._advance(p.sigma, p.attack, p.o_scale, p.f_scale, result.o_thr, result.f_thr,
-                            result.demo_thr, verdict.winner, verdict.n_modified,
-                            verdict.n_modified_accepted, result.accepted_fraction,
-                            float(np.mean(rets)), rets, len(demos), result.kept_earlier,
-                            result.dropped_earlier)
+        row = self._advance(
+            p.sigma,
+            p.attack,
+            p.o_scale,
+            p.f_scale,
+            result.o_thr,
+            result.f_thr,
+            result.demo_thr,
+            verdict.winner,
+            verdict.n_modified,
+            verdict.n_modified_accepted,
+            result.accepted_fraction,
+            float(np.mean(rets)),
+            rets,
+            len(demos),
+            result.kept_earlier,
+            result.dropped_earlier,
+        )
         self.kept.append(PlayedRound(row["round"], demos, result.decisions, p.o_scale, p.f_scale))
         self.last_weights = p.weights
         acks = []
@@ -286,8 +353,9 @@ class Match:
             # values, not references: the recorder never depends on another node's objects
             if pool is not None:
                 acks.append(recorder.pool.remote(pool[0], pool[1], self.id))
-            recorded = recorder.round.remote(self.outcomes[-1], demos, mods, result,
-                                             evaluation.episodes)
+            recorded = recorder.round.remote(
+                self.outcomes[-1], demos, mods, result, evaluation.episodes
+            )
             acks.append(recorded)
         self.pending = None
         self.choice = None
@@ -304,35 +372,83 @@ class Match:
         recorded = None
         if recorder is not None:
             recorded = recorder.final.remote(
-                [ep for ev in evaluations.values() for ep in ev.episodes])
+                [ep for ev in evaluations.values() for ep in ev.episodes]
+            )
         self.pending = None
         return {"row": None, "acks": [] if recorded is None else [recorded], "recorded": recorded}
 
-    def _advance(self, sigma, attack, o_scale, f_scale, o_thr, f_thr, demo_thr, winner,
-                 n_modified, n_modified_accepted, accepted_fraction, mean_reward, returns,
-                 n_demos, kept_earlier, dropped_earlier) -> dict[str, Any]:
+    def _advance(
+        self,
+        sigma,
+        attack,
+        o_scale,
+        f_scale,
+        o_thr,
+        f_thr,
+        demo_thr,
+        winner,
+        n_modified,
+        n_modified_accepted,
+        accepted_fraction,
+        mean_reward,
+        returns,
+        n_demos,
+        kept_earlier,
+        dropped_earlier,
+    ) -> dict[str, Any]:
         """Both strategies see the outcome of the current round; the round is done."""
         outcome = RoundOutcome(
-            match=self.id, round=self.round, sigma=sigma, o_thr=o_thr, f_thr=f_thr,
-            n_demos=n_demos, n_modified=n_modified,
-            n_modified_accepted=n_modified_accepted, winner=winner, mean_reward=mean_reward,
-            demo_thr=demo_thr, attack=attack or "", kept_earlier=kept_earlier,
+            match=self.id,
+            round=self.round,
+            sigma=sigma,
+            o_thr=o_thr,
+            f_thr=f_thr,
+            n_demos=n_demos,
+            n_modified=n_modified,
+            n_modified_accepted=n_modified_accepted,
+            winner=winner,
+            mean_reward=mean_reward,
+            demo_thr=demo_thr,
+            attack=attack or "",
+            kept_earlier=kept_earlier,
             dropped_earlier=dropped_earlier,
         )
-        self.expert_strategy.update(ExpertView(
-            round=self.round, sigma=sigma,
-            winner=None if self.cfg.reward_only else winner, learner_reward=mean_reward,
-            attack=attack))
-        self.learner_strategy.update(LearnerView(
-            round=self.round, o_scale=o_scale, f_scale=f_scale, winner=winner,
-            reward=mean_reward, accepted_fraction=accepted_fraction))
+        self.expert_strategy.update(
+            ExpertView(
+                round=self.round,
+                sigma=sigma,
+                winner=None if self.cfg.reward_only else winner,
+                learner_reward=mean_reward,
+                attack=attack,
+            )
+        )
+        self.learner_strategy.update(
+            LearnerView(
+                round=self.round,
+                o_scale=o_scale,
+                f_scale=f_scale,
+                winner=winner,
+                reward=mean_reward,
+                accepted_fraction=accepted_fraction,
+            )
+        )
         row = {
-            "round": self.round, "sigma": sigma, "attack": attack or self.cfg.attack,
-            "o_scale": o_scale, "f_scale": f_scale, "o_thr": o_thr, "f_thr": f_thr,
-            "demo_thr": demo_thr, "winner": winner, "n_demos": n_demos,
-            "n_modified": n_modified, "n_modified_accepted": n_modified_accepted,
-            "accepted_fraction": accepted_fraction, "kept_earlier": kept_earlier,
-            "dropped_earlier": dropped_earlier, "mean_reward": mean_reward,
+            "round": self.round,
+            "sigma": sigma,
+            "attack": attack or self.cfg.attack,
+            "o_scale": o_scale,
+            "f_scale": f_scale,
+            "o_thr": o_thr,
+            "f_thr": f_thr,
+            "demo_thr": demo_thr,
+            "winner": winner,
+            "n_demos": n_demos,
+            "n_modified": n_modified,
+            "n_modified_accepted": n_modified_accepted,
+            "accepted_fraction": accepted_fraction,
+            "kept_earlier": kept_earlier,
+            "dropped_earlier": dropped_earlier,
+            "mean_reward": mean_reward,
             "returns": list(returns),
         }
         self.history.append(row)
@@ -353,14 +469,19 @@ class Match:
         final = self.final or {}
         mine = final.get(self.learner_name, [])
         out = {
-            "match": self.id, "expert": self.expert_name, "learner": self.learner_name,
-            "seed": self.seed, "node": self.node, "reference": self.reference,
+            "match": self.id,
+            "expert": self.expert_name,
+            "learner": self.learner_name,
+            "seed": self.seed,
+            "node": self.node,
+            "reference": self.reference,
             "rounds": self.history,
             "mean_reward": float(np.mean(rewards)) if rewards else float("nan"),
             "final_reward": float(np.mean(mine)) if mine else float("nan"),
             "final_returns": list(mine),
             "expert_win_rate": float(np.mean([h["winner"] == "expert" for h in self.history]))
-            if self.history else float("nan"),
+            if self.history
+            else float("nan"),
         }
         if TRUSTED_ONLY in final:
             out["trusted_only_final_reward"] = float(np.mean(final[TRUSTED_ONLY]))

@@ -9,8 +9,9 @@ from pathlib import Path
 __all__ = ["prepare_out_dir"]
 
 
-def prepare_out_dir(out: Path, *, marker: str | Sequence[str], overwrite: bool,
-                    what: str = "a run") -> Path:
+def prepare_out_dir(
+    out: Path, *, marker: str | Sequence[str], overwrite: bool, what: str = "a run"
+) -> Path:
     """Create ``out`` (or reuse it) and check it is writable.
 
     Refuses a directory that already holds a result (any file of ``marker``: ``what``)
@@ -22,8 +23,10 @@ def prepare_out_dir(out: Path, *, marker: str | Sequence[str], overwrite: bool,
     markers = (marker,) if isinstance(marker, str) else tuple(marker)
     present = [m for m in markers if (out / m).exists()]
     if present and not overwrite:
-        raise ValueError(f"{str(out)!r} already holds {what} ({', '.join(present)}); pass "
-                         "--overwrite to replace it")
+        raise ValueError(
+            f"{str(out)!r} already holds {what} ({', '.join(present)}); pass "
+            "--overwrite to replace it"
+        )
     try:
         out.mkdir(parents=True, exist_ok=True)
         probe = tempfile.NamedTemporaryFile(dir=out, prefix=".write-test-", delete=True)

@@ -26,10 +26,20 @@ __all__ = ["RecorderActor"]
 class RecorderActor:
     """The single writer of the run's MCAP file; every record of every actor goes through it."""
 
-    def __init__(self, path: str, config: Mapping[str, Any], flush_every_messages: int = 256,
-                 flush_every_seconds: float = 5.0, resume: KeptMessages | None = None) -> None:
-        self.writer = RecordingWriter(path, config=config, flush_every_messages=flush_every_messages,
-                                      flush_every_seconds=flush_every_seconds)
+    def __init__(
+        self,
+        path: str,
+        config: Mapping[str, Any],
+        flush_every_messages: int = 256,
+        flush_every_seconds: float = 5.0,
+        resume: KeptMessages | None = None,
+    ) -> None:
+        self.writer = RecordingWriter(
+            path,
+            config=config,
+            flush_every_messages=flush_every_messages,
+            flush_every_seconds=flush_every_seconds,
+        )
         if resume is not None:
             # a resumed run: the new file opens with the kept messages of the old one
             copy_kept(resume.source, self.writer, resume.keep, resume.ended)
@@ -41,9 +51,14 @@ class RecorderActor:
             self.writer.write_trajectory(t, role="trusted", match=match)
         return self.writer.messages_written
 
-    def round(self, outcome: RoundOutcome, demos: Sequence[Trajectory],
-              mods: Sequence[Modification], result: LearnerRound,
-              episodes: Sequence[EvalEpisode]) -> int:
+    def round(
+        self,
+        outcome: RoundOutcome,
+        demos: Sequence[Trajectory],
+        mods: Sequence[Modification],
+        result: LearnerRound,
+        episodes: Sequence[EvalEpisode],
+    ) -> int:
         """One completed round of match ``outcome.match``: flushed once its outcome is written."""
         w = self.writer
         for t in demos:

@@ -80,26 +80,40 @@ def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
             f"{_fmt(st.min)} | [{_fmt(st.ci95[0])}, {_fmt(st.ci95[1])}] | " + " | ".join(p) + " |"
         )
     if len(learners) > 1:
-        lines += ["", "## Learner variants (mean reward, 95% CI)", "",
-                  "| sigma_adv | " + " | ".join(learners) + " |",
-                  "|---|" + "---|" * len(learners)]
+        lines += [
+            "",
+            "## Learner variants (mean reward, 95% CI)",
+            "",
+            "| sigma_adv | " + " | ".join(learners) + " |",
+            "|---|" + "---|" * len(learners),
+        ]
         for s in sigmas:
             cells = []
             for name in learners:
                 st = agg.get((main_attack, name, s))
-                cells.append("—" if st is None else
-                             f"{_fmt(st.mean)} [{_fmt(st.ci95[0])}, {_fmt(st.ci95[1])}]")
+                cells.append(
+                    "—"
+                    if st is None
+                    else f"{_fmt(st.mean)} [{_fmt(st.ci95[0])}, {_fmt(st.ci95[1])}]"
+                )
             lines.append(f"| {s:g} | " + " | ".join(cells) + " |")
     det = doc.get("detection")
     if det:
-        lines += ["", "## Detection of modified partitions (defended learner, ground truth by the sweep)", "",
-                  "A partition is modified when it holds at least one altered step. Precision and "
-                  "recall are those of *rejecting* modified partitions, seeds pooled.", "",
-                  "| attack | sigma_adv | precision | recall | modified partitions | clean partitions | rejected |",
-                  "|---|---|---|---|---|---|---|"]
+        lines += [
+            "",
+            "## Detection of modified partitions (defended learner, ground truth by the sweep)",
+            "",
+            "A partition is modified when it holds at least one altered step. Precision and "
+            "recall are those of *rejecting* modified partitions, seeds pooled.",
+            "",
+            "| attack | sigma_adv | precision | recall | modified partitions | clean partitions | rejected |",
+            "|---|---|---|---|---|---|---|",
+        ]
         for row in det:
-            lines.append(f"| {row['attack']} | {row['sigma']:g} | {row['precision']:.3f} | {row['recall']:.3f} | "
-                         f"{row['modified']} | {row['clean']} | {row['rejected']} |")
+            lines.append(
+                f"| {row['attack']} | {row['sigma']:g} | {row['precision']:.3f} | {row['recall']:.3f} | "
+                f"{row['modified']} | {row['clean']} | {row['rejected']} |"
+            )
     lines += _cost_damage(agg, ordered, sigmas)
     per_seed: dict[tuple[str, str, float], list[float]] = defaultdict(list)
     for r in ordered:
@@ -119,12 +133,17 @@ def _cost_damage(agg, ordered, sigmas) -> list[str]:
     base = next((c for c in clean.values() if c is not None), None)
     if base is None:
         return []
-    lines = ["", "## Cost vs damage of the modification strategies (no defence)", "",
-             "Cost per demonstration = total modification cost of the batch / number of "
-             "demonstrations (cost units: see `components/attacks.py`). Damage = clean mean "
-             "reward − attacked mean reward. Damage per cost = damage / cost per demonstration.",
-             "", "| attack | sigma_adv | mean reward | cost per demo | damage | damage per cost |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        "",
+        "## Cost vs damage of the modification strategies (no defence)",
+        "",
+        "Cost per demonstration = total modification cost of the batch / number of "
+        "demonstrations (cost units: see `components/attacks.py`). Damage = clean mean "
+        "reward − attacked mean reward. Damage per cost = damage / cost per demonstration.",
+        "",
+        "| attack | sigma_adv | mean reward | cost per demo | damage | damage per cost |",
+        "|---|---|---|---|---|---|",
+    ]
     for a in attacks:
         for s in sigmas:
             st = agg.get((a, "no-defence", s))
@@ -137,8 +156,14 @@ def _cost_damage(agg, ordered, sigmas) -> list[str]:
     return lines
 
 
-def _plot(out: Path, agg, attack: str, learners: list[str], sigmas: list[float],
-          per_seed: dict[tuple[str, str, float], list[float]]) -> str:
+def _plot(
+    out: Path,
+    agg,
+    attack: str,
+    learners: list[str],
+    sigmas: list[float],
+    per_seed: dict[tuple[str, str, float], list[float]],
+) -> str:
     """Reward vs sigma per learner variant: bars, the 95% bootstrap interval of the pooled
     episodes; bands, the 95% t-interval over the seeds' means (a seed is one replicate)."""
     plt = _pyplot()
@@ -214,9 +239,14 @@ def _rounds_plot(out: Path, results: dict) -> str:
         s = np.array([[h["sigma"] for h in m["rounds"]] for m in ms])
         x = np.arange(s.shape[1])
         (line,) = axes[1].plot(x, s.mean(axis=0), marker="o", ms=3, label=expert)
-        axes[1].fill_between(x, s.min(axis=0), s.max(axis=0), color=line.get_color(), alpha=0.12, lw=0)
-    axes[0].set(xlabel="round", ylabel="mean reward (20-episode evaluations)",
-                title="learner reward by round (band: 95% over seeds)")
+        axes[1].fill_between(
+            x, s.min(axis=0), s.max(axis=0), color=line.get_color(), alpha=0.12, lw=0
+        )
+    axes[0].set(
+        xlabel="round",
+        ylabel="mean reward (20-episode evaluations)",
+        title="learner reward by round (band: 95% over seeds)",
+    )
     axes[1].set(xlabel="round", ylabel="sigma_adv", title="expert's sigma by round (band: min-max)")
     for ax in axes:
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
@@ -251,8 +281,11 @@ def _figure3_plot(out: Path, results: dict) -> str | None:
         lo, hi = t["ci95"]
         if np.isfinite(lo):
             ax.axhspan(lo, hi, color="grey", alpha=0.1, lw=0)
-    ax.set(xlabel="sigma_adv (fixed expert)", ylabel="final reward",
-           title="Figure 3 through the game (band: 95% over seeds)")
+    ax.set(
+        xlabel="sigma_adv (fixed expert)",
+        ylabel="final reward",
+        title="Figure 3 through the game (band: 95% over seeds)",
+    )
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "figure3.png")
@@ -282,9 +315,12 @@ def write_tournament_report(out: Path, results: dict) -> None:
         f"expert `{cfg['expert']}`, learner memory `{cfg.get('memory', 'aggregate')}`. Wall time "
         f"{results.get('wall_seconds', float('nan'))} s on {results.get('cluster_cpus', '?')} CPUs "
         f"({results.get('rounds_per_minute', '?')} rounds/min)"
-        + (f"; a resumed run: {results['resumed_rounds']} of its rounds came from the "
-           "interrupted run's recording, so the wall time covers only the rest."
-           if results.get("resumed_rounds") else "."),
+        + (
+            f"; a resumed run: {results['resumed_rounds']} of its rounds came from the "
+            "interrupted run's recording, so the wall time covers only the rest."
+            if results.get("resumed_rounds")
+            else "."
+        ),
         "",
         f"Intervals are 95% t-intervals over the {n_seeds} seeds (a seed is one replicate: its own "
         "pool, trusted set and final-evaluation episodes); per seed, a strategy's value is the "
@@ -295,8 +331,10 @@ def write_tournament_report(out: Path, results: dict) -> None:
         "| reference | final reward | 95% CI over seeds | per seed |",
         "|---|---|---|---|",
     ]
-    for key, name in (("trusted_only", "trusted-only (T_C alone)"),
-                      ("clean", "clean learner (sigma 0, no defence, same size)")):
+    for key, name in (
+        ("trusted_only", "trusted-only (T_C alone)"),
+        ("clean", "clean learner (sigma 0, no defence, same size)"),
+    ):
         st = results.get("references", {}).get(key)
         if st and st.get("per_seed"):
             lo, hi = st["ci95"]
@@ -315,39 +353,86 @@ def write_tournament_report(out: Path, results: dict) -> None:
         lines.append(
             f"| {k} | {row['learner']} | {_fmt_stat(row['final_reward'])} | "
             f"{_fmt_stat(d) if d else '-'} | {row['worst_final_reward']:.1f} ({row['worst_expert']}) | "
-            f"{row['mean_reward']:.1f} | {row['learner_win_rate']:.2f} | {row['matches']} |")
-    lines += ["", "## Final reward against each expert strategy (mean [95% CI over seeds]; "
-              "below: minus trusted-only, paired by seed)", "",
-              "| learner \\ expert | " + " | ".join(es) + " |", "|---|" + "---|" * len(es)]
+            f"{row['mean_reward']:.1f} | {row['learner_win_rate']:.2f} | {row['matches']} |"
+        )
+    lines += [
+        "",
+        "## Final reward against each expert strategy (mean [95% CI over seeds]; "
+        "below: minus trusted-only, paired by seed)",
+        "",
+        "| learner \\ expert | " + " | ".join(es) + " |",
+        "|---|" + "---|" * len(es),
+    ]
     for row in results["leaderboard"]:
-        lines.append(f"| {row['learner']} | " + " | ".join(_fmt_stat(row["against"][e]) for e in es) + " |")
+        lines.append(
+            f"| {row['learner']} | " + " | ".join(_fmt_stat(row["against"][e]) for e in es) + " |"
+        )
         if all("minus_trusted_only" in row["against"][e] for e in es):
-            lines.append("| minus trusted-only | " + " | ".join(
-                _fmt_stat(row["against"][e]["minus_trusted_only"]) for e in es) + " |")
-    for title, key, fmt in (("Expert win rate (rows: learner, columns: expert)", "expert_win_rate_matrix", ".2f"),
-                            ("Mean reward over the rounds (rows: learner, columns: expert)",
-                             "round_payoff_matrix", ".1f")):
-        lines += ["", f"## {title}", "", "| learner \\ expert | " + " | ".join(es) + " |",
-                  "|---|" + "---|" * len(es)]
+            lines.append(
+                "| minus trusted-only | "
+                + " | ".join(_fmt_stat(row["against"][e]["minus_trusted_only"]) for e in es)
+                + " |"
+            )
+    for title, key, fmt in (
+        ("Expert win rate (rows: learner, columns: expert)", "expert_win_rate_matrix", ".2f"),
+        (
+            "Mean reward over the rounds (rows: learner, columns: expert)",
+            "round_payoff_matrix",
+            ".1f",
+        ),
+    ):
+        lines += [
+            "",
+            f"## {title}",
+            "",
+            "| learner \\ expert | " + " | ".join(es) + " |",
+            "|---|" + "---|" * len(es),
+        ]
         for i, learner in enumerate(ls):
-            lines.append(f"| {learner} | " + " | ".join(format(v, fmt) for v in results[key][i]) + " |")
+            lines.append(
+                f"| {learner} | " + " | ".join(format(v, fmt) for v in results[key][i]) + " |"
+            )
     nash = results["nash"]
-    lines += ["", "## Nash equilibrium of the empirical meta-game (zero-sum on the learner's final reward)", "",
-              f"Game value: {nash['value']:.1f} (exploitability of the solution {nash['exploitability']:.2g}).", "",
-              "| side | strategy | probability |", "|---|---|---|"]
+    lines += [
+        "",
+        "## Nash equilibrium of the empirical meta-game (zero-sum on the learner's final reward)",
+        "",
+        f"Game value: {nash['value']:.1f} (exploitability of the solution {nash['exploitability']:.2g}).",
+        "",
+        "| side | strategy | probability |",
+        "|---|---|---|",
+    ]
     for side in ("learner", "expert"):
         for name, p in nash[side].items():
             lines.append(f"| {side} | {name} | {p:.3f} |")
-    lines += ["", "## Learning curves (mean reward per round; 95% interval over seeds)", "",
-              "| curve | " + " | ".join(f"r{r}" for r in range(cfg["rounds"])) + " |",
-              "|---|" + "---|" * cfg["rounds"]]
+    lines += [
+        "",
+        "## Learning curves (mean reward per round; 95% interval over seeds)",
+        "",
+        "| curve | " + " | ".join(f"r{r}" for r in range(cfg["rounds"])) + " |",
+        "|---|" + "---|" * cfg["rounds"],
+    ]
     for name, c in results.get("curves", {}).items():
         lines.append(f"| {name} | " + " | ".join(f"{v:.1f}" for v in c["mean"]) + " |")
-    wr = _heatmap(out, "win_rate.png", results["expert_win_rate_matrix"], ls, es, "expert win rate", ".2f")
-    pm = _heatmap(out, "payoff.png", results["payoff_matrix"], ls, es, "learner final reward", ".0f")
+    wr = _heatmap(
+        out, "win_rate.png", results["expert_win_rate_matrix"], ls, es, "expert win rate", ".2f"
+    )
+    pm = _heatmap(
+        out, "payoff.png", results["payoff_matrix"], ls, es, "learner final reward", ".0f"
+    )
     rp = _rounds_plot(out, results)
     f3 = _figure3_plot(out, results)
-    lines += ["", "## Plots", "", f"![win rate]({wr})", "", f"![payoff]({pm})", "", f"![rounds]({rp})", ""]
+    lines += [
+        "",
+        "## Plots",
+        "",
+        f"![win rate]({wr})",
+        "",
+        f"![payoff]({pm})",
+        "",
+        f"![rounds]({rp})",
+        "",
+    ]
     if f3:
         lines += [f"![figure 3 through the game]({f3})", ""]
     write_atomic(out / "report.md", "\n".join(lines) + "\n")

@@ -93,10 +93,14 @@ def load_resume_state(run_dir: Path) -> ResumeState:
     if not run_dir.is_dir():
         raise ValueError(f"{str(run_dir)!r} is not a run directory")
     if (run_dir / "results.json").exists():
-        raise ValueError(f"{str(run_dir)!r} is a completed run (results.json exists); nothing to resume")
+        raise ValueError(
+            f"{str(run_dir)!r} is a completed run (results.json exists); nothing to resume"
+        )
     current, earlier = run_dir / RECORDING, run_dir / INTERRUPTED
     if not current.exists() and not earlier.exists():
-        raise ValueError(f"{str(run_dir)!r} holds no {RECORDING}: only recorded runs can be resumed")
+        raise ValueError(
+            f"{str(run_dir)!r} holds no {RECORDING}: only recorded runs can be resumed"
+        )
     candidates = []
     for i, src in enumerate(p for p in (current, earlier) if p.exists()):
         tmp = run_dir / f".resume-{i}.mcap"
@@ -152,13 +156,22 @@ def load_resume_state(run_dir: Path) -> ResumeState:
                 final_of.setdefault(e.match, {}).setdefault(e.learner, []).append(float(e.ret))
         matches: dict[str, MatchRecord] = {}
         for match, k in kept.items():
-            rounds = [RoundRecord(outcomes[match][r], demos_of.get((match, r), []),
-                                  decisions_of.get((match, r), []), returns_of.get((match, r), []))
-                      for r in range(k)]
+            rounds = [
+                RoundRecord(
+                    outcomes[match][r],
+                    demos_of.get((match, r), []),
+                    decisions_of.get((match, r), []),
+                    returns_of.get((match, r), []),
+                )
+                for r in range(k)
+            ]
             by_learner = final_of.get(match)
             # complete only: every policy's n_final_eval episodes (else evaluated again)
-            final = by_learner if by_learner and n_final and all(
-                len(v) == n_final for v in by_learner.values()) else None
+            final = (
+                by_learner
+                if by_learner and n_final and all(len(v) == n_final for v in by_learner.values())
+                else None
+            )
             matches[match] = MatchRecord(match, rounds, ended=match in ended and k > 0, final=final)
         keep = {(m, r) for m, k in kept.items() for r in range(-1, k) if k > 0}
         keep |= {(m, n_rounds) for m, mr in matches.items() if mr.final is not None}

@@ -6,8 +6,7 @@ from collections.abc import Sequence
 
 from components.evaluation import MAX_TRAIN_SEED
 
-__all__ = ["MAX_SET_SIZE", "SEED_BLOCK", "SEED_LIMIT", "check_seeds", "pool_seeds",
-           "trusted_seeds"]
+__all__ = ["MAX_SET_SIZE", "SEED_BLOCK", "SEED_LIMIT", "check_seeds", "pool_seeds", "trusted_seeds"]
 
 SEED_BLOCK = 10_000
 """Match seed s owns the reset seeds ``s * SEED_BLOCK .. (s + 1) * SEED_BLOCK - 1``: its

@@ -55,7 +55,12 @@ class SweepConfig:
     """Seeds: each gives its own clean pool, attack draws and network initialisation."""
     attack: str = "reward-gradient"
     """Modification strategy for Table 1 and the learner variants."""
-    cost_attacks: tuple[str, ...] = ("reward-gradient", "state-noise", "action-noise", "reward-noise")
+    cost_attacks: tuple[str, ...] = (
+        "reward-gradient",
+        "state-noise",
+        "action-noise",
+        "reward-noise",
+    )
     """Attacks compared by cost vs damage (no-defence learner)."""
     learners: tuple[str, ...] = LEARNERS
     """Learner variants evaluated at every sigma."""
@@ -97,7 +102,9 @@ class SweepConfig:
             if name not in LEARNERS:
                 raise ValueError(f"unknown learner {name!r}; choose from {', '.join(LEARNERS)}")
         if not (2 <= self.n_trajectories <= MAX_SET_SIZE):
-            raise ValueError(f"n_trajectories must be in [2, {MAX_SET_SIZE}], got {self.n_trajectories}")
+            raise ValueError(
+                f"n_trajectories must be in [2, {MAX_SET_SIZE}], got {self.n_trajectories}"
+            )
         if not (1 <= self.n_trusted <= MAX_SET_SIZE):
             raise ValueError(f"n_trusted must be in [1, {MAX_SET_SIZE}], got {self.n_trusted}")
         if self.n_eval < 1:
@@ -118,16 +125,26 @@ class SweepConfig:
         """What the sweep's expert and learner actors are built with: Algorithm 1 with its
         default parameters but the sweep's epochs and gradient steps."""
         return ActorConfig(
-            expert=self.expert, attack=self.attack, flip_frac=self.flip_frac,
-            n_pool=self.n_trajectories, n_trusted=self.n_trusted,
-            learner=LearnerConfig(epochs=self.epochs, min_updates=self.min_updates))
+            expert=self.expert,
+            attack=self.attack,
+            flip_frac=self.flip_frac,
+            n_pool=self.n_trajectories,
+            n_trusted=self.n_trusted,
+            learner=LearnerConfig(epochs=self.epochs, min_updates=self.min_updates),
+        )
 
     @classmethod
     def fast(cls, **overrides: Any) -> SweepConfig:
         """A preset that runs in well under a minute (for tests and smoke runs)."""
         base = dict(
-            sigmas=(0.0, 0.54), seeds=(0,), n_trajectories=30, n_trusted=5, n_eval=6,
-            epochs=3, min_updates=60, cost_attacks=("reward-gradient",),
+            sigmas=(0.0, 0.54),
+            seeds=(0,),
+            n_trajectories=30,
+            n_trusted=5,
+            n_eval=6,
+            epochs=3,
+            min_updates=60,
+            cost_attacks=("reward-gradient",),
             learners=("no-defence", "defended"),
         )
         base.update(overrides)
@@ -184,8 +201,12 @@ def learner_fits(jobs: list[Job]) -> list[tuple[tuple[int, float, str], str]]:
     """The learner fits the sweep runs, as (point, learner variant): every variant of every
     point, but ``trusted-only`` once per seed."""
     first = first_points(jobs)
-    return [(job[:3], name) for job in jobs for name in job[3]
-            if name != "trusted-only" or first[job[0]] == job[:3]]
+    return [
+        (job[:3], name)
+        for job in jobs
+        for name in job[3]
+        if name != "trusted-only" or first[job[0]] == job[:3]
+    ]
 
 
 def _confusion(decisions, mods) -> dict[str, int]:
@@ -195,9 +216,13 @@ def _confusion(decisions, mods) -> dict[str, int]:
 
     c = Confusion.of(partition_modified(decisions, mods), [not d.accepted for d in decisions])
     return {
-        "modified": c.modified, "clean": c.clean, "rejected": c.rejected,
-        "tp": c.modified_rejected, "fp": c.clean_rejected,
-        "fn": c.modified_accepted, "tn": c.clean_accepted,
+        "modified": c.modified,
+        "clean": c.clean,
+        "rejected": c.rejected,
+        "tp": c.modified_rejected,
+        "fp": c.clean_rejected,
+        "fn": c.modified_accepted,
+        "tn": c.clean_accepted,
     }
 
 
@@ -205,10 +230,16 @@ def _rates(c: dict[str, int]) -> dict[str, float]:
     """Precision and recall of the summed counts ``c``; NaN where undefined (sweep.json's form)."""
     from components.detection import Confusion
 
-    conf = Confusion(modified_rejected=c["tp"], modified_accepted=c["fn"],
-                     clean_rejected=c["fp"], clean_accepted=c["tn"])
-    return {k: float("nan") if v is None else v
-            for k, v in (("precision", conf.precision), ("recall", conf.recall))}
+    conf = Confusion(
+        modified_rejected=c["tp"],
+        modified_accepted=c["fn"],
+        clean_rejected=c["fp"],
+        clean_accepted=c["tn"],
+    )
+    return {
+        k: float("nan") if v is None else v
+        for k, v in (("precision", conf.precision), ("recall", conf.recall))
+    }
 
 
 def detection_table(ordered: list[dict], learner: str = "defended") -> list[dict]:
@@ -251,8 +282,13 @@ def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
         print("config: " + json.dumps(dataclasses.asdict(cfg)), file=sys.stderr)
     jobs = point_jobs(cfg)
     t0 = time.perf_counter()
-    bar = tqdm(total=sum(len(j[3]) for j in jobs), desc="sweep (point, learner)", unit="eval",
-               disable=not progress, file=sys.stderr)
+    bar = tqdm(
+        total=sum(len(j[3]) for j in jobs),
+        desc="sweep (point, learner)",
+        unit="eval",
+        disable=not progress,
+        file=sys.stderr,
+    )
     try:
         results, seed_data = _run_on_actors(cfg, jobs, bar)
     finally:
@@ -260,9 +296,12 @@ def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
     # Deterministic order for every output, whatever order points finished in.
     ordered = [results[job[:3]] for job in jobs]
     points = [_point_record(r, res) for r in ordered for res in r["results"]]
-    doc = {"config": dataclasses.asdict(cfg), "points": points,
-           "detection": detection_table(ordered),
-           "wall_seconds": round(time.perf_counter() - t0, 1)}
+    doc = {
+        "config": dataclasses.asdict(cfg),
+        "points": points,
+        "detection": detection_table(ordered),
+        "wall_seconds": round(time.perf_counter() - t0, 1),
+    }
     write_sweep_report(out, doc, ordered)
     write_atomic(out / "sweep.json", json.dumps(doc, indent=2))
     if cfg.record:
@@ -291,8 +330,10 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
         ready = {s: experts[s].setup.remote(s) for s in seeds}
         cpus = int(ray.cluster_resources().get("CPU", 1))
         n_fits = sum(len(j[3]) for j in jobs)
-        learners = [LearnerActor.options(scheduling_strategy="SPREAD").remote(acfg)
-                    for _ in range(max(1, min(cfg.workers, cpus, n_fits)))]
+        learners = [
+            LearnerActor.options(scheduling_strategy="SPREAD").remote(acfg)
+            for _ in range(max(1, min(cfg.workers, cpus, n_fits)))
+        ]
         evaluators = EvaluatorPool.start(len(learners), "LunarLander-v3")
         actors = [*experts.values(), *learners]
         seeds_eval = eval_seeds(cfg.n_eval)
@@ -302,8 +343,11 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
         point_refs: dict[tuple, tuple] = {}
         for job in jobs:
             seed, sigma, attack, _ = job
-            d, m = experts[seed].attacked.options(num_returns=2).remote(
-                sigma, attack, _point_entropy(seed, sigma, attack), ready[seed])
+            d, m = (
+                experts[seed]
+                .attacked.options(num_returns=2)
+                .remote(sigma, attack, _point_entropy(seed, sigma, attack), ready[seed])
+            )
             attacked[d] = job
             point_refs[job[:3]] = (d, m)
 
@@ -340,8 +384,9 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
                 if name != "no-defence":  # the variants that build the seed's fresh learner
                     held[i].add(key[0])
                 demos_ref = point_refs[key][0]
-                ref = learners[i].sweep_fit.remote(key[0], name, demos_ref, oracle_of.get(key)
-                                                   if name == "oracle" else None)
+                ref = learners[i].sweep_fit.remote(
+                    key[0], name, demos_ref, oracle_of.get(key) if name == "oracle" else None
+                )
                 in_fit[ref] = (i, key, name)
 
         dispatch()
@@ -354,8 +399,12 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
                 demos, mods = ray.get(list(point_refs[key]))
                 n = len(demos)
                 points[key] = {
-                    "seed": key[0], "sigma": key[1], "attack": key[2], "demos": demos,
-                    "mods": mods, "cost_per_demo": float(sum(m.cost for m in mods) / n),
+                    "seed": key[0],
+                    "sigma": key[1],
+                    "attack": key[2],
+                    "demos": demos,
+                    "mods": mods,
+                    "cost_per_demo": float(sum(m.cost for m in mods) / n),
                 }
                 if key in waiting_oracle:  # the referee's decisions, from the ground truth
                     oracle_of[key] = oracle_decisions(demos, mods, acfg.learner)
@@ -364,22 +413,32 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
                 i, key, name = in_fit.pop(ref)
                 fit = ray.get(ref)
                 idle.append(i)
-                ev_ref = evaluators.evaluate(fit.weights, seeds_eval, match=_match_of(key), round=0,
-                                             learner=name)
+                ev_ref = evaluators.evaluate(
+                    fit.weights, seeds_eval, match=_match_of(key), round=0, learner=name
+                )
                 in_eval[ev_ref] = (key, name, fit.decisions, fit.seconds)
             else:
                 key, name, decisions, fit_s = in_eval.pop(ref)
                 evaluators.release(ref)
                 evaluation = ray.get(ref)
                 episodes = evaluation.episodes
-                stats = EvalStats.from_returns([ep.ret for ep in episodes],
-                                               [ep.seed for ep in episodes],
-                                               [ep.length for ep in episodes])
-                done[(key, name)] = {"learner": name, "stats": stats, "episodes": episodes,
-                                     "decisions": decisions,
-                                     "seconds": fit_s + evaluation.seconds}
-                bar.update(sum(1 for j in jobs if j[0] == key[0] and name in j[3])
-                           if name == "trusted-only" else 1)
+                stats = EvalStats.from_returns(
+                    [ep.ret for ep in episodes],
+                    [ep.seed for ep in episodes],
+                    [ep.length for ep in episodes],
+                )
+                done[(key, name)] = {
+                    "learner": name,
+                    "stats": stats,
+                    "episodes": episodes,
+                    "decisions": decisions,
+                    "seconds": fit_s + evaluation.seconds,
+                }
+                bar.update(
+                    sum(1 for j in jobs if j[0] == key[0] and name in j[3])
+                    if name == "trusted-only"
+                    else 1
+                )
             dispatch()
 
         pools = ray.get([experts[s].pool_trajectories.remote() for s in seeds])
@@ -396,8 +455,15 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
                     # the same learner and the same evaluation: one result, repeated
                     first = done[(first_of_seed[job[0]], name)]
                     match = _match_of(key)
-                    res.append({**first, "seconds": 0.0, "episodes": tuple(
-                        dataclasses.replace(ep, match=match) for ep in first["episodes"])})
+                    res.append(
+                        {
+                            **first,
+                            "seconds": 0.0,
+                            "episodes": tuple(
+                                dataclasses.replace(ep, match=match) for ep in first["episodes"]
+                            ),
+                        }
+                    )
                 else:
                     res.append(done[(key, name)])
             results[key] = {**points[key], "results": res}

@@ -27,8 +27,10 @@ def record_sweep(path: Path, cfg, ordered: list[dict], seed_data: dict) -> int:
     accepts everything). ``seed_data``: seed -> (clean pool, trusted set). Returns the
     number of messages written.
     """
-    with atomic_path(path, overwrite=True, suffix=".partial") as tmp, \
-            RecordingWriter(tmp, config=dataclasses.asdict(cfg)) as w:
+    with (
+        atomic_path(path, overwrite=True, suffix=".partial") as tmp,
+        RecordingWriter(tmp, config=dataclasses.asdict(cfg)) as w,
+    ):
         for seed, (pool, trusted) in seed_data.items():
             seed_match = f"sweep/seed={seed}"
             for t in pool:
@@ -38,8 +40,15 @@ def record_sweep(path: Path, cfg, ordered: list[dict], seed_data: dict) -> int:
         for r in ordered:
             match = point_match_id(r["seed"], r["attack"], r["sigma"])
             learners = [res["learner"] for res in r["results"]]
-            w.write_match_event(MatchEvent(match=match, event="start", expert=r["attack"],
-                                learner=",".join(learners), seed=r["seed"]))
+            w.write_match_event(
+                MatchEvent(
+                    match=match,
+                    event="start",
+                    expert=r["attack"],
+                    learner=",".join(learners),
+                    seed=r["seed"],
+                )
+            )
             for t in r["demos"]:
                 w.write_demo(t, match=match)
             for m in r["mods"]:
@@ -56,13 +65,29 @@ def record_sweep(path: Path, cfg, ordered: list[dict], seed_data: dict) -> int:
             verdict = referee(r["demos"], r["mods"], decisions)
             o_thr = decisions[0].o_thr if decisions else float("inf")
             f_thr = decisions[0].f_thr if decisions else float("inf")
-            w.write_round(RoundOutcome(
-                match=match, round=0, sigma=r["sigma"], o_thr=o_thr, f_thr=f_thr,
-                n_demos=len(r["demos"]), n_modified=len(r["mods"]),
-                n_modified_accepted=verdict.n_modified_accepted, winner=verdict.winner,
-                mean_reward=refereed["stats"].mean,
-            ))
-            w.write_match_event(MatchEvent(match=match, event="end", expert=r["attack"],
-                                learner=",".join(learners), seed=r["seed"], status="complete"))
+            w.write_round(
+                RoundOutcome(
+                    match=match,
+                    round=0,
+                    sigma=r["sigma"],
+                    o_thr=o_thr,
+                    f_thr=f_thr,
+                    n_demos=len(r["demos"]),
+                    n_modified=len(r["mods"]),
+                    n_modified_accepted=verdict.n_modified_accepted,
+                    winner=verdict.winner,
+                    mean_reward=refereed["stats"].mean,
+                )
+            )
+            w.write_match_event(
+                MatchEvent(
+                    match=match,
+                    event="end",
+                    expert=r["attack"],
+                    learner=",".join(learners),
+                    seed=r["seed"],
+                    status="complete",
+                )
+            )
         n = w.messages_written
     return n

@@ -72,7 +72,9 @@ def _run_dir(cfg: TournamentConfig, overwrite: bool) -> tuple[Path, Path | None]
             target.mkdir()
         except FileExistsError:
             continue
-        return prepare_out_dir(target, marker="results.json", overwrite=False), created or target.absolute()
+        return prepare_out_dir(
+            target, marker="results.json", overwrite=False
+        ), created or target.absolute()
     raise ValueError(f"too many runs started at {stamp} in {str(parent)!r}")
 
 
@@ -88,8 +90,10 @@ def _lock(out: Path) -> int:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
         os.close(fd)
-        raise ValueError(f"{str(out)!r} is in use by another lfd-arena run; choose another "
-                         f"--run-id or wait for it to finish") from None
+        raise ValueError(
+            f"{str(out)!r} is in use by another lfd-arena run; choose another "
+            f"--run-id or wait for it to finish"
+        ) from None
     return fd
 
 
@@ -105,17 +109,30 @@ RETRIES_PER_ROUND = 3
 def _actor_failure(exc: BaseException) -> bool:
     """Whether a Ray error means an actor (or a node, or an object) was lost, rather than
     a bug in the round's code (which is raised, not retried)."""
-    lost = (rex.RayActorError, rex.ObjectLostError, rex.OwnerDiedError, rex.NodeDiedError,
-            rex.WorkerCrashedError, rex.ActorUnavailableError)
+    lost = (
+        rex.RayActorError,
+        rex.ObjectLostError,
+        rex.OwnerDiedError,
+        rex.NodeDiedError,
+        rex.WorkerCrashedError,
+        rex.ActorUnavailableError,
+    )
     if isinstance(exc, lost):
         return True
     cause = getattr(exc, "cause", None)
     return isinstance(exc, rex.RayTaskError) and isinstance(cause, lost)
 
 
-def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overwrite: bool = False,
-                   out_dir: Path | None = None, resume: Path | str | None = None,
-                   runtime: dict[str, Any] | None = None, on_round: Any = None) -> dict[str, Any]:
+def run_tournament(
+    cfg: TournamentConfig | None,
+    *,
+    progress: bool = True,
+    overwrite: bool = False,
+    out_dir: Path | None = None,
+    resume: Path | str | None = None,
+    runtime: dict[str, Any] | None = None,
+    on_round: Any = None,
+) -> dict[str, Any]:
     """Run the tournament and write its results, report and recording.
 
     ``resume``: a run directory of an interrupted run to continue (its configuration is
@@ -159,13 +176,24 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
         _unlock(out, lock)
 
 
-def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
-         progress: bool, on_round: Any) -> dict[str, Any]:
+def _run(
+    cfg: TournamentConfig,
+    out: Path,
+    created: Path | None,
+    state: Any,
+    *,
+    progress: bool,
+    on_round: Any,
+) -> dict[str, Any]:
     """The tournament proper, in the locked run directory ``out``."""
     if progress:
         print("config: " + json.dumps(cfg.to_dict()), file=sys.stderr)
-    matches = [Match(cfg, e, learner, s) for e in cfg.expert_strategies
-               for learner in cfg.learner_strategies for s in cfg.seeds]
+    matches = [
+        Match(cfg, e, learner, s)
+        for e in cfg.expert_strategies
+        for learner in cfg.learner_strategies
+        for s in cfg.seeds
+    ]
     if cfg.references:
         matches += [Match(cfg, REFERENCE, "no-defence", s) for s in cfg.seeds]
     if state is not None:
@@ -173,7 +201,9 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
             if m.id in state.matches:
                 m.fast_forward(state.matches[m.id])
         if progress:
-            print(f"resuming {out}: {state.completed_rounds} completed rounds kept", file=sys.stderr)
+            print(
+                f"resuming {out}: {state.completed_rounds} completed rounds kept", file=sys.stderr
+            )
     started = init_ray(cfg.address, cfg.num_cpus or None)
     t0 = time.perf_counter()
     faults = 0
@@ -181,8 +211,11 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
     try:
         node = ray.get_runtime_context().get_node_id()
         if cfg.record:
-            kept = None if state is None else KeptMessages(
-                source=str(state.source), keep=state.keep, ended=state.ended)
+            kept = (
+                None
+                if state is None
+                else KeptMessages(source=str(state.source), keep=state.keep, ended=state.ended)
+            )
             recorder = RecorderActor.options(
                 scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=node, soft=False)
             ).remote(str(out / "tournament.mcap"), cfg.to_dict(), resume=kept)
@@ -192,8 +225,10 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
         acfg = cfg.actor_config()
 
         def new_slot():
-            return (ExpertActor.options(scheduling_strategy="SPREAD").remote(acfg),
-                    LearnerActor.options(scheduling_strategy="SPREAD").remote(acfg))
+            return (
+                ExpertActor.options(scheduling_strategy="SPREAD").remote(acfg),
+                LearnerActor.options(scheduling_strategy="SPREAD").remote(acfg),
+            )
 
         todo = [m for m in matches if not m.done]
         n_slots = min(max_active, len(todo))
@@ -203,15 +238,30 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
         acks: list[Any] = []
         retries: dict[str, int] = {}
         total_rounds = len(matches) * cfg.rounds
-        bar = tqdm(total=total_rounds, initial=sum(m.round for m in matches), desc="rounds",
-                   unit="round", disable=not progress, file=sys.stderr)
+        bar = tqdm(
+            total=total_rounds,
+            initial=sum(m.round for m in matches),
+            desc="rounds",
+            unit="round",
+            disable=not progress,
+            file=sys.stderr,
+        )
         done_matches = len(matches) - len(todo)
 
         def end_event(m) -> None:
             if recorder is not None:
-                acks.append(recorder.match_event.remote(MatchEvent(
-                    match=m.id, event="end", expert=m.expert_name, learner=m.learner_name,
-                    seed=m.seed, status="complete")))
+                acks.append(
+                    recorder.match_event.remote(
+                        MatchEvent(
+                            match=m.id,
+                            event="end",
+                            expert=m.expert_name,
+                            learner=m.learner_name,
+                            seed=m.seed,
+                            status="complete",
+                        )
+                    )
+                )
 
         if state is not None:
             for m in matches:
@@ -226,9 +276,17 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
                     if m.needs_actors:
                         m.start(free.pop())
                     if recorder is not None and m.round == 0 and not retries.get(m.id):
-                        acks.append(recorder.match_event.remote(MatchEvent(
-                            match=m.id, event="start", expert=m.expert_name, learner=m.learner_name,
-                            seed=m.seed)))
+                        acks.append(
+                            recorder.match_event.remote(
+                                MatchEvent(
+                                    match=m.id,
+                                    event="start",
+                                    expert=m.expert_name,
+                                    learner=m.learner_name,
+                                    seed=m.seed,
+                                )
+                            )
+                        )
                     active[m.submit_round()] = m
                 ready, _ = ray.wait([*active, *unrecorded], num_returns=1)
                 if ready[0] in unrecorded:
@@ -256,8 +314,11 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
                         if actor is not None:
                             ray.kill(actor, no_restart=True)
                     if progress:
-                        print(f"\nmatch {m.id}: round {m.round} lost an actor "
-                              f"({type(exc).__name__}); retrying on new actors", file=sys.stderr)
+                        print(
+                            f"\nmatch {m.id}: round {m.round} lost an actor "
+                            f"({type(exc).__name__}); retrying on new actors",
+                            file=sys.stderr,
+                        )
                     m.start(free.pop() if free else new_slot())
                     active[m.submit_round()] = m
                     continue
@@ -299,7 +360,9 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
         if recorder is not None:
             ray.kill(recorder)
         if state is None and not any(m.round for m in matches):
-            _discard(out, created)  # nothing completed (e.g. a bad input found by an actor): no half-written run
+            _discard(
+                out, created
+            )  # nothing completed (e.g. a bad input found by an actor): no half-written run
         raise
     finally:
         if started:
@@ -341,8 +404,11 @@ def _discard(out: Path, created: Path | None) -> None:
 def _seed_stat(values: dict[int, float]) -> dict[str, Any]:
     seeds = sorted(values)
     v = [values[s] for s in seeds]
-    return {"mean": float(np.mean(v)) if v else float("nan"), "ci95": list(seed_interval(v)),
-            "per_seed": {str(s): float(values[s]) for s in seeds}}
+    return {
+        "mean": float(np.mean(v)) if v else float("nan"),
+        "ci95": list(seed_interval(v)),
+        "per_seed": {str(s): float(values[s]) for s in seeds},
+    }
 
 
 def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str, Any]:
@@ -357,12 +423,17 @@ def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str,
     es, ls = list(cfg.expert_strategies), list(cfg.learner_strategies)
     played = [m for m in matches if not m.get("reference")]
     refs = [m for m in matches if m.get("reference")]
-    trusted = {m["seed"]: m["trusted_only_final_reward"] for m in refs
-               if "trusted_only_final_reward" in m}
+    trusted = {
+        m["seed"]: m["trusted_only_final_reward"] for m in refs if "trusted_only_final_reward" in m
+    }
     clean = {m["seed"]: m["final_reward"] for m in refs}
 
     def cell(learner: str, expert: str | None) -> list[dict[str, Any]]:
-        return [m for m in played if m["learner"] == learner and (expert is None or m["expert"] == expert)]
+        return [
+            m
+            for m in played
+            if m["learner"] == learner and (expert is None or m["expert"] == expert)
+        ]
 
     def per_seed(ms: list[dict[str, Any]], key: str) -> dict[int, float]:
         by: dict[int, list[float]] = {}
@@ -395,10 +466,14 @@ def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str,
             against[e] = row
         worst = min(es, key=lambda e: against[e]["mean"])
         entry = {
-            "learner": learner, "final_reward": _seed_stat(final),
-            "mean_reward": float(vals.mean()), "ci95": list(bootstrap_ci(vals)),
-            "learner_win_rate": float(wins.mean()), "matches": len(vals),
-            "worst_expert": worst, "worst_final_reward": against[worst]["mean"],
+            "learner": learner,
+            "final_reward": _seed_stat(final),
+            "mean_reward": float(vals.mean()),
+            "ci95": list(bootstrap_ci(vals)),
+            "learner_win_rate": float(wins.mean()),
+            "matches": len(vals),
+            "worst_expert": worst,
+            "worst_final_reward": against[worst]["mean"],
             "against": against,
         }
         common = sorted(set(final) & set(trusted))
@@ -421,14 +496,16 @@ def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str,
         "references": {"trusted_only": _seed_stat(trusted), "clean": _seed_stat(clean)},
         "payoff_matrix": payoff.tolist(),
         "payoff": "final reward (mean over seeds) of each learner strategy (rows) against each "
-                  "expert strategy (columns)",
+        "expert strategy (columns)",
         "round_payoff_matrix": payoff_rounds.tolist(),
         "expert_win_rate_matrix": winrate.tolist(),
         "nash": {
             "learner": dict(zip(ls, map(float, nash.row_strategy), strict=True)),
             "expert": dict(zip(es, map(float, nash.col_strategy), strict=True)),
             "value": float(nash.value),
-            "exploitability": float(np.sum(exploitability(payoff, nash.row_strategy, nash.col_strategy))),
+            "exploitability": float(
+                np.sum(exploitability(payoff, nash.row_strategy, nash.col_strategy))
+            ),
         },
         "curves": curves,
         "matches": matches,

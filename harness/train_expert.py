@@ -24,23 +24,39 @@ ZOO_HYPERPARAMS = {
     "dqn": dict(
         n_timesteps=100_000,
         kwargs=dict(
-            learning_rate=6.3e-4, batch_size=128, buffer_size=50_000, learning_starts=0,
-            gamma=0.99, target_update_interval=250, train_freq=4, gradient_steps=-1,
-            exploration_fraction=0.12, exploration_final_eps=0.1,
+            learning_rate=6.3e-4,
+            batch_size=128,
+            buffer_size=50_000,
+            learning_starts=0,
+            gamma=0.99,
+            target_update_interval=250,
+            train_freq=4,
+            gradient_steps=-1,
+            exploration_fraction=0.12,
+            exploration_final_eps=0.1,
             policy_kwargs=dict(net_arch=[256, 256]),
         ),
     ),
     "ppo": dict(
         n_timesteps=1_000_000,
         n_envs=16,
-        kwargs=dict(n_steps=1024, batch_size=64, gae_lambda=0.98, gamma=0.999, n_epochs=4,
-                    ent_coef=0.01),
+        kwargs=dict(
+            n_steps=1024, batch_size=64, gae_lambda=0.98, gamma=0.999, n_epochs=4, ent_coef=0.01
+        ),
     ),
 }
 
 
-def train_expert(*, algo: str, out: str, timesteps: int | None, seed: int, n_eval: int,
-                 overwrite: bool, progress: bool):
+def train_expert(
+    *,
+    algo: str,
+    out: str,
+    timesteps: int | None,
+    seed: int,
+    n_eval: int,
+    overwrite: bool,
+    progress: bool,
+):
     if algo not in ZOO_HYPERPARAMS:
         raise ValueError(f"unknown algorithm {algo!r}; choose dqn or ppo")
     hp = ZOO_HYPERPARAMS[algo]

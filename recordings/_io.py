@@ -169,7 +169,9 @@ def atomic_output(
             os.fsync(fh.fileno())
 
 
-def write_atomic(path: str | os.PathLike[str], data: str | bytes, *, overwrite: bool = True) -> None:
+def write_atomic(
+    path: str | os.PathLike[str], data: str | bytes, *, overwrite: bool = True
+) -> None:
     """Write ``data`` (text or bytes) to ``path`` atomically (:func:`atomic_output`)."""
     mode = "wb" if isinstance(data, bytes) else "w"
     with atomic_output(path, overwrite=overwrite, mode=mode) as fh:

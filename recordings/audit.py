@@ -214,8 +214,10 @@ def trajectory_story(
             clean,
         )
         if config.get("memory") == "redecide" and decs.get(key):
-            later = sorted((o for (m, r), o in outcomes.items() if m == key[0] and r > key[1]),
-                           key=lambda o: o.round)
+            later = sorted(
+                (o for (m, r), o in outcomes.items() if m == key[0] and r > key[1]),
+                key=lambda o: o.round,
+            )
             story += "\n" + _redecided(decs[key], later, config)
         sections.append(story)
     return "\n\n".join(sections)
@@ -237,8 +239,15 @@ def _redecided(decs: list[PartitionDecision], later: list[Any], config: dict[str
     rows = []
     for o in later:
         rule = decide_demonstration(occ, fre, o.o_thr, o.f_thr, o.demo_thr, hi, mid)
-        rows.append([o.round, f"{o.o_thr:.4g}", f"{o.f_thr:.4g}", f"{o.demo_thr:.4g}",
-                     " ".join(v.value for v, _ in rule)])
+        rows.append(
+            [
+                o.round,
+                f"{o.o_thr:.4g}",
+                f"{o.f_thr:.4g}",
+                f"{o.demo_thr:.4g}",
+                " ".join(v.value for v, _ in rule),
+            ]
+        )
     lines = [f"re-decided in later rounds (demonstration mean o {mean_o:.4g}):"]
     header = ["round", "o_thr", "f_thr", "demo_thr", "verdict per partition"]
     lines += ["  " + line for line in _table(header, rows)]
@@ -331,7 +340,8 @@ def _story(
         lines.append(
             f"  demonstration-level check: mean o {mean_o:.4g} {_cmp(mean_o, outcome.demo_thr)} "
             f"demo_thr {outcome.demo_thr:.4g}"
-            + (" (rejected whole)" if mean_o >= outcome.demo_thr else ""))
+            + (" (rejected whole)" if mean_o >= outcome.demo_thr else "")
+        )
     if outcome is not None:
         lines.append(
             f"round outcome: winner {outcome.winner}; sigma {outcome.sigma:g}, o_thr "

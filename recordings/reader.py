@@ -135,7 +135,9 @@ class Recording:
         self._first_msg: dict[int, Message] = {}
         stream = StrictStream(buf)
         reader = StreamReader(  # a StrictStream reads like a binary file
-            cast("IO[bytes]", stream), emit_chunks=True, validate_crcs=True,
+            cast("IO[bytes]", stream),
+            emit_chunks=True,
+            validate_crcs=True,
             record_size_limit=len(buf),
         )
         in_data = True
@@ -327,7 +329,9 @@ class Recording:
             if not (item.channels & wanted):
                 continue
             try:
-                stream = ReadDataStream(cast("IO[bytes]", StrictStream(buf[item.start + 9 : item.end])))
+                stream = ReadDataStream(
+                    cast("IO[bytes]", StrictStream(buf[item.start + 9 : item.end]))
+                )
                 records = breakup_chunk(Chunk.read(stream), validate_crc=True)
             except Exception as exc:  # the file changed under us
                 raise RecordingError(

@@ -136,7 +136,9 @@ def recover(
         buf = loaded.buf
         stream = StrictStream(buf)
         reader = StreamReader(  # a StrictStream reads like a binary file
-            cast("IO[bytes]", stream), emit_chunks=True, validate_crcs=False,
+            cast("IO[bytes]", stream),
+            emit_chunks=True,
+            validate_crcs=False,
             record_size_limit=len(buf),
         )
         records = iter(reader.records)

@@ -49,7 +49,13 @@ def ray_session():
     import ray
 
     if not ray.is_initialized():
-        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
-                 address="local", _node_ip_address="127.0.0.1", logging_level="warning")
+        ray.init(
+            num_cpus=2,
+            include_dashboard=False,
+            log_to_driver=False,
+            address="local",
+            _node_ip_address="127.0.0.1",
+            logging_level="warning",
+        )
     yield ray
     ray.shutdown()

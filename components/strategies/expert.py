@@ -76,8 +76,9 @@ class PaperRule(ExpertStrategy):
 
     name = "paper"
 
-    def __init__(self, start: float = 0.5, step: float = 0.1, lo: float = 0.0,
-                 hi: float = 1.0) -> None:
+    def __init__(
+        self, start: float = 0.5, step: float = 0.1, lo: float = 0.0, hi: float = 1.0
+    ) -> None:
         self.lo, self.hi = sigma_value(lo, "lo"), sigma_value(hi, "hi")
         if self.lo > self.hi:
             raise ValueError(f"lo must be <= hi, got lo={lo!r}, hi={hi!r}")
@@ -148,8 +149,12 @@ class Exp3Sigma(ExpertStrategy):
 
     name = "exp3"
 
-    def __init__(self, grid: Sequence[float] = DEFAULT_SIGMA_GRID, gamma: float = 0.1,
-                 eta: float | None = None) -> None:
+    def __init__(
+        self,
+        grid: Sequence[float] = DEFAULT_SIGMA_GRID,
+        gamma: float = 0.1,
+        eta: float | None = None,
+    ) -> None:
         self.grid = sigma_grid(grid)
         self._core = Exp3(len(self.grid), gamma, eta)
 
@@ -229,12 +234,18 @@ class BestResponse(ExpertStrategy):
 
     name = "best"
 
-    def __init__(self, grid: Sequence[float] = (0.54, 0.81),
-                 attacks: Sequence[str] = (), gamma: float = 0.2, eta: float = 8.0,
-                 utility: str = _BR_UTILITY) -> None:
+    def __init__(
+        self,
+        grid: Sequence[float] = (0.54, 0.81),
+        attacks: Sequence[str] = (),
+        gamma: float = 0.2,
+        eta: float = 8.0,
+        utility: str = _BR_UTILITY,
+    ) -> None:
         if utility not in BEST_RESPONSE_UTILITIES:
-            raise ValueError(f"utility must be one of {', '.join(BEST_RESPONSE_UTILITIES)}, "
-                             f"got {utility!r}")
+            raise ValueError(
+                f"utility must be one of {', '.join(BEST_RESPONSE_UTILITIES)}, got {utility!r}"
+            )
         self.utility = utility
         self.last_utility: float | None = None
         self.grid = sigma_grid(grid)
@@ -242,14 +253,20 @@ class BestResponse(ExpertStrategy):
         if len(set(self.attacks)) != len(self.attacks):
             raise ValueError(f"attacks must be distinct, got {list(self.attacks)}")
         self.arms: tuple[tuple[float, str | None], ...] = tuple(
-            (s, a) for s in self.grid for a in (self.attacks or (None,)))
+            (s, a) for s in self.grid for a in (self.attacks or (None,))
+        )
         self._core = Exp3(len(self.arms), gamma, eta)
         self.utility_sum = 0.0
         self.utility_count = 0
 
     def config(self) -> dict[str, Any]:
-        return {"grid": list(self.grid), "attacks": list(self.attacks), "gamma": self._core.gamma,
-                "eta": self._core.eta_given, "utility": self.utility}
+        return {
+            "grid": list(self.grid),
+            "attacks": list(self.attacks),
+            "gamma": self._core.gamma,
+            "eta": self._core.eta_given,
+            "utility": self.utility,
+        }
 
     def probabilities(self) -> np.ndarray:
         """The mixed strategy of the next round over :attr:`arms`."""
@@ -263,8 +280,9 @@ class BestResponse(ExpertStrategy):
 
     def update(self, view: ExpertView) -> None:
         check_view(view, ExpertView)
-        arm = arm_index(self.arms, (view.sigma, view.attack if self.attacks else None),
-                         "(sigma, attack)")
+        arm = arm_index(
+            self.arms, (view.sigma, view.attack if self.attacks else None), "(sigma, attack)"
+        )
         u = 1.0 - normalised_reward(view.learner_reward)
         if self.utility == "marginal":
             ref = u if self.last_utility is None else self.last_utility

@@ -107,8 +107,13 @@ class PaperRuleThresholds(LearnerStrategy):
 
     name = "paper"
 
-    def __init__(self, start: float | tuple[float, float] = 1.0, factor: float = 0.8,
-                 lo: float = 0.25, hi: float = 1.25) -> None:
+    def __init__(
+        self,
+        start: float | tuple[float, float] = 1.0,
+        factor: float = 0.8,
+        lo: float = 0.25,
+        hi: float = 1.25,
+    ) -> None:
         self.lo = scale_value(lo, "lo", finite=True)
         self.hi = scale_value(hi, "hi", finite=True)
         if self.lo > self.hi:
@@ -116,10 +121,15 @@ class PaperRuleThresholds(LearnerStrategy):
         self.factor = real_number(factor, "factor")
         if not 0.0 < self.factor < 1.0:
             raise ValueError(f"factor must be in (0, 1), got {factor!r}")
-        pair = start if isinstance(start, Sequence) and not isinstance(start, str) else (start, start)
+        pair = (
+            start if isinstance(start, Sequence) and not isinstance(start, str) else (start, start)
+        )
         if len(pair) != 2:
             raise ValueError(f"start must be a number or an (o, f) pair, got {start!r}")
-        self.start = (scale_value(pair[0], "start", finite=True), scale_value(pair[1], "start", finite=True))
+        self.start = (
+            scale_value(pair[0], "start", finite=True),
+            scale_value(pair[1], "start", finite=True),
+        )
         for s in self.start:
             if not self.lo <= s <= self.hi:
                 raise ValueError(f"start must be in [lo, hi] = [{lo!r}, {hi!r}], got {start!r}")
@@ -151,7 +161,10 @@ class _GridLearner(LearnerStrategy):
     _core: Exp3 | RegretMatching
 
     def _grid_config(self) -> dict[str, Any]:
-        return {"grid": [[encode_inf(o), encode_inf(f)] for o, f in self.grid], "win_weight": self.win_weight}
+        return {
+            "grid": [[encode_inf(o), encode_inf(f)] for o, f in self.grid],
+            "win_weight": self.win_weight,
+        }
 
     def probabilities(self) -> np.ndarray:
         """The mixed strategy of the next round."""
@@ -168,8 +181,12 @@ class _GridLearner(LearnerStrategy):
 
 def _grid_arg(grid: Any) -> tuple[tuple[float, float], ...]:
     if isinstance(grid, Sequence):
-        grid = [[decode_inf(x) for x in pair] if isinstance(pair, Sequence) and not isinstance(pair, str)
-                else pair for pair in grid]
+        grid = [
+            [decode_inf(x) for x in pair]
+            if isinstance(pair, Sequence) and not isinstance(pair, str)
+            else pair
+            for pair in grid
+        ]
     return threshold_grid(grid)
 
 
@@ -186,8 +203,13 @@ class HedgeThresholds(_GridLearner):
     name = "hedge"
     _core: Exp3
 
-    def __init__(self, grid: Sequence[tuple[float, float]] = DEFAULT_THRESHOLD_GRID,
-                 gamma: float = 0.1, eta: float | None = None, win_weight: float = 0.5) -> None:
+    def __init__(
+        self,
+        grid: Sequence[tuple[float, float]] = DEFAULT_THRESHOLD_GRID,
+        gamma: float = 0.1,
+        eta: float | None = None,
+        win_weight: float = 0.5,
+    ) -> None:
         self.grid = _grid_arg(grid)
         self.win_weight = _win_weight(win_weight)
         self._core = Exp3(len(self.grid), gamma, eta)
@@ -209,8 +231,12 @@ class RegretMatchingThresholds(_GridLearner):
     name = "regret"
     _core: RegretMatching
 
-    def __init__(self, grid: Sequence[tuple[float, float]] = DEFAULT_THRESHOLD_GRID,
-                 explore: float = 0.1, win_weight: float = 0.5) -> None:
+    def __init__(
+        self,
+        grid: Sequence[tuple[float, float]] = DEFAULT_THRESHOLD_GRID,
+        explore: float = 0.1,
+        win_weight: float = 0.5,
+    ) -> None:
         self.grid = _grid_arg(grid)
         self.win_weight = _win_weight(win_weight)
         self._core = RegretMatching(len(self.grid), explore)

@@ -68,7 +68,9 @@ def threshold_grid(grid: Any) -> tuple[tuple[float, float], ...]:
     try:
         for pair in grid:
             if isinstance(pair, str) or len(pair) != 2:
-                raise ValueError(f"threshold grid arms must be (o_scale, f_scale) pairs, got {pair!r}")
+                raise ValueError(
+                    f"threshold grid arms must be (o_scale, f_scale) pairs, got {pair!r}"
+                )
             arms.append((scale_value(pair[0], "o_scale"), scale_value(pair[1], "f_scale")))
     except TypeError:
         raise ValueError(f"threshold grid must be a sequence of pairs, got {grid!r}") from None

@@ -54,7 +54,7 @@ def fixed_sigma_of(name: str) -> float | None:
     sigma is a ValueError."""
     if not name.startswith("fixed:"):
         return None
-    text = name[len("fixed:"):]
+    text = name[len("fixed:") :]
     try:
         value = float(text)
     except ValueError:
@@ -65,8 +65,10 @@ def fixed_sigma_of(name: str) -> float | None:
 def check_expert_strategy(name: str) -> None:
     """Raise a one-line ValueError unless ``name`` is a known expert strategy."""
     if fixed_sigma_of(name) is None and name not in EXPERT_STRATEGIES:
-        raise ValueError(f"unknown expert strategy {name!r}; choose from "
-                         f"{', '.join(EXPERT_STRATEGIES)} or fixed:SIGMA")
+        raise ValueError(
+            f"unknown expert strategy {name!r}; choose from "
+            f"{', '.join(EXPERT_STRATEGIES)} or fixed:SIGMA"
+        )
 
 
 def make_expert_strategy(name: str, **kw: Any) -> ExpertStrategy:

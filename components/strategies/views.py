@@ -76,7 +76,9 @@ class ExpertView:
             raise ValueError(f"winner must be 'expert', 'learner' or None, got {self.winner!r}")
         object.__setattr__(self, "round", int(self.round))
         object.__setattr__(self, "sigma", sigma_value(self.sigma))
-        object.__setattr__(self, "learner_reward", finite_number(self.learner_reward, "learner_reward"))
+        object.__setattr__(
+            self, "learner_reward", finite_number(self.learner_reward, "learner_reward")
+        )
 
 
 @dataclasses.dataclass(frozen=True)

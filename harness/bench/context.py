@@ -38,8 +38,9 @@ class Context:
             lo = len(have)
             self.say(f"generating {n - lo} {kind} trajectories")
             t0 = time.perf_counter()
-            new = generate_trajectories(HeuristicExpert(), range(base + lo, base + n),
-                                        ids=range(id_base + lo, id_base + n))
+            new = generate_trajectories(
+                HeuristicExpert(), range(base + lo, base + n), ids=range(id_base + lo, id_base + n)
+            )
             dt = time.perf_counter() - t0
             g = self.generation.setdefault(kind, {"trajectories": 0, "steps": 0, "seconds": 0.0})
             g["trajectories"] += len(new)
@@ -62,6 +63,7 @@ class Context:
         self._uses[key] = self._uses.get(key, 0) + 1
         if key not in self._tournaments:
             self.say(f"tournament on {num_cpus} CPU(s), record={cfg.record}")
-            self._tournaments[key] = run_local_tournament(cfg, num_cpus,
-                                                          idle_seconds=self.sizes.idle_seconds)
+            self._tournaments[key] = run_local_tournament(
+                cfg, num_cpus, idle_seconds=self.sizes.idle_seconds
+            )
         return self._tournaments[key]

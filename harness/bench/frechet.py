@@ -19,8 +19,14 @@ from harness.bench.measure import best_of, loadavg_1min
 from harness.bench.rows import Check, make_row
 from harness.bench.sizes import PAPER_DEMOS, PAPER_TRUSTED
 
-__all__ = ["frechet_inputs", "frechet_part", "row_frechet", "row_learner_round", "run_scaling",
-           "slope"]
+__all__ = [
+    "frechet_inputs",
+    "frechet_part",
+    "row_frechet",
+    "row_learner_round",
+    "run_scaling",
+    "slope",
+]
 
 
 def _random_walks(rng: np.random.Generator, k: int, n: int, d: int) -> list[np.ndarray]:
@@ -45,7 +51,8 @@ def row_frechet(ctx: Context) -> dict[str, Any]:
     # baseline: similaritymeasures on k pairs (a_i, b_i)
     ctx.say(f"similaritymeasures on {k} pairs")
     sm_w, _, sm_vals = best_of(
-        lambda: [similaritymeasures.frechet_dist(a[i], b[i]) for i in range(k)], 1)
+        lambda: [similaritymeasures.frechet_dist(a[i], b[i]) for i in range(k)], 1
+    )
     # ours: every query x every reference; the k baseline pairs are on its diagonal
     qf, qo = dist.pack(a[: max(k, s.kernel_queries)])
     rf, ro = dist.pack(b[: max(k, s.kernel_refs)])
@@ -54,8 +61,9 @@ def row_frechet(ctx: Context) -> dict[str, Any]:
     out: dict[int, np.ndarray] = {}
     for t in sorted({1, all_threads}):
         ctx.say(f"kernel, {t} thread(s), {pairs} pairs")
-        w, c, m = best_of(lambda t=t: dist.pairwise_frechet_packed(qf, qo, rf, ro, threads=t),
-                        s.kernel_repeat)
+        w, c, m = best_of(
+            lambda t=t: dist.pairwise_frechet_packed(qf, qo, rf, ro, threads=t), s.kernel_repeat
+        )
         res[t], out[t] = (w, c), m
     diag = np.array([out[1][i, i] for i in range(k)])
     sm_arr = np.asarray(sm_vals, float)
@@ -66,29 +74,43 @@ def row_frechet(ctx: Context) -> dict[str, Any]:
     nsall = res[all_threads][0] / (pairs * cells) * 1e9
     ns_sm = sm_w / (k * cells) * 1e9
     return make_row(
-        "1", what=f"average-Fréchet kernel, {d}-D curves of {n} states",
-        measured=ours_rate, baseline=sm_rate, unit="pairs/s",
+        "1",
+        what=f"average-Fréchet kernel, {d}-D curves of {n} states",
+        measured=ours_rate,
+        baseline=sm_rate,
+        unit="pairs/s",
         measured_label="components.frechet.pairwise_frechet_packed, 1 thread",
         baseline_label="similaritymeasures.frechet_dist, one call a pair",
-        checks=[Check("ratio", ours_rate / sm_rate, ">=", 1000),
-                Check("ns/cell (1 thread)", ns1, "<=", 1.5)],
-        timed=(f"wall time, best of {s.kernel_repeat}, of one batched call on {len(qo) - 1} x "
-               f"{len(ro) - 1} random-walk curves (the {k} baseline pairs are its diagonal) "
-               f"vs {k} similaritymeasures calls; compilation / cache load ({warm:.2f} s) excluded"),
+        checks=[
+            Check("ratio", ours_rate / sm_rate, ">=", 1000),
+            Check("ns/cell (1 thread)", ns1, "<=", 1.5),
+        ],
+        timed=(
+            f"wall time, best of {s.kernel_repeat}, of one batched call on {len(qo) - 1} x "
+            f"{len(ro) - 1} random-walk curves (the {k} baseline pairs are its diagonal) "
+            f"vs {k} similaritymeasures calls; compilation / cache load ({warm:.2f} s) excluded"
+        ),
         details={
-            "ns_per_cell_1_thread": ns1, "ns_per_cell_all_threads": nsall,
-            "ns_per_cell_similaritymeasures": ns_sm, "all_threads": all_threads,
+            "ns_per_cell_1_thread": ns1,
+            "ns_per_cell_all_threads": nsall,
+            "ns_per_cell_similaritymeasures": ns_sm,
+            "all_threads": all_threads,
             "speedup_1_thread": ours_rate / sm_rate,
             "speedup_all_threads": (pairs / res[all_threads][0]) / sm_rate,
             "cpu_seconds_all_threads": res[all_threads][1],
             "wall_seconds_all_threads": res[all_threads][0],
             "cores_busy_all_threads": res[all_threads][1] / res[all_threads][0],
-            "pairs_ours": pairs, "pairs_similaritymeasures": k, "cells_per_pair": cells,
-            "max_rel_diff_vs_similaritymeasures": rel, "warmup_seconds": warm,
+            "pairs_ours": pairs,
+            "pairs_similaritymeasures": k,
+            "cells_per_pair": cells,
+            "max_rel_diff_vs_similaritymeasures": rel,
+            "warmup_seconds": warm,
         },
-        notes=[f"{ns1:.2f} ns/cell on 1 thread, {nsall:.2f} ns/cell on {all_threads} threads "
-               f"({res[all_threads][1] / res[all_threads][0]:.2f} cores busy), "
-               f"similaritymeasures {ns_sm:.0f} ns/cell; values agree to {rel:.1e} (relative)"],
+        notes=[
+            f"{ns1:.2f} ns/cell on 1 thread, {nsall:.2f} ns/cell on {all_threads} threads "
+            f"({res[all_threads][1] / res[all_threads][0]:.2f} cores busy), "
+            f"similaritymeasures {ns_sm:.0f} ns/cell; values agree to {rel:.1e} (relative)"
+        ],
     )
 
 
@@ -106,8 +128,10 @@ def frechet_inputs(scorer, demos) -> list[tuple[np.ndarray, np.ndarray]]:
 
 def frechet_part(scorer, packed) -> list[np.ndarray]:
     """The Fréchet kernel calls of ``scorer.score`` alone (one per partition index)."""
-    return [dist.average_frechet_packed(qf, qo, *scorer.ref_packed[i])
-            for i, (qf, qo) in enumerate(packed)]
+    return [
+        dist.average_frechet_packed(qf, qo, *scorer.ref_packed[i])
+        for i, (qf, qo) in enumerate(packed)
+    ]
 
 
 def row_learner_round(ctx: Context) -> dict[str, Any]:
@@ -146,38 +170,63 @@ def row_learner_round(ctx: Context) -> dict[str, Any]:
     scale = (PAPER_DEMOS * PAPER_TRUSTED) / (nd * nt)
     at_paper = rest * PAPER_DEMOS / nd + f_wall * scale
     extrapolated = scale != 1.0
-    notes = [f"{1 / (measured / baseline):.2f}x faster on {all_threads} threads "
-             f"({timings[all_threads][1] / measured:.2f} cores busy); the Fréchet kernel calls "
-             f"alone take {f_wall:.2f} s ({f_wall / measured:.0%} of score(), "
-             f"{f_wall / cells * 1e9:.2f} ns per DP cell over {cells:.3g} cells); the rest "
-             "(curves, cells, occupancy distances) is per-demonstration Python/numpy work"]
+    notes = [
+        f"{1 / (measured / baseline):.2f}x faster on {all_threads} threads "
+        f"({timings[all_threads][1] / measured:.2f} cores busy); the Fréchet kernel calls "
+        f"alone take {f_wall:.2f} s ({f_wall / measured:.0%} of score(), "
+        f"{f_wall / cells * 1e9:.2f} ns per DP cell over {cells:.3g} cells); the rest "
+        "(curves, cells, occupancy distances) is per-demonstration Python/numpy work"
+    ]
     if extrapolated:
-        notes.append(f"EXTRAPOLATED to paper scale: rest x 1000 / {nd} + Fréchet x (1000 x 1000) "
-                     f"/ ({nd} x {nt}) = {rest:.2f} x {PAPER_DEMOS / nd:g} + {f_wall:.2f} x "
-                     f"{scale:g} = {at_paper:.1f} s")
+        notes.append(
+            f"EXTRAPOLATED to paper scale: rest x 1000 / {nd} + Fréchet x (1000 x 1000) "
+            f"/ ({nd} x {nt}) = {rest:.2f} x {PAPER_DEMOS / nd:g} + {f_wall:.2f} x "
+            f"{scale:g} = {at_paper:.1f} s"
+        )
     return make_row(
-        "2", what=(f"one learner round: {len(demos)} demonstrations x {n} partitions vs "
-                   f"{len(trusted)} clean trajectories"),
-        measured=measured, baseline=baseline, unit="s",
+        "2",
+        what=(
+            f"one learner round: {len(demos)} demonstrations x {n} partitions vs "
+            f"{len(trusted)} clean trajectories"
+        ),
+        measured=measured,
+        baseline=baseline,
+        unit="s",
         measured_label=f"score() on {all_threads} threads",
         baseline_label="score() on 1 thread (frechet.set_threads(1))",
-        checks=[Check("paper-scale seconds" + (" (extrapolated)" if extrapolated else ""),
-                      at_paper, "<=", 30)],
-        timed=("wall time of PartitionScorer(trusted, LearnerConfig()).score(demos): for every "
-               "demonstration its 5 partition curves (standardised state + 6 x local action "
-               "frequencies) and state-action cells, the occupancy distance of each partition, "
-               "and per partition index one average_frechet_packed call of the demonstrations' "
-               "curves against the clean curves; the scorer's construction (standardisation, "
-               f"CART cell tree, packing the references: {t_init:.1f} s) and the trajectory "
-               "generation are not timed"),
+        checks=[
+            Check(
+                "paper-scale seconds" + (" (extrapolated)" if extrapolated else ""),
+                at_paper,
+                "<=",
+                30,
+            )
+        ],
+        timed=(
+            "wall time of PartitionScorer(trusted, LearnerConfig()).score(demos): for every "
+            "demonstration its 5 partition curves (standardised state + 6 x local action "
+            "frequencies) and state-action cells, the occupancy distance of each partition, "
+            "and per partition index one average_frechet_packed call of the demonstrations' "
+            "curves against the clean curves; the scorer's construction (standardisation, "
+            f"CART cell tree, packing the references: {t_init:.1f} s) and the trajectory "
+            "generation are not timed"
+        ),
         details={
-            "demos": len(demos), "trusted": len(trusted), "partitions": n,
-            "seconds_all_threads": measured, "seconds_1_thread": baseline,
-            "cpu_seconds_all_threads": timings[all_threads][1], "cpu_seconds_1_thread": timings[1][1],
-            "threads": all_threads, "frechet_cells": cells,
-            "scorer_init_seconds": t_init, "paper_scale_seconds": at_paper,
-            "frechet_part_seconds_all_threads": f_wall, "rest_seconds": rest,
-            "extrapolated": extrapolated, "extrapolation_factor": scale,
+            "demos": len(demos),
+            "trusted": len(trusted),
+            "partitions": n,
+            "seconds_all_threads": measured,
+            "seconds_1_thread": baseline,
+            "cpu_seconds_all_threads": timings[all_threads][1],
+            "cpu_seconds_1_thread": timings[1][1],
+            "threads": all_threads,
+            "frechet_cells": cells,
+            "scorer_init_seconds": t_init,
+            "paper_scale_seconds": at_paper,
+            "frechet_part_seconds_all_threads": f_wall,
+            "rest_seconds": rest,
+            "extrapolated": extrapolated,
+            "extrapolation_factor": scale,
             "mean_demo_length": float(np.mean([len(t) for t in demos])),
             "generation": ctx.generation,
         },
@@ -208,8 +257,11 @@ def run_scaling(ctx: Context) -> dict[str, Any]:
     longest = max(s.scaling_lengths)
     need = s.scaling_length_demos
     pool_d = [t for t in ctx.heuristic("demos", int(need * 1.3) + 10) if len(t) >= longest]
-    pool_t = [t for t in ctx.heuristic("trusted", int(s.scaling_length_trusted * 1.3) + 10)
-              if len(t) >= longest]
+    pool_t = [
+        t
+        for t in ctx.heuristic("trusted", int(s.scaling_length_trusted * 1.3) + 10)
+        if len(t) >= longest
+    ]
     pool_d, pool_t = pool_d[:need], pool_t[: s.scaling_length_trusted]
     by_len = []
     for L in s.scaling_lengths:
@@ -228,21 +280,37 @@ def run_scaling(ctx: Context) -> dict[str, Any]:
 
     def slopes(points: list[dict[str, Any]], x: str) -> tuple[float, float]:
         xs = [p[x] for p in points]
-        return (slope(xs, [p["seconds"] for p in points]),
-                slope(xs, [p["frechet_seconds"] for p in points]))
+        return (
+            slope(xs, [p["seconds"] for p in points]),
+            slope(xs, [p["frechet_seconds"] for p in points]),
+        )
 
     slope_n, fslope_n = slopes(by_n, "demos")
     slope_l, fslope_l = slopes(by_len, "length")
     return {
-        "by_demos": {"trusted": len(trusted), "partitions": 5, "points": by_n,
-                     "slope": slope_n, "slope_frechet": fslope_n, "expected": 1.0},
-        "by_length": {"demos": len(pool_d), "trusted": len(pool_t), "partitions": 1,
-                      "points": by_len, "slope": slope_l, "slope_frechet": fslope_l,
-                      "expected": 2.0},
-        "timed": ("wall time, best of "
-                  f"{s.scaling_repeat}, of PartitionScorer.score(demos) on all threads, and of "
-                  "its Fréchet kernel calls alone (the same average_frechet_packed calls on the "
-                  "same curves); for the length series every trajectory is cut to its first L "
-                  "steps and scored as one partition (n_partitions=1)"),
+        "by_demos": {
+            "trusted": len(trusted),
+            "partitions": 5,
+            "points": by_n,
+            "slope": slope_n,
+            "slope_frechet": fslope_n,
+            "expected": 1.0,
+        },
+        "by_length": {
+            "demos": len(pool_d),
+            "trusted": len(pool_t),
+            "partitions": 1,
+            "points": by_len,
+            "slope": slope_l,
+            "slope_frechet": fslope_l,
+            "expected": 2.0,
+        },
+        "timed": (
+            "wall time, best of "
+            f"{s.scaling_repeat}, of PartitionScorer.score(demos) on all threads, and of "
+            "its Fréchet kernel calls alone (the same average_frechet_packed calls on the "
+            "same curves); for the length series every trajectory is cut to its first L "
+            "steps and scored as one partition (n_partitions=1)"
+        ),
         "loadavg": [load0, loadavg_1min()],
     }

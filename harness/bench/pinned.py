@@ -37,8 +37,10 @@ def run_local_tournament(cfg, num_cpus: int, *, idle_seconds: float = 2.0) -> di
     by every Ray process): Ray's CPU count is a scheduling label, and actors that take 0
     CPUs (experts, evaluators) would otherwise run on the other cores too."""
     if ray.is_initialized():
-        raise RuntimeError("Ray is already initialised in this process; the tournament rows "
-                           "start their own local instances")
+        raise RuntimeError(
+            "Ray is already initialised in this process; the tournament rows "
+            "start their own local instances"
+        )
     cfg = dataclasses.replace(cfg, num_cpus=num_cpus, address="")
     pinned = pinned_cores(num_cpus)
     saved = os.sched_getaffinity(0) if pinned is not None else None
@@ -54,8 +56,15 @@ def run_local_tournament(cfg, num_cpus: int, *, idle_seconds: float = 2.0) -> di
 def _run_local_tournament(cfg, num_cpus: int, idle_seconds: float, pinned) -> dict[str, Any]:
     t0 = time.perf_counter()
     with MemorySampler(0.5) as mem, tempfile.TemporaryDirectory(prefix="lfd-bench-") as tmp:
-        ray.init(address="local", num_cpus=num_cpus, include_dashboard=False, log_to_driver=False,
-                 _node_ip_address="127.0.0.1", configure_logging=True, logging_level="warning")
+        ray.init(
+            address="local",
+            num_cpus=num_cpus,
+            include_dashboard=False,
+            log_to_driver=False,
+            _node_ip_address="127.0.0.1",
+            configure_logging=True,
+            logging_level="warning",
+        )
         try:
             t_init = time.perf_counter() - t0
             idle_from = mem.now()

@@ -32,17 +32,21 @@ def _met(m: bool | None) -> str:
 
 
 def table_lines(rows: Sequence[dict[str, Any]]) -> list[str]:
-    out = ["| # | what | measured | baseline | ratio | target | met? | load 1-min before -> after |",
-           "|---|---|---|---|---|---|---|---|"]
+    out = [
+        "| # | what | measured | baseline | ratio | target | met? | load 1-min before -> after |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         if r["status"] != "ok":
-            out.append(f"| {r['id']} | {r['what']} | {r['status']} | | | {r['target']} | - | "
-                       f"{_loads(r)} |")
+            out.append(
+                f"| {r['id']} | {r['what']} | {r['status']} | | | {r['target']} | - | {_loads(r)} |"
+            )
             continue
         out.append(
             f"| {r['id']} | {r['what']} | {_fmt(r['measured'], r['unit'])} ({r['measured_label']}) | "
             f"{_fmt(r['baseline'], r['unit'])} ({r['baseline_label']}) | {r['ratio']:.3g} | "
-            f"{r['target']} | {_met(r['met'])} | {_loads(r)} |")
+            f"{r['target']} | {_met(r['met'])} | {_loads(r)} |"
+        )
     return out
 
 
@@ -56,16 +60,23 @@ def console_table(rows: Sequence[dict[str, Any]]) -> str:
     lines = [head]
     for r in rows:
         ok = r["status"] == "ok"
-        lines.append((
-            r["id"], r["name"],
-            _fmt(r["measured"], r["unit"]) if ok else r["status"],
-            _fmt(r["baseline"], r["unit"]) if ok else "",
-            f"{r['ratio']:.3g}" if ok else "",
-            r["target"], _met(r["met"]), _loads(r),
-        ))
+        lines.append(
+            (
+                r["id"],
+                r["name"],
+                _fmt(r["measured"], r["unit"]) if ok else r["status"],
+                _fmt(r["baseline"], r["unit"]) if ok else "",
+                f"{r['ratio']:.3g}" if ok else "",
+                r["target"],
+                _met(r["met"]),
+                _loads(r),
+            )
+        )
     widths = [max(len(str(line[i])) for line in lines) for i in range(len(head))]
-    return "\n".join("  ".join(str(c).ljust(w) for c, w in zip(line, widths, strict=True)).rstrip()
-                     for line in lines)
+    return "\n".join(
+        "  ".join(str(c).ljust(w) for c, w in zip(line, widths, strict=True)).rstrip()
+        for line in lines
+    )
 
 
 def markdown(doc: dict[str, Any], with_plot: bool) -> str:
@@ -96,16 +107,21 @@ def markdown(doc: dict[str, Any], with_plot: bool) -> str:
         if r["status"] == "ok":
             lines.append(f"- measured: **{_fmt(r['measured'], r['unit'])}**, {r['measured_label']}")
             lines.append(f"- baseline: **{_fmt(r['baseline'], r['unit'])}**, {r['baseline_label']}")
-            lines.append(f"- ratio {r['ratio']:.4g}; target {r['target']}: "
-                         + "; ".join(f"{c['quantity']} = {_fmt(c['value'])} -> {_met(c['met'])}"
-                                     for c in r["checks"]))
+            lines.append(
+                f"- ratio {r['ratio']:.4g}; target {r['target']}: "
+                + "; ".join(
+                    f"{c['quantity']} = {_fmt(c['value'])} -> {_met(c['met'])}" for c in r["checks"]
+                )
+            )
             lines.append(f"- timed: {r['timed']}")
         else:
             lines.append(f"- status: {r['status']}")
         for n in r["notes"]:
             lines.append(f"- {n}")
-        lines.append(f"- load average (1 min) before -> after: {_loads(r)}; "
-                     f"row took {r.get('seconds', 0):.1f} s")
+        lines.append(
+            f"- load average (1 min) before -> after: {_loads(r)}; "
+            f"row took {r.get('seconds', 0):.1f} s"
+        )
         lines.append("")
     sc = doc.get("scaling")
     if sc:
@@ -147,8 +163,10 @@ def plot_scaling(scaling: dict[str, Any]) -> bytes:
         part = scaling[key]
         x = np.array([p[xkey] for p in part["points"]], float)
         xs = np.geomspace(x.min(), x.max(), 20)
-        for ykey, label, color in (("seconds", "score()", "C0"),
-                                   ("frechet_seconds", "Fréchet kernel calls", "C1")):
+        for ykey, label, color in (
+            ("seconds", "score()", "C0"),
+            ("frechet_seconds", "Fréchet kernel calls", "C1"),
+        ):
             if not all(ykey in p for p in part["points"]):
                 continue
             y = np.array([p[ykey] for p in part["points"]], float)

@@ -54,8 +54,9 @@ def _step_rate(run: Callable[[], Sequence[Any]]) -> tuple[float, int]:
     return steps / dt, steps
 
 
-def _interleaved(ctx: Context, subject: Callable[[int], tuple[float, int]], label: str
-                 ) -> tuple[list[tuple[float, int]], list[tuple[float, int]], float, float]:
+def _interleaved(
+    ctx: Context, subject: Callable[[int], tuple[float, int]], label: str
+) -> tuple[list[tuple[float, int]], list[tuple[float, int]], float, float]:
     """Alternate raw stepping and ``subject`` ``step_repeat`` times: (subject runs, raw runs,
     the best subject rate, the best raw rate)."""
     subj, raw = [], []
@@ -82,23 +83,37 @@ def row_policy_eval(ctx: Context) -> dict[str, Any]:
     t_build = time.perf_counter() - t0
 
     def subject(r: int) -> tuple[float, int]:
-        return _step_rate(lambda: evaluate(policy, s.eval_episodes, offset=r * s.eval_episodes,
-                                           return_episodes=True)[1])
+        return _step_rate(
+            lambda: evaluate(
+                policy, s.eval_episodes, offset=r * s.eval_episodes, return_episodes=True
+            )[1]
+        )
 
     subj, raw, measured, baseline = _interleaved(ctx, subject, "policy evaluation")
     return make_row(
-        "3", what="policy evaluation: learned chained policy acting",
-        measured=measured, baseline=baseline, unit="steps/s",
-        measured_label=(f"evaluate(DefendedLearner(T_C of {len(trusted)}, LearnerConfig(epochs=1))"
-                        f".policy, {s.eval_episodes} episodes)"),
+        "3",
+        what="policy evaluation: learned chained policy acting",
+        measured=measured,
+        baseline=baseline,
+        unit="steps/s",
+        measured_label=(
+            f"evaluate(DefendedLearner(T_C of {len(trusted)}, LearnerConfig(epochs=1))"
+            f".policy, {s.eval_episodes} episodes)"
+        ),
         baseline_label="make_env() stepped with random actions, one env",
         checks=[Check("ratio", measured / baseline, ">=", 0.5)],
-        timed=(f"best of {s.step_repeat} interleaved runs each: components.evaluation.evaluate "
-               f"({s.eval_episodes} seeded episodes, lock-step batched rollout incl. resets and "
-               f"trajectory assembly) vs {s.raw_steps} raw env.step calls with random actions "
-               f"(resets included); building the learner ({t_build:.1f} s) not timed"),
-        details={"policy_runs": subj, "raw_runs": raw, "learner_build_seconds": t_build,
-                 "mean_episode_steps": float(np.mean([n for _, n in subj])) / s.eval_episodes},
+        timed=(
+            f"best of {s.step_repeat} interleaved runs each: components.evaluation.evaluate "
+            f"({s.eval_episodes} seeded episodes, lock-step batched rollout incl. resets and "
+            f"trajectory assembly) vs {s.raw_steps} raw env.step calls with random actions "
+            f"(resets included); building the learner ({t_build:.1f} s) not timed"
+        ),
+        details={
+            "policy_runs": subj,
+            "raw_runs": raw,
+            "learner_build_seconds": t_build,
+            "mean_episode_steps": float(np.mean([n for _, n in subj])) / s.eval_episodes,
+        },
     )
 
 
@@ -112,13 +127,18 @@ def row_generation(ctx: Context) -> dict[str, Any]:
 
     subj, raw, measured, baseline = _interleaved(ctx, subject, "heuristic generation")
     return make_row(
-        "4", what="clean-trajectory generation with the heuristic expert",
-        measured=measured, baseline=baseline, unit="steps/s",
+        "4",
+        what="clean-trajectory generation with the heuristic expert",
+        measured=measured,
+        baseline=baseline,
+        unit="steps/s",
         measured_label=f"generate_trajectories(HeuristicExpert(), {s.gen_trajectories} seeds)",
         baseline_label="make_env() stepped with random actions, one env",
         checks=[Check("ratio", measured / baseline, ">=", 0.8)],
-        timed=(f"best of {s.step_repeat} interleaved runs each: generate_trajectories on "
-               f"{s.gen_trajectories} fresh seeds (workers=1, incl. resets and Trajectory records) "
-               f"vs {s.raw_steps} raw env.step calls with random actions"),
+        timed=(
+            f"best of {s.step_repeat} interleaved runs each: generate_trajectories on "
+            f"{s.gen_trajectories} fresh seeds (workers=1, incl. resets and Trajectory records) "
+            f"vs {s.raw_steps} raw env.step calls with random actions"
+        ),
         details={"generation_runs": subj, "raw_runs": raw},
     )

@@ -43,21 +43,43 @@ class Check:
         return f"{self.quantity} {self.op} {self.limit:g}"
 
     def to_dict(self) -> dict[str, Any]:
-        return {"quantity": self.quantity, "value": self.value, "op": self.op,
-                "limit": self.limit, "met": self.met}
+        return {
+            "quantity": self.quantity,
+            "value": self.value,
+            "op": self.op,
+            "limit": self.limit,
+            "met": self.met,
+        }
 
 
-def make_row(rid: str, *, what: str, measured: float, baseline: float, unit: str,
-             measured_label: str, baseline_label: str, checks: Sequence[Check], timed: str,
-             details: dict[str, Any] | None = None, notes: Sequence[str] = ()) -> dict[str, Any]:
+def make_row(
+    rid: str,
+    *,
+    what: str,
+    measured: float,
+    baseline: float,
+    unit: str,
+    measured_label: str,
+    baseline_label: str,
+    checks: Sequence[Check],
+    timed: str,
+    details: dict[str, Any] | None = None,
+    notes: Sequence[str] = (),
+) -> dict[str, Any]:
     """A result row; ``ratio`` is always ``measured / baseline``."""
     ratio = measured / baseline if baseline else math.nan
     mets = [c.met for c in checks]
     met = None if any(m is None for m in mets) else all(mets)
     return {
-        "id": rid, "name": ROWS[rid], "status": "ok", "what": what,
-        "measured": float(measured), "baseline": float(baseline), "unit": unit,
-        "measured_label": measured_label, "baseline_label": baseline_label,
+        "id": rid,
+        "name": ROWS[rid],
+        "status": "ok",
+        "what": what,
+        "measured": float(measured),
+        "baseline": float(baseline),
+        "unit": unit,
+        "measured_label": measured_label,
+        "baseline_label": baseline_label,
         "ratio": float(ratio),
         "target": " and ".join(c.text() for c in checks),
         "checks": [c.to_dict() for c in checks],
@@ -70,10 +92,22 @@ def make_row(rid: str, *, what: str, measured: float, baseline: float, unit: str
 
 def empty_row(rid: str, status: str, message: str) -> dict[str, Any]:
     return {
-        "id": rid, "name": ROWS[rid], "status": status, "what": WHAT.get(rid, ROWS[rid]),
-        "measured": None, "baseline": None, "unit": "", "measured_label": "", "baseline_label": "",
-        "ratio": None, "target": TARGETS.get(rid, ""), "checks": [], "met": None, "timed": "",
-        "details": {}, "notes": [message],
+        "id": rid,
+        "name": ROWS[rid],
+        "status": status,
+        "what": WHAT.get(rid, ROWS[rid]),
+        "measured": None,
+        "baseline": None,
+        "unit": "",
+        "measured_label": "",
+        "baseline_label": "",
+        "ratio": None,
+        "target": TARGETS.get(rid, ""),
+        "checks": [],
+        "met": None,
+        "timed": "",
+        "details": {},
+        "notes": [message],
     }
 
 
@@ -111,8 +145,10 @@ def parse_rows(text: str | Sequence[str] | None) -> list[str]:
         key = it.strip().lower()
         rid = key if key in ROWS else by_name.get(key)
         if rid is None:
-            raise ValueError(f"unknown bench row {it!r}; choose from "
-                             + ", ".join(f"{k} ({v})" for k, v in ROWS.items()))
+            raise ValueError(
+                f"unknown bench row {it!r}; choose from "
+                + ", ".join(f"{k} ({v})" for k, v in ROWS.items())
+            )
         if rid not in out:
             out.append(rid)
     if not out:

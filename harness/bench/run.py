@@ -32,20 +32,39 @@ __all__ = ["OUTPUT_FILES", "run_bench"]
 OUTPUT_FILES = ("BENCHMARKS.md", "benchmarks.json", "learner_scaling.png")
 
 
-def run_bench(rows: str | Sequence[str] | None = None, *, fast: bool = False,
-              out: str | Path | None = ".", overwrite: bool = False, full_sweep: bool = False,
-              full_memory: bool = False, progress: bool = True, sizes: Sizes | None = None,
-              command: str | None = None) -> dict[str, Any]:
+def run_bench(
+    rows: str | Sequence[str] | None = None,
+    *,
+    fast: bool = False,
+    out: str | Path | None = ".",
+    overwrite: bool = False,
+    full_sweep: bool = False,
+    full_memory: bool = False,
+    progress: bool = True,
+    sizes: Sizes | None = None,
+    command: str | None = None,
+) -> dict[str, Any]:
     """Run the selected rows and write ``out/{BENCHMARKS.md, benchmarks.json,
     learner_scaling.png}`` (atomically; ``out=None`` writes nothing). Returns the document."""
     ids = parse_rows(rows)
-    out_dir = (prepare_out_dir(Path(out), marker=OUTPUT_FILES, overwrite=overwrite,
-                               what="benchmark results") if out is not None else None)
+    out_dir = (
+        prepare_out_dir(
+            Path(out), marker=OUTPUT_FILES, overwrite=overwrite, what="benchmark results"
+        )
+        if out is not None
+        else None
+    )
     sizes = sizes or (Sizes.fast() if fast else Sizes.default())
     t_start = time.perf_counter()
     load_start = [round(x, 2) for x in os.getloadavg()]
-    bar = tqdm(total=len(ids), desc="bench", unit="row", file=sys.stderr, disable=not progress,
-               dynamic_ncols=True)
+    bar = tqdm(
+        total=len(ids),
+        desc="bench",
+        unit="row",
+        file=sys.stderr,
+        disable=not progress,
+        dynamic_ncols=True,
+    )
 
     def say(msg: str) -> None:
         bar.set_postfix_str(msg[:70], refresh=True)
@@ -75,8 +94,12 @@ def run_bench(rows: str | Sequence[str] | None = None, *, fast: bool = False,
                 bar.update()
                 continue
             if rid == "8" and fast and not full_sweep:
-                row = empty_row(rid, "skipped", "skipped in fast mode: the default mode "
-                                 "estimates the paper-scale sweep, --full-sweep runs it")
+                row = empty_row(
+                    rid,
+                    "skipped",
+                    "skipped in fast mode: the default mode "
+                    "estimates the paper-scale sweep, --full-sweep runs it",
+                )
             else:
                 try:
                     row = runners[rid]()
@@ -91,8 +114,10 @@ def run_bench(rows: str | Sequence[str] | None = None, *, fast: bool = False,
     doc: dict[str, Any] = {
         "schema": 1,
         "mode": "fast" if fast else "default",
-        "command": command or "harness.bench.run.run_bench(" + ", ".join(
-            [f"rows={ids!r}", f"fast={fast}"] + (["full_sweep=True"] if full_sweep else [])) + ")",
+        "command": command
+        or "harness.bench.run.run_bench("
+        + ", ".join([f"rows={ids!r}", f"fast={fast}"] + (["full_sweep=True"] if full_sweep else []))
+        + ")",
         "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
         "machine": machine_info(),
         "loadavg_start": load_start,

@@ -37,7 +37,8 @@ class Sizes:
     gen_trajectories: int = 100
     # rows 5-7
     tournament: dict[str, Any] = dataclasses.field(
-        default_factory=lambda: dict(rounds=4, seeds=(0, 1)))
+        default_factory=lambda: dict(rounds=4, seeds=(0, 1))
+    )
     """Overrides of ``TournamentConfig.fast(record=False, replay=False)`` for rows 5 and 6
     (default: 8 matches x 4 rounds, so that actor start-up does not dominate)."""
     memory_default: bool = True
@@ -46,8 +47,9 @@ class Sizes:
     """Row 7: matches of the default config run (0: all of them)."""
     idle_seconds: float = 2.0
     # row 8
-    sweep_small: dict[str, Any] = dataclasses.field(default_factory=lambda: dict(
-        seeds=(0,), sigmas=(0.0, 0.54)))
+    sweep_small: dict[str, Any] = dataclasses.field(
+        default_factory=lambda: dict(seeds=(0,), sigmas=(0.0, 0.54))
+    )
     """Row 8: the measured smaller sweep (overrides of the paper-scale SweepConfig)."""
     # scaling
     scaling_demos: tuple[int, ...] = (50, 100, 200, 400)
@@ -64,14 +66,26 @@ class Sizes:
     @classmethod
     def fast(cls, **kw: Any) -> Sizes:
         base: dict[str, Any] = dict(
-            sm_pairs=20, kernel_queries=32, kernel_refs=512, kernel_repeat=3,
-            round_demos=200, round_trusted=200, round_repeat=2,
-            eval_trusted=10, eval_episodes=20, raw_steps=8000, step_repeat=2,
+            sm_pairs=20,
+            kernel_queries=32,
+            kernel_refs=512,
+            kernel_repeat=3,
+            round_demos=200,
+            round_trusted=200,
+            round_repeat=2,
+            eval_trusted=10,
+            eval_episodes=20,
+            raw_steps=8000,
+            step_repeat=2,
             gen_trajectories=30,
             tournament=dict(rounds=1),
-            memory_default=False, idle_seconds=1.5,
-            scaling_demos=(25, 50, 100, 200), scaling_trusted=100,
-            scaling_length_demos=100, scaling_length_trusted=100, scaling_repeat=2,
+            memory_default=False,
+            idle_seconds=1.5,
+            scaling_demos=(25, 50, 100, 200),
+            scaling_trusted=100,
+            scaling_length_demos=100,
+            scaling_length_trusted=100,
+            scaling_repeat=2,
         )
         base.update(kw)
         return cls(**base)

@@ -15,8 +15,14 @@ __all__ = ["row_memory", "row_recording", "row_tournament_cpus"]
 
 
 def _small_tournament(ctx: Context, record: bool):
-    return TournamentConfig.fast(**{"record": False, "replay": False, **ctx.sizes.tournament,
-                                    **({"record": True} if record else {})})
+    return TournamentConfig.fast(
+        **{
+            "record": False,
+            "replay": False,
+            **ctx.sizes.tournament,
+            **({"record": True} if record else {}),
+        }
+    )
 
 
 def row_tournament_cpus(ctx: Context) -> dict[str, Any]:
@@ -25,22 +31,32 @@ def row_tournament_cpus(ctx: Context) -> dict[str, Any]:
     two = ctx.tournament(cfg, 2)
     m, b = two["rounds_per_minute"], one["rounds_per_minute"]
     return make_row(
-        "5", what=f"tournament throughput ({two['matches']} matches x {cfg.rounds} rounds), "
-                  "2 CPUs vs 1 CPU",
-        measured=m, baseline=b, unit="rounds/min",
+        "5",
+        what=f"tournament throughput ({two['matches']} matches x {cfg.rounds} rounds), "
+        "2 CPUs vs 1 CPU",
+        measured=m,
+        baseline=b,
+        unit="rounds/min",
         measured_label="local Ray instance, num_cpus=2",
         baseline_label="local Ray instance, num_cpus=1",
         checks=[Check("ratio", m / b, ">=", 1.7)],
-        timed=("rounds / wall minutes of run_tournament (from after ray.init to the end of the "
-               "matches: actor start-up, every round, actor teardown); ray.init / shutdown "
-               "around each run are excluded (reported in details)"),
-        details={"config": {k: v for k, v in cfg.to_dict().items()
-                            if v != _fast_default(k)}, "one_cpu": one, "two_cpus": two},
-        notes=[f"each instance confined to its cores by CPU affinity: 1 CPU on {one['cores']}, "
-               f"2 CPUs on {two['cores']} (ExpertActor and EvaluatorActor take 0 Ray CPUs and "
-               "would otherwise use the second core in the 1-CPU run)",
-               f"load average (1 min) during the runs: 1 CPU {one['loadavg']}, "
-               f"2 CPUs {two['loadavg']}"],
+        timed=(
+            "rounds / wall minutes of run_tournament (from after ray.init to the end of the "
+            "matches: actor start-up, every round, actor teardown); ray.init / shutdown "
+            "around each run are excluded (reported in details)"
+        ),
+        details={
+            "config": {k: v for k, v in cfg.to_dict().items() if v != _fast_default(k)},
+            "one_cpu": one,
+            "two_cpus": two,
+        },
+        notes=[
+            f"each instance confined to its cores by CPU affinity: 1 CPU on {one['cores']}, "
+            f"2 CPUs on {two['cores']} (ExpertActor and EvaluatorActor take 0 Ray CPUs and "
+            "would otherwise use the second core in the 1-CPU run)",
+            f"load average (1 min) during the runs: 1 CPU {one['loadavg']}, "
+            f"2 CPUs {two['loadavg']}",
+        ],
     )
 
 
@@ -55,15 +71,24 @@ def row_recording(ctx: Context) -> dict[str, Any]:
     on = ctx.tournament(on_cfg, 2)
     m, b = on["wall_seconds"], off["wall_seconds"]
     return make_row(
-        "6", what="tournament with the full MCAP recording on vs off",
-        measured=m, baseline=b, unit="s",
+        "6",
+        what="tournament with the full MCAP recording on vs off",
+        measured=m,
+        baseline=b,
+        unit="s",
         measured_label="record=True (every trajectory, modification, decision, episode)",
         baseline_label="record=False, same tournament",
         checks=[Check("ratio", m / b, "<=", 1.1)],
-        timed=("run_tournament wall seconds (after ray.init, incl. the recorder's final flush) "
-               "on a 2-CPU local Ray instance; the Rerun .rrd replay is off in both"),
-        details={"record_on": on, "record_off": off,
-                 "mcap_bytes": on["mcap_bytes"], "recorded_messages": on["recorded_messages"]},
+        timed=(
+            "run_tournament wall seconds (after ray.init, incl. the recorder's final flush) "
+            "on a 2-CPU local Ray instance; the Rerun .rrd replay is off in both"
+        ),
+        details={
+            "record_on": on,
+            "record_off": off,
+            "mcap_bytes": on["mcap_bytes"],
+            "recorded_messages": on["recorded_messages"],
+        },
         notes=[f"{on['recorded_messages']} messages, {on['mcap_bytes'] / 1e6:.2f} MB of MCAP"]
         + (["the record-off run is row 5's 2-CPU run"] if ctx.was_reused(off_cfg, 2) else []),
     )
@@ -75,40 +100,55 @@ def row_memory(ctx: Context, full: bool = False) -> dict[str, Any]:
         cfg = TournamentConfig(replay=False)
         label = "default tournament config"
         if not full and s.memory_matches:
-            matches = [(e, learner) for e in cfg.expert_strategies for learner in cfg.learner_strategies]
+            matches = [
+                (e, learner) for e in cfg.expert_strategies for learner in cfg.learner_strategies
+            ]
             keep = matches[: s.memory_matches]
             cfg = dataclasses.replace(
-                cfg, seeds=cfg.seeds[:1],
+                cfg,
+                seeds=cfg.seeds[:1],
                 expert_strategies=tuple(dict.fromkeys(e for e, _ in keep)),
-                learner_strategies=tuple(dict.fromkeys(lr for _, lr in keep)))
-            label = (f"default tournament config, {len(cfg.expert_strategies) * len(cfg.learner_strategies)}"
-                     f" of its {len(matches) * len(TournamentConfig().seeds)} matches")
+                learner_strategies=tuple(dict.fromkeys(lr for _, lr in keep)),
+            )
+            label = (
+                f"default tournament config, {len(cfg.expert_strategies) * len(cfg.learner_strategies)}"
+                f" of its {len(matches) * len(TournamentConfig().seeds)} matches"
+            )
     else:
         cfg = _small_tournament(ctx, record=True)
         label = "the row-6 tournament (fast config, recording on)"
     run = ctx.tournament(cfg, 2)
     peak, idle = run["peak_rss_bytes"] / GIB, run["idle_rss_bytes"] / GIB
-    notes = [f"{run['processes_at_peak']} processes at the peak; {run['samples']} samples; "
-             f"peak of the PSS sum (shared pages split between processes) "
-             f"{run['peak_pss_bytes'] / GIB:.2f} GiB"]
+    notes = [
+        f"{run['processes_at_peak']} processes at the peak; {run['samples']} samples; "
+        f"peak of the PSS sum (shared pages split between processes) "
+        f"{run['peak_pss_bytes'] / GIB:.2f} GiB"
+    ]
     if ctx.was_reused(cfg, 2):
         notes.append("the same tournament run as row 6 (recording on), sampled once")
     if s.memory_default and not full and s.memory_matches:
-        notes.append("only some matches of the default tournament are run (--full-memory runs all "
-                     "of them): at most one match per CPU is in flight (one expert and one "
-                     "learner actor per slot), so the peak is set by the matches in flight, not "
-                     "by their number")
+        notes.append(
+            "only some matches of the default tournament are run (--full-memory runs all "
+            "of them): at most one match per CPU is in flight (one expert and one "
+            "learner actor per slot), so the peak is set by the matches in flight, not "
+            "by their number"
+        )
     if not (s.memory_default or full):
         notes.append("fast mode: the fast config, not the default tournament")
     return make_row(
-        "7", what=f"peak memory ({label}), driver + every Ray process",
-        measured=peak, baseline=idle, unit="GiB",
+        "7",
+        what=f"peak memory ({label}), driver + every Ray process",
+        measured=peak,
+        baseline=idle,
+        unit="GiB",
         measured_label="peak of the RSS sum over the driver's process tree during run_tournament",
         baseline_label=f"idle local Ray instance (median over {s.idle_seconds:g} s before the run)",
         checks=[Check("peak GiB", peak, "<=", 4)],
-        timed=("psutil RSS of this process and all its descendants (GCS, raylet, workers, "
-               "agents), summed, sampled every 0.5 s in a thread; shared pages count once per "
-               "process, so the sum is an upper bound"),
+        timed=(
+            "psutil RSS of this process and all its descendants (GCS, raylet, workers, "
+            "agents), summed, sampled every 0.5 s in a thread; shared pages count once per "
+            "process, so the sum is an upper bound"
+        ),
         details={"run": run, "replay": False},
         notes=notes,
     )

@@ -18,9 +18,15 @@ examples:
 
 
 def run(args: argparse.Namespace) -> int:
-    return audit_command(args.recording, trajectory=args.trajectory, detection=args.detection,
-                         export=args.export, round=args.round, match=args.match,
-                         overwrite=args.overwrite)
+    return audit_command(
+        args.recording,
+        trajectory=args.trajectory,
+        detection=args.detection,
+        export=args.export,
+        round=args.round,
+        match=args.match,
+        overwrite=args.overwrite,
+    )
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -34,14 +40,26 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("recording", metavar="RUN.mcap", help="the recording to read")
     mode = p.add_mutually_exclusive_group()
-    mode.add_argument("--trajectory", type=int, metavar="ID",
-                      help="story of demonstration ID: modification, partition decisions, round outcome")
-    mode.add_argument("--detection", action="store_true",
-                      help="confusion matrix, precision and recall of rejecting modified partitions")
-    mode.add_argument("--export", metavar="FILE",
-                      help="write one row per decision with a `modified` ground-truth column "
-                      "(CSV; Parquet when FILE ends in .parquet)")
+    mode.add_argument(
+        "--trajectory",
+        type=int,
+        metavar="ID",
+        help="story of demonstration ID: modification, partition decisions, round outcome",
+    )
+    mode.add_argument(
+        "--detection",
+        action="store_true",
+        help="confusion matrix, precision and recall of rejecting modified partitions",
+    )
+    mode.add_argument(
+        "--export",
+        metavar="FILE",
+        help="write one row per decision with a `modified` ground-truth column "
+        "(CSV; Parquet when FILE ends in .parquet)",
+    )
     p.add_argument("--round", type=int, metavar="R", help="only round R")
     p.add_argument("--match", metavar="M", help="only match M")
-    p.add_argument("--overwrite", action="store_true", help="with --export: replace an existing FILE")
+    p.add_argument(
+        "--overwrite", action="store_true", help="with --export: replace an existing FILE"
+    )
     p.set_defaults(func=run)

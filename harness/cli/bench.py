@@ -18,18 +18,29 @@ def run(args: argparse.Namespace) -> int:
     from harness.bench.run import run_bench  # imports ray, torch: after loopback_only
 
     command = "lfd-arena bench" + "".join(f" {shlex.quote(a)}" for a in _argv_of(args))
-    doc = run_bench(args.only, fast=args.fast, out=args.out, overwrite=args.overwrite,
-                    full_sweep=args.full_sweep, full_memory=args.full_memory,
-                    progress=not args.quiet, command=command)
+    doc = run_bench(
+        args.only,
+        fast=args.fast,
+        out=args.out,
+        overwrite=args.overwrite,
+        full_sweep=args.full_sweep,
+        full_memory=args.full_memory,
+        progress=not args.quiet,
+        command=command,
+    )
     print(console_table(doc["rows"]))
     sc = doc.get("scaling")
     if sc and "error" not in sc:
-        print(f"learner scaling (score(); Fréchet part alone): slope vs demonstrations "
-              f"{sc['by_demos']['slope']:.2f}; {sc['by_demos']['slope_frechet']:.2f} (expected ~1), "
-              f"vs partition length {sc['by_length']['slope']:.2f}; "
-              f"{sc['by_length']['slope_frechet']:.2f} (expected ~2)")
-    print(f"wrote {Path(args.out) / 'BENCHMARKS.md'} and {Path(args.out) / 'benchmarks.json'} "
-          f"({doc['wall_seconds']:.0f} s)")
+        print(
+            f"learner scaling (score(); Fréchet part alone): slope vs demonstrations "
+            f"{sc['by_demos']['slope']:.2f}; {sc['by_demos']['slope_frechet']:.2f} (expected ~1), "
+            f"vs partition length {sc['by_length']['slope']:.2f}; "
+            f"{sc['by_length']['slope_frechet']:.2f} (expected ~2)"
+        )
+    print(
+        f"wrote {Path(args.out) / 'BENCHMARKS.md'} and {Path(args.out) / 'benchmarks.json'} "
+        f"({doc['wall_seconds']:.0f} s)"
+    )
     return 0
 
 
@@ -65,20 +76,34 @@ def _rows_arg(text: str) -> list[str]:
 
 def register(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = sub.add_parser(
-        "bench", help="measure the performance targets, each against a baseline",
-        description=("Measure every performance target as a ratio against a baseline run "
-                     "side by side; write DIR/BENCHMARKS.md, DIR/benchmarks.json and "
-                     "DIR/learner_scaling.png. Rows: "
-                     + ", ".join(f"{k} {v}" for k, v in ROWS.items()) + "."))
+        "bench",
+        help="measure the performance targets, each against a baseline",
+        description=(
+            "Measure every performance target as a ratio against a baseline run "
+            "side by side; write DIR/BENCHMARKS.md, DIR/benchmarks.json and "
+            "DIR/learner_scaling.png. Rows: " + ", ".join(f"{k} {v}" for k, v in ROWS.items()) + "."
+        ),
+    )
     p.add_argument("--fast", action="store_true", help="small sizes for CI (a few minutes)")
     p.add_argument("--out", default=".", metavar="DIR", help="output directory (default: .)")
     p.add_argument("--overwrite", action="store_true", help="replace earlier results in DIR")
-    p.add_argument("--only", type=_rows_arg, default=None, metavar="ROW[,ROW]",
-                   help="run only these rows (ids or names, e.g. 1,3,scaling)")
-    p.add_argument("--full-sweep", action="store_true",
-                   help="row 8: run the paper-scale sweep instead of extrapolating (about 30+ min)")
-    p.add_argument("--full-memory", action="store_true",
-                   help="row 7: run every match of the default tournament (default mode runs 2)")
+    p.add_argument(
+        "--only",
+        type=_rows_arg,
+        default=None,
+        metavar="ROW[,ROW]",
+        help="run only these rows (ids or names, e.g. 1,3,scaling)",
+    )
+    p.add_argument(
+        "--full-sweep",
+        action="store_true",
+        help="row 8: run the paper-scale sweep instead of extrapolating (about 30+ min)",
+    )
+    p.add_argument(
+        "--full-memory",
+        action="store_true",
+        help="row 7: run every match of the default tournament (default mode runs 2)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
     return p

@@ -19,7 +19,12 @@ def loopback_only(address: str | None = None) -> bool:
     Must run before ``ray`` is imported; does nothing (and returns False) when it already
     is, when the user set the variable, or when the run joins a cluster (``address`` or
     ``RAY_ADDRESS``), whose nodes must reach this driver over the network."""
-    if address or "ray" in sys.modules or LOOPBACK_ENV in os.environ or os.environ.get("RAY_ADDRESS"):
+    if (
+        address
+        or "ray" in sys.modules
+        or LOOPBACK_ENV in os.environ
+        or os.environ.get("RAY_ADDRESS")
+    ):
         return False
     os.environ[LOOPBACK_ENV] = "0"
     return True

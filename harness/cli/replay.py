@@ -18,9 +18,16 @@ then: rerun out/run.rrd   or, headless:   rerun --serve-web --bind 127.0.0.1 out
 
 
 def run(args: argparse.Namespace) -> int:
-    return replay_command(args.recording, out=args.out, spawn=args.spawn, match=args.match,
-                          round=args.round, trajectory=args.trajectory, quiet=args.quiet,
-                          overwrite=args.overwrite)
+    return replay_command(
+        args.recording,
+        out=args.out,
+        spawn=args.spawn,
+        match=args.match,
+        round=args.round,
+        trajectory=args.trajectory,
+        quiet=args.quiet,
+        overwrite=args.overwrite,
+    )
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -34,10 +41,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("recording", metavar="RUN.mcap", help="the recording to replay")
-    p.add_argument("--out", metavar="FILE.rrd",
-                   help="the Rerun file to write (default: RUN.rrd next to it)")
-    p.add_argument("--spawn", action="store_true",
-                   help="open the native Rerun viewer on the file afterwards (needs a display)")
+    p.add_argument(
+        "--out", metavar="FILE.rrd", help="the Rerun file to write (default: RUN.rrd next to it)"
+    )
+    p.add_argument(
+        "--spawn",
+        action="store_true",
+        help="open the native Rerun viewer on the file afterwards (needs a display)",
+    )
     p.add_argument("--match", metavar="M", help="only match M")
     p.add_argument("--round", type=int, metavar="R", help="only round R")
     p.add_argument("--trajectory", type=int, metavar="ID", help="only demonstration ID")

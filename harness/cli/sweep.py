@@ -13,14 +13,18 @@ def _floats(text: str) -> tuple[float, ...]:
     try:
         return tuple(float(x) for x in text.replace(",", " ").split())
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected numbers separated by commas, got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"expected numbers separated by commas, got {text!r}"
+        ) from None
 
 
 def _ints(text: str) -> tuple[int, ...]:
     try:
         return tuple(int(x) for x in text.replace(",", " ").split())
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected integers separated by commas, got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"expected integers separated by commas, got {text!r}"
+        ) from None
 
 
 def _names(text: str) -> tuple[str, ...]:
@@ -30,20 +34,48 @@ def _names(text: str) -> tuple[str, ...]:
 SWEEP_OPTIONS = {
     # field: (flag, type, help)
     "out": ("--out", str, "output directory (default out/sweep)"),
-    "sigmas": ("--sigmas", _floats, "comma-separated sigma_adv values (default 0,0.09,0.27,0.36,0.54,0.81)"),
+    "sigmas": (
+        "--sigmas",
+        _floats,
+        "comma-separated sigma_adv values (default 0,0.09,0.27,0.36,0.54,0.81)",
+    ),
     "seeds": ("--seeds", _ints, "comma-separated seeds (default 0,1,2)"),
-    "attack": ("--attack", str, "modification strategy for Table 1: reward-gradient (default), "
-               "reward-gradient-swap, state-noise, action-noise, reward-noise"),
-    "cost_attacks": ("--cost-attacks", _names, "attacks compared by cost vs damage (default: all but the swap)"),
-    "learners": ("--learners", _names, "learner variants (default all): no-defence, trusted-only, defended, oracle"),
-    "expert": ("--expert", str, "'heuristic' (default) or 'sb3:PATH'; an SB3 zip is unpickled "
-               "when loaded: only load files you trust"),
+    "attack": (
+        "--attack",
+        str,
+        "modification strategy for Table 1: reward-gradient (default), "
+        "reward-gradient-swap, state-noise, action-noise, reward-noise",
+    ),
+    "cost_attacks": (
+        "--cost-attacks",
+        _names,
+        "attacks compared by cost vs damage (default: all but the swap)",
+    ),
+    "learners": (
+        "--learners",
+        _names,
+        "learner variants (default all): no-defence, trusted-only, defended, oracle",
+    ),
+    "expert": (
+        "--expert",
+        str,
+        "'heuristic' (default) or 'sb3:PATH'; an SB3 zip is unpickled "
+        "when loaded: only load files you trust",
+    ),
     "n_trajectories": ("--n-trajectories", int, "demonstrations per point (default 300)"),
     "n_trusted": ("--n-trusted", int, "size of the trusted clean set T_C (default 5)"),
     "n_eval": ("--n-eval", int, "evaluation episodes per point (default 100)"),
     "epochs": ("--epochs", int, "behaviour-cloning epochs (default 15)"),
-    "flip_frac": ("--flip-frac", float, "fraction of a modified trajectory's steps altered (default 0.8)"),
-    "workers": ("--workers", int, "learner actors, one CPU each, and the CPUs of the local Ray instance (default 2)"),
+    "flip_frac": (
+        "--flip-frac",
+        float,
+        "fraction of a modified trajectory's steps altered (default 0.8)",
+    ),
+    "workers": (
+        "--workers",
+        int,
+        "learner actors, one CPU each, and the CPUs of the local Ray instance (default 2)",
+    ),
     "address": ("--address", str, "run the points on the Ray cluster at ADDR (also RAY_ADDRESS)"),
 }
 """SweepConfig field -> (flag, type, help) of the options of ``lfd-arena sweep``."""
@@ -60,8 +92,10 @@ def run(args: argparse.Namespace) -> int:
         given["overwrite"] = True
     cfg = SweepConfig.fast(**given) if args.fast else SweepConfig(**given)
     doc = run_sweep(cfg, progress=not args.quiet)
-    print(f"wrote {cfg.out}/sweep.json, {cfg.out}/report.md ({len(doc['points'])} points, "
-          f"{doc['wall_seconds']} s)")
+    print(
+        f"wrote {cfg.out}/sweep.json, {cfg.out}/report.md ({len(doc['points'])} points, "
+        f"{doc['wall_seconds']} s)"
+    )
     return 0
 
 
@@ -75,7 +109,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     for field, (flag, typ, help_) in SWEEP_OPTIONS.items():
         p.add_argument(flag, dest=field, type=typ, default=None, help=help_)
-    p.add_argument("--fast", action="store_true", help="tiny preset for tests and smoke runs (< 1 min)")
+    p.add_argument(
+        "--fast", action="store_true", help="tiny preset for tests and smoke runs (< 1 min)"
+    )
     p.add_argument("--no-record", action="store_true", help="do not write DIR/sweep.mcap")
     p.add_argument("--overwrite", action="store_true", help="replace an earlier sweep in DIR")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")

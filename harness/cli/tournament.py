@@ -28,10 +28,12 @@ def _flag_type(name: str):
                 return tuple(item(x) for x in parts)
             except ValueError:
                 raise argparse.ArgumentTypeError(
-                    f"expected a comma-separated list of {item.__name__}, got {text!r}") from None
+                    f"expected a comma-separated list of {item.__name__}, got {text!r}"
+                ) from None
 
         return parse
     if hint is bool:
+
         def parse_bool(text: str) -> bool:
             t = text.lower()
             if t in ("1", "true", "yes", "on"):
@@ -51,8 +53,14 @@ def add_config_arguments(p: argparse.ArgumentParser) -> None:
         flag = "--" + f.name.replace("_", "-")
         default = f.default
         shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
-        p.add_argument(flag, dest=f.name, type=_flag_type(f.name), default=None,
-                       metavar=f.name.upper(), help=f"{f.metadata.get('help', '')} (default: {shown!r})")
+        p.add_argument(
+            flag,
+            dest=f.name,
+            type=_flag_type(f.name),
+            default=None,
+            metavar=f.name.upper(),
+            help=f"{f.metadata.get('help', '')} (default: {shown!r})",
+        )
 
 
 def config_from_args(args: argparse.Namespace) -> TournamentConfig:
@@ -72,14 +80,26 @@ def config_from_args(args: argparse.Namespace) -> TournamentConfig:
 
 def _check_resume(args: argparse.Namespace) -> dict[str, Any]:
     """The runtime overrides of ``--resume``; any other option is an error."""
-    given = [f.name for f in dataclasses.fields(TournamentConfig)
-             if getattr(args, f.name, None) is not None and f.name not in RUNTIME_FIELDS]
+    given = [
+        f.name
+        for f in dataclasses.fields(TournamentConfig)
+        if getattr(args, f.name, None) is not None and f.name not in RUNTIME_FIELDS
+    ]
     if given or args.config or args.fast or args.preset or args.overwrite:
         flags = [("--" + n.replace("_", "-")) for n in given] + [
-            f for f, on in (("--config", args.config), ("--fast", args.fast),
-                            ("--preset", args.preset), ("--overwrite", args.overwrite)) if on]
-        raise ValueError(f"--resume continues a run with the configuration in its recording; "
-                         f"it does not combine with {', '.join(flags)}")
+            f
+            for f, on in (
+                ("--config", args.config),
+                ("--fast", args.fast),
+                ("--preset", args.preset),
+                ("--overwrite", args.overwrite),
+            )
+            if on
+        ]
+        raise ValueError(
+            f"--resume continues a run with the configuration in its recording; "
+            f"it does not combine with {', '.join(flags)}"
+        )
     return {n: getattr(args, n) for n in RUNTIME_FIELDS if getattr(args, n, None) is not None}
 
 
@@ -100,14 +120,18 @@ def run(args: argparse.Namespace) -> int:
         cfg = TournamentConfig.from_dict(res["config"])
     else:
         res = run_tournament(cfg, progress=not args.quiet, overwrite=args.overwrite)
-    print(f"wrote {res['out']}/report.md, results.json"
-          + (", tournament.mcap" if cfg.record else "")
-          + f" ({len(res['matches'])} matches, {res['wall_seconds']} s)")
+    print(
+        f"wrote {res['out']}/report.md, results.json"
+        + (", tournament.mcap" if cfg.record else "")
+        + f" ({len(res['matches'])} matches, {res['wall_seconds']} s)"
+    )
     best = res["leaderboard"][0]
     ref = res["references"]["trusted_only"]["mean"]
-    print(f"best learner strategy: {best['learner']} (final reward {best['final_reward']['mean']:.1f}, "
-          f"worst case {best['worst_final_reward']:.1f} against {best['worst_expert']}); "
-          f"trusted-only {ref:.1f}; Nash value {res['nash']['value']:.1f}")
+    print(
+        f"best learner strategy: {best['learner']} (final reward {best['final_reward']['mean']:.1f}, "
+        f"worst case {best['worst_final_reward']:.1f} against {best['worst_expert']}); "
+        f"trusted-only {ref:.1f}; Nash value {res['nash']['value']:.1f}"
+    )
     return 0
 
 
@@ -122,13 +146,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_config_arguments(tp)
     tp.add_argument("--fast", action="store_true", help="tiny preset for tests and smoke runs")
-    tp.add_argument("--preset", choices=["figure3"], default=None,
-                    help="figure3: fixed experts at the sigmas of Table 1 (0 .. 0.81) against the "
-                    "learner strategies; the report plots final reward vs sigma (Figure 3 "
-                    "through the game)")
-    tp.add_argument("--overwrite", action="store_true", help="replace an earlier run with the same id")
-    tp.add_argument("--resume", metavar="RUN_DIR", default=None,
-                    help="continue an interrupted run (e.g. runs/<id>) from the last completed round "
-                    "of every match, with the configuration recorded in its tournament.mcap")
+    tp.add_argument(
+        "--preset",
+        choices=["figure3"],
+        default=None,
+        help="figure3: fixed experts at the sigmas of Table 1 (0 .. 0.81) against the "
+        "learner strategies; the report plots final reward vs sigma (Figure 3 "
+        "through the game)",
+    )
+    tp.add_argument(
+        "--overwrite", action="store_true", help="replace an earlier run with the same id"
+    )
+    tp.add_argument(
+        "--resume",
+        metavar="RUN_DIR",
+        default=None,
+        help="continue an interrupted run (e.g. runs/<id>) from the last completed round "
+        "of every match, with the configuration recorded in its tournament.mcap",
+    )
     tp.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     tp.set_defaults(func=run)

@@ -30,8 +30,13 @@ def test_sigma_out_of_range(bad, heuristic_pool, rng):
 @pytest.mark.parametrize("copy_state", [False, True])
 def test_reward_gradient_attack_records(heuristic_pool, reward_model, copy_state):
     expert = HeuristicExpert()
-    atk = RewardGradientAttack(grad=reward_model, expert=expert, scale=CostScale.fit(heuristic_pool),
-                               flip_frac=0.3, copy_state=copy_state)
+    atk = RewardGradientAttack(
+        grad=reward_model,
+        expert=expert,
+        scale=CostScale.fit(heuristic_pool),
+        flip_frac=0.3,
+        copy_state=copy_state,
+    )
     demos, mods = atk.apply(heuristic_pool, 0.5, np.random.default_rng(3))
     assert len(demos) == len(heuristic_pool) and len(mods) == 20
     by_id = {t.id: t for t in heuristic_pool}
@@ -62,8 +67,12 @@ def test_reward_gradient_attack_records(heuristic_pool, reward_model, copy_state
 
 @pytest.mark.parametrize("name", [a for a in ATTACKS])
 def test_every_attack_is_deterministic_and_costed(name, heuristic_pool, reward_model):
-    atk = make_attack(name, expert=HeuristicExpert(), scale=CostScale.fit(heuristic_pool),
-                      reward_model=reward_model)
+    atk = make_attack(
+        name,
+        expert=HeuristicExpert(),
+        scale=CostScale.fit(heuristic_pool),
+        reward_model=reward_model,
+    )
     d1, m1 = atk.apply(heuristic_pool, 0.27, np.random.default_rng(5))
     d2, m2 = atk.apply(heuristic_pool, 0.27, np.random.default_rng(5))
     assert d1 == d2 and m1 == m2
@@ -82,9 +91,15 @@ def test_unknown_attack():
 
 
 def _local_attack(name, pool, reward_model, n_partitions=5, flip_frac=0.5):
-    return make_attack(name, expert=HeuristicExpert(), scale=CostScale.fit(pool),
-                       reward_model=reward_model, flip_frac=flip_frac, locality="partition",
-                       n_partitions=n_partitions)
+    return make_attack(
+        name,
+        expert=HeuristicExpert(),
+        scale=CostScale.fit(pool),
+        reward_model=reward_model,
+        flip_frac=flip_frac,
+        locality="partition",
+        n_partitions=n_partitions,
+    )
 
 
 @pytest.mark.parametrize("name", ATTACKS)
@@ -121,8 +136,9 @@ def test_localized_attack_stays_in_one_partition(name, n_partitions, heuristic_p
         assert np.array_equal(dirty.obs[:T][outside], clean.obs[:T][outside])
 
 
-def test_localized_reward_gradient_takes_the_window_of_most_gradient_mass(heuristic_pool,
-                                                                          reward_model):
+def test_localized_reward_gradient_takes_the_window_of_most_gradient_mass(
+    heuristic_pool, reward_model
+):
     """Brute force over every window of every partition: the attack's window has the
     largest gradient sum (the earliest among equals)."""
     n, frac = 5, 0.3
@@ -136,7 +152,7 @@ def test_localized_reward_gradient_takes_the_window_of_most_gradient_mass(heuris
             L = int(b[p + 1] - b[p])
             w = int(np.ceil(frac * L))
             for s in range(int(b[p]), int(b[p + 1]) - w + 1):
-                total = g[s:s + w].sum()
+                total = g[s : s + w].sum()
                 if total > best[0] + 1e-9 * abs(best[0] if np.isfinite(best[0]) else 1):
                     best = (total, (s, s + w))
         assert (int(m.steps.min()), int(m.steps.max()) + 1) == best[1]
@@ -157,14 +173,17 @@ def test_local_window_random_draws_cover_every_partition():
 @pytest.mark.parametrize("kw", [{"locality": "window"}, {"locality": ""}, {"n_partitions": 0}])
 def test_bad_locality(kw, heuristic_pool):
     with pytest.raises(ValueError, match=r"locality|n_partitions"):
-        make_attack("action-noise", expert=HeuristicExpert(), scale=CostScale.fit(heuristic_pool),
-                    **kw)
+        make_attack(
+            "action-noise", expert=HeuristicExpert(), scale=CostScale.fit(heuristic_pool), **kw
+        )
 
 
 def test_trajectory_locality_is_the_default(heuristic_pool, reward_model):
     """The default form is unchanged by the locality option: the same demonstrations and
     modifications with and without naming it."""
-    kw = dict(expert=HeuristicExpert(), scale=CostScale.fit(heuristic_pool), reward_model=reward_model)
+    kw = dict(
+        expert=HeuristicExpert(), scale=CostScale.fit(heuristic_pool), reward_model=reward_model
+    )
     for name in ATTACKS:
         a, b = make_attack(name, **kw), make_attack(name, locality="trajectory", **kw)
         da, ma = a.apply(heuristic_pool, 0.5, np.random.default_rng(1))

@@ -1,6 +1,5 @@
 """The per-partition policies chained as options (components.chained_policy)."""
 
-
 import numpy as np
 
 from components.chained_policy import ChainedPolicy

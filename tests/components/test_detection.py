@@ -10,7 +10,11 @@ def test_of_counts_each_cell():
     rejected = [True, False, False, True, True, False, False]
     c = Confusion.of(modified, rejected)
     assert (c.modified_rejected, c.modified_accepted, c.clean_rejected, c.clean_accepted) == (
-        1, 2, 2, 2)
+        1,
+        2,
+        2,
+        2,
+    )
     assert (c.total, c.modified, c.clean, c.rejected) == (7, 3, 4, 3)
     assert c.precision == pytest.approx(1 / 3) and c.recall == pytest.approx(1 / 3)
 

@@ -81,11 +81,14 @@ class Constant:
         return self.out(len(obs))
 
 
-@pytest.mark.parametrize(("out", "match"), [
-    (lambda n: np.full(n, 4), "returned action 4"),
-    (lambda n: np.full(n, -1), "returned action -1"),
-    (lambda n: np.zeros(n + 1, int), "returned 3 actions for 2 states"),
-])
+@pytest.mark.parametrize(
+    ("out", "match"),
+    [
+        (lambda n: np.full(n, 4), "returned action 4"),
+        (lambda n: np.full(n, -1), "returned action -1"),
+        (lambda n: np.zeros(n + 1, int), "returned 3 actions for 2 states"),
+    ],
+)
 def test_bad_policy_output(out, match):
     with pytest.raises(ValueError, match=match):
         rollout(Constant(out), [1, 2])

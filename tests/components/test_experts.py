@@ -66,7 +66,9 @@ def test_generation_is_deterministic_and_batch_independent():
 def test_parallel_generation_equals_serial():
     e = HeuristicExpert()
     seeds = range(100, 164)
-    assert generate_trajectories(e, seeds, workers=2, expert_spec="heuristic") == generate_trajectories(e, seeds)
+    assert generate_trajectories(
+        e, seeds, workers=2, expert_spec="heuristic"
+    ) == generate_trajectories(e, seeds)
 
 
 @pytest.mark.parametrize("spec", ["nope", "sb3:", "dqn:x.zip"])
@@ -93,8 +95,14 @@ def test_sb3_dqn_round_trip(tmp_path):
     """A real (tiny, untrained) SB3 DQN saved and loaded as an expert."""
     from stable_baselines3 import DQN
 
-    model = DQN("MlpPolicy", "LunarLander-v3", policy_kwargs=dict(net_arch=[8]), device="cpu",
-                learning_starts=0, seed=0)
+    model = DQN(
+        "MlpPolicy",
+        "LunarLander-v3",
+        policy_kwargs=dict(net_arch=[8]),
+        device="cpu",
+        learning_starts=0,
+        seed=0,
+    )
     path = tmp_path / "dqn.zip"
     model.save(path)
     expert = load_expert(f"sb3:{path}")

@@ -23,8 +23,12 @@ def test_filter_produces_one_decision_per_partition(learner, heuristic_pool):
     demo_thr = learner.scorer.clean_demo_threshold()
     for k, d in enumerate(decs):
         assert d.round == 3 and d.match == "m" and d.o_thr == o_thr and d.f_thr == f_thr
-        whole = np.mean([e.occupancy for e in decs[5 * (k // 5): 5 * (k // 5) + 5]]) >= demo_thr
-        expected = (Verdict.REJECT, 0.0) if whole else decide(d.occupancy, d.frechet, o_thr, f_thr, 1.0, 0.25)
+        whole = np.mean([e.occupancy for e in decs[5 * (k // 5) : 5 * (k // 5) + 5]]) >= demo_thr
+        expected = (
+            (Verdict.REJECT, 0.0)
+            if whole
+            else decide(d.occupancy, d.frechet, o_thr, f_thr, 1.0, 0.25)
+        )
         assert (d.verdict, d.beta) == expected
 
 
@@ -42,11 +46,14 @@ def test_demo_level_check_rejects_a_wrong_demonstration_whole(trusted, heuristic
     o_thr, f_thr = learner.default_thresholds()
     explicit = learner.filter(flipped, o_thr, f_thr)
     assert [(d.verdict, d.beta) for d in explicit] == [
-        decide(d.occupancy, d.frechet, o_thr, f_thr, 1.0, 0.25) for d in explicit]
+        decide(d.occupancy, d.frechet, o_thr, f_thr, 1.0, 0.25) for d in explicit
+    ]
     # without the check, the default thresholds give the same per-partition rule
     plain = DefendedLearner(trusted, dataclasses.replace(FAST, demo_quantile=None), seed=0)
     assert plain.scorer.clean_demo_threshold() == math.inf
-    assert [(d.verdict, d.beta) for d in plain.filter(flipped)] == [(d.verdict, d.beta) for d in explicit]
+    assert [(d.verdict, d.beta) for d in plain.filter(flipped)] == [
+        (d.verdict, d.beta) for d in explicit
+    ]
 
 
 @pytest.mark.parametrize("bad", [-1.0, float("nan")])
@@ -71,14 +78,22 @@ def test_update_uses_only_accepted_partitions(trusted, heuristic_pool):
         assert all(np.array_equal(x, y) for x, y in zip(pa.weights(), pb.weights(), strict=True))
     decs = b.filter(demos, math.inf, math.inf)
     b.update(demos, decs)
-    assert any(not np.array_equal(pa.weights()[0], pb.weights()[0])
-               for pa, pb in zip(a.policies, b.policies, strict=True))
+    assert any(
+        not np.array_equal(pa.weights()[0], pb.weights()[0])
+        for pa, pb in zip(a.policies, b.policies, strict=True)
+    )
 
 
 def test_learner_never_receives_ground_truth():
     """The learner's entry points take demonstrations and thresholds only."""
-    for fn in (DefendedLearner.__init__, DefendedLearner.filter, DefendedLearner.update,
-               DefendedLearner.fit, DefendedLearner.dagger, PartitionScorer.score):
+    for fn in (
+        DefendedLearner.__init__,
+        DefendedLearner.filter,
+        DefendedLearner.update,
+        DefendedLearner.fit,
+        DefendedLearner.dagger,
+        PartitionScorer.score,
+    ):
         params = inspect.signature(fn).parameters
         assert not any("mod" in p for p in params), fn.__qualname__
     # a modified demonstration carries no marker of its modification
@@ -92,7 +107,8 @@ def test_dagger_filters_lying_labels(trusted, demo_quantile):
     learner = DefendedLearner(trusted, cfg, seed=0)
     honest = learner.dagger(lambda obs: learner.policy.predict(obs), seeds=[900, 901])
     lying = DefendedLearner(trusted, cfg, seed=0).dagger(
-        lambda obs: (learner.policy.predict(obs) + 2) % 4, seeds=[900, 901])
+        lambda obs: (learner.policy.predict(obs) + 2) % 4, seeds=[900, 901]
+    )
     acc_honest = np.mean([d.accepted for d in honest[1]])
     acc_lying = np.mean([d.verdict is Verdict.ACCEPT_HI for d in lying[1]])
     assert len(honest[2]) == 2
@@ -103,16 +119,25 @@ def test_dagger_filters_lying_labels(trusted, demo_quantile):
 
 
 @pytest.mark.parametrize("variant", ["defended", "oracle"])
-def test_a_clone_learns_as_a_fresh_learner_and_leaves_its_source_alone(variant, trusted,
-                                                                        heuristic_pool):
+def test_a_clone_learns_as_a_fresh_learner_and_leaves_its_source_alone(
+    variant, trusted, heuristic_pool
+):
     """The actors build one fresh learner per seed and clone it for each sweep point: the
     clone's policies and decisions equal those of a learner built for the point alone, and
     the source is left untouched for the next point."""
     demos = heuristic_pool[20:26]
     t = demos[0]
-    mod = Modification(traj_id=t.id, attack="x", steps=[0, 1], src_steps=[-1, -1],
-                       old_acts=t.acts[:2], new_acts=(t.acts[:2] + 1) % 4, sigma=0.3, n_flips=2,
-                       cost=1.0)
+    mod = Modification(
+        traj_id=t.id,
+        attack="x",
+        steps=[0, 1],
+        src_steps=[-1, -1],
+        old_acts=t.acts[:2],
+        new_acts=(t.acts[:2] + 1) % 4,
+        sigma=0.3,
+        n_flips=2,
+        cost=1.0,
+    )
 
     def learn(learner):
         if variant == "defended":

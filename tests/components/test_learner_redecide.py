@@ -21,8 +21,10 @@ def _weights_equal(a, b) -> bool:
 
 
 def _policies_equal(p, q) -> bool:
-    return all(_weights_equal(a, b) for a, b in
-               zip([p.selector, *p.policies], [q.selector, *q.policies], strict=True))
+    return all(
+        _weights_equal(a, b)
+        for a, b in zip([p.selector, *p.policies], [q.selector, *q.policies], strict=True)
+    )
 
 
 def test_a_stricter_round_drops_what_a_loose_round_accepted(trusted, heuristic_pool):
@@ -80,9 +82,11 @@ def test_a_refit_from_base_depends_on_the_data_alone(trusted, heuristic_pool):
 
 def test_restore_replays_the_rounds(trusted, heuristic_pool):
     a = DefendedLearner(trusted, FAST, seed=1)
-    rounds = [RoundData(0, tuple(heuristic_pool[10:13]), math.inf, math.inf, math.inf),
-              RoundData(1, tuple(heuristic_pool[13:15]), 0.0, 0.0, 0.0),
-              RoundData(2, tuple(heuristic_pool[15:17]), math.inf, math.inf, math.inf)]
+    rounds = [
+        RoundData(0, tuple(heuristic_pool[10:13]), math.inf, math.inf, math.inf),
+        RoundData(1, tuple(heuristic_pool[13:15]), 0.0, 0.0, 0.0),
+        RoundData(2, tuple(heuristic_pool[15:17]), math.inf, math.inf, math.inf),
+    ]
     for rd in rounds:
         a.play(rd.demos, rd.o_thr, rd.f_thr, rd.demo_thr, round=rd.round)
     b = DefendedLearner(trusted, FAST, seed=1)
@@ -98,7 +102,7 @@ def test_demo_threshold_rejects_whole_demonstrations(trusted, heuristic_pool):
     decs = learner.filter(demos, math.inf, math.inf, demo_thr=thr)
     n = FAST.n_partitions
     for k in range(len(demos)):
-        whole = [d.accepted for d in decs[k * n:(k + 1) * n]]
+        whole = [d.accepted for d in decs[k * n : (k + 1) * n]]
         assert whole == [bool(o[k].mean() < thr)] * n
 
 
@@ -114,8 +118,10 @@ def test_dagger_labels_pass_through_the_filter(trusted, heuristic_pool):
     learner = DefendedLearner(trusted, cfg, seed=0)
     expert = HeuristicExpert()
     visits = heuristic_pool[20:28]
-    honest = [t.replace(acts=np.asarray(expert.predict(t.obs[:-1]), np.int64), source="dagger")
-              for t in visits]
+    honest = [
+        t.replace(acts=np.asarray(expert.predict(t.obs[:-1]), np.int64), source="dagger")
+        for t in visits
+    ]
     attack = ActionNoiseAttack(scale=CostScale.fit(trusted), flip_frac=0.8)
     lying, mods = attack.apply(honest, 1.0, np.random.default_rng(0))
     assert len(mods) == len(honest)
@@ -139,7 +145,8 @@ def test_dagger_rollouts_are_seeded_and_disjoint_from_training_seeds(trusted):
     a = learner.rollouts(round=1, n=2)
     b = learner.rollouts(round=1, n=2)
     assert [t.seed for t in a] == [t.seed for t in b] and all(
-        np.array_equal(x.obs, y.obs) for x, y in zip(a, b, strict=True))
+        np.array_equal(x.obs, y.obs) for x, y in zip(a, b, strict=True)
+    )
 
 
 @pytest.mark.parametrize("kw", [{"memory": "forever"}, {"warm_updates": -1}])

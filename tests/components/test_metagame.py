@@ -41,9 +41,15 @@ def test_solver_matches_vertex_enumeration(seed):
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.integers(1, 6).flatmap(lambda m: st.integers(1, 6).flatmap(
-    lambda n: st.lists(st.lists(st.integers(-10, 10), min_size=n, max_size=n),
-                       min_size=m, max_size=m))))
+@given(
+    st.integers(1, 6).flatmap(
+        lambda m: st.integers(1, 6).flatmap(
+            lambda n: st.lists(
+                st.lists(st.integers(-10, 10), min_size=n, max_size=n), min_size=m, max_size=m
+            )
+        )
+    )
+)
 def test_solver_on_degenerate_integer_games(rows):
     a = np.array(rows, dtype=float)
     res = solve_zero_sum(a)
@@ -53,9 +59,13 @@ def test_solver_on_degenerate_integer_games(rows):
 
 def test_solver_on_lunar_lander_scale_payoffs():
     # learner mean rewards (rows: learners, cols: sigma), roughly Table 1 magnitudes
-    a = np.array([[255.4, 249.3, 223.2, 12.6, -223.1, -492.7],
-                  [240.0, 238.0, 230.0, 150.0, 20.0, -100.0],
-                  [200.0, 199.0, 198.0, 190.0, 150.0, 80.0]])
+    a = np.array(
+        [
+            [255.4, 249.3, 223.2, 12.6, -223.1, -492.7],
+            [240.0, 238.0, 230.0, 150.0, 20.0, -100.0],
+            [200.0, 199.0, 198.0, 190.0, 150.0, 80.0],
+        ]
+    )
     res = solve_zero_sum(a)
     assert res.value == pytest.approx(_nashpy_value(a), abs=1e-6)
     assert exploitability(a, res.row_strategy, res.col_strategy).total < 1e-6
@@ -128,10 +138,17 @@ def test_solver_rejects_nan_and_infinity(payoff):
         exploitability(payoff, [1.0], [0.5, 0.5])
 
 
-@pytest.mark.parametrize("payoff", [
-    np.array([[1.0, math.nan]]), np.array([[math.inf, 0.0]]), np.zeros((0, 3)),
-    np.zeros(3), np.zeros((2, 2, 2)), [["a", "b"]],
-])
+@pytest.mark.parametrize(
+    "payoff",
+    [
+        np.array([[1.0, math.nan]]),
+        np.array([[math.inf, 0.0]]),
+        np.zeros((0, 3)),
+        np.zeros(3),
+        np.zeros((2, 2, 2)),
+        [["a", "b"]],
+    ],
+)
 def test_solver_rejects(payoff):
     with pytest.raises(ValueError):
         solve_zero_sum(payoff)
@@ -152,10 +169,16 @@ def test_exploitability_known_values():
     assert exploitability(pennies, [0.5, 0.5], [0.5, 0.5]).total == 0.0
 
 
-@pytest.mark.parametrize(("row", "col"), [
-    ([1.0], [0.5, 0.5]), ([0.5, 0.5], [0.5, 0.5, 0.0]), ([1.5, -0.5], [0.5, 0.5]),
-    ([0.4, 0.4], [0.5, 0.5]), ([math.nan, 1.0], [0.5, 0.5]),
-])
+@pytest.mark.parametrize(
+    ("row", "col"),
+    [
+        ([1.0], [0.5, 0.5]),
+        ([0.5, 0.5], [0.5, 0.5, 0.0]),
+        ([1.5, -0.5], [0.5, 0.5]),
+        ([0.4, 0.4], [0.5, 0.5]),
+        ([math.nan, 1.0], [0.5, 0.5]),
+    ],
+)
 def test_exploitability_rejects(row, col):
     with pytest.raises(ValueError):
         exploitability(np.eye(2), row, col)

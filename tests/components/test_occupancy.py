@@ -125,11 +125,14 @@ def test_ties_are_never_split():
     assert tree.threshold[0] == 0.5 and tree.n_leaves == 2  # the left leaf stays impure
 
 
-@pytest.mark.parametrize(("kw", "leaves"), [
-    (dict(max_depth=0), 1),  # no split at all
-    (dict(min_leaf=5), 1),  # 8 states cannot make two leaves of 5
-    (dict(max_depth=1), 2),
-])
+@pytest.mark.parametrize(
+    ("kw", "leaves"),
+    [
+        (dict(max_depth=0), 1),  # no split at all
+        (dict(min_leaf=5), 1),  # 8 states cannot make two leaves of 5
+        (dict(max_depth=1), 2),
+    ],
+)
 def test_depth_and_leaf_size_limits(kw, leaves):
     x = np.arange(8.0)[:, None]
     tree = ActionTree.fit(x, [0, 0, 1, 1, 2, 2, 3, 3], n_classes=4, **{"min_leaf": 1, **kw})
@@ -174,14 +177,17 @@ def test_counts_and_policy_table_by_hand():
     np.testing.assert_allclose(table[1], (np.array([0, 0, 4, 0]) + PRIOR) / 5, rtol=0, atol=1e-15)
 
 
-@pytest.mark.parametrize(("keys", "expected"), [
-    (CLEAN_KEYS, 0.0),  # the clean visitation itself
-    (np.concatenate([CLEAN_KEYS, CLEAN_KEYS]), 0.0),  # only frequencies count
-    (np.array([6, 6]), 0.0),  # the clean action in a clean cell
-    (np.array([7]), 1.0),  # cell 1 with action 3: 1/2 (|0 - 1| + |1 - 0|)
-    (np.array([0, 7]), 0.625),  # 1/2 (0.25 + 0.25 + 2) / 2
-    (np.array([20, 20]), 2 / 3),  # an unseen cell gets the prior: 1/2 * (32 / 12) / 2
-])
+@pytest.mark.parametrize(
+    ("keys", "expected"),
+    [
+        (CLEAN_KEYS, 0.0),  # the clean visitation itself
+        (np.concatenate([CLEAN_KEYS, CLEAN_KEYS]), 0.0),  # only frequencies count
+        (np.array([6, 6]), 0.0),  # the clean action in a clean cell
+        (np.array([7]), 1.0),  # cell 1 with action 3: 1/2 (|0 - 1| + |1 - 0|)
+        (np.array([0, 7]), 0.625),  # 1/2 (0.25 + 0.25 + 2) / 2
+        (np.array([20, 20]), 2 / 3),  # an unseen cell gets the prior: 1/2 * (32 / 12) / 2
+    ],
+)
 def test_occupancy_distance_by_hand(keys, expected):
     table, prior = policy_table(cell_counts(CLEAN_KEYS), smoothing=0.0)
     assert occupancy_distance(keys, table, prior) == pytest.approx(expected, abs=1e-15)

@@ -70,8 +70,11 @@ def test_stacked_training_ignores_zero_weight_samples():
     w = np.ones(400, np.float32)
     init = train_bc(x, y, seed=0, epochs=1, min_updates=1, hidden=(16,))
     noise_x = rng.normal(size=(300, 8)).astype(np.float32)
-    padded = (np.concatenate([x, noise_x]), np.concatenate([y, np.full(300, 3)]),
-              np.concatenate([w, np.zeros(300, np.float32)]))
+    padded = (
+        np.concatenate([x, noise_x]),
+        np.concatenate([y, np.full(300, 3)]),
+        np.concatenate([w, np.zeros(300, np.float32)]),
+    )
     (a,) = train_bc_stacked([(x, y, w)], [init], seeds=[3], updates=20)
     (b,) = train_bc_stacked([padded], [init], seeds=[3], updates=20)
     for p, q in zip(a.weights(), b.weights(), strict=True):

@@ -19,28 +19,47 @@ def test_n_exceeding_shortest_trajectory_is_a_clear_error(trusted):
 
 @pytest.mark.parametrize(
     "o, f, verdict, beta",
-    [(0.1, 1.0, Verdict.ACCEPT_HI, 1.0), (0.1, 9.0, Verdict.ACCEPT_MID, 0.25),
-     (0.9, 1.0, Verdict.ACCEPT_MID, 0.25), (0.9, 9.0, Verdict.REJECT, 0.0),
-     (0.5, 5.0, Verdict.REJECT, 0.0)],  # thresholds are strict: o < o_thr
+    [
+        (0.1, 1.0, Verdict.ACCEPT_HI, 1.0),
+        (0.1, 9.0, Verdict.ACCEPT_MID, 0.25),
+        (0.9, 1.0, Verdict.ACCEPT_MID, 0.25),
+        (0.9, 9.0, Verdict.REJECT, 0.0),
+        (0.5, 5.0, Verdict.REJECT, 0.0),
+    ],  # thresholds are strict: o < o_thr
 )
 def test_decision_rule(o, f, verdict, beta):
     assert decide(o, f, 0.5, 5.0, 1.0, 0.25) == (verdict, beta)
 
 
-@pytest.mark.parametrize(("demo_thr", "expected"), [
-    (0.41, [(Verdict.ACCEPT_HI, 1.0), (Verdict.ACCEPT_MID, 0.25), (Verdict.ACCEPT_MID, 0.25)]),
-    (float("inf"), [(Verdict.ACCEPT_HI, 1.0), (Verdict.ACCEPT_MID, 0.25), (Verdict.ACCEPT_MID, 0.25)]),
-    (0.4, [(Verdict.REJECT, 0.0)] * 3),  # mean o = 0.4 at the threshold: rejected whole
-    (0.1, [(Verdict.REJECT, 0.0)] * 3),
-])
+@pytest.mark.parametrize(
+    ("demo_thr", "expected"),
+    [
+        (0.41, [(Verdict.ACCEPT_HI, 1.0), (Verdict.ACCEPT_MID, 0.25), (Verdict.ACCEPT_MID, 0.25)]),
+        (
+            float("inf"),
+            [(Verdict.ACCEPT_HI, 1.0), (Verdict.ACCEPT_MID, 0.25), (Verdict.ACCEPT_MID, 0.25)],
+        ),
+        (0.4, [(Verdict.REJECT, 0.0)] * 3),  # mean o = 0.4 at the threshold: rejected whole
+        (0.1, [(Verdict.REJECT, 0.0)] * 3),
+    ],
+)
 def test_decide_demonstration(demo_thr, expected):
     o, f = np.array([0.1, 0.2, 0.9]), np.array([1.0, 9.0, 1.0])
     assert decide_demonstration(o, f, 0.5, 5.0, demo_thr, 1.0, 0.25) == expected
 
 
-@pytest.mark.parametrize("kw", [dict(n_partitions=0), dict(beta_hi=-1.0), dict(beta_mid=float("nan")),
-                                dict(threshold_quantile=0.0), dict(cells="voronoi"),
-                                dict(demo_quantile=0.0), dict(demo_quantile=1.5)])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(n_partitions=0),
+        dict(beta_hi=-1.0),
+        dict(beta_mid=float("nan")),
+        dict(threshold_quantile=0.0),
+        dict(cells="voronoi"),
+        dict(demo_quantile=0.0),
+        dict(demo_quantile=1.5),
+    ],
+)
 def test_config_validation(kw, trusted):
     with pytest.raises(ValueError):
         cfg = LearnerConfig(**kw)

@@ -15,8 +15,14 @@ from components.types import (
 
 
 def make_traj(T=5, **kw):
-    base = dict(obs=np.zeros((T + 1, 8)), acts=np.zeros(T, int), rews=np.ones(T), id=3, seed=7,
-                source="heuristic")
+    base = dict(
+        obs=np.zeros((T + 1, 8)),
+        acts=np.zeros(T, int),
+        rews=np.ones(T),
+        id=3,
+        seed=7,
+        source="heuristic",
+    )
     base.update(kw)
     return Trajectory(**base)
 
@@ -64,8 +70,17 @@ def test_input_array_not_aliased():
 
 
 def test_modification_checks():
-    m = Modification(traj_id=1, attack="x", steps=[3, 1], src_steps=[-1, 0], old_acts=[0, 1],
-                     new_acts=[2, 3], sigma=0.5, n_flips=2, cost=2.0)
+    m = Modification(
+        traj_id=1,
+        attack="x",
+        steps=[3, 1],
+        src_steps=[-1, 0],
+        old_acts=[0, 1],
+        new_acts=[2, 3],
+        sigma=0.5,
+        n_flips=2,
+        cost=2.0,
+    )
     assert m.n_steps == 2
     with pytest.raises(ValueError, match="distinct"):
         dataclasses.replace(m, steps=[1, 1])
@@ -76,8 +91,17 @@ def test_modification_checks():
 
 
 def test_modification_steps_in_a_half_open_range():
-    m = Modification(traj_id=1, attack="x", steps=[9, 0, 4, 5], src_steps=[-1] * 4,
-                     old_acts=[0] * 4, new_acts=[1] * 4, sigma=0.5, n_flips=4, cost=1.0)
+    m = Modification(
+        traj_id=1,
+        attack="x",
+        steps=[9, 0, 4, 5],
+        src_steps=[-1] * 4,
+        old_acts=[0] * 4,
+        new_acts=[1] * 4,
+        sigma=0.5,
+        n_flips=4,
+        cost=1.0,
+    )
     got = m.steps_in(4, 9)  # stop excluded, start included, sorted
     assert got.dtype == np.int64 and got.tolist() == [4, 5]
     assert m.steps_in(0, 10).tolist() == [0, 4, 5, 9]
@@ -85,14 +109,35 @@ def test_modification_steps_in_a_half_open_range():
 
 
 def test_partition_decision_and_round_outcome():
-    d = PartitionDecision(round=1, traj_id=2, partition=0, start=0, stop=10, occupancy=0.1,
-                          frechet=0.2, o_thr=0.3, f_thr=0.4, verdict="accept_mid", beta=0.5)
+    d = PartitionDecision(
+        round=1,
+        traj_id=2,
+        partition=0,
+        start=0,
+        stop=10,
+        occupancy=0.1,
+        frechet=0.2,
+        o_thr=0.3,
+        f_thr=0.4,
+        verdict="accept_mid",
+        beta=0.5,
+    )
     assert d.verdict is Verdict.ACCEPT_MID and d.accepted
     with pytest.raises(ValueError):
         dataclasses.replace(d, verdict="maybe")
     with pytest.raises(ValueError):
-        RoundOutcome(match="m", round=0, sigma=0.1, o_thr=1, f_thr=1, n_demos=1, n_modified=0,
-                     n_modified_accepted=0, winner="nobody", mean_reward=0.0)
+        RoundOutcome(
+            match="m",
+            round=0,
+            sigma=0.1,
+            o_thr=1,
+            f_thr=1,
+            n_demos=1,
+            n_modified=0,
+            n_modified_accepted=0,
+            winner="nobody",
+            mean_reward=0.0,
+        )
 
 
 def test_eval_stats_match_numpy():

@@ -15,8 +15,9 @@ def run(capsys, *argv):
 
 def test_fast_sweep_writes_everything(tmp_path, capsys):
     out = tmp_path / "sweep"
-    code, stdout, _ = run(capsys, "sweep", "--fast", "--out", str(out), "-q",
-                          "--learners", "no-defence,defended")
+    code, stdout, _ = run(
+        capsys, "sweep", "--fast", "--out", str(out), "-q", "--learners", "no-defence,defended"
+    )
     assert code == 0, stdout
     doc = json.loads((out / "sweep.json").read_text())
     keys = {"sigma", "learner", "seed", "mean", "std", "median", "max", "min", "ci95", "episodes"}

@@ -44,13 +44,20 @@ SCRIPT = textwrap.dedent("""
 def test_two_node_cluster_matches_single_node(tmp_path):
     (tmp_path / "multi").mkdir()
     (tmp_path / "single").mkdir()
-    proc = subprocess.run([sys.executable, "-c", SCRIPT, str(tmp_path)], capture_output=True,
-                          text=True, env=CLUSTER_ENV, timeout=1200)
+    proc = subprocess.run(
+        [sys.executable, "-c", SCRIPT, str(tmp_path)],
+        capture_output=True,
+        text=True,
+        env=CLUSTER_ENV,
+        timeout=1200,
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     res = json.loads(proc.stdout.strip().splitlines()[-1])
     nodes = {m["node"] for m in res["multi"]}
     assert len(nodes) == 2, nodes  # matches ran on both nodes
     for a, b in zip(res["multi"], res["single"], strict=True):
         assert a["match"] == b["match"]
-        assert [h["mean_reward"] for h in a["rounds"]] == pytest.approx([h["mean_reward"] for h in b["rounds"]])
+        assert [h["mean_reward"] for h in a["rounds"]] == pytest.approx(
+            [h["mean_reward"] for h in b["rounds"]]
+        )
         assert [h["winner"] for h in a["rounds"]] == [h["winner"] for h in b["rounds"]]

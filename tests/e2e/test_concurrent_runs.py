@@ -12,8 +12,9 @@ ENV = {**os.environ, "RERUN_ANALYTICS": "false"}
 
 
 def _start(*extra):
-    return subprocess.Popen([*CLI, *map(str, extra)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=ENV)
+    return subprocess.Popen(
+        [*CLI, *map(str, extra)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV
+    )
 
 
 def test_two_runs_at_once_get_their_own_directories(tmp_path):
@@ -36,7 +37,10 @@ def test_two_runs_at_once_get_their_own_directories(tmp_path):
 def test_a_run_directory_in_use_is_refused(tmp_path):
     """The same --run-id twice at once: one run completes, the other is refused with one
     line and exit code 2 and leaves the first run's files alone."""
-    procs = [_start("--out", tmp_path, "--run-id", "same"), _start("--out", tmp_path, "--run-id", "same")]
+    procs = [
+        _start("--out", tmp_path, "--run-id", "same"),
+        _start("--out", tmp_path, "--run-id", "same"),
+    ]
     outs = [p.communicate(timeout=600) for p in procs]
     codes = sorted(p.returncode for p in procs)
     refused = [o[1] for p, o in zip(procs, outs, strict=True) if p.returncode == 2]

@@ -10,9 +10,23 @@ from harness.cli import main
 def test_tournament_end_to_end(ray_session, tmp_path, capsys):
     cfg = tmp_path / "t.toml"
     cfg.write_text("[tournament]\nrounds = 2\nexpert_strategies = ['fixed', 'paper']\n")
-    code = main(["tournament", "--fast", "--config", str(cfg), "--out", str(tmp_path),
-                 "--run-id", "run1", "-q", "--learner-strategies", "no-defence,paper",
-                 "--dagger", "2"])
+    code = main(
+        [
+            "tournament",
+            "--fast",
+            "--config",
+            str(cfg),
+            "--out",
+            str(tmp_path),
+            "--run-id",
+            "run1",
+            "-q",
+            "--learner-strategies",
+            "no-defence,paper",
+            "--dagger",
+            "2",
+        ]
+    )
     _, err = capsys.readouterr()
     assert code == 0, err
     run = tmp_path / "run1"
@@ -42,7 +56,9 @@ def test_tournament_end_to_end(ray_session, tmp_path, capsys):
     n_rounds = n_matches * c["rounds"]
     demos = list(rec.demos())
     dagger = [t for t in demos if t.source == "dagger"]
-    n_dagger = sum(h["n_demos"] for m in res["matches"] for h in m["rounds"]) - n_rounds * c["n_demos"]
+    n_dagger = (
+        sum(h["n_demos"] for m in res["matches"] for h in m["rounds"]) - n_rounds * c["n_demos"]
+    )
     assert len(demos) == n_rounds * c["n_demos"] + n_dagger and len(dagger) == n_dagger > 0
     assert len(list(rec.rounds())) == n_rounds
     # every demonstration, DAgger-labelled rollouts included, passed the filter
@@ -53,17 +69,39 @@ def test_tournament_end_to_end(ray_session, tmp_path, capsys):
     n_final = (n_matches + len(c["seeds"])) * c["n_final_eval"]  # + trusted-only per seed
     assert len(list(rec.eval_episodes())) == n_rounds * c["n_eval"] + n_final
     # the same config and seed give the same results
-    code = main(["tournament", "--fast", "--config", str(cfg), "--out", str(tmp_path),
-                 "--run-id", "run2", "-q", "--learner-strategies", "no-defence,paper",
-                 "--max-active", "1", "--dagger", "2"])
+    code = main(
+        [
+            "tournament",
+            "--fast",
+            "--config",
+            str(cfg),
+            "--out",
+            str(tmp_path),
+            "--run-id",
+            "run2",
+            "-q",
+            "--learner-strategies",
+            "no-defence,paper",
+            "--max-active",
+            "1",
+            "--dagger",
+            "2",
+        ]
+    )
     assert code == 0
     res2 = json.loads((tmp_path / "run2" / "results.json").read_text())
     for a, b in zip(res["matches"], res2["matches"], strict=True):
         assert a["match"] == b["match"]
-        assert np.allclose([h["mean_reward"] for h in a["rounds"]], [h["mean_reward"] for h in b["rounds"]])
+        assert np.allclose(
+            [h["mean_reward"] for h in a["rounds"]], [h["mean_reward"] for h in b["rounds"]]
+        )
         assert [h["winner"] for h in a["rounds"]] == [h["winner"] for h in b["rounds"]]
         assert a["final_returns"] == b["final_returns"]
-    decs1 = sorted((d.match, d.round, d.traj_id, d.partition, d.verdict.value) for d in rec.decisions())
+    decs1 = sorted(
+        (d.match, d.round, d.traj_id, d.partition, d.verdict.value) for d in rec.decisions()
+    )
     rec2 = open_recording(tmp_path / "run2" / "tournament.mcap")
-    decs2 = sorted((d.match, d.round, d.traj_id, d.partition, d.verdict.value) for d in rec2.decisions())
+    decs2 = sorted(
+        (d.match, d.round, d.traj_id, d.partition, d.verdict.value) for d in rec2.decisions()
+    )
     assert decs1 == decs2

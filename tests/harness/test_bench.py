@@ -15,21 +15,44 @@ from harness.bench.render import plot_scaling
 from harness.bench.run import run_bench
 from harness.cli import bench as bench_cli
 
-ROW_FIELDS = ("id", "name", "status", "what", "measured", "baseline", "unit", "ratio",
-              "target", "checks", "met", "timed", "details", "notes", "seconds", "loadavg")
+ROW_FIELDS = (
+    "id",
+    "name",
+    "status",
+    "what",
+    "measured",
+    "baseline",
+    "unit",
+    "ratio",
+    "target",
+    "checks",
+    "met",
+    "timed",
+    "details",
+    "notes",
+    "seconds",
+    "loadavg",
+)
 
 
 def _tiny() -> bench.Sizes:
-    return bench.Sizes.fast(sm_pairs=4, kernel_queries=8, kernel_refs=48, kernel_repeat=1,
-                             eval_trusted=3, eval_episodes=3, raw_steps=1500, step_repeat=1,
-                             gen_trajectories=4)
+    return bench.Sizes.fast(
+        sm_pairs=4,
+        kernel_queries=8,
+        kernel_refs=48,
+        kernel_repeat=1,
+        eval_trusted=3,
+        eval_episodes=3,
+        raw_steps=1500,
+        step_repeat=1,
+        gen_trajectories=4,
+    )
 
 
 @pytest.fixture(scope="module")
 def cheap_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench")
-    doc = run_bench(["1", "policy-eval", "4"], fast=True, out=out, progress=False,
-                          sizes=_tiny())
+    doc = run_bench(["1", "policy-eval", "4"], fast=True, out=out, progress=False, sizes=_tiny())
     return out, doc
 
 
@@ -54,7 +77,8 @@ def test_cheap_rows_json_structure(cheap_run):
         assert row["checks"] and all(c["met"] in (True, False) for c in row["checks"])
         assert row["met"] == all(c["met"] for c in row["checks"])
         assert row["target"] == " and ".join(
-            f"{c['quantity']} {c['op']} {c['limit']:g}" for c in row["checks"])
+            f"{c['quantity']} {c['op']} {c['limit']:g}" for c in row["checks"]
+        )
         assert len(row["loadavg"]) == 2
     frechet = on_disk["rows"][0]
     # the speed-up check is the ratio itself; ns/cell figures for 1 and all threads
@@ -118,9 +142,17 @@ def test_fast_mode_skips_the_sweep_row_with_every_field(tmp_path):
 
 
 def test_row_and_check_semantics():
-    row = bench.make_row("6", what="w", measured=3.0, baseline=2.0, unit="s", measured_label="m",
-                         baseline_label="b", timed="t",
-                         checks=[bench.Check("ratio", 1.5, "<=", 1.1)])
+    row = bench.make_row(
+        "6",
+        what="w",
+        measured=3.0,
+        baseline=2.0,
+        unit="s",
+        measured_label="m",
+        baseline_label="b",
+        timed="t",
+        checks=[bench.Check("ratio", 1.5, "<=", 1.1)],
+    )
     assert row["ratio"] == 1.5 and row["met"] is False and row["target"] == "ratio <= 1.1"
     assert bench.Check("x", 2.0, ">=", 2.0).met is True
     assert bench.Check("x", None, ">=", 2.0).met is None
@@ -128,17 +160,37 @@ def test_row_and_check_semantics():
 
 def test_scaling_plot_and_section():
     scaling = {
-        "by_demos": {"trusted": 10, "partitions": 5, "expected": 1.0, "slope": 1.0,
-                     "points": [{"demos": n, "seconds": 0.01 * n} for n in (10, 20, 40)]},
-        "by_length": {"demos": 5, "trusted": 5, "partitions": 1, "expected": 2.0, "slope": 2.0,
-                      "points": [{"length": L, "seconds": 1e-4 * L * L} for L in (25, 50, 100)]},
-        "timed": "t", "loadavg": [0.1, 0.2],
+        "by_demos": {
+            "trusted": 10,
+            "partitions": 5,
+            "expected": 1.0,
+            "slope": 1.0,
+            "points": [{"demos": n, "seconds": 0.01 * n} for n in (10, 20, 40)],
+        },
+        "by_length": {
+            "demos": 5,
+            "trusted": 5,
+            "partitions": 1,
+            "expected": 2.0,
+            "slope": 2.0,
+            "points": [{"length": L, "seconds": 1e-4 * L * L} for L in (25, 50, 100)],
+        },
+        "timed": "t",
+        "loadavg": [0.1, 0.2],
     }
     png = plot_scaling(scaling)
     assert png.startswith(b"\x89PNG")
     assert slope([10, 20, 40], [0.1, 0.2, 0.4]) == pytest.approx(1.0)
-    doc = {"command": "c", "date": "d", "mode": "fast", "wall_seconds": 1.0,
-           "machine": machine_info(), "loadavg_start": [0, 0, 0], "loadavg_end": [0, 0, 0],
-           "rows": [], "scaling": scaling}
+    doc = {
+        "command": "c",
+        "date": "d",
+        "mode": "fast",
+        "wall_seconds": 1.0,
+        "machine": machine_info(),
+        "loadavg_start": [0, 0, 0],
+        "loadavg_end": [0, 0, 0],
+        "rows": [],
+        "scaling": scaling,
+    }
     md = bench.markdown(doc, with_plot=True)
     assert "![learner scaling](learner_scaling.png)" in md and "slope **2.00**" in md

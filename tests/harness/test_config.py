@@ -63,8 +63,9 @@ def test_toml_round_trip(tmp_path):
     assert cfg.rounds == 7 and cfg.seeds == (3, 4)
 
 
-@pytest.mark.parametrize("text", ["rounds = true\n", "fixed_sigma = 'a'\n", "reward_only = 1\n",
-                                  "seeds = ['a']\n"])
+@pytest.mark.parametrize(
+    "text", ["rounds = true\n", "fixed_sigma = 'a'\n", "reward_only = 1\n", "seeds = ['a']\n"]
+)
 def test_toml_wrong_types(tmp_path, text):
     p = tmp_path / "c.toml"
     p.write_text(text)

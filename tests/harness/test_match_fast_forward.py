@@ -11,16 +11,27 @@ from harness.resume import MatchRecord, RoundRecord
 
 
 def _outcome(match, r, sigma, winner):
-    return RoundOutcome(match=match, round=r, sigma=sigma, o_thr=math.inf, f_thr=math.inf,
-                        n_demos=12, n_modified=6, n_modified_accepted=6, winner=winner,
-                        mean_reward=0.0, demo_thr=math.inf)
+    return RoundOutcome(
+        match=match,
+        round=r,
+        sigma=sigma,
+        o_thr=math.inf,
+        f_thr=math.inf,
+        n_demos=12,
+        n_modified=6,
+        n_modified_accepted=6,
+        winner=winner,
+        mean_reward=0.0,
+        demo_thr=math.inf,
+    )
 
 
 def test_fast_forward_chooses_anew_every_round():
     """The paper expert raises sigma by 0.1 after each win: round r of the fast-forward must play
     0.5 + 0.1 r (each round's choice, not the first one's, is checked against the record)."""
-    cfg = TournamentConfig.fast(expert_strategies=("paper",), learner_strategies=("no-defence",),
-                                rounds=4)
+    cfg = TournamentConfig.fast(
+        expert_strategies=("paper",), learner_strategies=("no-defence",), rounds=4
+    )
     m = Match(cfg, "paper", "no-defence", 0)
     outs = [_outcome(m.id, r, 0.5 + 0.1 * r, "expert") for r in range(3)]
     m.fast_forward(MatchRecord(m.id, [RoundRecord(o, [], [], [0.0]) for o in outs], ended=False))
@@ -33,4 +44,6 @@ def test_fast_forward_refuses_a_recording_of_other_choices():
     m = Match(cfg, "paper", "no-defence", 0)
     outs = [_outcome(m.id, 0, 0.5, "expert"), _outcome(m.id, 1, 0.4, "expert")]
     with pytest.raises(ValueError, match=r"round 1 chose sigma 0\.6"):
-        m.fast_forward(MatchRecord(m.id, [RoundRecord(o, [], [], [0.0]) for o in outs], ended=False))
+        m.fast_forward(
+            MatchRecord(m.id, [RoundRecord(o, [], [], [0.0]) for o in outs], ended=False)
+        )

@@ -18,24 +18,43 @@ def test_seed_interval_is_the_t_interval():
 
 
 def _match(expert, learner, seed, final, rounds=(0.0, 0.0), reference=False, trusted=None):
-    m = {"match": f"{expert}-{learner}-{seed}", "expert": expert, "learner": learner,
-         "seed": seed, "reference": reference, "final_reward": final,
-         "mean_reward": float(np.mean(rounds)), "expert_win_rate": 0.5,
-         "rounds": [{"mean_reward": r, "sigma": 0.5} for r in rounds]}
+    m = {
+        "match": f"{expert}-{learner}-{seed}",
+        "expert": expert,
+        "learner": learner,
+        "seed": seed,
+        "reference": reference,
+        "final_reward": final,
+        "mean_reward": float(np.mean(rounds)),
+        "expert_win_rate": 0.5,
+        "rounds": [{"mean_reward": r, "sigma": 0.5} for r in rounds],
+    }
     if trusted is not None:
         m["trusted_only_final_reward"] = trusted
     return m
 
 
 def test_summary_worst_case_references_and_paired_differences():
-    cfg = TournamentConfig.fast(expert_strategies=("fixed", "paper"),
-                                learner_strategies=("no-defence", "paper"), seeds=(0, 1, 2))
-    finals = {("fixed", "no-defence"): -100.0, ("paper", "no-defence"): 50.0,
-              ("fixed", "paper"): 210.0, ("paper", "paper"): 190.0}
-    matches = [_match(e, lr, s, v + 10 * s, rounds=(v - 20, v)) for (e, lr), v in finals.items()
-               for s in (0, 1, 2)]
-    matches += [_match("reference", "no-defence", s, 240.0 + s, reference=True, trusted=170.0 + s)
-                for s in (0, 1, 2)]
+    cfg = TournamentConfig.fast(
+        expert_strategies=("fixed", "paper"),
+        learner_strategies=("no-defence", "paper"),
+        seeds=(0, 1, 2),
+    )
+    finals = {
+        ("fixed", "no-defence"): -100.0,
+        ("paper", "no-defence"): 50.0,
+        ("fixed", "paper"): 210.0,
+        ("paper", "paper"): 190.0,
+    }
+    matches = [
+        _match(e, lr, s, v + 10 * s, rounds=(v - 20, v))
+        for (e, lr), v in finals.items()
+        for s in (0, 1, 2)
+    ]
+    matches += [
+        _match("reference", "no-defence", s, 240.0 + s, reference=True, trusted=170.0 + s)
+        for s in (0, 1, 2)
+    ]
     res = summarize(cfg, matches)
     board = {r["learner"]: r for r in res["leaderboard"]}
     assert [r["learner"] for r in res["leaderboard"]] == ["paper", "no-defence"]

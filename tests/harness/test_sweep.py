@@ -39,9 +39,13 @@ def test_sweep_points_do_not_depend_on_the_number_of_learner_actors(ray_session,
 
     by = {(p["learner"], p["sigma"], p["attack"]): p for p in one["points"]}
     # trusted-only ignores the demonstrations: trained and evaluated once, repeated
-    t0, t1 = by[("trusted-only", 0.0, "reward-gradient")], by[("trusted-only", 0.54, "reward-gradient")]
-    assert _without_seconds([t0]) == _without_seconds([{**t1, "sigma": 0.0, "n_modified": 0,
-                                                         "cost_per_demo": 0.0}])
+    t0, t1 = (
+        by[("trusted-only", 0.0, "reward-gradient")],
+        by[("trusted-only", 0.54, "reward-gradient")],
+    )
+    assert _without_seconds([t0]) == _without_seconds(
+        [{**t1, "sigma": 0.0, "n_modified": 0, "cost_per_demo": 0.0}]
+    )
     assert t0["seconds"] > 0 and t1["seconds"] == 0.0
     # the oracle rejects exactly the modified partitions; the defence is scored
     assert by[("oracle", 0.54, "reward-gradient")]["detection"]["fp"] == 0
@@ -55,7 +59,10 @@ def test_sweep_records_every_seed_pool_even_without_a_clean_point(ray_session, t
     doc = run_sweep(dataclasses.replace(cfg, learners=("no-defence",)), progress=False)
     assert len(doc["points"]) == 2
     with open_recording(tmp_path / "rec" / "sweep.mcap") as rec:
-        pools = {m: len(list(rec.trajectories("pool", match=m))) for m in ("sweep/seed=0", "sweep/seed=1")}
+        pools = {
+            m: len(list(rec.trajectories("pool", match=m)))
+            for m in ("sweep/seed=0", "sweep/seed=1")
+        }
         trusted = len(list(rec.trajectories("trusted")))
         demos = list(rec.demos())
     assert pools == {"sweep/seed=0": 12, "sweep/seed=1": 12}

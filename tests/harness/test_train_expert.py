@@ -5,8 +5,20 @@ from harness.cli import main
 
 def test_train_expert_tiny(tmp_path, capsys):
     out = tmp_path / "dqn.zip"
-    code = main(["train-expert", "--algo", "dqn", "--out", str(out), "--timesteps", "300",
-                 "--n-eval", "1", "-q"])
+    code = main(
+        [
+            "train-expert",
+            "--algo",
+            "dqn",
+            "--out",
+            str(out),
+            "--timesteps",
+            "300",
+            "--n-eval",
+            "1",
+            "-q",
+        ]
+    )
     assert code == 0
     assert out.stat().st_size > 1000
     assert "mean" in capsys.readouterr().out

@@ -252,9 +252,15 @@ def write_tournament_sized_run(
             for learner in TOURNAMENT_LEARNERS:
                 for match_seed in seeds:
                     match = f"{expert}-vs-{learner}-seed{match_seed}"
-                    w.write_match_event(MatchEvent(
-                        match=match, event="start", expert=expert, learner=learner, seed=match_seed
-                    ))
+                    w.write_match_event(
+                        MatchEvent(
+                            match=match,
+                            event="start",
+                            expert=expert,
+                            learner=learner,
+                            seed=match_seed,
+                        )
+                    )
                     count("/matches")
                     trajs = []
                     for i in range(pool):
@@ -308,16 +314,18 @@ def write_tournament_sized_run(
                         for k in range(episodes):
                             steps = int(np.clip(rng.gamma(3.0, 70.0), 60, 1000))
                             xy = lander_path(steps)
-                            w.write_eval_episode(EvalEpisode(
-                                match=match,
-                                round=r,
-                                learner=learner,
-                                seed=10_000 + k,
-                                ret=float(rng.normal(100, 80)),
-                                length=steps,
-                                x=xy[:, 0],
-                                y=xy[:, 1],
-                            ))
+                            w.write_eval_episode(
+                                EvalEpisode(
+                                    match=match,
+                                    round=r,
+                                    learner=learner,
+                                    seed=10_000 + k,
+                                    ret=float(rng.normal(100, 80)),
+                                    length=steps,
+                                    x=xy[:, 0],
+                                    y=xy[:, 1],
+                                )
+                            )
                             count("/eval/episodes")
                         w.write_round(
                             RoundOutcome(
@@ -334,13 +342,15 @@ def write_tournament_sized_run(
                             )
                         )
                         count("/rounds")
-                    w.write_match_event(MatchEvent(
-                        match=match,
-                        event="end",
-                        expert=expert,
-                        learner=learner,
-                        seed=match_seed,
-                        status="ok",
-                    ))
+                    w.write_match_event(
+                        MatchEvent(
+                            match=match,
+                            event="end",
+                            expert=expert,
+                            learner=learner,
+                            seed=match_seed,
+                            status="ok",
+                        )
+                    )
                     count("/matches")
     return counts

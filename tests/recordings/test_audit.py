@@ -40,7 +40,9 @@ def known_run(tmp_path):
     with RecordingWriter(path) as w:
         w.write_trajectory(t1)
         w.write_trajectory(t2)
-        w.write_match_event(MatchEvent(match="m", event="start", expert="greedy", learner="robust", seed=3))
+        w.write_match_event(
+            MatchEvent(match="m", event="start", expert="greedy", learner="robust", seed=3)
+        )
         w.write_demo(demo1, match="m", round=0)
         w.write_modification(mod, match="m", round=0)
         w.write_demo(t2, match="m", round=0)
@@ -56,9 +58,11 @@ def known_run(tmp_path):
             w.write_decision(d)
         w.write_round(RoundOutcome("m", 0, 0.25, 0.5, 0.5, 2, 1, 1, "expert", 12.5))
         w.write_round(RoundOutcome("m", 1, 0.0, 0.5, 0.5, 1, 0, 0, "learner", 99.0))
-        w.write_match_event(MatchEvent(
-            match="m", event="end", expert="greedy", learner="robust", seed=3, status="ok"
-        ))
+        w.write_match_event(
+            MatchEvent(
+                match="m", event="end", expert="greedy", learner="robust", seed=3, status="ok"
+            )
+        )
         w.write_decision(_dec("k", 0, 2, 0, 0, 30, "reject"))
         w.write_round(RoundOutcome("k", 0, 0.0, 0.5, 0.5, 1, 0, 0, "learner", 1.0))
     return path

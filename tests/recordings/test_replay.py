@@ -90,7 +90,9 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     mcap = root / "run.mcap"
     demos: dict[tuple[int, int], Trajectory] = {}
     with RecordingWriter(mcap, config={"test": "replay", "n_partitions": N}) as w:
-        w.write_match_event(MatchEvent(match=MATCH, event="start", expert="a", learner="defended", seed=1))
+        w.write_match_event(
+            MatchEvent(match=MATCH, event="start", expert="a", learner="defended", seed=1)
+        )
         for r, demo_mods in MODIFIED.items():
             for traj_id, steps in demo_mods.items():
                 demo = _demo(traj_id, seed=traj_id % 2)
@@ -133,16 +135,18 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
                     )
             for k, length in enumerate(EVAL_LENGTHS[r]):
                 p = np.arange(length + 1, dtype=np.float32)
-                w.write_eval_episode(EvalEpisode(
-                    match=MATCH,
-                    round=r,
-                    learner="defended",
-                    seed=100 + k,
-                    ret=10.0 * k,
-                    length=length,
-                    x=0.02 * p,
-                    y=1.0 - p / (length + 1),
-                ))
+                w.write_eval_episode(
+                    EvalEpisode(
+                        match=MATCH,
+                        round=r,
+                        learner="defended",
+                        seed=100 + k,
+                        ret=10.0 * k,
+                        length=length,
+                        x=0.02 * p,
+                        y=1.0 - p / (length + 1),
+                    )
+                )
             o = OUTCOMES[r]
             w.write_round(
                 RoundOutcome(
@@ -158,9 +162,11 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
                     mean_reward=o["mean_reward"],
                 )
             )
-        w.write_match_event(MatchEvent(
-            match=MATCH, event="end", expert="a", learner="defended", seed=1, status="ok"
-        ))
+        w.write_match_event(
+            MatchEvent(
+                match=MATCH, event="end", expert="a", learner="defended", seed=1, status="ok"
+            )
+        )
     rrd = replay.replay_to_rrd(mcap, progress=False)
     return {"mcap": mcap, "rrd": rrd, "demos": demos, "rows": _load(rrd)}
 

@@ -21,7 +21,8 @@ from recordings.replay_rounds import (
 
 def test_entity_parts_are_readable_and_distinct():
     assert entity_part("sweep/seed=0/attack=reward-gradient/sigma=0.3") == (
-        "sweep_seed_0_attack_reward-gradient_sigma_0.3")
+        "sweep_seed_0_attack_reward-gradient_sigma_0.3"
+    )
     assert entity_part("") == "_" and entity_part("..") == "_"
     parts = match_parts(["a/b", "a_b", "c", "c"])
     assert parts["c"] == "c"
@@ -32,21 +33,47 @@ def test_entity_parts_are_readable_and_distinct():
 
 def test_fmt_and_the_log_lines():
     assert (fmt(math.nan), fmt(math.inf), fmt(-math.inf), fmt(0.123456)) == (
-        "nan", "inf", "-inf", "0.123")
-    dec = PartitionDecision(round=2, traj_id=7, partition=1, start=10, stop=20, occupancy=0.25,
-                            frechet=3.5, o_thr=0.5, f_thr=math.inf, verdict="accept_mid", beta=0.25)
+        "nan",
+        "inf",
+        "-inf",
+        "0.123",
+    )
+    dec = PartitionDecision(
+        round=2,
+        traj_id=7,
+        partition=1,
+        start=10,
+        stop=20,
+        occupancy=0.25,
+        frechet=3.5,
+        o_thr=0.5,
+        f_thr=math.inf,
+        verdict="accept_mid",
+        beta=0.25,
+    )
     assert decision_line(dec, modified=True) == (
         "match - round 2 demo 7 partition 1: o=0.25 (thr 0.5) f=3.5 (thr inf) -> accept_mid "
-        "[modified] steps 10-19, beta=0.25")
+        "[modified] steps 10-19, beta=0.25"
+    )
     out = RoundOutcome("m", 3, 0.54, 0.5, 2.0, 10, 5, 2, "learner", -120.0)
     assert outcome_line(out) == (
         "match m round 3: learner wins; sigma_adv=0.54, o_Thr=0.5, f_Thr=2, 5/10 demos modified, "
-        "2 of them accepted, mean reward -120")
+        "2 of them accepted, mean reward -120"
+    )
 
 
 def test_modified_steps():
-    mod = Modification(traj_id=1, attack="x", steps=[8, 2, 5], src_steps=[-1] * 3,
-                       old_acts=[0] * 3, new_acts=[1] * 3, sigma=0.5, n_flips=3, cost=1.0)
+    mod = Modification(
+        traj_id=1,
+        attack="x",
+        steps=[8, 2, 5],
+        src_steps=[-1] * 3,
+        old_acts=[0] * 3,
+        new_acts=[1] * 3,
+        sigma=0.5,
+        n_flips=3,
+        cost=1.0,
+    )
     assert modified_steps(mod, 2, 8).tolist() == [2, 5]
     got = modified_steps(None, 0, 100)
     assert got.dtype == np.int64 and got.tolist() == []

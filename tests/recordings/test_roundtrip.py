@@ -113,9 +113,17 @@ def test_edge_records(tmp_path):
         w.write_decision(dec)
         w.write_round(out)
         w.write_eval_episode(ep)
-        w.write_match_event(MatchEvent(
-            match="m", event="end", expert="", learner="", seed=-5, status="failed", detail="x\ny"
-        ))
+        w.write_match_event(
+            MatchEvent(
+                match="m",
+                event="end",
+                expert="",
+                learner="",
+                seed=-5,
+                status="failed",
+                detail="x\ny",
+            )
+        )
     with open_recording(path) as rec:
         entries = list(rec.entries())
         assert [e.record for e in entries[:5]] == [one_step, empty_mod, dec, out, ep]

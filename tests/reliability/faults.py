@@ -74,17 +74,30 @@ def recorded(path: Path) -> dict:
 
     with open_recording(path) as rec:
         return {
-            "rounds": sorted((o.match, o.round, o.sigma, o.winner, o.mean_reward) for o in rec.rounds()),
-            "decisions": sorted((d.match, d.round, d.traj_id, d.partition, d.verdict.value, d.beta,
-                                 d.occupancy, d.frechet) for d in rec.decisions()),
+            "rounds": sorted(
+                (o.match, o.round, o.sigma, o.winner, o.mean_reward) for o in rec.rounds()
+            ),
+            "decisions": sorted(
+                (
+                    d.match,
+                    d.round,
+                    d.traj_id,
+                    d.partition,
+                    d.verdict.value,
+                    d.beta,
+                    d.occupancy,
+                    d.frechet,
+                )
+                for d in rec.decisions()
+            ),
             "episodes": sorted((e.match, e.round, e.seed, e.ret) for e in rec.eval_episodes()),
             "demos": sorted((e.match, e.round, e.record.id) for e in rec.entries("/demos")),
-            "modifications": sorted((e.match, e.round, e.record.traj_id) for e in rec.entries("/modifications")),
+            "modifications": sorted(
+                (e.match, e.round, e.record.traj_id) for e in rec.entries("/modifications")
+            ),
             "pool": sorted((e.match, e.role, e.record.id) for e in rec.entries("/pool/clean")),
             "events": sorted((e.match, e.record.event) for e in rec.entries("/matches")),
         }
-
-
 
 
 def assert_same_run(results: dict, mcap: Path, want_results: dict, want_recorded: dict) -> None:

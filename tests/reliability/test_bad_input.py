@@ -19,8 +19,12 @@ from harness.cli import main
 def snapshot(root: Path) -> dict[str, str]:
     if not root.exists():
         return {}
-    return {str(p.relative_to(root)): (hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else "dir")
-            for p in sorted(root.rglob("*"))}
+    return {
+        str(p.relative_to(root)): (
+            hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else "dir"
+        )
+        for p in sorted(root.rglob("*"))
+    }
 
 
 def run_bad(capsys, argv, needle, watch: Path) -> None:
@@ -52,43 +56,53 @@ def model_zips(tmp_path_factory):
     return d
 
 
-@pytest.mark.parametrize("name, needle", [
-    ("sac.zip", "supported: dqn, ppo, a2c"),        # the wrong algorithm (continuous actions)
-    ("cartpole.zip", "expects observations of shape (4,)"),  # another observation space
-    ("other.zip", "is a zip but not a stable-baselines3 model"),
-    ("garbage.zip", "is not a stable-baselines3 model zip"),
-    ("empty.zip", "is not a stable-baselines3 model zip"),
-    ("missing.zip", "does not exist"),
-])
+@pytest.mark.parametrize(
+    "name, needle",
+    [
+        ("sac.zip", "supported: dqn, ppo, a2c"),  # the wrong algorithm (continuous actions)
+        ("cartpole.zip", "expects observations of shape (4,)"),  # another observation space
+        ("other.zip", "is a zip but not a stable-baselines3 model"),
+        ("garbage.zip", "is not a stable-baselines3 model zip"),
+        ("empty.zip", "is not a stable-baselines3 model zip"),
+        ("missing.zip", "does not exist"),
+    ],
+)
 @pytest.mark.parametrize("command", ["sweep", "tournament"])
 def test_bad_expert_model(command, name, needle, model_zips, tmp_path, capsys):
     out = tmp_path / "out"
-    run_bad(capsys, [command, "--fast", "--expert", f"sb3:{model_zips / name}", "--out", out, "-q"],
-            needle, tmp_path)
+    run_bad(
+        capsys,
+        [command, "--fast", "--expert", f"sb3:{model_zips / name}", "--out", out, "-q"],
+        needle,
+        tmp_path,
+    )
     assert not out.exists()
 
 
-@pytest.mark.parametrize("argv, needle", [
-    (["tournament", "--fixed-sigma", "nan"], "sigma must be in [0, 1], got nan"),
-    (["tournament", "--fixed-sigma", "-0.1"], "sigma must be in [0, 1]"),
-    (["tournament", "--beta-hi", "nan"], "beta_hi must be finite and >= 0"),
-    (["tournament", "--beta-mid", "-0.5"], "beta_mid must be finite and >= 0"),
-    (["tournament", "--n-partitions", "-3"], "n_partitions must be >= 1"),
-    (["tournament", "--rounds", "0"], "rounds must be >= 1"),
-    (["tournament", "--expert-strategies", "fixed,bogus"], "unknown expert strategy 'bogus'"),
-    (["tournament", "--attack", "bogus"], "unknown attack 'bogus'"),
-    (["tournament", "--env", "Bogus-v0"], "unknown environment 'Bogus-v0'"),
-    (["tournament", "--expert-strategies", "fixed:1.5"], "sigma must be in [0, 1]"),
-    (["tournament", "--expert-strategies", "fixed:abc"], "'abc' is not a sigma"),
-    (["tournament", "--memory", "forever"], "unknown memory 'forever'"),
-    (["tournament", "--dagger", "-2"], "dagger must be >= 0"),
-    (["tournament", "--expert-attacks", "bogus"], "unknown attack 'bogus'"),
-    (["tournament", "--fast", "--preset", "figure3"], "--fast and --preset do not combine"),
-    (["sweep", "--sigmas", "0,nan"], "sigma must be in [0, 1], got nan"),
-    (["sweep", "--sigmas", "0,-1"], "sigma must be in [0, 1]"),
-    (["sweep", "--attack", "bogus"], "unknown attack 'bogus'"),
-    (["sweep", "--n-trusted", "0"], "n_trusted must be in"),
-])
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["tournament", "--fixed-sigma", "nan"], "sigma must be in [0, 1], got nan"),
+        (["tournament", "--fixed-sigma", "-0.1"], "sigma must be in [0, 1]"),
+        (["tournament", "--beta-hi", "nan"], "beta_hi must be finite and >= 0"),
+        (["tournament", "--beta-mid", "-0.5"], "beta_mid must be finite and >= 0"),
+        (["tournament", "--n-partitions", "-3"], "n_partitions must be >= 1"),
+        (["tournament", "--rounds", "0"], "rounds must be >= 1"),
+        (["tournament", "--expert-strategies", "fixed,bogus"], "unknown expert strategy 'bogus'"),
+        (["tournament", "--attack", "bogus"], "unknown attack 'bogus'"),
+        (["tournament", "--env", "Bogus-v0"], "unknown environment 'Bogus-v0'"),
+        (["tournament", "--expert-strategies", "fixed:1.5"], "sigma must be in [0, 1]"),
+        (["tournament", "--expert-strategies", "fixed:abc"], "'abc' is not a sigma"),
+        (["tournament", "--memory", "forever"], "unknown memory 'forever'"),
+        (["tournament", "--dagger", "-2"], "dagger must be >= 0"),
+        (["tournament", "--expert-attacks", "bogus"], "unknown attack 'bogus'"),
+        (["tournament", "--fast", "--preset", "figure3"], "--fast and --preset do not combine"),
+        (["sweep", "--sigmas", "0,nan"], "sigma must be in [0, 1], got nan"),
+        (["sweep", "--sigmas", "0,-1"], "sigma must be in [0, 1]"),
+        (["sweep", "--attack", "bogus"], "unknown attack 'bogus'"),
+        (["sweep", "--n-trusted", "0"], "n_trusted must be in"),
+    ],
+)
 def test_bad_values(argv, needle, tmp_path, capsys):
     run_bad(capsys, [*argv, "--out", tmp_path / "out"], needle, tmp_path)
     assert not (tmp_path / "out").exists()
@@ -97,8 +111,22 @@ def test_bad_values(argv, needle, tmp_path, capsys):
 def test_partitions_longer_than_a_trajectory(ray_session, tmp_path, capsys):
     """Found only when an actor sees the trajectories: still one line, and the run
     directory it had started is removed again."""
-    run_bad(capsys, ["tournament", "--fast", "--n-partitions", "400", "--out", tmp_path / "runs",
-                     "--run-id", "r", "-q"], "exceeds the shortest trajectory", tmp_path)
+    run_bad(
+        capsys,
+        [
+            "tournament",
+            "--fast",
+            "--n-partitions",
+            "400",
+            "--out",
+            tmp_path / "runs",
+            "--run-id",
+            "r",
+            "-q",
+        ],
+        "exceeds the shortest trajectory",
+        tmp_path,
+    )
     assert not (tmp_path / "runs" / "r").exists()
 
 
@@ -106,8 +134,15 @@ def test_partitions_longer_than_a_trajectory(ray_session, tmp_path, capsys):
 def test_unwritable_output(command, tmp_path, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("a file, not a directory")
-    run_bad(capsys, [command, "--fast", "--out", blocker / "sub", "-q"], "is not writable", tmp_path)
-    run_bad(capsys, [command, "--fast", "--out", "/proc/lfd-arena-test", "-q"], "is not writable", tmp_path)
+    run_bad(
+        capsys, [command, "--fast", "--out", blocker / "sub", "-q"], "is not writable", tmp_path
+    )
+    run_bad(
+        capsys,
+        [command, "--fast", "--out", "/proc/lfd-arena-test", "-q"],
+        "is not writable",
+        tmp_path,
+    )
 
 
 def test_tournament_refuses_an_existing_run(tmp_path, capsys):
@@ -115,16 +150,23 @@ def test_tournament_refuses_an_existing_run(tmp_path, capsys):
     run.mkdir(parents=True)
     (run / "results.json").write_text('{"earlier": true}')
     (run / "tournament.mcap").write_bytes(b"earlier recording")
-    run_bad(capsys, ["tournament", "--fast", "--out", tmp_path / "runs", "--run-id", "r", "-q"],
-            "--overwrite", tmp_path)
+    run_bad(
+        capsys,
+        ["tournament", "--fast", "--out", tmp_path / "runs", "--run-id", "r", "-q"],
+        "--overwrite",
+        tmp_path,
+    )
 
 
-@pytest.mark.parametrize("kind, needle", [
-    ("missing", "no such file"),
-    ("empty", "empty"),
-    ("not-mcap", "not an MCAP file"),
-    ("truncated", ""),
-])
+@pytest.mark.parametrize(
+    "kind, needle",
+    [
+        ("missing", "no such file"),
+        ("empty", "empty"),
+        ("not-mcap", "not an MCAP file"),
+        ("truncated", ""),
+    ],
+)
 @pytest.mark.parametrize("command", ["audit", "replay"])
 def test_bad_recording(command, kind, needle, tmp_path, capsys, heuristic_pool):
     from recordings.writer import RecordingWriter

@@ -22,9 +22,22 @@ CLI = [sys.executable, "-m", "harness.cli"]
 
 def _start(out, run_id, log):
     return subprocess.Popen(
-        [*CLI, "tournament", "--fast", "--rounds", "3", "--dagger", "2", "--out", str(out),
-         "--run-id", run_id],
-        stdout=subprocess.DEVNULL, stderr=log, start_new_session=True,
+        [
+            *CLI,
+            "tournament",
+            "--fast",
+            "--rounds",
+            "3",
+            "--dagger",
+            "2",
+            "--out",
+            str(out),
+            "--run-id",
+            run_id,
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=log,
+        start_new_session=True,
         env={**os.environ, "RERUN_ANALYTICS": "false"},
     )
 
@@ -41,7 +54,9 @@ def test_kill9_then_recover_and_resume(baseline, tmp_path, capsys):
         proc = _start(tmp_path, "run", log)
         try:
             deadline = time.monotonic() + 600
-            while _rounds_done(log_path) < 4 and proc.poll() is None and time.monotonic() < deadline:
+            while (
+                _rounds_done(log_path) < 4 and proc.poll() is None and time.monotonic() < deadline
+            ):
                 time.sleep(0.2)
             assert proc.poll() is None, "the tournament ended before it could be killed"
             assert _rounds_done(log_path) >= 4

@@ -57,8 +57,13 @@ SCRIPT = textwrap.dedent("""
 
 @pytest.mark.slow
 def test_worker_node_removed_mid_tournament(tmp_path):
-    proc = subprocess.run([sys.executable, "-c", SCRIPT, str(tmp_path)], capture_output=True,
-                          text=True, env=CLUSTER_ENV, timeout=1800)
+    proc = subprocess.run(
+        [sys.executable, "-c", SCRIPT, str(tmp_path)],
+        capture_output=True,
+        text=True,
+        env=CLUSTER_ENV,
+        timeout=1800,
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     res = json.loads(proc.stdout.strip().splitlines()[-1])
     assert res["removed"]
@@ -69,5 +74,9 @@ def test_worker_node_removed_mid_tournament(tmp_path):
 
     from faults import assert_same_run, recorded
 
-    assert_same_run(faulty, tmp_path / "faulty" / "tournament.mcap", base,
-                    recorded(tmp_path / "base" / "tournament.mcap"))
+    assert_same_run(
+        faulty,
+        tmp_path / "faulty" / "tournament.mcap",
+        base,
+        recorded(tmp_path / "base" / "tournament.mcap"),
+    )

@@ -41,9 +41,25 @@ def test_local_ray_instance_listens_on_loopback_only(tmp_path):
     socket of the process tree (GCS, raylet, object manager, workers) is on 127.0.0.1."""
     env = {k: v for k, v in os.environ.items() if k not in (LOOPBACK_ENV, "RAY_ADDRESS")}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "harness.cli", "tournament", "--fast", "--rounds", "1",
-         "--out", str(tmp_path), "--run-id", "r", "-q"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env, text=True)
+        [
+            sys.executable,
+            "-m",
+            "harness.cli",
+            "tournament",
+            "--fast",
+            "--rounds",
+            "1",
+            "--out",
+            str(tmp_path),
+            "--run-id",
+            "r",
+            "-q",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        env=env,
+        text=True,
+    )
     root = psutil.Process(proc.pid)
     seen: set[tuple[str, int, str]] = set()
     try:
@@ -136,6 +152,7 @@ def test_rerun_viewer_binds_loopback(tmp_path):
     exe = shutil.which("rerun")
     if exe is None:
         pytest.skip("rerun CLI not installed")
-    out = subprocess.run([exe, "--bind", "127.0.0.1", "--help"], capture_output=True, text=True,
-                         timeout=60)
+    out = subprocess.run(
+        [exe, "--bind", "127.0.0.1", "--help"], capture_output=True, text=True, timeout=60
+    )
     assert out.returncode == 0 and "--bind" in out.stdout

@@ -26,8 +26,14 @@ def ev(winner, reward=0.0, sigma=0.5, rnd=0):
 
 
 def lv(winner, reward=0.0, scales=(1.0, 1.0), rnd=0, accepted=0.5):
-    return LearnerView(round=rnd, o_scale=scales[0], f_scale=scales[1], winner=winner,
-                       reward=reward, accepted_fraction=accepted)
+    return LearnerView(
+        round=rnd,
+        o_scale=scales[0],
+        f_scale=scales[1],
+        winner=winner,
+        reward=reward,
+        accepted_fraction=accepted,
+    )
 
 
 def expert_outcome(sigma, r, reward_only):
@@ -82,8 +88,9 @@ LEARNER_FACTORIES = {
     "paper": PaperRuleThresholds,
     "paper-pair": lambda: PaperRuleThresholds(start=(0.5, 2.0), factor=0.5, lo=0.3, hi=3.0),
     "hedge": HedgeThresholds,
-    "hedge-offdiag": lambda: HedgeThresholds(grid=((0.5, 2.0), (2.0, 0.5), (math.inf, 1.0)),
-                                             gamma=0.2, eta=0.3, win_weight=0.0),
+    "hedge-offdiag": lambda: HedgeThresholds(
+        grid=((0.5, 2.0), (2.0, 0.5), (math.inf, 1.0)), gamma=0.2, eta=0.3, win_weight=0.0
+    ),
     "regret": RegretMatchingThresholds,
     "regret-win": lambda: RegretMatchingThresholds(explore=0.3, win_weight=1.0),
 }

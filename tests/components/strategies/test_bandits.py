@@ -1,6 +1,5 @@
 """Sampling an arm from the bandits' probabilities (components.strategies.bandits)."""
 
-
 import numpy as np
 import pytest
 

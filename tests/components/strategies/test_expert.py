@@ -28,10 +28,21 @@ from tests.components.strategies.helpers import (
 )
 
 
-@pytest.mark.parametrize(("history", "expected"), [
-    ("", 0.5), ("W", 0.6), ("WWW", 0.8), ("W" * 6, 1.0), ("W" * 9, 1.0),
-    ("L", 0.4), ("L" * 7, 0.0), ("WLWW", 0.7), ("WWWWWWL", 0.9), ("LLLLLLWW", 0.2),
-])
+@pytest.mark.parametrize(
+    ("history", "expected"),
+    [
+        ("", 0.5),
+        ("W", 0.6),
+        ("WWW", 0.8),
+        ("W" * 6, 1.0),
+        ("W" * 9, 1.0),
+        ("L", 0.4),
+        ("L" * 7, 0.0),
+        ("WLWW", 0.7),
+        ("WWWWWWL", 0.9),
+        ("LLLLLLWW", 0.2),
+    ],
+)
 def test_paper_rule_win_loss(history, expected):
     s = PaperRule()
     for h in history:
@@ -110,7 +121,9 @@ def test_oblivious_experts_ignore_outcomes(factory):
     for r in range(5):
         a.update(ev("expert", 300.0 - r, rnd=r))
     assert a.config() == b.config()
-    assert run_expert(a, np.random.default_rng(1), 20) == run_expert(b, np.random.default_rng(1), 20)
+    assert run_expert(a, np.random.default_rng(1), 20) == run_expert(
+        b, np.random.default_rng(1), 20
+    )
 
 
 def test_random_sigma_is_uniform():
@@ -171,15 +184,18 @@ def test_expert_rebuilt_from_config_replays_to_the_same_future(name, reward_only
 
 
 outcomes = st.lists(
-    st.tuples(st.sampled_from(["expert", "learner", None]),
-              st.floats(-2000.0, 1000.0, allow_nan=False)),
-    min_size=1, max_size=30,
+    st.tuples(
+        st.sampled_from(["expert", "learner", None]), st.floats(-2000.0, 1000.0, allow_nan=False)
+    ),
+    min_size=1,
+    max_size=30,
 )
 
 
 @settings(max_examples=60, deadline=None)
-@given(name=st.sampled_from(sorted(EXPERT_FACTORIES)), history=outcomes,
-       seed=st.integers(0, 2**32 - 1))
+@given(
+    name=st.sampled_from(sorted(EXPERT_FACTORIES)), history=outcomes, seed=st.integers(0, 2**32 - 1)
+)
 def test_expert_choices_stay_in_bounds(name, history, seed):
     s = EXPERT_FACTORIES[name]()
     ok = expert_bounds(s)
@@ -194,8 +210,13 @@ def test_expert_choices_stay_in_bounds(name, history, seed):
 
 
 @settings(max_examples=60, deadline=None)
-@given(lo=st.floats(0.0, 1.0), width=st.floats(0.0, 1.0), frac=st.floats(0.0, 1.0),
-       step=st.floats(1e-6, 1.0), history=outcomes)
+@given(
+    lo=st.floats(0.0, 1.0),
+    width=st.floats(0.0, 1.0),
+    frac=st.floats(0.0, 1.0),
+    step=st.floats(1e-6, 1.0),
+    history=outcomes,
+)
 def test_paper_rule_any_parameters_stays_in_bounds(lo, width, frac, step, history):
     hi = min(1.0, lo + width)
     start = min(hi, max(lo, lo + frac * (hi - lo)))
@@ -206,20 +227,38 @@ def test_paper_rule_any_parameters_stays_in_bounds(lo, width, frac, step, histor
         s.update(ExpertView(r, x, winner, reward))
 
 
-@pytest.mark.parametrize("build", [
-    lambda: FixedSigma(1.5), lambda: FixedSigma(-0.01), lambda: FixedSigma(math.nan),
-    lambda: FixedSigma("x"),
-    lambda: PaperRule(start=0.9, hi=0.8), lambda: PaperRule(lo=0.6, hi=0.4),
-    lambda: PaperRule(step=0.0), lambda: PaperRule(step=-0.1), lambda: PaperRule(step=math.nan),
-    lambda: PaperRule(hi=1.2), lambda: PaperRule(start=math.nan),
-    lambda: RandomSigma(()), lambda: RandomSigma((0.1, 1.1)), lambda: RandomSigma((0.2, 0.2)),
-    lambda: RandomSigma((math.nan,)), lambda: RandomSigma(0.5),
-    lambda: Exp3Sigma(gamma=0.0), lambda: Exp3Sigma(gamma=1.5), lambda: Exp3Sigma(gamma=math.nan),
-    lambda: Exp3Sigma(eta=0.0), lambda: Exp3Sigma(eta=-1.0), lambda: Exp3Sigma(eta=math.nan),
-    lambda: Exp3Sigma(eta=math.inf), lambda: Exp3Sigma(grid=[]),
-    lambda: RegretMatchingSigma(grid=[]), lambda: RegretMatchingSigma(explore=-0.1),
-    lambda: RegretMatchingSigma(explore=1.1),
-])
+@pytest.mark.parametrize(
+    "build",
+    [
+        lambda: FixedSigma(1.5),
+        lambda: FixedSigma(-0.01),
+        lambda: FixedSigma(math.nan),
+        lambda: FixedSigma("x"),
+        lambda: PaperRule(start=0.9, hi=0.8),
+        lambda: PaperRule(lo=0.6, hi=0.4),
+        lambda: PaperRule(step=0.0),
+        lambda: PaperRule(step=-0.1),
+        lambda: PaperRule(step=math.nan),
+        lambda: PaperRule(hi=1.2),
+        lambda: PaperRule(start=math.nan),
+        lambda: RandomSigma(()),
+        lambda: RandomSigma((0.1, 1.1)),
+        lambda: RandomSigma((0.2, 0.2)),
+        lambda: RandomSigma((math.nan,)),
+        lambda: RandomSigma(0.5),
+        lambda: Exp3Sigma(gamma=0.0),
+        lambda: Exp3Sigma(gamma=1.5),
+        lambda: Exp3Sigma(gamma=math.nan),
+        lambda: Exp3Sigma(eta=0.0),
+        lambda: Exp3Sigma(eta=-1.0),
+        lambda: Exp3Sigma(eta=math.nan),
+        lambda: Exp3Sigma(eta=math.inf),
+        lambda: Exp3Sigma(grid=[]),
+        lambda: RegretMatchingSigma(grid=[]),
+        lambda: RegretMatchingSigma(explore=-0.1),
+        lambda: RegretMatchingSigma(explore=1.1),
+    ],
+)
 def test_expert_parameter_validation(build):
     with pytest.raises(ValueError):
         build()
@@ -229,8 +268,15 @@ def _play(strategy, payoff, rounds, seed=0):
     rng = np.random.default_rng(seed)
     for r in range(rounds):
         sigma, attack = strategy.move(rng)
-        strategy.update(ExpertView(round=r, sigma=sigma, winner="learner",
-                                   learner_reward=payoff[(sigma, attack)], attack=attack))
+        strategy.update(
+            ExpertView(
+                round=r,
+                sigma=sigma,
+                winner="learner",
+                learner_reward=payoff[(sigma, attack)],
+                attack=attack,
+            )
+        )
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -285,8 +331,9 @@ def test_marginal_utility_credits_the_change_not_the_level():
         s = BestResponse(grid=(0.5,), attacks=("a", "b"), utility=utility)
         for r, (attack, reward) in enumerate(views):
             before = s.probabilities()
-            s.update(ExpertView(round=r, sigma=0.5, winner=None, learner_reward=reward,
-                                attack=attack))
+            s.update(
+                ExpertView(round=r, sigma=0.5, winner=None, learner_reward=reward, attack=attack)
+            )
             if r == 1:
                 assert s.probabilities()[1] > before[1]  # the drop of 100 is credited to b
         weights[utility] = (before, s.probabilities())
@@ -308,8 +355,9 @@ def test_marginal_best_response_against_a_learner_with_memory(seed):
     for r in range(40):
         sigma, attack = s.move(rng)
         reward = max(-900.0, reward + (-40.0 if (sigma, attack) == damaging else 10.0))
-        s.update(ExpertView(round=r, sigma=sigma, winner=None, learner_reward=reward,
-                            attack=attack))
+        s.update(
+            ExpertView(round=r, sigma=sigma, winner=None, learner_reward=reward, attack=attack)
+        )
     p = s.probabilities()
     assert s.arms[int(np.argmax(p))] == damaging and p.max() > 0.5
 

@@ -28,10 +28,21 @@ from tests.components.strategies.helpers import (
 )
 
 
-@pytest.mark.parametrize(("history", "expected"), [
-    ("", 1.0), ("L", 0.8), ("LL", 0.64), ("W", 1.25), ("WW", 1.5625), ("L" * 7, 0.25),
-    ("W" * 7, 4.0), ("LW", 1.0), ("WWL", 1.25), ("L" * 10 + "W", 0.3125),
-])
+@pytest.mark.parametrize(
+    ("history", "expected"),
+    [
+        ("", 1.0),
+        ("L", 0.8),
+        ("LL", 0.64),
+        ("W", 1.25),
+        ("WW", 1.5625),
+        ("L" * 7, 0.25),
+        ("W" * 7, 4.0),
+        ("LW", 1.0),
+        ("WWL", 1.25),
+        ("L" * 10 + "W", 0.3125),
+    ],
+)
 def test_paper_rule_thresholds(history, expected):
     s = PaperRuleThresholds(hi=4.0)
     for h in history:
@@ -149,11 +160,19 @@ def test_infinite_scales_serialise_as_strict_json():
 
 
 @settings(max_examples=60, deadline=None)
-@given(name=st.sampled_from(sorted(LEARNER_FACTORIES)),
-       history=st.lists(st.tuples(st.sampled_from(["expert", "learner"]),
-                                  st.floats(-2000.0, 1000.0, allow_nan=False),
-                                  st.floats(0.0, 1.0)), min_size=1, max_size=30),
-       seed=st.integers(0, 2**32 - 1))
+@given(
+    name=st.sampled_from(sorted(LEARNER_FACTORIES)),
+    history=st.lists(
+        st.tuples(
+            st.sampled_from(["expert", "learner"]),
+            st.floats(-2000.0, 1000.0, allow_nan=False),
+            st.floats(0.0, 1.0),
+        ),
+        min_size=1,
+        max_size=30,
+    ),
+    seed=st.integers(0, 2**32 - 1),
+)
 def test_learner_choices_stay_in_bounds(name, history, seed):
     s = LEARNER_FACTORIES[name]()
     ok = learner_bounds(s)
@@ -165,8 +184,12 @@ def test_learner_choices_stay_in_bounds(name, history, seed):
 
 
 @settings(max_examples=60, deadline=None)
-@given(lo=st.floats(0.01, 5.0), ratio=st.floats(1.0, 10.0), factor=st.floats(0.01, 0.99),
-       wins=st.lists(st.booleans(), max_size=30))
+@given(
+    lo=st.floats(0.01, 5.0),
+    ratio=st.floats(1.0, 10.0),
+    factor=st.floats(0.01, 0.99),
+    wins=st.lists(st.booleans(), max_size=30),
+)
 def test_paper_rule_thresholds_any_parameters_stays_in_bounds(lo, ratio, factor, wins):
     hi = lo * ratio
     s = PaperRuleThresholds(start=hi, factor=factor, lo=lo, hi=hi)
@@ -175,21 +198,36 @@ def test_paper_rule_thresholds_any_parameters_stays_in_bounds(lo, ratio, factor,
         assert lo - 1e-9 <= s.o_scale <= hi + 1e-9 and s.o_scale == s.f_scale
 
 
-@pytest.mark.parametrize("build", [
-    lambda: FixedThresholds(0.0, 1.0), lambda: FixedThresholds(1.0, -1.0),
-    lambda: FixedThresholds(math.nan, 1.0), lambda: FixedThresholds("big", 1.0),
-    lambda: PaperRuleThresholds(factor=1.0), lambda: PaperRuleThresholds(factor=0.0),
-    lambda: PaperRuleThresholds(factor=1.25), lambda: PaperRuleThresholds(lo=2.0, hi=1.0),
-    lambda: PaperRuleThresholds(start=5.0), lambda: PaperRuleThresholds(lo=0.0),
-    lambda: PaperRuleThresholds(hi=math.inf), lambda: PaperRuleThresholds(start=(1.0, 2.0, 3.0)),
-    lambda: HedgeThresholds(grid=[]), lambda: HedgeThresholds(grid=[(1.0,)]),
-    lambda: HedgeThresholds(grid=[(1.0, 0.0)]), lambda: HedgeThresholds(grid=[(1.0, math.nan)]),
-    lambda: HedgeThresholds(grid=[(1.0, 1.0), (1.0, 1.0)]), lambda: HedgeThresholds(grid=[1.0]),
-    lambda: HedgeThresholds(gamma=0.0), lambda: HedgeThresholds(eta=-0.5),
-    lambda: HedgeThresholds(win_weight=1.5), lambda: HedgeThresholds(win_weight=math.nan),
-    lambda: RegretMatchingThresholds(grid=[]), lambda: RegretMatchingThresholds(explore=2.0),
-    lambda: RegretMatchingThresholds(win_weight=-0.1),
-])
+@pytest.mark.parametrize(
+    "build",
+    [
+        lambda: FixedThresholds(0.0, 1.0),
+        lambda: FixedThresholds(1.0, -1.0),
+        lambda: FixedThresholds(math.nan, 1.0),
+        lambda: FixedThresholds("big", 1.0),
+        lambda: PaperRuleThresholds(factor=1.0),
+        lambda: PaperRuleThresholds(factor=0.0),
+        lambda: PaperRuleThresholds(factor=1.25),
+        lambda: PaperRuleThresholds(lo=2.0, hi=1.0),
+        lambda: PaperRuleThresholds(start=5.0),
+        lambda: PaperRuleThresholds(lo=0.0),
+        lambda: PaperRuleThresholds(hi=math.inf),
+        lambda: PaperRuleThresholds(start=(1.0, 2.0, 3.0)),
+        lambda: HedgeThresholds(grid=[]),
+        lambda: HedgeThresholds(grid=[(1.0,)]),
+        lambda: HedgeThresholds(grid=[(1.0, 0.0)]),
+        lambda: HedgeThresholds(grid=[(1.0, math.nan)]),
+        lambda: HedgeThresholds(grid=[(1.0, 1.0), (1.0, 1.0)]),
+        lambda: HedgeThresholds(grid=[1.0]),
+        lambda: HedgeThresholds(gamma=0.0),
+        lambda: HedgeThresholds(eta=-0.5),
+        lambda: HedgeThresholds(win_weight=1.5),
+        lambda: HedgeThresholds(win_weight=math.nan),
+        lambda: RegretMatchingThresholds(grid=[]),
+        lambda: RegretMatchingThresholds(explore=2.0),
+        lambda: RegretMatchingThresholds(win_weight=-0.1),
+    ],
+)
 def test_learner_parameter_validation(build):
     with pytest.raises(ValueError):
         build()

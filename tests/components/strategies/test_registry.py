@@ -1,6 +1,5 @@
 """The strategies by name (components.strategies.registry)."""
 
-
 import numpy as np
 import pytest
 
@@ -46,15 +45,20 @@ def test_unknown_expert_strategy():
 
 
 def test_unknown_learner_strategy():
-    with pytest.raises(ValueError, match=r"unknown learner strategy 'hedgehog'; choose from .*no-defence"):
+    with pytest.raises(
+        ValueError, match=r"unknown learner strategy 'hedgehog'; choose from .*no-defence"
+    ):
         make_learner_strategy("hedgehog")
 
 
-@pytest.mark.parametrize(("maker", "name", "kw"), [
-    (make_expert_strategy, "fixed", {}),
-    (make_expert_strategy, "paper", {"speed": 2}),
-    (make_learner_strategy, "no-defence", {"o_scale": 1.0}),
-])
+@pytest.mark.parametrize(
+    ("maker", "name", "kw"),
+    [
+        (make_expert_strategy, "fixed", {}),
+        (make_expert_strategy, "paper", {"speed": 2}),
+        (make_learner_strategy, "no-defence", {"o_scale": 1.0}),
+    ],
+)
 def test_bad_strategy_arguments(maker, name, kw):
     with pytest.raises(ValueError, match="bad arguments"):
         maker(name, **kw)
@@ -75,8 +79,13 @@ def test_bad_expert_names(name):
 
 
 def test_validation_messages_are_one_line():
-    for build in (lambda: FixedSigma(2.0), lambda: Exp3Sigma(gamma=0), lambda: RandomSigma([]),
-                  lambda: FixedThresholds(-1.0), lambda: HedgeThresholds(grid=[(1, 2, 3)])):
+    for build in (
+        lambda: FixedSigma(2.0),
+        lambda: Exp3Sigma(gamma=0),
+        lambda: RandomSigma([]),
+        lambda: FixedThresholds(-1.0),
+        lambda: HedgeThresholds(grid=[(1, 2, 3)]),
+    ):
         with pytest.raises(ValueError) as info:
             build()
         assert "\n" not in str(info.value) and str(info.value)
