@@ -18,6 +18,7 @@ from typing import Any
 from components.attacks import ATTACKS, check_sigma
 from components.env import check_env_id
 from components.experts import load_expert
+from components.learner_config import MEMORIES, LearnerConfig
 from components.strategies import DEFAULT_SIGMA_GRID, LEARNER_STRATEGIES, check_expert_strategy
 from components.types import ActorConfig
 from harness.seeds import check_seeds
@@ -158,8 +159,6 @@ class TournamentConfig:
     replay: bool = dataclasses.field(default=True, metadata=_doc("write the Rerun .rrd replay"))
 
     def __post_init__(self) -> None:
-        from components.learner_config import MEMORIES
-
         for name, kind in (
             (self.expert_strategies, "expert strategy"),
             (self.learner_strategies, "learner strategy"),
@@ -262,8 +261,6 @@ class TournamentConfig:
 
     def actor_config(self) -> ActorConfig:
         """What the expert and learner actors of this tournament are built with."""
-        from components.learner_config import LearnerConfig
-
         return ActorConfig(
             expert=self.expert,
             attack=self.attack,

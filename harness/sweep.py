@@ -24,10 +24,11 @@ import ray
 from tqdm import tqdm
 
 from components.attacks import ATTACKS, check_sigma
+from components.detection import Confusion
 from components.evaluation import eval_seeds
 from components.experts import load_expert
 from components.learner_config import LearnerConfig
-from components.referee import oracle_decisions
+from components.referee import oracle_decisions, partition_modified
 from components.types import ActorConfig, EvalStats
 from harness.actors import ExpertActor, LearnerActor, init_ray
 from harness.evaluators import EvaluatorPool
@@ -211,9 +212,6 @@ def learner_fits(jobs: list[Job]) -> list[tuple[tuple[int, float, str], str]]:
 
 def _confusion(decisions, mods) -> dict[str, int]:
     """Modified/clean partitions vs rejected/accepted, from the ground truth (referee side)."""
-    from components.detection import Confusion
-    from components.referee import partition_modified
-
     c = Confusion.of(partition_modified(decisions, mods), [not d.accepted for d in decisions])
     return {
         "modified": c.modified,
@@ -228,8 +226,6 @@ def _confusion(decisions, mods) -> dict[str, int]:
 
 def _rates(c: dict[str, int]) -> dict[str, float]:
     """Precision and recall of the summed counts ``c``; NaN where undefined (sweep.json's form)."""
-    from components.detection import Confusion
-
     conf = Confusion(
         modified_rejected=c["tp"],
         modified_accepted=c["fn"],
