@@ -248,20 +248,23 @@ def _run(
         )
         done_matches = len(matches) - len(todo)
 
-        def end_event(m) -> None:
+        def record_event(m, event: str, status: str = "") -> None:
             if recorder is not None:
                 acks.append(
                     recorder.match_event.remote(
                         MatchEvent(
                             match=m.id,
-                            event="end",
+                            event=event,
                             expert=m.expert_name,
                             learner=m.learner_name,
                             seed=m.seed,
-                            status="complete",
+                            status=status,
                         )
                     )
                 )
+
+        def end_event(m) -> None:
+            record_event(m, "end", "complete")
 
         if state is not None:
             for m in matches:
@@ -275,18 +278,8 @@ def _run(
                     m = queue.pop(0)
                     if m.needs_actors:
                         m.start(free.pop())
-                    if recorder is not None and m.round == 0 and not retries.get(m.id):
-                        acks.append(
-                            recorder.match_event.remote(
-                                MatchEvent(
-                                    match=m.id,
-                                    event="start",
-                                    expert=m.expert_name,
-                                    learner=m.learner_name,
-                                    seed=m.seed,
-                                )
-                            )
-                        )
+                    if m.round == 0 and not retries.get(m.id):
+                        record_event(m, "start")
                     active[m.submit_round()] = m
                 ready, _ = ray.wait([*active, *unrecorded], num_returns=1)
                 if ready[0] in unrecorded:
