@@ -3,7 +3,7 @@
 See ``recordings/README.md`` for the format (topics, fields, versioning, flush policy).
 """
 
-from recordings.errors import RecordingError
+from recordings.errors import RecordingError, RecordingWriteError
 from recordings.reader import Recording, RecordingSummary, open_recording
 from recordings.records import Entry, EvalEpisode, MatchEvent
 from recordings.recovery import RecoveryReport, recover
@@ -19,6 +19,7 @@ __all__ = [
     "Recording",
     "RecordingError",
     "RecordingSummary",
+    "RecordingWriteError",
     "RecordingWriter",
     "RecoveryReport",
     "open_recording",

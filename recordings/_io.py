@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import io
 import mmap
 import os
@@ -11,7 +12,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
-from recordings.errors import RecordingError
+from recordings.errors import RecordingError, RecordingWriteError
 
 __all__ = ["MCAP_MAGIC", "ShortRead", "StrictStream", "atomic_output", "load_bytes"]
 
@@ -117,7 +118,8 @@ def load_bytes(path: str | os.PathLike[str], *, what: str = "recording") -> _Loa
 def atomic_output(
     path: str | os.PathLike[str], *, overwrite: bool, mode: str = "wb"
 ) -> Iterator[IO[Any]]:
-    """Write to a temporary file next to ``path`` and move it into place on success.
+    """Write to a temporary file next to ``path`` and move it into place on success (on a
+    full disk: :class:`RecordingWriteError` naming ``path``, and nothing is left behind).
 
     Without ``overwrite`` an existing ``path`` is never replaced (checked before writing and
     again, race-free, when the file is moved into place)."""
@@ -141,9 +143,12 @@ def atomic_output(
             fh.flush()
             os.fsync(fh.fileno())
         _move(tmp, dst, overwrite=overwrite)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(OSError):
             tmp.unlink()
+        if isinstance(exc, OSError) and not isinstance(exc, RecordingWriteError) and exc.errno in (
+                errno.ENOSPC, errno.EDQUOT):  # a full disk: name the file
+            raise RecordingWriteError(exc.errno, f"{dst}: cannot write: {exc.strerror}") from None
         raise
 
 

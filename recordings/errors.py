@@ -1,8 +1,8 @@
-"""The one error type of the recordings package."""
+"""The error types of the recordings package."""
 
 from __future__ import annotations
 
-__all__ = ["RecordingError"]
+__all__ = ["RecordingError", "RecordingWriteError"]
 
 
 class RecordingError(ValueError):
@@ -16,3 +16,19 @@ class RecordingError(ValueError):
     def __init__(self, message: str) -> None:
         one_line = " ".join(str(message).split())
         super().__init__(one_line)
+
+
+class RecordingWriteError(OSError):
+    """Writing a recording failed for a reason of the machine, not of the input: the disk
+    is full, the quota is used up, an I/O error. ``errno`` is the system's
+    (``errno.ENOSPC`` for a full disk); the message is one line naming the file. The
+    writer that raised it is closed, and the file holds every chunk flushed before."""
+
+    def __init__(self, errno: int | None, message: str) -> None:
+        super().__init__(errno, " ".join(str(message).split()))
+
+    def __str__(self) -> str:
+        return str(self.strerror)
+
+    def __reduce__(self):  # pickled across Ray processes with its one-line message
+        return (type(self), (self.errno, self.strerror))

@@ -9,6 +9,12 @@ the first write at least ``flush_every_seconds`` after the previous flush, the w
 closes the chunk in progress, writes it with its message index and flushes the file, so a
 process killed mid-run loses at most that window (``lfd-arena recover`` rebuilds the rest).
 The time check runs on writes: there is no background thread.
+
+A write that fails (the disk is full, an I/O error) raises
+:class:`~recordings.errors.RecordingWriteError` (an ``OSError`` with the system's errno and
+a one-line message naming the file), and ends the writer: nothing more is written to the file,
+so it holds every chunk flushed before the failure and then at most a cut-off record
+(``lfd-arena recover`` keeps the former).
 """
 
 from __future__ import annotations
@@ -34,7 +40,7 @@ from mcap.writer import Writer as _McapWriter
 
 from components.types import EvalStats, Modification, PartitionDecision, RoundOutcome, Trajectory
 from recordings import codec
-from recordings.errors import RecordingError
+from recordings.errors import RecordingError, RecordingWriteError
 from recordings.records import EvalEpisode, MatchEvent
 from recordings.schema import SCHEMA_VERSION, TOPIC_TYPES, file_descriptor_set, schema_name
 
@@ -83,6 +89,14 @@ def package_versions(packages: Iterable[str] = _VERSIONED_PACKAGES) -> dict[str,
 
 def _iso(ns: int) -> str:
     return _dt.datetime.fromtimestamp(ns / 1e9, tz=_dt.UTC).isoformat(timespec="milliseconds")
+
+
+def _resource_errno(exc: OSError) -> bool:
+    """Whether ``exc`` is the machine's fault (full disk or quota, I/O error), not the
+    input's."""
+    import errno
+
+    return exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EFBIG)
 
 
 def _as_str(value: Any) -> str:
@@ -139,9 +153,12 @@ class RecordingWriter:
         self._last_flush = time.monotonic()
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
+        self._failed: OSError | None = None
         try:
             self._fh = open(self._path, "wb")
         except OSError as exc:
+            if _resource_errno(exc):  # e.g. a full disk: not a mistake in the input
+                raise RecordingWriteError(exc.errno, f"{self._path}: cannot create: {exc.strerror}") from None
             raise RecordingError(f"{self._path}: cannot create: {exc.strerror or exc}") from None
         self._mcap = _McapWriter(
             self._fh,
@@ -149,20 +166,23 @@ class RecordingWriter:
             compression=CompressionType.ZSTD,
             enable_crcs=True,
         )
-        self._mcap.start(profile="", library=LIBRARY)
         self._started_ns = time.time_ns()
-        self._mcap.add_metadata(
-            FORMAT_METADATA,
-            {
-                "format_version": str(SCHEMA_VERSION),
-                "schema_version": str(SCHEMA_VERSION),
-                "message_encoding": "protobuf",
-                "schema_package": "lfd_arena",
-                "created_at": _iso(self._started_ns),
-                "library": LIBRARY,
-            },
-        )
-        self._flush_file()
+        try:
+            self._mcap.start(profile="", library=LIBRARY)
+            self._mcap.add_metadata(
+                FORMAT_METADATA,
+                {
+                    "format_version": str(SCHEMA_VERSION),
+                    "schema_version": str(SCHEMA_VERSION),
+                    "message_encoding": "protobuf",
+                    "schema_package": "lfd_arena",
+                    "created_at": _iso(self._started_ns),
+                    "library": LIBRARY,
+                },
+            )
+            self._flush_file()
+        except OSError as exc:
+            raise self._fail(exc) from None
         atexit.register(self.finish)
         if config is not None:
             self.write_run_config(config)
@@ -180,6 +200,11 @@ class RecordingWriter:
     @property
     def messages_written(self) -> int:
         return self._sequence
+
+    @property
+    def failed(self) -> OSError | None:
+        """The error of the write that ended the writer (None if none failed)."""
+        return self._failed
 
     # -- records ------------------------------------------------------------------------
 
@@ -290,8 +315,11 @@ class RecordingWriter:
             raise RecordingError(f"metadata name {FORMAT_METADATA!r} is reserved")
         record = {str(k): _as_str(v) for k, v in data.items()}
         with self._guard():
-            self._mcap.add_metadata(str(name), record)
-            self._flush_file()
+            try:
+                self._mcap.add_metadata(str(name), record)
+                self._flush_file()
+            except OSError as exc:
+                raise self._fail(exc) from None
 
     def write_run_config(self, config: Mapping[str, Any], **extra: Any) -> None:
         """The ``lfd_arena.run`` metadata record: ``config`` (JSON), ``versions`` (JSON of
@@ -313,10 +341,14 @@ class RecordingWriter:
     def flush(self) -> None:
         """Write the chunk in progress (if it holds messages) and flush the file now."""
         with self._guard():
-            self._flush_now()
+            try:
+                self._flush_now()
+            except OSError as exc:
+                raise self._fail(exc) from None
 
     def finish(self) -> None:
-        """Close the last chunk, write the summary and footer, close the file. Idempotent."""
+        """Close the last chunk, write the summary and footer, close the file. Idempotent
+        (after a failed write it does nothing: see :meth:`failed`)."""
         if self._finished:
             return
         self._busy = True  # defer signals while the footer is written
@@ -326,8 +358,10 @@ class RecordingWriter:
             try:
                 self._mcap.finish()
                 self._flush_file()
-            finally:
                 self._fh.close()
+            except OSError as exc:
+                raise self._fail(exc) from None
+            finally:
                 self._restore_signal_handlers()
         finally:
             self._busy = False
@@ -358,6 +392,23 @@ class RecordingWriter:
                 self._old_handlers[sig] = signal.signal(sig, self._on_signal)
 
     # -- internals ----------------------------------------------------------------------
+
+    def _fail(self, exc: OSError) -> OSError:
+        """End the writer after a failed write: nothing more goes to the file (it stays a
+        prefix of the recording: its flushed chunks, then at most a cut-off record).
+        Returns the error to raise: one line with the path, the errno kept."""
+        if self._failed is None:
+            text = str(exc).strip().splitlines()
+            why = exc.strerror or (text[0] if text else type(exc).__name__)
+            self._failed = RecordingWriteError(exc.errno, f"{self._path}: cannot write: {why}")
+            self._finished = True
+            atexit.unregister(self.finish)
+            try:
+                self._fh.close()  # may write what the file object still buffers: still a prefix
+            except OSError:
+                pass
+            self._restore_signal_handlers()
+        return self._failed
 
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
         if self._busy:
@@ -390,6 +441,9 @@ class RecordingWriter:
 
         def __enter__(self) -> None:
             w = self._w
+            if w._failed is not None:
+                raise RecordingWriteError(w._failed.errno, f"{w._failed.strerror} (the "
+                                          "recording was closed by that failed write)")
             if w._finished:
                 raise RecordingError(f"{w._path}: recording is already finished")
             if not w._lock.acquire(blocking=False):
@@ -429,18 +483,22 @@ class RecordingWriter:
 
     def _emit(self, topic: str, data: bytes) -> int:
         with self._guard():
-            cid = self._channel(topic)
-            now = max(time.time_ns(), self._last_time)
-            self._last_time = now
-            self._sequence += 1
-            self._mcap.add_message(
-                channel_id=cid, log_time=now, data=data, publish_time=now, sequence=self._sequence
-            )
-            self._unflushed += 1
-            if (self._flush_n and self._unflushed >= self._flush_n) or (
-                self._flush_s and time.monotonic() - self._last_flush >= self._flush_s
-            ):
-                self._flush_now()
+            try:
+                cid = self._channel(topic)
+                now = max(time.time_ns(), self._last_time)
+                self._last_time = now
+                self._mcap.add_message(
+                    channel_id=cid, log_time=now, data=data, publish_time=now,
+                    sequence=self._sequence + 1,
+                )
+                self._sequence += 1
+                self._unflushed += 1
+                if (self._flush_n and self._unflushed >= self._flush_n) or (
+                    self._flush_s and time.monotonic() - self._last_flush >= self._flush_s
+                ):
+                    self._flush_now()
+            except OSError as exc:  # a chunk was being written
+                raise self._fail(exc) from None
             return self._sequence
 
     def _flush_now(self) -> None:
