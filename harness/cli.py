@@ -8,7 +8,8 @@ Usage examples::
     lfd-arena audit out/sweep/sweep.mcap
 
 Every user mistake (a value out of range, a missing or corrupt file) ends in one line
-``lfd-arena: error: ...`` and exit code 2.
+``lfd-arena: error: ...`` and exit code 2. A full disk (a fault of the machine, not of the
+input) ends in one line too, saying what is kept and how to go on, and exit code 1.
 """
 
 from __future__ import annotations
@@ -84,6 +85,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("lfd-arena: interrupted", file=sys.stderr)
         return 130
     except (ValueError, OSError) as exc:
+        from harness.outputs import disk_full, out_of_space
+
+        full = disk_full(exc)
+        if full is not None:
+            print(f"lfd-arena: error: {out_of_space(full, 'nothing more was written')}",
+                  file=sys.stderr)
+            return 1
         # an error raised inside a Ray task arrives wrapped: report the original one
         cause = getattr(exc, "cause", None)
         if isinstance(cause, ValueError | OSError):

@@ -29,6 +29,17 @@ def aggregate(ordered: list[dict]) -> dict[tuple[str, str, float], EvalStats]:
     return out
 
 
+def _save(fig, path: Path) -> None:
+    """A figure as PNG, written atomically (never a half-written file, also on a full disk)."""
+    import io
+
+    from harness.outputs import write_atomic
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    write_atomic(path, buf.getvalue())
+
+
 def _fmt(x: float) -> str:
     return f"{x:.1f}"
 
@@ -162,7 +173,7 @@ def _plot(out: Path, agg, attack: str, learners: list[str], sigmas: list[float],
     ax.legend(fontsize=8)
     fig.tight_layout()
     name = "reward_vs_sigma.png"
-    fig.savefig(out / name)
+    _save(fig, out / name)
     plt.close(fig)
     return name
 
@@ -186,7 +197,7 @@ def _heatmap(out: Path, name: str, matrix, rows, cols, title: str, fmt: str) -> 
     fig.colorbar(im, ax=ax)
     ax.set_title(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(out / name)
+    _save(fig, out / name)
     plt.close(fig)
     return name
 
@@ -224,7 +235,7 @@ def _rounds_plot(out: Path, results: dict) -> str:
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(out / "rounds.png")
+    _save(fig, out / "rounds.png")
     plt.close(fig)
     return "rounds.png"
 
@@ -263,7 +274,7 @@ def _figure3_plot(out: Path, results: dict) -> str | None:
            title="Figure 3 through the game (band: 95% over seeds)")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out / "figure3.png")
+    _save(fig, out / "figure3.png")
     plt.close(fig)
     return "figure3.png"
 
