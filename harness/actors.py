@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import ray
 
-__all__ = ["EvaluatorActor", "ExpertActor", "LearnerActor", "RecorderActor", "init_ray",
+__all__ = ["EvaluatorActor", "ExpertActor", "LearnerActor", "Recorder", "RecorderActor", "init_ray",
            "learner_config", "pool_seeds"]
 
 SEED_BLOCK = 10_000
@@ -334,9 +334,12 @@ class EvaluatorActor:
         return os.getpid()
 
 
-@ray.remote(num_cpus=0)
-class RecorderActor:
-    """The single writer of the run's MCAP file; every record of every actor goes through it."""
+class Recorder:
+    """The single writer of the run's MCAP file; every record of every actor goes through it
+    (as :data:`RecorderActor`).
+
+    A write that fails (a full disk) raises :class:`~recordings.errors.RecordingWriteError`
+    from that call and every later one; the file keeps every round flushed before."""
 
     def __init__(self, path: str, config: dict[str, Any], flush_every_messages: int = 256,
                  flush_every_seconds: float = 5.0, resume: dict[str, Any] | None = None) -> None:
@@ -394,3 +397,7 @@ class RecorderActor:
     def finish(self) -> int:
         self.writer.finish()
         return self.writer.messages_written
+
+
+RecorderActor = ray.remote(num_cpus=0)(Recorder)
+"""The recorder as a Ray actor (pinned to the driver's node by the tournament)."""

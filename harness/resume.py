@@ -26,12 +26,14 @@ and recorded decisions equal those of an uninterrupted run.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from components.types import PartitionDecision, RoundOutcome, Trajectory
 
-__all__ = ["INTERRUPTED", "MatchRecord", "ResumeState", "copy_kept", "load_resume_state"]
+__all__ = ["INTERRUPTED", "MatchRecord", "ResumeState", "copy_kept", "load_resume_state",
+           "recover_best"]
 
 RECORDING = "tournament.mcap"
 INTERRUPTED = "tournament.interrupted.mcap"
@@ -87,29 +89,33 @@ def _completed(path: Path) -> int:
         return sum(1 for _ in rec.rounds())
 
 
-def load_resume_state(run_dir: Path) -> ResumeState:
-    """Recover the run's recording and read what can be kept (see the module docstring)."""
-    from recordings.errors import RecordingError
-    from recordings.reader import open_recording
+def recover_best(run_dir: Path, recording: str, interrupted: str,
+                 completed: Callable[[Path], int]) -> Path:
+    """Recover every complete chunk of ``run_dir/recording`` (and of ``run_dir/interrupted``,
+    left by an earlier resume that was itself interrupted) and keep the recovered file with
+    more ``completed`` work as ``run_dir/interrupted``; returns that path.
 
-    run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise ValueError(f"{str(run_dir)!r} is not a run directory")
-    if (run_dir / "results.json").exists():
-        raise ValueError(f"{str(run_dir)!r} is a completed run (results.json exists); nothing to resume")
-    current, earlier = run_dir / RECORDING, run_dir / INTERRUPTED
+    On any error (a damaged file, a full disk) the run directory is left as it was."""
+    from recordings.errors import RecordingError
+
+    current, earlier = run_dir / recording, run_dir / interrupted
     if not current.exists() and not earlier.exists():
-        raise ValueError(f"{str(run_dir)!r} holds no {RECORDING}: only recorded runs can be resumed")
+        raise ValueError(f"{str(run_dir)!r} holds no {recording}: only recorded runs can be resumed")
     candidates = []
-    for i, src in enumerate(p for p in (current, earlier) if p.exists()):
-        tmp = run_dir / f".resume-{i}.mcap"
-        try:
-            _recover_into(src, tmp)
-            candidates.append((_completed(tmp), i, tmp))
-        except RecordingError as exc:
+    try:
+        for i, src in enumerate(p for p in (current, earlier) if p.exists()):
+            tmp = run_dir / f".resume-{i}.mcap"
+            try:
+                _recover_into(src, tmp)
+                candidates.append((completed(tmp), i, tmp))
+            except RecordingError as exc:
+                tmp.unlink(missing_ok=True)
+                if src == earlier or not earlier.exists():
+                    raise ValueError(f"cannot resume: {exc}") from None
+    except BaseException:  # e.g. a full disk: the run directory as it was
+        for _, _, tmp in candidates:
             tmp.unlink(missing_ok=True)
-            if src == earlier or not earlier.exists():
-                raise ValueError(f"cannot resume: {exc}") from None
+        raise
     if not candidates:
         raise ValueError(f"cannot resume {str(run_dir)!r}: no readable recording")
     candidates.sort(key=lambda c: (-c[0], c[1]))
@@ -117,6 +123,19 @@ def load_resume_state(run_dir: Path) -> ResumeState:
     for _, _, tmp in candidates[1:]:
         tmp.unlink(missing_ok=True)
     best.replace(earlier)  # the recovered file is the new source of truth
+    return earlier
+
+
+def load_resume_state(run_dir: Path) -> ResumeState:
+    """Recover the run's recording and read what can be kept (see the module docstring)."""
+    from recordings.reader import open_recording
+
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise ValueError(f"{str(run_dir)!r} is not a run directory")
+    if (run_dir / "results.json").exists():
+        raise ValueError(f"{str(run_dir)!r} is a completed run (results.json exists); nothing to resume")
+    earlier = recover_best(run_dir, RECORDING, INTERRUPTED, _completed)
 
     with open_recording(earlier) as rec:
         config = rec.run_config()

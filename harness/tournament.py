@@ -135,8 +135,13 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
         lock = _lock(Path(resume))
         try:
             state = load_resume_state(Path(resume))
-        except BaseException:
+        except BaseException as exc:
             _unlock(Path(resume), lock)
+            from harness.outputs import disk_full, out_of_space
+
+            if disk_full(exc) is not None:
+                raise out_of_space(disk_full(exc), "the interrupted run is unchanged: free more "
+                                   "space and run --resume again") from None
             raise
         cfg = TournamentConfig.from_dict({**state.config, **(runtime or {})})
         out = Path(resume)
@@ -161,7 +166,7 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
 
     from harness.actors import EvaluatorActor, ExpertActor, LearnerActor, RecorderActor, init_ray
     from harness.game import REFERENCE, Match
-    from harness.outputs import write_atomic
+    from harness.outputs import disk_full, out_of_space, write_atomic
 
     if progress:
         print("config: " + json.dumps(cfg.to_dict()), file=sys.stderr)
@@ -314,11 +319,18 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
         for actor in [*evaluators, *(a for slot in free for a in slot)]:
             ray.kill(actor)
         wall = time.perf_counter() - t0
-    except BaseException:
+    except BaseException as exc:
         if recorder is not None:
             ray.kill(recorder)
-        if state is None and not any(m.round for m in matches):
+        kept = state is not None or any(m.round for m in matches)
+        if not kept:
             _discard(out, created)  # nothing completed (e.g. a bad input found by an actor): no half-written run
+        full = disk_full(exc)
+        if full is not None:
+            raise out_of_space(full, f"the run stopped; its recording keeps every completed round: "
+                               f"free space, then continue it with `lfd-arena tournament --resume "
+                               f"{out}`" if kept else "the run stopped before any round completed; "
+                               "nothing is kept") from None
         raise
     finally:
         if started:
@@ -333,8 +345,14 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
         results["resumed_rounds"] = state.completed_rounds
     from harness.report import write_tournament_report
 
-    write_tournament_report(out, results)
-    write_atomic(out / "results.json", json.dumps(results, indent=2, default=float))
+    try:  # results.json last: it marks a complete run
+        write_tournament_report(out, results)
+        write_atomic(out / "results.json", json.dumps(results, indent=2, default=float))
+    except OSError as exc:
+        if disk_full(exc) is None:
+            raise
+        raise out_of_space(disk_full(exc), f"the recording is complete: free space, then write "
+                           f"the results with `lfd-arena tournament --resume {out}`") from None
     if state is not None:
         state.source.unlink(missing_ok=True)
     if cfg.record and cfg.replay:
@@ -344,6 +362,12 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
             replay_to_rrd(out / "tournament.mcap", out / "tournament.rrd", progress=False)
         except ImportError:
             pass
+        except OSError as exc:
+            if disk_full(exc) is None:
+                raise
+            raise out_of_space(disk_full(exc), f"the run is complete (results.json) but has no "
+                               f"replay: free space, then run `lfd-arena replay "
+                               f"{out / 'tournament.mcap'}`") from None
     results["out"] = str(out)
     return results
 
