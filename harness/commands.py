@@ -47,9 +47,22 @@ SWEEP_OPTIONS = {
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from harness.sweep import SweepConfig, run_sweep
+    from harness.sweep import RESUMABLE, SweepConfig, run_sweep
 
     given = {k: getattr(args, k) for k in SWEEP_OPTIONS if getattr(args, k) is not None}
+    if args.resume:
+        others = [SWEEP_OPTIONS[k][0] for k in given if k not in RESUMABLE] + [
+            f for f, on in (("--fast", args.fast), ("--no-record", args.no_record),
+                            ("--overwrite", args.overwrite)) if on]
+        if others:
+            raise ValueError(f"--resume continues a sweep with the configuration in its "
+                             f"recording; it does not combine with {', '.join(others)}")
+        doc = run_sweep(None, progress=not args.quiet, resume=args.resume,
+                        runtime={k: v for k, v in given.items() if k in RESUMABLE})
+        print(f"wrote {args.resume}/sweep.json, {args.resume}/report.md ({len(doc['points'])} "
+              f"points, {doc.get('resumed_points', 0)} of them kept from the interrupted run, "
+              f"{doc['wall_seconds']} s)")
+        return 0
     if args.no_record:
         given["record"] = False
     if args.overwrite:
@@ -147,6 +160,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fast", action="store_true", help="tiny preset for tests and smoke runs (< 1 min)")
     p.add_argument("--no-record", action="store_true", help="do not write DIR/sweep.mcap")
     p.add_argument("--overwrite", action="store_true", help="replace an earlier sweep in DIR")
+    p.add_argument("--resume", metavar="DIR", default=None,
+                   help="continue an interrupted sweep (e.g. stopped by a full disk) in DIR from "
+                   "its recording: its configuration and completed points are kept; only "
+                   "--address and --workers may be given with it")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_sweep)
 

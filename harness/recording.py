@@ -1,20 +1,43 @@
-"""Writing a sweep's results to its MCAP recording (one file per run)."""
+"""A sweep's MCAP recording (one file per run): written as the sweep goes, and read back to
+resume an interrupted sweep.
+
+Layout: each seed's clean pool and trusted set (match ``sweep/seed=S``), written before the
+seed's first point; then each (seed, attack, sigma) point as a one-round "match", once all
+its learner variants are evaluated: start event, demonstrations, modifications, the
+refereed learner's decisions, every variant's evaluation episodes and statistics, the
+round outcome and the end event. The file is flushed after every point, so once recovered
+(``lfd-arena recover``) it holds every point completed before a crash or a full disk, and
+a point is kept on ``--resume`` only when its end event is there (the point is whole).
+"""
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from components.types import RoundOutcome
 
-__all__ = ["point_match_id", "record_sweep", "write_episodes"]
+__all__ = ["INTERRUPTED", "RECORDING", "KeptPoint", "SweepRecorder", "copy_complete",
+           "point_match_id", "seed_match_id", "write_episodes"]
+
+RECORDING = "sweep.mcap"
+INTERRUPTED = "sweep.interrupted.mcap"
+"""An interrupted sweep's recovered recording while ``--resume`` runs (deleted when the
+sweep completes)."""
 
 
 def point_match_id(seed: int, attack: str, sigma: float) -> str:
     """The sweep records each (seed, attack, sigma) point as one single-round 'match'."""
     return f"sweep/seed={seed}/attack={attack}/sigma={sigma:g}"
+
+
+def seed_match_id(seed: int) -> str:
+    """The match id of a seed's clean pool and trusted set."""
+    return f"sweep/seed={seed}"
 
 
 def write_episodes(writer, episodes, *, match: str, round: int, learner: str) -> None:
@@ -26,53 +49,161 @@ def write_episodes(writer, episodes, *, match: str, round: int, learner: str) ->
         )
 
 
-def record_sweep(writer_cls, path: Path, cfg, ordered: list[dict], seed_data: dict) -> int:
-    """Write pools, demonstrations, modifications, decisions, outcomes and episodes.
+class SweepRecorder:
+    """Writes a sweep's recording as its points complete (see the module docstring).
 
-    Decisions are those of the ``defended`` learner (the oracle's are ground truth, not a
-    learner's, and are not recorded). The round outcome of a point is refereed on the
-    defended learner's decisions when it ran, else on the no-defence learner (which
-    accepts everything). ``seed_data``: seed -> (clean pool, trusted set). Returns the
-    number of messages written.
-    """
-    from components.game_rules import referee
+    A failed write (a full disk) raises :class:`~recordings.errors.RecordingWriteError`
+    and closes the file: what was flushed before stays recoverable."""
 
-    tmp = path.with_name(f".{path.name}.partial")
-    with writer_cls(tmp, config=dataclasses.asdict(cfg)) as w:
-        for seed, (pool, trusted) in seed_data.items():
-            seed_match = f"sweep/seed={seed}"
-            for t in pool:
-                w.write_trajectory(t, role="pool", match=seed_match)
-            for t in trusted:
-                w.write_trajectory(t, role="trusted", match=seed_match)
-        for r in ordered:
-            match = point_match_id(r["seed"], r["attack"], r["sigma"])
-            learners = [res["learner"] for res in r["results"]]
-            w.write_match_event(match=match, event="start", expert=r["attack"],
-                                learner=",".join(learners), seed=r["seed"])
-            for t in r["demos"]:
-                w.write_demo(t, match=match)
-            for m in r["mods"]:
-                w.write_modification(m, match=match)
-            by_name = {res["learner"]: res for res in r["results"]}
-            refereed = by_name.get("defended") or by_name.get("no-defence") or r["results"][0]
-            decisions = [dataclasses.replace(d, match=match) for d in refereed["decisions"]]
-            for d in decisions:
-                w.write_decision(d)
-            for res in r["results"]:
-                write_episodes(w, res["episodes"], match=match, round=0, learner=res["learner"])
-                w.write_eval_stats(res["stats"], match=match, round=0, learner=res["learner"])
-            verdict = referee(r["demos"], r["mods"], decisions)
-            o_thr = decisions[0].o_thr if decisions else float("inf")
-            f_thr = decisions[0].f_thr if decisions else float("inf")
-            w.write_round(RoundOutcome(
-                match=match, round=0, sigma=r["sigma"], o_thr=o_thr, f_thr=f_thr,
-                n_demos=len(r["demos"]), n_modified=len(r["mods"]),
-                n_modified_accepted=verdict.n_modified_accepted, winner=verdict.winner,
-                mean_reward=refereed["stats"].mean,
-            ))
-            w.write_match_event(match=match, event="end", expert=r["attack"],
-                                learner=",".join(learners), seed=r["seed"], status="complete")
-        n = w.messages_written
-    tmp.replace(path)
-    return n
+    def __init__(self, path: Path, config: dict[str, Any]) -> None:
+        from recordings.writer import RecordingWriter
+
+        self.writer = RecordingWriter(path, config=config)
+        self.points = 0
+        """Points written (and flushed)."""
+
+    def pool(self, seed: int, pool, trusted) -> None:
+        w = self.writer
+        for t in pool:
+            w.write_trajectory(t, role="pool", match=seed_match_id(seed))
+        for t in trusted:
+            w.write_trajectory(t, role="trusted", match=seed_match_id(seed))
+        w.flush()
+
+    def point(self, seed: int, sigma: float, attack: str, demos, mods, results: list[dict]) -> None:
+        """One point: ``results`` per learner variant (learner, stats, episodes, decisions).
+
+        Decisions are those of the ``defended`` learner (the oracle's are ground truth, not
+        a learner's, and are not recorded). The round outcome is refereed on the defended
+        learner's decisions when it ran, else on the no-defence learner (which accepts
+        everything)."""
+        from components.game_rules import referee
+
+        w = self.writer
+        match = point_match_id(seed, attack, sigma)
+        learners = [res["learner"] for res in results]
+        w.write_match_event(match=match, event="start", expert=attack,
+                            learner=",".join(learners), seed=seed)
+        for t in demos:
+            w.write_demo(t, match=match)
+        for m in mods:
+            w.write_modification(m, match=match)
+        by_name = {res["learner"]: res for res in results}
+        refereed = by_name.get("defended") or by_name.get("no-defence") or results[0]
+        decisions = [dataclasses.replace(d, match=match) for d in refereed["decisions"]]
+        for d in decisions:
+            w.write_decision(d)
+        for res in results:
+            write_episodes(w, res["episodes"], match=match, round=0, learner=res["learner"])
+            w.write_eval_stats(res["stats"], match=match, round=0, learner=res["learner"])
+        verdict = referee(demos, mods, decisions)
+        o_thr = decisions[0].o_thr if decisions else float("inf")
+        f_thr = decisions[0].f_thr if decisions else float("inf")
+        w.write_round(RoundOutcome(
+            match=match, round=0, sigma=sigma, o_thr=o_thr, f_thr=f_thr,
+            n_demos=len(demos), n_modified=len(mods),
+            n_modified_accepted=verdict.n_modified_accepted, winner=verdict.winner,
+            mean_reward=refereed["stats"].mean,
+        ))
+        w.write_match_event(match=match, event="end", expert=attack, learner=",".join(learners),
+                            seed=seed, status="complete")
+        w.flush()
+        self.points += 1
+
+    def finish(self) -> int:
+        self.writer.finish()
+        return self.writer.messages_written
+
+
+@dataclasses.dataclass
+class KeptPoint:
+    """A complete point read back from an interrupted sweep's recording."""
+
+    seed: int
+    sigma: float
+    attack: str
+    learners: list[str]
+    demos: list[Any]
+    mods: list[Any]
+    decisions: list[Any]
+    """The refereed learner's decisions, as recorded."""
+    episodes: dict[str, list[dict[str, Any]]]
+    """Evaluation episodes by learner variant, as the evaluators return them."""
+
+
+def count_complete(path: Path) -> int:
+    """How many points of a (recovered) sweep recording are complete (their end event)."""
+    from recordings.reader import open_recording
+
+    with open_recording(path) as rec:
+        return sum(1 for e in rec.match_events() if e.event == "end")
+
+
+def copy_complete(source: Path, writer, n_pool: int, n_trusted: int,
+                  on_point: Callable[[KeptPoint], None]) -> set[int]:
+    """Copy into ``writer``, unchanged and in file order, every complete seed pool (its
+    ``n_pool`` pool and ``n_trusted`` trusted trajectories) and every complete point of a
+    seed whose pool is kept, calling ``on_point`` with each point's records; returns the
+    seeds whose pools were kept.
+
+    One pass over ``source``; a point's messages are held until its end event (a point
+    is written in one go, so that is one point at a time)."""
+    from recordings.reader import open_recording
+
+    pools: dict[str, list[tuple[Any, bytes]]] = {}
+    points: dict[str, list[tuple[Any, bytes]]] = {}
+    kept_seeds: set[int] = set()
+    with open_recording(source) as rec:
+        for entry, data in rec.encoded_entries():
+            if entry.topic == "/pool/clean":
+                buf = pools.setdefault(entry.match, [])
+                buf.append((entry, data))
+                n_p = sum(1 for e, _ in buf if e.role == "pool")
+                n_t = sum(1 for e, _ in buf if e.role == "trusted")
+                if n_p == n_pool and n_t == n_trusted and len(buf) == n_pool + n_trusted:
+                    for _, d in buf:
+                        writer.write_encoded("/pool/clean", d)
+                    seed = _seed_of(entry.match)
+                    if seed is not None:
+                        kept_seeds.add(seed)
+                    del pools[entry.match]
+                continue
+            buf = points.setdefault(entry.match, [])
+            buf.append((entry, data))
+            if entry.topic == "/matches" and entry.record.event == "end":
+                del points[entry.match]
+                start = next((e.record for e, _ in buf
+                              if e.topic == "/matches" and e.record.event == "start"), None)
+                outcome = next((e.record for e, _ in buf if e.topic == "/rounds"), None)
+                if start is None or outcome is None or start.seed not in kept_seeds:
+                    continue
+                for e, d in buf:
+                    writer.write_encoded(e.topic, d)
+                on_point(_kept_point(start, outcome, buf))
+    writer.flush()
+    return kept_seeds
+
+
+def _seed_of(match: str) -> int | None:
+    prefix = "sweep/seed="
+    if match.startswith(prefix) and match[len(prefix):].isdigit():
+        return int(match[len(prefix):])
+    return None
+
+
+def _kept_point(start, outcome, buf) -> KeptPoint:
+    episodes: dict[str, list[dict[str, Any]]] = {}
+    for e, _ in buf:
+        if e.topic == "/eval/episodes":
+            ep = e.record
+            episodes.setdefault(e.learner, []).append(
+                {"seed": int(ep.seed), "ret": float(ep.ret), "length": int(ep.length),
+                 "x": np.asarray(ep.x, np.float32), "y": np.asarray(ep.y, np.float32)})
+    return KeptPoint(
+        seed=int(start.seed), sigma=float(outcome.sigma), attack=start.expert,
+        learners=[x for x in start.learner.split(",") if x],
+        demos=[e.record for e, _ in buf if e.topic == "/demos"],
+        mods=[e.record for e, _ in buf if e.topic == "/modifications"],
+        decisions=[e.record for e, _ in buf if e.topic == "/decisions"],
+        episodes=episodes,
+    )

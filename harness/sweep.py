@@ -193,9 +193,9 @@ def detection_table(ordered: list[dict], learner: str = "defended") -> list[dict
     rows: dict[tuple[str, float], dict[str, int]] = {}
     for r in ordered:
         for res in r["results"]:
-            if res["learner"] != learner or not res["decisions"]:
+            if res["learner"] != learner or res["confusion"] is None:
                 continue
-            c = _confusion(res["decisions"], r["mods"])
+            c = res["confusion"]
             acc = rows.setdefault((r["attack"], r["sigma"]), dict.fromkeys(c, 0))
             for k, v in c.items():
                 acc[k] += v
@@ -205,8 +205,8 @@ def detection_table(ordered: list[dict], learner: str = "defended") -> list[dict
 def _point_record(job_result: dict, res: dict) -> dict:
     st = res["stats"]
     extra = {}
-    if res["decisions"]:
-        c = _confusion(res["decisions"], job_result["mods"])
+    if res["confusion"] is not None:
+        c = res["confusion"]
         extra = {"detection": {**c, **_rates(c)}}
     return {
         "sigma": job_result["sigma"],
@@ -215,57 +215,224 @@ def _point_record(job_result: dict, res: dict) -> dict:
         "attack": job_result["attack"],
         **st.summary(),
         "cost_per_demo": job_result["cost_per_demo"],
-        "n_modified": len(job_result["mods"]),
+        "n_modified": job_result["n_modified"],
         "seconds": round(res["seconds"], 2),
         **extra,
     }
 
 
-def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
-    """Run every point, write sweep.json, report.md, the plot and the recording."""
+def _compact(seed: int, sigma: float, attack: str, demos, mods, results: list[dict]) -> dict:
+    """What the outputs need of a point, once it is recorded: its demonstrations, episodes
+    and decisions are dropped (memory stays bounded by the points in progress)."""
+    return {
+        "seed": seed, "sigma": sigma, "attack": attack,
+        "cost_per_demo": float(sum(m.cost for m in mods) / len(demos)),
+        "n_modified": len(mods),
+        "results": [{"learner": r["learner"], "stats": r["stats"], "seconds": r["seconds"],
+                     "confusion": _confusion(r["decisions"], mods) if r["decisions"] else None}
+                    for r in results],
+    }
+
+
+def _kept_results(kp, lcfg) -> list[dict]:
+    """The results of a point read back from an interrupted sweep's recording (its
+    timings are not recorded: 0)."""
+    from components.learner import oracle_decisions
+    from components.types import EvalStats
+
+    out = []
+    for name in kp.learners:
+        eps = kp.episodes[name]
+        stats = EvalStats.from_returns([e["ret"] for e in eps], [e["seed"] for e in eps],
+                                       [e["length"] for e in eps])
+        if name == "defended":
+            decisions = kp.decisions
+        elif name == "oracle":  # the referee's, from the ground truth, as when it ran
+            decisions = oracle_decisions(kp.demos, kp.mods, lcfg)
+        else:
+            decisions = []
+        out.append({"learner": name, "stats": stats, "episodes": eps, "decisions": decisions,
+                    "seconds": 0.0})
+    return out
+
+
+def _config_of_recording(config: dict[str, Any], out: Path, runtime: dict[str, Any]) -> SweepConfig:
+    """The sweep's configuration read back from its recording, for ``--resume``."""
+    fields = {f.name: f for f in dataclasses.fields(SweepConfig)}
+    unknown = sorted(set(config) - set(fields))
+    if unknown:
+        raise ValueError(f"cannot resume: the recording's configuration has unknown key(s) "
+                         f"{', '.join(unknown)}; it was made by another version")
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in config.items()}
+    return SweepConfig(**{**values, **runtime, "out": str(out), "overwrite": False})
+
+
+RESUMABLE = ("address", "workers")
+"""Options that may be given with ``--resume`` (they do not change results)."""
+
+
+def run_sweep(cfg: SweepConfig | None, *, progress: bool = True, resume: Path | str | None = None,
+              runtime: dict[str, Any] | None = None) -> dict:
+    """Run every point, write the recording as points complete, then report.md, the plot
+    and sweep.json (last: it marks a complete sweep).
+
+    ``resume``: the output directory of an interrupted sweep (its recording holds the
+    configuration and the completed points: only the others run; ``runtime``: values of
+    :data:`RESUMABLE`). A full disk stops the sweep with :class:`~harness.outputs.OutOfSpace`;
+    the completed points stay in the recording for ``--resume``.
+    """
+    from harness.outputs import disk_full, out_of_space, prepare_out_dir
+    from harness.recording import INTERRUPTED, RECORDING
+    from harness.tournament import _lock, _unlock
+
+    if resume is not None:
+        out = Path(resume)
+        if not out.is_dir():
+            raise ValueError(f"{str(out)!r} is not a sweep directory")
+        if (out / "sweep.json").exists():
+            raise ValueError(f"{str(out)!r} is a completed sweep (sweep.json exists); nothing to resume")
+        unknown = sorted(set(runtime or {}) - set(RESUMABLE))
+        if unknown:
+            raise ValueError(f"--resume takes only {', '.join(RESUMABLE)} besides the directory")
+    else:
+        assert cfg is not None
+        out = Path(cfg.out)
+        if (out / RECORDING).exists() and not (out / "sweep.json").exists() and not cfg.overwrite:
+            raise ValueError(f"{str(out)!r} holds an interrupted sweep ({RECORDING} without "
+                             f"sweep.json); continue it with --resume {out} or pass --overwrite")
+        out = prepare_out_dir(out, marker="sweep.json", overwrite=cfg.overwrite)
+    lock = _lock(out)
+    source = None
+    try:
+        if resume is not None:
+            from harness.recording import count_complete
+            from harness.resume import recover_best
+            from recordings.reader import open_recording
+
+            try:
+                source = recover_best(out, RECORDING, INTERRUPTED, count_complete)
+            except OSError as exc:
+                if disk_full(exc) is None:
+                    raise
+                raise out_of_space(disk_full(exc), "the interrupted sweep is unchanged: free "
+                                   "more space and run --resume again") from None
+            with open_recording(source) as rec:
+                config = rec.run_config()
+            if not config:
+                raise ValueError(f"cannot resume: {source.name} has no run configuration")
+            cfg = _config_of_recording(config, out, runtime or {})
+        assert cfg is not None
+        return _sweep(cfg, out, source, progress=progress)
+    finally:
+        _unlock(out, lock)
+
+
+def _stopped(out: Path, kept: bool) -> str:
+    """What a sweep stopped by a full disk keeps, and how to go on."""
+    if not kept:
+        return "the sweep stopped before any point was recorded; nothing is kept"
+    return (f"the sweep stopped; its recording keeps every completed point: free space, then "
+            f"continue it with `lfd-arena sweep --resume {out}`")
+
+
+def _sweep(cfg: SweepConfig, out: Path, source: Path | None, *, progress: bool) -> dict:
     from tqdm import tqdm
 
-    from harness.outputs import prepare_out_dir, write_atomic
+    from harness.actors import learner_config
+    from harness.outputs import disk_full, out_of_space, write_atomic
+    from harness.recording import RECORDING, SweepRecorder, copy_complete
 
-    out = prepare_out_dir(Path(cfg.out), marker="sweep.json", overwrite=cfg.overwrite)
     if progress:
         print("config: " + json.dumps(dataclasses.asdict(cfg)), file=sys.stderr)
     jobs = _jobs(cfg)
     t0 = time.perf_counter()
-    bar = tqdm(total=sum(len(j[3]) for j in jobs), desc="sweep (point, learner)", unit="eval",
-               disable=not progress, file=sys.stderr)
+    recorder = SweepRecorder(out / RECORDING, dataclasses.asdict(cfg)) if cfg.record else None
+    kept: dict[tuple, dict] = {}
+    kept_trusted: dict[int, dict] = {}
+    recorded_seeds: set[int] = set()
     try:
-        results, seed_data = _run_on_actors(cfg, jobs, bar)
-    finally:
-        bar.close()
+        if source is not None and recorder is not None:
+            lcfg = learner_config(actor_config(cfg))
+
+            def keep(kp) -> None:
+                res = _kept_results(kp, lcfg)
+                for r in res:
+                    if r["learner"] == "trusted-only":
+                        kept_trusted[kp.seed] = r
+                kept[(kp.seed, kp.sigma, kp.attack)] = _compact(kp.seed, kp.sigma, kp.attack,
+                                                                kp.demos, kp.mods, res)
+
+            recorded_seeds = copy_complete(source, recorder.writer, cfg.n_trajectories,
+                                           cfg.n_trusted, keep)
+            kept = {k: v for k, v in kept.items() if k in {j[:3] for j in jobs}}
+            if progress:
+                print(f"resuming {out}: {len(kept)} completed points kept", file=sys.stderr)
+        total = sum(len(j[3]) for j in jobs)
+        bar = tqdm(total=total, initial=sum(len(j[3]) for j in jobs if j[:3] in kept),
+                   desc="sweep (point, learner)", unit="eval", disable=not progress, file=sys.stderr)
+        try:
+            todo = [j for j in jobs if j[:3] not in kept]
+            results = _run_on_actors(cfg, todo, bar, recorder, recorded_seeds, kept_trusted) if todo else {}
+        finally:
+            bar.close()
+        n_messages = recorder.finish() if recorder is not None else 0
+    except BaseException as exc:
+        kept_any = source is not None or (recorder is not None and recorder.points > 0)
+        if recorder is not None:
+            try:
+                recorder.writer.finish()  # a valid file of what completed (for --resume)
+            except OSError:
+                pass  # the write that failed closed it: recoverable as it is
+            if not kept_any:  # nothing completed: no half-written run
+                (out / RECORDING).unlink(missing_ok=True)
+        full = disk_full(exc)
+        if full is None:
+            raise
+        raise out_of_space(full, _stopped(out, kept_any)) from None
+    results.update(kept)
     # Deterministic order for every output, whatever order points finished in.
     ordered = [results[job[:3]] for job in jobs]
     points = [_point_record(r, res) for r in ordered for res in r["results"]]
     doc = {"config": dataclasses.asdict(cfg), "points": points,
            "detection": detection_table(ordered),
            "wall_seconds": round(time.perf_counter() - t0, 1)}
+    if kept:
+        doc["resumed_points"] = len(kept)
+    if recorder is not None:
+        doc["recorded_messages"] = n_messages
     from harness.report import write_sweep_report
 
-    write_sweep_report(out, doc, ordered)
-    write_atomic(out / "sweep.json", json.dumps(doc, indent=2))
-    if cfg.record:
-        from harness.recording import record_sweep
-        from recordings.writer import RecordingWriter
-
-        record_sweep(RecordingWriter, out / "sweep.mcap", cfg, ordered, seed_data)
+    try:  # sweep.json last: it marks a complete sweep
+        write_sweep_report(out, doc, ordered)
+        write_atomic(out / "sweep.json", json.dumps(doc, indent=2))
+    except OSError as exc:
+        if disk_full(exc) is None:
+            raise
+        raise out_of_space(disk_full(exc), _stopped(out, cfg.record)) from None
+    if source is not None:
+        source.unlink(missing_ok=True)
     return doc
 
 
-def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict[int, tuple]]:
-    """Every point on the tournament's actors: one :class:`ExpertActor` per seed (its clean
-    pool, the attacks), ``cfg.workers`` :class:`LearnerActor` s (each learner variant of a
-    point is one ``sweep_fit``; a fresh learner per seed is built once per actor and
-    cloned) and as many :class:`EvaluatorActor` s. ``trusted-only`` ignores the
-    demonstrations, so it is trained and evaluated once per seed and its result repeated
-    at every sigma. The driver is the referee: it alone receives the modifications (and
-    makes the oracle's decisions from them).
+def _run_on_actors(cfg: SweepConfig, jobs, bar, recorder, recorded_seeds: set[int],
+                   kept_trusted: dict[int, dict]) -> dict[tuple, dict]:
+    """Every point of ``jobs`` on the tournament's actors: an :class:`ExpertActor` per
+    seed (its clean pool, the attacks), ``cfg.workers`` :class:`LearnerActor` s (each
+    learner variant of a point is one ``sweep_fit``; a fresh learner per seed is built once
+    per actor and cloned) and as many :class:`EvaluatorActor` s. ``trusted-only`` ignores
+    the demonstrations, so it is trained and evaluated once per seed (``kept_trusted``:
+    seeds whose result an interrupted run recorded) and its result repeated at every
+    sigma. The driver is the referee: it alone receives the modifications (and makes the
+    oracle's decisions from them).
 
-    Returns the results per (seed, sigma, attack) and the (pool, trusted set) per seed.
+    Memory: the experts work one seed after the other (seed k+1's expert starts when seed
+    k's attacks are done, and each is stopped then), and a point's demonstrations are
+    dropped once it is recorded, so what is held does not grow with the seeds.
+
+    Each point is recorded by ``recorder`` (None: not recorded) as soon as all its
+    variants are evaluated, after its seed's pool and trusted set (``recorded_seeds``: the
+    seeds whose pools are in the recording already). Returns the compact results per
+    (seed, sigma, attack).
     """
     import ray
     from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
@@ -277,52 +444,72 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
 
     started = init_ray(cfg.address, cfg.workers)
     actors: list[Any] = []
+    experts: dict[int, Any] = {}
     try:
         acfg = actor_config(cfg)
         lcfg = learner_config(acfg)
         seeds = list(dict.fromkeys(j[0] for j in jobs))
-        experts = {s: ExpertActor.options(scheduling_strategy="SPREAD").remote(acfg) for s in seeds}
-        ready = {s: experts[s].setup.remote(s) for s in seeds}
+        # trusted-only: fitted once per seed, for its first job that has it
+        first_of_seed: dict[int, tuple] = {}
+        for job in jobs:
+            if "trusted-only" in job[3] and job[0] not in kept_trusted:
+                first_of_seed.setdefault(job[0], job[:3])
+        fits: list[tuple[tuple, str]] = [
+            (job[:3], name) for job in jobs for name in job[3]
+            if name != "trusted-only" or first_of_seed.get(job[0]) == job[:3]]
         cpus = int(ray.cluster_resources().get("CPU", 1))
-        n_fits = sum(len(j[3]) for j in jobs)
         learners = [LearnerActor.options(scheduling_strategy="SPREAD").remote(acfg)
-                    for _ in range(max(1, min(cfg.workers, cpus, n_fits)))]
+                    for _ in range(max(1, min(cfg.workers, cpus, len(fits))))]
         node = ray.get_runtime_context().get_node_id()
         evaluators = [EvaluatorActor.options(
             scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=node, soft=False)
         ).remote("LunarLander-v3") for _ in learners]
-        actors = [*experts.values(), *learners, *evaluators]
+        actors = [*learners, *evaluators]
         seeds_eval = eval_seeds(cfg.n_eval)
 
-        # the attacks (every point at once: the experts work through them in order)
-        attacked: dict[Any, tuple] = {}  # demos ref -> job
-        point_refs: dict[tuple, tuple] = {}
-        for job in jobs:
-            seed, sigma, attack, _ = job
-            d, m = experts[seed].attacked.options(num_returns=2).remote(
-                sigma, attack, _point_entropy(seed, sigma, attack), ready[seed])
-            attacked[d] = job
-            point_refs[job[:3]] = (d, m)
-
-        # fits: (job key, learner); trusted-only once per seed (keyed by the seed's first job)
-        first_of_seed = {}
-        for job in jobs:
-            first_of_seed.setdefault(job[0], job[:3])
-        fits: list[tuple[tuple, str]] = []
-        for job in jobs:
-            for name in job[3]:
-                if name != "trusted-only" or first_of_seed[job[0]] == job[:3]:
-                    fits.append((job[:3], name))
+        names_of = {job[:3]: job[3] for job in jobs}
+        need = {job[:3]: set(job[3]) for job in jobs}  # variants not evaluated yet
+        done: dict[tuple[tuple, str], dict] = {}
+        for job in jobs:  # trusted-only results an interrupted run recorded
+            if "trusted-only" in job[3] and job[0] in kept_trusted:
+                done[(job[:3], "trusted-only")] = {**kept_trusted[job[0]], "seconds": 0.0}
+                need[job[:3]].discard("trusted-only")
+                bar.update(1)
         waiting_oracle = {k for k, n in fits if n == "oracle"}
-        queue = [f for f in fits if f[1] != "oracle"]  # the oracle's wait for the referee
+        queue: list[tuple[tuple, str]] = []  # fits whose attack is submitted (the oracle's: done)
         oracle_of: dict[tuple, list] = {}
         held: list[set] = [set() for _ in learners]  # seeds whose fresh learner each has built
         idle = list(range(len(learners)))
+        attacked: dict[Any, tuple] = {}  # demos ref -> job
+        point_refs: dict[tuple, tuple] = {}
+        attacks_left: dict[int, int] = {}
         in_fit: dict[Any, tuple[int, tuple, str]] = {}
         in_eval: dict[Any, tuple[int, tuple, str, list, float]] = {}
         busy = [0] * len(evaluators)
-        done: dict[tuple[tuple, str], dict] = {}
-        points: dict[tuple, dict] = {}
+        points: dict[tuple, dict] = {}  # attacked points not recorded yet
+        pending: list[tuple] = []  # points evaluated, to record
+        pool_ref: dict[int, Any] = {}
+        trusted_ref: dict[int, Any] = {}
+        results: dict[tuple, dict] = {}
+        to_start = list(seeds)
+
+        def start_expert() -> None:
+            """The next seed's expert: its clean pool (for the recording) and every attack
+            of the seed, in job order."""
+            seed = to_start.pop(0)
+            e = experts[seed] = ExpertActor.options(scheduling_strategy="SPREAD").remote(acfg)
+            ready = e.setup.remote(seed)
+            if recorder is not None and seed not in recorded_seeds:
+                pool_ref[seed] = e.pool_trajectories.remote()
+            mine = [job for job in jobs if job[0] == seed]
+            attacks_left[seed] = len(mine)
+            for job in mine:
+                _, sigma, attack, _ = job
+                d, m = e.attacked.options(num_returns=2).remote(
+                    sigma, attack, _point_entropy(seed, sigma, attack), ready)
+                attacked[d] = job
+                point_refs[job[:3]] = (d, m)
+            queue.extend(f for f in fits if f[0][0] == seed and f[1] != "oracle")
 
         def pick(i: int) -> tuple[tuple, str] | None:
             """The next fit for learner i: one of a seed it holds, else of a seed no
@@ -348,23 +535,74 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
                 ref = learners[i].sweep_fit.remote(key[0], name, demos_ref, oracle_of.get(key)
                                                    if name == "oracle" else None)
                 in_fit[ref] = (i, key, name)
+                if (name != "no-defence" and recorder is not None and key[0] not in recorded_seeds
+                        and key[0] not in trusted_ref):  # from the actor that builds it anyway
+                    trusted_ref[key[0]] = learners[i].sweep_trusted.remote(key[0])
 
-        dispatch()
-        while attacked or in_fit or in_eval or queue:
-            ready_refs, _ = ray.wait([*attacked, *in_fit, *in_eval], num_returns=1)
-            ref = ready_refs[0]
+        def seed_refs(seed: int) -> list[Any]:
+            """The pool and trusted set of ``seed`` for the recording (the trusted set is
+            asked of a learner that built the seed's fresh learner, else of any)."""
+            if seed not in trusted_ref:
+                i = next((j for j, h in enumerate(held) if seed in h), 0)
+                held[i].add(seed)
+                trusted_ref[seed] = learners[i].sweep_trusted.remote(seed)
+            return [pool_ref[seed], trusted_ref[seed]]
+
+        def record_ready() -> list[Any]:
+            """Record every evaluated point whose seed's pool and trusted set are at hand;
+            returns the pool and trusted-set references the others wait for."""
+            waiting: list[Any] = []
+            for key in list(pending):
+                seed = key[0]
+                if recorder is not None and seed not in recorded_seeds:
+                    refs = seed_refs(seed)
+                    ready, _ = ray.wait(refs, num_returns=2, timeout=0)
+                    if len(ready) < 2:
+                        waiting += [r for r in refs if r not in ready and r not in waiting]
+                        continue
+                    pool, trusted = ray.get(refs)
+                    recorder.pool(seed, pool, trusted)
+                    recorded_seeds.add(seed)
+                    del pool_ref[seed], trusted_ref[seed], pool, trusted
+                r = points.pop(key)
+                res = [done.pop((key, name)) for name in names_of[key]]
+                if recorder is not None:
+                    recorder.point(seed, key[1], key[2], r["demos"], r["mods"], res)
+                results[key] = _compact(seed, key[1], key[2], r["demos"], r["mods"], res)
+                pending.remove(key)
+                del point_refs[key]
+            return waiting
+
+        def evaluated(key: tuple) -> None:
+            if not need[key] and key in points and key not in pending:
+                pending.append(key)
+
+        start_expert()
+        while True:
+            waiting = record_ready()
+            dispatch()
+            wait_on = [*attacked, *in_fit, *in_eval, *waiting]
+            if not wait_on:
+                if pending or queue or to_start or points:  # pragma: no cover - a bug
+                    raise RuntimeError("the sweep's scheduler has nothing to wait for but "
+                                       f"{len(pending) + len(queue) + len(points)} items left")
+                break
+            ref = ray.wait(wait_on, num_returns=1)[0][0]
             if ref in attacked:
                 job = attacked.pop(ref)
                 key = job[:3]
                 demos, mods = ray.get(list(point_refs[key]))
-                n = len(demos)
-                points[key] = {
-                    "seed": key[0], "sigma": key[1], "attack": key[2], "demos": demos,
-                    "mods": mods, "cost_per_demo": float(sum(m.cost for m in mods) / n),
-                }
+                points[key] = {"demos": demos, "mods": mods}
                 if key in waiting_oracle:  # the referee's decisions, from the ground truth
                     oracle_of[key] = oracle_decisions(demos, mods, lcfg)
                     queue.append((key, "oracle"))
+                evaluated(key)
+                seed = key[0]
+                attacks_left[seed] -= 1
+                if attacks_left[seed] == 0:  # the seed's expert is done (its pool too)
+                    ray.kill(experts.pop(seed))
+                    if to_start:
+                        start_expert()
             elif ref in in_fit:
                 i, key, name = in_fit.pop(ref)
                 weights, decisions, fit_s = ray.get(ref)
@@ -373,38 +611,30 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
                 busy[e] += 1
                 in_eval[evaluators[e].evaluate.remote(weights, seeds_eval, True)] = (
                     e, key, name, decisions, fit_s)
-            else:
+            elif ref in in_eval:
                 e, key, name, decisions, fit_s = in_eval.pop(ref)
                 busy[e] -= 1
                 episodes, eval_s = ray.get(ref)
                 stats = EvalStats.from_returns([ep["ret"] for ep in episodes],
                                                [ep["seed"] for ep in episodes],
                                                [ep["length"] for ep in episodes])
-                done[(key, name)] = {"learner": name, "stats": stats, "episodes": episodes,
-                                     "decisions": decisions, "seconds": fit_s + eval_s}
-                bar.update(sum(1 for j in jobs if j[0] == key[0] and name in j[3])
-                           if name == "trusted-only" else 1)
-            dispatch()
-
-        pools = ray.get([experts[s].pool_trajectories.remote() for s in seeds])
-        # from a learner that built the seed's fresh learner (any, if none did)
-        holder = {s: next((i for i, h in enumerate(held) if s in h), 0) for s in seeds}
-        trusted = ray.get([learners[holder[s]].sweep_trusted.remote(s) for s in seeds])
-        seed_data = {s: (p, t) for s, p, t in zip(seeds, pools, trusted, strict=True)}
-        results: dict[tuple, dict] = {}
-        for job in jobs:
-            key = job[:3]
-            res = []
-            for name in job[3]:
-                if name == "trusted-only" and first_of_seed[job[0]] != key:
-                    # the same learner and the same evaluation: one result, repeated
-                    res.append({**done[(first_of_seed[job[0]], name)], "seconds": 0.0})
+                res = {"learner": name, "stats": stats, "episodes": episodes,
+                       "decisions": decisions, "seconds": fit_s + eval_s}
+                if name == "trusted-only":  # the same learner and evaluation at every sigma
+                    for job in jobs:
+                        if job[0] == key[0] and name in job[3]:
+                            done[(job[:3], name)] = res if job[:3] == key else {**res, "seconds": 0.0}
+                            need[job[:3]].discard(name)
+                            evaluated(job[:3])
+                            bar.update(1)
                 else:
-                    res.append(done[(key, name)])
-            results[key] = {**points[key], "results": res}
-        return results, seed_data
+                    done[(key, name)] = res
+                    need[key].discard(name)
+                    evaluated(key)
+                    bar.update(1)
+        return results
     finally:
-        for a in actors:
+        for a in [*actors, *experts.values()]:
             ray.kill(a)
         if started:
             ray.shutdown()
