@@ -89,7 +89,12 @@ def _unlock(out: Path, fd: int) -> None:
     os.close(fd)
 
 
-RETRIES_PER_ROUND = 3
+RETRY_DELAYS = (0.0, 2.0, 5.0, 10.0, 20.0, 40.0)
+"""Seconds before a round whose actors died is submitted again on new actors, by attempt:
+at once after a killed process; later attempts wait, without holding up other matches,
+until the cluster has noticed a dead node (Ray's health checks take some seconds, and
+actors placed on the node before that die too)."""
+RETRIES_PER_ROUND = len(RETRY_DELAYS)
 """How many times one round is submitted again after its actors died."""
 
 
@@ -119,7 +124,8 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
     Faults: an evaluator that dies is restarted by Ray and its evaluation retried; when a
     match's expert or learner actor (or its node) dies, the round in flight is dropped,
     a new slot of actors re-learns the match's completed rounds and the round is
-    submitted again, at most ``RETRIES_PER_ROUND`` times. Results do not change.
+    submitted again (after :data:`RETRY_DELAYS`), at most ``RETRIES_PER_ROUND`` times.
+    Results do not change.
 
     Concurrent runs: a run locks its directory (:data:`LOCK`); another run of the same
     directory is refused with a one-line error, and runs without a ``run_id`` started in
@@ -244,8 +250,14 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
                     end_event(m)  # interrupted between its last round and its end event
         # a round counts as done on the bar once it is on disk: what the bar shows survives a kill -9
         unrecorded: dict[Any, None] = {}
+        deferred: list[tuple[float, Match]] = []  # (when, match): rounds to submit again
         try:
-            while queue or active or unrecorded:
+            while queue or active or unrecorded or deferred:
+                now = time.monotonic()
+                for when, m in [d for d in deferred if d[0] <= now]:
+                    deferred.remove((when, m))
+                    m.start(free.pop() if free else new_slot())
+                    active[m.submit_round()] = m
                 while queue and (free or not queue[0].needs_actors):
                     m = queue.pop(0)
                     if m.needs_actors:
@@ -255,7 +267,14 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
                             match=m.id, event="start", expert=m.expert_name, learner=m.learner_name,
                             seed=m.seed))
                     active[m.submit_round()] = m
-                ready, _ = ray.wait([*active, *unrecorded], num_returns=1)
+                wake = min((when for when, _ in deferred), default=None)
+                timeout = None if wake is None else max(0.0, wake - time.monotonic())
+                if not active and not unrecorded:  # only rounds waiting to be submitted again
+                    time.sleep(timeout if timeout is not None else 0.1)
+                    continue
+                ready, _ = ray.wait([*active, *unrecorded], num_returns=1, timeout=timeout)
+                if not ready:  # a deferred round is due
+                    continue
                 if ready[0] in unrecorded:
                     del unrecorded[ready[0]]
                     ray.get(ready[0])  # a recorder that failed stops the run here
@@ -280,11 +299,12 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
                     for actor in m.abandon():
                         if actor is not None:
                             ray.kill(actor, no_restart=True)
+                    delay = RETRY_DELAYS[retries[key] - 1]
                     if progress:
                         print(f"\nmatch {m.id}: round {m.round} lost an actor "
-                              f"({type(exc).__name__}); retrying on new actors", file=sys.stderr)
-                    m.start(free.pop() if free else new_slot())
-                    active[m.submit_round()] = m
+                              f"({type(exc).__name__}); retrying on new actors"
+                              + (f" in {delay:g} s" if delay else ""), file=sys.stderr)
+                    deferred.append((time.monotonic() + delay, m))
                     continue
                 acks.extend(res["acks"])
                 if res["row"] is not None:  # a round (not the final evaluation)
