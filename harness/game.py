@@ -337,12 +337,22 @@ class Match:
         return row
 
     def stop(self) -> tuple[Any, Any]:
-        """Release the actor slot (returned for the next match)."""
+        """Release the actor slot (returned for the next match). The completed rounds stay
+        kept until the match is done: if the final evaluation's policy is lost (its node
+        died), new actors re-learn it from them."""
         self.node = ray.get(self.node_ref) if self.node_ref is not None else self.node
         slot = (self.expert_actor, self.learner_actor)
         self.expert_actor = self.learner_actor = None
-        self.kept = []
         return slot
+
+    def release(self) -> None:
+        """The match is done: drop what only a running match needs (the rounds' data for
+        re-learning, the references to its policies, which pin them in the object store),
+        so that a long tournament holds only the summaries of its finished matches."""
+        self.kept = []
+        self.last_weights = self.base_weights = None
+        self.pending = None
+        self.node_ref = self.expert_ready = self.learner_ready = None
 
     def summary(self) -> dict[str, Any]:
         rewards = [h["mean_reward"] for h in self.history]

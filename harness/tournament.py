@@ -326,8 +326,12 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
                     done_matches += 1
                     bar.set_postfix_str(f"matches {done_matches}/{len(matches)}")
                     end_event(m)
+                    m.release()
                 else:
                     active[m.submit_round()] = m
+                if len(acks) > 512:  # drop the recorder's answers already in (its errors raised)
+                    got, acks = ray.wait(acks, num_returns=len(acks), timeout=0)
+                    ray.get(got)
         finally:
             bar.close()
         if recorder is not None:
