@@ -265,6 +265,14 @@ class LearnerActor:
         self._fresh(int(seed))
         return self.trusted
 
+    def forget(self, seed: int) -> None:
+        """Drop the fresh learner of ``seed`` (a sweep that is done with the seed: what the
+        actor holds does not grow with the seeds)."""
+        self.fresh.pop(int(seed), None)
+        if self.seed == int(seed):
+            self.learner = self.trusted = self.base = None
+            self.seed = None
+
     def _fresh(self, seed: int):
         """The fresh learner of ``seed`` (built on first use, then kept)."""
         if seed not in self.fresh:

@@ -426,8 +426,9 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar, recorder, recorded_seeds: set[in
     oracle's decisions from them).
 
     Memory: the experts work one seed after the other (seed k+1's expert starts when seed
-    k's attacks are done, and each is stopped then), and a point's demonstrations are
-    dropped once it is recorded, so what is held does not grow with the seeds.
+    k's attacks are done, and each is stopped then), the learners drop a seed's fresh
+    learner once its fits are done, and a point's demonstrations are dropped once it is
+    recorded, so what is held does not grow with the seeds.
 
     Each point is recorded by ``recorder`` (None: not recorded) as soon as all its
     variants are evaluated, after its seed's pool and trusted set (``recorded_seeds``: the
@@ -492,6 +493,17 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar, recorder, recorded_seeds: set[in
         trusted_ref: dict[int, Any] = {}
         results: dict[tuple, dict] = {}
         to_start = list(seeds)
+        fits_left = {s: sum(1 for k, _ in fits if k[0] == s) for s in seeds}
+
+        def forget_done(seed: int) -> None:
+            """Once a seed's fits are done (and its trusted set is recorded), the learners
+            drop its fresh learner."""
+            if fits_left[seed] or (recorder is not None and seed not in recorded_seeds):
+                return
+            for i, h in enumerate(held):
+                if seed in h:
+                    learners[i].forget.remote(seed)
+                    h.discard(seed)
 
         def start_expert() -> None:
             """The next seed's expert: its clean pool (for the recording) and every attack
@@ -564,6 +576,7 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar, recorder, recorded_seeds: set[in
                     recorder.pool(seed, pool, trusted)
                     recorded_seeds.add(seed)
                     del pool_ref[seed], trusted_ref[seed], pool, trusted
+                    forget_done(seed)
                 r = points.pop(key)
                 res = [done.pop((key, name)) for name in names_of[key]]
                 if recorder is not None:
@@ -607,6 +620,8 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar, recorder, recorded_seeds: set[in
                 i, key, name = in_fit.pop(ref)
                 weights, decisions, fit_s = ray.get(ref)
                 idle.append(i)
+                fits_left[key[0]] -= 1
+                forget_done(key[0])
                 e = min(range(len(evaluators)), key=lambda k: (busy[k], k))
                 busy[e] += 1
                 in_eval[evaluators[e].evaluate.remote(weights, seeds_eval, True)] = (
