@@ -426,7 +426,8 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar, recorder, recorded_seeds: set[in
     oracle's decisions from them).
 
     Memory: the experts work one seed after the other (seed k+1's expert starts when seed
-    k's attacks are done, and each is stopped then), the learners drop a seed's fresh
+    k's attacks are done, and each is stopped then, and only once few of the points
+    attacked are still to be recorded), the learners drop a seed's fresh
     learner once its fits are done, and a point's demonstrations are dropped once it is
     recorded, so what is held does not grow with the seeds.
 
@@ -590,9 +591,14 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar, recorder, recorded_seeds: set[in
             if not need[key] and key in points and key not in pending:
                 pending.append(key)
 
-        start_expert()
+        # the next seed's expert starts when fewer points than this are attacked and not
+        # recorded yet: work for the learners while it builds its pool, and the points
+        # held do not pile up when the experts are faster than the learners
+        ahead = 2 * len(learners) + 2
         while True:
             waiting = record_ready()
+            if to_start and not experts and len(point_refs) < ahead:
+                start_expert()
             dispatch()
             wait_on = [*attacked, *in_fit, *in_eval, *waiting]
             if not wait_on:
@@ -614,8 +620,6 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar, recorder, recorded_seeds: set[in
                 attacks_left[seed] -= 1
                 if attacks_left[seed] == 0:  # the seed's expert is done (its pool too)
                     ray.kill(experts.pop(seed))
-                    if to_start:
-                        start_expert()
             elif ref in in_fit:
                 i, key, name = in_fit.pop(ref)
                 weights, decisions, fit_s = ray.get(ref)
