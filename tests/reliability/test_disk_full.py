@@ -233,10 +233,17 @@ def test_sweep_recording_on_a_full_disk(sweep_baseline, tmp_path, capsys):
     _check_stopped(code, capsys.readouterr().err, out, "sweep")
     _, points = _recovered(out / "sweep.mcap", tmp_path)
     assert 0 < points < SWEEP_POINTS
-    # a new sweep does not overwrite the interrupted one
+    # a new sweep does not overwrite the interrupted one; --resume takes no other option
     assert main([*SWEEP, "--out", str(out)]) == 2
     assert "--resume" in _only_line(capsys.readouterr().err)
+    assert main(["sweep", "--resume", str(out), "--sigmas", "0.5", "-q"]) == 2
+    assert "does not combine with --sigmas" in _only_line(capsys.readouterr().err)
     _sweep_resumes(out, sweep_baseline, capsys)
+    # a completed sweep, or a directory that is not there, cannot be resumed
+    assert main(["sweep", "--resume", str(out), "-q"]) == 2
+    assert "completed sweep" in _only_line(capsys.readouterr().err)
+    assert main(["sweep", "--resume", str(tmp_path / "nope"), "-q"]) == 2
+    assert "not a sweep directory" in _only_line(capsys.readouterr().err)
 
 
 def test_sweep_on_a_full_tmpfs(sweep_baseline, tmp_path, capsys):
