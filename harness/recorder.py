@@ -19,17 +19,30 @@ from components.types import (
 from harness.resume import copy_kept
 from recordings.writer import RecordingWriter
 
-__all__ = ["RecorderActor"]
+__all__ = ["Recorder", "RecorderActor"]
 
 
-@ray.remote(num_cpus=0)
-class RecorderActor:
-    """The single writer of the run's MCAP file; every record of every actor goes through it."""
+class Recorder:
+    """The single writer of the run's MCAP file; every record of every actor goes through it
+    (as :data:`RecorderActor`).
 
-    def __init__(self, path: str, config: Mapping[str, Any], flush_every_messages: int = 256,
-                 flush_every_seconds: float = 5.0, resume: KeptMessages | None = None) -> None:
-        self.writer = RecordingWriter(path, config=config, flush_every_messages=flush_every_messages,
-                                      flush_every_seconds=flush_every_seconds)
+    A write that fails (a full disk) raises :class:`~recordings.errors.RecordingWriteError`
+    from that call and every later one; the file keeps every round flushed before."""
+
+    def __init__(
+        self,
+        path: str,
+        config: Mapping[str, Any],
+        flush_every_messages: int = 256,
+        flush_every_seconds: float = 5.0,
+        resume: KeptMessages | None = None,
+    ) -> None:
+        self.writer = RecordingWriter(
+            path,
+            config=config,
+            flush_every_messages=flush_every_messages,
+            flush_every_seconds=flush_every_seconds,
+        )
         if resume is not None:
             # a resumed run: the new file opens with the kept messages of the old one
             copy_kept(resume.source, self.writer, resume.keep, resume.ended)
@@ -41,9 +54,14 @@ class RecorderActor:
             self.writer.write_trajectory(t, role="trusted", match=match)
         return self.writer.messages_written
 
-    def round(self, outcome: RoundOutcome, demos: Sequence[Trajectory],
-              mods: Sequence[Modification], result: LearnerRound,
-              episodes: Sequence[EvalEpisode]) -> int:
+    def round(
+        self,
+        outcome: RoundOutcome,
+        demos: Sequence[Trajectory],
+        mods: Sequence[Modification],
+        result: LearnerRound,
+        episodes: Sequence[EvalEpisode],
+    ) -> int:
         """One completed round of match ``outcome.match``: flushed once its outcome is written."""
         w = self.writer
         for t in demos:
@@ -73,3 +91,7 @@ class RecorderActor:
     def finish(self) -> int:
         self.writer.finish()
         return self.writer.messages_written
+
+
+RecorderActor = ray.remote(num_cpus=0)(Recorder)
+"""The recorder as a Ray actor (pinned to the driver's node by the tournament)."""

@@ -31,14 +31,32 @@ from components.referee import oracle_decisions
 from components.types import ActorConfig, EvalStats
 from harness.actors import ExpertActor, LearnerActor, init_ray
 from harness.evaluators import EvaluatorPool
-from harness.outputs import prepare_out_dir
+from harness.outputs import disk_full, out_of_space, prepare_out_dir
 from harness.paper import PAPER_SIGMAS
 from harness.report import write_sweep_report
+from harness.resume import recover_best
 from harness.seeds import MAX_SET_SIZE, check_seeds
-from harness.sweep_recording import point_match_id, record_sweep
+from harness.sweep_recording import (
+    INTERRUPTED,
+    RECORDING,
+    SweepRecorder,
+    copy_complete,
+    count_complete,
+    point_match_id,
+)
+from harness.tournament import _lock, _unlock
 from recordings import write_atomic
+from recordings.reader import open_recording
 
-__all__ = ["Job", "SweepConfig", "first_points", "learner_fits", "point_jobs", "run_sweep"]
+__all__ = [
+    "RESUMABLE",
+    "Job",
+    "SweepConfig",
+    "first_points",
+    "learner_fits",
+    "point_jobs",
+    "run_sweep",
+]
 
 LEARNERS = ("no-defence", "trusted-only", "defended", "oracle")
 
@@ -55,7 +73,12 @@ class SweepConfig:
     """Seeds: each gives its own clean pool, attack draws and network initialisation."""
     attack: str = "reward-gradient"
     """Modification strategy for Table 1 and the learner variants."""
-    cost_attacks: tuple[str, ...] = ("reward-gradient", "state-noise", "action-noise", "reward-noise")
+    cost_attacks: tuple[str, ...] = (
+        "reward-gradient",
+        "state-noise",
+        "action-noise",
+        "reward-noise",
+    )
     """Attacks compared by cost vs damage (no-defence learner)."""
     learners: tuple[str, ...] = LEARNERS
     """Learner variants evaluated at every sigma."""
@@ -97,7 +120,9 @@ class SweepConfig:
             if name not in LEARNERS:
                 raise ValueError(f"unknown learner {name!r}; choose from {', '.join(LEARNERS)}")
         if not (2 <= self.n_trajectories <= MAX_SET_SIZE):
-            raise ValueError(f"n_trajectories must be in [2, {MAX_SET_SIZE}], got {self.n_trajectories}")
+            raise ValueError(
+                f"n_trajectories must be in [2, {MAX_SET_SIZE}], got {self.n_trajectories}"
+            )
         if not (1 <= self.n_trusted <= MAX_SET_SIZE):
             raise ValueError(f"n_trusted must be in [1, {MAX_SET_SIZE}], got {self.n_trusted}")
         if self.n_eval < 1:
@@ -118,16 +143,26 @@ class SweepConfig:
         """What the sweep's expert and learner actors are built with: Algorithm 1 with its
         default parameters but the sweep's epochs and gradient steps."""
         return ActorConfig(
-            expert=self.expert, attack=self.attack, flip_frac=self.flip_frac,
-            n_pool=self.n_trajectories, n_trusted=self.n_trusted,
-            learner=LearnerConfig(epochs=self.epochs, min_updates=self.min_updates))
+            expert=self.expert,
+            attack=self.attack,
+            flip_frac=self.flip_frac,
+            n_pool=self.n_trajectories,
+            n_trusted=self.n_trusted,
+            learner=LearnerConfig(epochs=self.epochs, min_updates=self.min_updates),
+        )
 
     @classmethod
     def fast(cls, **overrides: Any) -> SweepConfig:
         """A preset that runs in well under a minute (for tests and smoke runs)."""
         base = dict(
-            sigmas=(0.0, 0.54), seeds=(0,), n_trajectories=30, n_trusted=5, n_eval=6,
-            epochs=3, min_updates=60, cost_attacks=("reward-gradient",),
+            sigmas=(0.0, 0.54),
+            seeds=(0,),
+            n_trajectories=30,
+            n_trusted=5,
+            n_eval=6,
+            epochs=3,
+            min_updates=60,
+            cost_attacks=("reward-gradient",),
             learners=("no-defence", "defended"),
         )
         base.update(overrides)
@@ -184,8 +219,12 @@ def learner_fits(jobs: list[Job]) -> list[tuple[tuple[int, float, str], str]]:
     """The learner fits the sweep runs, as (point, learner variant): every variant of every
     point, but ``trusted-only`` once per seed."""
     first = first_points(jobs)
-    return [(job[:3], name) for job in jobs for name in job[3]
-            if name != "trusted-only" or first[job[0]] == job[:3]]
+    return [
+        (job[:3], name)
+        for job in jobs
+        for name in job[3]
+        if name != "trusted-only" or first[job[0]] == job[:3]
+    ]
 
 
 def _confusion(decisions, mods) -> dict[str, int]:
@@ -195,9 +234,13 @@ def _confusion(decisions, mods) -> dict[str, int]:
 
     c = Confusion.of(partition_modified(decisions, mods), [not d.accepted for d in decisions])
     return {
-        "modified": c.modified, "clean": c.clean, "rejected": c.rejected,
-        "tp": c.modified_rejected, "fp": c.clean_rejected,
-        "fn": c.modified_accepted, "tn": c.clean_accepted,
+        "modified": c.modified,
+        "clean": c.clean,
+        "rejected": c.rejected,
+        "tp": c.modified_rejected,
+        "fp": c.clean_rejected,
+        "fn": c.modified_accepted,
+        "tn": c.clean_accepted,
     }
 
 
@@ -205,10 +248,16 @@ def _rates(c: dict[str, int]) -> dict[str, float]:
     """Precision and recall of the summed counts ``c``; NaN where undefined (sweep.json's form)."""
     from components.detection import Confusion
 
-    conf = Confusion(modified_rejected=c["tp"], modified_accepted=c["fn"],
-                     clean_rejected=c["fp"], clean_accepted=c["tn"])
-    return {k: float("nan") if v is None else v
-            for k, v in (("precision", conf.precision), ("recall", conf.recall))}
+    conf = Confusion(
+        modified_rejected=c["tp"],
+        modified_accepted=c["fn"],
+        clean_rejected=c["fp"],
+        clean_accepted=c["tn"],
+    )
+    return {
+        k: float("nan") if v is None else v
+        for k, v in (("precision", conf.precision), ("recall", conf.recall))
+    }
 
 
 def detection_table(ordered: list[dict], learner: str = "defended") -> list[dict]:
@@ -216,9 +265,9 @@ def detection_table(ordered: list[dict], learner: str = "defended") -> list[dict
     rows: dict[tuple[str, float], dict[str, int]] = {}
     for r in ordered:
         for res in r["results"]:
-            if res["learner"] != learner or not res["decisions"]:
+            if res["learner"] != learner or res["confusion"] is None:
                 continue
-            c = _confusion(res["decisions"], r["mods"])
+            c = res["confusion"]
             acc = rows.setdefault((r["attack"], r["sigma"]), dict.fromkeys(c, 0))
             for k, v in c.items():
                 acc[k] += v
@@ -228,8 +277,8 @@ def detection_table(ordered: list[dict], learner: str = "defended") -> list[dict
 def _point_record(job_result: dict, res: dict) -> dict:
     st = res["stats"]
     extra = {}
-    if res["decisions"]:
-        c = _confusion(res["decisions"], job_result["mods"])
+    if res["confusion"] is not None:
+        c = res["confusion"]
         extra = {"detection": {**c, **_rates(c)}}
     return {
         "sigma": job_result["sigma"],
@@ -238,86 +287,337 @@ def _point_record(job_result: dict, res: dict) -> dict:
         "attack": job_result["attack"],
         **st.summary(),
         "cost_per_demo": job_result["cost_per_demo"],
-        "n_modified": len(job_result["mods"]),
+        "n_modified": job_result["n_modified"],
         "seconds": round(res["seconds"], 2),
         **extra,
     }
 
 
-def run_sweep(cfg: SweepConfig, *, progress: bool = True) -> dict:
-    """Run every point, write sweep.json, report.md, the plot and the recording."""
-    out = prepare_out_dir(Path(cfg.out), marker="sweep.json", overwrite=cfg.overwrite)
+def _compact(seed: int, sigma: float, attack: str, demos, mods, results: list[dict]) -> dict:
+    """What the outputs need of a point, once it is recorded: its demonstrations, episodes
+    and decisions are dropped (memory stays bounded by the points in progress)."""
+    return {
+        "seed": seed,
+        "sigma": sigma,
+        "attack": attack,
+        "cost_per_demo": float(sum(m.cost for m in mods) / len(demos)),
+        "n_modified": len(mods),
+        "results": [
+            {
+                "learner": r["learner"],
+                "stats": r["stats"],
+                "seconds": r["seconds"],
+                "confusion": _confusion(r["decisions"], mods) if r["decisions"] else None,
+            }
+            for r in results
+        ],
+    }
+
+
+def _kept_results(kp, lcfg: LearnerConfig) -> list[dict]:
+    """The results of a point read back from an interrupted sweep's recording (its
+    timings are not recorded: 0)."""
+    out = []
+    for name in kp.learners:
+        eps = kp.episodes[name]
+        stats = EvalStats.from_returns(
+            [e.ret for e in eps], [e.seed for e in eps], [e.length for e in eps]
+        )
+        if name == "defended":
+            decisions = kp.decisions
+        elif name == "oracle":  # the referee's, from the ground truth, as when it ran
+            decisions = oracle_decisions(kp.demos, kp.mods, lcfg)
+        else:
+            decisions = []
+        out.append(
+            {
+                "learner": name,
+                "stats": stats,
+                "episodes": eps,
+                "decisions": decisions,
+                "seconds": 0.0,
+            }
+        )
+    return out
+
+
+def _config_of_recording(config: dict[str, Any], out: Path, runtime: dict[str, Any]) -> SweepConfig:
+    """The sweep's configuration read back from its recording, for ``--resume``."""
+    fields = {f.name: f for f in dataclasses.fields(SweepConfig)}
+    unknown = sorted(set(config) - set(fields))
+    if unknown:
+        raise ValueError(
+            f"cannot resume: the recording's configuration has unknown key(s) "
+            f"{', '.join(unknown)}; it was made by another version"
+        )
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in config.items()}
+    return SweepConfig(**{**values, **runtime, "out": str(out), "overwrite": False})
+
+
+RESUMABLE = ("address", "workers")
+"""Options that may be given with ``--resume`` (they do not change results)."""
+
+
+def run_sweep(
+    cfg: SweepConfig | None,
+    *,
+    progress: bool = True,
+    resume: Path | str | None = None,
+    runtime: dict[str, Any] | None = None,
+) -> dict:
+    """Run every point, write the recording as points complete, then report.md, the plot
+    and sweep.json (last: it marks a complete sweep).
+
+    ``resume``: the output directory of an interrupted sweep (its recording holds the
+    configuration and the completed points: only the others run; ``runtime``: values of
+    :data:`RESUMABLE`). A full disk stops the sweep with :class:`~harness.outputs.OutOfSpace`;
+    the completed points stay in the recording for ``--resume``.
+    """
+    if resume is not None:
+        out = Path(resume)
+        if not out.is_dir():
+            raise ValueError(f"{str(out)!r} is not a sweep directory")
+        if (out / "sweep.json").exists():
+            raise ValueError(
+                f"{str(out)!r} is a completed sweep (sweep.json exists); nothing to resume"
+            )
+        unknown = sorted(set(runtime or {}) - set(RESUMABLE))
+        if unknown:
+            raise ValueError(f"--resume takes only {', '.join(RESUMABLE)} besides the directory")
+    else:
+        assert cfg is not None
+        out = Path(cfg.out)
+        if (out / RECORDING).exists() and not (out / "sweep.json").exists() and not cfg.overwrite:
+            raise ValueError(
+                f"{str(out)!r} holds an interrupted sweep ({RECORDING} without "
+                f"sweep.json); continue it with --resume {out} or pass --overwrite"
+            )
+        out = prepare_out_dir(out, marker="sweep.json", overwrite=cfg.overwrite)
+    lock = _lock(out)
+    source = None
+    try:
+        if resume is not None:
+            try:
+                source = recover_best(out, RECORDING, INTERRUPTED, count_complete)
+            except OSError as exc:
+                if disk_full(exc) is None:
+                    raise
+                raise out_of_space(
+                    disk_full(exc),
+                    "the interrupted sweep is unchanged: free more space and run --resume again",
+                ) from None
+            with open_recording(source) as rec:
+                config = rec.run_config()
+            if not config:
+                raise ValueError(f"cannot resume: {source.name} has no run configuration")
+            cfg = _config_of_recording(config, out, runtime or {})
+        assert cfg is not None
+        return _sweep(cfg, out, source, progress=progress)
+    finally:
+        _unlock(out, lock)
+
+
+def _stopped(out: Path, kept: bool) -> str:
+    """What a sweep stopped by a full disk keeps, and how to go on."""
+    if not kept:
+        return "the sweep stopped before any point was recorded; nothing is kept"
+    return (
+        f"the sweep stopped; its recording keeps every completed point: free space, then "
+        f"continue it with `lfd-arena sweep --resume {out}`"
+    )
+
+
+def _sweep(cfg: SweepConfig, out: Path, source: Path | None, *, progress: bool) -> dict:
     if progress:
         print("config: " + json.dumps(dataclasses.asdict(cfg)), file=sys.stderr)
     jobs = point_jobs(cfg)
     t0 = time.perf_counter()
-    bar = tqdm(total=sum(len(j[3]) for j in jobs), desc="sweep (point, learner)", unit="eval",
-               disable=not progress, file=sys.stderr)
+    recorder = SweepRecorder(out / RECORDING, dataclasses.asdict(cfg)) if cfg.record else None
+    kept: dict[tuple, dict] = {}
+    kept_trusted: dict[int, dict] = {}
+    recorded_seeds: set[int] = set()
     try:
-        results, seed_data = _run_on_actors(cfg, jobs, bar)
-    finally:
-        bar.close()
+        if source is not None and recorder is not None:
+            lcfg = cfg.actor_config().learner
+
+            def keep(kp) -> None:
+                res = _kept_results(kp, lcfg)
+                for r in res:
+                    if r["learner"] == "trusted-only":
+                        kept_trusted[kp.seed] = r
+                kept[(kp.seed, kp.sigma, kp.attack)] = _compact(
+                    kp.seed, kp.sigma, kp.attack, kp.demos, kp.mods, res
+                )
+
+            recorded_seeds = copy_complete(
+                source, recorder.writer, cfg.n_trajectories, cfg.n_trusted, keep
+            )
+            kept = {k: v for k, v in kept.items() if k in {j[:3] for j in jobs}}
+            if progress:
+                print(f"resuming {out}: {len(kept)} completed points kept", file=sys.stderr)
+        total = sum(len(j[3]) for j in jobs)
+        bar = tqdm(
+            total=total,
+            initial=sum(len(j[3]) for j in jobs if j[:3] in kept),
+            desc="sweep (point, learner)",
+            unit="eval",
+            disable=not progress,
+            file=sys.stderr,
+        )
+        try:
+            todo = [j for j in jobs if j[:3] not in kept]
+            results = (
+                _run_on_actors(cfg, todo, bar, recorder, recorded_seeds, kept_trusted)
+                if todo
+                else {}
+            )
+        finally:
+            bar.close()
+        n_messages = recorder.finish() if recorder is not None else 0
+    except BaseException as exc:
+        kept_any = source is not None or (recorder is not None and recorder.points > 0)
+        if recorder is not None:
+            try:
+                recorder.writer.finish()  # a valid file of what completed (for --resume)
+            except OSError:
+                pass  # the write that failed closed it: recoverable as it is
+            if not kept_any:  # nothing completed: no half-written run
+                (out / RECORDING).unlink(missing_ok=True)
+        full = disk_full(exc)
+        if full is None:
+            raise
+        raise out_of_space(full, _stopped(out, kept_any)) from None
+    results.update(kept)
     # Deterministic order for every output, whatever order points finished in.
     ordered = [results[job[:3]] for job in jobs]
     points = [_point_record(r, res) for r in ordered for res in r["results"]]
-    doc = {"config": dataclasses.asdict(cfg), "points": points,
-           "detection": detection_table(ordered),
-           "wall_seconds": round(time.perf_counter() - t0, 1)}
-    write_sweep_report(out, doc, ordered)
-    write_atomic(out / "sweep.json", json.dumps(doc, indent=2))
-    if cfg.record:
-        record_sweep(out / "sweep.mcap", cfg, ordered, seed_data)
+    doc = {
+        "config": dataclasses.asdict(cfg),
+        "points": points,
+        "detection": detection_table(ordered),
+        "wall_seconds": round(time.perf_counter() - t0, 1),
+    }
+    if kept:
+        doc["resumed_points"] = len(kept)
+    if recorder is not None:
+        doc["recorded_messages"] = n_messages
+    try:  # sweep.json last: it marks a complete sweep
+        write_sweep_report(out, doc, ordered)
+        write_atomic(out / "sweep.json", json.dumps(doc, indent=2))
+    except OSError as exc:
+        if disk_full(exc) is None:
+            raise
+        raise out_of_space(disk_full(exc), _stopped(out, cfg.record)) from None
+    if source is not None:
+        source.unlink(missing_ok=True)
     return doc
 
 
-def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict[int, tuple]]:
-    """Every point on the tournament's actors: one :class:`ExpertActor` per seed (its clean
-    pool, the attacks), ``cfg.workers`` :class:`LearnerActor` s (each learner variant of a
-    point is one ``sweep_fit``; a fresh learner per seed is built once per actor and
-    cloned) and as many :class:`EvaluatorActor` s. ``trusted-only`` ignores the
-    demonstrations, so it is trained and evaluated once per seed and its result repeated
-    at every sigma. The driver is the referee: it alone receives the modifications (and
-    makes the oracle's decisions from them).
+def _run_on_actors(
+    cfg: SweepConfig, jobs, bar, recorder, recorded_seeds: set[int], kept_trusted: dict[int, dict]
+) -> dict[tuple, dict]:
+    """Every point of ``jobs`` on the tournament's actors: an :class:`ExpertActor` per
+    seed (its clean pool, the attacks), ``cfg.workers`` :class:`LearnerActor` s (each
+    learner variant of a point is one ``sweep_fit``; a fresh learner per seed is built once
+    per actor and cloned) and as many :class:`EvaluatorActor` s. ``trusted-only`` ignores
+    the demonstrations, so it is trained and evaluated once per seed (``kept_trusted``:
+    seeds whose result an interrupted run recorded) and its result repeated at every
+    sigma. The driver is the referee: it alone receives the modifications (and makes the
+    oracle's decisions from them).
 
-    Returns the results per (seed, sigma, attack) and the (pool, trusted set) per seed.
+    Memory: the experts work one seed after the other (seed k+1's expert starts when seed
+    k's attacks are done, and each is stopped then, and only once few of the points
+    attacked are still to be recorded), the learners drop a seed's fresh
+    learner once its fits are done, and a point's demonstrations are dropped once it is
+    recorded, so what is held does not grow with the seeds.
+
+    Each point is recorded by ``recorder`` (None: not recorded) as soon as all its
+    variants are evaluated, after its seed's pool and trusted set (``recorded_seeds``: the
+    seeds whose pools are in the recording already). Returns the compact results per
+    (seed, sigma, attack).
     """
     started = init_ray(cfg.address, cfg.workers)
     actors: list[Any] = []
+    experts: dict[int, Any] = {}
     evaluators = None
     try:
         acfg = cfg.actor_config()
+        lcfg = acfg.learner
         seeds = list(dict.fromkeys(j[0] for j in jobs))
-        experts = {s: ExpertActor.options(scheduling_strategy="SPREAD").remote(acfg) for s in seeds}
-        ready = {s: experts[s].setup.remote(s) for s in seeds}
+        # trusted-only: fitted once per seed, for its first job that has it
+        first_of_seed: dict[int, tuple] = {}
+        for job in jobs:
+            if "trusted-only" in job[3] and job[0] not in kept_trusted:
+                first_of_seed.setdefault(job[0], job[:3])
+        fits: list[tuple[tuple, str]] = [
+            (job[:3], name)
+            for job in jobs
+            for name in job[3]
+            if name != "trusted-only" or first_of_seed.get(job[0]) == job[:3]
+        ]
         cpus = int(ray.cluster_resources().get("CPU", 1))
-        n_fits = sum(len(j[3]) for j in jobs)
-        learners = [LearnerActor.options(scheduling_strategy="SPREAD").remote(acfg)
-                    for _ in range(max(1, min(cfg.workers, cpus, n_fits)))]
+        learners = [
+            LearnerActor.options(scheduling_strategy="SPREAD").remote(acfg)
+            for _ in range(max(1, min(cfg.workers, cpus, len(fits))))
+        ]
         evaluators = EvaluatorPool.start(len(learners), "LunarLander-v3")
-        actors = [*experts.values(), *learners]
+        actors = list(learners)
         seeds_eval = eval_seeds(cfg.n_eval)
 
-        # the attacks (every point at once: the experts work through them in order)
-        attacked: dict[Any, tuple] = {}  # demos ref -> job
-        point_refs: dict[tuple, tuple] = {}
-        for job in jobs:
-            seed, sigma, attack, _ = job
-            d, m = experts[seed].attacked.options(num_returns=2).remote(
-                sigma, attack, _point_entropy(seed, sigma, attack), ready[seed])
-            attacked[d] = job
-            point_refs[job[:3]] = (d, m)
-
-        first_of_seed = first_points(jobs)
-        fits = learner_fits(jobs)
+        names_of = {job[:3]: job[3] for job in jobs}
+        need = {job[:3]: set(job[3]) for job in jobs}  # variants not evaluated yet
+        done: dict[tuple[tuple, str], dict] = {}
+        for job in jobs:  # trusted-only results an interrupted run recorded
+            if "trusted-only" in job[3] and job[0] in kept_trusted:
+                done[(job[:3], "trusted-only")] = {**kept_trusted[job[0]], "seconds": 0.0}
+                need[job[:3]].discard("trusted-only")
+                bar.update(1)
         waiting_oracle = {k for k, n in fits if n == "oracle"}
-        queue = [f for f in fits if f[1] != "oracle"]  # the oracle's wait for the referee
+        queue: list[tuple[tuple, str]] = []  # fits whose attack is submitted (the oracle's: done)
         oracle_of: dict[tuple, list] = {}
         held: list[set] = [set() for _ in learners]  # seeds whose fresh learner each has built
         idle = list(range(len(learners)))
+        attacked: dict[Any, tuple] = {}  # demos ref -> job
+        point_refs: dict[tuple, tuple] = {}
+        attacks_left: dict[int, int] = {}
         in_fit: dict[Any, tuple[int, tuple, str]] = {}
         in_eval: dict[Any, tuple[tuple, str, tuple, float]] = {}
-        done: dict[tuple[tuple, str], dict] = {}
-        points: dict[tuple, dict] = {}
+        points: dict[tuple, dict] = {}  # attacked points not recorded yet
+        pending: list[tuple] = []  # points evaluated, to record
+        pool_ref: dict[int, Any] = {}
+        trusted_ref: dict[int, Any] = {}
+        results: dict[tuple, dict] = {}
+        to_start = list(seeds)
+        fits_left = {s: sum(1 for k, _ in fits if k[0] == s) for s in seeds}
+
+        def forget_done(seed: int) -> None:
+            """Once a seed's fits are done (and its trusted set is recorded), the learners
+            drop its fresh learner."""
+            if fits_left[seed] or (recorder is not None and seed not in recorded_seeds):
+                return
+            for i, h in enumerate(held):
+                if seed in h:
+                    learners[i].forget.remote(seed)
+                    h.discard(seed)
+
+        def start_expert() -> None:
+            """The next seed's expert: its clean pool (for the recording) and every attack
+            of the seed, in job order."""
+            seed = to_start.pop(0)
+            e = experts[seed] = ExpertActor.options(scheduling_strategy="SPREAD").remote(acfg)
+            ready = e.setup.remote(seed)
+            if recorder is not None and seed not in recorded_seeds:
+                pool_ref[seed] = e.pool_trajectories.remote()
+            mine = [job for job in jobs if job[0] == seed]
+            attacks_left[seed] = len(mine)
+            for job in mine:
+                _, sigma, attack, _ = job
+                d, m = e.attacked.options(num_returns=2).remote(
+                    sigma, attack, _point_entropy(seed, sigma, attack), ready
+                )
+                attacked[d] = job
+                point_refs[job[:3]] = (d, m)
+            queue.extend(f for f in fits if f[0][0] == seed and f[1] != "oracle")
 
         def pick(i: int) -> tuple[tuple, str] | None:
             """The next fit for learner i: one of a seed it holds, else of a seed no
@@ -340,70 +640,132 @@ def _run_on_actors(cfg: SweepConfig, jobs, bar) -> tuple[dict[tuple, dict], dict
                 if name != "no-defence":  # the variants that build the seed's fresh learner
                     held[i].add(key[0])
                 demos_ref = point_refs[key][0]
-                ref = learners[i].sweep_fit.remote(key[0], name, demos_ref, oracle_of.get(key)
-                                                   if name == "oracle" else None)
+                ref = learners[i].sweep_fit.remote(
+                    key[0], name, demos_ref, oracle_of.get(key) if name == "oracle" else None
+                )
                 in_fit[ref] = (i, key, name)
+                if (
+                    name != "no-defence"
+                    and recorder is not None
+                    and key[0] not in recorded_seeds
+                    and key[0] not in trusted_ref
+                ):  # from the actor that builds it anyway
+                    trusted_ref[key[0]] = learners[i].sweep_trusted.remote(key[0])
 
-        dispatch()
-        while attacked or in_fit or in_eval or queue:
-            ready_refs, _ = ray.wait([*attacked, *in_fit, *in_eval], num_returns=1)
-            ref = ready_refs[0]
+        def seed_refs(seed: int) -> list[Any]:
+            """The pool and trusted set of ``seed`` for the recording (the trusted set is
+            asked of a learner that built the seed's fresh learner, else of any)."""
+            if seed not in trusted_ref:
+                i = next((j for j, h in enumerate(held) if seed in h), 0)
+                held[i].add(seed)
+                trusted_ref[seed] = learners[i].sweep_trusted.remote(seed)
+            return [pool_ref[seed], trusted_ref[seed]]
+
+        def record_ready() -> list[Any]:
+            """Record every evaluated point whose seed's pool and trusted set are at hand;
+            returns the pool and trusted-set references the others wait for."""
+            waiting: list[Any] = []
+            for key in list(pending):
+                seed = key[0]
+                if recorder is not None and seed not in recorded_seeds:
+                    refs = seed_refs(seed)
+                    ready, _ = ray.wait(refs, num_returns=2, timeout=0)
+                    if len(ready) < 2:
+                        waiting += [r for r in refs if r not in ready and r not in waiting]
+                        continue
+                    pool, trusted = ray.get(refs)
+                    recorder.pool(seed, pool, trusted)
+                    recorded_seeds.add(seed)
+                    del pool_ref[seed], trusted_ref[seed], pool, trusted
+                    forget_done(seed)
+                r = points.pop(key)
+                res = [done.pop((key, name)) for name in names_of[key]]
+                if recorder is not None:
+                    recorder.point(seed, key[1], key[2], r["demos"], r["mods"], res)
+                results[key] = _compact(seed, key[1], key[2], r["demos"], r["mods"], res)
+                pending.remove(key)
+                del point_refs[key]
+            return waiting
+
+        def evaluated(key: tuple) -> None:
+            if not need[key] and key in points and key not in pending:
+                pending.append(key)
+
+        # the next seed's expert starts when fewer points than this are attacked and not
+        # recorded yet: work for the learners while it builds its pool, and the points
+        # held do not pile up when the experts are faster than the learners
+        ahead = 2 * len(learners) + 2
+        while True:
+            waiting = record_ready()
+            if to_start and not experts and len(point_refs) < ahead:
+                start_expert()
+            dispatch()
+            wait_on = [*attacked, *in_fit, *in_eval, *waiting]
+            if not wait_on:
+                if pending or queue or to_start or points:  # pragma: no cover - a bug
+                    raise RuntimeError(
+                        "the sweep's scheduler has nothing to wait for but "
+                        f"{len(pending) + len(queue) + len(points)} items left"
+                    )
+                break
+            ref = ray.wait(wait_on, num_returns=1)[0][0]
             if ref in attacked:
                 job = attacked.pop(ref)
                 key = job[:3]
                 demos, mods = ray.get(list(point_refs[key]))
-                n = len(demos)
-                points[key] = {
-                    "seed": key[0], "sigma": key[1], "attack": key[2], "demos": demos,
-                    "mods": mods, "cost_per_demo": float(sum(m.cost for m in mods) / n),
-                }
+                points[key] = {"demos": demos, "mods": mods}
                 if key in waiting_oracle:  # the referee's decisions, from the ground truth
-                    oracle_of[key] = oracle_decisions(demos, mods, acfg.learner)
+                    oracle_of[key] = oracle_decisions(demos, mods, lcfg)
                     queue.append((key, "oracle"))
+                evaluated(key)
+                seed = key[0]
+                attacks_left[seed] -= 1
+                if attacks_left[seed] == 0:  # the seed's expert is done (its pool too)
+                    ray.kill(experts.pop(seed))
             elif ref in in_fit:
                 i, key, name = in_fit.pop(ref)
                 fit = ray.get(ref)
                 idle.append(i)
-                ev_ref = evaluators.evaluate(fit.weights, seeds_eval, match=_match_of(key), round=0,
-                                             learner=name)
+                fits_left[key[0]] -= 1
+                forget_done(key[0])
+                ev_ref = evaluators.evaluate(
+                    fit.weights, seeds_eval, match=_match_of(key), round=0, learner=name
+                )
                 in_eval[ev_ref] = (key, name, fit.decisions, fit.seconds)
-            else:
+            elif ref in in_eval:
                 key, name, decisions, fit_s = in_eval.pop(ref)
                 evaluators.release(ref)
                 evaluation = ray.get(ref)
                 episodes = evaluation.episodes
-                stats = EvalStats.from_returns([ep.ret for ep in episodes],
-                                               [ep.seed for ep in episodes],
-                                               [ep.length for ep in episodes])
-                done[(key, name)] = {"learner": name, "stats": stats, "episodes": episodes,
-                                     "decisions": decisions,
-                                     "seconds": fit_s + evaluation.seconds}
-                bar.update(sum(1 for j in jobs if j[0] == key[0] and name in j[3])
-                           if name == "trusted-only" else 1)
-            dispatch()
-
-        pools = ray.get([experts[s].pool_trajectories.remote() for s in seeds])
-        # from a learner that built the seed's fresh learner (any, if none did)
-        holder = {s: next((i for i, h in enumerate(held) if s in h), 0) for s in seeds}
-        trusted = ray.get([learners[holder[s]].sweep_trusted.remote(s) for s in seeds])
-        seed_data = {s: (p, t) for s, p, t in zip(seeds, pools, trusted, strict=True)}
-        results: dict[tuple, dict] = {}
-        for job in jobs:
-            key = job[:3]
-            res = []
-            for name in job[3]:
-                if name == "trusted-only" and first_of_seed[job[0]] != key:
-                    # the same learner and the same evaluation: one result, repeated
-                    first = done[(first_of_seed[job[0]], name)]
-                    match = _match_of(key)
-                    res.append({**first, "seconds": 0.0, "episodes": tuple(
-                        dataclasses.replace(ep, match=match) for ep in first["episodes"])})
+                stats = EvalStats.from_returns(
+                    [ep.ret for ep in episodes],
+                    [ep.seed for ep in episodes],
+                    [ep.length for ep in episodes],
+                )
+                res = {
+                    "learner": name,
+                    "stats": stats,
+                    "episodes": episodes,
+                    "decisions": decisions,
+                    "seconds": fit_s + evaluation.seconds,
+                }
+                if name == "trusted-only":  # the same learner and evaluation at every sigma
+                    for job in jobs:
+                        if job[0] == key[0] and name in job[3]:
+                            done[(job[:3], name)] = (
+                                res if job[:3] == key else {**res, "seconds": 0.0}
+                            )
+                            need[job[:3]].discard(name)
+                            evaluated(job[:3])
+                            bar.update(1)
                 else:
-                    res.append(done[(key, name)])
-            results[key] = {**points[key], "results": res}
-        return results, seed_data
+                    done[(key, name)] = res
+                    need[key].discard(name)
+                    evaluated(key)
+                    bar.update(1)
+        return results
     finally:
-        for a in actors:
+        for a in [*actors, *experts.values()]:
             ray.kill(a)
         if evaluators is not None:
             evaluators.kill()

@@ -32,7 +32,7 @@ from harness.actors import ExpertActor, LearnerActor, init_ray
 from harness.config import TournamentConfig
 from harness.evaluators import EvaluatorPool
 from harness.game import REFERENCE, Match
-from harness.outputs import prepare_out_dir
+from harness.outputs import disk_full, out_of_space, prepare_out_dir
 from harness.recorder import RecorderActor
 from harness.report import write_tournament_report
 from harness.resume import load_resume_state
@@ -72,7 +72,9 @@ def _run_dir(cfg: TournamentConfig, overwrite: bool) -> tuple[Path, Path | None]
             target.mkdir()
         except FileExistsError:
             continue
-        return prepare_out_dir(target, marker="results.json", overwrite=False), created or target.absolute()
+        return prepare_out_dir(
+            target, marker="results.json", overwrite=False
+        ), created or target.absolute()
     raise ValueError(f"too many runs started at {stamp} in {str(parent)!r}")
 
 
@@ -88,8 +90,10 @@ def _lock(out: Path) -> int:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
         os.close(fd)
-        raise ValueError(f"{str(out)!r} is in use by another lfd-arena run; choose another "
-                         f"--run-id or wait for it to finish") from None
+        raise ValueError(
+            f"{str(out)!r} is in use by another lfd-arena run; choose another "
+            f"--run-id or wait for it to finish"
+        ) from None
     return fd
 
 
@@ -98,24 +102,42 @@ def _unlock(out: Path, fd: int) -> None:
     os.close(fd)
 
 
-RETRIES_PER_ROUND = 3
+RETRY_DELAYS = (0.0, 2.0, 5.0, 10.0, 20.0, 40.0)
+"""Seconds before a round whose actors died is submitted again on new actors, by attempt:
+at once after a killed process; later attempts wait, without holding up other matches,
+until the cluster has noticed a dead node (Ray's health checks take some seconds, and
+actors placed on the node before that die too)."""
+RETRIES_PER_ROUND = len(RETRY_DELAYS)
 """How many times one round is submitted again after its actors died."""
 
 
 def _actor_failure(exc: BaseException) -> bool:
     """Whether a Ray error means an actor (or a node, or an object) was lost, rather than
     a bug in the round's code (which is raised, not retried)."""
-    lost = (rex.RayActorError, rex.ObjectLostError, rex.OwnerDiedError, rex.NodeDiedError,
-            rex.WorkerCrashedError, rex.ActorUnavailableError)
+    lost = (
+        rex.RayActorError,
+        rex.ObjectLostError,
+        rex.OwnerDiedError,
+        rex.NodeDiedError,
+        rex.WorkerCrashedError,
+        rex.ActorUnavailableError,
+    )
     if isinstance(exc, lost):
         return True
     cause = getattr(exc, "cause", None)
     return isinstance(exc, rex.RayTaskError) and isinstance(cause, lost)
 
 
-def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overwrite: bool = False,
-                   out_dir: Path | None = None, resume: Path | str | None = None,
-                   runtime: dict[str, Any] | None = None, on_round: Any = None) -> dict[str, Any]:
+def run_tournament(
+    cfg: TournamentConfig | None,
+    *,
+    progress: bool = True,
+    overwrite: bool = False,
+    out_dir: Path | None = None,
+    resume: Path | str | None = None,
+    runtime: dict[str, Any] | None = None,
+    on_round: Any = None,
+) -> dict[str, Any]:
     """Run the tournament and write its results, report and recording.
 
     ``resume``: a run directory of an interrupted run to continue (its configuration is
@@ -126,7 +148,8 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
     Faults: an evaluator that dies is restarted by Ray and its evaluation retried; when a
     match's expert or learner actor (or its node) dies, the round in flight is dropped,
     a new slot of actors re-learns the match's completed rounds and the round is
-    submitted again, at most ``RETRIES_PER_ROUND`` times. Results do not change.
+    submitted again (after :data:`RETRY_DELAYS`), at most ``RETRIES_PER_ROUND`` times.
+    Results do not change.
 
     Concurrent runs: a run locks its directory (:data:`LOCK`); another run of the same
     directory is refused with a one-line error, and runs without a ``run_id`` started in
@@ -140,8 +163,13 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
         lock = _lock(Path(resume))
         try:
             state = load_resume_state(Path(resume))
-        except BaseException:
+        except BaseException as exc:
             _unlock(Path(resume), lock)
+            if disk_full(exc) is not None:
+                raise out_of_space(
+                    disk_full(exc),
+                    "the interrupted run is unchanged: free more space and run --resume again",
+                ) from None
             raise
         cfg = TournamentConfig.from_dict({**state.config, **(runtime or {})})
         out = Path(resume)
@@ -159,13 +187,24 @@ def run_tournament(cfg: TournamentConfig | None, *, progress: bool = True, overw
         _unlock(out, lock)
 
 
-def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
-         progress: bool, on_round: Any) -> dict[str, Any]:
+def _run(
+    cfg: TournamentConfig,
+    out: Path,
+    created: Path | None,
+    state: Any,
+    *,
+    progress: bool,
+    on_round: Any,
+) -> dict[str, Any]:
     """The tournament proper, in the locked run directory ``out``."""
     if progress:
         print("config: " + json.dumps(cfg.to_dict()), file=sys.stderr)
-    matches = [Match(cfg, e, learner, s) for e in cfg.expert_strategies
-               for learner in cfg.learner_strategies for s in cfg.seeds]
+    matches = [
+        Match(cfg, e, learner, s)
+        for e in cfg.expert_strategies
+        for learner in cfg.learner_strategies
+        for s in cfg.seeds
+    ]
     if cfg.references:
         matches += [Match(cfg, REFERENCE, "no-defence", s) for s in cfg.seeds]
     if state is not None:
@@ -173,7 +212,9 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
             if m.id in state.matches:
                 m.fast_forward(state.matches[m.id])
         if progress:
-            print(f"resuming {out}: {state.completed_rounds} completed rounds kept", file=sys.stderr)
+            print(
+                f"resuming {out}: {state.completed_rounds} completed rounds kept", file=sys.stderr
+            )
     started = init_ray(cfg.address, cfg.num_cpus or None)
     t0 = time.perf_counter()
     faults = 0
@@ -181,8 +222,11 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
     try:
         node = ray.get_runtime_context().get_node_id()
         if cfg.record:
-            kept = None if state is None else KeptMessages(
-                source=str(state.source), keep=state.keep, ended=state.ended)
+            kept = (
+                None
+                if state is None
+                else KeptMessages(source=str(state.source), keep=state.keep, ended=state.ended)
+            )
             recorder = RecorderActor.options(
                 scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=node, soft=False)
             ).remote(str(out / "tournament.mcap"), cfg.to_dict(), resume=kept)
@@ -192,8 +236,10 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
         acfg = cfg.actor_config()
 
         def new_slot():
-            return (ExpertActor.options(scheduling_strategy="SPREAD").remote(acfg),
-                    LearnerActor.options(scheduling_strategy="SPREAD").remote(acfg))
+            return (
+                ExpertActor.options(scheduling_strategy="SPREAD").remote(acfg),
+                LearnerActor.options(scheduling_strategy="SPREAD").remote(acfg),
+            )
 
         todo = [m for m in matches if not m.done]
         n_slots = min(max_active, len(todo))
@@ -203,15 +249,30 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
         acks: list[Any] = []
         retries: dict[str, int] = {}
         total_rounds = len(matches) * cfg.rounds
-        bar = tqdm(total=total_rounds, initial=sum(m.round for m in matches), desc="rounds",
-                   unit="round", disable=not progress, file=sys.stderr)
+        bar = tqdm(
+            total=total_rounds,
+            initial=sum(m.round for m in matches),
+            desc="rounds",
+            unit="round",
+            disable=not progress,
+            file=sys.stderr,
+        )
         done_matches = len(matches) - len(todo)
 
         def end_event(m) -> None:
             if recorder is not None:
-                acks.append(recorder.match_event.remote(MatchEvent(
-                    match=m.id, event="end", expert=m.expert_name, learner=m.learner_name,
-                    seed=m.seed, status="complete")))
+                acks.append(
+                    recorder.match_event.remote(
+                        MatchEvent(
+                            match=m.id,
+                            event="end",
+                            expert=m.expert_name,
+                            learner=m.learner_name,
+                            seed=m.seed,
+                            status="complete",
+                        )
+                    )
+                )
 
         if state is not None:
             for m in matches:
@@ -219,18 +280,39 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
                     end_event(m)  # interrupted between its last round and its end event
         # a round counts as done on the bar once it is on disk: what the bar shows survives a kill -9
         unrecorded: dict[Any, None] = {}
+        deferred: list[tuple[float, Match]] = []  # (when, match): rounds to submit again
         try:
-            while queue or active or unrecorded:
+            while queue or active or unrecorded or deferred:
+                now = time.monotonic()
+                for when, m in [d for d in deferred if d[0] <= now]:
+                    deferred.remove((when, m))
+                    m.start(free.pop() if free else new_slot())
+                    active[m.submit_round()] = m
                 while queue and (free or not queue[0].needs_actors):
                     m = queue.pop(0)
                     if m.needs_actors:
                         m.start(free.pop())
                     if recorder is not None and m.round == 0 and not retries.get(m.id):
-                        acks.append(recorder.match_event.remote(MatchEvent(
-                            match=m.id, event="start", expert=m.expert_name, learner=m.learner_name,
-                            seed=m.seed)))
+                        acks.append(
+                            recorder.match_event.remote(
+                                MatchEvent(
+                                    match=m.id,
+                                    event="start",
+                                    expert=m.expert_name,
+                                    learner=m.learner_name,
+                                    seed=m.seed,
+                                )
+                            )
+                        )
                     active[m.submit_round()] = m
-                ready, _ = ray.wait([*active, *unrecorded], num_returns=1)
+                wake = min((when for when, _ in deferred), default=None)
+                timeout = None if wake is None else max(0.0, wake - time.monotonic())
+                if not active and not unrecorded:  # only rounds waiting to be submitted again
+                    time.sleep(timeout if timeout is not None else 0.1)
+                    continue
+                ready, _ = ray.wait([*active, *unrecorded], num_returns=1, timeout=timeout)
+                if not ready:  # a deferred round is due
+                    continue
                 if ready[0] in unrecorded:
                     del unrecorded[ready[0]]
                     ray.get(ready[0])  # a recorder that failed stops the run here
@@ -255,11 +337,15 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
                     for actor in m.abandon():
                         if actor is not None:
                             ray.kill(actor, no_restart=True)
+                    delay = RETRY_DELAYS[retries[key] - 1]
                     if progress:
-                        print(f"\nmatch {m.id}: round {m.round} lost an actor "
-                              f"({type(exc).__name__}); retrying on new actors", file=sys.stderr)
-                    m.start(free.pop() if free else new_slot())
-                    active[m.submit_round()] = m
+                        print(
+                            f"\nmatch {m.id}: round {m.round} lost an actor "
+                            f"({type(exc).__name__}); retrying on new actors"
+                            + (f" in {delay:g} s" if delay else ""),
+                            file=sys.stderr,
+                        )
+                    deferred.append((time.monotonic() + delay, m))
                     continue
                 acks.extend(res["acks"])
                 if res["row"] is not None:  # a round (not the final evaluation)
@@ -281,8 +367,12 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
                     done_matches += 1
                     bar.set_postfix_str(f"matches {done_matches}/{len(matches)}")
                     end_event(m)
+                    m.release()
                 else:
                     active[m.submit_round()] = m
+                if len(acks) > 512:  # drop the recorder's answers already in (its errors raised)
+                    got, acks = ray.wait(acks, num_returns=len(acks), timeout=0)
+                    ray.get(got)
         finally:
             bar.close()
         if recorder is not None:
@@ -295,11 +385,24 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
         for actor in (a for slot in free for a in slot):
             ray.kill(actor)
         wall = time.perf_counter() - t0
-    except BaseException:
+    except BaseException as exc:
         if recorder is not None:
             ray.kill(recorder)
-        if state is None and not any(m.round for m in matches):
-            _discard(out, created)  # nothing completed (e.g. a bad input found by an actor): no half-written run
+        kept = state is not None or any(m.round for m in matches)
+        if not kept:
+            _discard(
+                out, created
+            )  # nothing completed (e.g. a bad input found by an actor): no half-written run
+        full = disk_full(exc)
+        if full is not None:
+            raise out_of_space(
+                full,
+                f"the run stopped; its recording keeps every completed round: "
+                f"free space, then continue it with `lfd-arena tournament --resume "
+                f"{out}`"
+                if kept
+                else "the run stopped before any round completed; nothing is kept",
+            ) from None
         raise
     finally:
         if started:
@@ -312,12 +415,31 @@ def _run(cfg: TournamentConfig, out: Path, created: Path | None, state: Any, *,
     results["actor_faults_recovered"] = faults
     if state is not None:
         results["resumed_rounds"] = state.completed_rounds
-    write_tournament_report(out, results)
-    write_atomic(out / "results.json", json.dumps(results, indent=2, default=float))
+    try:  # results.json last: it marks a complete run
+        write_tournament_report(out, results)
+        write_atomic(out / "results.json", json.dumps(results, indent=2, default=float))
+    except OSError as exc:
+        if disk_full(exc) is None:
+            raise
+        raise out_of_space(
+            disk_full(exc),
+            f"the recording is complete: free space, then write "
+            f"the results with `lfd-arena tournament --resume {out}`",
+        ) from None
     if state is not None:
         state.source.unlink(missing_ok=True)
     if cfg.record and cfg.replay:
-        replay_to_rrd(out / "tournament.mcap", out / "tournament.rrd", progress=False)
+        try:
+            replay_to_rrd(out / "tournament.mcap", out / "tournament.rrd", progress=False)
+        except OSError as exc:
+            if disk_full(exc) is None:
+                raise
+            raise out_of_space(
+                disk_full(exc),
+                f"the run is complete (results.json) but has no "
+                f"replay: free space, then run `lfd-arena replay "
+                f"{out / 'tournament.mcap'}`",
+            ) from None
     results["out"] = str(out)
     return results
 
@@ -341,8 +463,11 @@ def _discard(out: Path, created: Path | None) -> None:
 def _seed_stat(values: dict[int, float]) -> dict[str, Any]:
     seeds = sorted(values)
     v = [values[s] for s in seeds]
-    return {"mean": float(np.mean(v)) if v else float("nan"), "ci95": list(seed_interval(v)),
-            "per_seed": {str(s): float(values[s]) for s in seeds}}
+    return {
+        "mean": float(np.mean(v)) if v else float("nan"),
+        "ci95": list(seed_interval(v)),
+        "per_seed": {str(s): float(values[s]) for s in seeds},
+    }
 
 
 def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str, Any]:
@@ -357,12 +482,17 @@ def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str,
     es, ls = list(cfg.expert_strategies), list(cfg.learner_strategies)
     played = [m for m in matches if not m.get("reference")]
     refs = [m for m in matches if m.get("reference")]
-    trusted = {m["seed"]: m["trusted_only_final_reward"] for m in refs
-               if "trusted_only_final_reward" in m}
+    trusted = {
+        m["seed"]: m["trusted_only_final_reward"] for m in refs if "trusted_only_final_reward" in m
+    }
     clean = {m["seed"]: m["final_reward"] for m in refs}
 
     def cell(learner: str, expert: str | None) -> list[dict[str, Any]]:
-        return [m for m in played if m["learner"] == learner and (expert is None or m["expert"] == expert)]
+        return [
+            m
+            for m in played
+            if m["learner"] == learner and (expert is None or m["expert"] == expert)
+        ]
 
     def per_seed(ms: list[dict[str, Any]], key: str) -> dict[int, float]:
         by: dict[int, list[float]] = {}
@@ -395,10 +525,14 @@ def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str,
             against[e] = row
         worst = min(es, key=lambda e: against[e]["mean"])
         entry = {
-            "learner": learner, "final_reward": _seed_stat(final),
-            "mean_reward": float(vals.mean()), "ci95": list(bootstrap_ci(vals)),
-            "learner_win_rate": float(wins.mean()), "matches": len(vals),
-            "worst_expert": worst, "worst_final_reward": against[worst]["mean"],
+            "learner": learner,
+            "final_reward": _seed_stat(final),
+            "mean_reward": float(vals.mean()),
+            "ci95": list(bootstrap_ci(vals)),
+            "learner_win_rate": float(wins.mean()),
+            "matches": len(vals),
+            "worst_expert": worst,
+            "worst_final_reward": against[worst]["mean"],
             "against": against,
         }
         common = sorted(set(final) & set(trusted))
@@ -421,14 +555,16 @@ def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str,
         "references": {"trusted_only": _seed_stat(trusted), "clean": _seed_stat(clean)},
         "payoff_matrix": payoff.tolist(),
         "payoff": "final reward (mean over seeds) of each learner strategy (rows) against each "
-                  "expert strategy (columns)",
+        "expert strategy (columns)",
         "round_payoff_matrix": payoff_rounds.tolist(),
         "expert_win_rate_matrix": winrate.tolist(),
         "nash": {
             "learner": dict(zip(ls, map(float, nash.row_strategy), strict=True)),
             "expert": dict(zip(es, map(float, nash.col_strategy), strict=True)),
             "value": float(nash.value),
-            "exploitability": float(np.sum(exploitability(payoff, nash.row_strategy, nash.col_strategy))),
+            "exploitability": float(
+                np.sum(exploitability(payoff, nash.row_strategy, nash.col_strategy))
+            ),
         },
         "curves": curves,
         "matches": matches,

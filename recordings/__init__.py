@@ -5,7 +5,7 @@ See ``recordings/README.md`` for the format (topics, fields, versioning, flush p
 """
 
 from recordings._io import atomic_path, write_atomic
-from recordings.errors import RecordingError
+from recordings.errors import RecordingError, RecordingWriteError
 from recordings.reader import Recording, RecordingSummary, open_recording
 from recordings.records import Entry, EvalEpisode, MatchEvent
 from recordings.recovery import RecoveryReport, recover
@@ -21,6 +21,7 @@ __all__ = [
     "Recording",
     "RecordingError",
     "RecordingSummary",
+    "RecordingWriteError",
     "RecordingWriter",
     "RecoveryReport",
     "atomic_path",
