@@ -19,12 +19,15 @@ from components.types import (
 from harness.resume import copy_kept
 from recordings.writer import RecordingWriter
 
-__all__ = ["RecorderActor"]
+__all__ = ["Recorder", "RecorderActor"]
 
 
-@ray.remote(num_cpus=0)
-class RecorderActor:
-    """The single writer of the run's MCAP file; every record of every actor goes through it."""
+class Recorder:
+    """The single writer of the run's MCAP file; every record of every actor goes through it
+    (as :data:`RecorderActor`).
+
+    A write that fails (a full disk) raises :class:`~recordings.errors.RecordingWriteError`
+    from that call and every later one; the file keeps every round flushed before."""
 
     def __init__(
         self,
@@ -88,3 +91,7 @@ class RecorderActor:
     def finish(self) -> int:
         self.writer.finish()
         return self.writer.messages_written
+
+
+RecorderActor = ray.remote(num_cpus=0)(Recorder)
+"""The recorder as a Ray actor (pinned to the driver's node by the tournament)."""

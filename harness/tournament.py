@@ -32,7 +32,7 @@ from harness.actors import ExpertActor, LearnerActor, init_ray
 from harness.config import TournamentConfig
 from harness.evaluators import EvaluatorPool
 from harness.game import REFERENCE, Match
-from harness.outputs import prepare_out_dir
+from harness.outputs import disk_full, out_of_space, prepare_out_dir
 from harness.recorder import RecorderActor
 from harness.report import write_tournament_report
 from harness.resume import load_resume_state
@@ -102,7 +102,12 @@ def _unlock(out: Path, fd: int) -> None:
     os.close(fd)
 
 
-RETRIES_PER_ROUND = 3
+RETRY_DELAYS = (0.0, 2.0, 5.0, 10.0, 20.0, 40.0)
+"""Seconds before a round whose actors died is submitted again on new actors, by attempt:
+at once after a killed process; later attempts wait, without holding up other matches,
+until the cluster has noticed a dead node (Ray's health checks take some seconds, and
+actors placed on the node before that die too)."""
+RETRIES_PER_ROUND = len(RETRY_DELAYS)
 """How many times one round is submitted again after its actors died."""
 
 
@@ -143,7 +148,8 @@ def run_tournament(
     Faults: an evaluator that dies is restarted by Ray and its evaluation retried; when a
     match's expert or learner actor (or its node) dies, the round in flight is dropped,
     a new slot of actors re-learns the match's completed rounds and the round is
-    submitted again, at most ``RETRIES_PER_ROUND`` times. Results do not change.
+    submitted again (after :data:`RETRY_DELAYS`), at most ``RETRIES_PER_ROUND`` times.
+    Results do not change.
 
     Concurrent runs: a run locks its directory (:data:`LOCK`); another run of the same
     directory is refused with a one-line error, and runs without a ``run_id`` started in
@@ -157,8 +163,13 @@ def run_tournament(
         lock = _lock(Path(resume))
         try:
             state = load_resume_state(Path(resume))
-        except BaseException:
+        except BaseException as exc:
             _unlock(Path(resume), lock)
+            if disk_full(exc) is not None:
+                raise out_of_space(
+                    disk_full(exc),
+                    "the interrupted run is unchanged: free more space and run --resume again",
+                ) from None
             raise
         cfg = TournamentConfig.from_dict({**state.config, **(runtime or {})})
         out = Path(resume)
@@ -272,8 +283,14 @@ def _run(
                     end_event(m)  # interrupted between its last round and its end event
         # a round counts as done on the bar once it is on disk: what the bar shows survives a kill -9
         unrecorded: dict[Any, None] = {}
+        deferred: list[tuple[float, Match]] = []  # (when, match): rounds to submit again
         try:
-            while queue or active or unrecorded:
+            while queue or active or unrecorded or deferred:
+                now = time.monotonic()
+                for when, m in [d for d in deferred if d[0] <= now]:
+                    deferred.remove((when, m))
+                    m.start(free.pop() if free else new_slot())
+                    active[m.submit_round()] = m
                 while queue and (free or not queue[0].needs_actors):
                     m = queue.pop(0)
                     if m.needs_actors:
@@ -281,7 +298,14 @@ def _run(
                     if m.round == 0 and not retries.get(m.id):
                         record_event(m, "start")
                     active[m.submit_round()] = m
-                ready, _ = ray.wait([*active, *unrecorded], num_returns=1)
+                wake = min((when for when, _ in deferred), default=None)
+                timeout = None if wake is None else max(0.0, wake - time.monotonic())
+                if not active and not unrecorded:  # only rounds waiting to be submitted again
+                    time.sleep(timeout if timeout is not None else 0.1)
+                    continue
+                ready, _ = ray.wait([*active, *unrecorded], num_returns=1, timeout=timeout)
+                if not ready:  # a deferred round is due
+                    continue
                 if ready[0] in unrecorded:
                     del unrecorded[ready[0]]
                     ray.get(ready[0])  # a recorder that failed stops the run here
@@ -306,14 +330,15 @@ def _run(
                     for actor in m.abandon():
                         if actor is not None:
                             ray.kill(actor, no_restart=True)
+                    delay = RETRY_DELAYS[retries[key] - 1]
                     if progress:
                         print(
                             f"\nmatch {m.id}: round {m.round} lost an actor "
-                            f"({type(exc).__name__}); retrying on new actors",
+                            f"({type(exc).__name__}); retrying on new actors"
+                            + (f" in {delay:g} s" if delay else ""),
                             file=sys.stderr,
                         )
-                    m.start(free.pop() if free else new_slot())
-                    active[m.submit_round()] = m
+                    deferred.append((time.monotonic() + delay, m))
                     continue
                 acks.extend(res["acks"])
                 if res["row"] is not None:  # a round (not the final evaluation)
@@ -335,8 +360,12 @@ def _run(
                     done_matches += 1
                     bar.set_postfix_str(f"matches {done_matches}/{len(matches)}")
                     end_event(m)
+                    m.release()
                 else:
                     active[m.submit_round()] = m
+                if len(acks) > 512:  # drop the recorder's answers already in (its errors raised)
+                    got, acks = ray.wait(acks, num_returns=len(acks), timeout=0)
+                    ray.get(got)
         finally:
             bar.close()
         if recorder is not None:
@@ -349,13 +378,24 @@ def _run(
         for actor in (a for slot in free for a in slot):
             ray.kill(actor)
         wall = time.perf_counter() - t0
-    except BaseException:
+    except BaseException as exc:
         if recorder is not None:
             ray.kill(recorder)
-        if state is None and not any(m.round for m in matches):
+        kept = state is not None or any(m.round for m in matches)
+        if not kept:
             _discard(
                 out, created
             )  # nothing completed (e.g. a bad input found by an actor): no half-written run
+        full = disk_full(exc)
+        if full is not None:
+            raise out_of_space(
+                full,
+                f"the run stopped; its recording keeps every completed round: "
+                f"free space, then continue it with `lfd-arena tournament --resume "
+                f"{out}`"
+                if kept
+                else "the run stopped before any round completed; nothing is kept",
+            ) from None
         raise
     finally:
         if started:
@@ -368,12 +408,31 @@ def _run(
     results["actor_faults_recovered"] = faults
     if state is not None:
         results["resumed_rounds"] = state.completed_rounds
-    write_tournament_report(out, results)
-    write_atomic(out / "results.json", json.dumps(results, indent=2, default=float))
+    try:  # results.json last: it marks a complete run
+        write_tournament_report(out, results)
+        write_atomic(out / "results.json", json.dumps(results, indent=2, default=float))
+    except OSError as exc:
+        if disk_full(exc) is None:
+            raise
+        raise out_of_space(
+            disk_full(exc),
+            f"the recording is complete: free space, then write "
+            f"the results with `lfd-arena tournament --resume {out}`",
+        ) from None
     if state is not None:
         state.source.unlink(missing_ok=True)
     if cfg.record and cfg.replay:
-        replay_to_rrd(out / "tournament.mcap", out / "tournament.rrd", progress=False)
+        try:
+            replay_to_rrd(out / "tournament.mcap", out / "tournament.rrd", progress=False)
+        except OSError as exc:
+            if disk_full(exc) is None:
+                raise
+            raise out_of_space(
+                disk_full(exc),
+                f"the run is complete (results.json) but has no "
+                f"replay: free space, then run `lfd-arena replay "
+                f"{out / 'tournament.mcap'}`",
+            ) from None
     results["out"] = str(out)
     return results
 

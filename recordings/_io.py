@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import io
 import mmap
 import os
@@ -11,7 +12,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
-from recordings.errors import RecordingError
+from recordings.errors import RecordingError, RecordingWriteError
 
 __all__ = [
     "MCAP_MAGIC",
@@ -128,7 +129,8 @@ def atomic_path(
     """A temporary file next to ``path``, for a writer that takes a file name: moved into
     place when the block ends, removed when it raises. The file exists (empty, with the
     mode a new file gets) when the block starts; ``suffix`` ends its name (e.g. ``.zip``
-    for writers that insist on one).
+    for writers that insist on one). On a full disk: :class:`RecordingWriteError` naming
+    ``path``, and nothing is left behind.
 
     Without ``overwrite`` an existing ``path`` is never replaced (checked before writing and
     again, race-free, when the file is moved into place)."""
@@ -140,7 +142,13 @@ def atomic_path(
     parent = dst.parent if str(dst.parent) else Path(".")
     if not parent.is_dir():
         raise RecordingError(f"{parent}: no such directory")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=suffix, dir=parent)
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=suffix, dir=parent)
+    except OSError as exc:
+        full = _full_disk(exc, dst)
+        if full is None:
+            raise
+        raise full from None
     os.close(fd)
     tmp = Path(tmp_name)
     try:
@@ -149,10 +157,19 @@ def atomic_path(
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; give it a normal mode
         yield tmp
         _move(tmp, dst, overwrite=overwrite)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(OSError):
             tmp.unlink()
+        if isinstance(exc, OSError) and (full := _full_disk(exc, dst)) is not None:
+            raise full from None
         raise
+
+
+def _full_disk(exc: OSError, dst: Path) -> RecordingWriteError | None:
+    """For a full disk (``ENOSPC`` / ``EDQUOT``): a one-line error naming ``dst``."""
+    if isinstance(exc, RecordingWriteError) or exc.errno not in (errno.ENOSPC, errno.EDQUOT):
+        return None
+    return RecordingWriteError(exc.errno, f"{dst}: cannot write: {exc.strerror}")
 
 
 @contextlib.contextmanager
