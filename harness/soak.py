@@ -75,17 +75,17 @@ class SoakReport:
         return last > (1 + limit) * warm
 
     def table(self) -> str:
-        mib = 1 << 20
         rows = [
-            "| quantity | after warm-up: peak (mean), MiB | at the end: peak (mean), MiB | growth |",
+            "| quantity | after warm-up: peak (mean) | at the end: peak (mean) | growth |",
             "|---|---|---|---|",
         ]
         for name, (warm, last) in self.window.items():
             mw, ml = self.means[name]
-            how = " (of the means)" if name in STORES else " (of the peaks)"
+            unit, div = ("KiB", 1 << 10) if name in STORES else ("MiB", 1 << 20)
+            how = " of the means" if name in STORES else " of the peaks"
             rows.append(
-                f"| {name} | {warm / mib:.1f} ({mw / mib:.1f}) | {last / mib:.1f} "
-                f"({ml / mib:.1f}) | {self.growth(name):+.1%}{how} |"
+                f"| {name} | {warm / div:.1f} ({mw / div:.1f}) {unit} | {last / div:.1f} "
+                f"({ml / div:.1f}) {unit} | {self.growth(name):+.1%}{how} |"
             )
         return "\n".join(rows)
 

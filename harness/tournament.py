@@ -363,7 +363,7 @@ def _run(
                     m.release()
                 else:
                     active[m.submit_round()] = m
-                if len(acks) > 512:  # drop the recorder's answers already in (its errors raised)
+                if len(acks) > 64:  # drop the recorder's answers already in (its errors raised)
                     got, acks = ray.wait(acks, num_returns=len(acks), timeout=0)
                     ray.get(got)
         finally:
