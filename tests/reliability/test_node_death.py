@@ -28,6 +28,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -240,7 +241,8 @@ def test_worker_raylet_sigkilled_mid_tournament(tmp_path):
     (gcs,) = _ports(1, taken)
     head_ports, worker_ports = _ports(6, taken), _ports(6, taken)
     head_workers, worker_workers = _ports(40, taken), _ports(40, taken)
-    temps = [Path(f"/tmp/lfd-ray-{secrets.token_hex(4)}") for _ in range(2)]  # short: socket paths
+    # Ray's own directories of the two nodes (short paths: Ray's socket paths are bounded)
+    temps = [Path(tempfile.mkdtemp(prefix="lfd-ray-")) for _ in range(2)]
     nodes: list[Node] = []
     sockets: set[tuple[str, int]] = set()
     try:
