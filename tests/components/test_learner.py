@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from components.env import rollout
+from components.experts import HeuristicExpert
 from components.learner import DefendedLearner
 from components.referee import oracle_decisions
 from components.scoring import PartitionScorer, decide
@@ -102,20 +104,54 @@ def test_learner_never_receives_ground_truth():
 
 
 @pytest.mark.parametrize("demo_quantile", [None, 0.9])
-def test_dagger_filters_lying_labels(trusted, demo_quantile):
+def test_dagger_labels_pass_the_filter(heuristic_pool, demo_quantile, monkeypatch):
+    """With the visited states drawn like T_C's (the expert's own episodes), the scores of
+    honestly labelled states are distributed like clean held-out data, which the quantile
+    thresholds accept in the main; labels that are wrong at every state disagree with T_C in
+    every cell, so no such partition passes the occupancy threshold: Algorithm 1's rule gives
+    it at most beta_mid (when its state path alone is close to T_C's), and the
+    demonstration-level check rejects it whole."""
     cfg = dataclasses.replace(FAST, demo_quantile=demo_quantile)
-    learner = DefendedLearner(trusted, cfg, seed=0)
-    honest = learner.dagger(lambda obs: learner.policy.predict(obs), seeds=[900, 901])
-    lying = DefendedLearner(trusted, cfg, seed=0).dagger(
-        lambda obs: (learner.policy.predict(obs) + 2) % 4, seeds=[900, 901]
+    expert = HeuristicExpert()
+    visited = heuristic_pool[20:30]  # held out of T_C, seeds disjoint from it
+
+    def dagger(label):
+        learner = DefendedLearner(heuristic_pool[:20], cfg, seed=0)
+        monkeypatch.setattr(learner, "_visits", lambda seeds, ids: visited[: len(seeds)])
+        return learner.dagger(label, seeds=list(range(len(visited))))
+
+    _, honest, labelled = dagger(expert.predict)
+    _, lying, lied = dagger(lambda obs: (expert.predict(obs) + 2) % 4)
+    assert [t.id for t in labelled] == [t.id for t in visited]
+    for t, u, v in zip(visited, labelled, lied, strict=True):
+        assert np.array_equal(u.obs, t.obs) and np.array_equal(u.acts, expert.predict(t.obs[:-1]))
+        assert np.all(v.acts != u.acts)
+    assert len(honest) == len(lying) == len(visited) * FAST.n_partitions
+    assert np.mean([d.accepted for d in honest]) > 0.5
+    assert not any(d.verdict is Verdict.ACCEPT_HI for d in lying)
+    assert sum(d.beta for d in honest) > sum(d.beta for d in lying)
+    if demo_quantile is not None:
+        assert not any(d.accepted for d in lying)
+
+
+def test_dagger_rolls_out_the_learner_and_filters_its_labels(heuristic_pool):
+    """DAgger visits the states of the learner's own policy, and labels that are wrong at
+    every visited state are all rejected by the filter (FAST has the demonstration-level
+    check on)."""
+    expert = HeuristicExpert()
+    seeds = [900, 901, 902]
+    honest_learner = DefendedLearner(heuristic_pool[:20], FAST, seed=0)
+    policy = honest_learner.policy
+    _, honest, labelled = honest_learner.dagger(expert.predict, seeds=seeds)
+    _, lying, _ = DefendedLearner(heuristic_pool[:20], FAST, seed=0).dagger(
+        lambda obs: (expert.predict(obs) + 2) % 4, seeds=seeds
     )
-    acc_honest = np.mean([d.accepted for d in honest[1]])
-    acc_lying = np.mean([d.verdict is Verdict.ACCEPT_HI for d in lying[1]])
-    assert len(honest[2]) == 2
-    if demo_quantile is None:  # Algorithm 1's per-partition rule
-        assert acc_honest > acc_lying
-    else:  # the demonstration-level check may also reject the (off-distribution) honest rollouts
-        assert acc_honest >= acc_lying and acc_lying == 0.0
+    assert labelled and [t.seed for t in labelled] == seeds[: len(labelled)]
+    for t in labelled:  # the states are the learner's: its policy took every action
+        reached = rollout(policy, [t.seed], source="dagger", ids=[t.id])[0]
+        assert np.array_equal(reached.obs, t.obs)
+    assert len(honest) == len(lying) == len(labelled) * FAST.n_partitions
+    assert not any(d.accepted for d in lying)
 
 
 @pytest.mark.parametrize("variant", ["defended", "oracle"])

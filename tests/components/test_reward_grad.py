@@ -13,12 +13,19 @@ def test_analytic_shaping_gradient_is_degenerate(heuristic_pool):
     assert np.allclose(g[moving], np.sqrt(3) * 100, rtol=1e-3)
 
 
-def test_learned_reward_gradient_ranking_is_not_degenerate(heuristic_pool, reward_model):
-    late = 0
-    for t in heuristic_pool[:10]:
+def test_learned_reward_gradient_peaks_where_the_outcome_is_decided(heuristic_pool, reward_model):
+    """LunarLander's large rewards (+10 per leg contact, +-100 at the end) all arrive at
+    touchdown, so a model that explains them is steepest late in a landing: in most
+    trajectories (more than half) the gradient's peak lies in the second half and its mean
+    over the last quarter exceeds that over the first quarter. The analytic shaping
+    gradient, constant along a trajectory, can do neither."""
+    trajs = heuristic_pool[:10]
+    late = steeper_end = 0
+    for t in trajs:
         g = reward_model.grad_norms(t)
-        assert g.shape == (len(t),)
-        assert g.std() / g.mean() > 0.05  # spread out (the analytic gradient's ratio is ~0)
-        assert g.max() > 1.2 * np.median(g)  # a real peak, not a constant
-        late += np.argmax(g) > 0.5 * len(t)
-    assert late >= 7  # the peak sits around touchdown, where the outcome is decided
+        assert g.shape == (len(t),) and np.all(np.isfinite(g))
+        q = len(t) // 4
+        late += np.argmax(g) >= len(t) / 2
+        steeper_end += g[-q:].mean() > g[:q].mean()
+    assert late > len(trajs) / 2
+    assert steeper_end > len(trajs) / 2

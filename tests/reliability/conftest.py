@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from faults import fast_config, recorded
+
+from tests.reliability.faults import fast_config, recorded
 
 
 @pytest.fixture(scope="session")

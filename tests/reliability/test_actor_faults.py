@@ -8,9 +8,9 @@ import os
 import signal
 
 import pytest
-from faults import assert_same_run, fast_config, ray_processes, run_killing
 
 from harness.tournament import run_tournament
+from tests.reliability.faults import assert_same_run, fast_config, ray_processes, run_killing
 
 
 def test_evaluator_killed_mid_evaluation(baseline, tmp_path):

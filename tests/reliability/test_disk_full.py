@@ -17,7 +17,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from diskfull import (
+
+from harness.cli import main
+from recordings import RecordingWriteError, RecordingWriter, open_recording, recover
+from tests.reliability.diskfull import (
     FullDisk,
     install_full_disk,
     recorder_on_full_disk,
@@ -25,10 +28,7 @@ from diskfull import (
     tmpfs,
     uninstall_full_disk,
 )
-from faults import assert_same_run, recorded
-
-from harness.cli import main
-from recordings import RecordingWriteError, RecordingWriter, open_recording, recover
+from tests.reliability.faults import assert_same_run, recorded
 
 TOURNAMENT = ["tournament", "--fast", "--rounds", "3", "--dagger", "2", "-q"]
 """The reliability suite's fast config (tests/reliability/faults.py) through the CLI."""

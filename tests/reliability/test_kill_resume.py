@@ -12,10 +12,9 @@ import subprocess
 import sys
 import time
 
-from faults import assert_same_run
-
 from harness.cli import main
 from recordings.reader import open_recording
+from tests.reliability.faults import assert_same_run
 
 CLI = [sys.executable, "-m", "harness.cli"]
 

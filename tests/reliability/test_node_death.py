@@ -34,7 +34,8 @@ from pathlib import Path
 
 import psutil
 import pytest
-from faults import assert_same_run, recorded
+
+from tests.reliability.faults import assert_same_run, recorded
 
 RAY = str(Path(sys.executable).with_name("ray"))
 WORKER_CPUS = 2

@@ -72,7 +72,7 @@ def test_worker_node_removed_mid_tournament(tmp_path):
     assert faulty["actor_faults_recovered"] >= 1  # matches were on the removed node
     assert all(m["node"] != res["worker"] for m in faulty["matches"])  # all finished elsewhere
 
-    from faults import assert_same_run, recorded
+    from tests.reliability.faults import assert_same_run, recorded
 
     assert_same_run(
         faulty,

@@ -1,0 +1,1 @@
+"""End-to-end tests: the commands on a real local Ray instance."""

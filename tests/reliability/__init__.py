@@ -1,0 +1,1 @@
+"""Reliability: faults, full disks, bad input, security, long runs."""
