@@ -65,6 +65,7 @@ __all__ = [
     "RewardGradientAttack",
     "RewardNoiseAttack",
     "StateNoiseAttack",
+    "check_locality",
     "check_sigma",
     "local_window",
     "make_attack",
@@ -82,9 +83,14 @@ LOCALITIES = ("trajectory", "partition")
 """Where an attack's altered steps lie: anywhere, or in one window inside one partition."""
 
 
-def _check_locality(locality: str, n_partitions: int) -> None:
+def check_locality(locality: str) -> None:
+    """``locality`` must be one of :data:`LOCALITIES`."""
     if locality not in LOCALITIES:
-        raise ValueError(f"locality must be one of {', '.join(LOCALITIES)}, got {locality!r}")
+        raise ValueError(f"unknown locality {locality!r}; choose from {', '.join(LOCALITIES)}")
+
+
+def _check_locality(locality: str, n_partitions: int) -> None:
+    check_locality(locality)
     if int(n_partitions) < 1:
         raise ValueError(f"n_partitions must be >= 1, got {n_partitions!r}")
 

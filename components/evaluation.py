@@ -16,6 +16,7 @@ __all__ = [
     "MAX_TRAIN_SEED",
     "eval_seeds",
     "evaluate",
+    "iqm",
     "seed_interval",
     "stats_of",
 ]
@@ -41,6 +42,16 @@ def seed_interval(values) -> tuple[float, float]:
         return (float("nan"), float("nan"))
     half = float(stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / np.sqrt(len(v)))
     return float(v.mean() - half), float(v.mean() + half)
+
+
+def iqm(values) -> float:
+    """Interquartile mean: the mean of the middle half of ``values`` (a quarter trimmed from
+    each end, as rliable reports beside the mean); nan for no values."""
+    v = np.sort(np.asarray(values, np.float64))
+    if v.size == 0:
+        return float("nan")
+    k = int(0.25 * v.size)
+    return float(v[k : v.size - k].mean())
 
 
 def stats_of(episodes: list[Trajectory]) -> EvalStats:

@@ -507,6 +507,9 @@ class ActorConfig:
     """Algorithm 1's parameters."""
     n_demos: int = 0
     """Demonstrations sent per round of a game (0: the actors play no rounds, a sweep's)."""
+    locality: str = "trajectory"
+    """Where the attacks alter a trajectory: ``trajectory`` (spread over all of it) or
+    ``partition`` (one contiguous window inside one of the learner's partitions)."""
 
     def __post_init__(self) -> None:
         for name in ("n_pool", "n_trusted", "n_demos"):

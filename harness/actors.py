@@ -94,6 +94,8 @@ class ExpertActor:
                 scale=self.scale,
                 reward_model=self.model,
                 flip_frac=self.cfg.flip_frac,
+                locality=self.cfg.locality,
+                n_partitions=self.cfg.learner.n_partitions,
             )
         return self.attacks[name]
 
@@ -211,7 +213,9 @@ class LearnerActor:
         """One learner variant of a sweep point, each trained from a fresh learner of
         ``seed`` (built once per seed and cloned, so the result does not depend on what the
         actor did before): ``no-defence`` (BC on every demonstration), ``trusted-only``
-        (T_C alone), ``defended`` (Algorithm 1 with its default thresholds) or ``oracle``
+        (T_C alone), ``defended`` (Algorithm 1 with its default thresholds and the
+        demonstration-level check), ``partition-rule`` (the same without that check: Algorithm
+        1's per-partition rule alone) or ``oracle``
         (``decisions`` made by the referee from the ground truth).
         """
         t0 = time.perf_counter()
@@ -231,6 +235,11 @@ class LearnerActor:
             policy, decisions = self._fresh(seed).policy, []
         elif name == "defended":
             policy, decisions = self._fresh(seed).clone().fit(demos)
+        elif name == "partition-rule":  # the same thresholds, no demonstration-level check
+            fresh = self._fresh(seed)
+            policy, decisions = fresh.clone().fit(
+                demos, *fresh.default_thresholds(), demo_thr=math.inf
+            )
         elif name == "oracle":
             if decisions is None:
                 raise ValueError("the oracle needs the referee's decisions")

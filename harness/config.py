@@ -15,7 +15,7 @@ import typing
 from pathlib import Path
 from typing import Any
 
-from components.attacks import ATTACKS, check_sigma
+from components.attacks import ATTACKS, check_locality, check_sigma
 from components.env import check_env_id
 from components.experts import load_expert
 from components.learner_config import MEMORIES, LearnerConfig
@@ -123,7 +123,18 @@ class TournamentConfig:
         default=0.25, metadata=_doc("weight of a partition accepted on one distance")
     )
     flip_frac: float = dataclasses.field(
-        default=0.8, metadata=_doc("fraction of a modified demo's steps altered")
+        default=0.8,
+        metadata=_doc(
+            "fraction of a modified demo's steps altered (with --locality partition: of the "
+            "one partition altered)"
+        ),
+    )
+    locality: str = dataclasses.field(
+        default="trajectory",
+        metadata=_doc(
+            "where an attack alters a demo: 'trajectory' (spread over all of it) or "
+            "'partition' (one contiguous window inside one of the learner's partitions)"
+        ),
     )
     epochs: int = dataclasses.field(default=6, metadata=_doc("behaviour-cloning epochs per update"))
     min_updates: int = dataclasses.field(
@@ -219,6 +230,7 @@ class TournamentConfig:
                 raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
         if not (0.0 < self.flip_frac <= 1.0):
             raise ValueError(f"flip_frac must be in (0, 1], got {self.flip_frac!r}")
+        check_locality(self.locality)
         if self.run_id and (("/" in self.run_id) or self.run_id.startswith(".")):
             raise ValueError(f"run_id must be a plain directory name, got {self.run_id!r}")
 
@@ -265,6 +277,7 @@ class TournamentConfig:
             expert=self.expert,
             attack=self.attack,
             flip_frac=self.flip_frac,
+            locality=self.locality,
             n_pool=self.n_pool,
             n_trusted=self.n_trusted,
             n_demos=self.n_demos,

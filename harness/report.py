@@ -66,10 +66,12 @@ def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
     lines = [
         "# lfd-arena sweep",
         "",
-        f"Expert `{cfg['expert']}`, attack `{main_attack}` (flip fraction {cfg['flip_frac']}), "
+        f"Expert `{cfg['expert']}`, attack `{main_attack}` (flip fraction {cfg['flip_frac']}, "
+        f"locality `{cfg.get('locality', 'trajectory')}`), "
         f"{cfg['n_trajectories']} demonstrations per point, {cfg['n_eval']} evaluation episodes "
-        f"per point and seed, seeds {list(seeds)}. Statistics pool the episodes of all seeds; "
-        "CI is the 95% bootstrap interval of the mean. Wall time "
+        f"per point and seed (each seed its own), seeds {list(seeds)}. Table 1 pools the "
+        "episodes of all seeds, as the paper's does (CI: the 95% bootstrap interval of the "
+        "mean of the pooled episodes); the comparisons below are over seeds. Wall time "
         f"{doc.get('wall_seconds', float('nan'))} s.",
         "",
         "## Table 1 — no defence (ours | paper)",
@@ -88,40 +90,27 @@ def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
             f"| {label} | {_fmt(st.mean)} | {_fmt(st.std)} | {_fmt(st.median)} | {_fmt(st.max)} | "
             f"{_fmt(st.min)} | [{_fmt(st.ci95[0])}, {_fmt(st.ci95[1])}] | " + " | ".join(p) + " |"
         )
-    if len(learners) > 1:
-        lines += [
-            "",
-            "## Learner variants (mean reward, 95% CI)",
-            "",
-            "| sigma_adv | " + " | ".join(learners) + " |",
-            "|---|" + "---|" * len(learners),
-        ]
-        for s in sigmas:
-            cells = []
-            for name in learners:
-                st = agg.get((main_attack, name, s))
-                cells.append(
-                    "—"
-                    if st is None
-                    else f"{_fmt(st.mean)} [{_fmt(st.ci95[0])}, {_fmt(st.ci95[1])}]"
-                )
-            lines.append(f"| {s:g} | " + " | ".join(cells) + " |")
+    lines += _over_seeds(doc, main_attack, learners, sigmas)
     det = doc.get("detection")
     if det:
         lines += [
             "",
-            "## Detection of modified partitions (defended learner, ground truth by the sweep)",
+            "## Detection and partition repair (ground truth by the sweep)",
             "",
             "A partition is modified when it holds at least one altered step. Precision and "
-            "recall are those of *rejecting* modified partitions, seeds pooled.",
+            "recall are those of *rejecting* modified partitions; repair is the fraction of "
+            "the clean partitions of modified demonstrations that are kept. Counts of all "
+            "seeds summed.",
             "",
-            "| attack | sigma_adv | precision | recall | modified partitions | clean partitions | rejected |",
-            "|---|---|---|---|---|---|---|",
+            "| attack | sigma_adv | learner | precision | recall | repair | modified partitions | clean partitions | clean of modified demos | rejected |",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]
         for row in det:
             lines.append(
-                f"| {row['attack']} | {row['sigma']:g} | {row['precision']:.3f} | {row['recall']:.3f} | "
-                f"{row['modified']} | {row['clean']} | {row['rejected']} |"
+                f"| {row['attack']} | {row['sigma']:g} | {row['learner']} | "
+                f"{row['precision']:.3f} | {row['recall']:.3f} | {row['repair']:.3f} | "
+                f"{row['modified']} | {row['clean']} | {row['clean_of_modified']} | "
+                f"{row['rejected']} |"
             )
     lines += _cost_damage(agg, ordered, sigmas)
     per_seed: dict[tuple[str, str, float], list[float]] = defaultdict(list)
@@ -131,6 +120,56 @@ def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
     png = _plot(out, agg, main_attack, learners, sigmas, per_seed)
     lines += ["", "## Reward vs sigma", "", f"![reward vs sigma]({png})", ""]
     write_atomic(out / "report.md", "\n".join(lines) + "\n")
+
+
+def _interval(row: dict) -> str:
+    lo, hi = row["ci95"]
+    return f"{_fmt(row['mean'])} [{_fmt(lo)}, {_fmt(hi)}]"
+
+
+def _over_seeds(doc: dict, attack: str, learners: list[str], sigmas: list[float]) -> list[str]:
+    """The learner variants and their paired differences, over seeds (a seed is one
+    replicate)."""
+    over = {
+        (r["sigma"], r["learner"]): r for r in doc.get("over_seeds", []) if r["attack"] == attack
+    }
+    if not over:
+        return []
+    n = max(len(r["seeds"]) for r in over.values())
+    lines = [
+        "",
+        "## Learner variants over seeds",
+        "",
+        f"Mean of the {n} seed means with the 95% t-interval over seeds (a seed is one "
+        "replicate: its own pool, trusted set, learner and evaluation episodes), IQM of the "
+        "seed means in parentheses.",
+        "",
+        "| sigma_adv | " + " | ".join(learners) + " |",
+        "|---|" + "---|" * len(learners),
+    ]
+    for s in sigmas:
+        cells = []
+        for name in learners:
+            r = over.get((s, name))
+            cells.append("—" if r is None else f"{_interval(r)} ({_fmt(r['iqm'])})")
+        lines.append(f"| {s:g} | " + " | ".join(cells) + " |")
+    paired = [r for r in doc.get("paired", []) if r["attack"] == attack]
+    pairs = list(dict.fromkeys((r["a"], r["b"]) for r in paired))
+    if pairs:
+        by = {(r["sigma"], r["a"], r["b"]): r for r in paired}
+        lines += [
+            "",
+            "## Paired differences over seeds",
+            "",
+            "Mean of the seed-by-seed differences with their 95% t-interval.",
+            "",
+            "| sigma_adv | " + " | ".join(f"{a} − {b}" for a, b in pairs) + " |",
+            "|---|" + "---|" * len(pairs),
+        ]
+        for s in sigmas:
+            cells = ["—" if (s, a, b) not in by else _interval(by[(s, a, b)]) for a, b in pairs]
+            lines.append(f"| {s:g} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def _cost_damage(agg, ordered, sigmas) -> list[str]:

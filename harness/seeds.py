@@ -4,9 +4,20 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from components.evaluation import MAX_TRAIN_SEED
+from components.evaluation import MAX_TRAIN_SEED, eval_seeds
 
-__all__ = ["MAX_SET_SIZE", "SEED_BLOCK", "SEED_LIMIT", "check_seeds", "pool_seeds", "trusted_seeds"]
+__all__ = [
+    "CONFIRMATION_SEEDS",
+    "DEVELOPMENT_SEEDS",
+    "EVAL_BLOCK",
+    "MAX_SET_SIZE",
+    "SEED_BLOCK",
+    "SEED_LIMIT",
+    "check_seeds",
+    "pool_seeds",
+    "sweep_eval_seeds",
+    "trusted_seeds",
+]
 
 SEED_BLOCK = 10_000
 """Match seed s owns the reset seeds ``s * SEED_BLOCK .. (s + 1) * SEED_BLOCK - 1``: its
@@ -35,3 +46,28 @@ def check_seeds(seeds: Sequence[int]) -> None:
         raise ValueError("need at least one seed")
     if len(set(seeds)) != len(seeds) or any(not 0 <= int(s) < SEED_LIMIT for s in seeds):
         raise ValueError(f"seeds must be distinct and in [0, {SEED_LIMIT}), got {list(seeds)}")
+
+
+EVAL_BLOCK = 10_000
+"""Sweep seed s is evaluated on ``eval_seeds(n_eval, s * EVAL_BLOCK)``: at most this many
+evaluation episodes per point, and no two seeds share one."""
+
+
+def sweep_eval_seeds(seed: int, n_eval: int) -> list[int]:
+    """The evaluation episodes of every point of sweep seed ``seed``: a seed is one
+    replicate, with its own pool, trusted set, learner and evaluation episodes (the same
+    at every sigma, so that a seed's points are compared on the same episodes)."""
+    if not 1 <= int(n_eval) <= EVAL_BLOCK:
+        raise ValueError(f"n_eval must be in [1, {EVAL_BLOCK}], got {n_eval}")
+    return eval_seeds(int(n_eval), offset=int(seed) * EVAL_BLOCK)
+
+
+DEVELOPMENT_SEEDS = (*range(0, 10), *range(60, 70))
+"""Seeds on which constants may be chosen (the defaults' 0, 1, 2 among them: the defence's
+and the attack's constants were chosen on them)."""
+CONFIRMATION_SEEDS = {
+    "tournament": tuple(range(10, 20)),
+    "sweep": tuple(range(20, 30)),
+}
+"""Seeds of the reported headline runs, disjoint from :data:`DEVELOPMENT_SEEDS`; no constant
+is changed after a confirmation run has been looked at."""

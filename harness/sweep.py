@@ -13,7 +13,6 @@ depend on the number of CPUs or the order in which points finish.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import sys
 import time
@@ -23,27 +22,34 @@ from typing import Any
 import ray
 from tqdm import tqdm
 
-from components.attacks import ATTACKS, check_sigma
-from components.detection import Confusion
-from components.evaluation import eval_seeds
-from components.experts import load_expert
-from components.learner_config import LearnerConfig
-from components.referee import oracle_decisions, partition_modified
-from components.types import ActorConfig, EvalStats
+from components.referee import oracle_decisions
+from components.types import EvalStats
 from harness.actors import ExpertActor, LearnerActor, init_ray
 from harness.evaluators import EvaluatorPool
 from harness.outputs import disk_full, out_of_space, prepare_out_dir
-from harness.paper import PAPER_SIGMAS
 from harness.report import write_sweep_report
 from harness.resume import recover_best
-from harness.seeds import MAX_SET_SIZE, check_seeds
+from harness.seeds import sweep_eval_seeds
+from harness.sweep_config import RESUMABLE, SweepConfig, config_of_recording
+from harness.sweep_points import (
+    Job,
+    compact,
+    detection_table,
+    first_points,
+    kept_results,
+    learner_fits,
+    match_of,
+    point_entropy,
+    point_jobs,
+    point_record,
+    seed_tables,
+)
 from harness.sweep_recording import (
     INTERRUPTED,
     RECORDING,
     SweepRecorder,
     copy_complete,
     count_complete,
-    point_match_id,
 )
 from harness.tournament import _lock, _unlock
 from recordings import write_atomic
@@ -58,300 +64,6 @@ __all__ = [
     "point_jobs",
     "run_sweep",
 ]
-
-LEARNERS = ("no-defence", "trusted-only", "defended", "oracle")
-
-
-@dataclasses.dataclass(frozen=True)
-class SweepConfig:
-    """Configuration of a sweep; every field is a command-line option."""
-
-    out: str = "out/sweep"
-    """Output directory (sweep.json, report.md, plots, sweep.mcap)."""
-    sigmas: tuple[float, ...] = PAPER_SIGMAS
-    """Adversarial strengths sigma_adv to sweep (0 = clean)."""
-    seeds: tuple[int, ...] = (0, 1, 2)
-    """Seeds: each gives its own clean pool, attack draws and network initialisation."""
-    attack: str = "reward-gradient"
-    """Modification strategy for Table 1 and the learner variants."""
-    cost_attacks: tuple[str, ...] = (
-        "reward-gradient",
-        "state-noise",
-        "action-noise",
-        "reward-noise",
-    )
-    """Attacks compared by cost vs damage (no-defence learner)."""
-    learners: tuple[str, ...] = LEARNERS
-    """Learner variants evaluated at every sigma."""
-    expert: str = "heuristic"
-    """'heuristic' or 'sb3:PATH' (a model zip you trust: loading it unpickles data)."""
-    n_trajectories: int = 300
-    """Clean pool size (demonstrations per point)."""
-    n_trusted: int = 5
-    """Trusted clean set T_C size (learner variants other than no-defence). Small on purpose:
-    BC on 10 heuristic trajectories already matches the expert, leaving nothing to learn
-    from the demonstrations."""
-    n_eval: int = 100
-    """Evaluation episodes per point."""
-    epochs: int = 15
-    """Behaviour-cloning epochs."""
-    flip_frac: float = 0.8
-    """Fraction of a modified trajectory's steps the attack alters (the swap: at most 0.5)."""
-    min_updates: int = 600
-    """At least this many gradient steps per behaviour-cloning fit."""
-    workers: int = 2
-    """Learner actors (each uses one CPU), and the CPUs of the local Ray instance."""
-    address: str = ""
-    """Run the points on the Ray cluster at this address (also RAY_ADDRESS) instead."""
-    record: bool = True
-    """Write DIR/sweep.mcap (every demonstration, modification, decision, episode)."""
-    overwrite: bool = False
-    """Replace the results of an earlier sweep in ``out``."""
-
-    def __post_init__(self) -> None:
-        if not self.sigmas:
-            raise ValueError("need at least one sigma")
-        for s in self.sigmas:
-            check_sigma(s)
-        check_seeds(self.seeds)
-        for a in (self.attack, *self.cost_attacks):
-            if a not in ATTACKS:
-                raise ValueError(f"unknown attack {a!r}; choose from {', '.join(ATTACKS)}")
-        for name in self.learners:
-            if name not in LEARNERS:
-                raise ValueError(f"unknown learner {name!r}; choose from {', '.join(LEARNERS)}")
-        if not (2 <= self.n_trajectories <= MAX_SET_SIZE):
-            raise ValueError(
-                f"n_trajectories must be in [2, {MAX_SET_SIZE}], got {self.n_trajectories}"
-            )
-        if not (1 <= self.n_trusted <= MAX_SET_SIZE):
-            raise ValueError(f"n_trusted must be in [1, {MAX_SET_SIZE}], got {self.n_trusted}")
-        if self.n_eval < 1:
-            raise ValueError(f"n_eval must be >= 1, got {self.n_eval}")
-        if self.epochs < 1:
-            raise ValueError(f"epochs must be >= 1, got {self.epochs}")
-        if self.min_updates < 1:
-            raise ValueError(f"min_updates must be >= 1, got {self.min_updates}")
-        if not (0.0 < self.flip_frac <= 1.0):
-            raise ValueError(f"flip_frac must be in (0, 1], got {self.flip_frac!r}")
-        if self.workers < 1:
-            raise ValueError(f"workers must be >= 1, got {self.workers}")
-        if self.expert != "heuristic" and not self.expert.startswith("sb3:"):
-            raise ValueError(f"unknown expert {self.expert!r}; use 'heuristic' or 'sb3:PATH'")
-        load_expert(self.expert)  # a bad model file is named before any work starts
-
-    def actor_config(self) -> ActorConfig:
-        """What the sweep's expert and learner actors are built with: Algorithm 1 with its
-        default parameters but the sweep's epochs and gradient steps."""
-        return ActorConfig(
-            expert=self.expert,
-            attack=self.attack,
-            flip_frac=self.flip_frac,
-            n_pool=self.n_trajectories,
-            n_trusted=self.n_trusted,
-            learner=LearnerConfig(epochs=self.epochs, min_updates=self.min_updates),
-        )
-
-    @classmethod
-    def fast(cls, **overrides: Any) -> SweepConfig:
-        """A preset that runs in well under a minute (for tests and smoke runs)."""
-        base = dict(
-            sigmas=(0.0, 0.54),
-            seeds=(0,),
-            n_trajectories=30,
-            n_trusted=5,
-            n_eval=6,
-            epochs=3,
-            min_updates=60,
-            cost_attacks=("reward-gradient",),
-            learners=("no-defence", "defended"),
-        )
-        base.update(overrides)
-        return cls(**base)
-
-
-# --------------------------------------------------------------------------- actors
-
-
-def _point_entropy(seed: int, sigma: float, attack: str) -> list[int]:
-    """Seed of the attack's draws at one point: a function of (seed, sigma, attack) only."""
-    tag = int.from_bytes(hashlib.sha256(attack.encode()).digest()[:4], "little")
-    return [int(seed), round(sigma * 10_000), tag]
-
-
-# --------------------------------------------------------------------------- driver
-
-
-def _match_of(key: tuple[int, float, str]) -> str:
-    """The recording's match id of the point (seed, sigma, attack)."""
-    seed, sigma, attack = key
-    return point_match_id(seed, attack, sigma)
-
-
-Job = tuple[int, float, str, tuple[str, ...]]
-"""A sweep point: (seed, sigma, attack, the learner variants trained on it)."""
-
-
-def point_jobs(cfg: SweepConfig) -> list[Job]:
-    """Every point of the sweep, in the order of its outputs: per seed and sigma, the run's
-    attack with every learner variant, then (sigma > 0) each other cost attack with the
-    no-defence learner."""
-    jobs = []
-    for seed in cfg.seeds:
-        for sigma in cfg.sigmas:
-            jobs.append((seed, sigma, cfg.attack, tuple(cfg.learners)))
-            if sigma > 0:
-                for a in cfg.cost_attacks:
-                    if a != cfg.attack:
-                        jobs.append((seed, sigma, a, ("no-defence",)))
-    return jobs
-
-
-def first_points(jobs: list[Job]) -> dict[int, tuple[int, float, str]]:
-    """Seed -> its first point, where its ``trusted-only`` learner is trained (that learner
-    ignores the demonstrations: one fit per seed, its result repeated at every point)."""
-    first: dict[int, tuple[int, float, str]] = {}
-    for job in jobs:
-        first.setdefault(job[0], job[:3])
-    return first
-
-
-def learner_fits(jobs: list[Job]) -> list[tuple[tuple[int, float, str], str]]:
-    """The learner fits the sweep runs, as (point, learner variant): every variant of every
-    point, but ``trusted-only`` once per seed."""
-    first = first_points(jobs)
-    return [
-        (job[:3], name)
-        for job in jobs
-        for name in job[3]
-        if name != "trusted-only" or first[job[0]] == job[:3]
-    ]
-
-
-def _confusion(decisions, mods) -> dict[str, int]:
-    """Modified/clean partitions vs rejected/accepted, from the ground truth (referee side)."""
-    c = Confusion.of(partition_modified(decisions, mods), [not d.accepted for d in decisions])
-    return {
-        "modified": c.modified,
-        "clean": c.clean,
-        "rejected": c.rejected,
-        "tp": c.modified_rejected,
-        "fp": c.clean_rejected,
-        "fn": c.modified_accepted,
-        "tn": c.clean_accepted,
-    }
-
-
-def _rates(c: dict[str, int]) -> dict[str, float]:
-    """Precision and recall of the summed counts ``c``; NaN where undefined (sweep.json's form)."""
-    conf = Confusion(
-        modified_rejected=c["tp"],
-        modified_accepted=c["fn"],
-        clean_rejected=c["fp"],
-        clean_accepted=c["tn"],
-    )
-    return {
-        k: float("nan") if v is None else v
-        for k, v in (("precision", conf.precision), ("recall", conf.recall))
-    }
-
-
-def detection_table(ordered: list[dict], learner: str = "defended") -> list[dict]:
-    """Precision and recall of rejecting modified partitions per (attack, sigma), seeds pooled."""
-    rows: dict[tuple[str, float], dict[str, int]] = {}
-    for r in ordered:
-        for res in r["results"]:
-            if res["learner"] != learner or res["confusion"] is None:
-                continue
-            c = res["confusion"]
-            acc = rows.setdefault((r["attack"], r["sigma"]), dict.fromkeys(c, 0))
-            for k, v in c.items():
-                acc[k] += v
-    return [{"attack": a, "sigma": s, **c, **_rates(c)} for (a, s), c in sorted(rows.items())]
-
-
-def _point_record(job_result: dict, res: dict) -> dict:
-    st = res["stats"]
-    extra = {}
-    if res["confusion"] is not None:
-        c = res["confusion"]
-        extra = {"detection": {**c, **_rates(c)}}
-    return {
-        "sigma": job_result["sigma"],
-        "learner": res["learner"],
-        "seed": job_result["seed"],
-        "attack": job_result["attack"],
-        **st.summary(),
-        "cost_per_demo": job_result["cost_per_demo"],
-        "n_modified": job_result["n_modified"],
-        "seconds": round(res["seconds"], 2),
-        **extra,
-    }
-
-
-def _compact(seed: int, sigma: float, attack: str, demos, mods, results: list[dict]) -> dict:
-    """What the outputs need of a point, once it is recorded: its demonstrations, episodes
-    and decisions are dropped (memory stays bounded by the points in progress)."""
-    return {
-        "seed": seed,
-        "sigma": sigma,
-        "attack": attack,
-        "cost_per_demo": float(sum(m.cost for m in mods) / len(demos)),
-        "n_modified": len(mods),
-        "results": [
-            {
-                "learner": r["learner"],
-                "stats": r["stats"],
-                "seconds": r["seconds"],
-                "confusion": _confusion(r["decisions"], mods) if r["decisions"] else None,
-            }
-            for r in results
-        ],
-    }
-
-
-def _kept_results(kp, lcfg: LearnerConfig) -> list[dict]:
-    """The results of a point read back from an interrupted sweep's recording (its
-    timings are not recorded: 0)."""
-    out = []
-    for name in kp.learners:
-        eps = kp.episodes[name]
-        stats = EvalStats.from_returns(
-            [e.ret for e in eps], [e.seed for e in eps], [e.length for e in eps]
-        )
-        if name == "defended":
-            decisions = kp.decisions
-        elif name == "oracle":  # the referee's, from the ground truth, as when it ran
-            decisions = oracle_decisions(kp.demos, kp.mods, lcfg)
-        else:
-            decisions = []
-        out.append(
-            {
-                "learner": name,
-                "stats": stats,
-                "episodes": eps,
-                "decisions": decisions,
-                "seconds": 0.0,
-            }
-        )
-    return out
-
-
-def _config_of_recording(config: dict[str, Any], out: Path, runtime: dict[str, Any]) -> SweepConfig:
-    """The sweep's configuration read back from its recording, for ``--resume``."""
-    fields = {f.name: f for f in dataclasses.fields(SweepConfig)}
-    unknown = sorted(set(config) - set(fields))
-    if unknown:
-        raise ValueError(
-            f"cannot resume: the recording's configuration has unknown key(s) "
-            f"{', '.join(unknown)}; it was made by another version"
-        )
-    values = {k: tuple(v) if isinstance(v, list) else v for k, v in config.items()}
-    return SweepConfig(**{**values, **runtime, "out": str(out), "overwrite": False})
-
-
-RESUMABLE = ("address", "workers")
-"""Options that may be given with ``--resume`` (they do not change results)."""
 
 
 def run_sweep(
@@ -406,7 +118,7 @@ def run_sweep(
                 config = rec.run_config()
             if not config:
                 raise ValueError(f"cannot resume: {source.name} has no run configuration")
-            cfg = _config_of_recording(config, out, runtime or {})
+            cfg = config_of_recording(config, out, runtime or {})
         assert cfg is not None
         return _sweep(cfg, out, source, progress=progress)
     finally:
@@ -437,11 +149,11 @@ def _sweep(cfg: SweepConfig, out: Path, source: Path | None, *, progress: bool) 
             lcfg = cfg.actor_config().learner
 
             def keep(kp) -> None:
-                res = _kept_results(kp, lcfg)
+                res = kept_results(kp, lcfg)
                 for r in res:
                     if r["learner"] == "trusted-only":
                         kept_trusted[kp.seed] = r
-                kept[(kp.seed, kp.sigma, kp.attack)] = _compact(
+                kept[(kp.seed, kp.sigma, kp.attack)] = compact(
                     kp.seed, kp.sigma, kp.attack, kp.demos, kp.mods, res
                 )
 
@@ -486,11 +198,12 @@ def _sweep(cfg: SweepConfig, out: Path, source: Path | None, *, progress: bool) 
     results.update(kept)
     # Deterministic order for every output, whatever order points finished in.
     ordered = [results[job[:3]] for job in jobs]
-    points = [_point_record(r, res) for r in ordered for res in r["results"]]
+    points = [point_record(r, res) for r in ordered for res in r["results"]]
     doc = {
         "config": dataclasses.asdict(cfg),
         "points": points,
         "detection": detection_table(ordered),
+        **seed_tables(ordered),
         "wall_seconds": round(time.perf_counter() - t0, 1),
     }
     if kept:
@@ -558,7 +271,6 @@ def _run_on_actors(
         ]
         evaluators = EvaluatorPool.start(len(learners), "LunarLander-v3")
         actors = list(learners)
-        seeds_eval = eval_seeds(cfg.n_eval)
 
         names_of = {job[:3]: job[3] for job in jobs}
         need = {job[:3]: set(job[3]) for job in jobs}  # variants not evaluated yet
@@ -609,7 +321,7 @@ def _run_on_actors(
             for job in mine:
                 _, sigma, attack, _ = job
                 d, m = e.attacked.options(num_returns=2).remote(
-                    sigma, attack, _point_entropy(seed, sigma, attack), ready
+                    sigma, attack, point_entropy(seed, sigma, attack), ready
                 )
                 attacked[d] = job
                 point_refs[job[:3]] = (d, m)
@@ -678,7 +390,7 @@ def _run_on_actors(
                 res = [done.pop((key, name)) for name in names_of[key]]
                 if recorder is not None:
                     recorder.point(seed, key[1], key[2], r["demos"], r["mods"], res)
-                results[key] = _compact(seed, key[1], key[2], r["demos"], r["mods"], res)
+                results[key] = compact(seed, key[1], key[2], r["demos"], r["mods"], res)
                 pending.remove(key)
                 del point_refs[key]
             return waiting
@@ -725,7 +437,11 @@ def _run_on_actors(
                 fits_left[key[0]] -= 1
                 forget_done(key[0])
                 ev_ref = evaluators.evaluate(
-                    fit.weights, seeds_eval, match=_match_of(key), round=0, learner=name
+                    fit.weights,
+                    sweep_eval_seeds(key[0], cfg.n_eval),
+                    match=match_of(key),
+                    round=0,
+                    learner=name,
                 )
                 in_eval[ev_ref] = (key, name, fit.decisions, fit.seconds)
             elif ref in in_eval:

@@ -79,10 +79,11 @@ class SweepRecorder:
     ) -> None:
         """One point: ``results`` per learner variant (learner, stats, episodes, decisions).
 
-        Decisions are those of the ``defended`` learner (the oracle's are ground truth, not
-        a learner's, and are not recorded). The round outcome is refereed on the defended
-        learner's decisions when it ran, else on the no-defence learner (which accepts
-        everything)."""
+        Decisions are those of the ``defended`` learner, else of ``partition-rule`` (the
+        latter's follow from the former's scores and thresholds: the same rule without the
+        demonstration-level check; the oracle's are ground truth, not a learner's, and are
+        not recorded). The round outcome is refereed on the recorded decisions, else on the
+        no-defence learner (which accepts everything)."""
         w = self.writer
         match = point_match_id(seed, attack, sigma)
         learners = [res["learner"] for res in results]
@@ -96,7 +97,12 @@ class SweepRecorder:
         for m in mods:
             w.write_modification(m, match=match)
         by_name = {res["learner"]: res for res in results}
-        refereed = by_name.get("defended") or by_name.get("no-defence") or results[0]
+        refereed = (
+            by_name.get("defended")
+            or by_name.get("partition-rule")
+            or by_name.get("no-defence")
+            or results[0]
+        )
         decisions = [dataclasses.replace(d, match=match) for d in refereed["decisions"]]
         for d in decisions:
             w.write_decision(d)

@@ -69,7 +69,14 @@ SWEEP_OPTIONS = {
     "flip_frac": (
         "--flip-frac",
         float,
-        "fraction of a modified trajectory's steps altered (default 0.8)",
+        "fraction of a modified trajectory's steps altered (default 0.8); with "
+        "--locality partition, of the one partition altered",
+    ),
+    "locality": (
+        "--locality",
+        str,
+        "where an attack alters a trajectory: 'trajectory' (default: spread over all of it) "
+        "or 'partition' (one contiguous window inside one of the learner's partitions)",
     ),
     "workers": (
         "--workers",
