@@ -8,7 +8,7 @@ hand. The targets are the project's; ``met`` says whether this run reached them.
 row   name                measured vs baseline
 ====  ==================  ===============================================================
 1     frechet             our batched Fréchet kernel vs ``similaritymeasures.frechet_dist``
-2     learner-round       ``PartitionScorer.score`` on all threads vs on one thread
+2     scorer              ``PartitionScorer.score`` on all threads vs on one thread
 3     policy-eval         a learned chained policy acting vs raw random-action stepping
 4     generation          heuristic-expert trajectory generation vs raw stepping
 5     tournament-cpus     tournament rounds/min on a 2-CPU vs a 1-CPU local Ray instance

@@ -1,5 +1,5 @@
 """Rows of the Fréchet kernel and the learner's scorer: 1 (kernel vs similaritymeasures),
-2 (one learner round, all threads vs one) and the learner's scaling."""
+2 (the scorer: score() at T_C = 1,000, all threads vs one) and the learner's scaling."""
 
 from __future__ import annotations
 
@@ -186,8 +186,8 @@ def row_learner_round(ctx: Context) -> dict[str, Any]:
     return make_row(
         "2",
         what=(
-            f"one learner round: {len(demos)} demonstrations x {n} partitions vs "
-            f"{len(trusted)} clean trajectories"
+            f"the scorer: score() of {len(demos)} demonstrations x {n} partitions vs a "
+            f"trusted set T_C of {len(trusted)}"
         ),
         measured=measured,
         baseline=baseline,

@@ -12,7 +12,7 @@ __all__ = ["ROWS", "TARGETS", "WHAT", "Check", "empty_row", "make_row", "parse_r
 
 ROWS: dict[str, str] = {
     "1": "frechet",
-    "2": "learner-round",
+    "2": "scorer",
     "3": "policy-eval",
     "4": "generation",
     "5": "tournament-cpus",
@@ -113,7 +113,7 @@ def empty_row(rid: str, status: str, message: str) -> dict[str, Any]:
 
 WHAT = {
     "1": "average-Fréchet kernel, 8-D curves of 50 states",
-    "2": "one learner round: score() of demonstrations x 5 partitions vs the clean set",
+    "2": "the scorer: score() of demonstrations x 5 partitions vs the trusted set T_C",
     "3": "policy evaluation: learned chained policy acting",
     "4": "clean-trajectory generation with the heuristic expert",
     "5": "tournament throughput, 2 CPUs vs 1 CPU",
