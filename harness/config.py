@@ -21,12 +21,13 @@ from components.experts import load_expert
 from components.learner_config import MEMORIES, LearnerConfig
 from components.strategies import DEFAULT_SIGMA_GRID, LEARNER_STRATEGIES, check_expert_strategy
 from components.types import ActorConfig
+from harness.seeds import DEVELOPMENT_SEEDS as SEEDS_OF_DEVELOPMENT
 from harness.seeds import check_seeds
 
 __all__ = ["DEVELOPMENT_SEEDS", "TOURNAMENT_HINTS", "TournamentConfig", "load_toml"]
 
 
-DEVELOPMENT_SEEDS: tuple[int, ...] = (60, 61, 62)
+DEVELOPMENT_SEEDS: tuple[int, ...] = SEEDS_OF_DEVELOPMENT["tournament"]
 """Match seeds on which the game's defaults (memory, warm updates, the strategies' bounds
 and arms, DAgger) were chosen. The default seeds (0, 1, 2), disjoint from these, are the
 ones the README reports: no constant was chosen on them."""

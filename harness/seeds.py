@@ -62,12 +62,18 @@ def sweep_eval_seeds(seed: int, n_eval: int) -> list[int]:
     return eval_seeds(int(n_eval), offset=int(seed) * EVAL_BLOCK)
 
 
-DEVELOPMENT_SEEDS = (*range(0, 10), *range(60, 70))
-"""Seeds on which constants may be chosen (the defaults' 0, 1, 2 among them: the defence's
-and the attack's constants were chosen on them)."""
-CONFIRMATION_SEEDS = {
+DEVELOPMENT_SEEDS: dict[str, tuple[int, ...]] = {
+    "tournament": (60, 61, 62),
+    "sweep": (0, 1, 2),
+}
+"""Seeds on which constants were chosen, per experiment: the game's defaults (memory, warm
+updates, the strategies' bounds and arms, DAgger) on 60-62, so that the default
+tournament's seeds 0-2 report; the defence's and the attack's constants (quantiles,
+beta_mid, the curve's action weight, flip fraction) on the sweep's default seeds 0-2, which
+therefore are the quick run and not a confirmation."""
+CONFIRMATION_SEEDS: dict[str, tuple[int, ...]] = {
     "tournament": tuple(range(10, 20)),
     "sweep": tuple(range(20, 30)),
 }
-"""Seeds of the reported headline runs, disjoint from :data:`DEVELOPMENT_SEEDS`; no constant
-is changed after a confirmation run has been looked at."""
+"""Seeds of the headline runs, disjoint from every development seed; the constants were
+frozen before these runs and not changed after."""

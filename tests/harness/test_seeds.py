@@ -22,3 +22,27 @@ def test_seed_blocks_are_disjoint_and_below_the_evaluation_seeds():
     with pytest.raises(ValueError, match=r"\[0, 100\)"):
         TournamentConfig.fast(seeds=(100,))
     assert TournamentConfig.fast(seeds=(99,)).seeds == (99,)
+
+
+def test_development_and_confirmation_seeds_are_disjoint():
+    from harness.seeds import CONFIRMATION_SEEDS, DEVELOPMENT_SEEDS, SEED_LIMIT
+
+    dev = {s for seeds in DEVELOPMENT_SEEDS.values() for s in seeds}
+    confirm = {s for seeds in CONFIRMATION_SEEDS.values() for s in seeds}
+    assert not dev & confirm
+    assert all(len(seeds) >= 10 for seeds in CONFIRMATION_SEEDS.values())
+    assert all(0 <= s < SEED_LIMIT for s in dev | confirm)
+    # the quick runs are not confirmations
+    assert not set(SweepConfig().seeds) & confirm
+
+
+def test_every_sweep_seed_has_its_own_evaluation_episodes():
+    from components.evaluation import EVAL_SEED_BASE
+    from harness.seeds import EVAL_BLOCK, sweep_eval_seeds
+
+    a, b = sweep_eval_seeds(0, EVAL_BLOCK), sweep_eval_seeds(1, EVAL_BLOCK)
+    assert len(set(a)) == len(a) == EVAL_BLOCK and not set(a) & set(b)
+    assert min(a) >= EVAL_SEED_BASE
+    assert sweep_eval_seeds(3, 5) == sweep_eval_seeds(3, 5)
+    with pytest.raises(ValueError, match="n_eval must be in"):
+        sweep_eval_seeds(0, EVAL_BLOCK + 1)
