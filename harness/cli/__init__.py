@@ -12,12 +12,21 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from harness.cli import audit, bench, recover, replay, sweep, tournament, train_expert
+from harness.cli import (
+    audit,
+    bench,
+    recover,
+    regenerate,
+    replay,
+    sweep,
+    tournament,
+    train_expert,
+)
 from harness.cli.loopback import LOOPBACK_ENV, loopback_only
 
 __all__ = ["COMMANDS", "EXAMPLES", "LOOPBACK_ENV", "build_parser", "loopback_only", "main"]
 
-COMMANDS = (tournament, sweep, train_expert, audit, recover, replay, bench)
+COMMANDS = (tournament, sweep, train_expert, audit, recover, replay, bench, regenerate)
 """Every subcommand, in the order ``lfd-arena --help`` lists them: each module's
 ``register(subparsers)`` adds its parser and sets its handler as ``func``."""
 
@@ -32,6 +41,7 @@ examples:
   lfd-arena audit out/sweep/sweep.mcap
   lfd-arena replay runs/RUN_ID/tournament.mcap
   lfd-arena bench --fast --out /tmp/bench
+  lfd-arena regenerate --list                   every run behind docs/, with its command
 """
 
 

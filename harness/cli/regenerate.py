@@ -1,0 +1,42 @@
+"""``lfd-arena regenerate``: rerun what ``docs/`` and ``BENCHMARKS.md`` show (:mod:`harness.regenerate`)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+__all__ = ["register"]
+
+
+def _names(text: str) -> tuple[str, ...]:
+    return tuple(x for x in text.replace(",", " ").split() if x)
+
+
+def run(args: argparse.Namespace) -> int:
+    from harness.regenerate import regenerate, select
+
+    runs = select(args.only)
+    if args.list:
+        for r in runs:
+            print(f"{r.name:26s} ~{r.minutes:3.0f} min  lfd-arena {' '.join(r.argv)}  ({r.what})")
+        return 0
+    root = Path(args.root)
+    if not (root / "pyproject.toml").is_file():
+        raise ValueError(f"{str(root)!r} is not the repository's root (no pyproject.toml)")
+    seconds = regenerate(runs, root)
+    print(f"regenerated {', '.join(seconds)} in {sum(seconds.values()) / 60:.1f} min")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "regenerate",
+        help="rerun every run behind docs/ and BENCHMARKS.md (or the ones named)",
+        description="Run each named run (default: all, hours on 2 cores) in a fresh process "
+        "and replace docs/NAME with its reports, JSON and plots once it has finished; "
+        "`--list` prints every run with its command and seeds.",
+    )
+    p.add_argument("--only", type=_names, default=None, help="comma-separated run names")
+    p.add_argument("--list", action="store_true", help="print the runs and their commands only")
+    p.add_argument("--root", default=".", help="the repository's root (default: .)")
+    p.set_defaults(func=run)

@@ -1,0 +1,172 @@
+"""Every run behind the figures and tables of ``docs/`` and ``BENCHMARKS.md``, by name, with
+the exact command and seeds, and how to regenerate them (``lfd-arena regenerate``).
+
+Each run writes into a temporary directory next to its target; only a run that finished
+replaces its ``docs/NAME`` (reports, ``results.json`` / ``sweep.json`` and plots; the
+recordings are left out: they are large and every figure is read from the JSON), so an
+interrupted or failed run leaves the committed outputs as they were.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from harness.seeds import CONFIRMATION_SEEDS
+
+__all__ = ["RUNS", "Run", "regenerate", "select"]
+
+
+def _seeds(seeds: Sequence[int]) -> str:
+    return ",".join(str(s) for s in seeds)
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    """One run behind ``docs/NAME`` (or, for the benchmark, the repository's root files)."""
+
+    name: str
+    argv: tuple[str, ...]
+    """The ``lfd-arena`` arguments, without the output option (added per command)."""
+    what: str
+    minutes: float
+    """Wall minutes on a 2-core machine, roughly (for the plan printed before running)."""
+
+    @property
+    def command(self) -> str:
+        return self.argv[0]
+
+
+_SWEEP10 = CONFIRMATION_SEEDS["sweep"]
+_TOURN10 = CONFIRMATION_SEEDS["tournament"]
+
+RUNS: tuple[Run, ...] = (
+    Run("sweep", ("sweep",), "the quick sweep: defaults, development seeds 0-2", 10),
+    Run(
+        "sweep-10seeds",
+        ("sweep", "--seeds", _seeds(_SWEEP10), "--cost-attacks", "reward-gradient"),
+        "headline sweep, whole-trajectory attack, confirmation seeds",
+        25,
+    ),
+    Run(
+        "sweep-localized-10seeds",
+        (
+            "sweep",
+            "--seeds",
+            _seeds(_SWEEP10),
+            "--cost-attacks",
+            "reward-gradient",
+            "--locality",
+            "partition",
+        ),
+        "headline sweep, localized attack (one window in one partition), confirmation seeds",
+        25,
+    ),
+    Run("sweep-paper", ("sweep", "--n-trajectories", "1000"), "the paper-scale sweep", 40),
+    Run("tournament", ("tournament",), "the default tournament (report seeds 0-2)", 8),
+    Run(
+        "tournament-aggregate",
+        ("tournament", "--memory", "aggregate"),
+        "the default tournament with the aggregate-forever memory",
+        8,
+    ),
+    Run(
+        "tournament-best-10seeds",
+        (
+            "tournament",
+            "--expert-strategies",
+            "best",
+            "--learner-strategies",
+            "no-defence,paper",
+            "--seeds",
+            _seeds(_TOURN10),
+        ),
+        "the best response against no defence and the paper rule, confirmation seeds",
+        15,
+    ),
+    Run("figure3", ("tournament", "--preset", "figure3"), "Figure 3 through the game", 12),
+    Run("bench", ("bench",), "lfd-arena bench: BENCHMARKS.md, benchmarks.json", 6),
+)
+"""Every run, in the order ``lfd-arena regenerate`` runs them."""
+
+KEEP = ("*.md", "*.json", "*.png")
+"""What of a run's output goes into ``docs/NAME``."""
+
+
+def select(names: Sequence[str] | None) -> list[Run]:
+    """The runs named (every run for None), in :data:`RUNS` order; an unknown name is an error."""
+    if not names:
+        return list(RUNS)
+    known = {r.name: r for r in RUNS}
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise ValueError(
+            f"unknown run(s) {', '.join(unknown)}; choose from {', '.join(r.name for r in RUNS)}"
+        )
+    return [r for r in RUNS if r.name in set(names)]
+
+
+def _argv(run: Run, tmp: Path) -> list[str]:
+    if run.command == "sweep":
+        return [*run.argv, "--out", str(tmp / run.name), "--no-record"]
+    if run.command == "tournament":
+        return [*run.argv, "--out", str(tmp), "--run-id", run.name, "--replay", "false"]
+    return [*run.argv, "--out", str(tmp / run.name)]
+
+
+def _install(src: Path, dest: Path) -> list[str]:
+    """Replace ``dest`` by the kept files of ``src`` (built beside it, then swapped in)."""
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    staged = Path(tempfile.mkdtemp(prefix=f".{dest.name}-", dir=dest.parent))
+    names = sorted({p.name for pattern in KEEP for p in src.glob(pattern) if p.is_file()})
+    for n in names:
+        shutil.copy2(src / n, staged / n)
+    if dest.exists():
+        old = dest.with_name(f".{dest.name}-old")
+        shutil.rmtree(old, ignore_errors=True)
+        dest.rename(old)
+        staged.rename(dest)
+        shutil.rmtree(old)
+    else:
+        staged.rename(dest)
+    return names
+
+
+def regenerate(
+    runs: Sequence[Run],
+    root: Path,
+    *,
+    say: Callable[[str], None] = print,
+    python: str = sys.executable,
+) -> dict[str, float]:
+    """Run each of ``runs`` (``python -m harness.cli ...``, a fresh process each) and
+    install its outputs under ``root`` (``docs/NAME``; the benchmark's at ``root``).
+    Returns the wall seconds per run; stops at the first run that fails."""
+    root = Path(root)
+    seconds: dict[str, float] = {}
+    total = sum(r.minutes for r in runs)
+    say(f"{len(runs)} run(s), about {total:.0f} min on 2 cores")
+    for k, run in enumerate(runs, 1):
+        with tempfile.TemporaryDirectory(prefix="lfd-regen-") as tmp:
+            argv = _argv(run, Path(tmp))
+            say(f"[{k}/{len(runs)}] {run.name}: lfd-arena {' '.join(argv)}")
+            t0 = time.perf_counter()
+            code = subprocess.call([python, "-m", "harness.cli", *argv])
+            seconds[run.name] = time.perf_counter() - t0
+            if code != 0:
+                raise RuntimeError(f"{run.name} failed (exit {code}); docs/{run.name} is unchanged")
+            out = Path(tmp) / run.name
+            dest = root if run.command == "bench" else root / "docs" / run.name
+            if run.command == "bench":
+                for n in sorted(p.name for pattern in KEEP for p in out.glob(pattern)):
+                    shutil.copy2(out / n, root / n)
+            else:
+                _install(out, dest)
+            say(f"    {seconds[run.name]:.0f} s -> {dest}")
+    return seconds

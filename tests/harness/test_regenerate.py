@@ -1,0 +1,32 @@
+"""lfd-arena regenerate: a run replaces its docs/NAME only once it has finished."""
+
+import pytest
+
+from harness.cli import main
+from harness.regenerate import RUNS, Run, regenerate, select
+
+
+def test_every_run_is_listed_with_its_command(capsys):
+    assert main(["regenerate", "--list"]) == 0
+    out = capsys.readouterr().out
+    assert len(out.strip().splitlines()) == len(RUNS)
+    assert "--seeds 20,21,22,23,24,25,26,27,28,29" in out and "--locality partition" in out
+    with pytest.raises(ValueError, match="unknown run"):
+        select(["nope"])
+
+
+def test_a_run_replaces_its_outputs_only_when_it_succeeds(tmp_path):
+    (tmp_path / "pyproject.toml").write_text("")
+    ok = Run("quick", ("sweep", "--fast"), "a quick sweep", 1)
+    regenerate([ok], tmp_path, say=lambda _: None)
+    docs = tmp_path / "docs" / "quick"
+    names = sorted(p.name for p in docs.iterdir())
+    assert {"report.md", "sweep.json", "reward_vs_sigma.png"} <= set(names)
+    assert not any(n.endswith(".mcap") for n in names)
+    before = {p.name: p.read_bytes() for p in docs.iterdir()}
+
+    bad = Run("quick", ("sweep", "--fast", "--sigmas", "2"), "fails at once", 1)
+    with pytest.raises(RuntimeError, match="docs/quick is unchanged"):
+        regenerate([bad], tmp_path, say=lambda _: None)
+    assert {p.name: p.read_bytes() for p in docs.iterdir()} == before
+    assert sorted(p.name for p in (tmp_path / "docs").iterdir()) == ["quick"]
