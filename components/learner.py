@@ -30,7 +30,7 @@ import numpy as np
 
 from components.chained_policy import ChainedPolicy
 from components.learner_config import LearnerConfig
-from components.policies import MLPPolicy, train_bc, train_bc_stacked
+from components.policies import MLPPolicy, train_bc, train_bc_many, train_bc_stacked
 from components.scoring import (
     PartitionScorer,
     check_threshold,
@@ -113,7 +113,7 @@ class DefendedLearner:
         self.trusted_data = [_PartData(list(d.obs), list(d.acts), list(d.w)) for d in self.data]
         self.trusted_sel = (list(sel_obs), list(sel_y))
         self.selector = self._train_selector()
-        self.base = [self._train(i, init=None) for i in range(n)]
+        self.base = self._train(list(range(n)), [None] * n)
         self.base_selector = self.selector
         self.policies = list(self.base)
         self._thresholds: tuple[float, float] | None = None
@@ -140,19 +140,18 @@ class DefendedLearner:
             min_updates=min_updates,
         )
 
-    def _train(self, i: int, init: MLPPolicy | None) -> MLPPolicy:
-        """A full fit of Pi_i from ``init`` on its data (the budget-bound refits of
-        :meth:`play` train the Pi_i together: :func:`train_bc_stacked`)."""
-        obs, acts, w = self.data[i].arrays()
-        return train_bc(
-            obs,
-            acts,
-            w,
-            seed=self.seed * 101 + i,
+    def _train(self, parts: Sequence[int], inits: Sequence[MLPPolicy | None]) -> list[MLPPolicy]:
+        """Full fits of the Pi_i of ``parts``, each from its init on its data, computed
+        together as one stacked model (:func:`train_bc_many`: each equal to its own
+        ``train_bc`` fit up to rounding; the budget-bound refits of :meth:`play` use
+        :func:`train_bc_stacked`)."""
+        return train_bc_many(
+            [self.data[i].arrays() for i in parts],
+            list(inits),
+            seeds=[self.seed * 101 + i for i in parts],
             epochs=self.cfg.epochs,
             hidden=self.cfg.hidden,
-            init=init,
-            name=f"pi_{i}",
+            names=[f"pi_{i}" for i in parts],
             min_updates=self.cfg.min_updates,
         )
 
@@ -307,8 +306,9 @@ class DefendedLearner:
         return touched
 
     def _retrain(self, touched: set[int]) -> ChainedPolicy:
-        for i in sorted(touched):
-            self.policies[i] = self._train(i, init=self.base[i])
+        parts = sorted(touched)
+        for i, pol in zip(parts, self._train(parts, [self.base[i] for i in parts]), strict=True):
+            self.policies[i] = pol
         if touched:
             # the initiation sets follow the accepted data too: more states covered
             self.selector = self._train_selector()
@@ -405,6 +405,7 @@ class DefendedLearner:
         fits: list[
             tuple[int, MLPPolicy, int]
         ] = []  # (partition, start, seed) of the warm-budget fits
+        full: list[int] = []  # the partitions refitted in full (warm == 0)
         for i in range(n):
             was = {key: b for key, b in old.items() if key[1] == i}
             now = {key: b for key, b in accepted.items() if key[1] == i}
@@ -416,11 +417,13 @@ class DefendedLearner:
             if not now:  # nothing of partition i accepted any more: T_C's policy itself
                 self.policies[i] = self.base[i]
             elif warm == 0:  # a full fit from T_C's policy
-                self.policies[i] = self._train(i, init=self.base[i])
+                full.append(i)
             elif lost:  # from T_C's policy, seeded by the partition: a function of the data alone
                 fits.append((i, self.base[i], self.seed * 101 + i))
             else:  # the data only grew: continue
                 fits.append((i, self.policies[i], self.seed * 101 + i + 7_919 * int(round)))
+        for i, pol in zip(full, self._train(full, [self.base[i] for i in full]), strict=True):
+            self.policies[i] = pol
         if fits:  # the Pi_i to refit train together, as one stacked model
             fitted = train_bc_stacked(
                 [self.data[i].arrays() for i, _, _ in fits],

@@ -17,7 +17,13 @@ from torch import nn
 
 from components.types import N_ACTIONS, OBS_DIM, Trajectory
 
-__all__ = ["MLPPolicy", "stack_transitions", "train_bc", "train_bc_stacked"]
+__all__ = [
+    "MLPPolicy",
+    "stack_transitions",
+    "train_bc",
+    "train_bc_many",
+    "train_bc_stacked",
+]
 
 
 class MLPPolicy:
@@ -159,6 +165,62 @@ def train_bc(
     return MLPPolicy.from_torch(net, name=name)
 
 
+def _bc_steps(n: int, epochs: int, batch_size: int, min_updates: int) -> int:
+    """The gradient steps of :func:`train_bc` on ``n`` samples: whole epochs, at least
+    ``epochs`` and at least ``min_updates`` steps."""
+    per_epoch = math.ceil(n / batch_size)
+    return max(epochs, math.ceil(min_updates / per_epoch)) * per_epoch
+
+
+def train_bc_many(
+    data: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    inits: Sequence[MLPPolicy | None],
+    *,
+    seeds: Sequence[int],
+    hidden: Sequence[int] = (64, 64),
+    epochs: int = 30,
+    batch_size: int = 512,
+    lr: float = 3e-3,
+    names: Sequence[str] | None = None,
+    min_updates: int = 600,
+) -> list[MLPPolicy]:
+    """K :func:`train_bc` fits computed as one stacked model: policy k trained on its own
+    (obs, acts, weights) from ``inits[k]`` (None: a network initialised from ``seeds[k]``)
+    with exactly the schedule :func:`train_bc` would use (its epochs, minimum updates,
+    seeded minibatch permutations and Adam), so each result equals ``train_bc``'s up to
+    floating-point rounding. A data set with no positive weight returns its start policy,
+    as ``train_bc`` does."""
+    k = len(data)
+    if not (k == len(inits) == len(seeds)):
+        raise ValueError(
+            f"need one init and one seed per data set, got {k}, {len(inits)}, {len(seeds)}"
+        )
+    names = list(names) if names is not None else [f"bc_{j}" for j in range(k)]
+    gens, starts, counts = [], [], []
+    for j, ((_, _, w), init) in enumerate(zip(data, inits, strict=True)):
+        gen = torch.Generator().manual_seed(int(seeds[j]))
+        net = init.to_torch() if init is not None else _new_net(hidden, gen)
+        gens.append(gen)
+        starts.append(MLPPolicy.from_torch(net, name=names[j]))
+        n = int((np.asarray(w, np.float32) > 0).sum())
+        counts.append(_bc_steps(n, epochs, batch_size, min_updates) if n else 0)
+    out = list(starts)
+    todo = [j for j in range(k) if counts[j]]
+    if todo:
+        fitted = _stacked(
+            [data[j] for j in todo],
+            [starts[j] for j in todo],
+            gens=[gens[j] for j in todo],
+            updates=[counts[j] for j in todo],
+            batch_size=batch_size,
+            lr=lr,
+            names=[names[j] for j in todo],
+        )
+        for j, pol in zip(todo, fitted, strict=True):
+            out[j] = pol
+    return out
+
+
 def train_bc_stacked(
     data: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]],
     inits: Sequence[MLPPolicy],
@@ -184,6 +246,31 @@ def train_bc_stacked(
         raise ValueError(
             f"need one init and one seed per data set, got {k}, {len(inits)}, {len(seeds)}"
         )
+    return _stacked(
+        data,
+        inits,
+        gens=[torch.Generator().manual_seed(int(s)) for s in seeds],
+        updates=[int(updates)] * k,
+        batch_size=batch_size,
+        lr=lr,
+        names=names,
+    )
+
+
+def _stacked(
+    data: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    inits: Sequence[MLPPolicy],
+    *,
+    gens: Sequence[torch.Generator],
+    updates: Sequence[int],
+    batch_size: int,
+    lr: float,
+    names: Sequence[str] | None,
+) -> list[MLPPolicy]:
+    """The stacked trainer: policy k takes ``updates[k]`` steps, its minibatches drawn from
+    ``gens[k]``; a policy with fewer steps than the longest is read out after its last step
+    (the later steps of the others never touch its parameters)."""
+    k = len(data)
     if k == 0:
         return []
     shapes = [[w.shape for w, _ in p.layers] for p in inits]
@@ -212,14 +299,15 @@ def train_bc_stacked(
         )
         params += [wt, bt]
     opt = torch.optim.Adam(params, lr=lr)
+    n_layers = len(params) // 2
+    steps = max((int(u) for u in updates), default=0)
     # every policy's minibatch indices for all the steps, into one concatenated data set
     # whose extra last row (weight 0) pads the short batches
     bsz = min(batch_size, max(len(y) for y in ys))
-    steps = int(updates)
     index = np.full((k, max(steps, 0), bsz), sum(len(y) for y in ys), np.int64)
     offset = 0
     for j in range(k):
-        gen, n = torch.Generator().manual_seed(int(seeds[j])), len(ys[j])
+        gen, n = gens[j], len(ys[j])
         batches: list[np.ndarray] = []
         while len(batches) < steps:
             perm = torch.randperm(n, generator=gen).numpy()
@@ -231,7 +319,21 @@ def train_bc_stacked(
     y_all = torch.cat([*ys, torch.zeros(1, dtype=torch.int64)])
     w_all = torch.cat([*ws, torch.zeros(1)])
     index_t = torch.from_numpy(index)
-    n_layers = len(params) // 2
+
+    def read(j: int) -> MLPPolicy:
+        layers = [
+            (
+                params[2 * i][j].detach().numpy().copy(),
+                params[2 * i + 1][j, 0].detach().numpy().copy(),
+            )
+            for i in range(n_layers)
+        ]
+        return MLPPolicy(layers, name=names[j])
+
+    out: list[MLPPolicy | None] = [None] * k
+    for j in range(k):
+        if int(updates[j]) <= 0:
+            out[j] = read(j)
     for t in range(steps):
         idx = index_t[:, t, :]
         xb, yb, wb = x_all[idx], y_all[idx], w_all[idx]
@@ -247,14 +349,7 @@ def train_bc_stacked(
         opt.zero_grad()
         loss.backward()
         opt.step()
-    out = []
-    for j in range(k):
-        layers = [
-            (
-                params[2 * i][j].detach().numpy().copy(),
-                params[2 * i + 1][j, 0].detach().numpy().copy(),
-            )
-            for i in range(n_layers)
-        ]
-        out.append(MLPPolicy(layers, name=names[j]))
-    return out
+        for j in range(k):
+            if int(updates[j]) == t + 1:
+                out[j] = read(j)
+    return [p if p is not None else read(j) for j, p in enumerate(out)]

@@ -15,6 +15,7 @@ row   name                measured vs baseline
 6     recording           the same tournament with the MCAP recording on vs off
 7     memory              peak RSS of driver + Ray processes vs the idle Ray instance
 8     sweep               the paper-scale sweep (estimated from a smaller one, or run)
+9     defended-fit        one defended fit at paper scale vs ``train_bc`` on the same data
 scal  scaling             cost of ``score()`` vs #demonstrations and vs partition length
 ====  ==================  ===============================================================
 

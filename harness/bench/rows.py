@@ -19,6 +19,7 @@ ROWS: dict[str, str] = {
     "6": "recording",
     "7": "memory",
     "8": "sweep",
+    "9": "defended-fit",
     "scaling": "learner-scaling",
 }
 """Row id -> name. ``--only`` accepts either."""
@@ -120,6 +121,7 @@ WHAT = {
     "6": "tournament with full MCAP recording vs recording off",
     "7": "peak memory of the tournament, Ray workers included",
     "8": "paper-scale sweep wall time",
+    "9": "one defended fit at paper scale vs plain behaviour cloning",
 }
 TARGETS = {
     "1": "ratio >= 1000 and ns/cell (1 thread) <= 1.5",
@@ -130,6 +132,7 @@ TARGETS = {
     "6": "ratio <= 1.1",
     "7": "peak GiB <= 4",
     "8": "minutes <= 30",
+    "9": "seconds (2 threads) <= 5",
 }
 
 

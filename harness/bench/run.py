@@ -16,6 +16,7 @@ from typing import Any
 from tqdm import tqdm
 
 from harness.bench.context import Context
+from harness.bench.fit import row_defended_fit
 from harness.bench.frechet import row_frechet, row_learner_round, run_scaling
 from harness.bench.measure import json_safe, loadavg_1min, machine_info
 from harness.bench.render import markdown, plot_scaling
@@ -79,6 +80,7 @@ def run_bench(
         "6": lambda: row_recording(ctx),
         "7": lambda: row_memory(ctx, full=full_memory),
         "8": lambda: row_sweep(ctx, full=full_sweep),
+        "9": lambda: row_defended_fit(ctx),
     }
     results: list[dict[str, Any]] = []
     scaling: dict[str, Any] | None = None

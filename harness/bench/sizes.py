@@ -51,6 +51,11 @@ class Sizes:
         default_factory=lambda: dict(seeds=(0,), sigmas=(0.0, 0.54))
     )
     """Row 8: the measured smaller sweep (overrides of the paper-scale SweepConfig)."""
+    # row 9
+    fit_demos: int = PAPER_DEMOS
+    fit_trusted: int = 5
+    """The sweep's T_C size."""
+    fit_repeat: int = 1
     # scaling
     scaling_demos: tuple[int, ...] = (50, 100, 200, 400)
     scaling_trusted: int = 200
@@ -81,6 +86,7 @@ class Sizes:
             tournament=dict(rounds=1),
             memory_default=False,
             idle_seconds=1.5,
+            fit_demos=100,
             scaling_demos=(25, 50, 100, 200),
             scaling_trusted=100,
             scaling_length_demos=100,

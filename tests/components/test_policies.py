@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from components.policies import MLPPolicy, stack_transitions, train_bc
 
@@ -79,3 +80,33 @@ def test_stacked_training_ignores_zero_weight_samples():
     (b,) = train_bc_stacked([padded], [init], seeds=[3], updates=20)
     for p, q in zip(a.weights(), b.weights(), strict=True):
         np.testing.assert_allclose(p, q, atol=2e-5)
+
+
+@pytest.mark.parametrize("with_init", [False, True])
+def test_stacked_fits_equal_one_train_bc_each(heuristic_pool, with_init):
+    """train_bc_many runs train_bc's schedule (epochs, minimum updates, seeded minibatches,
+    Adam) for every data set in one stacked model: the same policies up to rounding, also
+    for data sets of different sizes (different step counts) and one with no positive
+    weight (returned unchanged)."""
+    from components.policies import train_bc_many
+
+    data = [stack_transitions(heuristic_pool[k : k + 2 + k]) for k in range(3)]
+    o, a, w = data[1]
+    data[1] = (o, a, np.where(np.arange(len(w)) % 3 == 0, 0.25, 1.0).astype(np.float32))
+    o, a, w = data[2]
+    data.append((o[:10], a[:10], np.zeros(10, np.float32)))
+    inits = (
+        [train_bc(*data[0], seed=9, epochs=1, min_updates=1) for _ in data]
+        if with_init
+        else [None] * len(data)
+    )
+    kw = dict(epochs=2, min_updates=30, hidden=(16,))
+    ref = [train_bc(o, a, w, seed=100 + k, init=inits[k], **kw) for k, (o, a, w) in enumerate(data)]
+    got = train_bc_many(data, inits, seeds=[100 + k for k in range(len(data))], **kw)
+    assert len({len(d[1]) for d in data[:3]}) == 3  # three different step counts
+    for r, g in zip(ref, got, strict=True):
+        for x, y in zip(r.weights(), g.weights(), strict=True):
+            np.testing.assert_allclose(x, y, atol=1e-5)
+    if with_init:  # nothing to learn from: the start policy itself
+        for x, y in zip(got[3].weights(), inits[3].weights(), strict=True):
+            np.testing.assert_array_equal(x, y)

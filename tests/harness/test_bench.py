@@ -194,3 +194,18 @@ def test_scaling_plot_and_section():
     }
     md = bench.markdown(doc, with_plot=True)
     assert "![learner scaling](learner_scaling.png)" in md and "slope **2.00**" in md
+
+
+def test_defended_fit_row_times_the_fit_beside_plain_bc():
+    from harness.bench.sizes import Sizes
+
+    doc = run_bench(["9"], fast=True, out=None, progress=False, sizes=Sizes.fast(fit_demos=12))
+    (row,) = doc["rows"]
+    assert row["status"] == "ok", row["notes"]
+    assert row["ratio"] == pytest.approx(row["measured"] / row["baseline"])
+    d = row["details"]
+    assert 0 < d["scoring_seconds"] < row["measured"]
+    assert d["partition_policies_stacked_seconds"] > 0 and d["partition_policies_loop_seconds"] > 0
+    assert 0.0 <= d["accepted_fraction"] <= 1.0
+    for f in ROW_FIELDS:
+        assert f in row
