@@ -14,7 +14,15 @@ from typing import Any, NamedTuple
 import numpy as np
 import scipy.optimize
 
-__all__ = ["Exploitability", "NashResult", "exploitability", "solve_zero_sum"]
+__all__ = [
+    "Exploitability",
+    "NashBootstrap",
+    "NashResult",
+    "bootstrap_nash",
+    "exploitability",
+    "solve_zero_sum",
+    "support",
+]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -119,3 +127,59 @@ def exploitability(payoff: np.ndarray, row: np.ndarray, col: np.ndarray) -> Expl
     aq, pa = a @ q, p @ a
     v = float(p @ aq)
     return Exploitability(max(0.0, float(aq.max()) - v), max(0.0, v - float(pa.min())))
+
+
+@dataclasses.dataclass(frozen=True)
+class NashBootstrap:
+    """How the equilibrium of a meta-game moves when its seeds are resampled."""
+
+    resamples: int
+    support_stable: float
+    """Fraction of resamples whose equilibrium has the same support (both players) as the
+    equilibrium of all seeds."""
+    value_ci95: tuple[float, float]
+    """2.5 and 97.5 percentiles of the game's value over the resamples."""
+    row_in_support: tuple[float, ...]
+    """Per row strategy: fraction of resamples in which it has positive probability."""
+    col_in_support: tuple[float, ...]
+    """Per column strategy: the same."""
+
+
+def support(result: NashResult, tol: float = 1e-6) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """The strategies each player plays with probability above ``tol``."""
+    rows = tuple(int(i) for i in np.flatnonzero(result.row_strategy > tol))
+    cols = tuple(int(j) for j in np.flatnonzero(result.col_strategy > tol))
+    return rows, cols
+
+
+def bootstrap_nash(
+    by_seed: Any, *, n_boot: int = 1000, seed: int = 0, tol: float = 1e-6
+) -> NashBootstrap:
+    """Resample the seeds of ``by_seed`` (shape (S, rows, cols): one payoff matrix per seed,
+    a seed being one replicate) with replacement ``n_boot`` times, solve the game of each
+    resample's mean matrix, and report how often the support matches that of all seeds, the
+    value's 95% percentile interval and how often each strategy is in the support."""
+    a = np.asarray(by_seed, np.float64)
+    if a.ndim != 3 or a.shape[0] < 1:
+        raise ValueError(f"need one payoff matrix per seed, shape (S, rows, cols), got {a.shape}")
+    point = support(solve_zero_sum(a.mean(axis=0)), tol)
+    rng = np.random.default_rng(seed)
+    same, values = 0, []
+    rows_in = np.zeros(a.shape[1])
+    cols_in = np.zeros(a.shape[2])
+    for _ in range(int(n_boot)):
+        res = solve_zero_sum(a[rng.integers(0, a.shape[0], a.shape[0])].mean(axis=0))
+        sup = support(res, tol)
+        same += sup == point
+        values.append(res.value)
+        rows_in[list(sup[0])] += 1
+        cols_in[list(sup[1])] += 1
+    lo, hi = np.percentile(values, [2.5, 97.5])
+    n = float(n_boot)
+    return NashBootstrap(
+        resamples=int(n_boot),
+        support_stable=same / n,
+        value_ci95=(float(lo), float(hi)),
+        row_in_support=tuple(float(x) / n for x in rows_in),
+        col_in_support=tuple(float(x) / n for x in cols_in),
+    )

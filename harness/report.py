@@ -447,12 +447,25 @@ def write_tournament_report(out: Path, results: dict) -> None:
         "",
         f"Game value: {nash['value']:.1f} (exploitability of the solution {nash['exploitability']:.2g}).",
         "",
-        "| side | strategy | probability |",
-        "|---|---|---|",
+        "| side | strategy | probability |"
+        + (" in support (bootstrap) |" if nash.get("bootstrap") else ""),
+        "|---|---|---|" + ("---|" if nash.get("bootstrap") else ""),
     ]
+    boot = nash.get("bootstrap")
     for side in ("learner", "expert"):
         for name, p in nash[side].items():
-            lines.append(f"| {side} | {name} | {p:.3f} |")
+            inside = f" | {boot[side + '_in_support'][name]:.0%}" if boot else ""
+            lines.append(f"| {side} | {name} | {p:.3f}{inside} |")
+    if boot:
+        lo, hi = boot["value_ci95"]
+        lines += [
+            "",
+            f"Bootstrap over the {len(boot['seeds'])} seeds ({boot['resamples']} resamples of "
+            "the seeds, each solved on its mean payoff matrix; the last column above is how "
+            "often a strategy is in the equilibrium's support): the support equals that of "
+            f"all seeds in {boot['support_stable']:.0%} of the resamples; the value's 95% "
+            f"interval is [{lo:.1f}, {hi:.1f}].",
+        ]
     lines += [
         "",
         "## Learning curves (mean reward per round; 95% interval over seeds)",

@@ -182,3 +182,36 @@ def test_exploitability_known_values():
 def test_exploitability_rejects(row, col):
     with pytest.raises(ValueError):
         exploitability(np.eye(2), row, col)
+
+
+def test_bootstrap_of_identical_seeds_never_moves_the_equilibrium():
+    from components.metagame import bootstrap_nash
+
+    game = np.array([[3.0, 1.0], [2.0, 2.5]])  # a mixed equilibrium
+    b = bootstrap_nash(np.stack([game, game, game]), n_boot=50)
+    assert b.support_stable == 1.0
+    v = solve_zero_sum(game).value
+    assert b.value_ci95 == pytest.approx((v, v))
+    assert b.row_in_support == (1.0, 1.0) and b.col_in_support == (1.0, 1.0)
+
+
+def test_bootstrap_sees_seeds_that_disagree_on_the_best_strategy():
+    """Seed A makes learner strategy 0 dominant, seed B strategy 1: a resample drawing one
+    seed twice has a pure equilibrium on that seed's strategy, so the support of all seeds
+    (whatever it is) cannot hold in every resample, and each strategy is sometimes in it."""
+    from components.metagame import bootstrap_nash
+
+    a = np.array([[10.0, 10.0], [0.0, 0.0]])
+    b = np.array([[0.0, 0.0], [12.0, 12.0]])
+    res = bootstrap_nash(np.stack([a, b]), n_boot=400, seed=1)
+    assert 0.0 < res.support_stable < 1.0
+    assert all(0.0 < f for f in res.row_in_support)
+    lo, hi = res.value_ci95
+    assert lo <= 6.0 <= hi and hi - lo >= 4.0  # from the seeds' values 10, 6 and 12
+
+
+def test_bootstrap_needs_one_matrix_per_seed():
+    from components.metagame import bootstrap_nash
+
+    with pytest.raises(ValueError, match="one payoff matrix per seed"):
+        bootstrap_nash(np.zeros((2, 2)))

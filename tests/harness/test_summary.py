@@ -72,3 +72,17 @@ def test_summary_worst_case_references_and_paired_differences():
     # per round: the mean over seeds of each seed's mean over the two experts (rounds v - 20, v)
     assert res["curves"]["paper"]["mean"] == pytest.approx([180.0, 200.0])
     assert set(res["curves"]) == {"no-defence", "paper", "clean (reference)"}
+    # the equilibrium (paper rule vs the paper expert) holds for every seed: the bootstrap
+    # over seeds never moves its support
+    boot = res["nash"]["bootstrap"]
+    assert boot["seeds"] == [0, 1, 2] and boot["support_stable"] == 1.0
+    assert boot["learner_in_support"] == {"no-defence": 0.0, "paper": 1.0}
+    assert boot["expert_in_support"] == {"fixed": 0.0, "paper": 1.0}
+    lo, hi = boot["value_ci95"]
+    assert 190.0 <= lo <= hi <= 210.0  # the per-seed values 190, 200, 210
+
+
+def test_summary_of_one_seed_has_no_bootstrap():
+    cfg = TournamentConfig.fast(expert_strategies=("fixed",), learner_strategies=("paper",))
+    res = summarize(cfg, [_match("fixed", "paper", 0, 100.0)])
+    assert res["nash"]["bootstrap"] is None
