@@ -54,7 +54,8 @@ SWEEP_OPTIONS = {
     "learners": (
         "--learners",
         _names,
-        "learner variants (default all): no-defence, trusted-only, defended, oracle",
+        "learner variants (default all): no-defence, trusted-only, defended, partition-rule, "
+        "oracle",
     ),
     "expert": (
         "--expert",
