@@ -10,6 +10,7 @@ interrupted or failed run leaves the committed outputs as they were.
 from __future__ import annotations
 
 import dataclasses
+import json
 import shutil
 import subprocess
 import sys
@@ -20,7 +21,7 @@ from pathlib import Path
 
 from harness.seeds import CONFIRMATION_SEEDS
 
-__all__ = ["RUNS", "Run", "regenerate", "select"]
+__all__ = ["RUNS", "Run", "regenerate", "relocate", "select"]
 
 
 def _seeds(seeds: Sequence[int]) -> str:
@@ -120,6 +121,15 @@ def _argv(run: Run, tmp: Path) -> list[str]:
     return [*run.argv, "--out", str(tmp / run.name)]
 
 
+def relocate(path: Path, out: str) -> None:
+    """Record ``out`` as the output directory in a run's JSON (``config.out``) instead of
+    the temporary directory it was written to."""
+    doc = json.loads(path.read_text())
+    if isinstance(doc, dict) and isinstance(doc.get("config"), dict) and "out" in doc["config"]:
+        doc["config"]["out"] = out
+        path.write_text(json.dumps(doc, indent=2))
+
+
 def _install(src: Path, dest: Path) -> list[str]:
     """Replace ``dest`` by the kept files of ``src`` (built beside it, then swapped in)."""
     dest.parent.mkdir(parents=True, exist_ok=True)
@@ -127,6 +137,8 @@ def _install(src: Path, dest: Path) -> list[str]:
     names = sorted({p.name for pattern in KEEP for p in src.glob(pattern) if p.is_file()})
     for n in names:
         shutil.copy2(src / n, staged / n)
+        if n.endswith(".json"):
+            relocate(staged / n, f"docs/{dest.name}")
     if dest.exists():
         old = dest.with_name(f".{dest.name}-old")
         shutil.rmtree(old, ignore_errors=True)

@@ -1,5 +1,7 @@
 """lfd-arena regenerate: a run replaces its docs/NAME only once it has finished."""
 
+import json
+
 import pytest
 
 from harness.cli import main
@@ -23,6 +25,8 @@ def test_a_run_replaces_its_outputs_only_when_it_succeeds(tmp_path):
     names = sorted(p.name for p in docs.iterdir())
     assert {"report.md", "sweep.json", "reward_vs_sigma.png"} <= set(names)
     assert not any(n.endswith(".mcap") for n in names)
+    # the run's output directory is recorded as where it now lives, not the temporary one
+    assert json.loads((docs / "sweep.json").read_text())["config"]["out"] == "docs/quick"
     before = {p.name: p.read_bytes() for p in docs.iterdir()}
 
     bad = Run("quick", ("sweep", "--fast", "--sigmas", "2"), "fails at once", 1)
