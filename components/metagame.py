@@ -9,6 +9,7 @@ equilibrium.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -20,6 +21,7 @@ __all__ = [
     "NashResult",
     "bootstrap_nash",
     "exploitability",
+    "nash_bootstrap_table",
     "solve_zero_sum",
     "support",
 ]
@@ -183,3 +185,28 @@ def bootstrap_nash(
         row_in_support=tuple(float(x) / n for x in rows_in),
         col_in_support=tuple(float(x) / n for x in cols_in),
     )
+
+
+def nash_bootstrap_table(
+    cells: dict[tuple[str, str], dict[int, float]],
+    rows: Sequence[str],
+    cols: Sequence[str],
+    **kw: Any,
+) -> dict[str, Any] | None:
+    """:func:`bootstrap_nash` of a tournament's meta-game given per cell (row, column) its
+    payoff per seed, over the seeds every cell has, as a JSON-ready record (None for fewer
+    than 2 such seeds)."""
+    common = [set(v) for v in cells.values()]
+    seeds = sorted(set.intersection(*common)) if common else []
+    if len(seeds) < 2:
+        return None
+    by_seed = np.array([[[cells[(r, c)][s] for c in cols] for r in rows] for s in seeds])
+    b = bootstrap_nash(by_seed, **kw)
+    return {
+        "seeds": seeds,
+        "resamples": b.resamples,
+        "support_stable": b.support_stable,
+        "value_ci95": list(b.value_ci95),
+        "learner_in_support": dict(zip(rows, b.row_in_support, strict=True)),
+        "expert_in_support": dict(zip(cols, b.col_in_support, strict=True)),
+    }

@@ -26,7 +26,7 @@ from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 from tqdm import tqdm
 
 from components.evaluation import seed_interval
-from components.metagame import bootstrap_nash, exploitability, solve_zero_sum
+from components.metagame import exploitability, nash_bootstrap_table, solve_zero_sum
 from components.types import KeptMessages, MatchEvent, bootstrap_ci
 from harness.actors import ExpertActor, LearnerActor, init_ray
 from harness.config import TournamentConfig
@@ -541,26 +541,8 @@ def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str,
         curves["clean (reference)"] = _curve(refs, cfg.rounds)
     nash = solve_zero_sum(payoff)
     # the meta-game per seed (a seed is one replicate), for the bootstrap of its equilibrium
-    cells = {
-        (i, j): per_seed(cell(learner, e), "final_reward")
-        for i, learner in enumerate(ls)
-        for j, e in enumerate(es)
-    }
-    seeds = sorted(set.intersection(*(set(v) for v in cells.values()))) if cells else []
-    boot = None
-    if len(seeds) >= 2:
-        by_seed = np.array(
-            [[[cells[(i, j)][s] for j in range(len(es))] for i in range(len(ls))] for s in seeds]
-        )
-        b = bootstrap_nash(by_seed)
-        boot = {
-            "seeds": seeds,
-            "resamples": b.resamples,
-            "support_stable": b.support_stable,
-            "value_ci95": list(b.value_ci95),
-            "learner_in_support": dict(zip(ls, b.row_in_support, strict=True)),
-            "expert_in_support": dict(zip(es, b.col_in_support, strict=True)),
-        }
+    cells = {(lr, e): per_seed(cell(lr, e), "final_reward") for lr in ls for e in es}
+    boot = nash_bootstrap_table(cells, ls, es)
     return {
         "config": cfg.to_dict(),
         "expert_strategies": es,
