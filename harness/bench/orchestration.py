@@ -46,23 +46,12 @@ from components.types import (  # noqa: E402
     Verdict,
     partition_bounds,
 )
+from harness.bench.pinned import init_local  # noqa: E402
 from harness.config import TournamentConfig  # noqa: E402
 from harness.recorder import RecorderActor  # noqa: E402
 from harness.tournament import run_tournament  # noqa: E402
 
 __all__ = ["driver_ceiling", "main", "recorder_ceiling"]
-
-
-def _init(num_cpus: int) -> None:
-    ray.init(
-        address="local",
-        num_cpus=num_cpus,
-        include_dashboard=False,
-        log_to_driver=False,
-        _node_ip_address="127.0.0.1",
-        configure_logging=True,
-        logging_level="warning",
-    )
 
 
 def tiny_config(seeds: int, rounds: int, out: str) -> TournamentConfig:
@@ -90,7 +79,7 @@ def driver_ceiling(seeds: int, rounds: int, num_cpus: int = 2) -> dict[str, Any]
     """A tiny-round tournament; the driver's CPU time and the wall time per round."""
     with tempfile.TemporaryDirectory(prefix="lfd-orch-") as tmp:
         cfg = tiny_config(seeds, rounds, tmp)
-        _init(num_cpus)
+        init_local(num_cpus)
         try:
             cpu0, wall0 = time.process_time(), time.perf_counter()
             res = run_tournament(cfg, progress=False, out_dir=Path(tmp) / "run")
@@ -173,7 +162,7 @@ def recorder_ceiling(n_rounds: int, num_cpus: int = 2) -> dict[str, Any]:
     demos, mods, result, episodes = default_round_payload(cfg)
     with tempfile.TemporaryDirectory(prefix="lfd-orch-") as tmp:
         path = os.path.join(tmp, "rec.mcap")
-        _init(num_cpus)
+        init_local(num_cpus)
         try:
             rec = RecorderActor.remote(path, {"bench": "orchestration"})
             pid = ray.get(rec.__ray_call__.remote(lambda self: os.getpid()))

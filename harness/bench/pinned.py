@@ -17,7 +17,7 @@ from harness.bench.measure import loadavg_1min
 from harness.bench.memory import MemorySampler
 from harness.tournament import run_tournament
 
-__all__ = ["pinned_cores", "run_local_tournament"]
+__all__ = ["init_local", "pinned_cores", "run_local_tournament"]
 
 
 def pinned_cores(num_cpus: int) -> set[int] | None:
@@ -27,6 +27,19 @@ def pinned_cores(num_cpus: int) -> set[int] | None:
         return None
     cores = sorted(os.sched_getaffinity(0))
     return set(cores[:num_cpus]) if len(cores) >= num_cpus else None
+
+
+def init_local(num_cpus: int) -> None:
+    """A fresh, quiet local Ray instance of ``num_cpus`` CPUs on 127.0.0.1."""
+    ray.init(
+        address="local",
+        num_cpus=num_cpus,
+        include_dashboard=False,
+        log_to_driver=False,
+        _node_ip_address="127.0.0.1",
+        configure_logging=True,
+        logging_level="warning",
+    )
 
 
 def run_local_tournament(cfg, num_cpus: int, *, idle_seconds: float = 2.0) -> dict[str, Any]:
@@ -56,15 +69,7 @@ def run_local_tournament(cfg, num_cpus: int, *, idle_seconds: float = 2.0) -> di
 def _run_local_tournament(cfg, num_cpus: int, idle_seconds: float, pinned) -> dict[str, Any]:
     t0 = time.perf_counter()
     with MemorySampler(0.5) as mem, tempfile.TemporaryDirectory(prefix="lfd-bench-") as tmp:
-        ray.init(
-            address="local",
-            num_cpus=num_cpus,
-            include_dashboard=False,
-            log_to_driver=False,
-            _node_ip_address="127.0.0.1",
-            configure_logging=True,
-            logging_level="warning",
-        )
+        init_local(num_cpus)
         try:
             t_init = time.perf_counter() - t0
             idle_from = mem.now()
