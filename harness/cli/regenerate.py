@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 __all__ = ["register"]
@@ -23,7 +24,11 @@ def run(args: argparse.Namespace) -> int:
     root = Path(args.root)
     if not (root / "pyproject.toml").is_file():
         raise ValueError(f"{str(root)!r} is not the repository's root (no pyproject.toml)")
-    seconds = regenerate(runs, root)
+    try:
+        seconds = regenerate(runs, root)
+    except RuntimeError as exc:  # a run failed: its own output said why; docs/ unchanged
+        print(f"lfd-arena: error: {exc}", file=sys.stderr)
+        return 1
     print(f"regenerated {', '.join(seconds)} in {sum(seconds.values()) / 60:.1f} min")
     return 0
 

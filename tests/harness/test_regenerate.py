@@ -34,3 +34,15 @@ def test_a_run_replaces_its_outputs_only_when_it_succeeds(tmp_path):
         regenerate([bad], tmp_path, say=lambda _: None)
     assert {p.name: p.read_bytes() for p in docs.iterdir()} == before
     assert sorted(p.name for p in (tmp_path / "docs").iterdir()) == ["quick"]
+
+
+def test_a_failed_run_ends_the_command_with_one_line(tmp_path, capsys, monkeypatch):
+    import harness.regenerate as regen
+
+    (tmp_path / "pyproject.toml").write_text("")
+    bad = Run("sweep", ("sweep", "--fast", "--sigmas", "2"), "fails at once", 1)
+    monkeypatch.setattr(regen, "RUNS", (bad,))
+    assert main(["regenerate", "--root", str(tmp_path)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("lfd-arena: error: sweep failed") and "unchanged" in err[-1]
+    assert not (tmp_path / "docs").exists() or not any((tmp_path / "docs").iterdir())
