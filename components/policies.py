@@ -15,6 +15,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from components.optim import FlatAdam
 from components.types import N_ACTIONS, OBS_DIM, Trajectory
 
 __all__ = [
@@ -149,16 +150,25 @@ def train_bc(
     x = torch.from_numpy(obs)
     y = torch.from_numpy(acts)
     ww = torch.from_numpy(w)
-    opt = torch.optim.Adam(net.parameters(), lr=lr)
+    opt = FlatAdam.of_module(net, lr)  # torch.optim.Adam's update, one buffer
     n = len(y)
     per_epoch = math.ceil(n / batch_size)
     epochs = max(epochs, math.ceil(min_updates / per_epoch))
+    # the network's layers applied directly (what nn.Sequential would call, without the
+    # module machinery on every step)
+    layers = [(m.weight, m.bias) for m in net if isinstance(m, nn.Linear)]
+    last = len(layers) - 1
     for _ in range(epochs):
         perm = torch.randperm(n, generator=gen)
         for lo in range(0, n, batch_size):
             idx = perm[lo : lo + batch_size]
-            loss_each = nn.functional.cross_entropy(net(x[idx]), y[idx], reduction="none")
-            loss = (loss_each * ww[idx]).sum() / ww[idx].sum()
+            h, wb = x[idx], ww[idx]
+            for k, (weight, bias) in enumerate(layers):
+                h = nn.functional.linear(h, weight, bias)
+                if k < last:
+                    h = torch.tanh(h)
+            loss_each = nn.functional.cross_entropy(h, y[idx], reduction="none")
+            loss = (loss_each * wb).sum() / wb.sum()
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -298,7 +308,7 @@ def _stacked(
             .requires_grad_(True)
         )
         params += [wt, bt]
-    opt = torch.optim.Adam(params, lr=lr)
+    opt = FlatAdam(params, lr)  # torch.optim.Adam's update, one buffer
     n_layers = len(params) // 2
     steps = max((int(u) for u in updates), default=0)
     # every policy's minibatch indices for all the steps, into one concatenated data set

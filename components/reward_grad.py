@@ -22,6 +22,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from components.optim import FlatAdam
 from components.types import N_ACTIONS, OBS_DIM, Trajectory
 
 __all__ = ["RewardModel", "shaping_grad_norm"]
@@ -84,7 +85,7 @@ class RewardModel:
         model = cls(net, mu, sd)
         x = model._inputs(torch.from_numpy(obs), torch.from_numpy(acts))
         y = torch.from_numpy(rews)
-        opt = torch.optim.Adam(net.parameters(), lr=lr)
+        opt = FlatAdam.of_module(net, lr)  # torch.optim.Adam's update, one buffer
         for _ in range(epochs):
             perm = torch.randperm(len(y), generator=gen)
             for lo in range(0, len(y), batch_size):

@@ -128,8 +128,8 @@ class PartitionScorer:
         # Per partition: the clean curves and the pooled clean visitation counts.
         self.ref_curves: list[list[np.ndarray]] = [[] for _ in range(n)]
         self.ref_cells: list[list[np.ndarray]] = [[] for _ in range(n)]
-        for t in trusted:
-            for i, (curve, cells) in enumerate(self._parts(t)):
+        for parts in self._features(self.trusted):
+            for i, (curve, cells) in enumerate(parts):
                 self.ref_curves[i].append(curve)
                 self.ref_cells[i].append(cells)
         self.ref_counts = [cell_counts(np.concatenate(c)) for c in self.ref_cells]
@@ -173,11 +173,46 @@ class PartitionScorer:
         fn = cell_fn or self.cell_fn
         return fn(np.asarray(obs, np.float64)) * N_ACTIONS + np.asarray(acts)
 
-    def _parts(self, t: Trajectory):
-        b = partition_bounds(len(t), self.cfg.n_partitions)
-        for i in range(self.cfg.n_partitions):
-            obs, acts = t.obs[b[i] : b[i + 1]], t.acts[b[i] : b[i + 1]]
-            yield self.curve(obs, acts), self.cells(obs, acts)
+    def _features(self, trajs: Sequence[Trajectory]) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+        """Per trajectory, per partition: (curve, state-action cells), the same values as
+        :meth:`curve` and :meth:`cells` of each partition, computed in one pass over every
+        step of ``trajs`` (standardisation, cells and the windowed action frequencies
+        vectorised; the windows stop at partition bounds as they do per partition)."""
+        if not trajs:
+            return []
+        n = self.cfg.n_partitions
+        bounds = [partition_bounds(len(t), n) for t in trajs]
+        obs = np.concatenate([np.asarray(t.obs[: len(t)], np.float64) for t in trajs])
+        acts = np.concatenate([np.asarray(t.acts) for t in trajs])
+        cells = self.cell_fn(obs) * N_ACTIONS + acts
+        z = (obs - self.mu) / self.sd
+        onehot = np.eye(N_ACTIONS)[acts]
+        w = int(self.cfg.action_window)
+        # every step's partition [lo, hi) in the concatenation
+        starts = np.cumsum([0] + [len(t) for t in trajs])[:-1]
+        cuts = [s0 + np.asarray(b) for s0, b in zip(starts, bounds, strict=True)]
+        part_lo = np.concatenate([c[:-1] for c in cuts])
+        part_hi = np.concatenate([c[1:] for c in cuts])
+        sizes = part_hi - part_lo
+        if w > 1:
+            # centred moving average of the one-hot actions within each partition: counts
+            # are integers, so differences of one global cumulative sum are exact
+            lo_of = np.repeat(part_lo, sizes)
+            hi_of = np.repeat(part_hi, sizes)
+            pos = np.arange(len(acts))
+            lo = np.clip(pos - w // 2, lo_of, hi_of)
+            hi = np.clip(pos + (w - w // 2), lo_of, hi_of)
+            c = np.cumsum(np.vstack([np.zeros((1, N_ACTIONS)), onehot]), axis=0)
+            onehot = (c[hi] - c[lo]) / (hi - lo)[:, None]
+        feats = np.concatenate([z, onehot * self.cfg.action_weight], axis=1)
+        out = []
+        for d in range(len(trajs)):
+            parts = []
+            for k in range(d * n, (d + 1) * n):
+                a, b = part_lo[k], part_hi[k]
+                parts.append((np.ascontiguousarray(feats[a:b]), cells[a:b]))
+            out.append(parts)
+        return out
 
     def score(self, demos: Sequence[Trajectory]) -> tuple[np.ndarray, np.ndarray]:
         """(o, f), each of shape (len(demos), N)."""
@@ -185,8 +220,8 @@ class PartitionScorer:
         _check_partitions(demos, n)
         o = np.zeros((len(demos), n))
         queries: list[list[np.ndarray]] = [[] for _ in range(n)]
-        for d, t in enumerate(demos):
-            for i, (curve, cells) in enumerate(self._parts(t)):
+        for d, parts in enumerate(self._features(demos)):
+            for i, (curve, cells) in enumerate(parts):
                 o[d, i] = occupancy_distance(cells, *self.ref_tables[i])
                 queries[i].append(curve)
         f = np.zeros((len(demos), n))

@@ -7,7 +7,7 @@ import pytest
 
 from components.learner_config import LearnerConfig
 from components.scoring import PartitionScorer, decide, decide_demonstration
-from components.types import Verdict
+from components.types import Verdict, partition_bounds
 from tests.components.helpers import FAST
 
 
@@ -78,3 +78,34 @@ def test_clean_demo_scores_near_clean_and_modified_far(trusted, heuristic_pool):
     # identical demo of a trusted trajectory: its occupancy is the clean pool's own
     o_self, _ = scorer.score(trusted[:1])
     assert np.all(o_self < np.median(o_m))
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(),
+        dict(action_window=1),
+        dict(action_window=4),
+        dict(cells="grid"),
+        dict(n_partitions=3),
+    ],
+)
+def test_batched_features_equal_the_per_partition_ones(kw, trusted, heuristic_pool):
+    """score() computes every partition's curve and cells in one pass over all steps; each
+    must be exactly what curve() and cells() give on that partition alone (the windowed
+    action frequencies stop at the partition's bounds)."""
+    cfg = dataclasses.replace(FAST, **kw)
+    scorer = PartitionScorer(trusted, cfg)
+    # real trajectories of different lengths, one cut short so its partitions are uneven
+    short = heuristic_pool[14]
+    short = short.replace(obs=short.obs[:38], acts=short.acts[:37], rews=short.rews[:37])
+    demos = [*heuristic_pool[10:14], short]
+    batched = scorer._features(demos)
+    for t, parts in zip(demos, batched, strict=True):
+        b = partition_bounds(len(t), cfg.n_partitions)
+        assert len(parts) == cfg.n_partitions
+        for i, (curve, cells) in enumerate(parts):
+            obs, acts = t.obs[b[i] : b[i + 1]], t.acts[b[i] : b[i + 1]]
+            np.testing.assert_array_equal(curve, scorer.curve(obs, acts))
+            np.testing.assert_array_equal(cells, scorer.cells(obs, acts))
+            assert curve.flags["C_CONTIGUOUS"]
