@@ -46,7 +46,7 @@ class FlatAdam:
             view = self.flat[offset : offset + p.numel()].view(p.shape)
             offset += p.numel()
             with torch.no_grad():
-                p.set_(view)  # p now shares the flat buffer's storage
+                p.data = view  # p now shares the flat buffer's storage
             self.params.append(p)
         self.lr, (self.beta1, self.beta2), self.eps = float(lr), betas, float(eps)
         self.exp_avg = torch.zeros_like(self.flat)
