@@ -20,6 +20,7 @@ ROWS: dict[str, str] = {
     "7": "memory",
     "8": "sweep",
     "9": "defended-fit",
+    "10": "default-round",
     "scaling": "learner-scaling",
 }
 """Row id -> name. ``--only`` accepts either."""
@@ -70,7 +71,7 @@ def make_row(
     """A result row; ``ratio`` is always ``measured / baseline``."""
     ratio = measured / baseline if baseline else math.nan
     mets = [c.met for c in checks]
-    met = None if any(m is None for m in mets) else all(mets)
+    met = None if not mets or any(m is None for m in mets) else all(mets)
     return {
         "id": rid,
         "name": ROWS[rid],
@@ -82,7 +83,7 @@ def make_row(
         "measured_label": measured_label,
         "baseline_label": baseline_label,
         "ratio": float(ratio),
-        "target": " and ".join(c.text() for c in checks),
+        "target": " and ".join(c.text() for c in checks) or "none (reported)",
         "checks": [c.to_dict() for c in checks],
         "met": met,
         "timed": timed,
@@ -122,17 +123,19 @@ WHAT = {
     "7": "peak memory of the tournament, Ray workers included",
     "8": "paper-scale sweep wall time",
     "9": "one defended fit at paper scale vs plain behaviour cloning",
+    "10": "tournament round rate at the default config vs the earlier default",
 }
 TARGETS = {
     "1": "ratio >= 1000 and ns/cell (1 thread) <= 1.5",
     "2": "paper-scale seconds (2 cores) <= 30",
     "3": "ratio >= 0.5",
     "4": "ratio >= 0.8",
-    "5": "ratio >= 1.7",
+    "5": "ratio >= 1.7 and CPU-s per round (2 CPUs) <= 0.8",
     "6": "ratio <= 1.1",
     "7": "peak GiB <= 4",
     "8": "minutes <= 30",
     "9": "seconds (2 threads) <= 5",
+    "10": "",
 }
 
 
@@ -156,4 +159,4 @@ def parse_rows(text: str | Sequence[str] | None) -> list[str]:
             out.append(rid)
     if not out:
         raise ValueError("--only needs at least one row")
-    return sorted(out, key=lambda r: (r == "scaling", r))
+    return sorted(out, key=lambda r: (r == "scaling", int(r) if r.isdigit() else 0))

@@ -24,7 +24,12 @@ from harness.bench.rollouts import row_generation, row_policy_eval
 from harness.bench.rows import ROWS, empty_row, parse_rows
 from harness.bench.sizes import Sizes
 from harness.bench.sweep import row_sweep
-from harness.bench.tournament import row_memory, row_recording, row_tournament_cpus
+from harness.bench.tournament import (
+    row_current_default,
+    row_memory,
+    row_recording,
+    row_tournament_cpus,
+)
 from harness.outputs import prepare_out_dir
 from recordings import write_atomic
 
@@ -81,6 +86,7 @@ def run_bench(
         "7": lambda: row_memory(ctx, full=full_memory),
         "8": lambda: row_sweep(ctx, full=full_sweep),
         "9": lambda: row_defended_fit(ctx),
+        "10": lambda: row_current_default(ctx),
     }
     results: list[dict[str, Any]] = []
     scaling: dict[str, Any] | None = None

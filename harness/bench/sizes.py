@@ -5,7 +5,29 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-__all__ = ["GIB", "PAPER_DEMOS", "PAPER_TRUSTED", "Sizes"]
+__all__ = ["EARLIER_DEFAULT", "GIB", "PAPER_DEMOS", "PAPER_TRUSTED", "Sizes"]
+
+EARLIER_DEFAULT: dict[str, Any] = dict(
+    expert_strategies=("fixed", "paper", "exp3"),
+    learner_strategies=("no-defence", "paper", "hedge"),
+    seeds=(0, 1),
+    rounds=4,
+    n_pool=160,
+    n_demos=40,
+    n_trusted=5,
+    n_eval=20,
+    n_final_eval=1,
+    references=False,
+    memory="aggregate",
+    dagger=0,
+    epochs=6,
+    min_updates=150,
+)
+"""The default tournament before the game gained re-decided memory, DAgger rounds, reference
+matches and the final evaluation: 3 x 3 strategies, 2 seeds, 4 rounds of 40 demonstrations,
+T_C of 5, 6 epochs / 150 updates, 20 evaluation episodes (the final evaluation, which it did
+not have, is 1 episode). The round-rate target (a round <= 0.8 CPU-seconds, i.e. >= 150
+rounds/min on 2 cores) is set on this configuration."""
 
 PAPER_DEMOS = 1000
 PAPER_TRUSTED = 1000
@@ -35,12 +57,15 @@ class Sizes:
     step_repeat: int = 3
     # row 4
     gen_trajectories: int = 100
-    # rows 5-7
-    tournament: dict[str, Any] = dataclasses.field(
-        default_factory=lambda: dict(rounds=4, seeds=(0, 1))
-    )
-    """Overrides of ``TournamentConfig.fast(record=False, replay=False)`` for rows 5 and 6
-    (default: 8 matches x 4 rounds, so that actor start-up does not dominate)."""
+    # rows 5-7 and 10
+    tournament: dict[str, Any] = dataclasses.field(default_factory=lambda: dict(EARLIER_DEFAULT))
+    """Rows 5 and 6: overrides of ``TournamentConfig(record=False, replay=False)``, or of
+    ``TournamentConfig.fast(...)`` when ``tournament_fast`` (default: the earlier default
+    tournament, :data:`EARLIER_DEFAULT`)."""
+    tournament_fast: bool = False
+    current_default: dict[str, Any] = dataclasses.field(default_factory=lambda: dict(seeds=(0,)))
+    """Row 10: overrides of the default ``TournamentConfig(record=False, replay=False)``
+    (default: its first seed, the 9 matches and the reference of that seed)."""
     memory_default: bool = True
     """Row 7 on the default tournament config (True) or on the row-6 config (False)."""
     memory_matches: int = 2
@@ -84,6 +109,16 @@ class Sizes:
             step_repeat=2,
             gen_trajectories=30,
             tournament=dict(rounds=1),
+            tournament_fast=True,
+            current_default=dict(
+                seeds=(0,),
+                expert_strategies=("fixed",),
+                learner_strategies=("paper",),
+                rounds=2,
+                n_pool=80,
+                n_final_eval=10,
+                dagger=2,
+            ),
             memory_default=False,
             idle_seconds=1.5,
             fit_demos=100,

@@ -11,18 +11,28 @@ from harness.bench.rows import Check, make_row
 from harness.bench.sizes import GIB
 from harness.config import TournamentConfig
 
-__all__ = ["row_memory", "row_recording", "row_tournament_cpus"]
+__all__ = ["row_current_default", "row_memory", "row_recording", "row_tournament_cpus"]
 
 
 def _small_tournament(ctx: Context, record: bool):
-    return TournamentConfig.fast(
-        **{
-            "record": False,
-            "replay": False,
-            **ctx.sizes.tournament,
-            **({"record": True} if record else {}),
-        }
-    )
+    """The tournament of rows 5 and 6 (the earlier default one, or the fast preset)."""
+    base = TournamentConfig.fast if ctx.sizes.tournament_fast else TournamentConfig
+    return base(**{**ctx.sizes.tournament, "replay": False, "record": record})
+
+
+def _base_of(ctx: Context) -> TournamentConfig:
+    return TournamentConfig.fast() if ctx.sizes.tournament_fast else TournamentConfig()
+
+
+def _config_diff(cfg: TournamentConfig, base: TournamentConfig) -> dict[str, Any]:
+    ref = base.to_dict()
+    return {k: v for k, v in cfg.to_dict().items() if v != ref.get(k)}
+
+
+def _cpu_seconds_per_round(run: dict[str, Any]) -> float:
+    """Core-seconds of wall time per round: wall seconds x CPUs / rounds (what a round costs
+    the machine, idle cores included)."""
+    return run["wall_seconds"] * run["num_cpus"] / max(1, run["rounds"])
 
 
 def row_tournament_cpus(ctx: Context) -> dict[str, Any]:
@@ -30,27 +40,39 @@ def row_tournament_cpus(ctx: Context) -> dict[str, Any]:
     one = ctx.tournament(cfg, 1)
     two = ctx.tournament(cfg, 2)
     m, b = two["rounds_per_minute"], one["rounds_per_minute"]
+    label = "fast config" if ctx.sizes.tournament_fast else "the earlier default tournament"
+    per_round = _cpu_seconds_per_round(two)
     return make_row(
         "5",
-        what=f"tournament throughput ({two['matches']} matches x {cfg.rounds} rounds), "
+        what=f"tournament throughput ({label}: {two['matches']} matches x {cfg.rounds} rounds), "
         "2 CPUs vs 1 CPU",
         measured=m,
         baseline=b,
         unit="rounds/min",
         measured_label="local Ray instance, num_cpus=2",
         baseline_label="local Ray instance, num_cpus=1",
-        checks=[Check("ratio", m / b, ">=", 1.7)],
+        checks=[
+            Check("ratio", m / b, ">=", 1.7),
+            Check("CPU-s per round (2 CPUs)", per_round, "<=", 0.8),
+        ],
         timed=(
             "rounds / wall minutes of run_tournament (from after ray.init to the end of the "
-            "matches: actor start-up, every round, actor teardown); ray.init / shutdown "
-            "around each run are excluded (reported in details)"
+            "matches: actor start-up, every round, the final evaluations, actor teardown); "
+            "ray.init / shutdown around each run are excluded (reported in details); "
+            "CPU-s per round = wall seconds x 2 / rounds of the 2-CPU run"
         ),
         details={
-            "config": {k: v for k, v in cfg.to_dict().items() if v != _fast_default(k)},
+            "config": _config_diff(cfg, _base_of(ctx)),
             "one_cpu": one,
             "two_cpus": two,
+            "cpu_seconds_per_round": {
+                "one_cpu": _cpu_seconds_per_round(one),
+                "two_cpus": per_round,
+            },
         },
         notes=[
+            f"a round costs {per_round:.2f} CPU-s on 2 CPUs, {_cpu_seconds_per_round(one):.2f} "
+            "on 1 CPU",
             f"each instance confined to its cores by CPU affinity: 1 CPU on {one['cores']}, "
             f"2 CPUs on {two['cores']} (ExpertActor and EvaluatorActor take 0 Ray CPUs and "
             "would otherwise use the second core in the 1-CPU run)",
@@ -58,10 +80,6 @@ def row_tournament_cpus(ctx: Context) -> dict[str, Any]:
             f"2 CPUs {two['loadavg']}",
         ],
     )
-
-
-def _fast_default(key: str) -> Any:
-    return TournamentConfig.fast().to_dict().get(key)
 
 
 def row_recording(ctx: Context) -> dict[str, Any]:
@@ -151,4 +169,48 @@ def row_memory(ctx: Context, full: bool = False) -> dict[str, Any]:
         ),
         details={"run": run, "replay": False},
         notes=notes,
+    )
+
+
+def row_current_default(ctx: Context) -> dict[str, Any]:
+    """Row 10: the round rate at today's default tournament (of its first seed in the default
+    sizes), beside the earlier default tournament of row 5 on the same 2 CPUs."""
+    cfg = TournamentConfig(**{**ctx.sizes.current_default, "record": False, "replay": False})
+    now = ctx.tournament(cfg, 2)
+    earlier = ctx.tournament(_small_tournament(ctx, record=False), 2)
+    m, b = now["rounds_per_minute"], earlier["rounds_per_minute"]
+    per_round = _cpu_seconds_per_round(now)
+    return make_row(
+        "10",
+        what=(
+            f"tournament round rate at the default config ({now['matches']} matches x "
+            f"{cfg.rounds} rounds, DAgger {cfg.dagger}, {cfg.n_final_eval} final episodes, "
+            "references) vs the earlier default tournament, 2 CPUs"
+        ),
+        measured=m,
+        baseline=b,
+        unit="rounds/min",
+        measured_label=f"default TournamentConfig, seeds {list(cfg.seeds)}, num_cpus=2",
+        baseline_label="row 5's 2-CPU run (the earlier default tournament)",
+        checks=[],
+        timed=(
+            "rounds / wall minutes of run_tournament after ray.init, as in row 5 (the "
+            "reference matches count their rounds too)"
+        ),
+        details={
+            "config": _config_diff(cfg, TournamentConfig()),
+            "run": now,
+            "cpu_seconds_per_round": per_round,
+        },
+        notes=[
+            f"a round costs {per_round:.2f} CPU-s at the default config, "
+            f"{_cpu_seconds_per_round(earlier):.2f} in the earlier default tournament; "
+            "no target: the default config grew (8 rounds, DAgger rollouts, re-decided "
+            "memory, references, a final evaluation) for the game's signal"
+        ]
+        + (
+            ["the earlier default tournament is row 5's 2-CPU run"]
+            if ctx.was_reused(_small_tournament(ctx, record=False), 2)
+            else []
+        ),
     )

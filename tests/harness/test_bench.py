@@ -9,11 +9,15 @@ import math
 import pytest
 
 from harness import bench
+from harness.bench.context import Context
 from harness.bench.frechet import slope
 from harness.bench.measure import machine_info
 from harness.bench.render import plot_scaling
 from harness.bench.run import run_bench
+from harness.bench.sizes import EARLIER_DEFAULT
+from harness.bench.tournament import _cpu_seconds_per_round, _small_tournament
 from harness.cli import bench as bench_cli
+from harness.config import TournamentConfig
 
 ROW_FIELDS = (
     "id",
@@ -156,6 +160,34 @@ def test_row_and_check_semantics():
     assert row["ratio"] == 1.5 and row["met"] is False and row["target"] == "ratio <= 1.1"
     assert bench.Check("x", 2.0, ">=", 2.0).met is True
     assert bench.Check("x", None, ">=", 2.0).met is None
+    # a row without a target is reported, never "met"
+    free = bench.make_row(
+        "10",
+        what="w",
+        measured=1.0,
+        baseline=2.0,
+        unit="rounds/min",
+        measured_label="m",
+        baseline_label="b",
+        timed="t",
+        checks=[],
+    )
+    assert free["met"] is None and free["ratio"] == 0.5 and free["target"] == "none (reported)"
+    assert bench.parse_rows("10,9,2,scaling") == ["2", "9", "10", "scaling"]
+
+
+def test_round_rows_play_the_earlier_default_tournament():
+    """Rows 5 and 6 measure the earlier default tournament (the round-rate target's
+    configuration) in the default sizes, the fast preset in fast mode; a round's cost is
+    wall seconds x CPUs / rounds."""
+    cfg = _small_tournament(Context(bench.Sizes.default(), print), record=False)
+    for key, value in EARLIER_DEFAULT.items():
+        assert getattr(cfg, key) == value, key
+    assert (cfg.record, cfg.replay) == (False, False)
+    assert cfg.n_pool >= cfg.rounds * cfg.n_demos  # no demonstration sent twice
+    fast = _small_tournament(Context(bench.Sizes.fast(), print), record=True)
+    assert fast.record and fast.n_demos == TournamentConfig.fast().n_demos
+    assert _cpu_seconds_per_round({"wall_seconds": 30.0, "num_cpus": 2, "rounds": 75}) == 0.8
 
 
 def test_scaling_plot_and_section():
