@@ -30,13 +30,14 @@ import numpy as np
 
 from components.chained_policy import ChainedPolicy
 from components.learner_config import LearnerConfig
-from components.policies import MLPPolicy, train_bc, train_bc_many, train_bc_stacked
+from components.policies import MLPPolicy
 from components.scoring import (
     PartitionScorer,
     check_threshold,
     decide_demonstration,
     unscored_decisions,
 )
+from components.training import train_bc, train_bc_many, train_bc_stacked
 from components.types import PartitionDecision, Trajectory, partition_bounds
 
 __all__ = ["DAGGER_SEED_BASE", "DefendedLearner", "RoundData", "RoundStats"]

@@ -28,8 +28,9 @@ import ray
 from components.attacks import CostScale, make_attack
 from components.experts import generate_trajectories, load_expert
 from components.learner import DefendedLearner, RoundData
-from components.policies import stack_transitions, train_bc
+from components.policies import stack_transitions
 from components.reward_grad import RewardModel
+from components.training import train_bc
 from components.types import ActorConfig, LearnerFit, LearnerRound, PlayedRound
 from harness.seeds import pool_seeds, trusted_seeds
 from harness.workers import one_thread

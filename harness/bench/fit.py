@@ -14,8 +14,9 @@ from components import frechet
 from components.attacks import CostScale, make_attack
 from components.experts import HeuristicExpert
 from components.learner import DefendedLearner
-from components.policies import stack_transitions, train_bc, train_bc_many
+from components.policies import stack_transitions
 from components.reward_grad import RewardModel
+from components.training import train_bc, train_bc_many
 from components.types import partition_bounds
 from harness.bench.context import Context
 from harness.bench.measure import best_of

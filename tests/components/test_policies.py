@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from components.policies import MLPPolicy, stack_transitions, train_bc
+from components.policies import MLPPolicy, stack_transitions
+from components.training import to_torch, train_bc
 
 
 def test_bc_imitates_the_expert(heuristic_pool):
@@ -35,7 +36,7 @@ def test_numpy_forward_matches_torch(heuristic_pool, rng):
     pol = train_bc(obs, acts, w, seed=0, epochs=1)
     x = rng.normal(size=(50, 8)).astype(np.float32)
     with torch.no_grad():
-        ref = pol.to_torch()(torch.from_numpy(x)).numpy()
+        ref = to_torch(pol)(torch.from_numpy(x)).numpy()
     assert np.allclose(pol.logits(x), ref, atol=1e-5)
     again = MLPPolicy.from_weights(pol.weights())
     assert np.array_equal(again.predict(x), pol.predict(x))
@@ -44,7 +45,7 @@ def test_numpy_forward_matches_torch(heuristic_pool, rng):
 def test_stacked_training_is_independent_runs():
     """Policies trained together as one stacked model do not interact: each equals the
     same policy trained alone (same seed, data and number of steps), up to float rounding."""
-    from components.policies import train_bc_stacked
+    from components.training import train_bc_stacked
 
     rng = np.random.default_rng(0)
     data, inits = [], []
@@ -63,7 +64,7 @@ def test_stacked_training_is_independent_runs():
 
 
 def test_stacked_training_ignores_zero_weight_samples():
-    from components.policies import train_bc_stacked
+    from components.training import train_bc_stacked
 
     rng = np.random.default_rng(1)
     x = rng.normal(size=(400, 8)).astype(np.float32)
@@ -88,7 +89,7 @@ def test_stacked_fits_equal_one_train_bc_each(heuristic_pool, with_init):
     Adam) for every data set in one stacked model: the same policies up to rounding, also
     for data sets of different sizes (different step counts) and one with no positive
     weight (returned unchanged)."""
-    from components.policies import train_bc_many
+    from components.training import train_bc_many
 
     data = [stack_transitions(heuristic_pool[k : k + 2 + k]) for k in range(3)]
     o, a, w = data[1]
