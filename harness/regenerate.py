@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shlex
 import shutil
 import subprocess
 import sys
@@ -21,7 +22,7 @@ from pathlib import Path
 
 from harness.seeds import CONFIRMATION_SEEDS
 
-__all__ = ["RUNS", "Run", "regenerate", "relocate", "select"]
+__all__ = ["RUNS", "Run", "regenerate", "relocate", "relocate_text", "select"]
 
 
 def _seeds(seeds: Sequence[int]) -> str:
@@ -130,6 +131,17 @@ def relocate(path: Path, out: str) -> None:
         path.write_text(json.dumps(doc, indent=2))
 
 
+def relocate_text(path: Path, tmp: str, out: str) -> None:
+    """The benchmark's files name the command that wrote them: record ``--out out`` there
+    instead of the temporary directory (``BENCHMARKS.md``, ``benchmarks.json``)."""
+    if path.suffix not in (".md", ".json"):
+        return
+    text = path.read_text()
+    for quoted in (shlex.quote(tmp), tmp):
+        text = text.replace(f"--out {quoted}", f"--out {out}")
+    path.write_text(text)
+
+
 def _install(src: Path, dest: Path) -> list[str]:
     """Replace ``dest`` by the kept files of ``src`` (built beside it, then swapped in)."""
     dest.parent.mkdir(parents=True, exist_ok=True)
@@ -178,6 +190,7 @@ def regenerate(
             if run.command == "bench":
                 for n in sorted(p.name for pattern in KEEP for p in out.glob(pattern)):
                     shutil.copy2(out / n, root / n)
+                    relocate_text(root / n, str(out), ".")
             else:
                 _install(out, dest)
             say(f"    {seconds[run.name]:.0f} s -> {dest}")

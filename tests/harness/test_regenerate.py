@@ -46,3 +46,16 @@ def test_a_failed_run_ends_the_command_with_one_line(tmp_path, capsys, monkeypat
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("lfd-arena: error: sweep failed") and "unchanged" in err[-1]
     assert not (tmp_path / "docs").exists() or not any((tmp_path / "docs").iterdir())
+
+
+def test_the_benchmark_names_its_output_as_installed_not_the_temporary_one(tmp_path):
+    """The benchmark's files carry the command that wrote them; installed at the root, they
+    must say ``--out .`` and never the temporary directory of the run."""
+    (tmp_path / "pyproject.toml").write_text("")
+    run = Run("bench", ("bench", "--fast", "--only", "4"), "one cheap row", 1)
+    regenerate([run], tmp_path, say=lambda _: None)
+    md = (tmp_path / "BENCHMARKS.md").read_text()
+    doc = json.loads((tmp_path / "benchmarks.json").read_text())
+    assert "--out ." in doc["command"] and "--out ." in md
+    assert "lfd-regen-" not in md and "lfd-regen-" not in doc["command"]
+    assert [r["id"] for r in doc["rows"]] == ["4"]
