@@ -139,15 +139,30 @@ class PartitionScorer:
 
     # -- features
     def curve(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
-        z = (np.asarray(obs, np.float64) - self.mu) / self.sd
-        onehot = np.eye(N_ACTIONS)[np.asarray(acts)]
+        """The curve of one partition: its standardised states beside its local action
+        frequencies."""
+        acts = np.asarray(acts)
+        return self._curves(np.asarray(obs, np.float64), acts, np.array([0]), np.array([len(acts)]))
+
+    def _curves(
+        self, obs: np.ndarray, acts: np.ndarray, part_lo: np.ndarray, part_hi: np.ndarray
+    ) -> np.ndarray:
+        """Curve rows of consecutive steps (float64 ``obs``, ``acts``) cut into partitions
+        ``[part_lo[k], part_hi[k])`` that tile them: standardised states beside the centred
+        moving average of the one-hot actions (the local action frequencies), each window
+        clipped to its partition. Action counts are integers, so differences of one
+        cumulative sum over all steps are exact: any cut gives each partition the values
+        it has alone."""
+        z = (obs - self.mu) / self.sd
+        onehot = np.eye(N_ACTIONS)[acts]
         w = int(self.cfg.action_window)
         if w > 1:
-            # centred moving average of the one-hot actions: the local action frequencies
+            sizes = part_hi - part_lo
+            lo_of, hi_of = np.repeat(part_lo, sizes), np.repeat(part_hi, sizes)
+            pos = np.arange(len(acts))
+            lo = np.clip(pos - w // 2, lo_of, hi_of)
+            hi = np.clip(pos + (w - w // 2), lo_of, hi_of)
             c = np.cumsum(np.vstack([np.zeros((1, N_ACTIONS)), onehot]), axis=0)
-            n = len(onehot)
-            lo = np.clip(np.arange(n) - w // 2, 0, n)
-            hi = np.clip(np.arange(n) + (w - w // 2), 0, n)
             onehot = (c[hi] - c[lo]) / (hi - lo)[:, None]
         return np.ascontiguousarray(np.concatenate([z, onehot * self.cfg.action_weight], axis=1))
 
@@ -185,32 +200,18 @@ class PartitionScorer:
         obs = np.concatenate([np.asarray(t.obs[: len(t)], np.float64) for t in trajs])
         acts = np.concatenate([np.asarray(t.acts) for t in trajs])
         cells = self.cell_fn(obs) * N_ACTIONS + acts
-        z = (obs - self.mu) / self.sd
-        onehot = np.eye(N_ACTIONS)[acts]
-        w = int(self.cfg.action_window)
         # every step's partition [lo, hi) in the concatenation
         starts = np.cumsum([0] + [len(t) for t in trajs])[:-1]
         cuts = [s0 + np.asarray(b) for s0, b in zip(starts, bounds, strict=True)]
         part_lo = np.concatenate([c[:-1] for c in cuts])
         part_hi = np.concatenate([c[1:] for c in cuts])
-        sizes = part_hi - part_lo
-        if w > 1:
-            # centred moving average of the one-hot actions within each partition: counts
-            # are integers, so differences of one global cumulative sum are exact
-            lo_of = np.repeat(part_lo, sizes)
-            hi_of = np.repeat(part_hi, sizes)
-            pos = np.arange(len(acts))
-            lo = np.clip(pos - w // 2, lo_of, hi_of)
-            hi = np.clip(pos + (w - w // 2), lo_of, hi_of)
-            c = np.cumsum(np.vstack([np.zeros((1, N_ACTIONS)), onehot]), axis=0)
-            onehot = (c[hi] - c[lo]) / (hi - lo)[:, None]
-        feats = np.concatenate([z, onehot * self.cfg.action_weight], axis=1)
+        feats = self._curves(obs, acts, part_lo, part_hi)
         out = []
         for d in range(len(trajs)):
             parts = []
             for k in range(d * n, (d + 1) * n):
                 a, b = part_lo[k], part_hi[k]
-                parts.append((np.ascontiguousarray(feats[a:b]), cells[a:b]))
+                parts.append((feats[a:b], cells[a:b]))  # row slices: contiguous
             out.append(parts)
         return out
 
