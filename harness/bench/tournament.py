@@ -14,14 +14,14 @@ from harness.config import TournamentConfig
 __all__ = ["row_current_default", "row_memory", "row_recording", "row_tournament_cpus"]
 
 
+def _preset(ctx: Context):
+    """The config constructor rows 5 and 6 start from: the default or the fast preset."""
+    return TournamentConfig.fast if ctx.sizes.tournament_fast else TournamentConfig
+
+
 def _small_tournament(ctx: Context, record: bool):
     """The tournament of rows 5 and 6 (the earlier default one, or the fast preset)."""
-    base = TournamentConfig.fast if ctx.sizes.tournament_fast else TournamentConfig
-    return base(**{**ctx.sizes.tournament, "replay": False, "record": record})
-
-
-def _base_of(ctx: Context) -> TournamentConfig:
-    return TournamentConfig.fast() if ctx.sizes.tournament_fast else TournamentConfig()
+    return _preset(ctx)(**{**ctx.sizes.tournament, "replay": False, "record": record})
 
 
 def _config_diff(cfg: TournamentConfig, base: TournamentConfig) -> dict[str, Any]:
@@ -62,7 +62,7 @@ def row_tournament_cpus(ctx: Context) -> dict[str, Any]:
             "CPU-s per round = wall seconds x 2 / rounds of the 2-CPU run"
         ),
         details={
-            "config": _config_diff(cfg, _base_of(ctx)),
+            "config": _config_diff(cfg, _preset(ctx)()),
             "one_cpu": one,
             "two_cpus": two,
             "cpu_seconds_per_round": {
@@ -177,7 +177,8 @@ def row_current_default(ctx: Context) -> dict[str, Any]:
     sizes), beside the earlier default tournament of row 5 on the same 2 CPUs."""
     cfg = TournamentConfig(**{**ctx.sizes.current_default, "record": False, "replay": False})
     now = ctx.tournament(cfg, 2)
-    earlier = ctx.tournament(_small_tournament(ctx, record=False), 2)
+    earlier_cfg = _small_tournament(ctx, record=False)
+    earlier = ctx.tournament(earlier_cfg, 2)
     m, b = now["rounds_per_minute"], earlier["rounds_per_minute"]
     per_round = _cpu_seconds_per_round(now)
     return make_row(
@@ -210,7 +211,7 @@ def row_current_default(ctx: Context) -> dict[str, Any]:
         ]
         + (
             ["the earlier default tournament is row 5's 2-CPU run"]
-            if ctx.was_reused(_small_tournament(ctx, record=False), 2)
+            if ctx.was_reused(earlier_cfg, 2)
             else []
         ),
     )
