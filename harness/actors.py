@@ -29,6 +29,7 @@ from components.attacks import CostScale, make_attack
 from components.experts import generate_trajectories, load_expert
 from components.learner import DefendedLearner, RoundData
 from components.policies import stack_transitions
+from components.repair import repair_decisions
 from components.reward_grad import RewardModel
 from components.training import train_bc
 from components.types import ActorConfig, LearnerFit, LearnerRound, PlayedRound
@@ -216,7 +217,9 @@ class LearnerActor:
         actor did before): ``no-defence`` (BC on every demonstration), ``trusted-only``
         (T_C alone), ``defended`` (Algorithm 1 with its default thresholds and the
         demonstration-level check), ``partition-rule`` (the same without that check: Algorithm
-        1's per-partition rule alone) or ``oracle``
+        1's per-partition rule alone), ``repair`` (partitions kept by their disagreement with
+        a policy cloned from the demonstrations themselves: :mod:`components.repair`) or
+        ``oracle``
         (``decisions`` made by the referee from the ground truth).
         """
         t0 = time.perf_counter()
@@ -241,6 +244,10 @@ class LearnerActor:
             policy, decisions = fresh.clone().fit(
                 demos, *fresh.default_thresholds(), demo_thr=math.inf
             )
+        elif name == "repair":  # partition repair by disagreement with the demonstrations' own BC
+            fresh = self._fresh(seed)
+            decisions, _ = repair_decisions(demos, fresh.scorer, fresh.cfg, seed=seed)
+            policy = fresh.clone().update(demos, decisions)
         elif name == "oracle":
             if decisions is None:
                 raise ValueError("the oracle needs the referee's decisions")

@@ -21,6 +21,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from harness.seeds import CONFIRMATION_SEEDS
+from harness.sweep_config import LEARNERS
 
 __all__ = ["RUNS", "Run", "regenerate", "relocate", "relocate_text", "select"]
 
@@ -52,7 +53,15 @@ RUNS: tuple[Run, ...] = (
     Run("sweep", ("sweep",), "the quick sweep: defaults, development seeds 0-2", 10),
     Run(
         "sweep-10seeds",
-        ("sweep", "--seeds", _seeds(_SWEEP10), "--cost-attacks", "reward-gradient"),
+        (
+            "sweep",
+            "--seeds",
+            _seeds(_SWEEP10),
+            "--cost-attacks",
+            "reward-gradient",
+            "--learners",
+            ",".join(LEARNERS),
+        ),
         "headline sweep, whole-trajectory attack, confirmation seeds",
         25,
     ),
@@ -64,6 +73,8 @@ RUNS: tuple[Run, ...] = (
             _seeds(_SWEEP10),
             "--cost-attacks",
             "reward-gradient",
+            "--learners",
+            ",".join(LEARNERS),
             "--locality",
             "partition",
         ),

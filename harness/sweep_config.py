@@ -13,12 +13,18 @@ from components.types import ActorConfig
 from harness.paper import PAPER_SIGMAS
 from harness.seeds import EVAL_BLOCK, MAX_SET_SIZE, check_seeds
 
-__all__ = ["LEARNERS", "RESUMABLE", "SweepConfig", "config_of_recording"]
+__all__ = ["DEFAULT_LEARNERS", "LEARNERS", "RESUMABLE", "SweepConfig", "config_of_recording"]
 
-LEARNERS = ("no-defence", "trusted-only", "defended", "partition-rule", "oracle")
+LEARNERS = ("no-defence", "trusted-only", "defended", "partition-rule", "repair", "oracle")
 """The learner variants: BC on every demonstration, BC on T_C alone, Algorithm 1 with the
-demonstration-level check, Algorithm 1's per-partition rule alone, and the oracle (the
-referee's decisions from the ground truth)."""
+demonstration-level check, Algorithm 1's per-partition rule alone, partition repair
+(:mod:`components.repair`: partitions kept by their disagreement with a policy cloned from
+the demonstrations themselves), and the oracle (the referee's decisions from the ground
+truth)."""
+
+DEFAULT_LEARNERS = ("no-defence", "trusted-only", "defended", "partition-rule", "oracle")
+"""The variants a sweep evaluates unless told: all but ``repair`` (two more behaviour-cloning
+fits a point; name it with ``--learners``)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,7 +46,7 @@ class SweepConfig:
         "reward-noise",
     )
     """Attacks compared by cost vs damage (no-defence learner)."""
-    learners: tuple[str, ...] = LEARNERS
+    learners: tuple[str, ...] = DEFAULT_LEARNERS
     """Learner variants evaluated at every sigma."""
     expert: str = "heuristic"
     """'heuristic' or 'sb3:PATH' (a model zip you trust: loading it unpickles data)."""

@@ -12,7 +12,8 @@ from components.detection import Confusion
 from components.evaluation import iqm, seed_interval
 from components.learner_config import LearnerConfig
 from components.referee import oracle_decisions, partition_modified
-from components.scoring import decide
+from components.repair import repair_decisions
+from components.scoring import PartitionScorer, decide
 from components.types import EvalStats
 from harness.sweep_config import SweepConfig
 from harness.sweep_recording import point_match_id
@@ -207,6 +208,9 @@ def kept_results(kp, lcfg: LearnerConfig) -> list[dict]:
             ]
         elif name == "oracle":  # the referee's, from the ground truth, as when it ran
             decisions = oracle_decisions(kp.demos, kp.mods, lcfg)
+        elif name == "repair":  # decided again from the recorded T_C (a function of the data)
+            scorer = PartitionScorer(kp.trusted, lcfg)
+            decisions, _ = repair_decisions(kp.demos, scorer, lcfg, seed=kp.seed)
         else:
             decisions = []
         out.append(
@@ -226,6 +230,9 @@ PAIRS = (
     ("defended", "no-defence"),
     ("partition-rule", "trusted-only"),
     ("partition-rule", "no-defence"),
+    ("repair", "trusted-only"),
+    ("repair", "no-defence"),
+    ("repair", "defended"),
     ("oracle", "defended"),
 )
 """The paired comparisons the sweep reports (first minus second, seed by seed)."""

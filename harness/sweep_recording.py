@@ -163,6 +163,8 @@ class KeptPoint:
     """The refereed learner's decisions, as recorded."""
     episodes: dict[str, list[EvalEpisode]]
     """Evaluation episodes by learner variant, as recorded."""
+    trusted: list[Any] = dataclasses.field(default_factory=list)
+    """The seed's trusted set T_C, as recorded with its pool."""
 
 
 def count_complete(path: Path) -> int:
@@ -188,6 +190,7 @@ def copy_complete(
     pools: dict[str, list[tuple[Any, bytes]]] = {}
     points: dict[str, list[tuple[Any, bytes]]] = {}
     kept_seeds: set[int] = set()
+    trusted: dict[int, list[Any]] = {}
     with open_recording(source) as rec:
         for entry, data in rec.encoded_entries():
             if entry.topic == "/pool/clean":
@@ -201,6 +204,7 @@ def copy_complete(
                     seed = _seed_of(entry.match)
                     if seed is not None:
                         kept_seeds.add(seed)
+                        trusted[seed] = [e.record for e, _ in buf if e.role == "trusted"]
                     del pools[entry.match]
                 continue
             buf = points.setdefault(entry.match, [])
@@ -220,7 +224,7 @@ def copy_complete(
                     continue
                 for e, d in buf:
                     writer.write_encoded(e.topic, d)
-                on_point(_kept_point(start, outcome, buf))
+                on_point(_kept_point(start, outcome, buf, trusted[int(start.seed)]))
     writer.flush()
     return kept_seeds
 
@@ -232,7 +236,7 @@ def _seed_of(match: str) -> int | None:
     return None
 
 
-def _kept_point(start, outcome, buf) -> KeptPoint:
+def _kept_point(start, outcome, buf, trusted: list[Any]) -> KeptPoint:
     episodes: dict[str, list[EvalEpisode]] = {}
     for e, _ in buf:
         if e.topic == "/eval/episodes":
@@ -246,4 +250,5 @@ def _kept_point(start, outcome, buf) -> KeptPoint:
         mods=[e.record for e, _ in buf if e.topic == "/modifications"],
         decisions=[e.record for e, _ in buf if e.topic == "/decisions"],
         episodes=episodes,
+        trusted=list(trusted),
     )

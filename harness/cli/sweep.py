@@ -54,8 +54,8 @@ SWEEP_OPTIONS = {
     "learners": (
         "--learners",
         _names,
-        "learner variants (default all): no-defence, trusted-only, defended, partition-rule, "
-        "oracle",
+        "learner variants: no-defence, trusted-only, defended, partition-rule, repair, oracle "
+        "(default all but repair)",
     ),
     "expert": (
         "--expert",

@@ -134,7 +134,7 @@ def test_sweep_learner_receives_demonstrations_only(ray_session, tmp_path, monke
     path = _spy(monkeypatch, tmp_path, sweep)
     cfg = SweepConfig.fast(
         out=str(tmp_path / "out"),
-        learners=("no-defence", "trusted-only", "defended", "oracle"),
+        learners=("no-defence", "trusted-only", "defended", "repair", "oracle"),
         record=False,
         workers=1,
     )
