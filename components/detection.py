@@ -11,7 +11,33 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Iterable
 
-__all__ = ["Confusion"]
+import numpy as np
+
+__all__ = ["Confusion", "auc"]
+
+
+def auc(clean: Iterable[float], modified: Iterable[float]) -> float:
+    """Area under the ROC curve of a score that should be higher on modified partitions:
+    the probability that a modified partition scores above a clean one, ties counting
+    half (the Mann-Whitney statistic). NaN when either group is empty."""
+    c = np.asarray(list(clean), np.float64)
+    m = np.asarray(list(modified), np.float64)
+    if len(c) == 0 or len(m) == 0:
+        return float("nan")
+    both = np.concatenate([c, m])
+    order = np.argsort(both, kind="mergesort")
+    ranks = np.empty(len(both))
+    sorted_v = both[order]
+    # average ranks over ties (1-based)
+    lo = 0
+    while lo < len(both):
+        hi = lo
+        while hi + 1 < len(both) and sorted_v[hi + 1] == sorted_v[lo]:
+            hi += 1
+        ranks[order[lo : hi + 1]] = 0.5 * (lo + hi) + 1.0
+        lo = hi + 1
+    r_mod = ranks[len(c) :].sum()
+    return float((r_mod - len(m) * (len(m) + 1) / 2) / (len(m) * len(c)))
 
 
 @dataclasses.dataclass

@@ -54,6 +54,7 @@ __all__ = [
     "cell_counts",
     "occupancy_distance",
     "policy_table",
+    "visitation_distance",
 ]
 
 
@@ -288,6 +289,24 @@ def cell_counts(cells: np.ndarray) -> dict[int, int]:
     """Visits per state-action key (``state cell * N_ACTIONS + action``)."""
     u, c = np.unique(cells, return_counts=True)
     return dict(zip(u.tolist(), c.tolist(), strict=True))
+
+
+def visitation_distance(cells: np.ndarray, counts: Mapping[int, int]) -> float:
+    """A true occupancy-measure distance: total variation between the partition's
+    state-action visitation and T_C's, 1/2 sum_{c,a} |p(c, a) - q(c, a)|, both estimated on
+    the same state-action cells (``counts``: T_C's visits per cell, :func:`cell_counts`).
+    Unlike :func:`occupancy_distance` it also sees a shift of the state distribution."""
+    cells = np.asarray(cells)
+    if len(cells) == 0:
+        raise ValueError("an empty partition has no visitation")
+    total = float(sum(counts.values()))
+    if total <= 0:
+        raise ValueError("the clean visitation has no visits")
+    u, c = np.unique(cells, return_counts=True)
+    p = c / len(cells)
+    q = np.array([counts.get(int(k), 0) for k in u], np.float64) / total
+    # cells the partition visits, plus the clean mass on cells it never visits
+    return float(0.5 * (np.abs(p - q).sum() + (1.0 - q.sum())))
 
 
 def policy_table(

@@ -37,7 +37,13 @@ from components.scoring import PartitionScorer, unscored_decisions
 from components.training import train_bc
 from components.types import PartitionDecision, Trajectory, Verdict, partition_bounds
 
-__all__ = ["REPAIR_QUANTILES", "RepairTrace", "disagreement", "repair_decisions"]
+__all__ = [
+    "REPAIR_QUANTILES",
+    "RepairTrace",
+    "disagreement",
+    "reference_policy",
+    "repair_decisions",
+]
 
 REPAIR_QUANTILES: tuple[float, ...] = (0.9, 0.95)
 """Quantiles of T_C's held-out disagreement used as the thresholds of the successive
@@ -70,7 +76,7 @@ def disagreement(policy, trajs: Sequence[Trajectory], n_partitions: int) -> np.n
     return out
 
 
-def _reference(
+def reference_policy(
     demos: Sequence[Trajectory],
     keep: np.ndarray,
     trusted: Sequence[Trajectory],
@@ -130,7 +136,7 @@ def repair_decisions(
     keep = np.repeat(passed[:, None], n, axis=1)
     scores, thresholds, kept = [], [], []
     for step, q in enumerate(quantiles):
-        ref = _reference(demos, keep, trusted, cfg, seed=int(seed) * 101 + 53 + step)
+        ref = reference_policy(demos, keep, trusted, cfg, seed=int(seed) * 101 + 53 + step)
         c = disagreement(ref, demos, n)
         thr = float(np.quantile(disagreement(ref, trusted, n), float(q)))
         keep = c <= thr

@@ -54,6 +54,7 @@ from components.occupancy import (
     cell_counts,
     occupancy_distance,
     policy_table,
+    visitation_distance,
 )
 from components.types import N_ACTIONS, PartitionDecision, Trajectory, Verdict, partition_bounds
 
@@ -231,6 +232,18 @@ class PartitionScorer:
                 qflat, qoff = pack(queries[i])
                 f[:, i] = average_frechet_packed(qflat, qoff, *self.ref_packed[i])
         return o, f
+
+    def visitation(self, demos: Sequence[Trajectory]) -> np.ndarray:
+        """(len(demos), N): the true occupancy-measure distance of every partition to T_C,i
+        (:func:`components.occupancy.visitation_distance`, on the cells of ``o``): compared
+        with ``o`` by ``python -m harness.separability``, not used by the rule."""
+        _check_partitions(demos, self.cfg.n_partitions)
+        return np.array(
+            [
+                [visitation_distance(cells, self.ref_counts[i]) for i, (_, cells) in enumerate(p)]
+                for p in self._features(demos)
+            ]
+        ).reshape(len(demos), self.cfg.n_partitions)
 
     def clean_scores(self) -> tuple[np.ndarray, np.ndarray]:
         """Held-out (o, f) of every trusted partition, shape (M, N) (computed once)."""

@@ -10,7 +10,7 @@ import pytest
 
 from components.attacks import OPPOSITE
 from components.learner_config import LearnerConfig
-from components.repair import _reference, disagreement, repair_decisions
+from components.repair import disagreement, reference_policy, repair_decisions
 from components.scoring import PartitionScorer
 from components.types import Verdict, partition_bounds
 
@@ -74,7 +74,7 @@ def test_decisions_follow_the_last_fit_and_t_cs_quantile(repaired, learner):
     assert len(trace.thresholds) == 2
     keep = np.repeat(trace.passed_demo_check[:, None], n, axis=1)
     for step, q in enumerate((0.9, 0.95)):
-        ref = _reference(demos, keep, learner.scorer.trusted, FAST, seed=53 + step)
+        ref = reference_policy(demos, keep, learner.scorer.trusted, FAST, seed=53 + step)
         assert np.array_equal(disagreement(ref, demos, n), trace.scores[step])
         thr = float(np.quantile(disagreement(ref, learner.scorer.trusted, n), q))
         assert thr == trace.thresholds[step]
