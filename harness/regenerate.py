@@ -4,7 +4,9 @@ the exact command and seeds, and how to regenerate them (``lfd-arena regenerate`
 Each run writes into a temporary directory next to its target; only a run that finished
 replaces its ``docs/NAME`` (reports, ``results.json`` / ``sweep.json`` and plots; the
 recordings are left out: they are large and every figure is read from the JSON), so an
-interrupted or failed run leaves the committed outputs as they were.
+interrupted or failed run leaves the committed outputs as they were. Once every run has
+finished, the Results tables of ``README.md`` are re-rendered from the installed ``docs/``
+(:mod:`harness.readme_tables`).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from harness.readme_tables import update_readme
 from harness.seeds import CONFIRMATION_SEEDS
 from harness.sweep_config import LEARNERS
 
@@ -181,7 +184,8 @@ def regenerate(
     python: str = sys.executable,
 ) -> dict[str, float]:
     """Run each of ``runs`` (``python -m harness.cli ...``, a fresh process each) and
-    install its outputs under ``root`` (``docs/NAME``; the benchmark's at ``root``).
+    install its outputs under ``root`` (``docs/NAME``; the benchmark's at ``root``), then
+    rewrite the generated tables of ``root/README.md`` (if there is one) from ``root/docs``.
     Returns the wall seconds per run; stops at the first run that fails."""
     root = Path(root)
     seconds: dict[str, float] = {}
@@ -205,4 +209,13 @@ def regenerate(
             else:
                 _install(out, dest)
             say(f"    {seconds[run.name]:.0f} s -> {dest}")
+    if (root / "README.md").is_file():
+        try:
+            names, changed = update_readme(root)
+        except ValueError as exc:
+            raise ValueError(
+                f"{exc} (the runs finished and are installed; README.md is unchanged: fix "
+                "this, then `lfd-arena regenerate --readme`)"
+            ) from None
+        say(f"README.md: {len(names)} generated table(s) {'rewritten' if changed else 'unchanged'}")
     return seconds

@@ -1,0 +1,369 @@
+"""The README's Results tables are what docs/ gives; `lfd-arena regenerate --readme` rewrites them."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from harness import sweep_config
+from harness.cli import main
+from harness.readme_tables import TABLES, check_markers, render, render_readme
+
+REPO = Path(__file__).resolve().parents[2]
+README = REPO / "README.md"
+
+
+def _text(path: Path) -> str:
+    return path.read_bytes().decode("utf-8")
+
+
+def _project(tmp_path: Path) -> Path:
+    """A copy of the repository's README, pyproject.toml and every docs file a table reads."""
+    root = tmp_path / "repo"
+    root.mkdir()
+    for name in ("README.md", "pyproject.toml"):
+        shutil.copy2(REPO / name, root / name)
+    for rel in {rel for t in TABLES.values() for rel in t.sources}:
+        (root / "docs" / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(REPO / "docs" / rel, root / "docs" / rel)
+    return root
+
+
+def _edit(root: Path, rel: str, change: Callable[[dict[str, Any]], None]) -> None:
+    path = root / "docs" / rel
+    doc = json.loads(path.read_text())
+    change(doc)
+    path.write_text(json.dumps(doc, indent=2))
+
+
+def _changed_cells(before: str, after: str) -> list[tuple[int, str, str]]:
+    """(line number, old cell, new cell) of every table cell that differs."""
+    old, new = before.split("\n"), after.split("\n")
+    assert len(old) == len(new), "the rendered README has other lines than before"
+    out = []
+    for k, (a, b) in enumerate(zip(old, new, strict=True), 1):
+        if a != b:
+            ca, cb = a.split(" | "), b.split(" | ")
+            assert len(ca) == len(cb), f"line {k}: other cells than before:\n{a}\n{b}"
+            out += [(k, x, y) for x, y in zip(ca, cb, strict=True) if x != y]
+    return out
+
+
+def _set(rows: str, key: tuple[Any, ...], field: str, value: Any) -> Callable[[dict], None]:
+    """Sets ``field`` of the one entry of a sweep's ``rows`` whose (sigma, learner), or for
+    ``paired`` (sigma, a, b), is ``key``."""
+    names = ("sigma", "a", "b") if rows == "paired" else ("sigma", "learner")
+
+    def apply(doc: dict[str, Any]) -> None:
+        hits = [r for r in doc[rows] if tuple(r[n] for n in names) == key]
+        assert len(hits) == 1, (rows, key)
+        hits[0][field] = value
+
+    return apply
+
+
+# --- (a) the committed README is what the committed docs/ give
+
+
+def test_the_readme_is_what_docs_gives():
+    text = _text(README)
+    assert sorted(check_markers(text)) == sorted(TABLES), "every table has its markers, once"
+    rendered = render_readme(text, REPO / "docs")
+    assert rendered == text, (
+        "README.md's generated tables differ from docs/: run `lfd-arena regenerate --readme`"
+    )
+
+
+def test_a_hand_edit_of_a_generated_number_is_caught():
+    text = _text(README)
+    row = "| 0.81 | localized | 201.9 [170.3, 233.4] |"
+    assert text.count(row) == 1
+    edited = text.replace(row, "| 0.81 | localized | 209.1 [170.3, 233.4] |")
+    assert render_readme(edited, REPO / "docs") == text != edited
+
+
+# --- (b) a number changed in a docs JSON changes exactly its cell
+
+_CASES = {
+    "tournament curve": (
+        "tournament/results.json",
+        lambda d: d["curves"]["hedge"]["mean"].__setitem__(3, 123.4),
+        "150",
+        "123",
+    ),
+    "tournament difference": (
+        "tournament/results.json",
+        lambda d: d["leaderboard"][1]["minus_trusted_only"].__setitem__("mean", -9.96),
+        "-6.7 [-102.5, 89.1]",
+        "-10.0 [-102.5, 89.1]",
+    ),
+    "aggregate against an expert": (
+        "tournament-aggregate/results.json",
+        lambda d: d["leaderboard"][1]["against"]["best"].__setitem__("mean", 77.7),
+        "166.1 (vs `paper` 213.9, vs `best` 88.2)",
+        "166.1 (vs `paper` 213.9, vs `best` 77.7)",
+    ),
+    "figure 3": (
+        "figure3/results.json",
+        lambda d: d["leaderboard"][1]["against"]["fixed:0.09"].__setitem__("mean", 111.1),
+        "229.8",
+        "111.1",
+    ),
+    "headline variant": (
+        "sweep-localized-10seeds/sweep.json",
+        _set("over_seeds", (0.81, "oracle"), "mean", 230.04),
+        "227.2 [215.9, 238.6]",
+        "230.0 [215.9, 238.6]",
+    ),
+    "headline trusted-only no longer as clean": (
+        "sweep-10seeds/sweep.json",
+        _set("over_seeds", (0.54, "trusted-only"), "mean", 170.0),
+        "167.9",
+        "170.0 [139.5, 196.4]",
+    ),
+    "headline paired difference": (
+        "sweep-10seeds/sweep.json",
+        _set("paired", (0.54, "defended", "no-defence"), "mean", 300.0),
+        "+298.4 [230.1, 366.7]",
+        "+300.0 [230.1, 366.7]",
+    ),
+    "table 1 pooled max": (
+        "sweep-10seeds/sweep.json",
+        lambda d: next(
+            p for p in d["points"] if p["sigma"] == 0.27 and p["learner"] == "no-defence"
+        ).__setitem__("max", 400.0),
+        "316.1",
+        "400.0",
+    ),
+    "paper scale": (
+        "sweep-paper/sweep.json",
+        _set("over_seeds", (0.27, "oracle"), "ci95", [1.0, 2.0]),
+        "219.4 [192.8, 245.9]",
+        "219.4 [1.0, 2.0]",
+    ),
+    "partition repair": (
+        "sweep-localized-10seeds/sweep.json",
+        _set("detection", (0.36, "defended"), "recall", 0.5),
+        "0.450 / 0.795 / 0.143",
+        "0.450 / 0.500 / 0.143",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(_CASES))
+def test_a_number_changed_in_docs_changes_exactly_its_cell(tmp_path, case):
+    rel, change, old, new = _CASES[case]
+    root = _project(tmp_path)
+    text = _text(root / "README.md")
+    _edit(root, rel, change)
+    changed = _changed_cells(text, render_readme(text, root / "docs"))
+    assert [(o.strip("| "), n.strip("| ")) for _, o, n in changed] == [(old, new)]
+
+
+# --- (c) a new learner variant in a sweep is a new column
+
+
+def _add_variant(root: Path, name: str, offset: float) -> None:
+    """A learner variant ``name`` in both headline sweeps: ``defended`` plus ``offset``."""
+
+    def change(doc: dict[str, Any]) -> None:
+        extra = [
+            {**r, "learner": name, "mean": r["mean"] + offset}
+            for r in doc["over_seeds"]
+            if r["learner"] == "defended"
+        ]
+        doc["over_seeds"] += extra
+        doc["config"]["learners"].append(name)
+
+    for rel in ("sweep-10seeds/sweep.json", "sweep-localized-10seeds/sweep.json"):
+        _edit(root, rel, change)
+
+
+def _columns(table: str) -> list[list[str]]:
+    """The cells of every row of a rendered table but its delimiter row."""
+    lines = table.split("\n")
+    assert lines[1] == "|" + "---|" * (lines[0].count(" | ") + 1)
+    return [line.strip("|").strip().split(" | ") for k, line in enumerate(lines) if k != 1]
+
+
+def test_a_new_learner_variant_adds_a_headline_column_in_the_order_of_learners(
+    tmp_path, monkeypatch
+):
+    root = _project(tmp_path)
+    before = _columns(render("sweep-headline", root / "docs"))
+    _add_variant(root, "repair", 1.0)
+    known = [n for n in sweep_config.LEARNERS if n != "repair"]
+    at = known.index("partition-rule") + 1
+    monkeypatch.setattr(sweep_config, "LEARNERS", (*known[:at], "repair", *known[at:]))
+    after = _columns(render("sweep-headline", root / "docs"))
+    col = 2 + at  # sigma, attack form, then the variants
+    assert after[0][col - 1 : col + 2] == ["partition-rule", "repair", "oracle"]
+    assert [row[:col] + row[col + 1 :] for row in after] == before
+    assert after[1][col] == "222.4 [209.1, 233.6]"  # defended's mean + 1 at sigma 0
+
+
+def test_a_variant_not_in_learners_comes_after_them(tmp_path):
+    root = _project(tmp_path)
+    before = _columns(render("sweep-headline", root / "docs"))
+    _add_variant(root, "variant-x", -1.0)
+    after = _columns(render("sweep-headline", root / "docs"))
+    col = before[0].index("defended - trusted-only")
+    assert after[0][col - 1 : col + 2] == ["oracle", "variant-x", "defended - trusted-only"]
+    assert [row[:col] + row[col + 1 :] for row in after] == before
+    assert after[3][col] == "209.1 [194.3, 226.0]"  # defended's mean - 1 at sigma 0.81
+
+
+# --- (d) bad markers
+
+_TABLE = "| x |\n|---|\n"
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (f"<!-- generated: nope -->\n{_TABLE}<!-- /generated -->\n", "unknown marker 'nope'"),
+        (f"a\n<!-- generated: figure3 -->\n{_TABLE}", "'figure3' .*never closed"),
+        (
+            f"<!-- generated: figure3 -->\n<!-- generated: table1 -->\n{_TABLE}"
+            "<!-- /generated -->\n",
+            "'figure3' .*not closed .*'table1'",
+        ),
+        (f"{_TABLE}<!-- /generated -->\n", "line 3: <!-- /generated --> closes no marker"),
+        (f"<!-- generated:figure3 -->\n{_TABLE}<!-- /generated -->\n", "malformed marker"),
+        ("# no tables here\n", "no generated tables"),
+    ],
+)
+def test_bad_markers_are_a_value_error_naming_them(text, message):
+    with pytest.raises(ValueError, match=message):
+        check_markers(text)
+    with pytest.raises(ValueError, match=message):
+        render_readme(text, REPO / "docs")
+
+
+def test_a_missing_field_is_a_one_line_error_naming_the_table(tmp_path):
+    root = _project(tmp_path)
+    _edit(root, "figure3/results.json", lambda d: d.pop("leaderboard"))
+    with pytest.raises(ValueError, match=r"README table 'figure3'.*figure3/results\.json"):
+        render("figure3", root / "docs")
+
+
+# --- (e) the command
+
+
+def _between(text: str, inside: str) -> str:
+    """``text`` with every generated table replaced by ``inside``."""
+    out, skip = [], False
+    for line in text.splitlines(keepends=True):
+        if "<!-- /generated -->" in line:
+            skip = False
+        if not skip:
+            out.append(line)
+        if "<!-- generated: " in line and line.lstrip().startswith("<!--"):
+            skip = True
+            out.append(line[: len(line) - len(line.lstrip())] + inside)
+    return "".join(out)
+
+
+def test_regenerate_readme_rewrites_the_tables_and_nothing_else(tmp_path, capsys):
+    root = _project(tmp_path)
+    readme = root / "README.md"
+    tail = "\r\na line with CRLF and trailing blanks  \t\r\nno final newline"
+    expected = (_text(readme) + tail).encode("utf-8")
+    stale = _between(_text(readme), "| stale | table |\n|---|---|\n| 1 | 2 |\n") + tail
+    assert stale.encode("utf-8") != expected
+    readme.write_bytes(stale.encode("utf-8"))
+    assert main(["regenerate", "--readme", "--root", str(root)]) == 0
+    assert readme.read_bytes() == expected
+    assert f"{len(TABLES)} generated table(s) rewritten" in capsys.readouterr().out
+    assert main(["regenerate", "--readme", "--root", str(root)]) == 0
+    assert "unchanged" in capsys.readouterr().out
+    assert readme.read_bytes() == expected
+    assert not [p.name for p in root.iterdir() if p.name.startswith(".README")]
+
+
+def test_regenerate_readme_follows_a_changed_json(tmp_path):
+    root = _project(tmp_path)
+    before = _text(root / "README.md")
+    _edit(root, "figure3/results.json", lambda d: d["references"]["trusted_only"].update(mean=150))
+    assert main(["regenerate", "--readme", "--root", str(root)]) == 0
+    changed = _changed_cells(before, _text(root / "README.md"))
+    assert [(o, n) for _, o, n in changed] == [("174.1", "150.0")]
+
+
+@pytest.mark.parametrize(
+    ("damage", "message"),
+    [
+        (
+            lambda r: (r / "README.md").write_text("# README without markers\n"),
+            "no generated tables",
+        ),
+        (lambda r: (r / "docs" / "figure3" / "results.json").unlink(), "figure3/results.json"),
+        (lambda r: (r / "docs" / "tournament" / "results.json").write_text("{"), "not valid JSON"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, damage, message):
+    root = _project(tmp_path)
+    damage(root)
+    before = (root / "README.md").read_bytes()
+    assert main(["regenerate", "--readme", "--root", str(root)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("lfd-arena: error: ") and message in err[0]
+    assert (root / "README.md").read_bytes() == before
+
+
+def test_readme_takes_no_only_and_has_help(tmp_path, capsys):
+    assert main(["regenerate", "--readme", "--only", "sweep", "--root", str(tmp_path)]) == 2
+    assert "--readme runs nothing" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:
+        main(["regenerate", "--help"])
+    assert exit_.value.code == 0
+    assert "--readme" in capsys.readouterr().out
+
+
+def _fake_run(changed_mean: float, calls: list[list[str]]) -> Callable[[list[str]], int]:
+    """Stands in for ``python -m harness.cli tournament ...``: writes the committed
+    figure3 run with trusted-only's mean changed."""
+
+    def call(cmd: list[str]) -> int:
+        calls.append(cmd)
+        out = Path(cmd[cmd.index("--out") + 1]) / cmd[cmd.index("--run-id") + 1]
+        out.mkdir(parents=True)
+        doc = json.loads((REPO / "docs" / "figure3" / "results.json").read_text())
+        doc["references"]["trusted_only"]["mean"] = changed_mean
+        (out / "results.json").write_text(json.dumps(doc))
+        (out / "report.md").write_text("# lfd-arena tournament\n")
+        return 0
+
+    return call
+
+
+def test_regenerate_rewrites_the_tables_after_its_runs(tmp_path, monkeypatch):
+    import harness.regenerate as regen
+
+    root = _project(tmp_path)
+    before = _text(root / "README.md")
+    calls: list[list[str]] = []
+    monkeypatch.setattr(regen.subprocess, "call", _fake_run(160.0, calls))
+    said: list[str] = []
+    run = next(r for r in regen.RUNS if r.name == "figure3")
+    regen.regenerate([run], root, say=said.append)
+    assert len(calls) == 1
+    changed = _changed_cells(before, _text(root / "README.md"))
+    assert [(o, n) for _, o, n in changed] == [("174.1", "160.0")]
+    assert any("README.md" in s and "rewritten" in s for s in said)
+
+
+def test_regenerate_refuses_bad_markers_before_running_anything(tmp_path, monkeypatch, capsys):
+    import harness.regenerate as regen
+
+    root = _project(tmp_path)
+    (root / "README.md").write_text("<!-- generated: figure3 -->\n| x |\n")
+    calls: list[list[str]] = []
+    monkeypatch.setattr(regen.subprocess, "call", _fake_run(160.0, calls))
+    assert main(["regenerate", "--only", "figure3", "--root", str(root)]) == 2
+    assert "'figure3'" in capsys.readouterr().err and calls == []
