@@ -287,7 +287,11 @@ _HEADLINE_ROWS: tuple[tuple[str, float], ...] = (
     (_LOCALIZED10, 0.54),
     (_LOCALIZED10, 0.81),
 )
-_HEADLINE_PAIRS = (("defended", "trusted-only"), ("defended", "no-defence"))
+_HEADLINE_PAIRS = (
+    ("defended", "trusted-only"),
+    ("defended", "no-defence"),
+    ("repair", "trusted-only"),
+)
 """The paired differences the headline table shows (those the JSON holds)."""
 _FORM = {"trajectory": "whole trajectory", "partition": "localized"}
 
@@ -426,13 +430,14 @@ def _sweep_paper(d: Docs) -> list[str]:
     return lines
 
 
-_REPAIR_ROWS = ("partition-rule", "defended", "oracle")
+_REPAIR_ROWS = ("partition-rule", "defended", "repair", "oracle")
 """The partition-repair table's rows (any other variant with detection counts follows)."""
 
 
-def _partition_repair(d: Docs) -> list[str]:
-    """Repair / recall / precision of the localized attack's modified partitions, per sigma."""
-    doc = d.json(_LOCALIZED10)
+def _detection(d: Docs, rel: str, label: str, keys: tuple[str, ...]) -> list[str]:
+    """``keys`` (e.g. repair / recall / precision) of the modified partitions of the sweep
+    ``rel``, per variant with detection counts and sigma > 0."""
+    doc = d.json(rel)
     attack = doc["config"]["attack"]
     rows = {(r["learner"], r["sigma"]): r for r in doc["detection"] if r["attack"] == attack}
     sigmas = sorted({s for _, s in rows if s > 0})
@@ -440,16 +445,25 @@ def _partition_repair(d: Docs) -> list[str]:
     names = [n for n in _REPAIR_ROWS if n in present]
     names += [n for n in sweep_config.LEARNERS if n in present and n not in names]
     names += [n for n in present if n not in names]
-    lines = _header(["localized, sigma_adv", *(f"{s:g}" for s in sigmas)])
+    lines = _header([f"{label}, sigma_adv", *(f"{s:g}" for s in sigmas)])
     for name in names:
-        label = name if name == "oracle" else f"{name}: repair / recall / precision"
-        cells = [label]
+        row_label = name if name == "oracle" else f"{name}: {' / '.join(keys)}"
+        cells = [row_label]
         for s in sigmas:
             r = rows.get((name, s))
-            keys = ("repair", "recall", "precision")
             cells.append("—" if r is None else " / ".join(_ratio(r[k]) for k in keys))
         lines.append(_row(cells))
     return lines
+
+
+def _partition_repair(d: Docs) -> list[str]:
+    """Repair / recall / precision of the localized attack's modified partitions, per sigma."""
+    return _detection(d, _LOCALIZED10, "localized", ("repair", "recall", "precision"))
+
+
+def _detection_whole(d: Docs) -> list[str]:
+    """Recall / precision against the whole-trajectory attack, per sigma."""
+    return _detection(d, _SWEEP10, "whole trajectory", ("recall", "precision"))
 
 
 TABLES: dict[str, Table] = {
@@ -461,6 +475,7 @@ TABLES: dict[str, Table] = {
         Table("figure3", (_FIGURE3,), _figure3),
         Table("sweep-headline", (_SWEEP10, _LOCALIZED10), _sweep_headline),
         Table("partition-repair", (_LOCALIZED10,), _partition_repair),
+        Table("detection-whole", (_SWEEP10,), _detection_whole),
         Table("table1", (_SWEEP10, _SWEEP10_REPORT), _table1),
         Table("sweep-paper", (_PAPER, _PAPER_REPORT), _sweep_paper),
     )

@@ -196,13 +196,13 @@ def test_a_new_learner_variant_adds_a_headline_column_in_the_order_of_learners(
 ):
     root = _project(tmp_path)
     before = _columns(render("sweep-headline", root / "docs"))
-    _add_variant(root, "repair", 1.0)
-    known = [n for n in sweep_config.LEARNERS if n != "repair"]
+    _add_variant(root, "variant-y", 1.0)
+    known = list(sweep_config.LEARNERS)
     at = known.index("partition-rule") + 1
-    monkeypatch.setattr(sweep_config, "LEARNERS", (*known[:at], "repair", *known[at:]))
+    monkeypatch.setattr(sweep_config, "LEARNERS", (*known[:at], "variant-y", *known[at:]))
     after = _columns(render("sweep-headline", root / "docs"))
-    col = 2 + at  # sigma, attack form, then the variants
-    assert after[0][col - 1 : col + 2] == ["partition-rule", "repair", "oracle"]
+    col = 2 + at  # sigma, attack form, then the variants (all of them in the docs)
+    assert after[0][col - 1 : col + 2] == ["partition-rule", "variant-y", known[at]]
     assert [row[:col] + row[col + 1 :] for row in after] == before
     assert after[1][col] == "222.4 [209.1, 233.6]"  # defended's mean + 1 at sigma 0
 
