@@ -46,8 +46,11 @@ class TournamentConfig:
         metadata=_doc("expert strategies: fixed, fixed:SIGMA, paper, random, exp3, regret, best"),
     )
     learner_strategies: tuple[str, ...] = dataclasses.field(
-        default=("no-defence", "paper", "hedge"),
-        metadata=_doc("learner strategies: no-defence, fixed, paper, hedge, regret"),
+        default=("accept-all", "paper", "hedge"),
+        metadata=_doc(
+            "learner strategies: accept-all (Algorithm 1's learner accepting every partition: "
+            "no defence), fixed, paper, hedge, regret"
+        ),
     )
     seeds: tuple[int, ...] = dataclasses.field(default=(0, 1, 2), metadata=_doc("match seeds"))
     rounds: int = dataclasses.field(default=8, metadata=_doc("rounds per match"))
@@ -240,7 +243,7 @@ class TournamentConfig:
         """A tiny preset for tests and smoke runs."""
         base: dict[str, Any] = dict(
             expert_strategies=("fixed", "paper"),
-            learner_strategies=("no-defence", "fixed"),
+            learner_strategies=("accept-all", "fixed"),
             seeds=(0,),
             rounds=2,
             n_pool=24,
@@ -260,11 +263,12 @@ class TournamentConfig:
     @classmethod
     def figure3(cls, **overrides: Any) -> TournamentConfig:
         """The paper's Figure 3 through the game: fixed experts at the sigmas of Table 1,
-        each against no defence and the paper's threshold rule (the best defending learner
-        strategy on the development seeds); the references as in every tournament."""
+        each against no defence (``accept-all``) and the paper's threshold rule (the best
+        defending learner strategy on the development seeds); the references as in every
+        tournament."""
         base: dict[str, Any] = dict(
             expert_strategies=tuple(f"fixed:{s:g}" for s in DEFAULT_SIGMA_GRID),
-            learner_strategies=("no-defence", "paper"),
+            learner_strategies=("accept-all", "paper"),
         )
         base.update(overrides)
         return cls(**base)

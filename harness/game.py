@@ -20,8 +20,13 @@ A match is R rounds. In round r:
 
 After the last round the match's last policy is evaluated once more on ``n_final_eval``
 episodes of seeds of the match's seed (the *final* evaluation, recorded as round R). A
-*reference* match per seed (the clean expert, sigma 0, against no defence) also gives the
-trusted-only policy's final evaluation: the two references of every seed.
+*reference* match per seed (the clean expert, sigma 0, against ``accept-all``, the learner
+that accepts every partition) also gives the trusted-only policy's final evaluation: the two
+references of every seed.
+
+A match's random stream (the strategies' draws) is seeded from its seed and a hash of its
+id; the id names the learner strategy, by its name before any rename (:data:`RNG_NAMES`), so
+that renaming a strategy changes no result.
 
 Steps 1-3 are submitted together as a chain of dependent Ray calls; step 4 is submitted
 when the policy's weights exist, to the least busy evaluator. (An actor runs the tasks of
@@ -50,10 +55,28 @@ from components.strategies import (
 )
 from components.types import PlayedRound, RoundOutcome
 
-__all__ = ["REFERENCE", "Match", "final_seeds", "match_id"]
+__all__ = [
+    "REFERENCE",
+    "REFERENCE_LEARNER",
+    "RNG_NAMES",
+    "Match",
+    "final_seeds",
+    "match_id",
+    "rng_key",
+]
 
 REFERENCE = "reference"
-"""Expert name of the reference matches (sigma 0 against no defence, one per seed)."""
+"""Expert name of the reference matches (sigma 0 against :data:`REFERENCE_LEARNER`, one
+per seed)."""
+REFERENCE_LEARNER = "accept-all"
+"""Learner strategy of the reference matches: no defence (every partition accepted)."""
+RNG_NAMES: dict[str, str] = {"accept-all": "no-defence"}
+"""Learner strategy -> the name its matches' random streams are keyed on, for the
+strategies renamed since (:data:`components.strategies.RENAMED_LEARNER_STRATEGIES`,
+``"no-defence"`` -> ``"accept-all"``). A match's generator is seeded from
+``(seed, hash of match_id(expert, RNG_NAMES.get(learner, learner), seed))``: the old name
+keeps every draw, and so every number of every run, what it was before the rename. This is
+the only place a strategy's name feeds a seed."""
 TRUSTED_ONLY = "trusted-only"
 """Learner name of the trusted-only policy's final evaluation episodes."""
 FINAL_EVAL_OFFSET = 5_000_000
@@ -74,6 +97,12 @@ def final_seeds(cfg, seed: int) -> list[int]:
 
 def _tag(text: str) -> int:
     return int.from_bytes(hashlib.sha256(text.encode()).digest()[:4], "little")
+
+
+def rng_key(expert: str, learner: str, seed: int) -> str:
+    """The text whose hash, with the seed, seeds the random stream of a match: its id under
+    the learner strategy's name of :data:`RNG_NAMES` (its own name if not renamed)."""
+    return match_id(expert, RNG_NAMES.get(learner, learner), seed)
 
 
 @dataclasses.dataclass
@@ -115,7 +144,7 @@ class Match:
                 kw = {"attacks": tuple(cfg.expert_attacks)}
             self.expert_strategy = make_expert_strategy(expert, **kw)
         self.learner_strategy = make_learner_strategy(learner)
-        self.rng = np.random.default_rng([self.seed, _tag(self.id)])
+        self.rng = np.random.default_rng([self.seed, _tag(rng_key(expert, learner, seed))])
         self.round = 0
         self.history: list[dict[str, Any]] = []
         self.expert_actor = None

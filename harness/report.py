@@ -381,7 +381,7 @@ def write_tournament_report(out: Path, results: dict) -> None:
     ]
     for key, name in (
         ("trusted_only", "trusted-only (T_C alone)"),
-        ("clean", "clean learner (sigma 0, no defence, same size)"),
+        ("clean", "clean learner (sigma 0 against accept-all, same size)"),
     ):
         st = results.get("references", {}).get(key)
         if st and st.get("per_seed"):

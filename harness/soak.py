@@ -32,7 +32,7 @@ def soak_config(rounds: int = 6, seeds: int = 3, **overrides: Any):
 
     base: dict[str, Any] = dict(
         expert_strategies=("fixed", "paper", "random", "exp3", "regret", "best"),
-        learner_strategies=("no-defence", "fixed", "paper", "hedge", "regret"),
+        learner_strategies=("accept-all", "fixed", "paper", "hedge", "regret"),
         seeds=tuple(range(seeds)),
         rounds=rounds,
         replay=False,

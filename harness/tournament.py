@@ -31,7 +31,7 @@ from components.types import KeptMessages, MatchEvent, bootstrap_ci
 from harness.actors import ExpertActor, LearnerActor, init_ray
 from harness.config import TournamentConfig
 from harness.evaluators import EvaluatorPool
-from harness.game import REFERENCE, Match
+from harness.game import REFERENCE, REFERENCE_LEARNER, Match
 from harness.outputs import disk_full, out_of_space, prepare_out_dir
 from harness.recorder import RecorderActor
 from harness.report import write_tournament_report
@@ -206,7 +206,7 @@ def _run(
         for s in cfg.seeds
     ]
     if cfg.references:
-        matches += [Match(cfg, REFERENCE, "no-defence", s) for s in cfg.seeds]
+        matches += [Match(cfg, REFERENCE, REFERENCE_LEARNER, s) for s in cfg.seeds]
     if state is not None:
         for m in matches:
             if m.id in state.matches:

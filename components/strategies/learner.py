@@ -2,7 +2,9 @@
 
 Each picks ``choose(rng) -> (o_scale, f_scale)``:
 
-- :class:`NoDefence` ("no-defence"): always :data:`ACCEPT_ALL`.
+- :class:`AcceptAll` ("accept-all"): always :data:`ACCEPT_ALL`, the game's no-defence
+  baseline (renamed from "no-defence", which in ``lfd-arena sweep`` names plain behaviour
+  cloning instead: see :data:`~components.strategies.registry.RENAMED_LEARNER_STRATEGIES`).
 - :class:`FixedThresholds` ("fixed"): always the same scales.
 - :class:`PaperRuleThresholds` ("paper"): ``scales *= factor`` after a loss
   (tighter), ``scales /= factor`` after a win (looser), clipped to [lo, hi].
@@ -34,15 +36,15 @@ from components.strategies.views import LearnerView, learner_utility
 __all__ = [
     "ACCEPT_ALL",
     "DEFAULT_THRESHOLD_GRID",
+    "AcceptAll",
     "FixedThresholds",
     "HedgeThresholds",
-    "NoDefence",
     "PaperRuleThresholds",
     "RegretMatchingThresholds",
 ]
 
 ACCEPT_ALL: tuple[float, float] = (math.inf, math.inf)
-"""The learner move that accepts every demonstration (no defence)."""
+"""The learner move that accepts every partition of every demonstration (no test rejects)."""
 DEFAULT_THRESHOLD_GRID: tuple[tuple[float, float], ...] = tuple(
     (s, s) for s in (0.5, 0.75, 1.0, 1.5, 2.0)
 )
@@ -56,10 +58,16 @@ def _win_weight(w: Any) -> float:
     return v
 
 
-class NoDefence(LearnerStrategy):
-    """Always :data:`ACCEPT_ALL` = ``(inf, inf)``: accepts every demonstration."""
+class AcceptAll(LearnerStrategy):
+    """Always :data:`ACCEPT_ALL` = ``(inf, inf)``: Algorithm 1's chained learner (its
+    per-partition policies and selector) with infinite thresholds, so it accepts every
+    partition of every demonstration: the game's no-defence baseline.
 
-    name = "no-defence"
+    Not the sweep's ``no-defence`` learner variant, which is plain behaviour cloning on
+    every demonstration (no partitions, no selector). Called ``"no-defence"`` before it was
+    renamed."""
+
+    name = "accept-all"
 
     def config(self) -> dict[str, Any]:
         return {}

@@ -12,6 +12,7 @@ from components.strategies.params import sigma_value
 __all__ = [
     "EXPERT_STRATEGIES",
     "LEARNER_STRATEGIES",
+    "RENAMED_LEARNER_STRATEGIES",
     "check_expert_strategy",
     "fixed_sigma_of",
     "make_expert_strategy",
@@ -30,7 +31,7 @@ EXPERT_STRATEGIES: dict[str, Callable[..., ExpertStrategy]] = {
 fixed expert of that sigma (:func:`make_expert_strategy`)."""
 
 LEARNER_STRATEGIES: dict[str, Callable[..., LearnerStrategy]] = {
-    "no-defence": learner.NoDefence,
+    "accept-all": learner.AcceptAll,
     "fixed": learner.FixedThresholds,
     "paper": learner.PaperRuleThresholds,
     "hedge": learner.HedgeThresholds,
@@ -39,8 +40,20 @@ LEARNER_STRATEGIES: dict[str, Callable[..., LearnerStrategy]] = {
 """Learner strategy constructors by name (they accept the JSON ``config()`` forms,
 e.g. ``"inf"`` for an infinite scale)."""
 
+RENAMED_LEARNER_STRATEGIES: dict[str, str] = {"no-defence": "accept-all"}
+"""Former learner strategy names -> their current names. ``"no-defence"`` also names a
+learner *variant* of ``lfd-arena sweep`` (plain behaviour cloning on every demonstration),
+which is not this strategy (Algorithm 1's chained learner accepting every partition).
+:func:`make_learner_strategy` refuses a former name, naming the current one. What a
+rename must not change, the random streams of the matches, is keyed on the former name
+(:data:`harness.game.RNG_NAMES`)."""
+
 
 def _make(registry: dict[str, Callable[..., Any]], kind: str, name: str, kw: dict[str, Any]) -> Any:
+    if kind == "learner" and name in RENAMED_LEARNER_STRATEGIES:
+        raise ValueError(
+            f"learner strategy {name!r} was renamed {RENAMED_LEARNER_STRATEGIES[name]!r}"
+        )
     if name not in registry:
         raise ValueError(f"unknown {kind} strategy {name!r}; choose from {', '.join(registry)}")
     try:

@@ -58,7 +58,7 @@ def tiny_config(seeds: int, rounds: int, out: str) -> TournamentConfig:
     """The fast tournament with rounds as small as the harness allows."""
     return TournamentConfig.fast(
         expert_strategies=("fixed", "paper"),
-        learner_strategies=("no-defence", "fixed", "paper"),
+        learner_strategies=("accept-all", "fixed", "paper"),
         seeds=tuple(range(seeds)),
         rounds=rounds,
         n_pool=8,

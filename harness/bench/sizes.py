@@ -9,7 +9,7 @@ __all__ = ["EARLIER_DEFAULT", "GIB", "PAPER_DEMOS", "PAPER_TRUSTED", "Sizes"]
 
 EARLIER_DEFAULT: dict[str, Any] = dict(
     expert_strategies=("fixed", "paper", "exp3"),
-    learner_strategies=("no-defence", "paper", "hedge"),
+    learner_strategies=("accept-all", "paper", "hedge"),
     seeds=(0, 1),
     rounds=4,
     n_pool=160,

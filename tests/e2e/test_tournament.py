@@ -22,7 +22,7 @@ def test_tournament_end_to_end(ray_session, tmp_path, capsys):
             "run1",
             "-q",
             "--learner-strategies",
-            "no-defence,paper",
+            "accept-all,paper",
             "--dagger",
             "2",
         ]
@@ -47,7 +47,7 @@ def test_tournament_end_to_end(ray_session, tmp_path, capsys):
     for row in res["leaderboard"]:
         worst = min(row["against"][e]["mean"] for e in c["expert_strategies"])
         assert row["worst_final_reward"] == worst
-    assert set(res["curves"]) == {"no-defence", "paper", "clean (reference)"}
+    assert set(res["curves"]) == {"accept-all", "paper", "clean (reference)"}
     assert (run / "rounds.png").exists()
 
     from recordings.reader import open_recording
@@ -81,7 +81,7 @@ def test_tournament_end_to_end(ray_session, tmp_path, capsys):
             "run2",
             "-q",
             "--learner-strategies",
-            "no-defence,paper",
+            "accept-all,paper",
             "--max-active",
             "1",
             "--dagger",

@@ -27,7 +27,7 @@ def test_figure3_preset_plays_the_table1_sigmas():
 
     cfg = TournamentConfig.figure3()
     assert [fixed_sigma_of(e) for e in cfg.expert_strategies] == list(DEFAULT_SIGMA_GRID)
-    assert "no-defence" in cfg.learner_strategies and cfg.references
+    assert "accept-all" in cfg.learner_strategies and cfg.references
 
 
 @pytest.mark.parametrize(

@@ -30,9 +30,9 @@ def test_fast_forward_chooses_anew_every_round():
     """The paper expert raises sigma by 0.1 after each win: round r of the fast-forward must play
     0.5 + 0.1 r (each round's choice, not the first one's, is checked against the record)."""
     cfg = TournamentConfig.fast(
-        expert_strategies=("paper",), learner_strategies=("no-defence",), rounds=4
+        expert_strategies=("paper",), learner_strategies=("accept-all",), rounds=4
     )
-    m = Match(cfg, "paper", "no-defence", 0)
+    m = Match(cfg, "paper", "accept-all", 0)
     outs = [_outcome(m.id, r, 0.5 + 0.1 * r, "expert") for r in range(3)]
     m.fast_forward(MatchRecord(m.id, [RoundRecord(o, [], [], [0.0]) for o in outs], ended=False))
     assert m.round == 3 and len(m.kept) == 3
@@ -40,8 +40,8 @@ def test_fast_forward_chooses_anew_every_round():
 
 
 def test_fast_forward_refuses_a_recording_of_other_choices():
-    cfg = TournamentConfig.fast(expert_strategies=("paper",), learner_strategies=("no-defence",))
-    m = Match(cfg, "paper", "no-defence", 0)
+    cfg = TournamentConfig.fast(expert_strategies=("paper",), learner_strategies=("accept-all",))
+    m = Match(cfg, "paper", "accept-all", 0)
     outs = [_outcome(m.id, 0, 0.5, "expert"), _outcome(m.id, 1, 0.4, "expert")]
     with pytest.raises(ValueError, match=r"round 1 chose sigma 0\.6"):
         m.fast_forward(

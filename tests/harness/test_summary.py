@@ -37,12 +37,12 @@ def _match(expert, learner, seed, final, rounds=(0.0, 0.0), reference=False, tru
 def test_summary_worst_case_references_and_paired_differences():
     cfg = TournamentConfig.fast(
         expert_strategies=("fixed", "paper"),
-        learner_strategies=("no-defence", "paper"),
+        learner_strategies=("accept-all", "paper"),
         seeds=(0, 1, 2),
     )
     finals = {
-        ("fixed", "no-defence"): -100.0,
-        ("paper", "no-defence"): 50.0,
+        ("fixed", "accept-all"): -100.0,
+        ("paper", "accept-all"): 50.0,
         ("fixed", "paper"): 210.0,
         ("paper", "paper"): 190.0,
     }
@@ -52,16 +52,16 @@ def test_summary_worst_case_references_and_paired_differences():
         for s in (0, 1, 2)
     ]
     matches += [
-        _match("reference", "no-defence", s, 240.0 + s, reference=True, trusted=170.0 + s)
+        _match("reference", "accept-all", s, 240.0 + s, reference=True, trusted=170.0 + s)
         for s in (0, 1, 2)
     ]
     res = summarize(cfg, matches)
     board = {r["learner"]: r for r in res["leaderboard"]}
-    assert [r["learner"] for r in res["leaderboard"]] == ["paper", "no-defence"]
+    assert [r["learner"] for r in res["leaderboard"]] == ["paper", "accept-all"]
     paper = board["paper"]
     assert paper["final_reward"]["mean"] == pytest.approx(200.0 + 10.0)
     assert paper["worst_expert"] == "paper" and paper["worst_final_reward"] == pytest.approx(200.0)
-    assert board["no-defence"]["worst_expert"] == "fixed"
+    assert board["accept-all"]["worst_expert"] == "fixed"
     # paired by seed: (190 + 10 s) - (170 + s) -> 20 + 9 s
     d = paper["against"]["paper"]["minus_trusted_only"]
     assert d["per_seed"] == {"0": 20.0, "1": 29.0, "2": 38.0}
@@ -71,12 +71,12 @@ def test_summary_worst_case_references_and_paired_differences():
     assert res["payoff_matrix"] == [[-90.0, 60.0], [220.0, 200.0]]
     # per round: the mean over seeds of each seed's mean over the two experts (rounds v - 20, v)
     assert res["curves"]["paper"]["mean"] == pytest.approx([180.0, 200.0])
-    assert set(res["curves"]) == {"no-defence", "paper", "clean (reference)"}
+    assert set(res["curves"]) == {"accept-all", "paper", "clean (reference)"}
     # the equilibrium (paper rule vs the paper expert) holds for every seed: the bootstrap
     # over seeds never moves its support
     boot = res["nash"]["bootstrap"]
     assert boot["seeds"] == [0, 1, 2] and boot["support_stable"] == 1.0
-    assert boot["learner_in_support"] == {"no-defence": 0.0, "paper": 1.0}
+    assert boot["learner_in_support"] == {"accept-all": 0.0, "paper": 1.0}
     assert boot["expert_in_support"] == {"fixed": 0.0, "paper": 1.0}
     lo, hi = boot["value_ci95"]
     assert 190.0 <= lo <= hi <= 210.0  # the per-seed values 190, 200, 210

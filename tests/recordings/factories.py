@@ -214,7 +214,7 @@ def walk_records(data: bytes) -> list[tuple[int, int, int, int]]:
 
 
 TOURNAMENT_EXPERTS = ("fixed", "paper", "exp3")
-TOURNAMENT_LEARNERS = ("no-defence", "paper", "hedge")
+TOURNAMENT_LEARNERS = ("accept-all", "paper", "hedge")
 
 
 def write_tournament_sized_run(

@@ -521,7 +521,8 @@ def test_cli_bad_input_is_one_line_and_exit_2(run, tmp_path, capsys, kind):
 
 
 def test_demonstrations_without_decisions_are_whole_paths_colored_by_ground_truth(tmp_path):
-    """A ``no-defence``-like round: demonstrations, one of them modified, and no decision."""
+    """A round like a sweep point of the ``no-defence`` variant alone (plain BC): demonstrations,
+    one of them modified, and no decision."""
     mcap = tmp_path / "undecided.mcap"
     modified = {1: [2, 7], 2: []}
     demos = {i: _demo(i, seed=0) for i in modified}

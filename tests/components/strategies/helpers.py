@@ -6,13 +6,13 @@ import math
 import numpy as np
 
 from components.strategies import (
+    AcceptAll,
     Exp3Sigma,
     ExpertView,
     FixedSigma,
     FixedThresholds,
     HedgeThresholds,
     LearnerView,
-    NoDefence,
     PaperRule,
     PaperRuleThresholds,
     RandomSigma,
@@ -82,7 +82,7 @@ EXPERT_FACTORIES = {
 
 
 LEARNER_FACTORIES = {
-    "no-defence": NoDefence,
+    "accept-all": AcceptAll,
     "fixed": lambda: FixedThresholds(0.75, 1.5),
     "fixed-inf": lambda: FixedThresholds(math.inf, 1.0),
     "paper": PaperRuleThresholds,

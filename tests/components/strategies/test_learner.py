@@ -10,10 +10,10 @@ from hypothesis import strategies as st
 from components.strategies import (
     ACCEPT_ALL,
     DEFAULT_THRESHOLD_GRID,
+    AcceptAll,
     FixedThresholds,
     HedgeThresholds,
     LearnerView,
-    NoDefence,
     PaperRuleThresholds,
     RegretMatchingThresholds,
     make_learner_strategy,
@@ -98,7 +98,7 @@ def test_regret_matching_thresholds_hand_computed():
     np.testing.assert_allclose(s.regrets, [0.0, 8.0], atol=1e-13)
 
 
-@pytest.mark.parametrize("factory", [NoDefence, lambda: FixedThresholds(0.5, 2.0)])
+@pytest.mark.parametrize("factory", [AcceptAll, lambda: FixedThresholds(0.5, 2.0)])
 def test_oblivious_learners_ignore_outcomes(factory):
     s = factory()
     before = s.choose(np.random.default_rng(0))
@@ -107,8 +107,8 @@ def test_oblivious_learners_ignore_outcomes(factory):
     assert s.choose(np.random.default_rng(1)) == before
 
 
-def test_no_defence_accepts_everything():
-    assert NoDefence().choose(np.random.default_rng(0)) == (math.inf, math.inf) == ACCEPT_ALL
+def test_accept_all_accepts_everything():
+    assert AcceptAll().choose(np.random.default_rng(0)) == (math.inf, math.inf) == ACCEPT_ALL
 
 
 def test_default_threshold_grid():

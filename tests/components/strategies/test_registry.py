@@ -6,11 +6,11 @@ import pytest
 from components.strategies import (
     EXPERT_STRATEGIES,
     LEARNER_STRATEGIES,
+    AcceptAll,
     Exp3Sigma,
     FixedSigma,
     FixedThresholds,
     HedgeThresholds,
-    NoDefence,
     RandomSigma,
     check_expert_strategy,
     fixed_sigma_of,
@@ -21,10 +21,10 @@ from components.strategies import (
 
 def test_registries():
     assert set(EXPERT_STRATEGIES) == {"fixed", "paper", "random", "exp3", "regret", "best"}
-    assert set(LEARNER_STRATEGIES) == {"no-defence", "fixed", "paper", "hedge", "regret"}
+    assert set(LEARNER_STRATEGIES) == {"accept-all", "fixed", "paper", "hedge", "regret"}
     assert isinstance(make_expert_strategy("fixed", sigma=0.54), FixedSigma)
     assert isinstance(make_expert_strategy("exp3", gamma=0.2), Exp3Sigma)
-    assert isinstance(make_learner_strategy("no-defence"), NoDefence)
+    assert isinstance(make_learner_strategy("accept-all"), AcceptAll)
     assert isinstance(make_learner_strategy("hedge", eta=0.3), HedgeThresholds)
     for name, ctor in EXPERT_STRATEGIES.items():
         kw = {"sigma": 0.1} if name == "fixed" else {}
@@ -46,7 +46,7 @@ def test_unknown_expert_strategy():
 
 def test_unknown_learner_strategy():
     with pytest.raises(
-        ValueError, match=r"unknown learner strategy 'hedgehog'; choose from .*no-defence"
+        ValueError, match=r"unknown learner strategy 'hedgehog'; choose from .*accept-all"
     ):
         make_learner_strategy("hedgehog")
 
@@ -56,7 +56,7 @@ def test_unknown_learner_strategy():
     [
         (make_expert_strategy, "fixed", {}),
         (make_expert_strategy, "paper", {"speed": 2}),
-        (make_learner_strategy, "no-defence", {"o_scale": 1.0}),
+        (make_learner_strategy, "accept-all", {"o_scale": 1.0}),
     ],
 )
 def test_bad_strategy_arguments(maker, name, kw):

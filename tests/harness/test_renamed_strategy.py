@@ -1,0 +1,53 @@
+"""The learner strategy ``no-defence`` renamed ``accept-all``: the matches' random streams are
+the ones of before the rename."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from components.strategies import LEARNER_STRATEGIES, RENAMED_LEARNER_STRATEGIES, AcceptAll
+from components.strategies import make_learner_strategy as make
+from harness.config import TournamentConfig
+from harness.game import REFERENCE_LEARNER, RNG_NAMES, Match, _tag, match_id, rng_key
+
+
+def test_accept_all_is_the_strategy_formerly_called_no_defence():
+    assert RENAMED_LEARNER_STRATEGIES == {"no-defence": "accept-all"}
+    assert LEARNER_STRATEGIES["accept-all"] is AcceptAll and "no-defence" not in LEARNER_STRATEGIES
+    assert REFERENCE_LEARNER == "accept-all"
+    with pytest.raises(ValueError, match="'no-defence' was renamed 'accept-all'"):
+        make("no-defence")
+
+
+def test_every_renamed_strategy_keeps_its_old_random_stream():
+    assert RNG_NAMES == {new: old for old, new in RENAMED_LEARNER_STRATEGIES.items()}
+    assert rng_key("random", "accept-all", 3) == "random-vs-no-defence-seed3"
+    for name in LEARNER_STRATEGIES:
+        if name not in RNG_NAMES:
+            assert rng_key("exp3", name, 1) == match_id("exp3", name, 1)
+
+
+# (first three moves, then one integer of the match's generator) of a ``random`` expert's
+# match against the learner strategy, as the code before the rename drew them (against
+# ``no-defence``, commit 174705e)
+BEFORE_THE_RENAME = {
+    0: ([0.81, 0.54, 0.54], 803447831),
+    1: ([0.27, 0.54, 0.0], 601083935),
+}
+
+
+@pytest.mark.parametrize("seed", sorted(BEFORE_THE_RENAME))
+def test_a_match_of_accept_all_draws_what_no_defence_drew(seed):
+    cfg = TournamentConfig.fast(expert_strategies=("random",), learner_strategies=("accept-all",))
+    m = Match(cfg, "random", "accept-all", seed)
+    assert m.id == f"random-vs-accept-all-seed{seed}"
+    moves = [m.expert_strategy.move(m.rng)[0] for _ in range(3)]
+    assert (moves, int(m.rng.integers(1 << 30))) == BEFORE_THE_RENAME[seed]
+    fresh = np.random.default_rng([seed, _tag(f"random-vs-no-defence-seed{seed}")])
+    assert Match(cfg, "random", "accept-all", seed).rng.random() == fresh.random()
+
+
+def test_presets_name_the_new_strategy():
+    for cfg in (TournamentConfig(), TournamentConfig.fast(), TournamentConfig.figure3()):
+        assert "accept-all" in cfg.learner_strategies
