@@ -3,13 +3,17 @@
 Every field of :class:`TournamentConfig` can be set in a TOML file (``--config``, keys at
 the top level or under ``[tournament]``, :func:`load_toml`) and overridden on the command
 line (:mod:`harness.cli.tournament`). Unknown keys, wrong types and values out of range are
-one-line errors.
+one-line errors. A learner strategy given by a former name (``no-defence``, now
+``accept-all``: :data:`~components.strategies.RENAMED_LEARNER_STRATEGIES`) is mapped to its
+current name, with one line on stderr; so is one in a recording's run configuration read
+back by ``--resume``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import tomllib
 import typing
 from pathlib import Path
@@ -19,7 +23,12 @@ from components.attacks import ATTACKS, check_locality, check_sigma
 from components.env import check_env_id
 from components.experts import load_expert
 from components.learner_config import MEMORIES, LearnerConfig
-from components.strategies import DEFAULT_SIGMA_GRID, LEARNER_STRATEGIES, check_expert_strategy
+from components.strategies import (
+    DEFAULT_SIGMA_GRID,
+    LEARNER_STRATEGIES,
+    RENAMED_LEARNER_STRATEGIES,
+    check_expert_strategy,
+)
 from components.types import ActorConfig
 from harness.seeds import DEVELOPMENT_SEEDS as SEEDS_OF_DEVELOPMENT
 from harness.seeds import check_seeds
@@ -174,6 +183,7 @@ class TournamentConfig:
     replay: bool = dataclasses.field(default=True, metadata=_doc("write the Rerun .rrd replay"))
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "learner_strategies", _current_names(self.learner_strategies))
         for name, kind in (
             (self.expert_strategies, "expert strategy"),
             (self.learner_strategies, "learner strategy"),
@@ -305,6 +315,22 @@ class TournamentConfig:
         if unknown:
             raise ValueError(f"unknown config key(s): {', '.join(unknown)}")
         return cls(**{k: _coerce(k, v) for k, v in data.items()})
+
+
+def _current_names(names: Any) -> Any:
+    """Learner strategy names with every former name replaced by its current one, with one
+    line on stderr per name replaced; anything but a tuple or list is returned as it is, for
+    the checks to refuse."""
+    if not isinstance(names, tuple | list):
+        return names
+    for old in dict.fromkeys(n for n in names if n in RENAMED_LEARNER_STRATEGIES):
+        print(
+            f"lfd-arena: learner strategy {old!r} is now called "
+            f"{RENAMED_LEARNER_STRATEGIES[old]!r} (Algorithm 1's learner that accepts every "
+            f"partition); running it under that name",
+            file=sys.stderr,
+        )
+    return type(names)(RENAMED_LEARNER_STRATEGIES.get(n, n) for n in names)
 
 
 TOURNAMENT_HINTS = typing.get_type_hints(TournamentConfig)

@@ -65,7 +65,7 @@ class AcceptAll(LearnerStrategy):
 
     Not the sweep's ``no-defence`` learner variant, which is plain behaviour cloning on
     every demonstration (no partitions, no selector). Called ``"no-defence"`` before it was
-    renamed."""
+    renamed; the harness maps that name to this one."""
 
     name = "accept-all"
 

@@ -44,8 +44,10 @@ RENAMED_LEARNER_STRATEGIES: dict[str, str] = {"no-defence": "accept-all"}
 """Former learner strategy names -> their current names. ``"no-defence"`` also names a
 learner *variant* of ``lfd-arena sweep`` (plain behaviour cloning on every demonstration),
 which is not this strategy (Algorithm 1's chained learner accepting every partition).
-:func:`make_learner_strategy` refuses a former name, naming the current one. What a
-rename must not change, the random streams of the matches, is keyed on the former name
+The harness maps a former name in a tournament configuration (command line, TOML file, a
+recording's run configuration) to its current one with a note on stderr
+(:mod:`harness.config`); :func:`make_learner_strategy` refuses it. What a rename must not
+change, the random streams of the matches, is keyed on the former name
 (:data:`harness.game.RNG_NAMES`)."""
 
 

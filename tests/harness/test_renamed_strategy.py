@@ -1,5 +1,6 @@
 """The learner strategy ``no-defence`` renamed ``accept-all``: the matches' random streams are
-the ones of before the rename."""
+the ones of before the rename, and the old name in a configuration is mapped (with one line
+on stderr)."""
 
 from __future__ import annotations
 
@@ -8,8 +9,12 @@ import pytest
 
 from components.strategies import LEARNER_STRATEGIES, RENAMED_LEARNER_STRATEGIES, AcceptAll
 from components.strategies import make_learner_strategy as make
-from harness.config import TournamentConfig
+from harness.cli import build_parser
+from harness.cli.tournament import config_from_args
+from harness.config import TournamentConfig, load_toml
 from harness.game import REFERENCE_LEARNER, RNG_NAMES, Match, _tag, match_id, rng_key
+
+NOTE = "lfd-arena: learner strategy 'no-defence' is now called 'accept-all'"
 
 
 def test_accept_all_is_the_strategy_formerly_called_no_defence():
@@ -48,6 +53,44 @@ def test_a_match_of_accept_all_draws_what_no_defence_drew(seed):
     assert Match(cfg, "random", "accept-all", seed).rng.random() == fresh.random()
 
 
-def test_presets_name_the_new_strategy():
+def _one_note(capsys) -> None:
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(NOTE), err
+
+
+def test_the_old_name_in_a_config_is_mapped_with_one_line_on_stderr(capsys, tmp_path):
+    cfg = TournamentConfig.fast(learner_strategies=("no-defence", "paper"))
+    assert cfg.learner_strategies == ("accept-all", "paper")
+    _one_note(capsys)
+    assert TournamentConfig.from_dict(cfg.to_dict()) == cfg  # mapped once: no note
+    assert capsys.readouterr().err == ""
+    # a recording's run configuration read back (--resume): lists, as JSON gives them
+    back = TournamentConfig.from_dict({**cfg.to_dict(), "learner_strategies": ["no-defence"]})
+    assert back.learner_strategies == ("accept-all",)
+    _one_note(capsys)
+    toml = tmp_path / "t.toml"
+    toml.write_text('[tournament]\nlearner_strategies = ["paper", "no-defence"]\n')
+    assert TournamentConfig(**load_toml(toml)).learner_strategies == ("paper", "accept-all")
+    _one_note(capsys)
+    with pytest.raises(ValueError, match="names must be distinct"):
+        TournamentConfig(learner_strategies=("no-defence", "accept-all"))
+
+
+@pytest.mark.parametrize(
+    "argv, want",
+    [
+        (["--fast", "--learner-strategies", "no-defence,paper"], ("accept-all", "paper")),
+        (["--preset", "figure3", "--learner-strategies", "no-defence"], ("accept-all",)),
+        (["--learner-strategies", "hedge,no-defence"], ("hedge", "accept-all")),
+    ],
+)
+def test_the_old_name_on_the_command_line_is_mapped(argv, want, capsys):
+    cfg = config_from_args(build_parser().parse_args(["tournament", *argv]))
+    assert cfg.learner_strategies == want
+    _one_note(capsys)
+
+
+def test_presets_name_the_new_strategy(capsys):
     for cfg in (TournamentConfig(), TournamentConfig.fast(), TournamentConfig.figure3()):
         assert "accept-all" in cfg.learner_strategies
+    assert capsys.readouterr().err == ""
