@@ -125,14 +125,18 @@ class _Pending:
 
 
 class Match:
-    """State of one match; its actors live only while the match plays rounds."""
+    """State of one match; its actors live only while the match plays rounds.
 
-    def __init__(self, cfg, expert: str, learner: str, seed: int) -> None:
+    ``label``: the learner's name in the recording (the match id, its events and evaluation
+    episodes), the strategy's name unless a resumed recording calls it by a former name."""
+
+    def __init__(self, cfg, expert: str, learner: str, seed: int, label: str | None = None) -> None:
         self.cfg = cfg
         self.expert_name = expert
         self.learner_name = learner
+        self.label = label or learner
         self.seed = int(seed)
-        self.id = match_id(expert, learner, seed)
+        self.id = match_id(expert, self.label, seed)
         self.reference = expert == REFERENCE
         if self.reference:
             self.expert_strategy = make_expert_strategy("fixed", sigma=0.0)
@@ -310,7 +314,7 @@ class Match:
         else:
             seeds = eval_seeds(self.cfg.n_eval, offset=self.round * self.cfg.n_eval)
         p.episodes = evaluator.evaluate.remote(
-            p.weights, seeds, match=self.id, round=self.round, learner=self.learner_name
+            p.weights, seeds, match=self.id, round=self.round, learner=self.label
         )
         return p.episodes
 
@@ -394,7 +398,7 @@ class Match:
     def _complete_final(self, recorder) -> dict[str, Any]:
         p = self.pending
         assert p is not None
-        evaluations = {self.learner_name: ray.get(p.episodes)}
+        evaluations = {self.label: ray.get(p.episodes)}
         if p.base_episodes is not None:
             evaluations[TRUSTED_ONLY] = ray.get(p.base_episodes)
         self.final = {k: ev.returns for k, ev in evaluations.items()}
@@ -506,7 +510,7 @@ class Match:
     def summary(self) -> dict[str, Any]:
         rewards = [h["mean_reward"] for h in self.history]
         final = self.final or {}
-        mine = final.get(self.learner_name, [])
+        mine = final.get(self.label, [])
         out = {
             "match": self.id,
             "expert": self.expert_name,

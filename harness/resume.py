@@ -8,7 +8,10 @@ modifications, decisions and evaluation episodes first and flushes after the out
 1. recovers every complete chunk of the interrupted ``tournament.mcap`` (and of
    ``tournament.interrupted.mcap`` if an earlier resume was itself interrupted, keeping the
    one with more completed rounds) into ``tournament.interrupted.mcap``;
-2. takes the run's configuration from the recording's run metadata;
+2. takes the run's configuration from the recording's run metadata (a learner strategy
+   named there by a former name is mapped to its current one, see
+   :data:`~components.strategies.RENAMED_LEARNER_STRATEGIES`; the matches keep the names
+   the recording gives them: :attr:`ResumeState.labels`);
 3. for each match, keeps its completed rounds 0..k-1 (the longest run of consecutive
    completed rounds) and drops every other message of it (a half-written round);
 4. rebuilds each side's state (:meth:`Match.fast_forward`): the strategies make their
@@ -31,6 +34,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from components.strategies import RENAMED_LEARNER_STRATEGIES
 from components.types import PartitionDecision, RoundOutcome, Trajectory
 from recordings.errors import RecordingError
 from recordings.reader import open_recording
@@ -80,6 +84,11 @@ class ResumeState:
     start event and pool."""
     ended: set[str]
     """Matches whose end event is kept."""
+    labels: dict[str, str] = dataclasses.field(default_factory=dict)
+    """Learner strategy -> the former name the recording's matches call it by (in their
+    ids, events and evaluation episodes), e.g. ``{"accept-all": "no-defence"}`` for a
+    recording made before that rename; the resumed run records the rest under that name
+    too, so that every match of the recording is named one way."""
 
     @property
     def completed_rounds(self) -> int:
@@ -151,8 +160,14 @@ def load_resume_state(run_dir: Path) -> ResumeState:
         outcomes: dict[str, dict[int, RoundOutcome]] = {}
         for o in rec.rounds():
             outcomes.setdefault(o.match, {})[o.round] = o
-        ended = {e.match for e in rec.match_events() if e.event == "end"}
-        started = {e.match for e in rec.match_events() if e.event == "start"}
+        events = list(rec.match_events())
+        ended = {e.match for e in events if e.event == "end"}
+        started = {e.match for e in events if e.event == "start"}
+        labels = {
+            RENAMED_LEARNER_STRATEGIES[e.learner]: e.learner
+            for e in events
+            if e.learner in RENAMED_LEARNER_STRATEGIES
+        }
         kept: dict[str, int] = {}
         for match, by_round in outcomes.items():
             k = 0
@@ -201,7 +216,9 @@ def load_resume_state(run_dir: Path) -> ResumeState:
         keep = {(m, r) for m, k in kept.items() for r in range(-1, k) if k > 0}
         keep |= {(m, n_rounds) for m, mr in matches.items() if mr.final is not None}
         ended = {m for m, rec_ in matches.items() if rec_.ended}
-    return ResumeState(config=config, matches=matches, source=earlier, keep=keep, ended=ended)
+    return ResumeState(
+        config=config, matches=matches, source=earlier, keep=keep, ended=ended, labels=labels
+    )
 
 
 def _kept(entry, keep: set[tuple[str, int]], ended: set[str]) -> bool:

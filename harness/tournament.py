@@ -199,14 +199,19 @@ def _run(
     """The tournament proper, in the locked run directory ``out``."""
     if progress:
         print("config: " + json.dumps(cfg.to_dict()), file=sys.stderr)
+    # a resumed recording keeps the learners' names it was made with (e.g. before a rename)
+    labels = {} if state is None else state.labels
     matches = [
-        Match(cfg, e, learner, s)
+        Match(cfg, e, learner, s, labels.get(learner))
         for e in cfg.expert_strategies
         for learner in cfg.learner_strategies
         for s in cfg.seeds
     ]
     if cfg.references:
-        matches += [Match(cfg, REFERENCE, REFERENCE_LEARNER, s) for s in cfg.seeds]
+        matches += [
+            Match(cfg, REFERENCE, REFERENCE_LEARNER, s, labels.get(REFERENCE_LEARNER))
+            for s in cfg.seeds
+        ]
     if state is not None:
         for m in matches:
             if m.id in state.matches:
@@ -267,7 +272,7 @@ def _run(
                             match=m.id,
                             event=event,
                             expert=m.expert_name,
-                            learner=m.learner_name,
+                            learner=m.label,
                             seed=m.seed,
                             status=status,
                         )

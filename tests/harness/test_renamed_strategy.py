@@ -1,6 +1,6 @@
 """The learner strategy ``no-defence`` renamed ``accept-all``: the matches' random streams are
-the ones of before the rename, and the old name in a configuration is mapped (with one line
-on stderr)."""
+the ones of before the rename, a match resumed from a recording made before it keeps the old
+name, and the old name in a configuration is mapped (with one line on stderr)."""
 
 from __future__ import annotations
 
@@ -51,6 +51,18 @@ def test_a_match_of_accept_all_draws_what_no_defence_drew(seed):
     assert (moves, int(m.rng.integers(1 << 30))) == BEFORE_THE_RENAME[seed]
     fresh = np.random.default_rng([seed, _tag(f"random-vs-no-defence-seed{seed}")])
     assert Match(cfg, "random", "accept-all", seed).rng.random() == fresh.random()
+
+
+def test_a_match_resumed_under_the_old_name_keeps_it_and_its_stream():
+    cfg = TournamentConfig.fast(expert_strategies=("random",), learner_strategies=("accept-all",))
+    new, old = (
+        Match(cfg, "random", "accept-all", 0),
+        Match(cfg, "random", "accept-all", 0, "no-defence"),
+    )
+    assert old.id == "random-vs-no-defence-seed0" and old.label == "no-defence"
+    assert old.learner_name == new.learner_name == "accept-all"
+    assert old.rng.random() == new.rng.random()
+    assert old.summary()["learner"] == "accept-all"
 
 
 def _one_note(capsys) -> None:
