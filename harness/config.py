@@ -3,13 +3,17 @@
 Every field of :class:`TournamentConfig` can be set in a TOML file (``--config``, keys at
 the top level or under ``[tournament]``, :func:`load_toml`) and overridden on the command
 line (:mod:`harness.cli.tournament`). Unknown keys, wrong types and values out of range are
-one-line errors.
+one-line errors. A learner strategy given by a former name (``no-defence``, now
+``accept-all``: :data:`~components.strategies.RENAMED_LEARNER_STRATEGIES`) is mapped to its
+current name, with one line on stderr; so is one in a recording's run configuration read
+back by ``--resume``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import tomllib
 import typing
 from pathlib import Path
@@ -19,7 +23,12 @@ from components.attacks import ATTACKS, check_locality, check_sigma
 from components.env import check_env_id
 from components.experts import load_expert
 from components.learner_config import MEMORIES, LearnerConfig
-from components.strategies import DEFAULT_SIGMA_GRID, LEARNER_STRATEGIES, check_expert_strategy
+from components.strategies import (
+    DEFAULT_SIGMA_GRID,
+    LEARNER_STRATEGIES,
+    RENAMED_LEARNER_STRATEGIES,
+    check_expert_strategy,
+)
 from components.types import ActorConfig
 from harness.seeds import DEVELOPMENT_SEEDS as SEEDS_OF_DEVELOPMENT
 from harness.seeds import check_seeds
@@ -46,8 +55,11 @@ class TournamentConfig:
         metadata=_doc("expert strategies: fixed, fixed:SIGMA, paper, random, exp3, regret, best"),
     )
     learner_strategies: tuple[str, ...] = dataclasses.field(
-        default=("no-defence", "paper", "hedge"),
-        metadata=_doc("learner strategies: no-defence, fixed, paper, hedge, regret"),
+        default=("accept-all", "paper", "hedge"),
+        metadata=_doc(
+            "learner strategies: accept-all (Algorithm 1's learner accepting every partition: "
+            "no defence), fixed, paper, hedge, regret"
+        ),
     )
     seeds: tuple[int, ...] = dataclasses.field(default=(0, 1, 2), metadata=_doc("match seeds"))
     rounds: int = dataclasses.field(default=8, metadata=_doc("rounds per match"))
@@ -171,6 +183,7 @@ class TournamentConfig:
     replay: bool = dataclasses.field(default=True, metadata=_doc("write the Rerun .rrd replay"))
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "learner_strategies", _current_names(self.learner_strategies))
         for name, kind in (
             (self.expert_strategies, "expert strategy"),
             (self.learner_strategies, "learner strategy"),
@@ -240,7 +253,7 @@ class TournamentConfig:
         """A tiny preset for tests and smoke runs."""
         base: dict[str, Any] = dict(
             expert_strategies=("fixed", "paper"),
-            learner_strategies=("no-defence", "fixed"),
+            learner_strategies=("accept-all", "fixed"),
             seeds=(0,),
             rounds=2,
             n_pool=24,
@@ -260,11 +273,12 @@ class TournamentConfig:
     @classmethod
     def figure3(cls, **overrides: Any) -> TournamentConfig:
         """The paper's Figure 3 through the game: fixed experts at the sigmas of Table 1,
-        each against no defence and the paper's threshold rule (the best defending learner
-        strategy on the development seeds); the references as in every tournament."""
+        each against no defence (``accept-all``) and the paper's threshold rule (the best
+        defending learner strategy on the development seeds); the references as in every
+        tournament."""
         base: dict[str, Any] = dict(
             expert_strategies=tuple(f"fixed:{s:g}" for s in DEFAULT_SIGMA_GRID),
-            learner_strategies=("no-defence", "paper"),
+            learner_strategies=("accept-all", "paper"),
         )
         base.update(overrides)
         return cls(**base)
@@ -301,6 +315,22 @@ class TournamentConfig:
         if unknown:
             raise ValueError(f"unknown config key(s): {', '.join(unknown)}")
         return cls(**{k: _coerce(k, v) for k, v in data.items()})
+
+
+def _current_names(names: Any) -> Any:
+    """Learner strategy names with every former name replaced by its current one, with one
+    line on stderr per name replaced; anything but a tuple or list is returned as it is, for
+    the checks to refuse."""
+    if not isinstance(names, tuple | list):
+        return names
+    for old in dict.fromkeys(n for n in names if n in RENAMED_LEARNER_STRATEGIES):
+        print(
+            f"lfd-arena: learner strategy {old!r} is now called "
+            f"{RENAMED_LEARNER_STRATEGIES[old]!r} (Algorithm 1's learner that accepts every "
+            f"partition); running it under that name",
+            file=sys.stderr,
+        )
+    return type(names)(RENAMED_LEARNER_STRATEGIES.get(n, n) for n in names)
 
 
 TOURNAMENT_HINTS = typing.get_type_hints(TournamentConfig)

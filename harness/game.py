@@ -20,8 +20,13 @@ A match is R rounds. In round r:
 
 After the last round the match's last policy is evaluated once more on ``n_final_eval``
 episodes of seeds of the match's seed (the *final* evaluation, recorded as round R). A
-*reference* match per seed (the clean expert, sigma 0, against no defence) also gives the
-trusted-only policy's final evaluation: the two references of every seed.
+*reference* match per seed (the clean expert, sigma 0, against ``accept-all``, the learner
+that accepts every partition) also gives the trusted-only policy's final evaluation: the two
+references of every seed.
+
+A match's random stream (the strategies' draws) is seeded from its seed and a hash of its
+id; the id names the learner strategy, by its name before any rename (:data:`RNG_NAMES`), so
+that renaming a strategy changes no result.
 
 Steps 1-3 are submitted together as a chain of dependent Ray calls; step 4 is submitted
 when the policy's weights exist, to the least busy evaluator. (An actor runs the tasks of
@@ -50,10 +55,28 @@ from components.strategies import (
 )
 from components.types import PlayedRound, RoundOutcome
 
-__all__ = ["REFERENCE", "Match", "final_seeds", "match_id"]
+__all__ = [
+    "REFERENCE",
+    "REFERENCE_LEARNER",
+    "RNG_NAMES",
+    "Match",
+    "final_seeds",
+    "match_id",
+    "rng_key",
+]
 
 REFERENCE = "reference"
-"""Expert name of the reference matches (sigma 0 against no defence, one per seed)."""
+"""Expert name of the reference matches (sigma 0 against :data:`REFERENCE_LEARNER`, one
+per seed)."""
+REFERENCE_LEARNER = "accept-all"
+"""Learner strategy of the reference matches: no defence (every partition accepted)."""
+RNG_NAMES: dict[str, str] = {"accept-all": "no-defence"}
+"""Learner strategy -> the name its matches' random streams are keyed on, for the
+strategies renamed since (:data:`components.strategies.RENAMED_LEARNER_STRATEGIES`,
+``"no-defence"`` -> ``"accept-all"``). A match's generator is seeded from
+``(seed, hash of match_id(expert, RNG_NAMES.get(learner, learner), seed))``: the old name
+keeps every draw, and so every number of every run, what it was before the rename. This is
+the only place a strategy's name feeds a seed."""
 TRUSTED_ONLY = "trusted-only"
 """Learner name of the trusted-only policy's final evaluation episodes."""
 FINAL_EVAL_OFFSET = 5_000_000
@@ -76,6 +99,12 @@ def _tag(text: str) -> int:
     return int.from_bytes(hashlib.sha256(text.encode()).digest()[:4], "little")
 
 
+def rng_key(expert: str, learner: str, seed: int) -> str:
+    """The text whose hash, with the seed, seeds the random stream of a match: its id under
+    the learner strategy's name of :data:`RNG_NAMES` (its own name if not renamed)."""
+    return match_id(expert, RNG_NAMES.get(learner, learner), seed)
+
+
 @dataclasses.dataclass
 class _Pending:
     sigma: float
@@ -96,14 +125,18 @@ class _Pending:
 
 
 class Match:
-    """State of one match; its actors live only while the match plays rounds."""
+    """State of one match; its actors live only while the match plays rounds.
 
-    def __init__(self, cfg, expert: str, learner: str, seed: int) -> None:
+    ``label``: the learner's name in the recording (the match id, its events and evaluation
+    episodes), the strategy's name unless a resumed recording calls it by a former name."""
+
+    def __init__(self, cfg, expert: str, learner: str, seed: int, label: str | None = None) -> None:
         self.cfg = cfg
         self.expert_name = expert
         self.learner_name = learner
+        self.label = label or learner
         self.seed = int(seed)
-        self.id = match_id(expert, learner, seed)
+        self.id = match_id(expert, self.label, seed)
         self.reference = expert == REFERENCE
         if self.reference:
             self.expert_strategy = make_expert_strategy("fixed", sigma=0.0)
@@ -115,7 +148,7 @@ class Match:
                 kw = {"attacks": tuple(cfg.expert_attacks)}
             self.expert_strategy = make_expert_strategy(expert, **kw)
         self.learner_strategy = make_learner_strategy(learner)
-        self.rng = np.random.default_rng([self.seed, _tag(self.id)])
+        self.rng = np.random.default_rng([self.seed, _tag(rng_key(expert, learner, seed))])
         self.round = 0
         self.history: list[dict[str, Any]] = []
         self.expert_actor = None
@@ -281,7 +314,7 @@ class Match:
         else:
             seeds = eval_seeds(self.cfg.n_eval, offset=self.round * self.cfg.n_eval)
         p.episodes = evaluator.evaluate.remote(
-            p.weights, seeds, match=self.id, round=self.round, learner=self.learner_name
+            p.weights, seeds, match=self.id, round=self.round, learner=self.label
         )
         return p.episodes
 
@@ -365,7 +398,7 @@ class Match:
     def _complete_final(self, recorder) -> dict[str, Any]:
         p = self.pending
         assert p is not None
-        evaluations = {self.learner_name: ray.get(p.episodes)}
+        evaluations = {self.label: ray.get(p.episodes)}
         if p.base_episodes is not None:
             evaluations[TRUSTED_ONLY] = ray.get(p.base_episodes)
         self.final = {k: ev.returns for k, ev in evaluations.items()}
@@ -477,7 +510,7 @@ class Match:
     def summary(self) -> dict[str, Any]:
         rewards = [h["mean_reward"] for h in self.history]
         final = self.final or {}
-        mine = final.get(self.learner_name, [])
+        mine = final.get(self.label, [])
         out = {
             "match": self.id,
             "expert": self.expert_name,
