@@ -101,7 +101,12 @@ def _ratio(x: float) -> str:
     return "1" if x == 1 else f"{x:.3f}"
 
 
-_STRATEGY = {"paper": "paper rule", "hedge": "Hedge", "no-defence": "no defence"}
+_STRATEGY = {
+    "paper": "paper rule",
+    "hedge": "Hedge",
+    "accept-all": "accept-all (no defence)",
+    "no-defence": "no defence",  # its name in runs before the rename
+}
 """How the README names the tournament's learner strategies."""
 _VARIANT = {"no-defence": "no defence"}
 """How the README names the sweep's learner variants (others: as the sweep names them)."""
@@ -172,7 +177,10 @@ def _curves(d: Docs) -> list[str]:
 
 _MEMORY_VERSUS = {"hedge": ("paper", "best")}
 """Learner strategies whose memory cells also show the final reward against these experts."""
-_MEMORY_NOTE = {"no-defence": "the same data either way; only the refits differ"}
+_MEMORY_NOTE = {
+    name: "the same data either way; only the refits differ"
+    for name in ("accept-all", "no-defence")
+}
 
 
 def _memory(d: Docs) -> list[str]:
