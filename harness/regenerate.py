@@ -51,36 +51,25 @@ class Run:
 
 _SWEEP10 = CONFIRMATION_SEEDS["sweep"]
 _TOURN10 = CONFIRMATION_SEEDS["tournament"]
+_HEADLINE_SWEEP = (
+    "sweep",
+    *("--seeds", _seeds(_SWEEP10)),
+    *("--cost-attacks", "reward-gradient"),
+    *("--learners", ",".join(LEARNERS)),
+)
+"""The 10-seed headline sweep's command (every learner variant, the repair one included)."""
 
 RUNS: tuple[Run, ...] = (
     Run("sweep", ("sweep",), "the quick sweep: defaults, development seeds 0-2", 10),
     Run(
         "sweep-10seeds",
-        (
-            "sweep",
-            "--seeds",
-            _seeds(_SWEEP10),
-            "--cost-attacks",
-            "reward-gradient",
-            "--learners",
-            ",".join(LEARNERS),
-        ),
+        _HEADLINE_SWEEP,
         "headline sweep, whole-trajectory attack, confirmation seeds",
         25,
     ),
     Run(
         "sweep-localized-10seeds",
-        (
-            "sweep",
-            "--seeds",
-            _seeds(_SWEEP10),
-            "--cost-attacks",
-            "reward-gradient",
-            "--learners",
-            ",".join(LEARNERS),
-            "--locality",
-            "partition",
-        ),
+        (*_HEADLINE_SWEEP, "--locality", "partition"),
         "headline sweep, localized attack (one window in one partition), confirmation seeds",
         25,
     ),
