@@ -24,20 +24,10 @@ def auc(clean: Iterable[float], modified: Iterable[float]) -> float:
     m = np.asarray(list(modified), np.float64)
     if len(c) == 0 or len(m) == 0:
         return float("nan")
-    both = np.concatenate([c, m])
-    order = np.argsort(both, kind="mergesort")
-    ranks = np.empty(len(both))
-    sorted_v = both[order]
-    # average ranks over ties (1-based)
-    lo = 0
-    while lo < len(both):
-        hi = lo
-        while hi + 1 < len(both) and sorted_v[hi + 1] == sorted_v[lo]:
-            hi += 1
-        ranks[order[lo : hi + 1]] = 0.5 * (lo + hi) + 1.0
-        lo = hi + 1
-    r_mod = ranks[len(c) :].sum()
-    return float((r_mod - len(m) * (len(m) + 1) / 2) / (len(m) * len(c)))
+    c = np.sort(c)
+    below = np.searchsorted(c, m, side="left")  # clean scores under each modified one
+    tied = np.searchsorted(c, m, side="right") - below
+    return float((below + 0.5 * tied).sum() / (len(m) * len(c)))
 
 
 @dataclasses.dataclass
