@@ -48,6 +48,7 @@ import ray
 from components.evaluation import eval_seeds
 from components.referee import referee
 from components.strategies import (
+    RENAMED_LEARNER_STRATEGIES,
     ExpertView,
     LearnerView,
     make_expert_strategy,
@@ -70,7 +71,7 @@ REFERENCE = "reference"
 per seed)."""
 REFERENCE_LEARNER = "accept-all"
 """Learner strategy of the reference matches: no defence (every partition accepted)."""
-RNG_NAMES: dict[str, str] = {"accept-all": "no-defence"}
+RNG_NAMES: dict[str, str] = {new: old for old, new in RENAMED_LEARNER_STRATEGIES.items()}
 """Learner strategy -> the name its matches' random streams are keyed on, for the
 strategies renamed since (:data:`components.strategies.RENAMED_LEARNER_STRATEGIES`,
 ``"no-defence"`` -> ``"accept-all"``). A match's generator is seeded from

@@ -105,7 +105,6 @@ _STRATEGY = {
     "paper": "paper rule",
     "hedge": "Hedge",
     "accept-all": "accept-all (no defence)",
-    "no-defence": "no defence",  # its name in runs before the rename
 }
 """How the README names the tournament's learner strategies."""
 _VARIANT = {"no-defence": "no defence"}
@@ -177,10 +176,7 @@ def _curves(d: Docs) -> list[str]:
 
 _MEMORY_VERSUS = {"hedge": ("paper", "best")}
 """Learner strategies whose memory cells also show the final reward against these experts."""
-_MEMORY_NOTE = {
-    name: "the same data either way; only the refits differ"
-    for name in ("accept-all", "no-defence")
-}
+_MEMORY_NOTE = {"accept-all": "the same data either way; only the refits differ"}
 
 
 def _memory(d: Docs) -> list[str]:
