@@ -36,7 +36,14 @@ from components.types import ActorConfig, LearnerFit, LearnerRound, PlayedRound
 from harness.seeds import pool_seeds, trusted_seeds
 from harness.workers import one_thread
 
-__all__ = ["ExpertActor", "LearnerActor", "init_ray"]
+__all__ = [
+    "ExpertActor",
+    "LearnerActor",
+    "clean_pool",
+    "fitted_attack",
+    "init_ray",
+    "trusted_set",
+]
 
 
 def init_ray(address: str = "", num_cpus: int | None = None) -> bool:
@@ -60,6 +67,33 @@ def init_ray(address: str = "", num_cpus: int | None = None) -> bool:
     return True
 
 
+def clean_pool(expert, seed: int, cfg: ActorConfig) -> tuple[list[Any], RewardModel, CostScale]:
+    """The expert's clean pool of ``seed`` and what its attacks are fitted on: the reward
+    model (the gradient of Algorithm 2) and the cost scale."""
+    pool = generate_trajectories(expert, pool_seeds(seed, cfg.n_pool))
+    return pool, RewardModel.fit(pool, seed=int(seed)), CostScale.fit(pool)
+
+
+def fitted_attack(name: str, expert, model: RewardModel, scale: CostScale, cfg: ActorConfig):
+    """The attack ``name`` of a run, fitted on a seed's reward model and cost scale."""
+    return make_attack(
+        name,
+        expert=expert,
+        scale=scale,
+        reward_model=model,
+        flip_frac=cfg.flip_frac,
+        locality=cfg.locality,
+        n_partitions=cfg.learner.n_partitions,
+    )
+
+
+def trusted_set(expert, seed: int, n: int) -> list[Any]:
+    """The learner's trusted clean set T_C of ``seed``: ``n`` expert trajectories."""
+    return generate_trajectories(
+        expert, trusted_seeds(seed, n), ids=[1_000_000 + i for i in range(n)]
+    )
+
+
 @ray.remote(num_cpus=0)
 class ExpertActor:
     """The adversarial expert of one match."""
@@ -76,13 +110,7 @@ class ExpertActor:
         cfg = self.cfg
         self.seed = int(seed)
         if self.seed not in self.by_seed:
-            pool = generate_trajectories(self.expert, pool_seeds(seed, cfg.n_pool))
-            self.by_seed[self.seed] = (
-                pool,
-                RewardModel.fit(pool, seed=self.seed),
-                CostScale.fit(pool),
-                {},
-            )
+            self.by_seed[self.seed] = (*clean_pool(self.expert, self.seed, cfg), {})
         self.pool, self.model, self.scale, self.attacks = self.by_seed[self.seed]
         self.attack = self._attack(cfg.attack)
         return ray.get_runtime_context().get_node_id()
@@ -90,15 +118,7 @@ class ExpertActor:
     def _attack(self, name: str | None):
         name = name or self.cfg.attack
         if name not in self.attacks:
-            self.attacks[name] = make_attack(
-                name,
-                expert=self.expert,
-                scale=self.scale,
-                reward_model=self.model,
-                flip_frac=self.cfg.flip_frac,
-                locality=self.cfg.locality,
-                n_partitions=self.cfg.learner.n_partitions,
-            )
+            self.attacks[name] = fitted_attack(name, self.expert, self.model, self.scale, self.cfg)
         return self.attacks[name]
 
     def pool_trajectories(self):
@@ -162,11 +182,7 @@ class LearnerActor:
     def _build(self, seed: int) -> None:
         cfg = self.cfg
         self.seed = int(seed)
-        trusted = generate_trajectories(
-            load_expert(cfg.expert),
-            trusted_seeds(seed, cfg.n_trusted),
-            ids=[1_000_000 + i for i in range(cfg.n_trusted)],
-        )
+        trusted = trusted_set(load_expert(cfg.expert), self.seed, cfg.n_trusted)
         self.trusted = trusted
         self.learner = DefendedLearner(trusted, cfg.learner, seed=self.seed)
         self.base = self.learner.default_thresholds()
