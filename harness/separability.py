@@ -27,15 +27,15 @@ from pathlib import Path
 
 import numpy as np
 
-from components.attacks import CostScale, make_attack
 from components.detection import auc
-from components.experts import generate_trajectories, load_expert
+from components.experts import load_expert
 from components.referee import partition_modified
-from components.repair import disagreement, reference_policy
-from components.reward_grad import RewardModel
+from components.repair import repair_decisions
 from components.scoring import PartitionScorer, unscored_decisions
-from harness.seeds import CONFIRMATION_SEEDS, pool_seeds, trusted_seeds
+from harness.actors import clean_pool, fitted_attack, trusted_set
+from harness.seeds import CONFIRMATION_SEEDS, check_seeds
 from harness.sweep_config import SweepConfig
+from recordings import write_atomic
 
 __all__ = ["SCORES", "main", "separability"]
 
@@ -43,45 +43,37 @@ SCORES = ("o", "v", "f", "d")
 
 
 def _seed_scores(seed: int, sigmas, locality: str, cfg: SweepConfig) -> dict[float, dict]:
+    """Every score of every partition at each sigma, and the ground truth, for ``seed``:
+    the pool, T_C and attack built as the sweep's actors build them."""
     acfg = cfg.actor_config()
     lcfg = acfg.learner
     n = lcfg.n_partitions
-    expert = load_expert(cfg.expert)
-    pool = generate_trajectories(expert, pool_seeds(seed, cfg.n_trajectories))
-    trusted = generate_trajectories(
-        expert,
-        trusted_seeds(seed, cfg.n_trusted),
-        ids=[1_000_000 + i for i in range(cfg.n_trusted)],
-    )
-    attack = make_attack(
-        cfg.attack,
-        expert=expert,
-        scale=CostScale.fit(pool),
-        reward_model=RewardModel.fit(pool, seed=seed),
-        flip_frac=cfg.flip_frac,
-        locality=locality,
-        n_partitions=n,
-    )
-    scorer = PartitionScorer(trusted, lcfg)
+    expert = load_expert(acfg.expert)
+    pool, model, scale = clean_pool(expert, seed, acfg)
+    attack = fitted_attack(acfg.attack, expert, model, scale, acfg)
+    scorer = PartitionScorer(trusted_set(expert, seed, acfg.n_trusted), lcfg)
     out = {}
     for sigma in sigmas:
         demos, mods = attack.apply(
             pool, sigma, np.random.default_rng([seed, round(sigma * 100), 7])
         )
         o, f = scorer.score(demos)
-        v = scorer.visitation(demos)
-        passed = o.mean(axis=1) < scorer.clean_demo_threshold()
-        ref = reference_policy(demos, np.repeat(passed[:, None], n, axis=1), trusted, lcfg, seed)
-        d = disagreement(ref, demos, n)
+        _, trace = repair_decisions(demos, scorer, lcfg, seed=seed)
         truth = partition_modified(unscored_decisions(demos, lcfg), mods).reshape(len(demos), n)
-        out[sigma] = {"truth": truth, "o": o, "v": v, "f": f, "d": d}
+        out[sigma] = {
+            "truth": truth,
+            "o": o,
+            "v": scorer.visitation(demos),
+            "f": f,
+            "d": trace.scores[0],
+        }
     return out
 
 
 def separability(seeds, sigmas, locality: str, progress: bool = True) -> dict:
     """Per sigma and score: the pooled AUC and the per-seed AUCs."""
     cfg = SweepConfig(locality=locality)
-    per: dict[float, dict[str, list]] = {s: {k: [] for k in (*SCORES, "pooled")} for s in sigmas}
+    per: dict[float, dict[str, list]] = {s: {k: [] for k in SCORES} for s in sigmas}
     pooled: dict[float, dict[str, list]] = {s: {k: [] for k in (*SCORES, "truth")} for s in sigmas}
     for seed in seeds:
         if progress:
@@ -129,11 +121,14 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     try:
         seeds = [int(s) for s in a.seeds.split(",") if s]
+        check_seeds(seeds)
         sigmas = [float(s) for s in a.sigmas.split(",") if s]
-        if not seeds or not sigmas or any(not 0 < s <= 1 for s in sigmas):
-            raise ValueError("need seeds and sigmas in (0, 1]")
+        if not sigmas or any(not 0 < s <= 1 for s in sigmas):
+            raise ValueError(f"sigmas must be in (0, 1], got {a.sigmas!r}")
+        if a.out and not Path(a.out).resolve().parent.is_dir():
+            raise ValueError(f"--out {a.out!r}: its directory does not exist")
     except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"python -m harness.separability: error: {exc}", file=sys.stderr)
         return 2
     doc = separability(seeds, sigmas, a.locality)
     print(f"| sigma | score | AUC (pooled) | AUC range over {len(seeds)} seeds |")
@@ -144,7 +139,7 @@ def main(argv=None) -> int:
             f"{r['auc_min_seed']:.3f}-{r['auc_max_seed']:.3f} |"
         )
     if a.out:
-        Path(a.out).write_text(json.dumps(doc, indent=1))
+        write_atomic(a.out, json.dumps(doc, indent=1))
     return 0
 
 
