@@ -147,9 +147,10 @@ def _sweep(cfg: SweepConfig, out: Path, source: Path | None, *, progress: bool) 
     try:
         if source is not None and recorder is not None:
             lcfg = cfg.actor_config().learner
+            scorers: dict = {}  # seed -> the scorer of its recorded T_C (repair's decisions)
 
             def keep(kp) -> None:
-                res = kept_results(kp, lcfg)
+                res = kept_results(kp, lcfg, scorers)
                 for r in res:
                     if r["learner"] == "trusted-only":
                         kept_trusted[kp.seed] = r

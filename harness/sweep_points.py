@@ -187,9 +187,12 @@ def compact(seed: int, sigma: float, attack: str, demos, mods, results: list[dic
     }
 
 
-def kept_results(kp, lcfg: LearnerConfig) -> list[dict]:
+def kept_results(
+    kp, lcfg: LearnerConfig, scorers: dict[int, PartitionScorer] | None = None
+) -> list[dict]:
     """The results of a point read back from an interrupted sweep's recording (its
-    timings are not recorded: 0)."""
+    timings are not recorded: 0). ``scorers``: the scorer of each seed's recorded T_C,
+    built on first use and kept there for the seed's other points."""
     out = []
     for name in kp.learners:
         eps = kp.episodes[name]
@@ -209,8 +212,10 @@ def kept_results(kp, lcfg: LearnerConfig) -> list[dict]:
         elif name == "oracle":  # the referee's, from the ground truth, as when it ran
             decisions = oracle_decisions(kp.demos, kp.mods, lcfg)
         elif name == "repair":  # decided again from the recorded T_C (a function of the data)
-            scorer = PartitionScorer(kp.trusted, lcfg)
-            decisions, _ = repair_decisions(kp.demos, scorer, lcfg, seed=kp.seed)
+            scorers = {} if scorers is None else scorers
+            if kp.seed not in scorers:
+                scorers[kp.seed] = PartitionScorer(kp.trusted, lcfg)
+            decisions, _ = repair_decisions(kp.demos, scorers[kp.seed], lcfg, seed=kp.seed)
         else:
             decisions = []
         out.append(
