@@ -2,11 +2,14 @@
 every modification stays inside one partition, the detection and repair counts follow from
 the recorded ground truth, the per-partition rule is the defended learner's rule without
 the demonstration-level check, every seed has its own evaluation episodes, and the
-statistics over seeds are those of the seed means."""
+statistics over seeds are those of the seed means; the repair variant's decisions are
+decided again from the recorded T_C on ``--resume``."""
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,8 +20,8 @@ from components.types import Verdict, partition_bounds
 from harness.sweep import SweepConfig, run_sweep
 from recordings.reader import open_recording
 
-ALL = ("no-defence", "trusted-only", "defended", "partition-rule", "oracle")
-DECIDING = ("defended", "partition-rule", "oracle")
+ALL = ("no-defence", "trusted-only", "defended", "partition-rule", "repair", "oracle")
+DECIDING = ("defended", "partition-rule", "repair", "oracle")
 
 
 @pytest.fixture(scope="module")
@@ -122,3 +125,30 @@ def test_statistics_over_seeds_are_those_of_the_seed_means(localized):
         d = [mean[(sigma, "defended", s)] - mean[(sigma, "trusted-only", s)] for s in cfg.seeds]
         assert np.allclose(r["differences"], d)
         assert math.isclose(r["mean"], float(np.mean(d)))
+
+
+def _without_seconds(rows):
+    return [json.dumps({k: v for k, v in r.items() if k != "seconds"}) for r in rows]
+
+
+def test_repair_detection_counts_the_ground_truth(localized):
+    cfg, doc, _, _, _, _ = localized
+    rows = [r for r in doc["detection"] if r["learner"] == "repair"]
+    assert {r["sigma"] for r in rows} == set(cfg.sigmas)
+    for r in rows:
+        assert r["tp"] + r["fn"] == r["modified"] and r["tp"] + r["fp"] == r["rejected"]
+    pairs = {(r["sigma"], r["a"], r["b"]) for r in doc["paired"]}
+    assert (0.54, "repair", "no-defence") in pairs
+
+
+def test_resume_decides_repair_again_from_the_recorded_trusted_set(localized, tmp_path):
+    """A sweep whose every point is recorded but whose outputs are missing resumes without
+    running a point: the repair variant's decisions (hence its detection rows) come from
+    the recording's demonstrations and T_C, and equal those of the uninterrupted run."""
+    cfg, doc, _, _, _, _ = localized
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    (copy / "sweep.mcap").write_bytes((Path(cfg.out) / "sweep.mcap").read_bytes())
+    again = run_sweep(None, progress=False, resume=copy)
+    assert _without_seconds(again["detection"]) == _without_seconds(doc["detection"])
+    assert _without_seconds(again["points"]) == _without_seconds(doc["points"])
