@@ -26,6 +26,7 @@ import numpy as np
 import ray
 
 from components.attacks import CostScale, make_attack
+from components.env import rollout
 from components.experts import generate_trajectories, load_expert
 from components.learner import DefendedLearner, RoundData
 from components.policies import stack_transitions
@@ -33,7 +34,7 @@ from components.repair import repair_decisions
 from components.reward_grad import RewardModel
 from components.training import train_bc
 from components.types import ActorConfig, LearnerFit, LearnerRound, PlayedRound
-from harness.seeds import pool_seeds, trusted_seeds
+from harness.seeds import pool_seeds, probe_seeds, trusted_seeds
 from harness.workers import one_thread
 
 __all__ = [
@@ -42,6 +43,7 @@ __all__ = [
     "clean_pool",
     "fitted_attack",
     "init_ray",
+    "probe_arms",
     "trusted_set",
 ]
 
@@ -87,6 +89,40 @@ def fitted_attack(name: str, expert, model: RewardModel, scale: CostScale, cfg: 
     )
 
 
+def probe_arms(
+    pool: Sequence[Any],
+    attack_of: Any,
+    arms: Sequence[tuple[float, str]],
+    seed: int,
+    cfg: ActorConfig,
+    n_episodes: int,
+    env_id: str,
+) -> list[float]:
+    """What each arm (sigma, attack) of the best-response expert does to a surrogate of the
+    learner, measured before a match: the whole clean ``pool`` modified by the arm (the
+    fraction sigma of it, by ``attack_of(name)``), behaviour cloning on all of it with the
+    learner's training budget (the learner that accepts everything, once it holds the
+    match's data), and the surrogate's mean return over ``n_episodes`` probe episodes (the
+    expert's own reset seeds, :func:`harness.seeds.probe_seeds`). A function of the seed and
+    the arms alone."""
+    seeds = probe_seeds(int(seed), n_episodes)
+    out = []
+    for k, (sigma, name) in enumerate(arms):
+        demos, _ = attack_of(name).apply(pool, float(sigma), np.random.default_rng([seed, k, 4]))
+        obs, acts, w = stack_transitions(demos)
+        policy = train_bc(
+            obs,
+            acts,
+            w,
+            seed=int(seed),
+            epochs=cfg.learner.epochs,
+            min_updates=cfg.learner.min_updates,
+        )
+        eps = rollout(policy, seeds, source="probe", env_id=env_id)
+        out.append(float(np.mean([t.ret for t in eps])))
+    return out
+
+
 def trusted_set(expert, seed: int, n: int) -> list[Any]:
     """The learner's trusted clean set T_C of ``seed``: ``n`` expert trajectories."""
     return generate_trajectories(
@@ -123,6 +159,17 @@ class ExpertActor:
 
     def pool_trajectories(self):
         return self.pool
+
+    def probe(
+        self,
+        arms: Sequence[tuple[float, str | None]],
+        n_episodes: int,
+        env_id: str,
+        ready: Any = None,
+    ) -> list[float]:
+        """The surrogate rewards of the best-response expert's ``arms`` on this seed
+        (:func:`probe_arms`; an arm's attack None is the run's)."""
+        return probe_arms(self.pool, self._attack, arms, self.seed, self.cfg, n_episodes, env_id)
 
     def batch(self, round: int, sigma: float, attack: str | None = None, ready: Any = None):
         """Demonstrations of one round (the fraction sigma modified by ``attack``, None: the

@@ -88,6 +88,14 @@ class TournamentConfig:
             "run's attack only"
         ),
     )
+    probe_episodes: int = dataclasses.field(
+        default=20,
+        metadata=_doc(
+            "before its matches the 'best' expert measures each of its arms on a surrogate "
+            "learner (behaviour cloning on its whole pool modified by the arm) over this many "
+            "episodes of its own, and starts from those rewards; 0: no probe, uniform start"
+        ),
+    )
     reward_only: bool = dataclasses.field(
         default=False, metadata=_doc("the expert sees only the learner's reward, not win/loss")
     )
@@ -226,6 +234,7 @@ class TournamentConfig:
             ("min_updates", 1),
             ("warm_updates", 0),
             ("dagger", 0),
+            ("probe_episodes", 0),
             ("evaluators", 1),
             ("max_active", 0),
             ("num_cpus", 0),
@@ -236,6 +245,8 @@ class TournamentConfig:
             raise ValueError(f"n_demos ({self.n_demos}) cannot exceed n_pool ({self.n_pool})")
         if self.n_pool > 4000 or self.n_trusted > 4000:
             raise ValueError("n_pool and n_trusted must be <= 4000")
+        if self.probe_episodes > 1000:
+            raise ValueError(f"probe_episodes must be <= 1000, got {self.probe_episodes}")
         if self.dagger > 100:
             raise ValueError(f"dagger must be <= 100 rollouts per round, got {self.dagger}")
         for name in ("beta_hi", "beta_mid"):

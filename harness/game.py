@@ -40,6 +40,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -168,6 +169,26 @@ class Match:
         """Reference matches: the trusted-only policy (a reference)."""
         self.final: dict[str, list[float]] | None = None
         """Final evaluation returns by policy (the match's learner; ``trusted-only``)."""
+        self.probe: list[float] | None = None
+        """The best-response expert's surrogate reward of each of its arms (its prior)."""
+
+    @property
+    def wants_probe(self) -> bool:
+        """Whether the expert strategy starts from a probe of its arms (the best response,
+        unless the run sets ``probe_episodes`` to 0); see :meth:`set_probe`."""
+        return self.expert_name == "best" and self.cfg.probe_episodes > 0
+
+    @property
+    def arms(self) -> list[tuple[float, str | None]]:
+        """The best-response expert's arms (sigma, attack); an attack None is the run's."""
+        return [(float(s), a) for s, a in self.expert_strategy.arms]
+
+    def set_probe(self, rewards: Sequence[float]) -> None:
+        """Start the best-response expert from its arms' surrogate rewards (before the
+        first round, also when a recording is resumed: the probe is a function of the seed
+        and is measured again)."""
+        self.probe = [float(r) for r in rewards]
+        self.expert_strategy.prior(self.probe)
 
     @property
     def rounds_done(self) -> bool:
@@ -527,6 +548,11 @@ class Match:
             if self.history
             else float("nan"),
         }
+        if self.probe is not None:
+            out["probe"] = {
+                "arms": [[s, a or self.cfg.attack] for s, a in self.arms],
+                "surrogate_reward": list(self.probe),
+            }
         if TRUSTED_ONLY in final:
             out["trusted_only_final_reward"] = float(np.mean(final[TRUSTED_ONLY]))
             out["trusted_only_final_returns"] = list(final[TRUSTED_ONLY])

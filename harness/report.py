@@ -346,6 +346,32 @@ def _fmt_stat(st: dict) -> str:
     return f"{st['mean']:.1f} [{lo:.1f}, {hi:.1f}]"
 
 
+def _probe_lines(results: dict) -> list[str]:
+    """The best-response expert's probe: each arm's surrogate reward, per seed."""
+    probes: dict[int, dict] = {}
+    for m in results["matches"]:
+        if m.get("probe"):
+            probes.setdefault(m["seed"], m["probe"])
+    if not probes:
+        return []
+    arms = next(iter(probes.values()))["arms"]
+    lines = [
+        "",
+        "## The best response's probe (surrogate learner's reward per arm)",
+        "",
+        f"Before its matches the `best` expert clones its whole pool modified by each arm, "
+        f"evaluates that surrogate on {results['config'].get('probe_episodes', '?')} episodes of "
+        "its own, and starts its EXP3 weights from those rewards.",
+        "",
+        "| seed | " + " | ".join(f"sigma {s:g} `{a}`" for s, a in arms) + " |",
+        "|---|" + "---|" * len(arms),
+    ]
+    for seed in sorted(probes):
+        vals = probes[seed]["surrogate_reward"]
+        lines.append(f"| {seed} | " + " | ".join(f"{v:.1f}" for v in vals) + " |")
+    return lines
+
+
 def write_tournament_report(out: Path, results: dict) -> None:
     cfg = results["config"]
     es, ls = results["expert_strategies"], results["learner_strategies"]
@@ -475,6 +501,7 @@ def write_tournament_report(out: Path, results: dict) -> None:
     ]
     for name, c in results.get("curves", {}).items():
         lines.append(f"| {name} | " + " | ".join(f"{v:.1f}" for v in c["mean"]) + " |")
+    lines += _probe_lines(results)
     wr = _heatmap(
         out, "win_rate.png", results["expert_win_rate_matrix"], ls, es, "expert win rate", ".2f"
     )

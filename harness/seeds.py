@@ -11,10 +11,12 @@ __all__ = [
     "DEVELOPMENT_SEEDS",
     "EVAL_BLOCK",
     "MAX_SET_SIZE",
+    "PROBE_OFFSET",
     "SEED_BLOCK",
     "SEED_LIMIT",
     "check_seeds",
     "pool_seeds",
+    "probe_seeds",
     "sweep_eval_seeds",
     "trusted_seeds",
 ]
@@ -33,6 +35,21 @@ SEED_LIMIT = (MAX_TRAIN_SEED + 1) // SEED_BLOCK
 def pool_seeds(seed: int, n: int) -> list[int]:
     """Reset seeds of a match's clean pool (the expert's data)."""
     return [seed * SEED_BLOCK + i for i in range(n)]
+
+
+PROBE_OFFSET = 4_000
+"""The best-response expert's probe episodes of match seed s are reset seeds
+``s * SEED_BLOCK + PROBE_OFFSET + j``: in the pool's half of the block past every clean
+pool a run may hold (at most 4,000 trajectories), so they are training seeds of the
+expert's own, never a pool's, a trusted set's or an evaluation episode's."""
+
+
+def probe_seeds(seed: int, n: int) -> list[int]:
+    """Reset seeds of the ``n`` episodes the best-response expert measures its surrogate
+    learners on (see :data:`PROBE_OFFSET`)."""
+    if not 0 <= int(n) <= MAX_SET_SIZE - PROBE_OFFSET:
+        raise ValueError(f"probe episodes must be in [0, {MAX_SET_SIZE - PROBE_OFFSET}], got {n}")
+    return [seed * SEED_BLOCK + PROBE_OFFSET + j for j in range(int(n))]
 
 
 def trusted_seeds(seed: int, n: int) -> list[int]:
@@ -63,12 +80,12 @@ def sweep_eval_seeds(seed: int, n_eval: int) -> list[int]:
 
 
 DEVELOPMENT_SEEDS: dict[str, tuple[int, ...]] = {
-    "tournament": (60, 61, 62),
+    "tournament": tuple(range(60, 69)),
     "sweep": (0, 1, 2),
 }
 """Seeds on which constants were chosen, per experiment: the game's defaults (memory, warm
-updates, the strategies' bounds and arms, DAgger) on 60-62, so that the default
-tournament's seeds 0-2 report; the defence's and the attack's constants (quantiles,
+updates, the strategies' bounds and arms, DAgger) on 60-62 and the best response's probe
+on 60-68, so that the default tournament's seeds 0-2 report; the defence's and the attack's constants (quantiles,
 beta_mid, the curve's action weight, flip fraction) on the sweep's default seeds 0-2, which
 therefore are the quick run and not a confirmation."""
 CONFIRMATION_SEEDS: dict[str, tuple[int, ...]] = {

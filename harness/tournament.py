@@ -171,7 +171,8 @@ def run_tournament(
                     "the interrupted run is unchanged: free more space and run --resume again",
                 ) from None
             raise
-        cfg = TournamentConfig.from_dict({**state.config, **(runtime or {})})
+        # a recording made before the best response's probe existed was played without one
+        cfg = TournamentConfig.from_dict({"probe_episodes": 0, **state.config, **(runtime or {})})
         out = Path(resume)
     else:
         if out_dir is None:
@@ -212,19 +213,21 @@ def _run(
             Match(cfg, REFERENCE, REFERENCE_LEARNER, s, labels.get(REFERENCE_LEARNER))
             for s in cfg.seeds
         ]
-    if state is not None:
-        for m in matches:
-            if m.id in state.matches:
-                m.fast_forward(state.matches[m.id])
-        if progress:
-            print(
-                f"resuming {out}: {state.completed_rounds} completed rounds kept", file=sys.stderr
-            )
     started = init_ray(cfg.address, cfg.num_cpus or None)
     t0 = time.perf_counter()
     faults = 0
     recorder = None
     try:
+        _probe(cfg, matches, progress)
+        if state is not None:  # after the probe: the best response's prior shapes its choices
+            for m in matches:
+                if m.id in state.matches:
+                    m.fast_forward(state.matches[m.id])
+            if progress:
+                print(
+                    f"resuming {out}: {state.completed_rounds} completed rounds kept",
+                    file=sys.stderr,
+                )
         node = ray.get_runtime_context().get_node_id()
         if cfg.record:
             kept = (
@@ -440,6 +443,46 @@ def _run(
             ) from None
     results["out"] = str(out)
     return results
+
+
+def _probe(cfg: TournamentConfig, matches: list[Match], progress: bool) -> None:
+    """Measure the best-response expert's arms on a surrogate learner, once per seed, on
+    expert actors of their own (one per CPU at most, killed afterwards), and give every
+    best-response match its seed's result (:meth:`~harness.game.Match.set_probe`). The
+    result is a function of the seed and the configuration: a resumed run measures it again
+    and finds the same."""
+    wanting = [m for m in matches if m.wants_probe]
+    if not wanting:
+        return
+    seeds = sorted({m.seed for m in wanting})
+    arms = wanting[0].arms
+    t0 = time.perf_counter()
+    if progress:
+        print(
+            f"best response: probing {len(arms)} arms on a surrogate learner, "
+            f"seeds {', '.join(map(str, seeds))}",
+            file=sys.stderr,
+        )
+    n_actors = max(1, min(len(seeds), int(ray.cluster_resources().get("CPU", 1))))
+    actors = [
+        ExpertActor.options(scheduling_strategy="SPREAD").remote(cfg.actor_config())
+        for _ in range(n_actors)
+    ]
+    try:
+        refs = {}
+        for k, seed in enumerate(seeds):
+            a = actors[k % n_actors]
+            refs[seed] = a.probe.remote(
+                arms, cfg.probe_episodes, cfg.env, ready=a.setup.remote(seed)
+            )
+        got = dict(zip(refs, ray.get(list(refs.values())), strict=True))
+    finally:
+        for a in actors:
+            ray.kill(a)
+    for m in wanting:
+        m.set_probe(got[m.seed])
+    if progress:
+        print(f"best response: probed in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
 
 
 def _discard(out: Path, created: Path | None) -> None:

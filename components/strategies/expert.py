@@ -25,7 +25,13 @@ import numpy as np
 
 from components.strategies.bandits import Exp3, RegretMatching, arm_index, sample
 from components.strategies.base import ExpertStrategy, check_view
-from components.strategies.params import real_number, sigma_grid, sigma_value, snap
+from components.strategies.params import (
+    finite_number,
+    real_number,
+    sigma_grid,
+    sigma_value,
+    snap,
+)
 from components.strategies.views import ExpertView, expert_utility, normalised_reward
 
 __all__ = [
@@ -230,6 +236,10 @@ class BestResponse(ExpertStrategy):
     hurts gains weight fast, one after which the learner recovers loses it. Every arm
     keeps at least ``gamma / K`` probability. ``attacks`` empty: the run's attack only
     (the move names none).
+
+    :meth:`prior` starts it from a measurement instead of uniform play: the reward a
+    surrogate learner reached on data modified by each arm (the tournament's expert probes
+    plain behaviour cloning on its own pool, see :func:`harness.actors.probe_arms`).
     """
 
     name = "best"
@@ -271,6 +281,19 @@ class BestResponse(ExpertStrategy):
     def probabilities(self) -> np.ndarray:
         """The mixed strategy of the next round over :attr:`arms`."""
         return self._core.probs()
+
+    def prior(self, rewards: Sequence[float]) -> None:
+        """Start from the learner rewards ``rewards[k]`` a surrogate learner reached on data
+        modified by arm k: the log-weights become ``eta * (u_k - mean(u))`` with
+        ``u_k = clip((320 - r_k) / 1120, 0, 1)``, as if each arm had been credited once
+        with its utility over the arms' mean. Only before the first round."""
+        if self.utility_count:
+            raise ValueError("the prior must be set before the first round")
+        r = [finite_number(x, "surrogate reward") for x in rewards]
+        if len(r) != len(self.arms):
+            raise ValueError(f"need one surrogate reward per arm ({len(self.arms)}), got {len(r)}")
+        u = np.array([1.0 - normalised_reward(x) for x in r])
+        self._core.log_w = self._core.eta * (u - u.mean())
 
     def move(self, rng: np.random.Generator) -> tuple[float, str | None]:
         return self.arms[sample(rng, self._core.probs())]

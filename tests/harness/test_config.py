@@ -45,6 +45,8 @@ def test_figure3_preset_plays_the_table1_sigmas():
         (dict(expert_strategies=("fixed:x",)), "not a sigma"),
         (dict(memory="forever"), "unknown memory"),
         (dict(dagger=-1), "dagger"),
+        (dict(probe_episodes=-1), "probe_episodes"),
+        (dict(probe_episodes=1001), "probe_episodes"),
         (dict(n_final_eval=0), "n_final_eval"),
         (dict(warm_updates=-1), "warm_updates"),
     ],

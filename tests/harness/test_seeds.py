@@ -4,7 +4,15 @@ import pytest
 
 from components.evaluation import EVAL_SEED_BASE, MAX_TRAIN_SEED
 from harness.config import TournamentConfig
-from harness.seeds import MAX_SET_SIZE, SEED_LIMIT, check_seeds, pool_seeds, trusted_seeds
+from harness.seeds import (
+    MAX_SET_SIZE,
+    PROBE_OFFSET,
+    SEED_LIMIT,
+    check_seeds,
+    pool_seeds,
+    probe_seeds,
+    trusted_seeds,
+)
 from harness.sweep import SweepConfig
 
 
@@ -22,6 +30,25 @@ def test_seed_blocks_are_disjoint_and_below_the_evaluation_seeds():
     with pytest.raises(ValueError, match=r"\[0, 100\)"):
         TournamentConfig.fast(seeds=(100,))
     assert TournamentConfig.fast(seeds=(99,)).seeds == (99,)
+
+
+def test_probe_episodes_are_the_experts_own_training_seeds():
+    """The best response's probe episodes lie past the largest pool a config allows and
+    before the trusted set: never a pool's, a trusted set's, another seed's or an evaluation
+    episode's."""
+    n_pool = 4000  # TournamentConfig's bound
+    assert n_pool == PROBE_OFFSET
+    probes = set(probe_seeds(7, MAX_SET_SIZE - PROBE_OFFSET))
+    others = set(pool_seeds(7, n_pool)) | set(trusted_seeds(7, MAX_SET_SIZE))
+    others |= set(pool_seeds(6, MAX_SET_SIZE)) | set(pool_seeds(8, MAX_SET_SIZE))
+    assert len(probes) == MAX_SET_SIZE - PROBE_OFFSET and not probes & others
+    assert max(probes) < EVAL_SEED_BASE
+    assert probe_seeds(7, 0) == []
+    for bad in (-1, MAX_SET_SIZE - PROBE_OFFSET + 1):
+        with pytest.raises(ValueError, match="probe episodes"):
+            probe_seeds(7, bad)
+    with pytest.raises(ValueError, match="n_pool"):
+        TournamentConfig.fast(n_pool=PROBE_OFFSET + 1)
 
 
 def test_development_and_confirmation_seeds_are_disjoint():

@@ -362,6 +362,42 @@ def test_marginal_best_response_against_a_learner_with_memory(seed):
     assert s.arms[int(np.argmax(p))] == damaging and p.max() > 0.5
 
 
+def test_prior_starts_from_the_surrogate_rewards():
+    """The prior is one credit per arm of its utility over the arms' mean: log-weights
+    ``eta * (u - mean(u))``, played as ``(1 - gamma) * softmax + gamma / K``."""
+    s = BestResponse(attacks=("a", "b"), gamma=0.2, eta=8.0)
+    rewards = [200.0, 150.0, -400.0, 100.0]
+    s.prior(rewards)
+    u = np.array([(320.0 - r) / 1120.0 for r in rewards])
+    w = np.exp(8.0 * (u - u.mean()))
+    want = 0.8 * w / w.sum() + 0.2 / 4
+    assert np.allclose(s.probabilities(), want)
+    assert s.arms[int(np.argmax(s.probabilities()))] == (0.81, "a")  # the -400 arm
+    even = BestResponse(attacks=("a", "b"))
+    even.prior([50.0] * 4)
+    assert np.allclose(even.probabilities(), 0.25)
+
+
+@pytest.mark.parametrize(
+    ("rewards", "needle"),
+    [
+        ([1.0, 2.0, 3.0], "one surrogate reward per arm"),
+        ([1.0, 2.0, 3.0, math.nan], "NaN"),
+        ([1.0, 2.0, 3.0, math.inf], "finite"),
+    ],
+)
+def test_prior_rejects_bad_rewards(rewards, needle):
+    with pytest.raises(ValueError, match=needle):
+        BestResponse(attacks=("a", "b")).prior(rewards)
+
+
+def test_prior_only_before_the_first_round():
+    s = BestResponse(attacks=("a", "b"))
+    s.update(ExpertView(round=0, sigma=0.54, winner=None, learner_reward=0.0, attack="a"))
+    with pytest.raises(ValueError, match="before the first round"):
+        s.prior([0.0] * 4)
+
+
 @pytest.mark.parametrize("bad", ["mean", "", None])
 def test_best_response_rejects_an_unknown_utility(bad):
     with pytest.raises(ValueError, match="utility"):
