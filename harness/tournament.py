@@ -218,7 +218,7 @@ def _run(
     faults = 0
     recorder = None
     try:
-        _probe(cfg, matches, progress)
+        probers = _probe(cfg, matches, progress)
         if state is not None:  # after the probe: the best response's prior shapes its choices
             for m in matches:
                 if m.id in state.matches:
@@ -251,7 +251,15 @@ def _run(
 
         todo = [m for m in matches if not m.done]
         n_slots = min(max_active, len(todo))
-        free = [new_slot() for _ in range(n_slots)]
+        # the probe's expert actors hold their seeds' pools and attacks: the first slots keep them
+        free = [
+            (probers.pop(), LearnerActor.options(scheduling_strategy="SPREAD").remote(acfg))
+            if probers
+            else new_slot()
+            for _ in range(n_slots)
+        ]
+        for a in probers:
+            ray.kill(a)
         queue = list(todo)
         active: dict[Any, Match] = {}
         acks: list[Any] = []
@@ -445,15 +453,16 @@ def _run(
     return results
 
 
-def _probe(cfg: TournamentConfig, matches: list[Match], progress: bool) -> None:
+def _probe(cfg: TournamentConfig, matches: list[Match], progress: bool) -> list[Any]:
     """Measure the best-response expert's arms on a surrogate learner, once per seed, on
-    expert actors of their own (one per CPU at most, killed afterwards), and give every
-    best-response match its seed's result (:meth:`~harness.game.Match.set_probe`). The
-    result is a function of the seed and the configuration: a resumed run measures it again
-    and finds the same."""
+    expert actors of their own (one per CPU at most), and give every best-response match
+    its seed's result (:meth:`~harness.game.Match.set_probe`). Returns those actors, which
+    hold their seeds' pools, for the caller to use as match actors or kill. The result is a
+    function of the seed and the configuration: a resumed run measures it again and finds
+    the same."""
     wanting = [m for m in matches if m.wants_probe]
     if not wanting:
-        return
+        return []
     seeds = sorted({m.seed for m in wanting})
     arms = wanting[0].arms
     t0 = time.perf_counter()
@@ -476,13 +485,15 @@ def _probe(cfg: TournamentConfig, matches: list[Match], progress: bool) -> None:
                 arms, cfg.probe_episodes, cfg.env, ready=a.setup.remote(seed)
             )
         got = dict(zip(refs, ray.get(list(refs.values())), strict=True))
-    finally:
+    except BaseException:
         for a in actors:
             ray.kill(a)
+        raise
     for m in wanting:
         m.set_probe(got[m.seed])
     if progress:
         print(f"best response: probed in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return actors
 
 
 def _discard(out: Path, created: Path | None) -> None:
