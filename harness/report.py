@@ -12,6 +12,7 @@ from components.evaluation import seed_interval
 from components.strategies import fixed_sigma_of
 from components.types import EvalStats
 from harness.paper import PAPER_TABLE1
+from harness.provenance import platform_line
 from recordings import write_atomic
 
 __all__ = ["aggregate", "write_sweep_report", "write_tournament_report"]
@@ -72,7 +73,7 @@ def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
         f"per point and seed (each seed its own), seeds {list(seeds)}. Table 1 pools the "
         "episodes of all seeds, as the paper's does (CI: the 95% bootstrap interval of the "
         "mean of the pooled episodes); the comparisons below are over seeds. Wall time "
-        f"{doc.get('wall_seconds', float('nan'))} s.",
+        f"{doc.get('wall_seconds', float('nan'))} s. {platform_line(doc.get('platform'))}",
         "",
         "## Table 1 — no defence (ours | paper)",
         "",
@@ -394,7 +395,8 @@ def write_tournament_report(out: Path, results: dict) -> None:
             "interrupted run's recording, so the wall time covers only the rest."
             if results.get("resumed_rounds")
             else "."
-        ),
+        )
+        + (f" {platform_line(results.get('platform'))}" if results.get("platform") else ""),
         "",
         f"Intervals are 95% t-intervals over the {n_seeds} seeds (a seed is one replicate: its own "
         "pool, trusted set and final-evaluation episodes); per seed, a strategy's value is the "

@@ -27,6 +27,7 @@ from components.types import EvalStats
 from harness.actors import ExpertActor, LearnerActor, init_ray
 from harness.evaluators import EvaluatorPool
 from harness.outputs import disk_full, out_of_space, prepare_out_dir
+from harness.provenance import run_platform
 from harness.report import write_sweep_report
 from harness.resume import recover_best
 from harness.seeds import sweep_eval_seeds
@@ -206,6 +207,7 @@ def _sweep(cfg: SweepConfig, out: Path, source: Path | None, *, progress: bool) 
         "detection": detection_table(ordered),
         **seed_tables(ordered),
         "wall_seconds": round(time.perf_counter() - t0, 1),
+        "platform": run_platform(),
     }
     if kept:
         doc["resumed_points"] = len(kept)

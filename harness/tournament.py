@@ -33,6 +33,7 @@ from harness.config import TournamentConfig
 from harness.evaluators import EvaluatorPool
 from harness.game import REFERENCE, REFERENCE_LEARNER, Match
 from harness.outputs import disk_full, out_of_space, prepare_out_dir
+from harness.provenance import run_platform
 from harness.recorder import RecorderActor
 from harness.report import write_tournament_report
 from harness.resume import load_resume_state
@@ -420,6 +421,7 @@ def _run(
     results["wall_seconds"] = round(wall, 2)
     results["rounds_per_minute"] = round(total_rounds / wall * 60, 2)
     results["cluster_cpus"] = cpus
+    results["platform"] = run_platform()
     results["recorded_messages"] = n_messages
     results["actor_faults_recovered"] = faults
     if state is not None:

@@ -8,27 +8,18 @@ import os
 import platform
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numba
 import numpy as np
+
+from harness.provenance import cpu_model
 
 __all__ = ["best_of", "cpu_model", "json_safe", "loadavg_1min", "machine_info"]
 
 
 def loadavg_1min() -> float:
     return round(os.getloadavg()[0], 2)
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def machine_info() -> dict[str, Any]:

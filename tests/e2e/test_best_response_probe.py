@@ -75,7 +75,10 @@ def test_probe_is_the_surrogates_reward_and_a_resume_measures_it_again(
 
     want = probe_arms(pool, attack_of, arms, 0, acfg, cfg.probe_episodes, cfg.env)
     assert probe["surrogate_reward"] == want
-    assert "best response's probe" in (tmp_path / "full" / "report.md").read_text()
+    report = (tmp_path / "full" / "report.md").read_text()
+    assert "best response's probe" in report
+    # the run names where it was measured
+    assert full["platform"]["packages"]["torch"] and full["platform"]["cpu_model"] in report
 
     # interrupted after 5 of its 12 rounds (one match at a time: the best matches come
     # first, so the cut falls inside the second of them), resumed: the same numbers
