@@ -51,6 +51,7 @@ class Run:
 
 _SWEEP10 = CONFIRMATION_SEEDS["sweep"]
 _TOURN10 = CONFIRMATION_SEEDS["tournament"]
+_TOURN_FRESH = CONFIRMATION_SEEDS["tournament-fresh"]
 _HEADLINE_SWEEP = (
     "sweep",
     *("--seeds", _seeds(_SWEEP10)),
@@ -93,6 +94,20 @@ RUNS: tuple[Run, ...] = (
             _seeds(_TOURN10),
         ),
         "the best response against accept-all (no defence) and the paper rule, confirmation seeds",
+        15,
+    ),
+    Run(
+        "tournament-best-fresh-seeds",
+        (
+            "tournament",
+            "--expert-strategies",
+            "best",
+            "--learner-strategies",
+            "accept-all,paper",
+            "--seeds",
+            _seeds(_TOURN_FRESH),
+        ),
+        "the same on the second set of confirmation seeds (30-39)",
         15,
     ),
     Run("figure3", ("tournament", "--preset", "figure3"), "Figure 3 through the game", 12),

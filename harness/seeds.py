@@ -91,6 +91,9 @@ therefore are the quick run and not a confirmation."""
 CONFIRMATION_SEEDS: dict[str, tuple[int, ...]] = {
     "tournament": tuple(range(10, 20)),
     "sweep": tuple(range(20, 30)),
+    "tournament-fresh": tuple(range(30, 40)),
 }
 """Seeds of the headline runs, disjoint from every development seed; the constants were
-frozen before these runs and not changed after."""
+frozen before these runs and not changed after. ``tournament-fresh``: a second set for the
+game, first used after the paper rule's bound was changed on the development seeds (a
+change looked for because of what seed 19 of the first set showed)."""

@@ -107,10 +107,13 @@ class PaperRuleThresholds(LearnerStrategy):
     ``start`` (a number, or an ``(o, f)`` pair) and are rounded to 12 decimals after
     each update. ``0 < factor < 1``.
 
-    The default ``hi`` = 1.25 allows one step above the clean defaults: with a learner
-    that re-decides all its data every round, the last round's thresholds decide what
-    the final policy learns from, and scales of 2 and more (reached after a few wins with
-    ``hi`` = 4) let most modified demonstrations in (measured on development seeds).
+    The default ``hi`` = 1.0 never loosens past the clean defaults: with a learner that
+    re-decides all its data every round, the last round's thresholds decide what the
+    final policy learns from. Scales of 2 and more (reached after a few wins with ``hi`` =
+    4) let most modified demonstrations in; one step above (``hi`` = 1.25) is enough for a
+    best response that keeps attacking at sigma 0.81 to poison every loosened round (the
+    rule loosens after each win), and its worst case over the expert strategies on the
+    development seeds 60-68 is 218.0 against 228.1 at ``hi`` = 1.0.
     """
 
     name = "paper"
@@ -120,7 +123,7 @@ class PaperRuleThresholds(LearnerStrategy):
         start: float | tuple[float, float] = 1.0,
         factor: float = 0.8,
         lo: float = 0.25,
-        hi: float = 1.25,
+        hi: float = 1.0,
     ) -> None:
         self.lo = scale_value(lo, "lo", finite=True)
         self.hi = scale_value(hi, "hi", finite=True)

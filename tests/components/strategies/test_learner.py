@@ -50,8 +50,10 @@ def test_paper_rule_thresholds(history, expected):
     assert s.choose(np.random.default_rng(0)) == (expected, expected)
 
 
-@pytest.mark.parametrize(("history", "expected"), [("W", 1.25), ("WWW", 1.25), ("WWL", 1.0)])
-def test_paper_rule_default_allows_one_step_above_the_clean_defaults(history, expected):
+@pytest.mark.parametrize(
+    ("history", "expected"), [("W", 1.0), ("WWW", 1.0), ("WWL", 0.8), ("LW", 1.0), ("LLW", 0.8)]
+)
+def test_paper_rule_default_never_loosens_past_the_clean_defaults(history, expected):
     s = PaperRuleThresholds()
     for h in history:
         s.update(lv("learner" if h == "W" else "expert"))
