@@ -60,6 +60,20 @@ _HEADLINE_SWEEP = (
 )
 """The 10-seed headline sweep's command (every learner variant, the repair one included)."""
 
+
+def _best_response(seeds: Sequence[int]) -> tuple[str, ...]:
+    """The best response against accept-all (no defence) and the paper rule on ``seeds``."""
+    return (
+        "tournament",
+        "--expert-strategies",
+        "best",
+        "--learner-strategies",
+        "accept-all,paper",
+        "--seeds",
+        _seeds(seeds),
+    )
+
+
 RUNS: tuple[Run, ...] = (
     Run("sweep", ("sweep",), "the quick sweep: defaults, development seeds 0-2", 10),
     Run(
@@ -84,29 +98,13 @@ RUNS: tuple[Run, ...] = (
     ),
     Run(
         "tournament-best-10seeds",
-        (
-            "tournament",
-            "--expert-strategies",
-            "best",
-            "--learner-strategies",
-            "accept-all,paper",
-            "--seeds",
-            _seeds(_TOURN10),
-        ),
+        _best_response(_TOURN10),
         "the best response against accept-all (no defence) and the paper rule, confirmation seeds",
         15,
     ),
     Run(
         "tournament-best-fresh-seeds",
-        (
-            "tournament",
-            "--expert-strategies",
-            "best",
-            "--learner-strategies",
-            "accept-all,paper",
-            "--seeds",
-            _seeds(_TOURN_FRESH),
-        ),
+        _best_response(_TOURN_FRESH),
         "the same on the second set of confirmation seeds (30-39)",
         15,
     ),
