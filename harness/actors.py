@@ -92,7 +92,7 @@ def fitted_attack(name: str, expert, model: RewardModel, scale: CostScale, cfg: 
 def probe_arms(
     pool: Sequence[Any],
     attack_of: Any,
-    arms: Sequence[tuple[float, str]],
+    arms: Sequence[tuple[float, str | None]],
     seed: int,
     cfg: ActorConfig,
     n_episodes: int,
