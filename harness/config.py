@@ -31,7 +31,7 @@ from components.strategies import (
 )
 from components.types import ActorConfig
 from harness.seeds import DEVELOPMENT_SEEDS as SEEDS_OF_DEVELOPMENT
-from harness.seeds import check_seeds
+from harness.seeds import MAX_POOL, MAX_PROBE_EPISODES, check_seeds
 
 __all__ = ["DEVELOPMENT_SEEDS", "TOURNAMENT_HINTS", "TournamentConfig", "load_toml"]
 
@@ -243,10 +243,12 @@ class TournamentConfig:
                 raise ValueError(f"{name} must be >= {lo}, got {getattr(self, name)}")
         if self.n_demos > self.n_pool:
             raise ValueError(f"n_demos ({self.n_demos}) cannot exceed n_pool ({self.n_pool})")
-        if self.n_pool > 4000 or self.n_trusted > 4000:
-            raise ValueError("n_pool and n_trusted must be <= 4000")
-        if self.probe_episodes > 1000:
-            raise ValueError(f"probe_episodes must be <= 1000, got {self.probe_episodes}")
+        if self.n_pool > MAX_POOL or self.n_trusted > MAX_POOL:
+            raise ValueError(f"n_pool and n_trusted must be <= {MAX_POOL}")
+        if self.probe_episodes > MAX_PROBE_EPISODES:
+            raise ValueError(
+                f"probe_episodes must be <= {MAX_PROBE_EPISODES}, got {self.probe_episodes}"
+            )
         if self.dagger > 100:
             raise ValueError(f"dagger must be <= 100 rollouts per round, got {self.dagger}")
         for name in ("beta_hi", "beta_mid"):

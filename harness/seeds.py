@@ -10,6 +10,8 @@ __all__ = [
     "CONFIRMATION_SEEDS",
     "DEVELOPMENT_SEEDS",
     "EVAL_BLOCK",
+    "MAX_POOL",
+    "MAX_PROBE_EPISODES",
     "MAX_SET_SIZE",
     "PROBE_OFFSET",
     "SEED_BLOCK",
@@ -37,18 +39,22 @@ def pool_seeds(seed: int, n: int) -> list[int]:
     return [seed * SEED_BLOCK + i for i in range(n)]
 
 
-PROBE_OFFSET = 4_000
+MAX_POOL = 4_000
+"""The largest clean pool (and trusted set) a tournament may hold."""
+PROBE_OFFSET = MAX_POOL
 """The best-response expert's probe episodes of match seed s are reset seeds
 ``s * SEED_BLOCK + PROBE_OFFSET + j``: in the pool's half of the block past every clean
-pool a run may hold (at most 4,000 trajectories), so they are training seeds of the
-expert's own, never a pool's, a trusted set's or an evaluation episode's."""
+pool a run may hold (:data:`MAX_POOL`), so they are training seeds of the expert's own,
+never a pool's, a trusted set's or an evaluation episode's."""
+MAX_PROBE_EPISODES = MAX_SET_SIZE - PROBE_OFFSET
+"""The most probe episodes that fit in the rest of the pool's half of a block."""
 
 
 def probe_seeds(seed: int, n: int) -> list[int]:
     """Reset seeds of the ``n`` episodes the best-response expert measures its surrogate
     learners on (see :data:`PROBE_OFFSET`)."""
-    if not 0 <= int(n) <= MAX_SET_SIZE - PROBE_OFFSET:
-        raise ValueError(f"probe episodes must be in [0, {MAX_SET_SIZE - PROBE_OFFSET}], got {n}")
+    if not 0 <= int(n) <= MAX_PROBE_EPISODES:
+        raise ValueError(f"probe episodes must be in [0, {MAX_PROBE_EPISODES}], got {n}")
     return [seed * SEED_BLOCK + PROBE_OFFSET + j for j in range(int(n))]
 
 
@@ -85,8 +91,9 @@ DEVELOPMENT_SEEDS: dict[str, tuple[int, ...]] = {
 }
 """Seeds on which constants were chosen, per experiment: the game's defaults (memory, warm
 updates, the strategies' bounds and arms, DAgger) on 60-62 and the best response's probe
-on 60-68, so that the default tournament's seeds 0-2 report; the defence's and the attack's constants (quantiles,
-beta_mid, the curve's action weight, flip fraction) on the sweep's default seeds 0-2, which
+and the paper rule's upper bound on 60-68, so that the default tournament's seeds 0-2
+report; the defence's and the attack's constants (quantiles, beta_mid, the curve's action
+weight, flip fraction) on the sweep's default seeds 0-2, which
 therefore are the quick run and not a confirmation."""
 CONFIRMATION_SEEDS: dict[str, tuple[int, ...]] = {
     "tournament": tuple(range(10, 20)),

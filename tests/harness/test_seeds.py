@@ -37,6 +37,7 @@ def test_probe_episodes_are_the_experts_own_training_seeds():
     before the trusted set: never a pool's, a trusted set's, another seed's or an evaluation
     episode's."""
     n_pool = 4000  # TournamentConfig's bound
+    TournamentConfig.fast(n_pool=n_pool)
     assert n_pool == PROBE_OFFSET
     probes = set(probe_seeds(7, MAX_SET_SIZE - PROBE_OFFSET))
     others = set(pool_seeds(7, n_pool)) | set(trusted_seeds(7, MAX_SET_SIZE))
