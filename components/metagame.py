@@ -169,8 +169,12 @@ def bootstrap_nash(
     same, values = 0, []
     rows_in = np.zeros(a.shape[1])
     cols_in = np.zeros(a.shape[2])
+    solved: dict[tuple[int, ...], NashResult] = {}  # a resample is a multiset of seeds
     for _ in range(int(n_boot)):
-        res = solve_zero_sum(a[rng.integers(0, a.shape[0], a.shape[0])].mean(axis=0))
+        pick = tuple(sorted(int(i) for i in rng.integers(0, a.shape[0], a.shape[0])))
+        if pick not in solved:
+            solved[pick] = solve_zero_sum(a[list(pick)].mean(axis=0))
+        res = solved[pick]
         sup = support(res, tol)
         same += sup == point
         values.append(res.value)

@@ -62,8 +62,11 @@ class FlatAdam:
             p.grad = None
 
     @torch.no_grad()
-    def step(self) -> None:
-        grad = torch.cat([p.grad.reshape(-1) for p in self.params])  # type: ignore[union-attr]
+    def step(self, grad: torch.Tensor | None = None) -> None:
+        """One update, from the parameters' ``.grad`` or from ``grad``, a gradient laid out
+        like :attr:`flat` (a caller that computes its gradients itself)."""
+        if grad is None:
+            grad = torch.cat([p.grad.reshape(-1) for p in self.params])  # type: ignore[union-attr]
         self.steps += 1
         # torch.optim.adam._single_tensor_adam (capturable and differentiable off)
         self.exp_avg.lerp_(grad, 1 - self.beta1)

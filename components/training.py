@@ -1,6 +1,13 @@
 """Weighted behaviour cloning of :class:`~components.policies.MLPPolicy` networks, with torch:
 one network (:func:`train_bc`), several as one stacked model (:func:`train_bc_many`,
-:func:`train_bc_stacked`)."""
+:func:`train_bc_stacked`).
+
+Every fit runs through one stacked trainer whose gradients are written out by hand (the
+forward pass of a tanh MLP and the derivative of its weighted cross-entropy, batched matrix
+products into buffers allocated once) rather than recorded by autograd: for networks of a
+few thousand parameters the bookkeeping of autograd, torch's slow CPU ``tanh`` and matrix
+products with four output columns cost more than the arithmetic. The result is the autograd
+fit up to floating-point rounding (``tests/components/test_training.py`` compares them)."""
 
 from __future__ import annotations
 
@@ -82,38 +89,19 @@ def train_bc(
     w = np.ones(len(acts), np.float32) if weights is None else np.asarray(weights, np.float32)
     if not (len(obs) == len(acts) == len(w)):
         raise ValueError(f"obs, acts, weights lengths differ: {len(obs)}, {len(acts)}, {len(w)}")
-    gen = torch.Generator().manual_seed(int(seed))
-    net = to_torch(init) if init is not None else _new_net(hidden, gen, n_classes)
-    keep = w > 0
-    obs, acts, w = obs[keep], acts[keep], w[keep]
-    if len(acts) == 0:
-        return from_torch(net, name=name)
-    x = torch.from_numpy(obs)
-    y = torch.from_numpy(acts)
-    ww = torch.from_numpy(w)
-    opt = FlatAdam.of_module(net, lr)  # torch.optim.Adam's update, one buffer
-    n = len(y)
-    per_epoch = math.ceil(n / batch_size)
-    epochs = max(epochs, math.ceil(min_updates / per_epoch))
-    # the network's layers applied directly (what nn.Sequential would call, without the
-    # module machinery on every step)
-    layers = [(m.weight, m.bias) for m in net if isinstance(m, nn.Linear)]
-    last = len(layers) - 1
-    for _ in range(epochs):
-        perm = torch.randperm(n, generator=gen)
-        for lo in range(0, n, batch_size):
-            idx = perm[lo : lo + batch_size]
-            h, wb = x[idx], ww[idx]
-            for k, (weight, bias) in enumerate(layers):
-                h = nn.functional.linear(h, weight, bias)
-                if k < last:
-                    h = torch.tanh(h)
-            loss_each = nn.functional.cross_entropy(h, y[idx], reduction="none")
-            loss = (loss_each * wb).sum() / wb.sum()
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-    return from_torch(net, name=name)
+    (policy,) = train_bc_many(
+        [(obs, acts, w)],
+        [init],
+        seeds=[seed],
+        hidden=hidden,
+        epochs=epochs,
+        batch_size=batch_size,
+        lr=lr,
+        names=[name],
+        min_updates=min_updates,
+        n_classes=n_classes,
+    )
+    return policy
 
 
 def _bc_steps(n: int, epochs: int, batch_size: int, min_updates: int) -> int:
@@ -134,6 +122,7 @@ def train_bc_many(
     lr: float = 3e-3,
     names: Sequence[str] | None = None,
     min_updates: int = 600,
+    n_classes: int = N_ACTIONS,
 ) -> list[MLPPolicy]:
     """K :func:`train_bc` fits computed as one stacked model: policy k trained on its own
     (obs, acts, weights) from ``inits[k]`` (None: a network initialised from ``seeds[k]``)
@@ -150,7 +139,7 @@ def train_bc_many(
     gens, starts, counts = [], [], []
     for j, ((_, _, w), init) in enumerate(zip(data, inits, strict=True)):
         gen = torch.Generator().manual_seed(int(seeds[j]))
-        net = to_torch(init) if init is not None else _new_net(hidden, gen)
+        net = to_torch(init) if init is not None else _new_net(hidden, gen, n_classes)
         gens.append(gen)
         starts.append(from_torch(net, name=names[j]))
         n = int((np.asarray(w, np.float32) > 0).sum())
@@ -208,6 +197,12 @@ def train_bc_stacked(
     )
 
 
+def _tanh_(z: torch.Tensor) -> torch.Tensor:
+    """tanh in place, as 2 sigmoid(2 z) - 1 (the same function; torch's vectorised sigmoid
+    is several times faster on the CPU than its tanh)."""
+    return torch.sigmoid(z.mul_(2.0), out=z).mul_(2.0).sub_(1.0)
+
+
 def _stacked(
     data: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]],
     inits: Sequence[MLPPolicy],
@@ -236,26 +231,40 @@ def _stacked(
         ws.append(torch.from_numpy(np.asarray(w, np.float32)[keep]))
     if any(len(y) == 0 for y in ys):
         raise ValueError("every stacked policy needs at least one sample of positive weight")
-    params = []
-    for layer in range(len(shapes[0])):
-        wt = (
-            torch.from_numpy(np.stack([p.layers[layer][0] for p in inits]))
-            .clone()
-            .requires_grad_(True)
+    n_layers = len(shapes[0])
+    last = n_layers - 1
+    # The parameters of every layer, stacked over the K policies, are views of one flat
+    # buffer, their gradients views of another of the same layout, so that Adam updates
+    # all at once. The output layer is kept transposed ([K, out, in]) and computes the
+    # logits transposed ([K, out, batch]): a product with a handful of output columns is
+    # several times faster that way round.
+    dims = [(k, *shapes[0][i]) if i < last else (k, *shapes[0][i][::-1]) for i in range(n_layers)]
+    numels = [math.prod(d) + k * (d[2] if i < last else d[1]) for i, d in enumerate(dims)]
+    adam = FlatAdam([torch.empty(sum(numels))], lr)  # torch.optim.Adam's update
+    flat = adam.flat
+    grad = torch.zeros_like(flat)
+    weights: list[torch.Tensor] = []
+    biases: list[torch.Tensor] = []
+    d_weights: list[torch.Tensor] = []
+    d_biases: list[torch.Tensor] = []
+    offset = 0
+    for i, d in enumerate(dims):
+        n_w = math.prod(d)
+        bias_shape = (k, 1, d[2]) if i < last else (k, d[1], 1)
+        for buf, w_views, b_views in ((flat, weights, biases), (grad, d_weights, d_biases)):
+            w_views.append(buf[offset : offset + n_w].view(d))
+            b_views.append(buf[offset + n_w : offset + numels[i]].view(bias_shape))
+        w_np = np.stack([p.layers[i][0] if i < last else p.layers[i][0].T for p in inits])
+        weights[i].copy_(torch.from_numpy(w_np))
+        biases[i].copy_(
+            torch.from_numpy(np.stack([p.layers[i][1] for p in inits])).view(bias_shape)
         )
-        bt = (
-            torch.from_numpy(np.stack([p.layers[layer][1] for p in inits])[:, None, :])
-            .clone()
-            .requires_grad_(True)
-        )
-        params += [wt, bt]
-    opt = FlatAdam(params, lr)  # torch.optim.Adam's update, one buffer
-    n_layers = len(params) // 2
+        offset += numels[i]
     steps = max((int(u) for u in updates), default=0)
     # every policy's minibatch indices for all the steps, into one concatenated data set
     # whose extra last row (weight 0) pads the short batches
     bsz = min(batch_size, max(len(y) for y in ys))
-    index = np.full((k, max(steps, 0), bsz), sum(len(y) for y in ys), np.int64)
+    index = np.full((max(steps, 0), k, bsz), sum(len(y) for y in ys), np.int64)
     offset = 0
     for j in range(k):
         gen, n = gens[j], len(ys[j])
@@ -264,43 +273,67 @@ def _stacked(
             perm = torch.randperm(n, generator=gen).numpy()
             batches += [perm[lo : lo + batch_size] for lo in range(0, n, batch_size)]
         for t, b in enumerate(batches[:steps]):
-            index[j, t, : len(b)] = b + offset
+            index[t, j, : len(b)] = b + offset
         offset += n
     x_all = torch.cat([*xs, torch.zeros((1, OBS_DIM))])
     y_all = torch.cat([*ys, torch.zeros(1, dtype=torch.int64)])
     w_all = torch.cat([*ws, torch.zeros(1)])
-    index_t = torch.from_numpy(index)
+    index_t = torch.from_numpy(index.reshape(max(steps, 0), k * bsz))
 
     def read(j: int) -> MLPPolicy:
         layers = [
-            (
-                params[2 * i][j].detach().numpy().copy(),
-                params[2 * i + 1][j, 0].detach().numpy().copy(),
-            )
+            (weights[i][j].numpy().copy(), biases[i][j, 0].numpy().copy())
+            if i < last
+            else (weights[i][j].T.numpy().copy(), biases[i][j, :, 0].numpy().copy())
             for i in range(n_layers)
         ]
         return MLPPolicy(layers, name=names[j])
 
+    # activations (tanh outputs) and their gradients, allocated once (each step overwrites)
+    hidden_acts = [torch.empty(k, bsz, d[2]) for d in dims[:last]]
+    hidden_grads = [torch.empty(k, bsz, d[2]) for d in dims[:last]]
+    slope = [torch.empty(k, bsz, d[2]) for d in dims[:last]]
+    logits = torch.empty(k, dims[last][1], bsz)  # transposed: [K, classes, batch]
+    minus_one = torch.full((k, 1, bsz), -1.0)
     out: list[MLPPolicy | None] = [None] * k
     for j in range(k):
         if int(updates[j]) <= 0:
             out[j] = read(j)
-    for t in range(steps):
-        idx = index_t[:, t, :]
-        xb, yb, wb = x_all[idx], y_all[idx], w_all[idx]
-        h = xb
-        for layer in range(n_layers):
-            h = torch.baddbmm(params[2 * layer + 1], h, params[2 * layer])
-            if layer < n_layers - 1:
-                h = torch.tanh(h)
-        ce = nn.functional.cross_entropy(
-            h.reshape(k * bsz, -1), yb.reshape(-1), reduction="none"
-        ).reshape(k, bsz)
-        loss = ((ce * wb).sum(dim=1) / wb.sum(dim=1)).sum()
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        for j in range(k):
-            if int(updates[j]) == t + 1:
-                out[j] = read(j)
+    with torch.no_grad():
+        for t in range(steps):
+            idx = index_t[t]
+            xb = torch.index_select(x_all, 0, idx).view(k, bsz, OBS_DIM)
+            yb = torch.index_select(y_all, 0, idx).view(k, 1, bsz)
+            wb = torch.index_select(w_all, 0, idx).view(k, 1, bsz)
+            h = xb
+            for i in range(last):  # forward through the tanh layers
+                torch.bmm(h, weights[i], out=hidden_acts[i]).add_(biases[i])
+                h = _tanh_(hidden_acts[i])
+            torch.bmm(weights[last], h.transpose(1, 2), out=logits).add_(biases[last])
+            # d loss / d logits of sum_k (sum_i w_ki CE_ki / sum_i w_ki): policy k's
+            # (softmax - one-hot) times w_ki / sum_i w_ki (0 for the padding rows)
+            g = logits
+            g.sub_(g.amax(dim=1, keepdim=True)).exp_()
+            g.div_(g.sum(dim=1, keepdim=True))
+            g.scatter_add_(1, yb, minus_one)
+            total = wb.sum(dim=2, keepdim=True)
+            g.mul_(wb / torch.where(total > 0, total, 1.0))
+            # backward: the output layer (transposed), then the tanh layers
+            torch.bmm(g, h, out=d_weights[last])
+            torch.sum(g, dim=2, keepdim=True, out=d_biases[last])
+            if last:
+                torch.bmm(g.transpose(1, 2), weights[last], out=hidden_grads[last - 1])
+            for i in range(last - 1, -1, -1):
+                gi = hidden_grads[i]
+                a = hidden_acts[i]
+                gi.mul_(torch.mul(a, a, out=slope[i]).neg_().add_(1.0))  # tanh' = 1 - tanh^2
+                below = hidden_acts[i - 1] if i else xb
+                torch.bmm(below.transpose(1, 2), gi, out=d_weights[i])
+                torch.sum(gi, dim=1, keepdim=True, out=d_biases[i])
+                if i:
+                    torch.bmm(gi, weights[i].transpose(1, 2), out=hidden_grads[i - 1])
+            adam.step(grad)
+            for j in range(k):
+                if int(updates[j]) == t + 1:
+                    out[j] = read(j)
     return [p if p is not None else read(j) for j, p in enumerate(out)]
