@@ -50,20 +50,25 @@ class Context:
         return have[:n]
 
     @staticmethod
-    def _key(cfg, num_cpus: int) -> tuple:
-        return (json.dumps(cfg.to_dict(), sort_keys=True), num_cpus)
+    def _key(cfg, num_cpus: int, memory: bool) -> tuple:
+        return (json.dumps(cfg.to_dict(), sort_keys=True), num_cpus, memory)
 
-    def was_reused(self, cfg, num_cpus: int) -> bool:
+    def was_reused(self, cfg, num_cpus: int, memory: bool = False) -> bool:
         """Whether the last :meth:`tournament` call for this run reused an earlier run."""
-        return self._uses.get(self._key(cfg, num_cpus), 0) > 1
+        return self._uses.get(self._key(cfg, num_cpus, memory), 0) > 1
 
-    def tournament(self, cfg, num_cpus: int) -> dict[str, Any]:
-        """One tournament run per (config, CPUs) and bench run, shared by the rows."""
-        key = self._key(cfg, num_cpus)
+    def tournament(self, cfg, num_cpus: int, memory: bool = False) -> dict[str, Any]:
+        """One tournament run per (config, CPUs, memory sampled or not) and bench run, shared
+        by the rows. The rows that time a run take it unsampled (the sampler's reads of
+        every process's memory map take CPU from the run); row 7 takes a sampled one."""
+        key = self._key(cfg, num_cpus, memory)
         self._uses[key] = self._uses.get(key, 0) + 1
         if key not in self._tournaments:
-            self.say(f"tournament on {num_cpus} CPU(s), record={cfg.record}")
+            self.say(
+                f"tournament on {num_cpus} CPU(s), record={cfg.record}"
+                + (", memory sampled" if memory else "")
+            )
             self._tournaments[key] = run_local_tournament(
-                cfg, num_cpus, idle_seconds=self.sizes.idle_seconds
+                cfg, num_cpus, idle_seconds=self.sizes.idle_seconds, memory=memory
             )
         return self._tournaments[key]

@@ -1,8 +1,9 @@
-"""A tournament on a fresh local Ray instance confined to N cores, its memory sampled: what
-rows 5-7 of ``lfd-arena bench`` measure."""
+"""A tournament on a fresh local Ray instance confined to N cores, its memory sampled or
+not: what rows 5-7 and 10 of ``lfd-arena bench`` measure."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import tempfile
@@ -42,9 +43,14 @@ def init_local(num_cpus: int) -> None:
     )
 
 
-def run_local_tournament(cfg, num_cpus: int, *, idle_seconds: float = 2.0) -> dict[str, Any]:
-    """``run_tournament`` on a fresh local Ray instance of ``num_cpus`` CPUs, with the RSS of
-    the driver and every Ray process sampled every 0.5 s; ``ray.init`` / ``shutdown`` around.
+def run_local_tournament(
+    cfg, num_cpus: int, *, idle_seconds: float = 2.0, memory: bool = True
+) -> dict[str, Any]:
+    """``run_tournament`` on a fresh local Ray instance of ``num_cpus`` CPUs; ``ray.init`` /
+    ``shutdown`` around. With ``memory`` the RSS and PSS of the driver and every Ray process
+    are sampled every 0.5 s in a thread (the idle instance for ``idle_seconds`` first).
+    Sampling reads every process's memory map, which costs CPU beside the run, so a run
+    timed for its throughput is made without it (its memory fields are None).
 
     The instance is also confined to ``num_cpus`` physical cores (CPU affinity, inherited
     by every Ray process): Ray's CPU count is a scheduling label, and actors that take 0
@@ -60,22 +66,31 @@ def run_local_tournament(cfg, num_cpus: int, *, idle_seconds: float = 2.0) -> di
     try:
         if pinned is not None:
             os.sched_setaffinity(0, pinned)
-        return _run_local_tournament(cfg, num_cpus, idle_seconds, pinned)
+        return _run_local_tournament(cfg, num_cpus, idle_seconds if memory else 0.0, pinned, memory)
     finally:
         if saved is not None:
             os.sched_setaffinity(0, saved)
 
 
-def _run_local_tournament(cfg, num_cpus: int, idle_seconds: float, pinned) -> dict[str, Any]:
+def _run_local_tournament(
+    cfg, num_cpus: int, idle_seconds: float, pinned, memory: bool
+) -> dict[str, Any]:
     t0 = time.perf_counter()
-    with MemorySampler(0.5) as mem, tempfile.TemporaryDirectory(prefix="lfd-bench-") as tmp:
+    mem = MemorySampler(0.5) if memory else None
+    with contextlib.ExitStack() as stack:
+        tmp = stack.enter_context(tempfile.TemporaryDirectory(prefix="lfd-bench-"))
+        if mem is not None:
+            stack.enter_context(mem)
         init_local(num_cpus)
         try:
             t_init = time.perf_counter() - t0
-            idle_from = mem.now()
-            time.sleep(idle_seconds)
-            idle = [r for t, r, _, _ in mem.samples if t >= idle_from]
-            run_from = mem.now()
+            idle: list[int] = []
+            run_from = 0.0
+            if mem is not None:
+                idle_from = mem.now()
+                time.sleep(idle_seconds)
+                idle = [r for t, r, _, _ in mem.samples if t >= idle_from]
+                run_from = mem.now()
             load0 = loadavg_1min()
             res = run_tournament(cfg, progress=False, out_dir=Path(tmp))
             load1 = loadavg_1min()
@@ -83,25 +98,34 @@ def _run_local_tournament(cfg, num_cpus: int, idle_seconds: float, pinned) -> di
             mcap_bytes = mcap.stat().st_size if mcap.exists() else 0
         finally:
             ray.shutdown()
-    peak, nproc, peak_pss = mem.peak(run_from)
-    n_rounds = len(res["matches"]) * cfg.rounds
-    return {
+    out: dict[str, Any] = {
         "config": cfg.to_dict(),
         "num_cpus": num_cpus,
         "cluster_cpus": res.get("cluster_cpus"),
         "matches": len(res["matches"]),
-        "rounds": n_rounds,
+        "rounds": len(res["matches"]) * cfg.rounds,
         "wall_seconds": float(res["wall_seconds"]),
         "rounds_per_minute": float(res["rounds_per_minute"]),
         "ray_init_seconds": t_init,
         "total_seconds": time.perf_counter() - t0,
-        "idle_rss_bytes": int(np.median(idle)) if idle else 0,
-        "peak_rss_bytes": int(peak),
-        "peak_pss_bytes": int(peak_pss),
-        "processes_at_peak": int(nproc),
-        "samples": len(mem.samples),
+        "memory_sampled": mem is not None,
+        "idle_rss_bytes": None,
+        "peak_rss_bytes": None,
+        "peak_pss_bytes": None,
+        "processes_at_peak": None,
+        "samples": 0,
         "recorded_messages": int(res.get("recorded_messages", 0)),
         "mcap_bytes": int(mcap_bytes),
         "loadavg": [load0, load1],
         "cores": sorted(pinned) if pinned is not None else None,
     }
+    if mem is not None:
+        peak, nproc, peak_pss = mem.peak(run_from)
+        out.update(
+            idle_rss_bytes=int(np.median(idle)) if idle else 0,
+            peak_rss_bytes=int(peak),
+            peak_pss_bytes=int(peak_pss),
+            processes_at_peak=int(nproc),
+            samples=len(mem.samples),
+        )
+    return out

@@ -135,15 +135,15 @@ def row_memory(ctx: Context, full: bool = False) -> dict[str, Any]:
     else:
         cfg = _small_tournament(ctx, record=True)
         label = "the row-6 tournament (fast config, recording on)"
-    run = ctx.tournament(cfg, 2)
+    run = ctx.tournament(cfg, 2, memory=True)
     peak, idle = run["peak_rss_bytes"] / GIB, run["idle_rss_bytes"] / GIB
     notes = [
         f"{run['processes_at_peak']} processes at the peak; {run['samples']} samples; "
         f"peak of the PSS sum (shared pages split between processes) "
         f"{run['peak_pss_bytes'] / GIB:.2f} GiB"
     ]
-    if ctx.was_reused(cfg, 2):
-        notes.append("the same tournament run as row 6 (recording on), sampled once")
+    if not (s.memory_default or full):
+        notes.append("row 6's tournament (recording on), run again with the memory sampled")
     if s.memory_default and not full and s.memory_matches:
         notes.append(
             "only some matches of the default tournament are run (--full-memory runs all "
