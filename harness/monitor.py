@@ -14,7 +14,14 @@ import threading
 import time
 from typing import Any
 
-__all__ = ["MemoryMonitor", "Sample", "object_store_usage", "process_tree"]
+__all__ = [
+    "MemoryMonitor",
+    "PeriodicSampler",
+    "Sample",
+    "object_store_usage",
+    "process_tree",
+    "tree_processes",
+]
 
 
 def _role(cmdline: list[str], root: bool) -> str:
@@ -37,8 +44,9 @@ def _role(cmdline: list[str], root: bool) -> str:
     return exe
 
 
-def process_tree() -> list[tuple[int, str, int]]:
-    """(pid, role, RSS bytes) of this process and every descendant."""
+def tree_processes() -> list[Any]:
+    """This process and every descendant, as ``psutil.Process`` objects (a descendant that
+    vanishes while the tree is walked is left out)."""
     import psutil
 
     me = psutil.Process()
@@ -47,8 +55,16 @@ def process_tree() -> list[tuple[int, str, int]]:
         procs += me.children(recursive=True)
     except psutil.Error:
         pass
+    return procs
+
+
+def process_tree() -> list[tuple[int, str, int]]:
+    """(pid, role, RSS bytes) of this process and every descendant."""
+    import psutil
+
+    me = psutil.Process()
     out = []
-    for p in procs:
+    for p in tree_processes():
         try:
             rss = p.memory_info().rss
             cmd = p.cmdline()
@@ -101,36 +117,25 @@ class Sample:
         return out
 
 
-class MemoryMonitor:
-    """Samples :func:`process_tree` (and, with ``store``, :func:`object_store_usage`)
-    every ``interval`` seconds in a daemon thread; ``progress`` is a counter the caller
-    advances (:meth:`advance`) so that samples can be placed in the run (e.g. by round).
-    """
+class PeriodicSampler:
+    """Calls :meth:`sample` every ``interval`` seconds in a daemon thread between
+    ``__enter__`` and ``__exit__``; a sample that fails (a process vanished mid-read) is
+    skipped. Subclasses define :meth:`sample`, which appends to :attr:`samples`."""
 
-    def __init__(self, interval: float = 1.0, store: bool = True) -> None:
+    def __init__(self, interval: float, name: str, join_timeout: float = 30.0) -> None:
         self.interval = interval
-        self.store = store
-        self.samples: list[Sample] = []
-        self.progress = 0
+        self.samples: list[Any] = []
+        self._join_timeout = join_timeout
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="memory-monitor", daemon=True)
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._t0 = time.perf_counter()
 
-    def advance(self, n: int = 1) -> None:
-        self.progress += n
+    def now(self) -> float:
+        """Seconds since the sampler was made (the clock of its samples)."""
+        return time.perf_counter() - self._t0
 
-    def sample(self) -> Sample:
-        rss = {pid: (role, r) for pid, role, r in process_tree()}
-        used = object_store_usage() if self.store else None
-        s = Sample(
-            time.perf_counter() - self._t0,
-            self.progress,
-            rss,
-            None if used is None else used[0],
-            None if used is None else used[1],
-        )
-        self.samples.append(s)
-        return s
+    def sample(self) -> Any:  # pragma: no cover - defined by subclasses
+        raise NotImplementedError
 
     def _run(self) -> None:
         while not self._stop.is_set():
@@ -140,13 +145,43 @@ class MemoryMonitor:
                 pass
             self._stop.wait(self.interval)
 
-    def __enter__(self) -> MemoryMonitor:
+    def __enter__(self):
         self._thread.start()
         return self
 
     def __exit__(self, *exc: Any) -> None:
         self._stop.set()
-        self._thread.join(timeout=30)
+        self._thread.join(timeout=self._join_timeout)
+
+
+class MemoryMonitor(PeriodicSampler):
+    """Samples :func:`process_tree` (and, with ``store``, :func:`object_store_usage`)
+    every ``interval`` seconds in a daemon thread; ``progress`` is a counter the caller
+    advances (:meth:`advance`) so that samples can be placed in the run (e.g. by round).
+    """
+
+    samples: list[Sample]
+
+    def __init__(self, interval: float = 1.0, store: bool = True) -> None:
+        super().__init__(interval, "memory-monitor")
+        self.store = store
+        self.progress = 0
+
+    def advance(self, n: int = 1) -> None:
+        self.progress += n
+
+    def sample(self) -> Sample:
+        rss = {pid: (role, r) for pid, role, r in process_tree()}
+        used = object_store_usage() if self.store else None
+        s = Sample(
+            self.now(),
+            self.progress,
+            rss,
+            None if used is None else used[0],
+            None if used is None else used[1],
+        )
+        self.samples.append(s)
+        return s
 
     def peak(self) -> Sample | None:
         """The sample with the largest RSS sum over the tree."""

@@ -3,9 +3,7 @@ sampled in a thread."""
 
 from __future__ import annotations
 
-import threading
-import time
-from typing import Any
+from harness.monitor import PeriodicSampler, tree_processes
 
 __all__ = ["MemorySampler", "tree_memory"]
 
@@ -19,14 +17,8 @@ def tree_memory() -> tuple[int, int, int]:
     shared page between the processes mapping it (0 where the kernel does not report it)."""
     import psutil
 
-    me = psutil.Process()
-    procs = [me]
-    try:
-        procs += me.children(recursive=True)
-    except psutil.Error:
-        pass
     rss = pss = n = 0
-    for p in procs:
+    for p in tree_processes():
         try:
             info = p.memory_full_info()
         except psutil.Error:
@@ -40,32 +32,20 @@ def tree_memory() -> tuple[int, int, int]:
     return rss, pss, n
 
 
-class MemorySampler:
-    """Samples :func:`tree_memory` every ``interval`` seconds in a daemon thread."""
+class MemorySampler(PeriodicSampler):
+    """Samples :func:`tree_memory` every ``interval`` seconds in a daemon thread: samples
+    (seconds, RSS sum, PSS sum, processes)."""
+
+    samples: list[tuple[float, int, int, int]]
 
     def __init__(self, interval: float = 0.5) -> None:
-        self.interval = interval
-        self.samples: list[tuple[float, int, int, int]] = []
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="bench-memory", daemon=True)
-        self._t0 = time.perf_counter()
+        super().__init__(interval, "bench-memory", join_timeout=5.0)
 
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            try:
-                rss, pss, n = tree_memory()
-                self.samples.append((time.perf_counter() - self._t0, rss, pss, n))
-            except Exception:  # pragma: no cover - psutil missing or a race
-                pass
-            self._stop.wait(self.interval)
-
-    def __enter__(self) -> MemorySampler:
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        self._stop.set()
-        self._thread.join(timeout=5)
+    def sample(self) -> tuple[float, int, int, int]:
+        rss, pss, n = tree_memory()
+        s = (self.now(), rss, pss, n)
+        self.samples.append(s)
+        return s
 
     def peak(self, since: float = 0.0) -> tuple[int, int, int]:
         """(peak RSS sum, processes at that sample, peak PSS sum) after ``since``."""
@@ -74,6 +54,3 @@ class MemorySampler:
             return 0, 0, 0
         rss, n = max(pts)
         return rss, n, max(p for t, _, p, _ in self.samples if t >= since)
-
-    def now(self) -> float:
-        return time.perf_counter() - self._t0
