@@ -50,18 +50,21 @@ class Context:
         return have[:n]
 
     @staticmethod
-    def _key(cfg, num_cpus: int, memory: bool) -> tuple:
-        return (json.dumps(cfg.to_dict(), sort_keys=True), num_cpus, memory)
+    def _key(cfg, num_cpus: int, memory: bool, repeat: int) -> tuple:
+        return (json.dumps(cfg.to_dict(), sort_keys=True), num_cpus, memory, repeat)
 
-    def was_reused(self, cfg, num_cpus: int, memory: bool = False) -> bool:
+    def was_reused(self, cfg, num_cpus: int, memory: bool = False, repeat: int = 0) -> bool:
         """Whether the last :meth:`tournament` call for this run reused an earlier run."""
-        return self._uses.get(self._key(cfg, num_cpus, memory), 0) > 1
+        return self._uses.get(self._key(cfg, num_cpus, memory, repeat), 0) > 1
 
-    def tournament(self, cfg, num_cpus: int, memory: bool = False) -> dict[str, Any]:
-        """One tournament run per (config, CPUs, memory sampled or not) and bench run, shared
-        by the rows. The rows that time a run take it unsampled (the sampler's reads of
-        every process's memory map take CPU from the run); row 7 takes a sampled one."""
-        key = self._key(cfg, num_cpus, memory)
+    def tournament(
+        self, cfg, num_cpus: int, memory: bool = False, repeat: int = 0
+    ) -> dict[str, Any]:
+        """One tournament run per (config, CPUs, memory sampled or not, repeat) and bench
+        run, shared by the rows. The rows that time a run take it unsampled (the sampler's
+        reads of every process's memory map take CPU from the run); row 7 takes a sampled
+        one. ``repeat`` > 0: another run of the same configuration (row 6's pairs)."""
+        key = self._key(cfg, num_cpus, memory, repeat)
         self._uses[key] = self._uses.get(key, 0) + 1
         if key not in self._tournaments:
             self.say(

@@ -66,6 +66,9 @@ class Sizes:
     current_default: dict[str, Any] = dataclasses.field(default_factory=lambda: dict(seeds=(0,)))
     """Row 10: overrides of the default ``TournamentConfig(record=False, replay=False)``
     (default: its first seed, the 9 matches and the reference of that seed)."""
+    recording_pairs: int = 2
+    """Row 6: (record off, record on) runs alternated; the best wall time of each is compared
+    (one pair moves by several percent with the machine's load)."""
     memory_default: bool = True
     """Row 7 on the default tournament config (True) or on the row-6 config (False)."""
     memory_matches: int = 2
@@ -119,6 +122,7 @@ class Sizes:
                 n_final_eval=10,
                 dagger=2,
             ),
+            recording_pairs=1,
             memory_default=False,
             idle_seconds=1.5,
             fit_demos=100,

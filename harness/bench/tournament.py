@@ -85,9 +85,17 @@ def row_tournament_cpus(ctx: Context) -> dict[str, Any]:
 def row_recording(ctx: Context) -> dict[str, Any]:
     off_cfg = _small_tournament(ctx, record=False)
     on_cfg = _small_tournament(ctx, record=True)
-    off = ctx.tournament(off_cfg, 2)
-    on = ctx.tournament(on_cfg, 2)
+    offs, ons = [], []
+    for k in range(max(1, ctx.sizes.recording_pairs)):  # alternated: off, on, off, on, ...
+        offs.append(ctx.tournament(off_cfg, 2, repeat=k))
+        ons.append(ctx.tournament(on_cfg, 2, repeat=k))
+    on = min(ons, key=lambda r: r["wall_seconds"])
+    off = min(offs, key=lambda r: r["wall_seconds"])
     m, b = on["wall_seconds"], off["wall_seconds"]
+    walls = "; ".join(
+        f"pair {k + 1}: off {x['wall_seconds']:.1f} s, on {y['wall_seconds']:.1f} s"
+        for k, (x, y) in enumerate(zip(offs, ons, strict=True))
+    )
     return make_row(
         "6",
         what="tournament with the full MCAP recording on vs off",
@@ -99,16 +107,22 @@ def row_recording(ctx: Context) -> dict[str, Any]:
         checks=[Check("ratio", m / b, "<=", 1.1)],
         timed=(
             "run_tournament wall seconds (after ray.init, incl. the recorder's final flush) "
-            "on a 2-CPU local Ray instance; the Rerun .rrd replay is off in both"
+            f"on a 2-CPU local Ray instance, the best of {len(ons)} run(s) each, record off "
+            "and on alternated; the Rerun .rrd replay is off in both"
         ),
         details={
             "record_on": on,
             "record_off": off,
+            "walls_on": [r["wall_seconds"] for r in ons],
+            "walls_off": [r["wall_seconds"] for r in offs],
             "mcap_bytes": on["mcap_bytes"],
             "recorded_messages": on["recorded_messages"],
         },
-        notes=[f"{on['recorded_messages']} messages, {on['mcap_bytes'] / 1e6:.2f} MB of MCAP"]
-        + (["the record-off run is row 5's 2-CPU run"] if ctx.was_reused(off_cfg, 2) else []),
+        notes=[
+            f"{on['recorded_messages']} messages, {on['mcap_bytes'] / 1e6:.2f} MB of MCAP",
+            walls,
+        ]
+        + (["the first record-off run is row 5's 2-CPU run"] if ctx.was_reused(off_cfg, 2) else []),
     )
 
 
