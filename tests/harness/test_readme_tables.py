@@ -93,25 +93,25 @@ _CASES = {
     "tournament curve": (
         "tournament/results.json",
         lambda d: d["curves"]["hedge"]["mean"].__setitem__(3, 123.4),
-        "148",
+        "160",
         "123",
     ),
     "tournament difference": (
         "tournament/results.json",
         lambda d: d["leaderboard"][1]["minus_trusted_only"].__setitem__("mean", -9.96),
-        "-8.9 [-109.1, 91.4]",
-        "-10.0 [-109.1, 91.4]",
+        "-7.0 [-105.9, 91.9]",
+        "-10.0 [-105.9, 91.9]",
     ),
     "aggregate against an expert": (
         "tournament-aggregate/results.json",
         lambda d: d["leaderboard"][1]["against"]["best"].__setitem__("mean", 77.7),
-        "123.3 (vs `paper` 203.3, vs `best` -29.9)",
-        "123.3 (vs `paper` 203.3, vs `best` 77.7)",
+        "104.8 (vs `paper` 205.2, vs `best` -94.4)",
+        "104.8 (vs `paper` 205.2, vs `best` 77.7)",
     ),
     "figure 3": (
         "figure3/results.json",
         lambda d: d["leaderboard"][1]["against"]["fixed:0.09"].__setitem__("mean", 111.1),
-        "228.9",
+        "229.8",
         "111.1",
     ),
     "headline variant": (
@@ -292,7 +292,7 @@ def test_regenerate_readme_follows_a_changed_json(tmp_path):
     _edit(root, "figure3/results.json", lambda d: d["references"]["trusted_only"].update(mean=150))
     assert main(["regenerate", "--readme", "--root", str(root)]) == 0
     changed = _changed_cells(before, _text(root / "README.md"))
-    assert [(o, n) for _, o, n in changed] == [("176.8", "150.0")]
+    assert [(o, n) for _, o, n in changed] == [("173.3", "150.0")]
 
 
 @pytest.mark.parametrize(
@@ -354,7 +354,7 @@ def test_regenerate_rewrites_the_tables_after_its_runs(tmp_path, monkeypatch):
     regen.regenerate([run], root, say=said.append)
     assert len(calls) == 1
     changed = _changed_cells(before, _text(root / "README.md"))
-    assert [(o, n) for _, o, n in changed] == [("176.8", "160.0")]
+    assert [(o, n) for _, o, n in changed] == [("173.3", "160.0")]
     assert any("README.md" in s and "rewritten" in s for s in said)
 
 
