@@ -66,7 +66,7 @@ def run_local_tournament(
     try:
         if pinned is not None:
             os.sched_setaffinity(0, pinned)
-        return _run_local_tournament(cfg, num_cpus, idle_seconds if memory else 0.0, pinned, memory)
+        return _run_local_tournament(cfg, num_cpus, idle_seconds, pinned, memory)
     finally:
         if saved is not None:
             os.sched_setaffinity(0, saved)

@@ -156,8 +156,6 @@ def row_memory(ctx: Context, full: bool = False) -> dict[str, Any]:
         f"peak of the PSS sum (shared pages split between processes) "
         f"{run['peak_pss_bytes'] / GIB:.2f} GiB"
     ]
-    if not (s.memory_default or full):
-        notes.append("row 6's tournament (recording on), run again with the memory sampled")
     if s.memory_default and not full and s.memory_matches:
         notes.append(
             "only some matches of the default tournament are run (--full-memory runs all "
@@ -166,7 +164,10 @@ def row_memory(ctx: Context, full: bool = False) -> dict[str, Any]:
             "by their number"
         )
     if not (s.memory_default or full):
-        notes.append("fast mode: the fast config, not the default tournament")
+        notes.append(
+            "fast mode: the fast config, not the default tournament (row 6's tournament, "
+            "recording on, run again with the memory sampled)"
+        )
     return make_row(
         "7",
         what=f"peak memory ({label}), driver + every Ray process",
