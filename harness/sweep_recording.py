@@ -4,8 +4,8 @@ resume an interrupted sweep.
 Layout: each seed's clean pool and trusted set (match ``sweep/seed=S``), written before the
 seed's first point; then each (seed, attack, sigma) point as a one-round "match", once all
 its learner variants are evaluated: start event, demonstrations, modifications, the
-refereed learner's decisions, every variant's evaluation episodes and statistics, the
-round outcome and the end event. The file is flushed after every point, so once recovered
+refereed learner's decisions, the other deciding variants' decisions (under their names),
+every variant's evaluation episodes and statistics, the round outcome and the end event. The file is flushed after every point, so once recovered
 (``lfd-arena recover``) it holds every point completed before a crash or a full disk, and
 a point is kept on ``--resume`` only when its end event is there (the point is whole).
 """
@@ -79,11 +79,12 @@ class SweepRecorder:
     ) -> None:
         """One point: ``results`` per learner variant (learner, stats, episodes, decisions).
 
-        Decisions are those of the ``defended`` learner, else of ``partition-rule`` (the
-        latter's follow from the former's scores and thresholds: the same rule without the
-        demonstration-level check; the oracle's are ground truth, not a learner's, and are
-        not recorded). The round outcome is refereed on the recorded decisions, else on the
-        no-defence learner (which accepts everything)."""
+        The refereed decisions (written with an empty learner name) are those of the
+        ``defended`` learner, else of ``partition-rule``; the round outcome is refereed on
+        them, else on the no-defence learner (which accepts everything). Every other variant
+        that decides partitions (``partition-rule`` beside ``defended``, ``repair``) has its
+        decisions written under its own name; the oracle's are the ground truth, not a
+        learner's, and are not recorded."""
         w = self.writer
         match = point_match_id(seed, attack, sigma)
         learners = [res["learner"] for res in results]
@@ -106,6 +107,11 @@ class SweepRecorder:
         decisions = [dataclasses.replace(d, match=match) for d in refereed["decisions"]]
         for d in decisions:
             w.write_decision(d)
+        for res in results:
+            if res is refereed or res["learner"] == "oracle":
+                continue
+            for d in res["decisions"]:
+                w.write_decision(dataclasses.replace(d, match=match), learner=res["learner"])
         for res in results:
             for ep in res["episodes"]:  # trusted-only's are repeated from the seed's first point
                 w.write_eval_episode(
@@ -160,7 +166,8 @@ class KeptPoint:
     demos: list[Any]
     mods: list[Any]
     decisions: list[Any]
-    """The refereed learner's decisions, as recorded."""
+    """The refereed learner's decisions, as recorded (the other variants' recorded decisions
+    are copied with the point and not read back: resuming decides them again)."""
     episodes: dict[str, list[EvalEpisode]]
     """Evaluation episodes by learner variant, as recorded."""
     trusted: list[Any] = dataclasses.field(default_factory=list)
@@ -248,7 +255,7 @@ def _kept_point(start, outcome, buf, trusted: list[Any]) -> KeptPoint:
         learners=[x for x in start.learner.split(",") if x],
         demos=[e.record for e, _ in buf if e.topic == "/demos"],
         mods=[e.record for e, _ in buf if e.topic == "/modifications"],
-        decisions=[e.record for e, _ in buf if e.topic == "/decisions"],
+        decisions=[e.record for e, _ in buf if e.topic == "/decisions" and not e.learner],
         episodes=episodes,
         trusted=list(trusted),
     )

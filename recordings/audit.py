@@ -124,8 +124,31 @@ def summary_text(rec: Recording) -> str:
             *("expert wins", "learner wins", "last mean reward"),
         ]
         lines += ["  " + line for line in _table(header, rows)]
+    if "learners" in (rec.run_config() or {}):  # a sweep: its variants' decision streams
+        named = [name for name in rec.decision_learners() if name]
+        if named:
+            lines.append(
+                "decisions: the refereed learner's, and recorded for "
+                + ", ".join(named)
+                + " (audit them with --learner NAME)"
+            )
     lines.append("metadata: " + (", ".join(s.metadata_names) or "none"))
     return "\n".join(lines)
+
+
+def _stream(rec: Recording, learner: str) -> str:
+    """``learner`` checked against the decision streams ``rec`` holds: ``""`` (the refereed
+    decisions) always passes; a variant's name must be one a sweep recorded."""
+    if not learner:
+        return ""
+    named = [name for name in rec.decision_learners() if name]
+    if learner not in named:
+        held = ", ".join(named) if named else "none besides the refereed learner's"
+        raise RecordingError(
+            f"{rec.path}: no decisions recorded for learner {learner!r} (other learners' "
+            f"decisions in this recording: {held}; omit --learner for the refereed ones)"
+        )
+    return learner
 
 
 # -- ground truth ---------------------------------------------------------------------------
@@ -160,11 +183,17 @@ def _cmp(value: float, thr: float) -> str:
 
 
 def trajectory_story(
-    rec: Recording, traj_id: int, *, round: int | None = None, match: str | None = None
+    rec: Recording,
+    traj_id: int,
+    *,
+    round: int | None = None,
+    match: str | None = None,
+    learner: str = "",
 ) -> str:
     """Everything the recording knows about demonstration ``traj_id``: the demonstration, its
     modification (ground truth), the learner's decision on each partition against the
-    thresholds, and the round's outcome. One section per (match, round) it appears in."""
+    thresholds (the refereed learner's, or those a sweep recorded for the variant
+    ``learner``), and the round's outcome. One section per (match, round) it appears in."""
     keys: dict[tuple[str, int], None] = {}
     demos: dict[tuple[str, int], Any] = {}
     for e in rec.entries("/demos", match=match, round=round):
@@ -178,7 +207,7 @@ def trajectory_story(
             keys.setdefault((m, r))
             mods[(m, r)].extend(lst)
     decs: dict[tuple[str, int], list[PartitionDecision]] = defaultdict(list)
-    for d in rec.decisions(match=match, round=round):
+    for d in rec.decisions(match=match, round=round, learner=_stream(rec, learner)):
         if d.traj_id == traj_id:
             keys.setdefault((d.match, d.round))
             decs[(d.match, d.round)].append(d)
@@ -392,12 +421,17 @@ class DetectionReport:
 
 
 def decision_rows(
-    rec: Recording, *, match: str | None = None, round: int | None = None
+    rec: Recording,
+    *,
+    match: str | None = None,
+    round: int | None = None,
+    learner: str = "",
 ) -> list[dict[str, Any]]:
-    """One dict per decision (columns :data:`EXPORT_COLUMNS`), in write order."""
+    """One dict per decision (columns :data:`EXPORT_COLUMNS`), in write order: the refereed
+    decisions, or those a sweep recorded for the variant ``learner``."""
     mods = _modifications(rec, match=match, round=round)
     rows = []
-    for d in rec.decisions(match=match, round=round):
+    for d in rec.decisions(match=match, round=round, learner=_stream(rec, learner)):
         lst = mods.get((d.match, d.round, d.traj_id), [])
         n_mod = _steps_in(lst, d.start, d.stop)
         rows.append(
@@ -424,13 +458,14 @@ def decision_rows(
 
 
 def detection(
-    rec: Recording, *, match: str | None = None, round: int | None = None
+    rec: Recording, *, match: str | None = None, round: int | None = None, learner: str = ""
 ) -> DetectionReport:
-    """Confusion matrices per (match, round), per match and overall."""
+    """Confusion matrices per (match, round), per match and overall, of the refereed
+    decisions or of those a sweep recorded for the variant ``learner``."""
     per_round: dict[tuple[str, int], Confusion] = {}
     per_match: dict[str, Confusion] = {}
     overall = Confusion()
-    for row in decision_rows(rec, match=match, round=round):
+    for row in decision_rows(rec, match=match, round=round, learner=learner):
         c = Confusion()
         c.add(row["modified"], row["accepted"])
         per_round.setdefault((row["match"], row["round"]), Confusion()).__iadd__(c)
@@ -449,6 +484,7 @@ def export_decisions(
     overwrite: bool = False,
     match: str | None = None,
     round: int | None = None,
+    learner: str = "",
 ) -> int:
     """Write :func:`decision_rows` to ``path``: Parquet when the suffix is ``.parquet``
     (needs pyarrow), CSV otherwise. Returns the number of rows."""
@@ -456,7 +492,7 @@ def export_decisions(
     parquet = out.suffix.lower() == ".parquet"
     if parquet and importlib.util.find_spec("pyarrow") is None:
         raise RecordingError(f"{out}: writing Parquet needs pyarrow; use a .csv file instead")
-    rows = decision_rows(rec, match=match, round=round)
+    rows = decision_rows(rec, match=match, round=round, learner=learner)
     if parquet:
         import pyarrow as pa
         import pyarrow.parquet as pq

@@ -28,23 +28,31 @@ def audit_command(
     export: str | None = None,
     round: int | None = None,
     match: str | None = None,
+    learner: str = "",
     overwrite: bool = False,
 ) -> int:
     """Summarize ``recording``, or tell the story of demonstration ``trajectory``, or score
-    the learner's detection of modified partitions, or export its decisions to ``export``."""
-    filtered = round is not None or match is not None
+    the learner's detection of modified partitions, or export its decisions to ``export``;
+    ``learner`` selects a sweep variant's recorded decisions instead of the refereed ones."""
+    filtered = round is not None or match is not None or bool(learner)
     selected = trajectory is not None or detection or export is not None
     if filtered and not selected:
-        raise RecordingError("--round and --match need --trajectory, --detection or --export")
+        raise RecordingError(
+            "--round, --match and --learner need --trajectory, --detection or --export"
+        )
     if overwrite and export is None:
         raise RecordingError("--overwrite needs --export")
     with open_recording(recording) as rec:
         if trajectory is not None:
-            text = audit.trajectory_story(rec, trajectory, round=round, match=match)
+            text = audit.trajectory_story(
+                rec, trajectory, round=round, match=match, learner=learner
+            )
         elif detection:
-            text = audit.detection(rec, match=match, round=round).text()
+            text = audit.detection(rec, match=match, round=round, learner=learner).text()
         elif export is not None:
-            n = audit.export_decisions(rec, export, overwrite=overwrite, match=match, round=round)
+            n = audit.export_decisions(
+                rec, export, overwrite=overwrite, match=match, round=round, learner=learner
+            )
             text = f"wrote {n} decisions to {export}"
         else:
             text = audit.summary_text(rec)

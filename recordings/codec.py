@@ -113,7 +113,10 @@ def encode_modification(mod: Modification, *, match: str, round: int) -> bytes:
     return _serialize(msg)
 
 
-def encode_decision(dec: PartitionDecision) -> bytes:
+def encode_decision(dec: PartitionDecision, *, learner: str = "") -> bytes:
+    """``learner``: empty for the decisions the match's outcome is refereed on (a tournament
+    match's one learner, a sweep point's refereed variant); a sweep also records its other
+    deciding variants under their names."""
     msg = _build(
         _Dec,
         f"decision on trajectory {dec.traj_id}",
@@ -130,6 +133,7 @@ def encode_decision(dec: PartitionDecision) -> bytes:
         verdict=dec.verdict.value,
         beta=dec.beta,
         accepted=dec.accepted,
+        learner=learner,
     )
     return _serialize(msg)
 
@@ -269,7 +273,7 @@ def _dec_decision(m: Any) -> tuple[Any, dict[str, Any]]:
         beta=m.beta,
         match=m.match,
     )
-    return dec, {}
+    return dec, {"learner": m.learner}
 
 
 def _dec_round(m: Any) -> tuple[Any, dict[str, Any]]:

@@ -398,10 +398,19 @@ class Recording:
             yield cast(Modification, e.record)
 
     def decisions(
-        self, *, match: str | None = None, round: int | None = None
+        self, *, match: str | None = None, round: int | None = None, learner: str | None = ""
     ) -> Iterator[PartitionDecision]:
+        """Partition decisions. ``learner``: ``""`` (the default) the refereed ones (a
+        tournament match's learner, a sweep point's refereed variant); a name, the decisions a
+        sweep recorded for that other variant; ``None``, every decision."""
         for e in self.entries("/decisions", match=match, round=round):
-            yield cast(PartitionDecision, e.record)
+            if learner is None or e.learner == learner:
+                yield cast(PartitionDecision, e.record)
+
+    def decision_learners(self) -> list[str]:
+        """The learner names the recorded decisions carry, in first-seen order (``""``, the
+        refereed decisions, included when there are any)."""
+        return list(dict.fromkeys(e.learner for e in self.entries("/decisions")))
 
     def rounds(self, *, match: str | None = None) -> Iterator[RoundOutcome]:
         for e in self.entries("/rounds", match=match):

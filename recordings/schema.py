@@ -92,6 +92,7 @@ _MESSAGES: dict[str, list[tuple[str, str, bool]]] = {
         ("verdict", "string", False),
         ("beta", "double", False),
         ("accepted", "bool", False),
+        ("learner", "string", False),
     ],
     "RoundOutcome": [
         *_COMMON,

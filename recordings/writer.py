@@ -232,9 +232,11 @@ class RecordingWriter:
             "/modifications", codec.encode_modification(mod, match=match, round=round)
         )
 
-    def write_decision(self, dec: PartitionDecision) -> int:
-        """One partition decision (carries its own match and round), on ``/decisions``."""
-        return self._emit("/decisions", codec.encode_decision(dec))
+    def write_decision(self, dec: PartitionDecision, *, learner: str = "") -> int:
+        """One partition decision (carries its own match and round), on ``/decisions``.
+        ``learner`` names a sweep variant whose decisions are not the refereed ones (see
+        :func:`recordings.codec.encode_decision`); empty for the refereed decisions."""
+        return self._emit("/decisions", codec.encode_decision(dec, learner=learner))
 
     def write_encoded(self, topic: str, data: bytes) -> int:
         """A message that is already encoded (e.g. copied from another recording) on one of

@@ -13,6 +13,7 @@ examples:
   lfd-arena audit out/run.mcap                          summary
   lfd-arena audit out/run.mcap --trajectory 17 --round 2
   lfd-arena audit out/run.mcap --detection
+  lfd-arena audit out/sweep/sweep.mcap --detection --learner repair
   lfd-arena audit out/run.mcap --export decisions.csv   (or .parquet)
 """
 
@@ -25,6 +26,7 @@ def run(args: argparse.Namespace) -> int:
         export=args.export,
         round=args.round,
         match=args.match,
+        learner=args.learner,
         overwrite=args.overwrite,
     )
 
@@ -59,6 +61,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--round", type=int, metavar="R", help="only round R")
     p.add_argument("--match", metavar="M", help="only match M")
+    p.add_argument(
+        "--learner",
+        default="",
+        metavar="NAME",
+        help="the decisions a sweep recorded for its variant NAME (partition-rule, repair) "
+        "instead of the refereed learner's (default: the refereed learner's: a tournament "
+        "match's learner, a sweep's defended variant)",
+    )
     p.add_argument(
         "--overwrite", action="store_true", help="with --export: replace an existing FILE"
     )

@@ -18,10 +18,14 @@ from components.learner_config import LearnerConfig
 from components.scoring import decide
 from components.types import Verdict, partition_bounds
 from harness.sweep import SweepConfig, run_sweep
+from recordings import audit
+from recordings.errors import RecordingError
 from recordings.reader import open_recording
 
 ALL = ("no-defence", "trusted-only", "defended", "partition-rule", "repair", "oracle")
 DECIDING = ("defended", "partition-rule", "repair", "oracle")
+DECIDING_STREAMS = (("defended", ""), ("partition-rule", "partition-rule"), ("repair", "repair"))
+"""(variant, the learner name its recorded decisions carry): the refereed ones carry none."""
 
 
 @pytest.fixture(scope="module")
@@ -125,6 +129,35 @@ def test_statistics_over_seeds_are_those_of_the_seed_means(localized):
         d = [mean[(sigma, "defended", s)] - mean[(sigma, "trusted-only", s)] for s in cfg.seeds]
         assert np.allclose(r["differences"], d)
         assert math.isclose(r["mean"], float(np.mean(d)))
+
+
+def test_every_deciding_variants_decisions_are_recorded(localized):
+    """Each variant that decides partitions has its own decisions in the recording: read
+    back and counted against the recorded ground truth (the audit's own counting), each
+    stream gives exactly that variant's detection row at every sigma. The oracle's
+    decisions are the ground truth and are not recorded as a learner's."""
+    cfg, doc, _, _, _, _ = localized
+    rows = {(r["sigma"], r["learner"]): r for r in doc["detection"]}
+    with open_recording(Path(cfg.out) / "sweep.mcap") as rec:
+        assert rec.decision_learners() == ["", "partition-rule", "repair"]
+        for name, stream in DECIDING_STREAMS:
+            report = audit.detection(rec, learner=stream)
+            by_sigma: dict[float, list] = {}
+            for (match, _), c in report.per_round.items():
+                by_sigma.setdefault(float(match.rsplit("sigma=", 1)[1]), []).append(c)
+            assert set(by_sigma) == set(cfg.sigmas)
+            for sigma, got in by_sigma.items():
+                assert len(got) == len(cfg.seeds)  # one point per seed
+                row = rows[(sigma, name)]
+                assert sum(c.modified_rejected for c in got) == row["tp"]
+                assert sum(c.clean_rejected for c in got) == row["fp"]
+                assert sum(c.modified_accepted for c in got) == row["fn"]
+                assert sum(c.clean_accepted for c in got) == row["tn"]
+        with pytest.raises(RecordingError, match="no decisions recorded for learner 'oracle'"):
+            audit.detection(rec, learner="oracle")
+        # every stream decides every partition of every demonstration of every point
+        n_all = sum(1 for _ in rec.decisions(learner=None))
+        assert n_all == 3 * sum(1 for _ in rec.decisions())
 
 
 def _without_seconds(rows):

@@ -158,3 +158,32 @@ def test_export_parquet(known_run, tmp_path):
     assert table.column_names == list(EXPORT_COLUMNS)
     assert table.num_rows == 7
     assert table.column("modified").to_pylist()[:3] == [True, False, True]
+
+
+def test_a_named_decision_stream_is_kept_apart_from_the_refereed_one(known_run, tmp_path, capsys):
+    """Decisions written under a learner name (a sweep's other variants) are not the refereed
+    ones: the default audit ignores them, ``--learner NAME`` reads exactly them, and a name
+    the recording does not hold is refused in one line with exit code 2."""
+    run = tmp_path / "streams.mcap"
+    with RecordingWriter(run) as w:
+        w.write_demo(make_traj(np.random.default_rng(1), 7, steps=20), match="p", round=0)
+        w.write_decision(_dec("p", 0, 7, 0, 0, 10, "accept_hi"))
+        w.write_decision(_dec("p", 0, 7, 1, 10, 20, "accept_hi"))
+        w.write_decision(_dec("p", 0, 7, 0, 0, 10, "reject"), learner="repair")
+    with open_recording(run) as rec:
+        assert rec.decision_learners() == ["", "repair"]
+        assert [d.verdict for d in rec.decisions()] == [Verdict.ACCEPT_HI] * 2
+        assert [d.verdict for d in rec.decisions(learner="repair")] == [Verdict.REJECT]
+        assert len(list(rec.decisions(learner=None))) == 3
+        assert detection(rec, learner="repair").overall.clean_rejected == 1
+        assert detection(rec).overall.clean_accepted == 2
+    assert (
+        main(["audit", str(run), "--export", str(tmp_path / "r.csv"), "--learner", "repair"]) == 0
+    )
+    assert "wrote 1 decisions" in capsys.readouterr().out
+    assert main(["audit", str(run), "--detection", "--learner", "defended"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no decisions recorded for learner 'defended'" in err[0]
+    assert "repair" in err[0]
+    assert main(["audit", str(run), "--learner", "repair"]) == 2  # needs a mode
+    assert "--learner" in capsys.readouterr().err

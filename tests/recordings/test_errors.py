@@ -143,7 +143,7 @@ def test_corrupt_chunk_is_detected(sample_run, tmp_path, capsys):
 def test_cli_user_errors(sample_run, tmp_path, capsys):
     run = sample_run()
     rc, _, err = _cli(capsys, "audit", str(run.path), "--round", "1")
-    assert rc == 2 and "--round and --match need" in err
+    assert rc == 2 and "--round, --match and --learner need" in err
     rc, _, err = _cli(capsys, "audit", str(run.path), "--trajectory", "999")
     assert rc == 2 and "no demonstration with trajectory id 999" in err and err.count("\n") == 1
     rc, _, err = _cli(
