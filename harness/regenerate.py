@@ -89,7 +89,7 @@ RUNS: tuple[Run, ...] = (
         25,
     ),
     Run("sweep-paper", ("sweep", "--n-trajectories", "1000"), "the paper-scale sweep", 40),
-    Run("tournament", ("tournament",), "the default tournament (report seeds 0-2)", 8),
+    Run("tournament", ("tournament",), "the default tournament (report seeds 0-3)", 8),
     Run(
         "tournament-aggregate",
         ("tournament", "--memory", "aggregate"),
@@ -108,7 +108,7 @@ RUNS: tuple[Run, ...] = (
         "the same on the second set of confirmation seeds (30-39)",
         15,
     ),
-    Run("figure3", ("tournament", "--preset", "figure3"), "Figure 3 through the game", 12),
+    Run("figure3", ("tournament", "--preset", "figure3"), "Figure 3 through the game", 15),
     Run("bench", ("bench",), "lfd-arena bench: BENCHMARKS.md, benchmarks.json", 6),
 )
 """Every run, in the order ``lfd-arena regenerate`` runs them."""
