@@ -1,6 +1,6 @@
 """``recordings.replay`` at the size of a default tournament: a recording with its message
-counts (18 matches x 4 rounds, 40 demonstrations of 5 partitions per round, 20 evaluation
-episodes per round, the pool) is built from synthetic records with ``RecordingWriter``,
+counts (its 36 strategy matches x 8 rounds, 48 demonstrations of 5 partitions per round,
+20 evaluation episodes per round, the pool) is built from synthetic records with ``RecordingWriter``,
 replayed, and the ``.rrd`` is checked with the real ``rerun`` command: ``rerun rrd verify``
 accepts it, ``rerun rrd stats`` reads its chunk index, and the chunk count and the size stay
 within bounds. A per-partition ``log`` wrote 43,423 chunks for such a run, which ``verify``
@@ -29,13 +29,15 @@ from tests.recordings.factories import write_tournament_sized_run
 
 MAX_CHUNKS = 5_000
 MAX_SIZE_RATIO = 2.0  # .rrd bytes / .mcap bytes
-TOURNAMENT_COUNTS = {  # the 27 matches of the default tournament (3 x 3 x 3 seeds, 8 rounds)
-    "/matches": 54,
-    "/pool/clean": 8775,
-    "/demos": 10368,
-    "/decisions": 51840,
-    "/eval/episodes": 4320,
-    "/rounds": 216,
+MATCHES = 3 * 3 * 4  # the default tournament: 3 expert x 3 learner strategies x 4 seeds
+ROUNDS = 8
+TOURNAMENT_COUNTS = {
+    "/matches": 2 * MATCHES,  # a start and an end event
+    "/pool/clean": 325 * MATCHES,
+    "/demos": 48 * ROUNDS * MATCHES,  # 40 demonstrations and 8 DAgger rollouts a round
+    "/decisions": 5 * 48 * ROUNDS * MATCHES,  # 5 partitions each
+    "/eval/episodes": 20 * ROUNDS * MATCHES,
+    "/rounds": ROUNDS * MATCHES,
 }
 
 
