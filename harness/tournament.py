@@ -219,7 +219,7 @@ def _run(
     faults = 0
     recorder = None
     try:
-        probers = _probe(cfg, matches, progress)
+        probers, probed = _probe(cfg, matches, progress)
         if state is not None:  # after the probe: the best response's prior shapes its choices
             for m in matches:
                 if m.id in state.matches:
@@ -261,6 +261,9 @@ def _run(
         ]
         for a in probers:
             ray.kill(a)
+        # seeds whose pools and fresh learners each slot's actors have built (the probers',
+        # the seeds they probed): a free slot takes a match of one of those when it can
+        held: dict[Any, set[int]] = {slot[0]: set(probed.get(slot[0], ())) for slot in free}
         queue = list(todo)
         active: dict[Any, Match] = {}
         acks: list[Any] = []
@@ -306,12 +309,18 @@ def _run(
                 now = time.monotonic()
                 for when, m in [d for d in deferred if d[0] <= now]:
                     deferred.remove((when, m))
-                    m.start(free.pop() if free else new_slot())
+                    slot = free.pop() if free else new_slot()
+                    held.setdefault(slot[0], set()).add(m.seed)
+                    m.start(slot)
                     active[m.submit_round()] = m
                 while queue and (free or not queue[0].needs_actors):
-                    m = queue.pop(0)
-                    if m.needs_actors:
-                        m.start(free.pop())
+                    if queue[0].needs_actors:
+                        slot = free.pop()
+                        m = queue.pop(_affine(queue, held.setdefault(slot[0], set())))
+                        held[slot[0]].add(m.seed)
+                        m.start(slot)
+                    else:
+                        m = queue.pop(0)
                     if m.round == 0 and not retries.get(m.id):
                         record_event(m, "start")
                     active[m.submit_round()] = m
@@ -455,16 +464,29 @@ def _run(
     return results
 
 
-def _probe(cfg: TournamentConfig, matches: list[Match], progress: bool) -> list[Any]:
+def _affine(queue: list[Match], held: set[int]) -> int:
+    """The index in ``queue`` of the match a free slot whose actors hold the seeds ``held``
+    takes: the first one needing actors of a held seed (its pool, reward model and fresh
+    learner are built already), else the first one. Where a match runs does not change its
+    results (all its randomness derives from its seed and round)."""
+    return next(
+        (i for i, m in enumerate(queue) if m.needs_actors and m.seed in held),
+        0,
+    )
+
+
+def _probe(
+    cfg: TournamentConfig, matches: list[Match], progress: bool
+) -> tuple[list[Any], dict[Any, list[int]]]:
     """Measure the best-response expert's arms on a surrogate learner, once per seed, on
     expert actors of their own (one per CPU at most), and give every best-response match
     its seed's result (:meth:`~harness.game.Match.set_probe`). Returns those actors, which
-    hold their seeds' pools, for the caller to use as match actors or kill. The result is a
-    function of the seed and the configuration: a resumed run measures it again and finds
-    the same."""
+    hold their seeds' pools, for the caller to use as match actors or kill, and the seeds
+    each holds. The result is a function of the seed and the configuration: a resumed run
+    measures it again and finds the same."""
     wanting = [m for m in matches if m.wants_probe]
     if not wanting:
-        return []
+        return [], {}
     seeds = sorted({m.seed for m in wanting})
     arms = wanting[0].arms
     t0 = time.perf_counter()
@@ -495,7 +517,7 @@ def _probe(cfg: TournamentConfig, matches: list[Match], progress: bool) -> list[
         m.set_probe(got[m.seed])
     if progress:
         print(f"best response: probed in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
-    return actors
+    return actors, {a: seeds[k::n_actors] for k, a in enumerate(actors)}
 
 
 def _discard(out: Path, created: Path | None) -> None:
