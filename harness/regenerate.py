@@ -108,6 +108,13 @@ RUNS: tuple[Run, ...] = (
         "the same on the second set of confirmation seeds (30-39)",
         15,
     ),
+    Run(
+        "tournament-fresh-seeds",
+        ("tournament", "--learner-strategies", "accept-all,paper", "--seeds", _seeds(_TOURN_FRESH)),
+        "every default expert strategy against accept-all and the paper rule, on the second "
+        "set of confirmation seeds (30-39)",
+        10,
+    ),
     Run("figure3", ("tournament", "--preset", "figure3"), "Figure 3 through the game", 15),
     Run("bench", ("bench",), "lfd-arena bench: BENCHMARKS.md, benchmarks.json", 6),
 )
