@@ -93,20 +93,20 @@ _CASES = {
     "tournament curve": (
         "tournament/results.json",
         lambda d: d["curves"]["hedge"]["mean"].__setitem__(3, 123.4),
-        "160",
+        "167",
         "123",
     ),
     "tournament difference": (
         "tournament/results.json",
         lambda d: d["leaderboard"][1]["minus_trusted_only"].__setitem__("mean", -9.96),
-        "-7.0 [-105.9, 91.9]",
-        "-10.0 [-105.9, 91.9]",
+        "+11.0 [-66.3, 88.3]",
+        "-10.0 [-66.3, 88.3]",
     ),
     "aggregate against an expert": (
         "tournament-aggregate/results.json",
         lambda d: d["leaderboard"][1]["against"]["best"].__setitem__("mean", 77.7),
-        "104.8 (vs `paper` 205.2, vs `best` -94.4)",
-        "104.8 (vs `paper` 205.2, vs `best` 77.7)",
+        "133.2 (vs `paper` 212.3, vs `best` -18.3)",
+        "133.2 (vs `paper` 212.3, vs `best` 77.7)",
     ),
     "figure 3": (
         "figure3/results.json",
@@ -117,20 +117,20 @@ _CASES = {
     "headline variant": (
         "sweep-localized-10seeds/sweep.json",
         _set("over_seeds", (0.81, "oracle"), "mean", 230.04),
-        "227.2 [215.9, 238.6]",
-        "230.0 [215.9, 238.6]",
+        "226.4 [214.8, 237.9]",
+        "230.0 [214.8, 237.9]",
     ),
     "headline trusted-only no longer as clean": (
         "sweep-10seeds/sweep.json",
         _set("over_seeds", (0.54, "trusted-only"), "mean", 170.0),
-        "167.9",
-        "170.0 [139.5, 196.4]",
+        "168.9",
+        "170.0 [140.1, 197.8]",
     ),
     "headline paired difference": (
         "sweep-10seeds/sweep.json",
         _set("paired", (0.54, "defended", "no-defence"), "mean", 300.0),
-        "+298.4 [230.1, 366.7]",
-        "+300.0 [230.1, 366.7]",
+        "+305.4 [232.6, 378.2]",
+        "+300.0 [232.6, 378.2]",
     ),
     "table 1 pooled max": (
         "sweep-10seeds/sweep.json",
@@ -204,7 +204,7 @@ def test_a_new_learner_variant_adds_a_headline_column_in_the_order_of_learners(
     col = 2 + at  # sigma, attack form, then the variants (all of them in the docs)
     assert after[0][col - 1 : col + 2] == ["partition-rule", "variant-y", known[at]]
     assert [row[:col] + row[col + 1 :] for row in after] == before
-    assert after[1][col] == "222.4 [209.1, 233.6]"  # defended's mean + 1 at sigma 0
+    assert after[1][col] == "222.9 [210.6, 233.2]"  # defended's mean + 1 at sigma 0
 
 
 def test_a_variant_not_in_learners_comes_after_them(tmp_path):
@@ -215,7 +215,7 @@ def test_a_variant_not_in_learners_comes_after_them(tmp_path):
     col = before[0].index("defended - trusted-only")
     assert after[0][col - 1 : col + 2] == ["oracle", "variant-x", "defended - trusted-only"]
     assert [row[:col] + row[col + 1 :] for row in after] == before
-    assert after[3][col] == "209.1 [194.3, 226.0]"  # defended's mean - 1 at sigma 0.81
+    assert after[3][col] == "209.3 [195.6, 225.1]"  # defended's mean - 1 at sigma 0.81
 
 
 # --- (d) bad markers
