@@ -111,7 +111,7 @@ _CASES = {
     "figure 3": (
         "figure3/results.json",
         lambda d: d["leaderboard"][1]["against"]["fixed:0.09"].__setitem__("mean", 111.1),
-        "229.8",
+        "231.5",
         "111.1",
     ),
     "headline variant": (
@@ -143,8 +143,8 @@ _CASES = {
     "paper scale": (
         "sweep-paper/sweep.json",
         _set("over_seeds", (0.27, "oracle"), "ci95", [1.0, 2.0]),
-        "219.4 [192.8, 245.9]",
-        "219.4 [1.0, 2.0]",
+        "224.3 [201.4, 247.2]",
+        "224.3 [1.0, 2.0]",
     ),
     "partition repair": (
         "sweep-localized-10seeds/sweep.json",
@@ -292,7 +292,7 @@ def test_regenerate_readme_follows_a_changed_json(tmp_path):
     _edit(root, "figure3/results.json", lambda d: d["references"]["trusted_only"].update(mean=150))
     assert main(["regenerate", "--readme", "--root", str(root)]) == 0
     changed = _changed_cells(before, _text(root / "README.md"))
-    assert [(o, n) for _, o, n in changed] == [("173.3", "150.0")]
+    assert [(o, n) for _, o, n in changed] == [("159.8", "150.0")]
 
 
 @pytest.mark.parametrize(
@@ -354,7 +354,7 @@ def test_regenerate_rewrites_the_tables_after_its_runs(tmp_path, monkeypatch):
     regen.regenerate([run], root, say=said.append)
     assert len(calls) == 1
     changed = _changed_cells(before, _text(root / "README.md"))
-    assert [(o, n) for _, o, n in changed] == [("173.3", "160.0")]
+    assert [(o, n) for _, o, n in changed] == [("159.8", "160.0")]
     assert any("README.md" in s and "rewritten" in s for s in said)
 
 
