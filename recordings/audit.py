@@ -136,11 +136,13 @@ def summary_text(rec: Recording) -> str:
     return "\n".join(lines)
 
 
-def _stream(rec: Recording, learner: str) -> str:
-    """``learner`` checked against the decision streams ``rec`` holds: ``""`` (the refereed
-    decisions) always passes; a variant's name must be one a sweep recorded."""
-    if not learner:
-        return ""
+def _check_stream(rec: Recording, learner: str, seen: bool) -> None:
+    """After a read of ``learner``'s decisions that found some (``seen``) or none: ``""``
+    (the refereed decisions) always passes; a variant's name must be one a sweep recorded.
+    Only a read that found nothing looks (a second pass over the decisions) for the names
+    the recording holds, since a name that yields a decision is one of them."""
+    if not learner or seen:
+        return
     named = [name for name in rec.decision_learners() if name]
     if learner not in named:
         held = ", ".join(named) if named else "none besides the refereed learner's"
@@ -148,7 +150,6 @@ def _stream(rec: Recording, learner: str) -> str:
             f"{rec.path}: no decisions recorded for learner {learner!r} (other learners' "
             f"decisions in this recording: {held}; omit --learner for the refereed ones)"
         )
-    return learner
 
 
 # -- ground truth ---------------------------------------------------------------------------
@@ -207,10 +208,13 @@ def trajectory_story(
             keys.setdefault((m, r))
             mods[(m, r)].extend(lst)
     decs: dict[tuple[str, int], list[PartitionDecision]] = defaultdict(list)
-    for d in rec.decisions(match=match, round=round, learner=_stream(rec, learner)):
+    seen = False
+    for d in rec.decisions(match=match, round=round, learner=learner):
+        seen = True
         if d.traj_id == traj_id:
             keys.setdefault((d.match, d.round))
             decs[(d.match, d.round)].append(d)
+    _check_stream(rec, learner, seen)
     if not keys:
         where = "".join(
             [
@@ -431,7 +435,7 @@ def decision_rows(
     decisions, or those a sweep recorded for the variant ``learner``."""
     mods = _modifications(rec, match=match, round=round)
     rows = []
-    for d in rec.decisions(match=match, round=round, learner=_stream(rec, learner)):
+    for d in rec.decisions(match=match, round=round, learner=learner):
         lst = mods.get((d.match, d.round, d.traj_id), [])
         n_mod = _steps_in(lst, d.start, d.stop)
         rows.append(
@@ -454,6 +458,7 @@ def decision_rows(
                 "attack": ",".join(dict.fromkeys(m.attack for m in lst)),
             }
         )
+    _check_stream(rec, learner, bool(rows))
     return rows
 
 
