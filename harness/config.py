@@ -38,7 +38,7 @@ __all__ = ["DEVELOPMENT_SEEDS", "TOURNAMENT_HINTS", "TournamentConfig", "load_to
 
 DEVELOPMENT_SEEDS: tuple[int, ...] = SEEDS_OF_DEVELOPMENT["tournament"]
 """Match seeds on which the game's defaults (memory, warm updates, the strategies' bounds
-and arms, DAgger) were chosen. The default seeds (0, 1, 2, 3), disjoint from these, are the
+and arms, DAgger) were chosen. The default seeds (0-9), disjoint from these, are the
 ones the README reports: no constant was chosen on them."""
 
 
@@ -61,7 +61,9 @@ class TournamentConfig:
             "no defence), fixed, paper, hedge, regret"
         ),
     )
-    seeds: tuple[int, ...] = dataclasses.field(default=(0, 1, 2, 3), metadata=_doc("match seeds"))
+    seeds: tuple[int, ...] = dataclasses.field(
+        default=tuple(range(10)), metadata=_doc("match seeds")
+    )
     rounds: int = dataclasses.field(default=8, metadata=_doc("rounds per match"))
     attack: str = dataclasses.field(
         default="reward-gradient",

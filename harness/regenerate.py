@@ -89,12 +89,12 @@ RUNS: tuple[Run, ...] = (
         25,
     ),
     Run("sweep-paper", ("sweep", "--n-trajectories", "1000"), "the paper-scale sweep", 40),
-    Run("tournament", ("tournament",), "the default tournament (report seeds 0-3)", 8),
+    Run("tournament", ("tournament",), "the default tournament (report seeds 0-9)", 12),
     Run(
         "tournament-aggregate",
-        ("tournament", "--memory", "aggregate"),
-        "the default tournament with the aggregate-forever memory",
-        8,
+        ("tournament", "--memory", "aggregate", "--seeds", "0,1,2,3"),
+        "the default tournament with the aggregate-forever memory, on its first 4 seeds",
+        12,
     ),
     Run(
         "tournament-best-10seeds",
@@ -115,7 +115,7 @@ RUNS: tuple[Run, ...] = (
         "set of confirmation seeds (30-39)",
         10,
     ),
-    Run("figure3", ("tournament", "--preset", "figure3"), "Figure 3 through the game", 15),
+    Run("figure3", ("tournament", "--preset", "figure3"), "Figure 3 through the game", 20),
     Run("bench", ("bench",), "lfd-arena bench: BENCHMARKS.md, benchmarks.json", 6),
 )
 """Every run, in the order ``lfd-arena regenerate`` runs them."""

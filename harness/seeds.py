@@ -91,7 +91,7 @@ DEVELOPMENT_SEEDS: dict[str, tuple[int, ...]] = {
 }
 """Seeds on which constants were chosen, per experiment: the game's defaults (memory, warm
 updates, the strategies' bounds and arms, DAgger) on 60-62 and the best response's probe
-and the paper rule's upper bound on 60-68, so that the default tournament's seeds 0-3
+and the paper rule's upper bound on 60-68, so that the default tournament's seeds 0-9
 report; the defence's and the attack's constants (quantiles, beta_mid, the curve's action
 weight, flip fraction) on the sweep's default seeds 0-2, which
 therefore are the quick run and not a confirmation."""
