@@ -181,7 +181,8 @@ _MEMORY_NOTE = {"accept-all": "the same data either way; only the refits differ"
 
 def _memory(d: Docs) -> list[str]:
     """Re-deciding (the default tournament) against aggregating (the same tournament with
-    ``--memory aggregate``), paired by seed."""
+    ``--memory aggregate``), on the seeds both played: every cell a mean over those seeds,
+    the differences paired by seed."""
     redecide, aggregate = d.json(_TOURNAMENT), d.json(_AGGREGATE)
     for rel, doc, memory in (
         (_TOURNAMENT, redecide, "redecide"),
@@ -192,32 +193,47 @@ def _memory(d: Docs) -> list[str]:
             raise ValueError(
                 f"{d.root / rel}: learner memory {got!r}, the README's table wants {memory!r}"
             )
+    common = sorted(set(redecide["config"]["seeds"]) & set(aggregate["config"]["seeds"]))
+    if not common:
+        raise ValueError(
+            f"{d.root / _TOURNAMENT} and {d.root / _AGGREGATE} share no seed to compare on"
+        )
+    on = [str(s) for s in common]
     other = {r["learner"]: r for r in aggregate["leaderboard"]}
     memories = ("redecide (default)", "aggregate", "redecide - aggregate, paired by seed")
     lines = _header(["learner strategy", *memories])
     for row in redecide["leaderboard"]:
         name = row["learner"]
         agg = other.get(name)
-        cells = [_strategy(name), _with_versus(row, name)]
+        cells = [_strategy(name), _with_versus(row, name, on)]
         if agg is None:
             cells += ["—", "—"]
         else:
             a, b = row["final_reward"]["per_seed"], agg["final_reward"]["per_seed"]
-            diffs = [a[s] - b[s] for s in a if s in b]
+            diffs = [a[s] - b[s] for s in on]
             lo, hi = seed_interval(diffs)
-            mean = sum(diffs) / len(diffs) if diffs else math.nan
-            diff = _signed({"mean": mean, "ci95": [lo, hi]})
+            diff = _signed({"mean": sum(diffs) / len(diffs), "ci95": [lo, hi]})
             note = _MEMORY_NOTE.get(name)
-            cells += [_with_versus(agg, name), diff + (f" ({note})" if note else "")]
+            cells += [_with_versus(agg, name, on), diff + (f" ({note})" if note else "")]
         lines.append(_row(cells))
     return lines
 
 
-def _with_versus(row: Doc, name: str) -> str:
-    cell = _fmt(row["final_reward"]["mean"])
+def _mean_on(per_seed: Doc, seeds: list[str]) -> float:
+    return sum(per_seed[s] for s in seeds) / len(seeds)
+
+
+def _with_versus(row: Doc, name: str, seeds: list[str]) -> str:
+    cell = _fmt(_mean_on(row["final_reward"]["per_seed"], seeds))
     shown = [e for e in _MEMORY_VERSUS.get(name, ()) if e in row["against"]]
     if shown:
-        cell += " (" + ", ".join(f"vs `{e}` {_fmt(row['against'][e]['mean'])}" for e in shown) + ")"
+        cell += (
+            " ("
+            + ", ".join(
+                f"vs `{e}` {_fmt(_mean_on(row['against'][e]['per_seed'], seeds))}" for e in shown
+            )
+            + ")"
+        )
     return cell
 
 

@@ -104,7 +104,9 @@ _CASES = {
     ),
     "aggregate against an expert": (
         "tournament-aggregate/results.json",
-        lambda d: d["leaderboard"][1]["against"]["best"].__setitem__("mean", 77.7),
+        lambda d: d["leaderboard"][1]["against"]["best"]["per_seed"].update(
+            dict.fromkeys(d["leaderboard"][1]["against"]["best"]["per_seed"], 77.7)
+        ),
         "133.2 (vs `paper` 212.3, vs `best` -18.3)",
         "133.2 (vs `paper` 212.3, vs `best` 77.7)",
     ),
@@ -163,6 +165,30 @@ def test_a_number_changed_in_docs_changes_exactly_its_cell(tmp_path, case):
     _edit(root, rel, change)
     changed = _changed_cells(text, render_readme(text, root / "docs"))
     assert [(o.strip("| "), n.strip("| ")) for _, o, n in changed] == [(old, new)]
+
+
+def test_the_memory_table_compares_on_the_seeds_both_runs_played(tmp_path):
+    """A seed only the default run played changes none of the memory table's cells (the
+    other tables read it), and a run that shares no seed with the aggregate one is refused."""
+    root = _project(tmp_path)
+    before = render("tournament-memory", root / "docs")
+
+    def extra_seed(doc: dict[str, Any]) -> None:
+        doc["config"]["seeds"].append(99)
+        for row in doc["leaderboard"]:  # each mean over all its seeds, as a run writes it
+            for stat in (row["final_reward"], *row["against"].values()):
+                stat["per_seed"]["99"] = 1000.0
+                stat["mean"] = sum(stat["per_seed"].values()) / len(stat["per_seed"])
+
+    _edit(root, "tournament/results.json", extra_seed)
+    assert render("tournament-memory", root / "docs") == before
+
+    def other_seeds(doc: dict[str, Any]) -> None:
+        doc["config"]["seeds"] = [99]
+
+    _edit(root, "tournament/results.json", other_seeds)
+    with pytest.raises(ValueError, match="share no seed"):
+        render("tournament-memory", root / "docs")
 
 
 # --- (c) a new learner variant in a sweep is a new column
