@@ -226,10 +226,10 @@ def write_tournament_sized_run(
     partitions: int = 5,
     episodes: int = 20,
     pool: int = 325,
-    seeds: tuple[int, ...] = (0, 1, 2, 3),
+    seeds: tuple[int, ...] = tuple(range(10)),
 ) -> dict[str, int]:
     """A recording with the message counts of a default ``lfd-arena tournament`` (3 experts x
-    3 learners x 4 seeds = 36 matches of 8 rounds; per round 48 demonstrations (40 and 8
+    3 learners x 10 seeds = 90 matches of 8 rounds; per round 48 demonstrations (40 and 8
     DAgger rollouts) of 88 to 1000 steps cut into 5 partitions, about half of them modified
     in 80% of their steps, and 20 evaluation episodes; 325 pool and trusted trajectories per
     match), built from synthetic lander-like paths. Returns the message counts written, by

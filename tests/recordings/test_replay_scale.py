@@ -1,12 +1,14 @@
 """``recordings.replay`` at the size of a default tournament: a recording with its message
-counts (its 36 strategy matches x 8 rounds, 48 demonstrations of 5 partitions per round,
+counts (its 90 strategy matches x 8 rounds, 48 demonstrations of 5 partitions per round,
 20 evaluation episodes per round, the pool) is built from synthetic records with ``RecordingWriter``,
 replayed, and the ``.rrd`` is checked with the real ``rerun`` command: ``rerun rrd verify``
 accepts it, ``rerun rrd stats`` reads its chunk index, and the chunk count and the size stay
-within bounds. A per-partition ``log`` wrote 43,423 chunks for such a run, which ``verify``
-rejected; the bulk replay writes about a thousand.
+within bounds. A per-partition ``log`` wrote 43,423 chunks for a run of 72 rounds (about
+600 a round), which ``verify`` rejected; the bulk replay writes a chunk per round entity (6
+a round: a match's demonstrations, partitions, verdicts, modified steps, evaluation paths
+and landers) and one or two per time series and log of a match.
 
-Not marked slow: building and replaying take a few seconds on 2 cores.
+Not marked slow: building and replaying take about a minute on 2 cores.
 """
 
 from __future__ import annotations
@@ -27,10 +29,14 @@ from rerun.chunk import RrdReader
 from recordings import replay
 from tests.recordings.factories import write_tournament_sized_run
 
-MAX_CHUNKS = 5_000
+ROUND_ENTITIES = 6  # the entities logged each round (see the module's docstring)
+MATCH_SERIES = 16  # a match's time series and its decision log
 MAX_SIZE_RATIO = 2.0  # .rrd bytes / .mcap bytes
-MATCHES = 3 * 3 * 4  # the default tournament: 3 expert x 3 learner strategies x 4 seeds
+MATCHES = 3 * 3 * 10  # the default tournament: 3 expert x 3 learner strategies x 10 seeds
 ROUNDS = 8
+MAX_CHUNKS = MATCHES * (ROUND_ENTITIES * ROUNDS + 2 * MATCH_SERIES) * 3 // 2
+"""Half as many again as the bulk writer's design gives: 10,800 for the default, where a
+per-partition ``log`` would write about 600 a round (430,000)."""
 TOURNAMENT_COUNTS = {
     "/matches": 2 * MATCHES,  # a start and an end event
     "/pool/clean": 325 * MATCHES,
