@@ -93,14 +93,14 @@ _CASES = {
     "tournament curve": (
         "tournament/results.json",
         lambda d: d["curves"]["hedge"]["mean"].__setitem__(3, 123.4),
-        "167",
+        "196",
         "123",
     ),
     "tournament difference": (
         "tournament/results.json",
         lambda d: d["leaderboard"][1]["minus_trusted_only"].__setitem__("mean", -9.96),
-        "+11.0 [-66.3, 88.3]",
-        "-10.0 [-66.3, 88.3]",
+        "+23.2 [-8.6, 55.0]",
+        "-10.0 [-8.6, 55.0]",
     ),
     "aggregate against an expert": (
         "tournament-aggregate/results.json",
