@@ -113,7 +113,7 @@ _CASES = {
     "figure 3": (
         "figure3/results.json",
         lambda d: d["leaderboard"][1]["against"]["fixed:0.09"].__setitem__("mean", 111.1),
-        "231.5",
+        "237.3",
         "111.1",
     ),
     "headline variant": (
@@ -318,7 +318,7 @@ def test_regenerate_readme_follows_a_changed_json(tmp_path):
     _edit(root, "figure3/results.json", lambda d: d["references"]["trusted_only"].update(mean=150))
     assert main(["regenerate", "--readme", "--root", str(root)]) == 0
     changed = _changed_cells(before, _text(root / "README.md"))
-    assert [(o, n) for _, o, n in changed] == [("159.8", "150.0")]
+    assert [(o, n) for _, o, n in changed] == [("163.1", "150.0")]
 
 
 @pytest.mark.parametrize(
@@ -380,7 +380,7 @@ def test_regenerate_rewrites_the_tables_after_its_runs(tmp_path, monkeypatch):
     regen.regenerate([run], root, say=said.append)
     assert len(calls) == 1
     changed = _changed_cells(before, _text(root / "README.md"))
-    assert [(o, n) for _, o, n in changed] == [("159.8", "160.0")]
+    assert [(o, n) for _, o, n in changed] == [("163.1", "160.0")]
     assert any("README.md" in s and "rewritten" in s for s in said)
 
 
