@@ -508,7 +508,21 @@ def _probe(
             refs[seed] = a.probe.remote(
                 arms, cfg.probe_episodes, cfg.env, ready=a.setup.remote(seed)
             )
-        got = dict(zip(refs, ray.get(list(refs.values())), strict=True))
+        seed_of = {ref: seed for seed, ref in refs.items()}
+        got: dict[int, Any] = {}
+        with tqdm(
+            total=len(seeds),
+            desc="probe",
+            unit="seed",
+            disable=not progress,
+            file=sys.stderr,
+            leave=False,
+        ) as bar:
+            waiting = list(seed_of)
+            while waiting:
+                ready, waiting = ray.wait(waiting, num_returns=1)
+                got[seed_of[ready[0]]] = ray.get(ready[0])
+                bar.update()
     except BaseException:
         for a in actors:
             ray.kill(a)

@@ -8,6 +8,7 @@ without one."""
 from __future__ import annotations
 
 import json
+import re
 
 from harness.actors import clean_pool, fitted_attack, probe_arms
 from harness.cli import main
@@ -34,11 +35,13 @@ def _cut(src, dst, rounds: int, drop: str | None = None) -> None:
                     break
 
 
-def _resume(run, capsys) -> dict:
+def _resume(run, capsys, quiet: bool = True) -> tuple[dict, str]:
+    """The resumed run's results and what it wrote to stderr."""
     capsys.readouterr()
-    assert main(["tournament", "--resume", str(run), "-q"]) == 0
-    assert "Traceback" not in capsys.readouterr().err
-    return json.loads((run / "results.json").read_text())
+    assert main(["tournament", "--resume", str(run), *(["-q"] if quiet else [])]) == 0
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    return json.loads((run / "results.json").read_text()), err
 
 
 def test_probe_is_the_surrogates_reward_and_a_resume_measures_it_again(
@@ -85,9 +88,12 @@ def test_probe_is_the_surrogates_reward_and_a_resume_measures_it_again(
     run = tmp_path / "cut"
     run.mkdir()
     _cut(tmp_path / "full" / "tournament.mcap", run / "tournament.mcap", 5)
-    res = _resume(run, capsys)
+    res, err = _resume(run, capsys, quiet=False)
     assert res["resumed_rounds"] == 5
     assert comparable(res) == comparable(full)
+    # the probe says what it measures, shows its progress over the seeds, and its time
+    assert re.search(r"best response: probing \d+ arms on a surrogate learner, seeds 0\n", err)
+    assert "probe:" in err and "best response: probed in" in err
 
 
 def test_a_recording_made_before_the_probe_resumes_without_one(ray_session, tmp_path, capsys):
@@ -108,6 +114,6 @@ def test_a_recording_made_before_the_probe_resumes_without_one(ray_session, tmp_
     run = tmp_path / "old"
     run.mkdir()
     _cut(tmp_path / "full" / "tournament.mcap", run / "tournament.mcap", 2, drop="probe_episodes")
-    res = _resume(run, capsys)
+    res, _ = _resume(run, capsys)
     assert res["resumed_rounds"] == 2 and res["config"]["probe_episodes"] == 0
     assert comparable(res) == comparable(full)
