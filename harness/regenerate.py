@@ -92,9 +92,9 @@ RUNS: tuple[Run, ...] = (
     Run("tournament", ("tournament",), "the default tournament (report seeds 0-9)", 12),
     Run(
         "tournament-aggregate",
-        ("tournament", "--memory", "aggregate", "--seeds", "0,1,2,3"),
-        "the default tournament with the aggregate-forever memory, on its first 4 seeds",
-        12,
+        ("tournament", "--memory", "aggregate"),
+        "the default tournament with the aggregate-forever memory",
+        25,
     ),
     Run(
         "tournament-best-10seeds",
