@@ -107,8 +107,8 @@ _CASES = {
         lambda d: d["leaderboard"][1]["against"]["best"]["per_seed"].update(
             dict.fromkeys(d["leaderboard"][1]["against"]["best"]["per_seed"], 77.7)
         ),
-        "133.2 (vs `paper` 212.3, vs `best` -18.3)",
-        "133.2 (vs `paper` 212.3, vs `best` 77.7)",
+        "167.6 (vs `paper` 221.9, vs `best` 93.2)",
+        "167.6 (vs `paper` 221.9, vs `best` 77.7)",
     ),
     "figure 3": (
         "figure3/results.json",
