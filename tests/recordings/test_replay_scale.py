@@ -8,7 +8,7 @@ within bounds. A per-partition ``log`` wrote 43,423 chunks for a run of 72 round
 a round: a match's demonstrations, partitions, verdicts, modified steps, evaluation paths
 and landers) and one or two per time series and log of a match.
 
-Not marked slow: building and replaying take about a minute on 2 cores.
+Not marked slow: building and replaying take one to two minutes on 2 cores.
 """
 
 from __future__ import annotations
