@@ -502,13 +502,11 @@ def _probe(
         for _ in range(n_actors)
     ]
     try:
-        refs = {}
+        seed_of = {}  # probe ref -> its seed
         for k, seed in enumerate(seeds):
             a = actors[k % n_actors]
-            refs[seed] = a.probe.remote(
-                arms, cfg.probe_episodes, cfg.env, ready=a.setup.remote(seed)
-            )
-        seed_of = {ref: seed for seed, ref in refs.items()}
+            ref = a.probe.remote(arms, cfg.probe_episodes, cfg.env, ready=a.setup.remote(seed))
+            seed_of[ref] = seed
         got: dict[int, Any] = {}
         with tqdm(
             total=len(seeds),
