@@ -49,11 +49,28 @@ def check_env_id(env_id: str) -> str:
     return env_id
 
 
+class _Actions(gym.spaces.Discrete):
+    """LunarLander's ``Discrete(4)`` whose membership test answers a Python int directly.
+
+    The environment asserts ``action_space.contains(action)`` on every step; gymnasium's
+    test builds numpy scalars for it, about a tenth of a step's time. The answer is the
+    same for every input: an int is a member when it is one of the n actions, anything else
+    goes to gymnasium's test."""
+
+    def contains(self, x: Any) -> bool:
+        if type(x) is int:
+            return 0 <= x < int(self.n)
+        return super().contains(x)
+
+
 def make_env(env_id: str = ENV_ID) -> gym.Env:
     """The raw (unwrapped) discrete LunarLander; time limit applied by :func:`rollout`."""
     check_env_id(env_id)
-    env = gym.make(env_id, continuous=False)
-    return env.unwrapped
+    env = gym.make(env_id, continuous=False).unwrapped
+    space = env.action_space
+    if isinstance(space, gym.spaces.Discrete) and int(space.start) == 0:
+        env.action_space = _Actions(int(space.n), seed=None)
+    return env
 
 
 def terrain(seed: int, env_id: str = ENV_ID) -> dict[str, np.ndarray | float]:

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
-from components.env import make_env, rollout
+from components.env import ENV_ID, make_env, rollout
 from components.experts import HeuristicExpert
 
 
@@ -92,3 +93,49 @@ class Constant:
 def test_bad_policy_output(out, match):
     with pytest.raises(ValueError, match=match):
         rollout(Constant(out), [1, 2])
+
+
+MEMBERS = [
+    0,
+    1,
+    3,
+    4,
+    -1,
+    2**70,
+    True,
+    False,
+    np.int64(2),
+    np.int32(5),
+    np.array(1),
+    1.0,
+    "1",
+    None,
+]
+
+
+@pytest.mark.parametrize("x", MEMBERS, ids=repr)
+def test_action_membership_is_gymnasiums(x):
+    """make_env's action space answers the step's membership test as Discrete(4) does."""
+    assert make_env().action_space.contains(x) == gym.spaces.Discrete(4).contains(x)
+
+
+def test_episodes_equal_those_of_gymnasiums_own_env():
+    """The same seeds and actions give the same episode as gymnasium's LunarLander with its
+    own action space (the faster membership test changes nothing the environment does)."""
+    ours, theirs = make_env(), gym.make(ENV_ID, continuous=False).unwrapped
+    assert type(theirs.action_space) is gym.spaces.Discrete
+    policy = HeuristicExpert()
+    for seed in (3, 11):
+        paths = []
+        for env in (ours, theirs):
+            o, _ = env.reset(seed=seed)
+            path = [o]
+            for _ in range(1000):
+                o, r, term, _, _ = env.step(int(policy.predict(o[None])[0]))
+                path.append(np.append(o, r))
+                if term:
+                    break
+            paths.append(np.concatenate([np.ravel(p) for p in path]))
+        assert np.array_equal(paths[0], paths[1])
+    with pytest.raises(AssertionError):
+        ours.step(7)
