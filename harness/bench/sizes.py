@@ -66,6 +66,10 @@ class Sizes:
     current_default: dict[str, Any] = dataclasses.field(default_factory=lambda: dict(seeds=(0,)))
     """Row 10: overrides of the default ``TournamentConfig(record=False, replay=False)``
     (default: its first seed, the 9 matches and the reference of that seed)."""
+    throughput_runs: int = 2
+    """Row 5: runs on 1 and on 2 CPUs, alternated (1, 2, 1, 2, ...); the best wall time of
+    each is compared (one run moves by 10-20 % with the machine's load). Row 6's record-off
+    runs are row 5's 2-CPU runs."""
     recording_pairs: int = 2
     """Row 6: (record off, record on) runs alternated; the best wall time of each is compared
     (one pair moves by several percent with the machine's load)."""
@@ -122,6 +126,7 @@ class Sizes:
                 n_final_eval=10,
                 dagger=2,
             ),
+            throughput_runs=1,
             recording_pairs=1,
             memory_default=False,
             idle_seconds=1.5,

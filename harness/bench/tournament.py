@@ -37,11 +37,19 @@ def _cpu_seconds_per_round(run: dict[str, Any]) -> float:
 
 def row_tournament_cpus(ctx: Context) -> dict[str, Any]:
     cfg = _small_tournament(ctx, record=False)
-    one = ctx.tournament(cfg, 1)
-    two = ctx.tournament(cfg, 2)
+    ones, twos = [], []
+    for k in range(max(1, ctx.sizes.throughput_runs)):  # alternated: 1, 2, 1, 2, ...
+        ones.append(ctx.tournament(cfg, 1, repeat=k))
+        twos.append(ctx.tournament(cfg, 2, repeat=k))
+    one = min(ones, key=lambda r: r["wall_seconds"])
+    two = min(twos, key=lambda r: r["wall_seconds"])
     m, b = two["rounds_per_minute"], one["rounds_per_minute"]
     label = "fast config" if ctx.sizes.tournament_fast else "the earlier default tournament"
     per_round = _cpu_seconds_per_round(two)
+    walls = "; ".join(
+        f"run {k + 1}: 1 CPU {x['wall_seconds']:.1f} s, 2 CPUs {y['wall_seconds']:.1f} s"
+        for k, (x, y) in enumerate(zip(ones, twos, strict=True))
+    )
     return make_row(
         "5",
         what=f"tournament throughput ({label}: {two['matches']} matches x {cfg.rounds} rounds), "
@@ -59,24 +67,30 @@ def row_tournament_cpus(ctx: Context) -> dict[str, Any]:
             "rounds / wall minutes of run_tournament (from after ray.init to the end of the "
             "matches: actor start-up, every round, the final evaluations, actor teardown); "
             "ray.init / shutdown around each run are excluded (reported in details); "
-            "CPU-s per round = wall seconds x 2 / rounds of the 2-CPU run"
+            f"the best of {len(twos)} run(s) on each CPU count, 1 and 2 CPUs alternated; "
+            "CPU-s per round = wall seconds x 2 / rounds of the best 2-CPU run"
         ),
         details={
             "config": _config_diff(cfg, _preset(ctx)()),
             "one_cpu": one,
             "two_cpus": two,
+            "walls_one_cpu": [r["wall_seconds"] for r in ones],
+            "walls_two_cpus": [r["wall_seconds"] for r in twos],
             "cpu_seconds_per_round": {
                 "one_cpu": _cpu_seconds_per_round(one),
                 "two_cpus": per_round,
+                "every_two_cpu_run": [_cpu_seconds_per_round(r) for r in twos],
             },
         },
         notes=[
             f"a round costs {per_round:.2f} CPU-s on 2 CPUs, {_cpu_seconds_per_round(one):.2f} "
-            "on 1 CPU",
+            "on 1 CPU (best runs); every 2-CPU run: "
+            + ", ".join(f"{_cpu_seconds_per_round(r):.2f}" for r in twos),
+            walls,
             f"each instance confined to its cores by CPU affinity: 1 CPU on {one['cores']}, "
             f"2 CPUs on {two['cores']} (ExpertActor and EvaluatorActor take 0 Ray CPUs and "
             "would otherwise use the second core in the 1-CPU run)",
-            f"load average (1 min) during the runs: 1 CPU {one['loadavg']}, "
+            f"load average (1 min) during the best runs: 1 CPU {one['loadavg']}, "
             f"2 CPUs {two['loadavg']}",
         ],
     )
@@ -121,9 +135,18 @@ def row_recording(ctx: Context) -> dict[str, Any]:
         notes=[
             f"{on['recorded_messages']} messages, {on['mcap_bytes'] / 1e6:.2f} MB of MCAP",
             walls,
-        ]
-        + (["the first record-off run is row 5's 2-CPU run"] if ctx.was_reused(off_cfg, 2) else []),
+            *_shared_with_row_5(ctx, off_cfg, len(offs)),
+        ],
     )
+
+
+def _shared_with_row_5(ctx: Context, cfg: TournamentConfig, runs: int) -> list[str]:
+    """Row 6's note on which of its record-off runs were row 5's 2-CPU runs."""
+    shared = [k + 1 for k in range(runs) if ctx.was_reused(cfg, 2, repeat=k)]
+    if not shared:
+        return []
+    which = ", ".join(str(k) for k in shared)
+    return [f"record-off run(s) {which} are row 5's 2-CPU run(s) of the same number"]
 
 
 def row_memory(ctx: Context, full: bool = False) -> dict[str, Any]:
@@ -207,7 +230,7 @@ def row_current_default(ctx: Context) -> dict[str, Any]:
         baseline=b,
         unit="rounds/min",
         measured_label=f"default TournamentConfig, seeds {list(cfg.seeds)}, num_cpus=2",
-        baseline_label="row 5's 2-CPU run (the earlier default tournament)",
+        baseline_label="row 5's first 2-CPU run (the earlier default tournament)",
         checks=[],
         timed=(
             "rounds / wall minutes of run_tournament after ray.init, as in row 5 (the "
@@ -225,7 +248,7 @@ def row_current_default(ctx: Context) -> dict[str, Any]:
             "memory, references, a final evaluation) for the game's signal"
         ]
         + (
-            ["the earlier default tournament is row 5's 2-CPU run"]
+            ["the earlier default tournament is row 5's first 2-CPU run"]
             if ctx.was_reused(earlier_cfg, 2)
             else []
         ),

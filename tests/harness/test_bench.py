@@ -241,3 +241,43 @@ def test_defended_fit_row_times_the_fit_beside_plain_bc():
     assert 0.0 <= d["accepted_fraction"] <= 1.0
     for f in ROW_FIELDS:
         assert f in row
+
+
+def test_row_5_takes_the_best_run_of_each_cpu_count(monkeypatch):
+    """Row 5 alternates 1- and 2-CPU runs and compares the fastest of each; row 6's
+    record-off runs are row 5's 2-CPU runs, not new ones. Tournaments are scripted here:
+    what is tested is which run each row reports."""
+    import harness.bench.context as context_module
+    from harness.bench.tournament import row_recording, row_tournament_cpus
+
+    walls = {(1, False): [61.0, 58.0], (2, False): [33.0, 29.0], (2, True): [35.0, 31.0]}
+    calls = []
+
+    def fake_run(cfg, num_cpus, idle_seconds, memory):
+        key = (num_cpus, cfg.record)
+        wall = walls[key][sum(1 for c in calls if c == key)]
+        calls.append(key)
+        return {
+            "wall_seconds": wall,
+            "rounds_per_minute": 72 / wall * 60,
+            "num_cpus": num_cpus,
+            "rounds": 72,
+            "matches": 18,
+            "cores": list(range(num_cpus)),
+            "loadavg": [0.0, 0.0],
+            "mcap_bytes": 1,
+            "recorded_messages": 1,
+        }
+
+    monkeypatch.setattr(context_module, "run_local_tournament", fake_run)
+    ctx = Context(bench.Sizes.default(), lambda _msg: None)
+    row5 = row_tournament_cpus(ctx)
+    assert calls == [(1, False), (2, False), (1, False), (2, False)]
+    assert row5["details"]["two_cpus"]["wall_seconds"] == 29.0
+    assert row5["details"]["one_cpu"]["wall_seconds"] == 58.0
+    assert math.isclose(row5["ratio"], 58.0 / 29.0)
+    assert math.isclose(row5["details"]["cpu_seconds_per_round"]["two_cpus"], 29.0 * 2 / 72)
+    row6 = row_recording(ctx)
+    assert calls[4:] == [(2, True), (2, True)]
+    assert (row6["measured"], row6["baseline"]) == (31.0, 29.0)
+    assert any("run(s) 1, 2 are row 5's" in n for n in row6["notes"])
