@@ -145,7 +145,10 @@ class DefendedLearner:
         """Full fits of the Pi_i of ``parts``, each from its init on its data, computed
         together as one stacked model (:func:`train_bc_many`: each equal to its own
         ``train_bc`` fit up to rounding; the budget-bound refits of :meth:`play` use
-        :func:`train_bc_stacked`)."""
+        :func:`train_bc_stacked`). ``partition_init = "pooled"``: each starts instead from
+        :meth:`pooled_policy`, fitted first."""
+        if parts and self.cfg.partition_init == "pooled":
+            inits = [self.pooled_policy()] * len(parts)
         return train_bc_many(
             [self.data[i].arrays() for i in parts],
             list(inits),
@@ -153,6 +156,22 @@ class DefendedLearner:
             epochs=self.cfg.epochs,
             hidden=self.cfg.hidden,
             names=[f"pi_{i}" for i in parts],
+            min_updates=self.cfg.min_updates,
+        )
+
+    def pooled_policy(self) -> MLPPolicy:
+        """One policy fitted on the union of every partition's current data (T_C's and what
+        is accepted, with their weights), with the full schedule and a seed of its own."""
+        every = [d.arrays() for d in self.data]
+        obs, acts, w = (np.concatenate([a[k] for a in every]) for k in range(3))
+        return train_bc(
+            obs,
+            acts,
+            w,
+            seed=self.seed * 101 + self.cfg.n_partitions,
+            epochs=self.cfg.epochs,
+            hidden=self.cfg.hidden,
+            name="pooled",
             min_updates=self.cfg.min_updates,
         )
 

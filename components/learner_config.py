@@ -5,10 +5,12 @@ from __future__ import annotations
 import dataclasses
 import math
 
-__all__ = ["MEMORIES", "LearnerConfig"]
+__all__ = ["MEMORIES", "PARTITION_INITS", "LearnerConfig"]
 
 MEMORIES = ("aggregate", "redecide")
 """How a learner carries demonstrations across the rounds of a game (LearnerConfig.memory)."""
+PARTITION_INITS = ("trusted", "pooled")
+"""Where a full fit of the partition policies starts (LearnerConfig.partition_init)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,6 +60,13 @@ class LearnerConfig:
     model; the selector at least one pass over its data): from the previous round's
     weights when the data only grew, from T_C's base when data was dropped (0: every
     refit a full fit from the base, ``epochs`` / ``min_updates``)."""
+    partition_init: str = "trusted"
+    """Where a full fit of the partition policies Pi_i starts: ``trusted`` (Algorithm 1:
+    T_C's own policies from a fresh initialisation, every later full fit from T_C's policy
+    of its partition) or ``pooled`` (every full fit, T_C's included, from one policy
+    fitted first on the union of all partitions' data, so that a partition with few
+    demonstrations starts from what the others share; one more fit each time). The
+    budget-bound refits of ``warm_updates`` are unchanged."""
     hidden: tuple[int, ...] = (64, 64)
     min_updates: int = 600
     """At least this many gradient steps per policy fit (small partitions get more epochs)."""
@@ -81,5 +90,10 @@ class LearnerConfig:
             raise ValueError(f"epochs must be >= 1, got {self.epochs!r}")
         if self.memory not in MEMORIES:
             raise ValueError(f"memory must be one of {', '.join(MEMORIES)}, got {self.memory!r}")
+        if self.partition_init not in PARTITION_INITS:
+            raise ValueError(
+                f"partition_init must be one of {', '.join(PARTITION_INITS)}, "
+                f"got {self.partition_init!r}"
+            )
         if int(self.warm_updates) < 0:
             raise ValueError(f"warm_updates must be >= 0, got {self.warm_updates!r}")

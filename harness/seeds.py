@@ -88,19 +88,25 @@ def sweep_eval_seeds(seed: int, n_eval: int) -> list[int]:
 DEVELOPMENT_SEEDS: dict[str, tuple[int, ...]] = {
     "tournament": tuple(range(60, 69)),
     "sweep": (0, 1, 2),
+    "sweep-pooled": (0, 1, 2, *range(50, 57)),
 }
 """Seeds on which constants were chosen, per experiment: the game's defaults (memory, warm
 updates, the strategies' bounds and arms, DAgger) on 60-62 and the best response's probe
 and the paper rule's upper bound on 60-68, so that the default tournament's seeds 0-9
 report; the defence's and the attack's constants (quantiles, beta_mid, the curve's action
 weight, flip fraction) on the sweep's default seeds 0-2, which
-therefore are the quick run and not a confirmation."""
+therefore are the quick run and not a confirmation. ``sweep-pooled``: where the learner's
+pooled start (``--partition-init pooled``) was found and compared with T_C's (sigma 0,
+0.54 and 0.81, both attack forms); the option has no constant of its own."""
 CONFIRMATION_SEEDS: dict[str, tuple[int, ...]] = {
     "tournament": tuple(range(10, 20)),
     "sweep": tuple(range(20, 30)),
     "tournament-fresh": tuple(range(30, 40)),
+    "sweep-pooled": tuple(range(40, 50)),
 }
 """Seeds of the headline runs, disjoint from every development seed; the constants were
 frozen before these runs and not changed after. ``tournament-fresh``: a second set for the
 game, first used after the paper rule's bound was changed on the development seeds (a
-change looked for because of what seed 19 of the first set showed)."""
+change looked for because of what seed 19 of the first set showed). ``sweep-pooled``: the
+sweep with ``--partition-init pooled``, first run after that choice was frozen on its
+development seeds."""

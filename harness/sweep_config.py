@@ -8,7 +8,7 @@ from typing import Any
 
 from components.attacks import ATTACKS, check_locality, check_sigma
 from components.experts import load_expert
-from components.learner_config import LearnerConfig
+from components.learner_config import PARTITION_INITS, LearnerConfig
 from components.types import ActorConfig
 from harness.paper import PAPER_SIGMAS
 from harness.seeds import EVAL_BLOCK, MAX_SET_SIZE, check_seeds
@@ -68,6 +68,10 @@ class SweepConfig:
     contiguous window inside one of the learner's partitions (the paper's footnote 2)."""
     min_updates: int = 600
     """At least this many gradient steps per behaviour-cloning fit."""
+    partition_init: str = "trusted"
+    """Where the learner's full fits of its partition policies start: ``trusted`` (T_C's
+    policy of the partition, Algorithm 1) or ``pooled`` (one policy fitted first on every
+    partition's data; see LearnerConfig.partition_init)."""
     workers: int = 2
     """Learner actors (each uses one CPU), and the CPUs of the local Ray instance."""
     address: str = ""
@@ -104,6 +108,11 @@ class SweepConfig:
         if not (0.0 < self.flip_frac <= 1.0):
             raise ValueError(f"flip_frac must be in (0, 1], got {self.flip_frac!r}")
         check_locality(self.locality)
+        if self.partition_init not in PARTITION_INITS:
+            raise ValueError(
+                f"partition_init must be one of {', '.join(PARTITION_INITS)}, "
+                f"got {self.partition_init!r}"
+            )
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
         if self.expert != "heuristic" and not self.expert.startswith("sb3:"):
@@ -120,7 +129,11 @@ class SweepConfig:
             locality=self.locality,
             n_pool=self.n_trajectories,
             n_trusted=self.n_trusted,
-            learner=LearnerConfig(epochs=self.epochs, min_updates=self.min_updates),
+            learner=LearnerConfig(
+                epochs=self.epochs,
+                min_updates=self.min_updates,
+                partition_init=self.partition_init,
+            ),
         )
 
     @classmethod

@@ -79,6 +79,13 @@ SWEEP_OPTIONS = {
         "where an attack alters a trajectory: 'trajectory' (default: spread over all of it) "
         "or 'partition' (one contiguous window inside one of the learner's partitions)",
     ),
+    "partition_init": (
+        "--partition-init",
+        str,
+        "where the learner's full fits of its partition policies start: 'trusted' (default: "
+        "T_C's policy of the partition, Algorithm 1) or 'pooled' (one policy fitted first on "
+        "every partition's data)",
+    ),
     "workers": (
         "--workers",
         int,

@@ -192,3 +192,61 @@ def test_a_clone_learns_as_a_fresh_learner_and_leaves_its_source_alone(
     assert key == [(d.traj_id, d.partition, d.verdict, d.beta) for d in d_shared]
     after = [a for layer in base.policy.weights() for a in layer]
     assert all(np.array_equal(x, y) for x, y in zip(before, after, strict=True))
+
+
+def _same(p, q) -> bool:
+    """Whether two policies have identical weights."""
+    a, b = p.weights(), q.weights()
+    return len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+def test_pooled_init_fits_every_partition_from_one_policy_on_the_union(trusted, heuristic_pool):
+    """``partition_init="pooled"``: every full fit of the Pi_i (T_C's, then after an update)
+    starts from one policy fitted first on the union of all partitions' data, then fits
+    partition i's own data with Pi_i's usual seed and schedule."""
+    from components.training import train_bc, train_bc_many
+
+    cfg = dataclasses.replace(FAST, partition_init="pooled")
+    seed, n = 3, cfg.n_partitions
+
+    def expected(data):
+        union = [np.concatenate([d[k] for d in data]) for k in range(3)]
+        pooled = train_bc(
+            *union,
+            seed=seed * 101 + n,
+            epochs=cfg.epochs,
+            hidden=cfg.hidden,
+            min_updates=cfg.min_updates,
+        )
+        return train_bc_many(
+            data,
+            [pooled] * n,
+            seeds=[seed * 101 + i for i in range(n)],
+            epochs=cfg.epochs,
+            hidden=cfg.hidden,
+            min_updates=cfg.min_updates,
+        )
+
+    learner = DefendedLearner(trusted, cfg, seed=seed)
+    trusted_only = DefendedLearner(trusted, FAST, seed=seed)
+    data = [d.arrays() for d in learner.data]
+    for got, want, plain in zip(learner.base, expected(data), trusted_only.base, strict=True):
+        assert _same(got, want)
+        assert not _same(got, plain)
+    demos = heuristic_pool[30:34]
+    decisions = [
+        dataclasses.replace(d, verdict=Verdict.ACCEPT_HI, beta=1.0)
+        for d in learner.filter(demos, math.inf, math.inf)
+    ]
+    learner.update(demos, decisions)
+    data = [d.arrays() for d in learner.data]
+    assert sum(len(a) for a, _, _ in data) > sum(len(t) for t in trusted)  # the demos joined
+    for got, want in zip(learner.policies, expected(data), strict=True):
+        assert _same(got, want)
+
+
+def test_partition_init_must_be_known():
+    from components.learner_config import LearnerConfig
+
+    with pytest.raises(ValueError, match="partition_init must be one of trusted, pooled"):
+        LearnerConfig(partition_init="shared")

@@ -70,3 +70,11 @@ def test_sweep_records_every_seed_pool_even_without_a_clean_point(ray_session, t
     assert len(demos) == 2 * 12
     saved = json.loads((tmp_path / "rec" / "sweep.json").read_text())
     assert _without_seconds(saved["points"]) == _without_seconds(doc["points"])
+
+
+def test_partition_init_reaches_the_learner_actors():
+    """``--partition-init`` is the learner's: the sweep's actors are built with it."""
+    assert SweepConfig().actor_config().learner.partition_init == "trusted"
+    pooled = SweepConfig(partition_init="pooled").actor_config().learner
+    assert pooled.partition_init == "pooled"
+    assert (pooled.epochs, pooled.min_updates) == (SweepConfig().epochs, SweepConfig().min_updates)

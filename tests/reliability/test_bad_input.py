@@ -101,6 +101,7 @@ def test_bad_expert_model(command, name, needle, model_zips, tmp_path, capsys):
         (["sweep", "--sigmas", "0,-1"], "sigma must be in [0, 1]"),
         (["sweep", "--attack", "bogus"], "unknown attack 'bogus'"),
         (["sweep", "--n-trusted", "0"], "n_trusted must be in"),
+        (["sweep", "--partition-init", "bogus"], "partition_init must be one of trusted, pooled"),
     ],
 )
 def test_bad_values(argv, needle, tmp_path, capsys):
