@@ -49,7 +49,7 @@ class Run:
         return self.argv[0]
 
 
-_SWEEP10 = CONFIRMATION_SEEDS["sweep"]
+_SWEEP10 = CONFIRMATION_SEEDS["sweep-pooled"]
 _TOURN10 = CONFIRMATION_SEEDS["tournament"]
 _TOURN_FRESH = CONFIRMATION_SEEDS["tournament-fresh"]
 _HEADLINE_SWEEP = (

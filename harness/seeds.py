@@ -107,6 +107,7 @@ CONFIRMATION_SEEDS: dict[str, tuple[int, ...]] = {
 """Seeds of the headline runs, disjoint from every development seed; the constants were
 frozen before these runs and not changed after. ``tournament-fresh``: a second set for the
 game, first used after the paper rule's bound was changed on the development seeds (a
-change looked for because of what seed 19 of the first set showed). ``sweep-pooled``: the
-sweep with ``--partition-init pooled``, first run after that choice was frozen on its
-development seeds."""
+change looked for because of what seed 19 of the first set showed). ``sweep``: the
+headline sweeps of the learner before its pooled start (``--partition-init trusted``).
+``sweep-pooled``: the headline sweeps since, first run after the pooled start was chosen
+on its development seeds."""

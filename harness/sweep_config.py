@@ -68,10 +68,10 @@ class SweepConfig:
     contiguous window inside one of the learner's partitions (the paper's footnote 2)."""
     min_updates: int = 600
     """At least this many gradient steps per behaviour-cloning fit."""
-    partition_init: str = "trusted"
-    """Where the learner's full fits of its partition policies start: ``trusted`` (T_C's
-    policy of the partition, Algorithm 1) or ``pooled`` (one policy fitted first on every
-    partition's data; see LearnerConfig.partition_init)."""
+    partition_init: str = "pooled"
+    """Where the learner's full fits of its partition policies start: ``pooled`` (one
+    policy fitted first on every partition's data; see LearnerConfig.partition_init) or
+    ``trusted`` (T_C's policy of the partition, Algorithm 1 as written)."""
     workers: int = 2
     """Learner actors (each uses one CPU), and the CPUs of the local Ray instance."""
     address: str = ""

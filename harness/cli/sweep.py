@@ -82,9 +82,9 @@ SWEEP_OPTIONS = {
     "partition_init": (
         "--partition-init",
         str,
-        "where the learner's full fits of its partition policies start: 'trusted' (default: "
-        "T_C's policy of the partition, Algorithm 1) or 'pooled' (one policy fitted first on "
-        "every partition's data)",
+        "where the learner's full fits of its partition policies start: 'pooled' (default: "
+        "one policy fitted first on every partition's data) or 'trusted' (T_C's policy of "
+        "the partition, Algorithm 1 as written)",
     ),
     "workers": (
         "--workers",

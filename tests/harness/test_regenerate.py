@@ -12,7 +12,7 @@ def test_every_run_is_listed_with_its_command(capsys):
     assert main(["regenerate", "--list"]) == 0
     out = capsys.readouterr().out
     assert len(out.strip().splitlines()) == len(RUNS)
-    assert "--seeds 20,21,22,23,24,25,26,27,28,29" in out and "--locality partition" in out
+    assert "--seeds 40,41,42,43,44,45,46,47,48,49" in out and "--locality partition" in out
     with pytest.raises(ValueError, match="unknown run"):
         select(["nope"])
 

@@ -74,7 +74,8 @@ def test_sweep_records_every_seed_pool_even_without_a_clean_point(ray_session, t
 
 def test_partition_init_reaches_the_learner_actors():
     """``--partition-init`` is the learner's: the sweep's actors are built with it."""
-    assert SweepConfig().actor_config().learner.partition_init == "trusted"
-    pooled = SweepConfig(partition_init="pooled").actor_config().learner
-    assert pooled.partition_init == "pooled"
+    assert SweepConfig().actor_config().learner.partition_init == "pooled"
+    plain = SweepConfig(partition_init="trusted").actor_config().learner
+    assert plain.partition_init == "trusted"
+    pooled = SweepConfig().actor_config().learner
     assert (pooled.epochs, pooled.min_updates) == (SweepConfig().epochs, SweepConfig().min_updates)
