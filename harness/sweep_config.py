@@ -164,6 +164,8 @@ def config_of_recording(config: dict[str, Any], out: Path, runtime: dict[str, An
             f"{', '.join(unknown)}; it was made by another version"
         )
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in config.items()}
+    # a recording made before the pooled start existed was made with T_C's start
+    values.setdefault("partition_init", "trusted")
     return SweepConfig(**{**values, **runtime, "out": str(out), "overwrite": False})
 
 

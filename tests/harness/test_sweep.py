@@ -79,3 +79,19 @@ def test_partition_init_reaches_the_learner_actors():
     assert plain.partition_init == "trusted"
     pooled = SweepConfig().actor_config().learner
     assert (pooled.epochs, pooled.min_updates) == (SweepConfig().epochs, SweepConfig().min_updates)
+
+
+def test_a_resumed_sweep_keeps_the_start_its_recording_was_made_with(tmp_path):
+    """A recording's configuration without ``partition_init`` was written before the pooled
+    start existed, with T_C's start: resuming it must not switch to the new default."""
+    from harness.sweep_config import config_of_recording
+
+    recorded = {
+        k: list(v) if isinstance(v, tuple) else v
+        for k, v in dataclasses.asdict(SweepConfig.fast()).items()
+    }
+    assert config_of_recording(recorded, tmp_path, {}).partition_init == "pooled"
+    del recorded["partition_init"]
+    assert config_of_recording(recorded, tmp_path, {}).partition_init == "trusted"
+    recorded["partition_init"] = "pooled"
+    assert config_of_recording(recorded, tmp_path, {}).partition_init == "pooled"
