@@ -50,6 +50,7 @@ class Run:
 
 
 _SWEEP10 = CONFIRMATION_SEEDS["sweep-pooled"]
+_SWEEP_EARLIER = CONFIRMATION_SEEDS["sweep"]
 _TOURN10 = CONFIRMATION_SEEDS["tournament"]
 _TOURN_FRESH = CONFIRMATION_SEEDS["tournament-fresh"]
 _HEADLINE_SWEEP = (
@@ -87,6 +88,18 @@ RUNS: tuple[Run, ...] = (
         (*_HEADLINE_SWEEP, "--locality", "partition"),
         "headline sweep, localized attack (one window in one partition), confirmation seeds",
         25,
+    ),
+    Run(
+        "sweep-earlier-seeds",
+        (
+            "sweep",
+            *("--seeds", _seeds(_SWEEP_EARLIER)),
+            *("--sigmas", "0,0.54,0.81"),
+            *_HEADLINE_SWEEP[3:],
+        ),
+        "the headline sweep's command (whole trajectory; sigma 0, 0.54, 0.81) on the earlier "
+        "confirmation seeds 20-29",
+        6,
     ),
     Run("sweep-paper", ("sweep", "--n-trajectories", "1000"), "the paper-scale sweep", 40),
     Run("tournament", ("tournament",), "the default tournament (report seeds 0-9)", 12),
