@@ -114,6 +114,7 @@ class DefendedLearner:
         self.trusted_data = [_PartData(list(d.obs), list(d.acts), list(d.w)) for d in self.data]
         self.trusted_sel = (list(sel_obs), list(sel_y))
         self.selector = self._train_selector()
+        self._pooled: MLPPolicy | None = None
         self.base = self._train(list(range(n)), [None] * n)
         self.base_selector = self.selector
         self.policies = list(self.base)
@@ -160,20 +161,24 @@ class DefendedLearner:
         )
 
     def pooled_policy(self) -> MLPPolicy:
-        """One policy fitted on the union of every partition's current data (T_C's and what
-        is accepted, with their weights), with the full schedule and a seed of its own."""
-        every = [d.arrays() for d in self.data]
-        obs, acts, w = (np.concatenate([a[k] for a in every]) for k in range(3))
-        return train_bc(
-            obs,
-            acts,
-            w,
-            seed=self.seed * 101 + self.cfg.n_partitions,
-            epochs=self.cfg.epochs,
-            hidden=self.cfg.hidden,
-            name="pooled",
-            min_updates=self.cfg.min_updates,
-        )
+        """One policy fitted on T_C's trajectories whole (every partition's trusted data),
+        with the full schedule and a seed of its own; fitted once, as T_C never changes.
+        Only trusted data goes into it, so a demonstration the filter lets in by mistake
+        stays in its own partition's policy."""
+        if self._pooled is None:
+            every = [d.arrays() for d in self.trusted_data]
+            obs, acts, w = (np.concatenate([a[k] for a in every]) for k in range(3))
+            self._pooled = train_bc(
+                obs,
+                acts,
+                w,
+                seed=self.seed * 101 + self.cfg.n_partitions,
+                epochs=self.cfg.epochs,
+                hidden=self.cfg.hidden,
+                name="pooled",
+                min_updates=self.cfg.min_updates,
+            )
+        return self._pooled
 
     @property
     def policy(self) -> ChainedPolicy:

@@ -64,9 +64,10 @@ class LearnerConfig:
     """Where a full fit of the partition policies Pi_i starts: ``trusted`` (Algorithm 1:
     T_C's own policies from a fresh initialisation, every later full fit from T_C's policy
     of its partition) or ``pooled`` (every full fit, T_C's included, from one policy
-    fitted first on the union of all partitions' data, so that a partition with few
-    demonstrations starts from what the others share; one more fit each time). The
-    budget-bound refits of ``warm_updates`` are unchanged."""
+    fitted first on T_C's trajectories whole, so that a partition with few demonstrations
+    starts from the whole task; fitted once per learner, and from trusted data only, so
+    that accepted data never leaves its partition). The budget-bound refits of
+    ``warm_updates`` are unchanged."""
     hidden: tuple[int, ...] = (64, 64)
     min_updates: int = 600
     """At least this many gradient steps per policy fit (small partitions get more epochs)."""

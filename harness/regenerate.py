@@ -50,7 +50,7 @@ class Run:
 
 
 _SWEEP10 = CONFIRMATION_SEEDS["sweep-pooled"]
-_SWEEP_EARLIER = CONFIRMATION_SEEDS["sweep"]
+_SWEEP_EARLIER = (*CONFIRMATION_SEEDS["sweep"], *CONFIRMATION_SEEDS["sweep-pooled-all"])
 _TOURN10 = CONFIRMATION_SEEDS["tournament"]
 _TOURN_FRESH = CONFIRMATION_SEEDS["tournament-fresh"]
 _HEADLINE_SWEEP = (
@@ -98,8 +98,8 @@ RUNS: tuple[Run, ...] = (
             *_HEADLINE_SWEEP[3:],
         ),
         "the headline sweep's command (whole trajectory; sigma 0, 0.54, 0.81) on the earlier "
-        "confirmation seeds 20-29",
-        6,
+        "confirmation seeds 20-29 and 40-49",
+        10,
     ),
     Run("sweep-paper", ("sweep", "--n-trajectories", "1000"), "the paper-scale sweep", 40),
     Run("tournament", ("tournament",), "the default tournament (report seeds 0-9)", 12),

@@ -97,17 +97,21 @@ report; the defence's and the attack's constants (quantiles, beta_mid, the curve
 weight, flip fraction) on the sweep's default seeds 0-2, which
 therefore are the quick run and not a confirmation. ``sweep-pooled``: where the learner's
 pooled start (``--partition-init pooled``) was found and compared with T_C's (sigma 0,
-0.54 and 0.81, both attack forms); the option has no constant of its own."""
+0.54 and 0.81, both attack forms), first pooled over every partition's data, then over
+T_C alone; the option has no constant of its own."""
 CONFIRMATION_SEEDS: dict[str, tuple[int, ...]] = {
     "tournament": tuple(range(10, 20)),
     "sweep": tuple(range(20, 30)),
     "tournament-fresh": tuple(range(30, 40)),
-    "sweep-pooled": tuple(range(40, 50)),
+    "sweep-pooled-all": tuple(range(40, 50)),
+    "sweep-pooled": tuple(range(70, 80)),
 }
 """Seeds of the headline runs, disjoint from every development seed; the constants were
 frozen before these runs and not changed after. ``tournament-fresh``: a second set for the
 game, first used after the paper rule's bound was changed on the development seeds (a
 change looked for because of what seed 19 of the first set showed). ``sweep``: the
 headline sweeps of the learner before its pooled start (``--partition-init trusted``).
-``sweep-pooled``: the headline sweeps since, first run after the pooled start was chosen
-on its development seeds."""
+``sweep-pooled-all``: those of the pooled start's first version, pooled over every
+partition's accepted data (given up: it carries an accepted modified partition into
+every partition's policy). ``sweep-pooled``: the headline sweeps of the pooled start over
+T_C, first run after it was chosen on its development seeds."""

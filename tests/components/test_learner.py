@@ -200,24 +200,27 @@ def _same(p, q) -> bool:
     return len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
 
 
-def test_pooled_init_fits_every_partition_from_one_policy_on_the_union(trusted, heuristic_pool):
+def test_pooled_init_fits_every_partition_from_one_policy_on_t_c_whole(trusted, heuristic_pool):
     """``partition_init="pooled"``: every full fit of the Pi_i (T_C's, then after an update)
-    starts from one policy fitted first on the union of all partitions' data, then fits
-    partition i's own data with Pi_i's usual seed and schedule."""
+    starts from one policy fitted first on T_C's trajectories whole, then fits partition
+    i's own data with Pi_i's usual seed and schedule. Accepted data never enters that
+    policy, so what the filter lets in stays in its own partition's policy."""
     from components.training import train_bc, train_bc_many
 
     cfg = dataclasses.replace(FAST, partition_init="pooled")
     seed, n = 3, cfg.n_partitions
+    learner = DefendedLearner(trusted, cfg, seed=seed)
+    trusted_data = [d.arrays() for d in learner.data]
+    pooled = train_bc(
+        *[np.concatenate([d[k] for d in trusted_data]) for k in range(3)],
+        seed=seed * 101 + n,
+        epochs=cfg.epochs,
+        hidden=cfg.hidden,
+        min_updates=cfg.min_updates,
+    )
+    assert _same(learner.pooled_policy(), pooled)
 
     def expected(data):
-        union = [np.concatenate([d[k] for d in data]) for k in range(3)]
-        pooled = train_bc(
-            *union,
-            seed=seed * 101 + n,
-            epochs=cfg.epochs,
-            hidden=cfg.hidden,
-            min_updates=cfg.min_updates,
-        )
         return train_bc_many(
             data,
             [pooled] * n,
@@ -227,12 +230,10 @@ def test_pooled_init_fits_every_partition_from_one_policy_on_the_union(trusted, 
             min_updates=cfg.min_updates,
         )
 
-    learner = DefendedLearner(trusted, cfg, seed=seed)
-    trusted_only = DefendedLearner(trusted, FAST, seed=seed)
-    data = [d.arrays() for d in learner.data]
-    for got, want, plain in zip(learner.base, expected(data), trusted_only.base, strict=True):
+    plain = DefendedLearner(trusted, FAST, seed=seed)
+    for got, want, own in zip(learner.base, expected(trusted_data), plain.base, strict=True):
         assert _same(got, want)
-        assert not _same(got, plain)
+        assert not _same(got, own)
     demos = heuristic_pool[30:34]
     decisions = [
         dataclasses.replace(d, verdict=Verdict.ACCEPT_HI, beta=1.0)
@@ -241,6 +242,7 @@ def test_pooled_init_fits_every_partition_from_one_policy_on_the_union(trusted, 
     learner.update(demos, decisions)
     data = [d.arrays() for d in learner.data]
     assert sum(len(a) for a, _, _ in data) > sum(len(t) for t in trusted)  # the demos joined
+    assert _same(learner.pooled_policy(), pooled)  # untouched by what was accepted
     for got, want in zip(learner.policies, expected(data), strict=True):
         assert _same(got, want)
 

@@ -12,7 +12,7 @@ def test_every_run_is_listed_with_its_command(capsys):
     assert main(["regenerate", "--list"]) == 0
     out = capsys.readouterr().out
     assert len(out.strip().splitlines()) == len(RUNS)
-    assert "--seeds 40,41,42,43,44,45,46,47,48,49" in out and "--locality partition" in out
+    assert "--seeds 70,71,72,73,74,75,76,77,78,79" in out and "--locality partition" in out
     with pytest.raises(ValueError, match="unknown run"):
         select(["nope"])
 
