@@ -112,6 +112,6 @@ game, first used after the paper rule's bound was changed on the development see
 change looked for because of what seed 19 of the first set showed). ``sweep``: the
 headline sweeps of the learner before its pooled start (``--partition-init trusted``).
 ``sweep-pooled-all``: those of the pooled start's first version, pooled over every
-partition's accepted data (given up: it carries an accepted modified partition into
-every partition's policy). ``sweep-pooled``: the headline sweeps of the pooled start over
+partition's accepted data (replaced by the pooled start over T_C alone, which keeps
+accepted data in its own partition's policy). ``sweep-pooled``: the headline sweeps of the pooled start over
 T_C, first run after it was chosen on its development seeds."""

@@ -70,7 +70,7 @@ class SweepConfig:
     """At least this many gradient steps per behaviour-cloning fit."""
     partition_init: str = "pooled"
     """Where the learner's full fits of its partition policies start: ``pooled`` (one
-    policy fitted first on every partition's data; see LearnerConfig.partition_init) or
+    policy fitted first on T_C's trajectories whole; see LearnerConfig.partition_init) or
     ``trusted`` (T_C's policy of the partition, Algorithm 1 as written)."""
     workers: int = 2
     """Learner actors (each uses one CPU), and the CPUs of the local Ray instance."""

@@ -83,7 +83,7 @@ SWEEP_OPTIONS = {
         "--partition-init",
         str,
         "where the learner's full fits of its partition policies start: 'pooled' (default: "
-        "one policy fitted first on every partition's data) or 'trusted' (T_C's policy of "
+        "one policy fitted first on T_C's trajectories whole) or 'trusted' (T_C's policy of "
         "the partition, Algorithm 1 as written)",
     ),
     "workers": (
