@@ -81,9 +81,9 @@ def test_the_readme_is_what_docs_gives():
 
 def test_a_hand_edit_of_a_generated_number_is_caught():
     text = _text(README)
-    row = "| 0.81 | localized | 224.1 [215.0, 233.3] |"
+    row = "| 0.81 | localized | 228.4 [220.0, 236.9] |"
     assert text.count(row) == 1
-    edited = text.replace(row, "| 0.81 | localized | 242.1 [215.0, 233.3] |")
+    edited = text.replace(row, "| 0.81 | localized | 248.2 [220.0, 236.9] |")
     assert render_readme(edited, REPO / "docs") == text != edited
 
 
@@ -119,40 +119,40 @@ _CASES = {
     "headline variant": (
         "sweep-localized-10seeds/sweep.json",
         _set("over_seeds", (0.81, "oracle"), "mean", 230.04),
-        "240.0 [236.8, 243.3]",
-        "230.0 [236.8, 243.3]",
+        "231.3 [222.3, 240.3]",
+        "230.0 [222.3, 240.3]",
     ),
     "headline trusted-only no longer as clean": (
         "sweep-10seeds/sweep.json",
         _set("over_seeds", (0.54, "trusted-only"), "mean", 170.0),
-        "210.8",
-        "170.0 [191.5, 230.1]",
+        "222.1",
+        "170.0 [207.2, 236.9]",
     ),
     "headline paired difference": (
         "sweep-10seeds/sweep.json",
         _set("paired", (0.54, "defended", "no-defence"), "mean", 300.0),
-        "+337.5 [273.0, 402.0]",
-        "+300.0 [273.0, 402.0]",
+        "+368.7 [283.5, 454.0]",
+        "+300.0 [283.5, 454.0]",
     ),
     "table 1 pooled max": (
         "sweep-10seeds/sweep.json",
         lambda d: next(
             p for p in d["points"] if p["sigma"] == 0.27 and p["learner"] == "no-defence"
         ).__setitem__("max", 400.0),
-        "323.2",
+        "321.1",
         "400.0",
     ),
     "paper scale": (
         "sweep-paper/sweep.json",
         _set("over_seeds", (0.27, "oracle"), "ci95", [1.0, 2.0]),
-        "233.8 [219.9, 247.8]",
-        "233.8 [1.0, 2.0]",
+        "228.9 [211.6, 246.1]",
+        "228.9 [1.0, 2.0]",
     ),
     "partition repair": (
         "sweep-localized-10seeds/sweep.json",
         _set("detection", (0.36, "defended"), "recall", 0.5),
-        "0.556 / 0.710 / 0.165",
-        "0.556 / 0.500 / 0.165",
+        "0.314 / 0.895 / 0.134",
+        "0.314 / 0.500 / 0.134",
     ),
 }
 
@@ -230,7 +230,7 @@ def test_a_new_learner_variant_adds_a_headline_column_in_the_order_of_learners(
     col = 2 + at  # sigma, attack form, then the variants (all of them in the docs)
     assert after[0][col - 1 : col + 2] == ["partition-rule", "variant-y", known[at]]
     assert [row[:col] + row[col + 1 :] for row in after] == before
-    assert after[1][col] == "234.5 [225.9, 241.1]"  # defended's mean + 1 at sigma 0
+    assert after[1][col] == "234.2 [227.8, 238.5]"  # defended's mean + 1 at sigma 0
 
 
 def test_a_variant_not_in_learners_comes_after_them(tmp_path):
@@ -241,7 +241,7 @@ def test_a_variant_not_in_learners_comes_after_them(tmp_path):
     col = before[0].index("defended - trusted-only")
     assert after[0][col - 1 : col + 2] == ["oracle", "variant-x", "defended - trusted-only"]
     assert [row[:col] + row[col + 1 :] for row in after] == before
-    assert after[3][col] == "228.9 [223.4, 236.4]"  # defended's mean - 1 at sigma 0.81
+    assert after[3][col] == "225.3 [218.3, 234.3]"  # defended's mean - 1 at sigma 0.81
 
 
 # --- (d) bad markers
