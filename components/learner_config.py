@@ -5,12 +5,20 @@ from __future__ import annotations
 import dataclasses
 import math
 
-__all__ = ["MEMORIES", "PARTITION_INITS", "LearnerConfig"]
+__all__ = ["MEMORIES", "PARTITION_INITS", "LearnerConfig", "check_partition_init"]
 
 MEMORIES = ("aggregate", "redecide")
 """How a learner carries demonstrations across the rounds of a game (LearnerConfig.memory)."""
 PARTITION_INITS = ("trusted", "pooled")
 """Where a full fit of the partition policies starts (LearnerConfig.partition_init)."""
+
+
+def check_partition_init(name: str) -> None:
+    """``name`` must be one of :data:`PARTITION_INITS`."""
+    if name not in PARTITION_INITS:
+        raise ValueError(
+            f"partition_init must be one of {', '.join(PARTITION_INITS)}, got {name!r}"
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,10 +99,6 @@ class LearnerConfig:
             raise ValueError(f"epochs must be >= 1, got {self.epochs!r}")
         if self.memory not in MEMORIES:
             raise ValueError(f"memory must be one of {', '.join(MEMORIES)}, got {self.memory!r}")
-        if self.partition_init not in PARTITION_INITS:
-            raise ValueError(
-                f"partition_init must be one of {', '.join(PARTITION_INITS)}, "
-                f"got {self.partition_init!r}"
-            )
+        check_partition_init(self.partition_init)
         if int(self.warm_updates) < 0:
             raise ValueError(f"warm_updates must be >= 0, got {self.warm_updates!r}")

@@ -53,12 +53,12 @@ _SWEEP10 = CONFIRMATION_SEEDS["sweep-pooled"]
 _SWEEP_EARLIER = (*CONFIRMATION_SEEDS["sweep"], *CONFIRMATION_SEEDS["sweep-pooled-all"])
 _TOURN10 = CONFIRMATION_SEEDS["tournament"]
 _TOURN_FRESH = CONFIRMATION_SEEDS["tournament-fresh"]
-_HEADLINE_SWEEP = (
-    "sweep",
-    *("--seeds", _seeds(_SWEEP10)),
+_HEADLINE_OPTIONS = (
     *("--cost-attacks", "reward-gradient"),
     *("--learners", ",".join(LEARNERS)),
 )
+"""What every headline sweep's command gives besides its seeds (and sigmas)."""
+_HEADLINE_SWEEP = ("sweep", *("--seeds", _seeds(_SWEEP10)), *_HEADLINE_OPTIONS)
 """The 10-seed headline sweep's command (every learner variant, the repair one included)."""
 
 
@@ -95,7 +95,7 @@ RUNS: tuple[Run, ...] = (
             "sweep",
             *("--seeds", _seeds(_SWEEP_EARLIER)),
             *("--sigmas", "0,0.54,0.81"),
-            *_HEADLINE_SWEEP[3:],
+            *_HEADLINE_OPTIONS,
         ),
         "the headline sweep's command (whole trajectory; sigma 0, 0.54, 0.81) on the earlier "
         "confirmation seeds 20-29 and 40-49",

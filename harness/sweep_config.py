@@ -8,7 +8,7 @@ from typing import Any
 
 from components.attacks import ATTACKS, check_locality, check_sigma
 from components.experts import load_expert
-from components.learner_config import PARTITION_INITS, LearnerConfig
+from components.learner_config import LearnerConfig, check_partition_init
 from components.types import ActorConfig
 from harness.paper import PAPER_SIGMAS
 from harness.seeds import EVAL_BLOCK, MAX_SET_SIZE, check_seeds
@@ -108,11 +108,7 @@ class SweepConfig:
         if not (0.0 < self.flip_frac <= 1.0):
             raise ValueError(f"flip_frac must be in (0, 1], got {self.flip_frac!r}")
         check_locality(self.locality)
-        if self.partition_init not in PARTITION_INITS:
-            raise ValueError(
-                f"partition_init must be one of {', '.join(PARTITION_INITS)}, "
-                f"got {self.partition_init!r}"
-            )
+        check_partition_init(self.partition_init)
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
         if self.expert != "heuristic" and not self.expert.startswith("sb3:"):
