@@ -235,10 +235,19 @@ class DefendedLearner:
         match: str,
     ) -> list[PartitionDecision]:
         out = []
+        # the count of rejected partitions is part of the demonstration-level check: off with it
+        max_rejected = self.cfg.demo_max_rejected if math.isfinite(demo_thr) else None
         for d, t in enumerate(demos):
             b = partition_bounds(len(t), self.cfg.n_partitions)
             rule = decide_demonstration(
-                o[d], f[d], o_thr, f_thr, demo_thr, self.cfg.beta_hi, self.cfg.beta_mid
+                o[d],
+                f[d],
+                o_thr,
+                f_thr,
+                demo_thr,
+                self.cfg.beta_hi,
+                self.cfg.beta_mid,
+                max_rejected=max_rejected,
             )
             for i, (verdict, beta) in enumerate(rule):
                 out.append(

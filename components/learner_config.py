@@ -56,6 +56,12 @@ class LearnerConfig:
     """Quantile of T_C's held-out demonstration-level occupancy (the mean o over a
     trajectory's partitions) above which a demonstration is rejected whole under the
     default thresholds (None: no demonstration-level check)."""
+    demo_max_rejected: int | None = None
+    """Part of the demonstration-level check (on whenever its threshold is finite): a
+    demonstration of which Algorithm 1's per-partition rule rejects more than this many
+    partitions is rejected whole (None: no such count). 1 follows the paper's footnote 2,
+    a modification inside one partition: a demonstration with two partitions out of line is
+    taken as modified beyond one, not as a clean one with one bad part."""
     epochs: int = 15
     """Behaviour-cloning epochs per update."""
     memory: str = "aggregate"
@@ -93,6 +99,13 @@ class LearnerConfig:
             )
         if self.demo_quantile is not None and not (0.0 < float(self.demo_quantile) <= 1.0):
             raise ValueError(f"demo_quantile must be in (0, 1] or None, got {self.demo_quantile!r}")
+        if self.demo_max_rejected is not None and not (
+            0 <= int(self.demo_max_rejected) < int(self.n_partitions)
+        ):
+            raise ValueError(
+                f"demo_max_rejected must be in [0, n_partitions) or None, got "
+                f"{self.demo_max_rejected!r}"
+            )
         if int(self.n_bins) < 1:
             raise ValueError(f"n_bins must be >= 1, got {self.n_bins!r}")
         if int(self.epochs) < 1:

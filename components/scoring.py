@@ -31,7 +31,10 @@ Decision (Algorithm 1)
     demonstration-level occupancy (the mean o of its partitions) is at or above the
     ``demo_quantile`` quantile (default 0.9) of the same statistic of T_C's held-out
     trajectories (:meth:`PartitionScorer.clean_demo_threshold`) is rejected whole, every
-    partition getting REJECT. A single partition's o rests on ~40 steps and a pi_C fitted on
+    partition getting REJECT; so is one of which the per-partition rule rejects more than
+    ``demo_max_rejected`` partitions, when that is set (the paper's footnote 2 has a
+    modification stay inside one partition, so that a demonstration with more than one
+    partition out of line is not a clean demonstration with one bad part). A single partition's o rests on ~40 steps and a pi_C fitted on
     a handful of trajectories, so clean and modified partitions overlap; averaged over a
     whole demonstration the overlap nearly vanishes (AUC 0.99 vs 0.88-0.96 per partition on
     the default sweep). Explicit thresholds (``filter(demos, o_thr, f_thr)``) skip this
@@ -102,13 +105,19 @@ def decide_demonstration(
     demo_thr: float,
     beta_hi: float,
     beta_mid: float,
+    max_rejected: int | None = None,
 ) -> list[tuple[Verdict, float]]:
     """The rule for every partition of one demonstration (its scores ``o``, ``f``, shape
     (N,)): :func:`decide` on each, unless the demonstration-level occupancy (the mean of
-    ``o``) is at or above ``demo_thr``, which rejects the demonstration whole."""
+    ``o``) is at or above ``demo_thr``, or (``max_rejected`` not None) :func:`decide`
+    rejects more than ``max_rejected`` of its partitions; either rejects the demonstration
+    whole."""
     if bool(np.mean(o) >= demo_thr):
         return [(Verdict.REJECT, 0.0)] * len(o)
-    return [decide(oi, fi, o_thr, f_thr, beta_hi, beta_mid) for oi, fi in zip(o, f, strict=True)]
+    rule = [decide(oi, fi, o_thr, f_thr, beta_hi, beta_mid) for oi, fi in zip(o, f, strict=True)]
+    if max_rejected is not None and sum(v is Verdict.REJECT for v, _ in rule) > max_rejected:
+        return [(Verdict.REJECT, 0.0)] * len(o)
+    return rule
 
 
 class PartitionScorer:

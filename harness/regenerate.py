@@ -49,8 +49,12 @@ class Run:
         return self.argv[0]
 
 
-_SWEEP10 = CONFIRMATION_SEEDS["sweep-pooled"]
-_SWEEP_EARLIER = (*CONFIRMATION_SEEDS["sweep"], *CONFIRMATION_SEEDS["sweep-pooled-all"])
+_SWEEP_HEADLINE = CONFIRMATION_SEEDS["sweep-reject-count"]
+_SWEEP_EARLIER = (
+    *CONFIRMATION_SEEDS["sweep"],
+    *CONFIRMATION_SEEDS["sweep-pooled-all"],
+    *CONFIRMATION_SEEDS["sweep-pooled"],
+)
 _TOURN10 = CONFIRMATION_SEEDS["tournament"]
 _TOURN_FRESH = CONFIRMATION_SEEDS["tournament-fresh"]
 _HEADLINE_OPTIONS = (
@@ -58,8 +62,8 @@ _HEADLINE_OPTIONS = (
     *("--learners", ",".join(LEARNERS)),
 )
 """What every headline sweep's command gives besides its seeds (and sigmas)."""
-_HEADLINE_SWEEP = ("sweep", *("--seeds", _seeds(_SWEEP10)), *_HEADLINE_OPTIONS)
-"""The 10-seed headline sweep's command (every learner variant, the repair one included)."""
+_HEADLINE_SWEEP = ("sweep", *("--seeds", _seeds(_SWEEP_HEADLINE)), *_HEADLINE_OPTIONS)
+"""The headline sweep's command (every learner variant, the repair one included)."""
 
 
 def _best_response(seeds: Sequence[int]) -> tuple[str, ...]:
@@ -78,16 +82,16 @@ def _best_response(seeds: Sequence[int]) -> tuple[str, ...]:
 RUNS: tuple[Run, ...] = (
     Run("sweep", ("sweep",), "the quick sweep: defaults, development seeds 0-2", 10),
     Run(
-        "sweep-10seeds",
+        "sweep-headline",
         _HEADLINE_SWEEP,
-        "headline sweep, whole-trajectory attack, confirmation seeds",
-        25,
+        "headline sweep, whole-trajectory attack, confirmation seeds 80-99",
+        18,
     ),
     Run(
-        "sweep-localized-10seeds",
+        "sweep-localized-headline",
         (*_HEADLINE_SWEEP, "--locality", "partition"),
-        "headline sweep, localized attack (one window in one partition), confirmation seeds",
-        25,
+        "headline sweep, localized attack (one window in one partition), confirmation seeds 80-99",
+        18,
     ),
     Run(
         "sweep-earlier-seeds",
@@ -98,8 +102,8 @@ RUNS: tuple[Run, ...] = (
             *_HEADLINE_OPTIONS,
         ),
         "the headline sweep's command (whole trajectory; sigma 0, 0.54, 0.81) on the earlier "
-        "confirmation seeds 20-29 and 40-49",
-        10,
+        "confirmation seeds 20-29, 40-49 and 70-79",
+        14,
     ),
     Run("sweep-paper", ("sweep", "--n-trajectories", "1000"), "the paper-scale sweep", 40),
     Run("tournament", ("tournament",), "the default tournament (report seeds 0-9)", 12),

@@ -89,6 +89,7 @@ DEVELOPMENT_SEEDS: dict[str, tuple[int, ...]] = {
     "tournament": tuple(range(60, 69)),
     "sweep": (0, 1, 2),
     "sweep-pooled": (0, 1, 2, *range(50, 57)),
+    "sweep-reject-count": (0, 1, 2, *range(50, 57)),
 }
 """Seeds on which constants were chosen, per experiment: the game's defaults (memory, warm
 updates, the strategies' bounds and arms, DAgger) on 60-62 and the best response's probe
@@ -98,13 +99,19 @@ weight, flip fraction) on the sweep's default seeds 0-2, which
 therefore are the quick run and not a confirmation. ``sweep-pooled``: where the learner's
 pooled start (``--partition-init pooled``) was found and compared with T_C's (sigma 0,
 0.54 and 0.81, both attack forms), first pooled over every partition's data, then over
-T_C alone; the option has no constant of its own."""
+T_C alone; the option has no constant of its own. ``sweep-reject-count``: where the
+demonstration-level count of rejected partitions (``--demo-max-rejected``) was compared
+with the mean-occupancy threshold alone, and with it alone or with that threshold at T_C's
+largest value (sigma 0 and 0.81, both attack forms). It was looked for because of seed 22
+of the held-out set ``sweep``, where four modified demonstrations passed the threshold
+with two or three of their partitions rejected."""
 CONFIRMATION_SEEDS: dict[str, tuple[int, ...]] = {
     "tournament": tuple(range(10, 20)),
     "sweep": tuple(range(20, 30)),
     "tournament-fresh": tuple(range(30, 40)),
     "sweep-pooled-all": tuple(range(40, 50)),
     "sweep-pooled": tuple(range(70, 80)),
+    "sweep-reject-count": tuple(range(80, 100)),
 }
 """Seeds of the headline runs, disjoint from every development seed; the constants were
 frozen before these runs and not changed after. ``tournament-fresh``: a second set for the
@@ -113,5 +120,8 @@ change looked for because of what seed 19 of the first set showed). ``sweep``: t
 headline sweeps of the learner before its pooled start (``--partition-init trusted``).
 ``sweep-pooled-all``: those of the pooled start's first version, pooled over every
 partition's accepted data (replaced by the pooled start over T_C alone, which keeps
-accepted data in its own partition's policy). ``sweep-pooled``: the headline sweeps of the pooled start over
-T_C, first run after it was chosen on its development seeds."""
+accepted data in its own partition's policy). ``sweep-pooled``: the headline sweeps of the
+pooled start over T_C, first run after it was chosen on its development seeds.
+``sweep-reject-count``: the headline sweeps of the learner with the count of rejected
+partitions, 20 seeds never used by any run before them (set at 20 before the run: on 70-79
+even the oracle's margin over trusted-only had a 10-seed interval across 0)."""

@@ -15,6 +15,9 @@ from harness.seeds import EVAL_BLOCK, MAX_SET_SIZE, check_seeds
 
 __all__ = ["DEFAULT_LEARNERS", "LEARNERS", "RESUMABLE", "SweepConfig", "config_of_recording"]
 
+N_PARTS = LearnerConfig().n_partitions
+"""The sweep's learner's N (the sweep keeps Algorithm 1's default)."""
+
 LEARNERS = ("no-defence", "trusted-only", "defended", "partition-rule", "repair", "oracle")
 """The learner variants: BC on every demonstration, BC on T_C alone, Algorithm 1 with the
 demonstration-level check, Algorithm 1's per-partition rule alone, partition repair
@@ -72,6 +75,10 @@ class SweepConfig:
     """Where the learner's full fits of its partition policies start: ``pooled`` (one
     policy fitted first on T_C's trajectories whole; see LearnerConfig.partition_init) or
     ``trusted`` (T_C's policy of the partition, Algorithm 1 as written)."""
+    demo_max_rejected: int | None = 1
+    """The ``defended`` learner's demonstration-level check also rejects whole a
+    demonstration of which the per-partition rule rejects more than this many partitions
+    (None: only the mean-occupancy threshold; see LearnerConfig.demo_max_rejected)."""
     workers: int = 2
     """Learner actors (each uses one CPU), and the CPUs of the local Ray instance."""
     address: str = ""
@@ -109,6 +116,11 @@ class SweepConfig:
             raise ValueError(f"flip_frac must be in (0, 1], got {self.flip_frac!r}")
         check_locality(self.locality)
         check_partition_init(self.partition_init)
+        if self.demo_max_rejected is not None and not (0 <= self.demo_max_rejected < N_PARTS):
+            raise ValueError(
+                f"demo_max_rejected must be in [0, {N_PARTS}) or none, got "
+                f"{self.demo_max_rejected!r}"
+            )
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
         if self.expert != "heuristic" and not self.expert.startswith("sb3:"):
@@ -129,6 +141,7 @@ class SweepConfig:
                 epochs=self.epochs,
                 min_updates=self.min_updates,
                 partition_init=self.partition_init,
+                demo_max_rejected=self.demo_max_rejected,
             ),
         )
 
@@ -162,6 +175,8 @@ def config_of_recording(config: dict[str, Any], out: Path, runtime: dict[str, An
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in config.items()}
     # a recording made before the pooled start existed was made with T_C's start
     values.setdefault("partition_init", "trusted")
+    # and one made before the count of rejected partitions existed, without it
+    values.setdefault("demo_max_rejected", None)
     return SweepConfig(**{**values, **runtime, "out": str(out), "overwrite": False})
 
 

@@ -27,6 +27,19 @@ def _ints(text: str) -> tuple[int, ...]:
         ) from None
 
 
+NONE = "none"
+"""What ``--demo-max-rejected none`` parses to (None itself would read as not given)."""
+
+
+def _count_or_none(text: str) -> int | str:
+    if text.strip().lower() == NONE:
+        return NONE
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer or 'none', got {text!r}") from None
+
+
 def _names(text: str) -> tuple[str, ...]:
     return tuple(x for x in text.replace(",", " ").split() if x)
 
@@ -86,6 +99,13 @@ SWEEP_OPTIONS = {
         "one policy fitted first on T_C's trajectories whole) or 'trusted' (T_C's policy of "
         "the partition, Algorithm 1 as written)",
     ),
+    "demo_max_rejected": (
+        "--demo-max-rejected",
+        _count_or_none,
+        "the defended learner also rejects whole a demonstration of which the per-partition "
+        "rule rejects more than this many partitions (default 1; 'none': only the "
+        "demonstration-level occupancy threshold)",
+    ),
     "workers": (
         "--workers",
         int,
@@ -101,6 +121,7 @@ def run(args: argparse.Namespace) -> int:
     from harness.sweep import RESUMABLE, SweepConfig, run_sweep  # imports ray: after loopback_only
 
     given = {k: getattr(args, k) for k in SWEEP_OPTIONS if getattr(args, k) is not None}
+    given.update({k: None for k, v in given.items() if v == NONE})
     if args.resume:
         others = [SWEEP_OPTIONS[k][0] for k in given if k not in RESUMABLE] + [
             f

@@ -12,7 +12,7 @@ def test_every_run_is_listed_with_its_command(capsys):
     assert main(["regenerate", "--list"]) == 0
     out = capsys.readouterr().out
     assert len(out.strip().splitlines()) == len(RUNS)
-    assert "--seeds 70,71,72,73,74,75,76,77,78,79" in out and "--locality partition" in out
+    assert "--seeds " + ",".join(map(str, range(80, 100))) in out and "--locality partition" in out
     with pytest.raises(ValueError, match="unknown run"):
         select(["nope"])
 
