@@ -207,9 +207,13 @@ class DefendedLearner:
 
         ``demo_thr``: the demonstration-level threshold; by default T_C's under the default
         thresholds and none (inf) when ``o_thr`` / ``f_thr`` are given."""
+        # explicit thresholds alone: Algorithm 1's per-partition rule, no demonstration-level check
+        checked = (o_thr is None and f_thr is None) or demo_thr is not None
         o_thr, f_thr, demo_thr = self._thresholds_of(o_thr, f_thr, demo_thr)
         o, f = self.scorer.score(demos)
-        return self._decide(demos, o, f, o_thr, f_thr, demo_thr, round=round, match=match)
+        return self._decide(
+            demos, o, f, o_thr, f_thr, demo_thr, round=round, match=match, checked=checked
+        )
 
     def _thresholds_of(
         self, o_thr: float | None, f_thr: float | None, demo_thr: float | None
@@ -233,10 +237,12 @@ class DefendedLearner:
         *,
         round: int,
         match: str,
+        checked: bool = True,
     ) -> list[PartitionDecision]:
+        """Decisions from the scores; ``checked``: with the demonstration-level check's
+        count of rejected partitions (``demo_max_rejected``) as well as ``demo_thr``."""
         out = []
-        # the count of rejected partitions is part of the demonstration-level check: off with it
-        max_rejected = self.cfg.demo_max_rejected if math.isfinite(demo_thr) else None
+        max_rejected = self.cfg.demo_max_rejected if checked else None
         for d, t in enumerate(demos):
             b = partition_bounds(len(t), self.cfg.n_partitions)
             rule = decide_demonstration(

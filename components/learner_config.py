@@ -57,11 +57,12 @@ class LearnerConfig:
     trajectory's partitions) above which a demonstration is rejected whole under the
     default thresholds (None: no demonstration-level check)."""
     demo_max_rejected: int | None = None
-    """Part of the demonstration-level check (on whenever its threshold is finite): a
-    demonstration of which Algorithm 1's per-partition rule rejects more than this many
-    partitions is rejected whole (None: no such count). 1 follows the paper's footnote 2,
-    a modification inside one partition: a demonstration with two partitions out of line is
-    taken as modified beyond one, not as a clean one with one bad part."""
+    """Part of the demonstration-level check (made with the default thresholds, or whenever
+    a demonstration-level threshold is given, as in every round of a game): a demonstration
+    of which Algorithm 1's per-partition rule rejects more than this many partitions is
+    rejected whole (None: no such count). 1 follows the paper's footnote 2, a modification
+    inside one partition: a demonstration with two partitions out of line is taken as
+    modified beyond one, not as a clean one with one bad part."""
     epochs: int = 15
     """Behaviour-cloning epochs per update."""
     memory: str = "aggregate"

@@ -31,15 +31,16 @@ Decision (Algorithm 1)
     demonstration-level occupancy (the mean o of its partitions) is at or above the
     ``demo_quantile`` quantile (default 0.9) of the same statistic of T_C's held-out
     trajectories (:meth:`PartitionScorer.clean_demo_threshold`) is rejected whole, every
-    partition getting REJECT; so is one of which the per-partition rule rejects more than
-    ``demo_max_rejected`` partitions, when that is set (the paper's footnote 2 has a
-    modification stay inside one partition, so that a demonstration with more than one
-    partition out of line is not a clean demonstration with one bad part). A single partition's o rests on ~40 steps and a pi_C fitted on
-    a handful of trajectories, so clean and modified partitions overlap; averaged over a
+    partition getting REJECT. A single partition's o rests on ~40 steps and a pi_C fitted
+    on a handful of trajectories, so clean and modified partitions overlap; averaged over a
     whole demonstration the overlap nearly vanishes (AUC 0.99 vs 0.88-0.96 per partition on
-    the default sweep). Explicit thresholds (``filter(demos, o_thr, f_thr)``) skip this
-    check, meaning exactly Algorithm 1's per-partition rule, unless a ``demo_thr`` is given
-    too (the game's learner moves scale all three thresholds).
+    the default sweep). With ``demo_max_rejected`` set, so is a demonstration of which the
+    per-partition rule rejects more than that many partitions: the paper's footnote 2 has a
+    modification stay inside one partition, so that a demonstration with two partitions out
+    of line is not a clean demonstration with one bad part. Explicit thresholds
+    (``filter(demos, o_thr, f_thr)``) skip this check, meaning exactly Algorithm 1's
+    per-partition rule, unless a ``demo_thr`` is given too (the game's learner moves scale
+    all three thresholds).
 """
 
 from __future__ import annotations

@@ -304,9 +304,8 @@ class LearnerActor:
             policy, decisions = self._fresh(seed).clone().fit(demos)
         elif name == "partition-rule":  # the same thresholds, no demonstration-level check
             fresh = self._fresh(seed)
-            policy, decisions = fresh.clone().fit(
-                demos, *fresh.default_thresholds(), demo_thr=math.inf
-            )
+            # explicit thresholds alone: no demonstration-level check (threshold or count)
+            policy, decisions = fresh.clone().fit(demos, *fresh.default_thresholds())
         elif name == "repair":  # partition repair by disagreement with the demonstrations' own BC
             fresh = self._fresh(seed)
             decisions, _ = repair_decisions(demos, fresh.scorer, fresh.cfg, seed=seed)

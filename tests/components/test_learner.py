@@ -12,7 +12,7 @@ from components.experts import HeuristicExpert
 from components.learner import DefendedLearner
 from components.referee import oracle_decisions
 from components.scoring import PartitionScorer, decide
-from components.types import Modification, Trajectory, Verdict
+from components.types import Modification, Trajectory, Verdict, partition_bounds
 from tests.components.helpers import FAST
 
 
@@ -56,6 +56,51 @@ def test_demo_level_check_rejects_a_wrong_demonstration_whole(trusted, heuristic
     assert [(d.verdict, d.beta) for d in plain.filter(flipped)] == [
         (d.verdict, d.beta) for d in explicit
     ]
+
+
+def test_count_of_rejected_partitions_rejects_a_demonstration_whole(trusted, heuristic_pool):
+    """``demo_max_rejected`` = 1 (the mean-occupancy threshold off, to see the count alone):
+    under the default thresholds a demonstration of which the per-partition rule rejects two
+    or more partitions is rejected whole, and one with at most one keeps the rule's verdicts;
+    explicit thresholds alone are the rule itself; a game round (thresholds and a
+    demonstration-level threshold given) counts too."""
+    cfg = dataclasses.replace(FAST, demo_quantile=None, demo_max_rejected=1)
+    learner = DefendedLearner(trusted, cfg, seed=0)
+    clean = heuristic_pool[10:20]
+
+    def wrong_in(t, parts):  # every action wrong inside the given partitions
+        acts = np.asarray(t.acts).copy()
+        b = partition_bounds(len(t), cfg.n_partitions)
+        for i in parts:
+            acts[b[i] : b[i + 1]] = (acts[b[i] : b[i + 1]] + 2) % 4
+        return t.replace(acts=acts)
+
+    demos = [*clean, *(wrong_in(t, (1, 3)) for t in clean), *(wrong_in(t, (2,)) for t in clean)]
+    o_thr, f_thr = learner.default_thresholds()
+    rule = learner.filter(demos, o_thr, f_thr)  # explicit thresholds: the rule alone
+    assert [(d.verdict, d.beta) for d in rule] == [
+        decide(d.occupancy, d.frechet, o_thr, f_thr, 1.0, 0.25) for d in rule
+    ]
+    got = learner.filter(demos)
+    n = cfg.n_partitions
+    whole = 0
+    for k in range(len(demos)):
+        mine, its_rule = got[k * n : (k + 1) * n], rule[k * n : (k + 1) * n]
+        if sum(d.verdict is Verdict.REJECT for d in its_rule) > 1:
+            whole += 1
+            assert all(d.verdict is Verdict.REJECT and d.beta == 0.0 for d in mine)
+        else:
+            assert [(d.verdict, d.beta) for d in mine] == [(d.verdict, d.beta) for d in its_rule]
+    # the count rejects whole some demonstration of which the rule alone keeps a part
+    assert any(
+        any(d.accepted for d in rule[k * n : (k + 1) * n])
+        and not any(d.accepted for d in got[k * n : (k + 1) * n])
+        for k in range(10, 20)
+    )
+    assert whole < len(demos)  # one wrong partition or none: the others are kept
+    # a game round gives every threshold: the count applies there too
+    _, played, _ = learner.clone().play(demos, o_thr, f_thr, math.inf)
+    assert [(d.verdict, d.beta) for d in played] == [(d.verdict, d.beta) for d in got]
 
 
 @pytest.mark.parametrize("bad", [-1.0, float("nan")])

@@ -1,6 +1,7 @@
 """Partitions, the two distances of a partition and the decision rule (components.scoring)."""
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -49,9 +50,33 @@ def test_decide_demonstration(demo_thr, expected):
 
 
 @pytest.mark.parametrize(
+    ("o", "max_rejected", "whole"),
+    [
+        ([0.1, 0.9, 0.2, 0.8, 0.1], None, False),  # no count: the per-partition rule
+        ([0.1, 0.9, 0.2, 0.8, 0.1], 2, False),  # two rejected, two allowed
+        ([0.1, 0.9, 0.2, 0.8, 0.1], 1, True),  # two rejected, one allowed: rejected whole
+        ([0.1, 0.9, 0.2, 0.1, 0.1], 1, False),  # one bad partition: the others are kept
+        ([0.1, 0.9, 0.2, 0.1, 0.1], 0, True),
+        ([0.1, 0.1, 0.2, 0.1, 0.1], 0, False),  # nothing rejected
+    ],
+)
+def test_decide_demonstration_counts_rejected_partitions(o, max_rejected, whole):
+    """More than ``max_rejected`` partitions rejected by Algorithm 1's rule reject the
+    demonstration whole; otherwise the rule's verdicts stand (ACCEPT_MID ones included)."""
+    o, f = np.array(o), np.array([1.0, 9.0, 9.0, 6.0, 1.0])
+    rule = [decide(oi, fi, 0.5, 5.0, 1.0, 0.25) for oi, fi in zip(o, f, strict=True)]
+    got = decide_demonstration(o, f, 0.5, 5.0, math.inf, 1.0, 0.25, max_rejected=max_rejected)
+    assert got == ([(Verdict.REJECT, 0.0)] * 5 if whole else rule)
+    if not whole:
+        assert any(v is not Verdict.REJECT for v, _ in got)
+
+
+@pytest.mark.parametrize(
     "kw",
     [
         dict(n_partitions=0),
+        dict(demo_max_rejected=-1),
+        dict(demo_max_rejected=5),  # N = 5: a count of 5 could never be exceeded
         dict(beta_hi=-1.0),
         dict(beta_mid=float("nan")),
         dict(threshold_quantile=0.0),

@@ -16,10 +16,13 @@ def run(capsys, *argv):
 def test_fast_sweep_writes_everything(tmp_path, capsys):
     out = tmp_path / "sweep"
     code, stdout, _ = run(
-        capsys, "sweep", "--fast", "--out", str(out), "-q", "--learners", "no-defence,defended"
+        capsys,
+        *("sweep", "--fast", "--out", str(out), "-q", "--learners", "no-defence,defended"),
+        *("--demo-max-rejected", "none"),
     )
     assert code == 0, stdout
     doc = json.loads((out / "sweep.json").read_text())
+    assert doc["config"]["demo_max_rejected"] is None  # 'none' reached the run, not the default
     keys = {"sigma", "learner", "seed", "mean", "std", "median", "max", "min", "ci95", "episodes"}
     assert doc["points"] and all(keys <= set(p) for p in doc["points"])
     assert {p["learner"] for p in doc["points"]} == {"no-defence", "defended"}

@@ -8,6 +8,7 @@ import time
 
 import ray
 
+from components.learner_config import LearnerConfig
 from harness.sweep import SweepConfig, run_sweep
 from recordings.reader import open_recording
 
@@ -81,6 +82,24 @@ def test_partition_init_reaches_the_learner_actors():
     assert (pooled.epochs, pooled.min_updates) == (SweepConfig().epochs, SweepConfig().min_updates)
 
 
+def test_demo_max_rejected_reaches_the_learner_actors():
+    """``--demo-max-rejected`` is the learner's: 1 by default, none switches the count off;
+    the tournament's learner (LearnerConfig's default) has no count."""
+    assert SweepConfig().actor_config().learner.demo_max_rejected == 1
+    assert SweepConfig(demo_max_rejected=None).actor_config().learner.demo_max_rejected is None
+    assert SweepConfig(demo_max_rejected=3).actor_config().learner.demo_max_rejected == 3
+    assert LearnerConfig().demo_max_rejected is None
+
+
+def test_demo_max_rejected_option_parses_none_and_counts():
+    from harness.cli import build_parser
+
+    parse = build_parser().parse_args
+    assert parse(["sweep", "--demo-max-rejected", "none"]).demo_max_rejected == "none"
+    assert parse(["sweep", "--demo-max-rejected", "2"]).demo_max_rejected == 2
+    assert parse(["sweep"]).demo_max_rejected is None  # not given: the config's default
+
+
 def test_a_resumed_sweep_keeps_the_start_its_recording_was_made_with(tmp_path):
     """A recording's configuration without ``partition_init`` was written before the pooled
     start existed, with T_C's start: resuming it must not switch to the new default."""
@@ -95,3 +114,7 @@ def test_a_resumed_sweep_keeps_the_start_its_recording_was_made_with(tmp_path):
     assert config_of_recording(recorded, tmp_path, {}).partition_init == "trusted"
     recorded["partition_init"] = "pooled"
     assert config_of_recording(recorded, tmp_path, {}).partition_init == "pooled"
+    # one made before the count of rejected partitions existed was made without it
+    assert config_of_recording(recorded, tmp_path, {}).demo_max_rejected == 1
+    del recorded["demo_max_rejected"]
+    assert config_of_recording(recorded, tmp_path, {}).demo_max_rejected is None

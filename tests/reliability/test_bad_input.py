@@ -102,10 +102,21 @@ def test_bad_expert_model(command, name, needle, model_zips, tmp_path, capsys):
         (["sweep", "--attack", "bogus"], "unknown attack 'bogus'"),
         (["sweep", "--n-trusted", "0"], "n_trusted must be in"),
         (["sweep", "--partition-init", "bogus"], "partition_init must be one of trusted, pooled"),
+        (["sweep", "--demo-max-rejected", "5"], "demo_max_rejected must be in [0, 5) or none"),
     ],
 )
 def test_bad_values(argv, needle, tmp_path, capsys):
     run_bad(capsys, [*argv, "--out", tmp_path / "out"], needle, tmp_path)
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_count_that_is_not_one_is_an_argparse_error(tmp_path, capsys):
+    """``--demo-max-rejected two``: argparse's one-line usage error, exit code 2."""
+    with pytest.raises(SystemExit) as exit_:
+        main(["sweep", "--demo-max-rejected", "two", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exit_.value.code == 2
+    assert "expected an integer or 'none', got 'two'" in err[-1]
     assert not (tmp_path / "out").exists()
 
 
