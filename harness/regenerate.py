@@ -94,6 +94,34 @@ RUNS: tuple[Run, ...] = (
         18,
     ),
     Run(
+        "sweep-headline-no-count",
+        (
+            "sweep",
+            *("--seeds", _seeds(_SWEEP_HEADLINE)),
+            *("--sigmas", "0,0.54,0.81"),
+            *("--cost-attacks", "reward-gradient"),
+            *("--learners", "defended"),
+            *("--demo-max-rejected", "none"),
+        ),
+        "the headline's defended learner without the count of rejected partitions (whole "
+        "trajectory; sigma 0, 0.54, 0.81), paired with the headline by seed",
+        7,
+    ),
+    Run(
+        "sweep-localized-headline-no-count",
+        (
+            "sweep",
+            *("--seeds", _seeds(_SWEEP_HEADLINE)),
+            *("--sigmas", "0.54,0.81"),
+            *("--cost-attacks", "reward-gradient"),
+            *("--learners", "defended"),
+            *("--demo-max-rejected", "none"),
+            *("--locality", "partition"),
+        ),
+        "the same against the localized attack (sigma 0.54, 0.81)",
+        5,
+    ),
+    Run(
         "sweep-earlier-seeds",
         (
             "sweep",
