@@ -22,9 +22,10 @@ __all__ = ["TABLES", "Docs", "Table", "check_markers", "render", "render_readme"
 _TOURNAMENT = "tournament/results.json"
 _AGGREGATE = "tournament-aggregate/results.json"
 _FIGURE3 = "figure3/results.json"
-_SWEEP10 = "sweep-10seeds/sweep.json"
-_SWEEP10_REPORT = "sweep-10seeds/report.md"
-_LOCALIZED10 = "sweep-localized-10seeds/sweep.json"
+_HEADLINE = "sweep-headline/sweep.json"
+_HEADLINE_REPORT = "sweep-headline/report.md"
+_LOCALIZED = "sweep-localized-headline/sweep.json"
+_EARLIER = "sweep-earlier-seeds/sweep.json"
 _PAPER = "sweep-paper/sweep.json"
 _PAPER_REPORT = "sweep-paper/report.md"
 
@@ -301,11 +302,11 @@ def _variant_cells(
 
 
 _HEADLINE_ROWS: tuple[tuple[str, float], ...] = (
-    (_SWEEP10, 0.0),
-    (_SWEEP10, 0.54),
-    (_SWEEP10, 0.81),
-    (_LOCALIZED10, 0.54),
-    (_LOCALIZED10, 0.81),
+    (_HEADLINE, 0.0),
+    (_HEADLINE, 0.54),
+    (_HEADLINE, 0.81),
+    (_LOCALIZED, 0.54),
+    (_LOCALIZED, 0.81),
 )
 _HEADLINE_PAIRS = (
     ("defended", "trusted-only"),
@@ -412,9 +413,9 @@ def _paper(sigma: float, k: int) -> str:
 def _table1(d: Docs) -> list[str]:
     """Table 1, no defence, beside the paper's: the whole-trajectory 10-seed run's episodes
     of all seeds pooled (median and interval: from its report, see :func:`_report_table1`)."""
-    doc = d.json(_SWEEP10)
+    doc = d.json(_HEADLINE)
     pooled = _pooled(doc, "no-defence")
-    report = _report_table1(d, _SWEEP10_REPORT, doc, pooled)
+    report = _report_table1(d, _HEADLINE_REPORT, doc, pooled)
     head = ("sigma_adv", "average", "std", "median", "max", "min", "95% CI")
     lines = _header([*head, "paper average", "paper median"])
     for sigma in sorted(pooled):
@@ -478,12 +479,67 @@ def _detection(d: Docs, rel: str, label: str, keys: tuple[str, ...]) -> list[str
 
 def _partition_repair(d: Docs) -> list[str]:
     """Repair / recall / precision of the localized attack's modified partitions, per sigma."""
-    return _detection(d, _LOCALIZED10, "localized", ("repair", "recall", "precision"))
+    return _detection(d, _LOCALIZED, "localized", ("repair", "recall", "precision"))
 
 
 def _detection_whole(d: Docs) -> list[str]:
     """Recall / precision against the whole-trajectory attack, per sigma."""
-    return _detection(d, _SWEEP10, "whole trajectory", ("recall", "precision"))
+    return _detection(d, _HEADLINE, "whole trajectory", ("recall", "precision"))
+
+
+_EARLIER_SETS = ("sweep", "sweep-pooled-all", "sweep-pooled")
+"""The earlier confirmation sets (harness.seeds.CONFIRMATION_SEEDS) the earlier-seeds table
+groups its seeds by, in this order."""
+
+
+def _seed_range(seeds: Sequence[int]) -> str:
+    s = sorted(seeds)
+    return f"{s[0]}-{s[-1]}" if s == list(range(s[0], s[-1] + 1)) else ",".join(map(str, s))
+
+
+def _over_set(values: Sequence[float]) -> str:
+    lo, hi = seed_interval(values)
+    return _interval({"mean": sum(values) / len(values), "ci95": [lo, hi]})
+
+
+def _sweep_earlier(d: Docs) -> list[str]:
+    """The headline learner on the earlier confirmation sets, one row per set and sigma > 0:
+    defended, trusted-only and the oracle over the set's seeds, the paired defended -
+    trusted-only, and the lowest seed of defended (from the points of every seed)."""
+    from harness.seeds import CONFIRMATION_SEEDS
+
+    doc = d.json(_EARLIER)
+    attack = doc["config"]["attack"]
+    mean = {
+        (p["sigma"], p["learner"], p["seed"]): p["mean"]
+        for p in doc["points"]
+        if p["attack"] == attack
+    }
+    run_seeds = list(doc["config"]["seeds"])
+    sets = [[s for s in run_seeds if s in CONFIRMATION_SEEDS[name]] for name in _EARLIER_SETS]
+    sets = [group for group in sets if group]
+    sigmas = sorted({k[0] for k in mean if k[0] > 0})
+    names = ("defended", "trusted-only", "oracle")
+    lines = _header(
+        [
+            "seeds",
+            "sigma_adv",
+            *map(_variant, names),
+            "defended - trusted-only",
+            "defended: lowest seed",
+        ]
+    )
+    for group in sets:
+        for sigma in sigmas:
+            cells = [_seed_range(group), f"{sigma:g}"]
+            cells += [_over_set([mean[(sigma, n, k)] for k in group]) for n in names]
+            diff = [mean[(sigma, "defended", k)] - mean[(sigma, "trusted-only", k)] for k in group]
+            lo, hi = seed_interval(diff)
+            cells.append(_signed({"mean": sum(diff) / len(diff), "ci95": [lo, hi]}))
+            low = min(group, key=lambda k: mean[(sigma, "defended", k)])
+            cells.append(f"{_fmt(mean[(sigma, 'defended', low)])} (seed {low})")
+            lines.append(_row(cells))
+    return lines
 
 
 TABLES: dict[str, Table] = {
@@ -493,10 +549,11 @@ TABLES: dict[str, Table] = {
         Table("tournament-curves", (_TOURNAMENT,), _curves),
         Table("tournament-memory", (_TOURNAMENT, _AGGREGATE), _memory),
         Table("figure3", (_FIGURE3,), _figure3),
-        Table("sweep-headline", (_SWEEP10, _LOCALIZED10), _sweep_headline),
-        Table("partition-repair", (_LOCALIZED10,), _partition_repair),
-        Table("detection-whole", (_SWEEP10,), _detection_whole),
-        Table("table1", (_SWEEP10, _SWEEP10_REPORT), _table1),
+        Table("sweep-headline", (_HEADLINE, _LOCALIZED), _sweep_headline),
+        Table("partition-repair", (_LOCALIZED,), _partition_repair),
+        Table("detection-whole", (_HEADLINE,), _detection_whole),
+        Table("table1", (_HEADLINE, _HEADLINE_REPORT), _table1),
+        Table("sweep-earlier", (_EARLIER,), _sweep_earlier),
         Table("sweep-paper", (_PAPER, _PAPER_REPORT), _sweep_paper),
     )
 }

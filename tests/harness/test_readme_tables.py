@@ -81,9 +81,9 @@ def test_the_readme_is_what_docs_gives():
 
 def test_a_hand_edit_of_a_generated_number_is_caught():
     text = _text(README)
-    row = "| 0.81 | localized | 228.4 [220.0, 236.9] |"
+    row = "| 0.81 | localized | 210.2 [195.0, 225.4] |"
     assert text.count(row) == 1
-    edited = text.replace(row, "| 0.81 | localized | 248.2 [220.0, 236.9] |")
+    edited = text.replace(row, "| 0.81 | localized | 230.2 [195.0, 225.4] |")
     assert render_readme(edited, REPO / "docs") == text != edited
 
 
@@ -117,30 +117,40 @@ _CASES = {
         "111.1",
     ),
     "headline variant": (
-        "sweep-localized-10seeds/sweep.json",
+        "sweep-localized-headline/sweep.json",
         _set("over_seeds", (0.81, "oracle"), "mean", 230.04),
-        "231.3 [222.3, 240.3]",
-        "230.0 [222.3, 240.3]",
+        "231.7 [226.7, 236.6]",
+        "230.0 [226.7, 236.6]",
     ),
     "headline trusted-only no longer as clean": (
-        "sweep-10seeds/sweep.json",
+        "sweep-headline/sweep.json",
         _set("over_seeds", (0.54, "trusted-only"), "mean", 170.0),
-        "222.1",
-        "170.0 [207.2, 236.9]",
+        "195.8",
+        "170.0 [178.2, 213.4]",
     ),
     "headline paired difference": (
-        "sweep-10seeds/sweep.json",
+        "sweep-headline/sweep.json",
         _set("paired", (0.54, "defended", "no-defence"), "mean", 300.0),
-        "+368.7 [283.5, 454.0]",
-        "+300.0 [283.5, 454.0]",
+        "+430.2 [324.0, 536.4]",
+        "+300.0 [324.0, 536.4]",
     ),
     "table 1 pooled max": (
-        "sweep-10seeds/sweep.json",
+        "sweep-headline/sweep.json",
         lambda d: next(
             p for p in d["points"] if p["sigma"] == 0.27 and p["learner"] == "no-defence"
         ).__setitem__("max", 400.0),
-        "321.1",
+        "323.5",
         "400.0",
+    ),
+    "earlier seeds, one set's oracle": (
+        "sweep-earlier-seeds/sweep.json",
+        lambda d: [
+            p.__setitem__("mean", 200.0)
+            for p in d["points"]
+            if p["sigma"] == 0.54 and p["learner"] == "oracle" and 40 <= p["seed"] <= 49
+        ],
+        "234.5 [227.8, 241.3]",
+        "200.0 [200.0, 200.0]",  # every seed of 40-49 at 200: no spread
     ),
     "paper scale": (
         "sweep-paper/sweep.json",
@@ -149,10 +159,10 @@ _CASES = {
         "228.9 [1.0, 2.0]",
     ),
     "partition repair": (
-        "sweep-localized-10seeds/sweep.json",
+        "sweep-localized-headline/sweep.json",
         _set("detection", (0.36, "defended"), "recall", 0.5),
-        "0.314 / 0.895 / 0.134",
-        "0.314 / 0.500 / 0.134",
+        "0.405 / 0.811 / 0.130",
+        "0.405 / 0.500 / 0.130",
     ),
 }
 
@@ -191,6 +201,41 @@ def test_the_memory_table_compares_on_the_seeds_both_runs_played(tmp_path):
         render("tournament-memory", root / "docs")
 
 
+def test_the_earlier_seeds_table_has_a_row_pair_per_confirmation_set_in_the_run():
+    """One row per (set, sigma > 0) of the confirmation sets the run's seeds fall in, in the
+    order of harness.readme_tables._EARLIER_SETS; a set the run did not play has none."""
+    from harness.seeds import CONFIRMATION_SEEDS
+
+    doc = json.loads((REPO / "docs" / "sweep-earlier-seeds" / "sweep.json").read_text())
+    seeds = doc["config"]["seeds"]
+    rows = render("sweep-earlier", REPO / "docs").split("\n")[2:]
+    sets = [
+        n
+        for n in ("sweep", "sweep-pooled-all", "sweep-pooled")
+        if set(CONFIRMATION_SEEDS[n]) & set(seeds)
+    ]
+    sigmas = sorted({p["sigma"] for p in doc["points"] if p["sigma"] > 0})
+    assert len(rows) == len(sets) * len(sigmas)
+    labels = [r.split(" | ")[0].strip("| ") for r in rows]
+    expected = []
+    for n in sets:
+        group = [k for k in seeds if k in CONFIRMATION_SEEDS[n]]
+        expected += [f"{min(group)}-{max(group)}"] * len(sigmas)
+    assert labels == expected
+
+
+def test_a_set_the_earlier_run_did_not_play_has_no_rows(tmp_path):
+    root = _project(tmp_path)
+    before = render("sweep-earlier", root / "docs").split("\n")
+
+    def drop_70s(doc: dict[str, Any]) -> None:
+        doc["config"]["seeds"] = [k for k in doc["config"]["seeds"] if not 70 <= k <= 79]
+
+    _edit(root, "sweep-earlier-seeds/sweep.json", drop_70s)
+    after = render("sweep-earlier", root / "docs").split("\n")
+    assert after == [r for r in before if not r.startswith("| 70-79 |")] != before
+
+
 # --- (c) a new learner variant in a sweep is a new column
 
 
@@ -206,7 +251,7 @@ def _add_variant(root: Path, name: str, offset: float) -> None:
         doc["over_seeds"] += extra
         doc["config"]["learners"].append(name)
 
-    for rel in ("sweep-10seeds/sweep.json", "sweep-localized-10seeds/sweep.json"):
+    for rel in ("sweep-headline/sweep.json", "sweep-localized-headline/sweep.json"):
         _edit(root, rel, change)
 
 
@@ -230,7 +275,7 @@ def test_a_new_learner_variant_adds_a_headline_column_in_the_order_of_learners(
     col = 2 + at  # sigma, attack form, then the variants (all of them in the docs)
     assert after[0][col - 1 : col + 2] == ["partition-rule", "variant-y", known[at]]
     assert [row[:col] + row[col + 1 :] for row in after] == before
-    assert after[1][col] == "234.2 [227.8, 238.5]"  # defended's mean + 1 at sigma 0
+    assert after[1][col] == "227.7 [218.6, 234.8]"  # defended's mean + 1 at sigma 0
 
 
 def test_a_variant_not_in_learners_comes_after_them(tmp_path):
@@ -241,7 +286,7 @@ def test_a_variant_not_in_learners_comes_after_them(tmp_path):
     col = before[0].index("defended - trusted-only")
     assert after[0][col - 1 : col + 2] == ["oracle", "variant-x", "defended - trusted-only"]
     assert [row[:col] + row[col + 1 :] for row in after] == before
-    assert after[3][col] == "225.3 [218.3, 234.3]"  # defended's mean - 1 at sigma 0.81
+    assert after[3][col] == "225.3 [215.7, 236.9]"  # defended's mean - 1 at sigma 0.81
 
 
 # --- (d) bad markers
