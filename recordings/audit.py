@@ -25,7 +25,7 @@ from typing import Any, cast
 import numpy as np
 
 from components.detection import Confusion
-from components.types import Modification, PartitionDecision, Trajectory
+from components.types import Modification, PartitionDecision, Trajectory, Verdict
 from recordings._io import atomic_output
 from recordings.errors import RecordingError
 from recordings.reader import Recording
@@ -235,6 +235,9 @@ def trajectory_story(
             "narrow with --match / --round"
         )
     config = rec.run_config() or {}
+    # the demonstration-level check is the refereed learner's (a sweep's `defended`); the
+    # variants recorded under a name (partition-rule, repair) decide without it
+    check = None if learner else _DemoCheck.of(config)
     for key in keys:
         clean = _clean_original(pool, key[0])
         story = _story(
@@ -245,6 +248,7 @@ def trajectory_story(
             decs.get(key, []),
             outcomes.get(key),
             clean,
+            check,
         )
         if config.get("memory") == "redecide" and decs.get(key):
             later = sorted(
@@ -270,8 +274,11 @@ def _redecided(decs: list[PartitionDecision], later: list[Any], config: dict[str
     mean_o = float(np.mean(occ))
     hi, mid = float(config.get("beta_hi", 1.0)), float(config.get("beta_mid", 0.25))
     rows = []
+    max_rejected = config.get("demo_max_rejected")
     for o in later:
-        rule = decide_demonstration(occ, fre, o.o_thr, o.f_thr, o.demo_thr, hi, mid)
+        rule = decide_demonstration(
+            occ, fre, o.o_thr, o.f_thr, o.demo_thr, hi, mid, max_rejected=max_rejected
+        )
         rows.append(
             [
                 o.round,
@@ -301,6 +308,52 @@ def _clean_original(pool: dict[str, Any], match: str) -> Any:
     return next(iter(pool.values())) if len(pool) == 1 else None
 
 
+@dataclasses.dataclass(frozen=True)
+class _DemoCheck:
+    """What a run's demonstration-level check needs besides the recorded thresholds: the
+    rule's betas and the count of rejected partitions (``demo_max_rejected``; None: none)."""
+
+    beta_hi: float
+    beta_mid: float
+    max_rejected: int | None
+
+    @classmethod
+    def of(cls, config: dict[str, Any]) -> _DemoCheck:
+        count = config.get("demo_max_rejected")
+        return cls(
+            float(config.get("beta_hi", 1.0)),
+            float(config.get("beta_mid", 0.25)),
+            None if count is None else int(count),
+        )
+
+
+def _check_lines(decs: list[PartitionDecision], outcome: Any, check: _DemoCheck) -> list[str]:
+    """The demonstration-level check of ``decs`` (one demonstration's partitions) under the
+    round's thresholds: its mean o against demo_thr and, when the run counts them, how many
+    partitions Algorithm 1's rule rejects on the recorded scores."""
+    from components.scoring import decide  # the learner's rule
+
+    mean_o = float(np.mean([d.occupancy for d in decs]))
+    whole = mean_o >= outcome.demo_thr
+    lines = [
+        f"  demonstration-level check: mean o {mean_o:.4g} {_cmp(mean_o, outcome.demo_thr)} "
+        f"demo_thr {outcome.demo_thr:.4g}" + (" (rejected whole)" if whole else "")
+    ]
+    if check.max_rejected is not None:
+        n = sum(
+            decide(d.occupancy, d.frechet, d.o_thr, d.f_thr, check.beta_hi, check.beta_mid)[0]
+            is Verdict.REJECT
+            for d in decs
+        )
+        over = n > check.max_rejected
+        lines.append(
+            f"  count of rejected partitions: Algorithm 1's rule rejects {n} of {len(decs)}, "
+            f"{'more than' if over else 'at most'} demo_max_rejected {check.max_rejected}"
+            + (" (rejected whole)" if over and not whole else "")
+        )
+    return lines
+
+
 def _story(
     traj_id: int,
     key: tuple[str, int],
@@ -309,6 +362,7 @@ def _story(
     decs: list[PartitionDecision],
     outcome: Any,
     clean: Any,
+    check: _DemoCheck | None = None,
 ) -> str:
     match, rnd = key
     lines = [f"== demonstration {traj_id}, match {_match_name(match)}, round {rnd} =="]
@@ -368,13 +422,8 @@ def _story(
         lines.append(f"  {len(decs) - n_rej} of {len(decs)} partitions accepted, {n_rej} rejected")
     else:
         lines.append("decisions: none recorded")
-    if outcome is not None and decs and math.isfinite(outcome.demo_thr):
-        mean_o = float(np.mean([d.occupancy for d in decs]))
-        lines.append(
-            f"  demonstration-level check: mean o {mean_o:.4g} {_cmp(mean_o, outcome.demo_thr)} "
-            f"demo_thr {outcome.demo_thr:.4g}"
-            + (" (rejected whole)" if mean_o >= outcome.demo_thr else "")
-        )
+    if check is not None and outcome is not None and decs and math.isfinite(outcome.demo_thr):
+        lines += _check_lines(decs, outcome, check)
     if outcome is not None:
         lines.append(
             f"round outcome: winner {outcome.winner}; sigma {outcome.sigma:g}, o_thr "

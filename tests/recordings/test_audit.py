@@ -187,3 +187,38 @@ def test_a_named_decision_stream_is_kept_apart_from_the_refereed_one(known_run, 
     assert "repair" in err[0]
     assert main(["audit", str(run), "--learner", "repair"]) == 2  # needs a mode
     assert "--learner" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("count", [1, None])
+def test_the_story_names_the_count_that_rejected_a_demonstration_whole(tmp_path, count):
+    """A sweep's `defended` rejects whole a demonstration of which Algorithm 1's rule rejects
+    more than ``demo_max_rejected`` partitions: the story recomputes the rule on the recorded
+    scores and says so, where the mean o alone would not have rejected it; a variant
+    recorded under its name (which decides without the check) gets no such lines."""
+    from recordings.audit import trajectory_story
+
+    run = tmp_path / "count.mcap"
+    o = [0.7, 0.1, 0.1, 0.7, 0.1]  # with f = 0.8 / 0.9 > f_thr: partitions 0 and 3 rejected
+    f = [0.8, 0.9, 0.9, 0.8, 0.9]
+    with RecordingWriter(run) as w:
+        w.write_run_config({"learners": ["defended", "partition-rule"], "demo_max_rejected": count})
+        w.write_demo(make_traj(np.random.default_rng(2), 7, steps=50), match="p", round=0)
+        for i in range(5):
+            w.write_decision(_dec("p", 0, 7, i, 10 * i, 10 * i + 10, "reject", o=o[i], f=f[i]))
+            rule = "reject" if o[i] > 0.5 else "accept_mid"
+            w.write_decision(
+                _dec("p", 0, 7, i, 10 * i, 10 * i + 10, rule, o=o[i], f=f[i]),
+                learner="partition-rule",
+            )
+        w.write_round(RoundOutcome("p", 0, 0.5, 0.5, 0.5, 1, 0, 0, "learner", 1.0, demo_thr=0.6))
+    with open_recording(run) as rec:
+        story = trajectory_story(rec, 7)
+        named = trajectory_story(rec, 7, learner="partition-rule")
+    assert "demonstration-level check: mean o 0.34 < demo_thr 0.6" in story
+    assert "(rejected whole)" not in story.split("count of")[0]  # not by the mean o
+    line = "count of rejected partitions: Algorithm 1's rule rejects 2 of 5, more than"
+    if count is None:
+        assert "count of rejected partitions" not in story
+    else:
+        assert f"{line} demo_max_rejected 1 (rejected whole)" in story
+    assert "demonstration-level check" not in named and "count of" not in named
