@@ -5,7 +5,13 @@ from __future__ import annotations
 import dataclasses
 import math
 
-__all__ = ["MEMORIES", "PARTITION_INITS", "LearnerConfig", "check_partition_init"]
+__all__ = [
+    "MEMORIES",
+    "PARTITION_INITS",
+    "LearnerConfig",
+    "check_demo_max_rejected",
+    "check_partition_init",
+]
 
 MEMORIES = ("aggregate", "redecide")
 """How a learner carries demonstrations across the rounds of a game (LearnerConfig.memory)."""
@@ -18,6 +24,15 @@ def check_partition_init(name: str) -> None:
     if name not in PARTITION_INITS:
         raise ValueError(
             f"partition_init must be one of {', '.join(PARTITION_INITS)}, got {name!r}"
+        )
+
+
+def check_demo_max_rejected(count: int | None, n_partitions: int) -> None:
+    """``count`` must be None or in ``[0, n_partitions)`` (a count of N could never be
+    exceeded)."""
+    if count is not None and not (0 <= int(count) < int(n_partitions)):
+        raise ValueError(
+            f"demo_max_rejected must be in [0, {int(n_partitions)}) or none, got {count!r}"
         )
 
 
@@ -100,13 +115,7 @@ class LearnerConfig:
             )
         if self.demo_quantile is not None and not (0.0 < float(self.demo_quantile) <= 1.0):
             raise ValueError(f"demo_quantile must be in (0, 1] or None, got {self.demo_quantile!r}")
-        if self.demo_max_rejected is not None and not (
-            0 <= int(self.demo_max_rejected) < int(self.n_partitions)
-        ):
-            raise ValueError(
-                f"demo_max_rejected must be in [0, n_partitions) or None, got "
-                f"{self.demo_max_rejected!r}"
-            )
+        check_demo_max_rejected(self.demo_max_rejected, self.n_partitions)
         if int(self.n_bins) < 1:
             raise ValueError(f"n_bins must be >= 1, got {self.n_bins!r}")
         if int(self.epochs) < 1:

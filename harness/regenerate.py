@@ -66,6 +66,20 @@ _HEADLINE_SWEEP = ("sweep", *("--seeds", _seeds(_SWEEP_HEADLINE)), *_HEADLINE_OP
 """The headline sweep's command (every learner variant, the repair one included)."""
 
 
+def _headline_without_count(sigmas: str, *more: str) -> tuple[str, ...]:
+    """The headline seeds' ``defended`` alone at ``sigmas`` with ``--demo-max-rejected
+    none`` (the ablation of the count, paired with the headline by seed)."""
+    return (
+        "sweep",
+        *("--seeds", _seeds(_SWEEP_HEADLINE)),
+        *("--sigmas", sigmas),
+        *("--cost-attacks", "reward-gradient"),
+        *("--learners", "defended"),
+        *("--demo-max-rejected", "none"),
+        *more,
+    )
+
+
 def _best_response(seeds: Sequence[int]) -> tuple[str, ...]:
     """The best response against accept-all (no defence) and the paper rule on ``seeds``."""
     return (
@@ -95,29 +109,14 @@ RUNS: tuple[Run, ...] = (
     ),
     Run(
         "sweep-headline-no-count",
-        (
-            "sweep",
-            *("--seeds", _seeds(_SWEEP_HEADLINE)),
-            *("--sigmas", "0,0.54,0.81"),
-            *("--cost-attacks", "reward-gradient"),
-            *("--learners", "defended"),
-            *("--demo-max-rejected", "none"),
-        ),
+        _headline_without_count("0,0.54,0.81"),
         "the headline's defended learner without the count of rejected partitions (whole "
         "trajectory; sigma 0, 0.54, 0.81), paired with the headline by seed",
         7,
     ),
     Run(
         "sweep-localized-headline-no-count",
-        (
-            "sweep",
-            *("--seeds", _seeds(_SWEEP_HEADLINE)),
-            *("--sigmas", "0.54,0.81"),
-            *("--cost-attacks", "reward-gradient"),
-            *("--learners", "defended"),
-            *("--demo-max-rejected", "none"),
-            *("--locality", "partition"),
-        ),
+        _headline_without_count("0.54,0.81", "--locality", "partition"),
         "the same against the localized attack (sigma 0.54, 0.81)",
         5,
     ),

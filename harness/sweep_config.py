@@ -8,7 +8,11 @@ from typing import Any
 
 from components.attacks import ATTACKS, check_locality, check_sigma
 from components.experts import load_expert
-from components.learner_config import LearnerConfig, check_partition_init
+from components.learner_config import (
+    LearnerConfig,
+    check_demo_max_rejected,
+    check_partition_init,
+)
 from components.types import ActorConfig
 from harness.paper import PAPER_SIGMAS
 from harness.seeds import EVAL_BLOCK, MAX_SET_SIZE, check_seeds
@@ -116,11 +120,7 @@ class SweepConfig:
             raise ValueError(f"flip_frac must be in (0, 1], got {self.flip_frac!r}")
         check_locality(self.locality)
         check_partition_init(self.partition_init)
-        if self.demo_max_rejected is not None and not (0 <= self.demo_max_rejected < N_PARTS):
-            raise ValueError(
-                f"demo_max_rejected must be in [0, {N_PARTS}) or none, got "
-                f"{self.demo_max_rejected!r}"
-            )
+        check_demo_max_rejected(self.demo_max_rejected, N_PARTS)
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
         if self.expert != "heuristic" and not self.expert.startswith("sb3:"):

@@ -272,12 +272,12 @@ def _redecided(decs: list[PartitionDecision], later: list[Any], config: dict[str
     occ = np.array([d.occupancy for d in decs])
     fre = np.array([d.frechet for d in decs])
     mean_o = float(np.mean(occ))
-    hi, mid = float(config.get("beta_hi", 1.0)), float(config.get("beta_mid", 0.25))
+    check = _DemoCheck.of(config)
     rows = []
-    max_rejected = config.get("demo_max_rejected")
     for o in later:
         rule = decide_demonstration(
-            occ, fre, o.o_thr, o.f_thr, o.demo_thr, hi, mid, max_rejected=max_rejected
+            *(occ, fre, o.o_thr, o.f_thr, o.demo_thr, check.beta_hi, check.beta_mid),
+            max_rejected=check.max_rejected,
         )
         rows.append(
             [
