@@ -2,8 +2,12 @@
 
 - :class:`HeuristicExpert` — gymnasium's hand-written lander controller, re-expressed on
   batches of observations (no training; about 245 mean reward on LunarLander-v3).
-- :class:`SB3Expert` — any stable-baselines3 model zip (DQN as in the paper, PPO, A2C).
-  Loading a zip unpickles parts of it: only load files you trust, from a path you chose.
+- :class:`SB3Expert` — a stable-baselines3 DQN/PPO/A2C ``MlpPolicy`` zip (DQN as in the
+  paper), read without unpickling anything (``--expert sb3:PATH``,
+  :mod:`components.sb3_safe`); a zip it cannot read is refused.
+- :class:`SB3UnpickledExpert` — any SB3 DQN/PPO/A2C zip through SB3's own loader
+  (``--expert sb3-unpickle:PATH`` or ``--allow-unpickle``), which unpickles parts of the
+  zip and so can run code from it: only for files you trust.
 
 :func:`generate_trajectories` produces the clean pool; seeds are explicit, so the same
 seeds always give the same trajectories.
@@ -11,31 +15,39 @@ seeds always give the same trajectories.
 
 from __future__ import annotations
 
-import json
-import zipfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from components.env import ENV_ID, Policy, rollout
+from components.sb3_safe import (
+    SB3_ALGOS,
+    UNPICKLE_HINT,
+    ExpertLoadError,
+    MlpPolicy,
+    load_mlp,
+    read_model_json,
+    sb3_algo_of,
+)
 from components.types import N_ACTIONS, OBS_DIM, Trajectory
 
 __all__ = [
     "SB3_ALGOS",
+    "SB3_SPEC",
+    "SB3_UNPICKLE_SPEC",
+    "UNPICKLE_HINT",
     "ExpertLoadError",
     "HeuristicExpert",
     "SB3Expert",
+    "SB3UnpickledExpert",
+    "allow_unpickle",
     "generate_trajectories",
+    "is_expert_spec",
     "load_expert",
 ]
-
-SB3_ALGOS = ("dqn", "ppo", "a2c")
-
-
-class ExpertLoadError(ValueError):
-    """A model file that cannot serve as a LunarLander expert."""
 
 
 _SCALAR_MAX_BATCH = 96
@@ -109,7 +121,66 @@ class HeuristicExpert:
 
 
 class SB3Expert:
-    """A stable-baselines3 model acting greedily (``deterministic=True``)."""
+    """A stable-baselines3 DQN/PPO/A2C ``MlpPolicy`` zip acting greedily, read without
+    unpickling anything (:func:`components.sb3_safe.load_mlp`): its actions equal SB3's
+    ``model.predict(obs, deterministic=True)`` on the same zip (tested). The forward pass
+    uses torch's ``linear`` and activation functions, the operations of SB3's network."""
+
+    def __init__(self, policy: MlpPolicy, path: str) -> None:
+        import torch
+
+        self.policy = policy
+        self.algo = policy.algo
+        self.path = path
+        self.name = f"sb3:{policy.algo}"
+        self._act = _activation_fns()[policy.activation]
+        self._layers = [
+            (torch.from_numpy(w.copy()), torch.from_numpy(b.copy()))
+            for w, b in zip(policy.weights, policy.biases, strict=True)
+        ]
+
+    def predict(self, obs: np.ndarray) -> np.ndarray:
+        import torch
+        import torch.nn.functional as F
+
+        x = torch.as_tensor(np.atleast_2d(np.asarray(obs, np.float32)))
+        last = len(self._layers) - 1
+        with torch.no_grad():
+            for i, (w, b) in enumerate(self._layers):
+                x = F.linear(x, w, b)
+                if i < last:
+                    x = self._act(x)
+            if self.policy.head == "logits":  # SB3's categorical mode: the argmax of probs
+                x = torch.distributions.Categorical(logits=x, validate_args=False).probs
+            acts = x.argmax(dim=1)
+        return acts.numpy().astype(np.int64).reshape(-1)
+
+    @classmethod
+    def load(cls, path: str | Path) -> SB3Expert:
+        return cls(load_mlp(path), str(path))
+
+
+def _activation_fns() -> dict[str, Callable[[Any], Any]]:
+    """:data:`components.sb3_safe.ACTIVATIONS` -> torch function (torch imported on use)."""
+    import torch
+    import torch.nn.functional as F
+
+    return {
+        "ReLU": F.relu,
+        "Tanh": torch.tanh,
+        "LeakyReLU": F.leaky_relu,
+        "ELU": F.elu,
+        "SiLU": F.silu,
+        "GELU": F.gelu,
+        "Sigmoid": torch.sigmoid,
+    }
+
+
+class SB3UnpickledExpert:
+    """A stable-baselines3 model loaded by SB3's own ``load`` (``--expert sb3-unpickle:PATH``
+    or ``--allow-unpickle``): it unpickles the zip's spaces, schedules and policy_kwargs,
+    so a crafted zip runs code. Only for a file you trust, and only where
+    :class:`SB3Expert` refuses it (a custom policy, activation or features extractor)."""
 
     def __init__(self, model, algo: str, path: str) -> None:
         self.model = model
@@ -122,11 +193,9 @@ class SB3Expert:
         return np.asarray(acts, dtype=np.int64).reshape(-1)
 
     @classmethod
-    def load(cls, path: str | Path) -> SB3Expert:
+    def load(cls, path: str | Path) -> SB3UnpickledExpert:
         path = Path(path)
-        if not path.is_file():
-            raise ExpertLoadError(f"expert model {str(path)!r} does not exist or is not a file")
-        algo = _sb3_algo_of(path)
+        algo = sb3_algo_of(path, read_model_json(path))
         import stable_baselines3 as sb3
 
         klass = {"dqn": sb3.DQN, "ppo": sb3.PPO, "a2c": sb3.A2C}[algo]
@@ -149,38 +218,40 @@ class SB3Expert:
         return cls(model, algo, str(path))
 
 
-def _sb3_algo_of(path: Path) -> str:
-    """Read the algorithm from the zip's JSON ``data`` entry without unpickling anything."""
-    try:
-        with zipfile.ZipFile(path) as zf:
-            names = set(zf.namelist())
-            if "data" not in names or "policy.pth" not in names:
-                raise ExpertLoadError(f"{str(path)!r} is a zip but not a stable-baselines3 model")
-            data = json.loads(zf.read("data"))
-    except zipfile.BadZipFile as exc:
-        raise ExpertLoadError(f"{str(path)!r} is not a stable-baselines3 model zip") from exc
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ExpertLoadError(f"{str(path)!r} has a corrupt 'data' entry") from exc
-    module = str(data.get("policy_class", {}).get("__module__", ""))
-    for algo in SB3_ALGOS:
-        if f"stable_baselines3.{algo}." in module:
-            return algo
-    if "stable_baselines3.common.policies" in module:
-        # PPO and A2C share the actor-critic policy module; both load the same way.
-        return "ppo"
-    raise ExpertLoadError(
-        f"{str(path)!r} holds a policy from {module or 'an unknown module'}; supported: "
-        f"{', '.join(SB3_ALGOS)} with a discrete LunarLander action space"
+SB3_SPEC = "sb3:"
+"""``sb3:PATH``: an SB3 zip read without unpickling (:class:`SB3Expert`)."""
+SB3_UNPICKLE_SPEC = "sb3-unpickle:"
+"""``sb3-unpickle:PATH``: an SB3 zip loaded by SB3's own, unpickling loader."""
+_EXPERTS_HELP = "use 'heuristic', 'sb3:PATH' or 'sb3-unpickle:PATH'"
+
+
+def is_expert_spec(spec: str) -> bool:
+    """Whether ``spec`` names an expert in a form :func:`load_expert` reads."""
+    return spec == "heuristic" or any(
+        spec.startswith(p) and len(spec) > len(p) for p in (SB3_SPEC, SB3_UNPICKLE_SPEC)
     )
 
 
+def allow_unpickle(spec: str) -> str:
+    """What ``--allow-unpickle`` does: ``sb3:PATH`` becomes ``sb3-unpickle:PATH``; any other
+    spec is returned unchanged."""
+    if spec.startswith(SB3_SPEC):
+        return SB3_UNPICKLE_SPEC + spec[len(SB3_SPEC) :]
+    return spec
+
+
 def load_expert(spec: str) -> Policy:
-    """``heuristic`` or ``sb3:PATH`` (an SB3 zip you trust: loading it unpickles data)."""
+    """``heuristic``, ``sb3:PATH`` (an SB3 zip read without unpickling; refused with an
+    :class:`ExpertLoadError` naming the opt-in when the safe loader cannot read it) or
+    ``sb3-unpickle:PATH`` (SB3's own loader: it unpickles the zip, so a crafted zip runs
+    code; only for files you trust)."""
     if spec == "heuristic":
         return HeuristicExpert()
-    if spec.startswith("sb3:") and len(spec) > 4:
-        return SB3Expert.load(spec[4:])
-    raise ValueError(f"unknown expert {spec!r}; use 'heuristic' or 'sb3:PATH'")
+    if is_expert_spec(spec) and spec.startswith(SB3_SPEC):
+        return SB3Expert.load(spec[len(SB3_SPEC) :])
+    if is_expert_spec(spec) and spec.startswith(SB3_UNPICKLE_SPEC):
+        return SB3UnpickledExpert.load(spec[len(SB3_UNPICKLE_SPEC) :])
+    raise ValueError(f"unknown expert {spec!r}; {_EXPERTS_HELP}")
 
 
 def expert_name(policy: Policy) -> str:

@@ -80,13 +80,17 @@ def test_local_ray_instance_listens_on_loopback_only(tmp_path):
     assert not outside, f"listening beyond loopback: {outside}"
 
 
-def test_sb3_weights_are_loaded_with_weights_only(tmp_path, monkeypatch):
-    """A real DQN zip for LunarLander: every tensor file goes through
-    ``torch.load(weights_only=True)`` (no pickled objects in the weights)."""
+def test_sb3_weights_are_never_unpickled(tmp_path, monkeypatch):
+    """A real DQN zip for LunarLander: the default loader (``sb3:``) never calls
+    ``torch.load`` (it reads the tensors without unpickling: components.torch_weights);
+    SB3's own loader (``sb3-unpickle:``) loads every tensor file with
+    ``torch.load(weights_only=True)``. tests/components/test_safe_expert.py has the
+    zips with pickle payloads."""
+    import numpy as np
     import torch
     from stable_baselines3 import DQN
 
-    from components.experts import SB3Expert
+    from components.experts import load_expert
 
     path = tmp_path / "dqn.zip"
     DQN("MlpPolicy", "LunarLander-v3", buffer_size=100).save(path)
@@ -98,11 +102,11 @@ def test_sb3_weights_are_loaded_with_weights_only(tmp_path, monkeypatch):
         return real(*args, **kwargs)
 
     monkeypatch.setattr(torch, "load", spy)
-    expert = SB3Expert.load(path)
-    assert calls and all(w is True for w in calls), calls
-    import numpy as np
-
+    expert = load_expert(f"sb3:{path}")
+    assert calls == [], calls
     assert expert.predict(np.zeros((3, 8), np.float32)).shape == (3,)
+    load_expert(f"sb3-unpickle:{path}")
+    assert calls and all(w is True for w in calls), calls
 
 
 @pytest.fixture
