@@ -21,7 +21,7 @@ from typing import Any
 
 from components.attacks import ATTACKS, check_locality, check_sigma
 from components.env import check_env_id
-from components.experts import load_expert
+from components.experts import is_expert_spec, load_expert
 from components.learner_config import MEMORIES, LearnerConfig
 from components.strategies import (
     DEFAULT_SIGMA_GRID,
@@ -75,8 +75,9 @@ class TournamentConfig:
     expert: str = dataclasses.field(
         default="heuristic",
         metadata=_doc(
-            "'heuristic' or 'sb3:PATH' (an SB3 zip is unpickled when loaded: only "
-            "load files you trust)"
+            "'heuristic', 'sb3:PATH' (an SB3 DQN/PPO/A2C MlpPolicy zip, read without "
+            "unpickling) or 'sb3-unpickle:PATH' (SB3's own loader, which unpickles the zip "
+            "and can run code from it: only for files you trust; see --allow-unpickle)"
         ),
     )
     env: str = dataclasses.field(default="LunarLander-v3", metadata=_doc("environment id"))
@@ -217,10 +218,10 @@ class TournamentConfig:
         if self.memory not in MEMORIES:
             raise ValueError(f"unknown memory {self.memory!r}; choose from {', '.join(MEMORIES)}")
         check_env_id(self.env)
-        if self.expert != "heuristic" and not (
-            self.expert.startswith("sb3:") and len(self.expert) > 4
-        ):
-            raise ValueError(f"unknown expert {self.expert!r}; use 'heuristic' or 'sb3:PATH'")
+        if not is_expert_spec(self.expert):
+            raise ValueError(
+                f"unknown expert {self.expert!r}; use 'heuristic', 'sb3:PATH' or 'sb3-unpickle:PATH'"
+            )
         load_expert(self.expert)  # a bad model file is named before any actor starts
         check_sigma(self.fixed_sigma)
         check_seeds(self.seeds)

@@ -7,6 +7,7 @@ import dataclasses
 import typing
 from typing import Any
 
+from components.experts import allow_unpickle
 from harness.cli.loopback import loopback_only
 from harness.config import TOURNAMENT_HINTS, TournamentConfig, load_toml
 
@@ -71,6 +72,8 @@ def config_from_args(args: argparse.Namespace) -> TournamentConfig:
         v = getattr(args, f.name, None)
         if v is not None:
             values[f.name] = v
+    if getattr(args, "allow_unpickle", False) and "expert" in values:
+        values["expert"] = allow_unpickle(values["expert"])
     if getattr(args, "fast", False):
         return TournamentConfig.fast(**values)
     if getattr(args, "preset", None) == "figure3":
@@ -85,7 +88,7 @@ def _check_resume(args: argparse.Namespace) -> dict[str, Any]:
         for f in dataclasses.fields(TournamentConfig)
         if getattr(args, f.name, None) is not None and f.name not in RUNTIME_FIELDS
     ]
-    if given or args.config or args.fast or args.preset or args.overwrite:
+    if given or args.config or args.fast or args.preset or args.overwrite or args.allow_unpickle:
         flags = [("--" + n.replace("_", "-")) for n in given] + [
             f
             for f, on in (
@@ -93,6 +96,7 @@ def _check_resume(args: argparse.Namespace) -> dict[str, Any]:
                 ("--fast", args.fast),
                 ("--preset", args.preset),
                 ("--overwrite", args.overwrite),
+                ("--allow-unpickle", args.allow_unpickle),
             )
             if on
         ]
@@ -146,6 +150,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_config_arguments(tp)
     tp.add_argument("--fast", action="store_true", help="tiny preset for tests and smoke runs")
+    tp.add_argument(
+        "--allow-unpickle",
+        action="store_true",
+        help="read an --expert sb3:PATH zip with stable-baselines3's own loader (as "
+        "--expert sb3-unpickle:PATH), which unpickles the zip and can run code from it: only "
+        "for a file you trust that the default, non-unpickling loader refuses",
+    )
     tp.add_argument(
         "--preset",
         choices=["figure3"],
