@@ -25,7 +25,9 @@ from typing import Any
 import numpy as np
 import ray
 
+from components.adaptive import ADAPTIVE_ATTACKS, OWN_SETS, make_adaptive_attack
 from components.attacks import CostScale, make_attack
+from components.certified import fit_partition_aggregation
 from components.env import rollout
 from components.experts import generate_trajectories, load_expert
 from components.learner import DefendedLearner, RoundData
@@ -33,17 +35,20 @@ from components.policies import stack_transitions
 from components.repair import repair_decisions
 from components.reward_grad import RewardModel
 from components.training import train_bc
+from components.transitions import TransitionCheck
 from components.types import ActorConfig, LearnerFit, LearnerRound, PlayedRound
-from harness.seeds import pool_seeds, probe_seeds, trusted_seeds
+from harness.seeds import attacker_seeds, pool_seeds, probe_seeds, trusted_seeds
 from harness.workers import one_thread
 
 __all__ = [
+    "CERTIFIED_K",
     "ExpertActor",
     "LearnerActor",
     "clean_pool",
     "fitted_attack",
     "init_ray",
     "probe_arms",
+    "robust_decisions",
     "trusted_set",
 ]
 
@@ -76,8 +81,35 @@ def clean_pool(expert, seed: int, cfg: ActorConfig) -> tuple[list[Any], RewardMo
     return pool, RewardModel.fit(pool, seed=int(seed)), CostScale.fit(pool)
 
 
-def fitted_attack(name: str, expert, model: RewardModel, scale: CostScale, cfg: ActorConfig):
-    """The attack ``name`` of a run, fitted on a seed's reward model and cost scale."""
+CERTIFIED_K = 10
+"""Subsets of the ``certified`` sweep variant (partition aggregation, :mod:`components.certified`)."""
+
+
+def fitted_attack(
+    name: str, expert, model: RewardModel, scale: CostScale, cfg: ActorConfig, seed: int = 0
+):
+    """The attack ``name`` of a run, fitted on a seed's reward model and cost scale; a
+    defence-aware one (:data:`~components.adaptive.ADAPTIVE_ATTACKS`) also on
+    :data:`~components.adaptive.OWN_SETS` clean sets of T_C's size of the attacker's own
+    (:func:`harness.seeds.attacker_seeds`), with the learner's configuration."""
+    if name in ADAPTIVE_ATTACKS:
+        own = generate_trajectories(
+            expert,
+            attacker_seeds(int(seed), OWN_SETS * cfg.n_trusted),
+            ids=[3_000_000 + i for i in range(OWN_SETS * cfg.n_trusted)],
+        )
+        return make_adaptive_attack(
+            name,
+            own=own,
+            learner=cfg.learner,
+            expert=expert,
+            scale=scale,
+            reward_model=model,
+            flip_frac=cfg.flip_frac,
+            locality=cfg.locality,
+            set_size=cfg.n_trusted,
+            seed=int(seed),
+        )
     return make_attack(
         name,
         expert=expert,
@@ -123,6 +155,13 @@ def probe_arms(
     return out
 
 
+def robust_decisions(learner: DefendedLearner, trusted, demos) -> list[Any]:
+    """The ``robust`` sweep variant's decisions: the defended learner's default ones, then
+    every demonstration the transition check (fitted on ``trusted``, T_C) rejects turned
+    into REJECT whole (:class:`~components.transitions.TransitionCheck`)."""
+    return TransitionCheck.fit(trusted).apply(demos, learner.filter(demos))
+
+
 def trusted_set(expert, seed: int, n: int) -> list[Any]:
     """The learner's trusted clean set T_C of ``seed``: ``n`` expert trajectories."""
     return generate_trajectories(
@@ -154,7 +193,9 @@ class ExpertActor:
     def _attack(self, name: str | None):
         name = name or self.cfg.attack
         if name not in self.attacks:
-            self.attacks[name] = fitted_attack(name, self.expert, self.model, self.scale, self.cfg)
+            self.attacks[name] = fitted_attack(
+                name, self.expert, self.model, self.scale, self.cfg, self.seed
+            )
         return self.attacks[name]
 
     def pool_trajectories(self):
@@ -302,6 +343,20 @@ class LearnerActor:
             policy, decisions = self._fresh(seed).policy, []
         elif name == "defended":
             policy, decisions = self._fresh(seed).clone().fit(demos)
+        elif name == "robust":  # defended, then the transition check on every demonstration
+            fresh = self._fresh(seed)
+            decisions = robust_decisions(fresh, self.trusted, demos)
+            policy = fresh.clone().update(demos, decisions)
+        elif name == "certified":  # partition aggregation: no trusted set, no decisions
+            policy = fit_partition_aggregation(
+                demos,
+                CERTIFIED_K,
+                seed=seed,
+                epochs=self.cfg.learner.epochs,
+                min_updates=self.cfg.learner.min_updates,
+                hidden=self.cfg.learner.hidden,
+            )
+            decisions = []
         elif name == "partition-rule":  # the same thresholds, no demonstration-level check
             fresh = self._fresh(seed)
             # explicit thresholds alone: no demonstration-level check (threshold or count)

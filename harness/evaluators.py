@@ -19,6 +19,7 @@ import numpy as np
 import ray
 from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
+from components.certified import VoteWeights, VotingPolicy
 from components.chained_policy import ChainedPolicy
 from components.env import rollout
 from components.policies import MLPPolicy
@@ -43,8 +44,12 @@ class EvaluatorActor:
         MLP's), labelled with the ``match``, ``round`` and ``learner`` they evaluate, and
         the seconds taken."""
         t0 = time.perf_counter()
-        single = len(weights) > 0 and isinstance(weights[0], np.ndarray)
-        policy = MLPPolicy.from_weights(weights) if single else ChainedPolicy.from_weights(weights)
+        if isinstance(weights, VoteWeights):  # the certified baseline's vote
+            policy = VotingPolicy.from_weights(weights)
+        elif len(weights) > 0 and isinstance(weights[0], np.ndarray):
+            policy = MLPPolicy.from_weights(weights)
+        else:
+            policy = ChainedPolicy.from_weights(weights)
         eps = rollout(policy, seeds, source="eval", env_id=self.env_id)
         episodes = [
             EvalEpisode(

@@ -13,6 +13,7 @@ from components.strategies import fixed_sigma_of
 from components.types import EvalStats
 from harness.paper import PAPER_TABLE1
 from harness.provenance import platform_line
+from harness.report_attacks import attack_lines, plot_reward_vs_budget
 from recordings import write_atomic
 
 __all__ = ["aggregate", "write_sweep_report", "write_tournament_report"]
@@ -120,6 +121,10 @@ def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
             per_seed[(r["attack"], res["learner"], r["sigma"])].append(float(res["stats"].mean))
     png = _plot(out, agg, main_attack, learners, sigmas, per_seed)
     lines += ["", "## Reward vs sigma", "", f"![reward vs sigma]({png})", ""]
+    lines += attack_lines(doc, learners)
+    budget = plot_reward_vs_budget(out, doc, learners)
+    if budget:
+        lines += ["", f"![reward vs budget, per attack]({budget})", ""]
     write_atomic(out / "report.md", "\n".join(lines) + "\n")
 
 

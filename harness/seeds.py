@@ -10,12 +10,14 @@ __all__ = [
     "CONFIRMATION_SEEDS",
     "DEVELOPMENT_SEEDS",
     "EVAL_BLOCK",
+    "MAX_ATTACKER_SET",
     "MAX_POOL",
     "MAX_PROBE_EPISODES",
     "MAX_SET_SIZE",
     "PROBE_OFFSET",
     "SEED_BLOCK",
     "SEED_LIMIT",
+    "attacker_seeds",
     "check_seeds",
     "pool_seeds",
     "probe_seeds",
@@ -46,8 +48,21 @@ PROBE_OFFSET = MAX_POOL
 ``s * SEED_BLOCK + PROBE_OFFSET + j``: in the pool's half of the block past every clean
 pool a run may hold (:data:`MAX_POOL`), so they are training seeds of the expert's own,
 never a pool's, a trusted set's or an evaluation episode's."""
-MAX_PROBE_EPISODES = MAX_SET_SIZE - PROBE_OFFSET
-"""The most probe episodes that fit in the rest of the pool's half of a block."""
+MAX_ATTACKER_SET = 100
+"""The most clean trajectories of its own a defence-aware attacker generates per seed."""
+MAX_PROBE_EPISODES = MAX_SET_SIZE - PROBE_OFFSET - MAX_ATTACKER_SET
+"""The most probe episodes that fit in the rest of the pool's half of a block (the last
+:data:`MAX_ATTACKER_SET` seeds of that half are the attacker's own)."""
+
+
+def attacker_seeds(seed: int, n: int) -> list[int]:
+    """Reset seeds of the clean trajectories a defence-aware attacker generates for itself
+    (its own copies of the learner's filter): the last seeds of the pool's half of the
+    block, past the probe episodes, so disjoint from the pool, T_C and the evaluation."""
+    if not 1 <= int(n) <= MAX_ATTACKER_SET:
+        raise ValueError(f"the attacker's own set must be in [1, {MAX_ATTACKER_SET}], got {n}")
+    top = seed * SEED_BLOCK + MAX_SET_SIZE - 1
+    return [top - i for i in range(int(n))]
 
 
 def probe_seeds(seed: int, n: int) -> list[int]:

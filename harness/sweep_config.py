@@ -6,7 +6,8 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from components.attacks import ATTACKS, check_locality, check_sigma
+from components.adaptive import ALL_ATTACKS
+from components.attacks import check_locality, check_sigma
 from components.experts import load_expert
 from components.learner_config import (
     LearnerConfig,
@@ -22,16 +23,27 @@ __all__ = ["DEFAULT_LEARNERS", "LEARNERS", "RESUMABLE", "SweepConfig", "config_o
 N_PARTS = LearnerConfig().n_partitions
 """The sweep's learner's N (the sweep keeps Algorithm 1's default)."""
 
-LEARNERS = ("no-defence", "trusted-only", "defended", "partition-rule", "repair", "oracle")
+LEARNERS = (
+    "no-defence",
+    "trusted-only",
+    "defended",
+    "robust",
+    "partition-rule",
+    "repair",
+    "certified",
+    "oracle",
+)
 """The learner variants: BC on every demonstration, BC on T_C alone, Algorithm 1 with the
-demonstration-level check, Algorithm 1's per-partition rule alone, partition repair
+demonstration-level check, the same with the transition check
+(:mod:`components.transitions`), Algorithm 1's per-partition rule alone, partition repair
 (:mod:`components.repair`: partitions kept by their disagreement with a policy cloned from
-the demonstrations themselves), and the oracle (the referee's decisions from the ground
+the demonstrations themselves), the certified baseline (partition aggregation,
+:mod:`components.certified`) and the oracle (the referee's decisions from the ground
 truth)."""
 
 DEFAULT_LEARNERS = ("no-defence", "trusted-only", "defended", "partition-rule", "oracle")
-"""The variants a sweep evaluates unless told: all but ``repair`` (two more behaviour-cloning
-fits a point; name it with ``--learners``)."""
+"""The variants a sweep evaluates unless told: the quick default (``robust``, ``repair`` and
+``certified`` cost more fits a point; name them with ``--learners``)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,11 +64,16 @@ class SweepConfig:
         "action-noise",
         "reward-noise",
     )
-    """Attacks compared by cost vs damage (no-defence learner)."""
+    """Attacks compared by cost vs damage (no-defence learner; every learner variant with
+    ``every_attack``)."""
+    every_attack: bool = False
+    """Every learner variant faces every attack of ``attack`` and ``cost_attacks`` (the
+    reports then give each variant's worst case over attacks), not only ``attack``."""
     learners: tuple[str, ...] = DEFAULT_LEARNERS
     """Learner variants evaluated at every sigma."""
     expert: str = "heuristic"
-    """'heuristic' or 'sb3:PATH' (a model zip you trust: loading it unpickles data)."""
+    """'heuristic', 'sb3:PATH' (an SB3 MlpPolicy zip, read without unpickling) or
+    'sb3-unpickle:PATH' (SB3's own loader: unpickles the zip, can run code from it)."""
     n_trajectories: int = 300
     """Clean pool size (demonstrations per point)."""
     n_trusted: int = 5
@@ -99,11 +116,13 @@ class SweepConfig:
             check_sigma(s)
         check_seeds(self.seeds)
         for a in (self.attack, *self.cost_attacks):
-            if a not in ATTACKS:
-                raise ValueError(f"unknown attack {a!r}; choose from {', '.join(ATTACKS)}")
+            if a not in ALL_ATTACKS:
+                raise ValueError(f"unknown attack {a!r}; choose from {', '.join(ALL_ATTACKS)}")
         for name in self.learners:
             if name not in LEARNERS:
                 raise ValueError(f"unknown learner {name!r}; choose from {', '.join(LEARNERS)}")
+        if "robust" in self.learners and "defended" not in self.learners:
+            raise ValueError("learner 'robust' needs 'defended' too (it starts from its decisions)")
         if not (2 <= self.n_trajectories <= MAX_SET_SIZE):
             raise ValueError(
                 f"n_trajectories must be in [2, {MAX_SET_SIZE}], got {self.n_trajectories}"
@@ -123,8 +142,10 @@ class SweepConfig:
         check_demo_max_rejected(self.demo_max_rejected, N_PARTS)
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
-        if self.expert != "heuristic" and not self.expert.startswith("sb3:"):
-            raise ValueError(f"unknown expert {self.expert!r}; use 'heuristic' or 'sb3:PATH'")
+        if self.expert != "heuristic" and not self.expert.startswith(("sb3:", "sb3-unpickle:")):
+            raise ValueError(
+                f"unknown expert {self.expert!r}; use 'heuristic', 'sb3:PATH' or 'sb3-unpickle:PATH'"
+            )
         load_expert(self.expert)  # a bad model file is named before any work starts
 
     def actor_config(self) -> ActorConfig:
@@ -177,6 +198,8 @@ def config_of_recording(config: dict[str, Any], out: Path, runtime: dict[str, An
     values.setdefault("partition_init", "trusted")
     # and one made before the count of rejected partitions existed, without it
     values.setdefault("demo_max_rejected", None)
+    # and one made before every_attack existed, with the run's attack alone per variant
+    values.setdefault("every_attack", False)
     return SweepConfig(**{**values, **runtime, "out": str(out), "overwrite": False})
 
 

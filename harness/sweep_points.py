@@ -14,6 +14,7 @@ from components.learner_config import LearnerConfig
 from components.referee import oracle_decisions, partition_modified
 from components.repair import repair_decisions
 from components.scoring import PartitionScorer, decide
+from components.transitions import TransitionCheck
 from components.types import EvalStats
 from harness.sweep_config import SweepConfig
 from harness.sweep_recording import point_match_id
@@ -30,6 +31,7 @@ __all__ = [
     "point_jobs",
     "point_record",
     "seed_tables",
+    "worst_tables",
 ]
 
 
@@ -52,15 +54,16 @@ Job = tuple[int, float, str, tuple[str, ...]]
 def point_jobs(cfg: SweepConfig) -> list[Job]:
     """Every point of the sweep, in the order of its outputs: per seed and sigma, the run's
     attack with every learner variant, then (sigma > 0) each other cost attack with the
-    no-defence learner."""
+    no-defence learner (with ``every_attack``, with every learner variant)."""
+    others = tuple(cfg.learners) if cfg.every_attack else ("no-defence",)
     jobs = []
     for seed in cfg.seeds:
         for sigma in cfg.sigmas:
             jobs.append((seed, sigma, cfg.attack, tuple(cfg.learners)))
             if sigma > 0:
-                for a in cfg.cost_attacks:
+                for a in dict.fromkeys(cfg.cost_attacks):
                     if a != cfg.attack:
-                        jobs.append((seed, sigma, a, ("no-defence",)))
+                        jobs.append((seed, sigma, a, others))
     return jobs
 
 
@@ -209,6 +212,8 @@ def kept_results(
                     decide(d.occupancy, d.frechet, d.o_thr, d.f_thr, lcfg.beta_hi, lcfg.beta_mid)
                 ]
             ]
+        elif name == "robust":  # the refereed decisions, then the transition check on T_C
+            decisions = TransitionCheck.fit(kp.trusted).apply(kp.demos, kp.decisions)
         elif name == "oracle":  # the referee's, from the ground truth, as when it ran
             decisions = oracle_decisions(kp.demos, kp.mods, lcfg)
         elif name == "repair":  # decided again from the recorded T_C (a function of the data)
@@ -233,6 +238,11 @@ def kept_results(
 PAIRS = (
     ("defended", "trusted-only"),
     ("defended", "no-defence"),
+    ("robust", "trusted-only"),
+    ("robust", "no-defence"),
+    ("robust", "defended"),
+    ("certified", "trusted-only"),
+    ("certified", "no-defence"),
     ("partition-rule", "trusted-only"),
     ("partition-rule", "no-defence"),
     ("repair", "trusted-only"),
@@ -290,4 +300,53 @@ def seed_tables(ordered: list[dict]) -> dict[str, list[dict]]:
                     "ci95": [lo, hi],
                 }
             )
-    return {"over_seeds": over, "paired": paired}
+    return {"over_seeds": over, "paired": paired, **worst_tables(means)}
+
+
+def worst_tables(means: dict[tuple[str, float, str], dict[int, float]]) -> dict[str, list[dict]]:
+    """Each learner's worst case over the attacks it faced, per sigma > 0: per seed the
+    lowest of its attack means (and which attack), then the mean and t-interval over seeds;
+    and per pair of :data:`PAIRS` the paired difference of the two worst cases, seed by
+    seed. Only (sigma, learner) cells that faced more than one attack."""
+    by: dict[tuple[float, str], dict[str, dict[int, float]]] = {}
+    for (attack, sigma, name), v in means.items():
+        if sigma > 0:
+            by.setdefault((sigma, name), {})[attack] = v
+    worst: dict[tuple[float, str], dict[int, tuple[float, str]]] = {}
+    for key, per_attack in by.items():
+        if len(per_attack) < 2:
+            continue
+        seeds = sorted(set.intersection(*(set(v) for v in per_attack.values())))
+        worst[key] = {
+            s: min((v[s], a) for a, v in sorted(per_attack.items())) for s in seeds
+        }  # fmt: skip
+    rows = []
+    for (sigma, name), w in sorted(worst.items()):
+        v = [w[s][0] for s in sorted(w)]
+        lo, hi = seed_interval(v)
+        rows.append(
+            {
+                "sigma": sigma,
+                "learner": name,
+                "seeds": sorted(w),
+                "seed_worst": v,
+                "worst_attack": [w[s][1] for s in sorted(w)],
+                "attacks": sorted(by[(sigma, name)]),
+                "mean": float(np.mean(v)),
+                "ci95": [lo, hi],
+            }
+        )
+    paired = []
+    for sigma in sorted({s for s, _ in worst}):
+        for a, b in PAIRS:
+            x, y = worst.get((sigma, a)), worst.get((sigma, b))
+            if not x or not y:
+                continue
+            both = sorted(set(x) & set(y))
+            d = [x[s][0] - y[s][0] for s in both]
+            lo, hi = seed_interval(d)
+            paired.append(
+                {"sigma": sigma, "a": a, "b": b, "seeds": both, "differences": d,
+                 "mean": float(np.mean(d)), "ci95": [lo, hi]}
+            )  # fmt: skip
+    return {"worst_case": rows, "worst_paired": paired}

@@ -57,24 +57,29 @@ SWEEP_OPTIONS = {
         "--attack",
         str,
         "modification strategy for Table 1: reward-gradient (default), "
-        "reward-gradient-swap, state-noise, action-noise, reward-noise",
+        "reward-gradient-swap, state-noise, action-noise, reward-noise, or one that knows "
+        "the defence: adaptive-gradient, mimicry, adaptive-state, low-intensity",
     ),
     "cost_attacks": (
         "--cost-attacks",
         _names,
-        "attacks compared by cost vs damage (default: all but the swap)",
+        "attacks compared by cost vs damage (default: reward-gradient, state-noise, "
+        "action-noise, reward-noise); with --every-attack every learner faces each",
     ),
     "learners": (
         "--learners",
         _names,
-        "learner variants: no-defence, trusted-only, defended, partition-rule, repair, oracle "
-        "(default all but repair)",
+        "learner variants: no-defence, trusted-only, defended, robust (defended + the "
+        "transition check; needs defended), partition-rule, repair, certified (partition "
+        "aggregation), oracle (default no-defence, trusted-only, defended, partition-rule, "
+        "oracle)",
     ),
     "expert": (
         "--expert",
         str,
-        "'heuristic' (default) or 'sb3:PATH'; an SB3 zip is unpickled "
-        "when loaded: only load files you trust",
+        "'heuristic' (default), 'sb3:PATH' (an SB3 DQN/PPO/A2C MlpPolicy zip, read "
+        "without unpickling) or 'sb3-unpickle:PATH' (SB3's own loader, which unpickles the "
+        "zip and can run code from it: only for files you trust; see --allow-unpickle)",
     ),
     "n_trajectories": ("--n-trajectories", int, "demonstrations per point (default 300)"),
     "n_trusted": ("--n-trusted", int, "size of the trusted clean set T_C (default 5)"),
@@ -129,6 +134,8 @@ def run(args: argparse.Namespace) -> int:
                 ("--fast", args.fast),
                 ("--no-record", args.no_record),
                 ("--overwrite", args.overwrite),
+                ("--every-attack", args.every_attack),
+                ("--allow-unpickle", args.allow_unpickle),
             )
             if on
         ]
@@ -153,6 +160,12 @@ def run(args: argparse.Namespace) -> int:
         given["record"] = False
     if args.overwrite:
         given["overwrite"] = True
+    if args.every_attack:
+        given["every_attack"] = True
+    if args.allow_unpickle and "expert" in given:
+        from components.experts import allow_unpickle
+
+        given["expert"] = allow_unpickle(given["expert"])
     cfg = SweepConfig.fast(**given) if args.fast else SweepConfig(**given)
     doc = run_sweep(cfg, progress=not args.quiet)
     print(
@@ -176,6 +189,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--fast", action="store_true", help="tiny preset for tests and smoke runs (< 1 min)"
     )
     p.add_argument("--no-record", action="store_true", help="do not write DIR/sweep.mcap")
+    p.add_argument(
+        "--every-attack",
+        action="store_true",
+        help="every learner variant faces every attack of --attack and --cost-attacks (not "
+        "only --attack); the report gives each variant's worst case over attacks",
+    )
+    p.add_argument(
+        "--allow-unpickle",
+        action="store_true",
+        help="read an --expert sb3:PATH zip with stable-baselines3's own loader (as "
+        "--expert sb3-unpickle:PATH), which unpickles the zip and can run code from it: only "
+        "for a file you trust that the default, non-unpickling loader refuses",
+    )
     p.add_argument("--overwrite", action="store_true", help="replace an earlier sweep in DIR")
     p.add_argument(
         "--resume",

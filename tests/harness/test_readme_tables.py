@@ -269,11 +269,14 @@ def test_a_new_learner_variant_adds_a_headline_column_in_the_order_of_learners(
     before = _columns(render("sweep-headline", root / "docs"))
     _add_variant(root, "variant-y", 1.0)
     known = list(sweep_config.LEARNERS)
-    at = known.index("partition-rule") + 1
-    monkeypatch.setattr(sweep_config, "LEARNERS", (*known[:at], "variant-y", *known[at:]))
+    k = known.index("partition-rule") + 1
+    monkeypatch.setattr(sweep_config, "LEARNERS", (*known[:k], "variant-y", *known[k:]))
     after = _columns(render("sweep-headline", root / "docs"))
-    col = 2 + at  # sigma, attack form, then the variants (all of them in the docs)
-    assert after[0][col - 1 : col + 2] == ["partition-rule", "variant-y", known[at]]
+    # the variants the docs' run has (no-defence is headed "no defence")
+    present = [n for n in known if n.replace("no-defence", "no defence") in before[0]]
+    at = present.index("partition-rule") + 1
+    col = 2 + at  # sigma, attack form, then the variants present
+    assert after[0][col - 1 : col + 2] == ["partition-rule", "variant-y", present[at]]
     assert [row[:col] + row[col + 1 :] for row in after] == before
     assert after[1][col] == "227.7 [218.6, 234.8]"  # defended's mean + 1 at sigma 0
 

@@ -5,9 +5,12 @@ import pytest
 from components.evaluation import EVAL_SEED_BASE, MAX_TRAIN_SEED
 from harness.config import TournamentConfig
 from harness.seeds import (
+    MAX_ATTACKER_SET,
+    MAX_PROBE_EPISODES,
     MAX_SET_SIZE,
     PROBE_OFFSET,
     SEED_LIMIT,
+    attacker_seeds,
     check_seeds,
     pool_seeds,
     probe_seeds,
@@ -39,13 +42,20 @@ def test_probe_episodes_are_the_experts_own_training_seeds():
     n_pool = 4000  # TournamentConfig's bound
     TournamentConfig.fast(n_pool=n_pool)
     assert n_pool == PROBE_OFFSET
-    probes = set(probe_seeds(7, MAX_SET_SIZE - PROBE_OFFSET))
+    probes = set(probe_seeds(7, MAX_PROBE_EPISODES))
+    own = set(attacker_seeds(7, MAX_ATTACKER_SET))
     others = set(pool_seeds(7, n_pool)) | set(trusted_seeds(7, MAX_SET_SIZE))
     others |= set(pool_seeds(6, MAX_SET_SIZE)) | set(pool_seeds(8, MAX_SET_SIZE))
-    assert len(probes) == MAX_SET_SIZE - PROBE_OFFSET and not probes & others
-    assert max(probes) < EVAL_SEED_BASE
+    assert len(probes) == MAX_PROBE_EPISODES and not probes & others
+    # the defence-aware attacker's own clean sets: the rest of the pool's half of the block
+    assert len(own) == MAX_ATTACKER_SET and not own & (others | probes)
+    assert len(probes | own) == MAX_SET_SIZE - PROBE_OFFSET
+    assert max(probes | own) < EVAL_SEED_BASE
     assert probe_seeds(7, 0) == []
-    for bad in (-1, MAX_SET_SIZE - PROBE_OFFSET + 1):
+    for bad in (0, MAX_ATTACKER_SET + 1):
+        with pytest.raises(ValueError, match="own set"):
+            attacker_seeds(7, bad)
+    for bad in (-1, MAX_PROBE_EPISODES + 1):
         with pytest.raises(ValueError, match="probe episodes"):
             probe_seeds(7, bad)
     with pytest.raises(ValueError, match="n_pool"):
