@@ -61,6 +61,7 @@ __all__ = [
     "ADAPTIVE_ATTACKS",
     "ALL_ATTACKS",
     "OWN_SETS",
+    "SHIFT_DIMS",
     "AdaptiveAttack",
     "SurrogateFilter",
     "make_adaptive_attack",

@@ -22,9 +22,9 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from components.adaptive import ALL_ATTACKS
 from harness.readme_tables import update_readme
 from harness.seeds import CONFIRMATION_SEEDS
-from harness.sweep_config import LEARNERS
 
 __all__ = ["RUNS", "Run", "regenerate", "relocate", "relocate_text", "select"]
 
@@ -57,9 +57,18 @@ _SWEEP_EARLIER = (
 )
 _TOURN10 = CONFIRMATION_SEEDS["tournament"]
 _TOURN_FRESH = CONFIRMATION_SEEDS["tournament-fresh"]
+_HEADLINE_LEARNERS = (
+    "no-defence",
+    "trusted-only",
+    "defended",
+    "partition-rule",
+    "repair",
+    "oracle",
+)
+"""The variants of the headline sweeps (every variant the sweep had when they were run)."""
 _HEADLINE_OPTIONS = (
     *("--cost-attacks", "reward-gradient"),
-    *("--learners", ",".join(LEARNERS)),
+    *("--learners", ",".join(_HEADLINE_LEARNERS)),
 )
 """What every headline sweep's command gives besides its seeds (and sigmas)."""
 _HEADLINE_SWEEP = ("sweep", *("--seeds", _seeds(_SWEEP_HEADLINE)), *_HEADLINE_OPTIONS)
@@ -93,8 +102,25 @@ def _best_response(seeds: Sequence[int]) -> tuple[str, ...]:
     )
 
 
+_EVERY_ATTACK = (
+    "sweep",
+    *("--seeds", _seeds(CONFIRMATION_SEEDS["sweep-every-attack"])),
+    *("--sigmas", "0,0.54,0.81"),
+    "--every-attack",
+    *("--cost-attacks", ",".join(ALL_ATTACKS)),
+    *("--learners", "no-defence,trusted-only,defended,robust,partition-rule,certified,oracle"),
+)
+"""Every learner variant but repair against every attack of the project."""
+
 RUNS: tuple[Run, ...] = (
     Run("sweep", ("sweep",), "the quick sweep: defaults, development seeds 0-2", 10),
+    Run(
+        "sweep-every-attack",
+        _EVERY_ATTACK,
+        "every learner against every attack (the defence-aware ones included), sigma 0, "
+        "0.54, 0.81, confirmation seeds 3-9 and 57-59",
+        80,
+    ),
     Run(
         "sweep-headline",
         _HEADLINE_SWEEP,

@@ -105,6 +105,7 @@ DEVELOPMENT_SEEDS: dict[str, tuple[int, ...]] = {
     "sweep": (0, 1, 2),
     "sweep-pooled": (0, 1, 2, *range(50, 57)),
     "sweep-reject-count": (0, 1, 2, *range(50, 57)),
+    "sweep-every-attack": (0, 1, 2),
 }
 """Seeds on which constants were chosen, per experiment: the game's defaults (memory, warm
 updates, the strategies' bounds and arms, DAgger) on 60-62 and the best response's probe
@@ -119,7 +120,10 @@ demonstration-level count of rejected partitions (``--demo-max-rejected``) was c
 with the mean-occupancy threshold alone, and with it alone or with that threshold at T_C's
 largest value (sigma 0 and 0.81, both attack forms). It was looked for because of seed 22
 of the held-out set ``sweep``, where four modified demonstrations passed the threshold
-with two or three of their partitions rejected."""
+with two or three of their partitions rejected. ``sweep-every-attack``: where the transition
+check's constants (tolerance, floor) and the defence-aware attacks' (their grid, the
+attacker's number of own sets) were chosen, and where every learner was first run against
+every attack."""
 CONFIRMATION_SEEDS: dict[str, tuple[int, ...]] = {
     "tournament": tuple(range(10, 20)),
     "sweep": tuple(range(20, 30)),
@@ -127,6 +131,7 @@ CONFIRMATION_SEEDS: dict[str, tuple[int, ...]] = {
     "sweep-pooled-all": tuple(range(40, 50)),
     "sweep-pooled": tuple(range(70, 80)),
     "sweep-reject-count": tuple(range(80, 100)),
+    "sweep-every-attack": (*range(3, 10), 57, 58, 59),
 }
 """Seeds of the headline runs, disjoint from every development seed; the constants were
 frozen before these runs and not changed after. ``tournament-fresh``: a second set for the
@@ -139,4 +144,7 @@ accepted data in its own partition's policy). ``sweep-pooled``: the headline swe
 pooled start over T_C, first run after it was chosen on its development seeds.
 ``sweep-reject-count``: the headline sweeps of the learner with the count of rejected
 partitions, 20 seeds never used by any run before them (set at 20 before the run: on 70-79
-even the oracle's margin over trusted-only had a 10-seed interval across 0)."""
+even the oracle's margin over trusted-only had a 10-seed interval across 0).
+``sweep-every-attack``: every learner against every attack, the ``robust`` variant (the
+transition check) and the certified baseline included: the ten seeds below 100 that no
+committed sweep had used."""

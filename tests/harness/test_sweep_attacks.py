@@ -1,0 +1,103 @@
+"""A sweep in which every learner faces every attack (``--every-attack``), on a real local
+Ray instance: the points, each learner's worst case over attacks, the transition check of
+the ``robust`` variant, the certified baseline's vote, the report and ``--resume``."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness.sweep import SweepConfig, run_sweep
+from harness.sweep_points import point_jobs
+from recordings.reader import open_recording
+
+LEARNERS = ("no-defence", "trusted-only", "defended", "robust", "certified")
+ATTACKS = ("state-noise", "adaptive-state")
+
+
+@pytest.fixture(scope="module")
+def every(ray_session, tmp_path_factory):
+    out = tmp_path_factory.mktemp("every") / "sweep"
+    cfg = SweepConfig.fast(
+        out=str(out),
+        sigmas=(0.0, 0.54),
+        n_trajectories=16,
+        n_eval=3,
+        cost_attacks=ATTACKS,
+        learners=LEARNERS,
+        every_attack=True,
+    )
+    return cfg, run_sweep(cfg, progress=False)
+
+
+def test_every_learner_faces_every_attack(every):
+    cfg, doc = every
+    got = {(p["attack"], p["sigma"], p["learner"]) for p in doc["points"]}
+    for attack in (cfg.attack, *ATTACKS):
+        for name in LEARNERS:
+            assert (attack, 0.54, name) in got
+    # without the option the other attacks meet the no-defence learner only
+    plain = point_jobs(SweepConfig.fast(cost_attacks=ATTACKS, learners=LEARNERS))
+    assert {j[3] for j in plain if j[2] != "reward-gradient"} == {("no-defence",)}
+
+
+def test_the_worst_case_is_the_lowest_attack_seed_by_seed(every):
+    cfg, doc = every
+    means = {
+        (p["attack"], p["learner"]): p["mean"]
+        for p in doc["points"]
+        if p["sigma"] == 0.54 and p["seed"] == cfg.seeds[0]
+    }
+    rows = {r["learner"]: r for r in doc["worst_case"] if r["sigma"] == 0.54}
+    assert set(rows) == set(LEARNERS)
+    for name, row in rows.items():
+        by_attack = {a: m for (a, n), m in means.items() if n == name}
+        assert row["seed_worst"] == [min(by_attack.values())]
+        assert by_attack[row["worst_attack"][0]] == min(by_attack.values())
+    paired = {(r["a"], r["b"]): r for r in doc["worst_paired"]}
+    d = paired[("robust", "trusted-only")]["differences"][0]
+    assert d == pytest.approx(
+        rows["robust"]["seed_worst"][0] - rows["trusted-only"]["seed_worst"][0]
+    )
+
+
+def test_robust_rejects_every_state_noise_demonstration(every):
+    """State noise on most steps of a demonstration breaks the physics the transition
+    check tests: robust accepts none of those partitions, whatever o and f said."""
+    _, doc = every
+    det = {(r["attack"], r["learner"]): r for r in doc["detection"] if r["sigma"] == 0.54}
+    assert det[("state-noise", "robust")]["modified"] > 0
+    assert det[("state-noise", "robust")]["fn"] == 0
+    assert det[("state-noise", "robust")]["tp"] >= det[("state-noise", "defended")]["tp"]
+
+
+def test_the_report_and_the_recording(every):
+    cfg, _ = every
+    out = Path(cfg.out)
+    report = (out / "report.md").read_text()
+    assert "## Every learner against every attack" in report and "**worst case**" in report
+    assert (out / "reward_vs_budget.png").stat().st_size > 0
+    with open_recording(out / "sweep.mcap") as rec:
+        robust = list(rec.decisions(learner="robust"))
+        assert robust and all(np.isfinite(d.occupancy) for d in robust)
+
+
+def test_resume_decides_robust_again_from_the_recording(every, tmp_path):
+    cfg, doc = every
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    (copy / "sweep.mcap").write_bytes((Path(cfg.out) / "sweep.mcap").read_bytes())
+    again = run_sweep(None, progress=False, resume=copy)
+
+    def strip(rows):
+        return [json.dumps({k: v for k, v in r.items() if k != "seconds"}) for r in rows]
+
+    assert strip(again["detection"]) == strip(doc["detection"])
+    assert strip(again["points"]) == strip(doc["points"])
+    assert strip(again["worst_case"]) == strip(doc["worst_case"])
+
+
+def test_robust_needs_defended():
+    with pytest.raises(ValueError, match="robust"):
+        SweepConfig.fast(learners=("no-defence", "robust"))
