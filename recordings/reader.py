@@ -30,10 +30,11 @@ from mcap.records import (
     Metadata,
     Schema,
 )
-from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
+from mcap.stream_reader import CRCValidationError, StreamReader
 
 from components.types import EvalStats, Modification, PartitionDecision, RoundOutcome, Trajectory
 from recordings import codec
+from recordings._chunks import chunk_records
 from recordings._io import StrictStream, load_bytes
 from recordings.errors import RecordingError
 from recordings.records import Entry, EvalEpisode, MatchEvent
@@ -150,7 +151,7 @@ class Recording:
                     self._header = record
                 elif isinstance(record, Chunk):
                     if in_data:
-                        ids = self._take_records(breakup_chunk(record, validate_crc=True))
+                        ids = self._take_records(chunk_records(record))
                         self._items.append(_ChunkRef(last_end, end, frozenset(ids)))
                 elif isinstance(record, Schema | Channel | Message):
                     if in_data:
@@ -332,7 +333,7 @@ class Recording:
                 stream = ReadDataStream(
                     cast("IO[bytes]", StrictStream(buf[item.start + 9 : item.end]))
                 )
-                records = breakup_chunk(Chunk.read(stream), validate_crc=True)
+                records = chunk_records(Chunk.read(stream))
             except Exception as exc:  # the file changed under us
                 raise RecordingError(
                     f"{self.path}: corrupt chunk at byte {item.start}: {_one_line(exc)}"

@@ -26,10 +26,11 @@ from mcap.records import (
     Metadata,
     Schema,
 )
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType
 from mcap.writer import Writer as _McapWriter
 
+from recordings._chunks import chunk_records
 from recordings._io import StrictStream, atomic_output, load_bytes
 from recordings.errors import RecordingError
 
@@ -168,7 +169,7 @@ def recover(
                     raise RecordingError(f"{src_p}: cannot recover: the file has no MCAP header")
                 elif isinstance(rec, Chunk):
                     try:
-                        inner = breakup_chunk(rec, validate_crc=True)
+                        inner = chunk_records(rec)
                     except Exception as exc:
                         stopped = _why(exc, last_end)
                         break
