@@ -301,14 +301,17 @@ class Recording:
         """Package versions of the ``lfd_arena.run`` record, or None."""
         return self._json_field(RUN_METADATA, "versions")
 
-    def _json_field(self, name: str, key: str) -> Any:
+    def _json_field(self, name: str, key: str) -> dict[str, Any] | None:
         raw = self.metadata().get(name, {}).get(key)
         if raw is None:
             return None
         try:
-            return json.loads(raw)
-        except ValueError:
-            raise RecordingError(f"{self.path}: metadata {name}.{key} is not valid JSON") from None
+            value = json.loads(raw)
+        except (ValueError, RecursionError):  # not JSON, or nested too deeply
+            value = None
+        if not isinstance(value, dict):
+            raise RecordingError(f"{self.path}: metadata {name}.{key} is not a JSON object")
+        return value
 
     # -- iteration ----------------------------------------------------------------------
 
