@@ -38,7 +38,7 @@ from recordings._chunks import chunk_records
 from recordings._io import StrictStream, load_bytes
 from recordings.errors import RecordingError
 from recordings.records import Entry, EvalEpisode, MatchEvent
-from recordings.schema import PACKAGE, SCHEMA_VERSION, TOPICS, message_class
+from recordings.schema import PACKAGE, SCHEMA_VERSION, TOPIC_TYPES, TOPICS, message_class
 from recordings.writer import FORMAT_METADATA, RUN_METADATA
 
 __all__ = ["MatchSummary", "Recording", "RecordingSummary", "open_recording"]
@@ -254,6 +254,8 @@ class Recording:
                 )
             if short not in codec.DECODABLE:
                 continue  # a type this reader does not know: counted, never decoded
+            if TOPIC_TYPES.get(ch.topic, short) != short:  # the accessors expect its type
+                raise RecordingError(f"{where}: {ch.topic} carries {TOPIC_TYPES[ch.topic]}s only")
             first = self._first_msg.get(cid)
             if first is not None:
                 try:
