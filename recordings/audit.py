@@ -320,11 +320,20 @@ class _DemoCheck:
     @classmethod
     def of(cls, config: dict[str, Any]) -> _DemoCheck:
         count = config.get("demo_max_rejected")
-        return cls(
-            float(config.get("beta_hi", 1.0)),
-            float(config.get("beta_mid", 0.25)),
-            None if count is None else int(count),
-        )
+        try:
+            return cls(
+                float(config.get("beta_hi", 1.0)),
+                float(config.get("beta_mid", 0.25)),
+                None if count is None else int(count),
+            )
+        except (TypeError, ValueError, OverflowError):  # e.g. a string, or infinity
+            shown = {
+                k: config[k] for k in ("beta_hi", "beta_mid", "demo_max_rejected") if k in config
+            }
+            raise RecordingError(
+                f"the run configuration's beta_hi, beta_mid and demo_max_rejected must be "
+                f"numbers (demo_max_rejected a whole one), got {shown}"
+            ) from None
 
 
 def _check_lines(decs: list[PartitionDecision], outcome: Any, check: _DemoCheck) -> list[str]:
