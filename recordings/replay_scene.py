@@ -194,7 +194,7 @@ class Replayer:
             for dec in decs:
                 start = min(max(dec.start, 0), len(demo))
                 stop = min(max(dec.stop, start + 1), len(demo))
-                steps = modified_steps(mod, dec.start, dec.stop)
+                steps = modified_steps(mod, start, stop)  # steps of the drawn states only
                 modified = len(steps) > 0
                 seg = xy[start : stop + 1]  # the states of steps start..stop-1 and the next one
                 part.add(
