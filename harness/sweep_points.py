@@ -91,7 +91,8 @@ def learner_fits(jobs: list[Job]) -> list[tuple[tuple[int, float, str], str]]:
 def _confusion(decisions, mods) -> dict[str, int]:
     """Modified/clean partitions vs rejected/accepted, from the ground truth (referee side),
     and the partition repair: the clean partitions of modified demonstrations
-    (``clean_of_modified``) and how many of them were kept (``repaired``)."""
+    (``clean_of_modified``) and how many of them were kept (``repaired``); the modified
+    demonstrations and how many of them had a modified partition accepted."""
     modified = partition_modified(decisions, mods)
     c = Confusion.of(modified, [not d.accepted for d in decisions])
     attacked = {m.traj_id for m in mods}
@@ -100,6 +101,9 @@ def _confusion(decisions, mods) -> dict[str, int]:
         for d, m in zip(decisions, modified, strict=True)
         if not m and d.traj_id in attacked
     ]
+    # a modified demonstration is accepted when one of its modified partitions is (the
+    # learner then learns from poisoned steps), as the game's referee counts it
+    let_in = {d.traj_id for d, m in zip(decisions, modified, strict=True) if m and d.accepted}
     return {
         "modified": c.modified,
         "clean": c.clean,
@@ -110,6 +114,8 @@ def _confusion(decisions, mods) -> dict[str, int]:
         "tn": c.clean_accepted,
         "clean_of_modified": len(of_attacked),
         "repaired": int(sum(of_attacked)),
+        "modified_demos": len(attacked),
+        "modified_demos_accepted": len(let_in & attacked),
     }
 
 

@@ -69,6 +69,10 @@ def test_robust_rejects_every_state_noise_demonstration(every):
     det = {(r["attack"], r["learner"]): r for r in doc["detection"] if r["sigma"] == 0.54}
     assert det[("state-noise", "robust")]["modified"] > 0
     assert det[("state-noise", "robust")]["fn"] == 0
+    assert det[("state-noise", "robust")]["modified_demos_accepted"] == 0
+    for r in det.values():  # demonstrations let in: those with a modified partition accepted
+        assert 0 <= r["modified_demos_accepted"] <= r["modified_demos"]
+        assert (r["modified_demos_accepted"] == 0) == (r["fn"] == 0)
     assert det[("state-noise", "robust")]["tp"] >= det[("state-noise", "defended")]["tp"]
 
 
