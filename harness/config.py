@@ -394,7 +394,7 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         raise ValueError(f"config file {str(p)!r} does not exist")
     try:
         data = tomllib.loads(p.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError, RecursionError) as exc:  # too deep
+    except (ValueError, RecursionError) as exc:  # also bad UTF-8, too deep, a huge integer
         raise ValueError(f"config file {str(p)!r} is not valid TOML: {exc}") from None
     if set(data) == {"tournament"} and isinstance(data["tournament"], dict):
         data = data["tournament"]
