@@ -19,7 +19,8 @@ import typing
 from pathlib import Path
 from typing import Any
 
-from components.attacks import ATTACKS, check_locality, check_sigma
+from components.adaptive import ALL_ATTACKS
+from components.attacks import check_locality, check_sigma
 from components.env import check_env_id
 from components.experts import is_expert_spec, load_expert
 from components.learner_config import MEMORIES, LearnerConfig
@@ -211,8 +212,8 @@ class TournamentConfig:
             if len(set(name)) != len(name):
                 raise ValueError(f"{kind} names must be distinct, got {list(name)}")
         for a in (self.attack, *self.expert_attacks):
-            if a not in ATTACKS:
-                raise ValueError(f"unknown attack {a!r}; choose from {', '.join(ATTACKS)}")
+            if a not in ALL_ATTACKS:
+                raise ValueError(f"unknown attack {a!r}; choose from {', '.join(ALL_ATTACKS)}")
         if len(set(self.expert_attacks)) != len(self.expert_attacks):
             raise ValueError(f"expert_attacks must be distinct, got {list(self.expert_attacks)}")
         if self.memory not in MEMORIES:

@@ -78,3 +78,14 @@ def test_toml_wrong_types(tmp_path, text):
 def test_missing_config_file(tmp_path):
     with pytest.raises(ValueError, match="does not exist"):
         load_toml(tmp_path / "nope.toml")
+
+
+def test_the_best_response_may_search_every_attack_of_the_project():
+    """The defence-aware attacks are attacks like the others: a tournament's best response
+    may search them (and the sweep runs every learner against them)."""
+    from components.adaptive import ADAPTIVE_ATTACKS, ALL_ATTACKS
+
+    cfg = TournamentConfig.fast(expert_attacks=ALL_ATTACKS)
+    assert set(ADAPTIVE_ATTACKS) <= set(cfg.expert_attacks)
+    with pytest.raises(ValueError, match="unknown attack"):
+        TournamentConfig.fast(expert_attacks=("adaptive-nothing",))

@@ -1,0 +1,103 @@
+"""The README's tables of the every-attack sweep (``docs/sweep-every-attack``): every
+learner against every attack with its worst case, and the margins the robustness claims
+rest on. Registered in :data:`harness.readme_tables.TABLES`."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+__all__ = ["EVERY_ATTACK", "every_attack_margins", "every_attack_table"]
+
+EVERY_ATTACK = "sweep-every-attack/sweep.json"
+"""The run both tables are read from."""
+
+COLUMNS = (
+    ("no-defence", "no defence"),
+    ("trusted-only", "trusted-only"),
+    ("partition-rule", "Algorithm 1 (partition rule)"),
+    ("certified", "certified (k = 10)"),
+    ("defended", "defended (previous default)"),
+    ("robust", "robust (default defence)"),
+    ("oracle", "oracle"),
+)
+"""The learner variants of the table, in order, with their headings."""
+
+STEALTHY = ("adaptive-gradient", "mimicry", "adaptive-state", "low-intensity")
+"""The attacks that know the defence."""
+
+Doc = dict[str, Any]
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.1f}"
+
+
+def _cell(row: Doc | None, signed: bool = False) -> str:
+    if row is None:
+        return "—"
+    lo, hi = row["ci95"]
+    f: Callable[[float], str] = (lambda v: f"{v:+.1f}") if signed else _fmt
+    return f"{f(row['mean'])} [{_fmt(lo)}, {_fmt(hi)}]"
+
+
+def _row(cells: Sequence[str]) -> str:
+    return "| " + " | ".join(cells) + " |"
+
+
+def every_attack_table(doc: Doc) -> list[str]:
+    """Per sigma > 0 and attack, each variant's mean over seeds with its interval; then its
+    worst case over attacks (per seed the lowest attack, then over seeds)."""
+    over = {(r["attack"], r["sigma"], r["learner"]): r for r in doc["over_seeds"]}
+    worst = {(r["sigma"], r["learner"]): r for r in doc["worst_case"]}
+    names = [(k, h) for k, h in COLUMNS if any(n == k for _, _, n in over)]
+    attacks = sorted({a for a, s, _ in over if s > 0}, key=lambda a: (a in STEALTHY, a))
+    lines = [_row(["sigma_adv", "attack", *(h for _, h in names)])]
+    lines.append("|---|---|" + "---|" * len(names))
+    clean = {n: r for (_, s, n), r in over.items() if s == 0}
+    if clean:
+        lines.append(_row(["0", "(clean)", *(_cell(clean.get(k)) for k, _ in names)]))
+    for sigma in sorted({s for s, _ in worst}):
+        for a in attacks:
+            label = f"{a} (knows the defence)" if a in STEALTHY else a
+            cells = [_cell(over.get((a, sigma, k))) for k, _ in names]
+            lines.append(_row([f"{sigma:g}", label, *cells]))
+        cells = [f"**{_cell(worst.get((sigma, k)))}**" for k, _ in names]
+        lines.append(_row([f"{sigma:g}", "**worst case over attacks**", *cells]))
+    return lines
+
+
+def _paired(doc: Doc, key: str) -> dict[tuple[Any, ...], Doc]:
+    if key == "worst_paired":
+        return {(r["sigma"], r["a"], r["b"]): r for r in doc[key]}
+    return {(r["attack"], r["sigma"], r["a"], r["b"]): r for r in doc[key]}
+
+
+def every_attack_margins(doc: Doc) -> list[str]:
+    """Per sigma: the default defence's worst case against trusted-only's and no defence's
+    (paired by seed); against each attack that knows the defence, robust minus no defence
+    (paired) and the share of the modified demonstrations the previous default's filter
+    (``defended``) let in."""
+    worst = _paired(doc, "worst_paired")
+    paired = _paired(doc, "paired")
+    det = {(r["attack"], r["sigma"], r["learner"]): r for r in doc["detection"]}
+    sigmas = sorted({s for s, _, _ in worst})
+    lines = [_row(["comparison (paired by seed)", *(f"sigma {s:g}" for s in sigmas)])]
+    lines.append("|---|" + "---|" * len(sigmas))
+    for a, b in (("robust", "trusted-only"), ("robust", "no-defence"), ("robust", "defended")):
+        cells = [_cell(worst.get((s, a, b)), signed=True) for s in sigmas]
+        lines.append(_row([f"worst case: {a} − {b}", *cells]))
+    for attack in STEALTHY:
+        cells = [_cell(paired.get((attack, s, "robust", "no-defence")), signed=True) for s in sigmas]
+        lines.append(_row([f"{attack}: robust − no defence", *cells]))
+    for attack in STEALTHY:
+        cells = []
+        for s in sigmas:
+            r = det.get((attack, s, "defended"))
+            if r is None or not r.get("modified_demos"):
+                cells.append("—")
+                continue
+            n, k = r["modified_demos"], r["modified_demos_accepted"]
+            cells.append(f"{k / n:.0%} of {n}")
+        lines.append(_row([f"{attack}: modified demonstrations let in by `defended`", *cells]))
+    return lines
