@@ -129,6 +129,7 @@ def probe_arms(
     cfg: ActorConfig,
     n_episodes: int,
     env_id: str,
+    surrogate: DefendedLearner | None = None,
 ) -> list[float]:
     """What each arm (sigma, attack) of the best-response expert does to a surrogate of the
     learner, measured before a match: the whole clean ``pool`` modified by the arm (the
@@ -136,11 +137,17 @@ def probe_arms(
     learner's training budget (the learner that accepts everything, once it holds the
     match's data), and the surrogate's mean return over ``n_episodes`` probe episodes (the
     expert's own reset seeds, :func:`harness.seeds.probe_seeds`). A function of the seed and
-    the arms alone."""
+    the arms alone. ``surrogate``: instead of behaviour cloning, that learner (Algorithm 1
+    on a trusted set of the attacker's own) fitted with its default filter."""
     seeds = probe_seeds(int(seed), n_episodes)
     out = []
     for k, (sigma, name) in enumerate(arms):
         demos, _ = attack_of(name).apply(pool, float(sigma), np.random.default_rng([seed, k, 4]))
+        if surrogate is not None:
+            policy, _ = surrogate.clone().fit(demos)
+            eps = rollout(policy, seeds, source="probe", env_id=env_id)
+            out.append(float(np.mean([t.ret for t in eps])))
+            continue
         obs, acts, w = stack_transitions(demos)
         policy = train_bc(
             obs,
@@ -206,11 +213,23 @@ class ExpertActor:
         arms: Sequence[tuple[float, str | None]],
         n_episodes: int,
         env_id: str,
+        learner: str = "bc",
         ready: Any = None,
     ) -> list[float]:
         """The surrogate rewards of the best-response expert's ``arms`` on this seed
-        (:func:`probe_arms`; an arm's attack None is the run's)."""
-        return probe_arms(self.pool, self._attack, arms, self.seed, self.cfg, n_episodes, env_id)
+        (:func:`probe_arms`; an arm's attack None is the run's). ``learner``: ``bc``, or
+        ``algorithm-1`` on the first of the attacker's own clean sets of T_C's size
+        (:func:`harness.seeds.attacker_seeds`)."""
+        surrogate = None
+        if learner == "algorithm-1":
+            n = self.cfg.n_trusted
+            own = generate_trajectories(
+                self.expert, attacker_seeds(self.seed, n), ids=[3_000_000 + i for i in range(n)]
+            )
+            surrogate = DefendedLearner(own, self.cfg.learner, seed=self.seed)
+        return probe_arms(
+            self.pool, self._attack, arms, self.seed, self.cfg, n_episodes, env_id, surrogate
+        )
 
     def batch(self, round: int, sigma: float, attack: str | None = None, ready: Any = None):
         """Demonstrations of one round (the fraction sigma modified by ``attack``, None: the

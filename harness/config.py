@@ -34,6 +34,9 @@ from components.types import ActorConfig
 from harness.seeds import DEVELOPMENT_SEEDS as SEEDS_OF_DEVELOPMENT
 from harness.seeds import MAX_POOL, MAX_PROBE_EPISODES, check_seeds
 
+PROBE_LEARNERS = ("bc", "algorithm-1")
+"""The surrogates the best response's probe may measure its arms on."""
+
 __all__ = ["DEVELOPMENT_SEEDS", "TOURNAMENT_HINTS", "TournamentConfig", "load_toml"]
 
 
@@ -90,6 +93,14 @@ class TournamentConfig:
         metadata=_doc(
             "attacks the 'best' expert searches over (with its sigmas); empty: the "
             "run's attack only"
+        ),
+    )
+    probe_learner: str = dataclasses.field(
+        default="bc",
+        metadata=_doc(
+            "the surrogate the 'best' expert probes its arms on: 'bc' (behaviour cloning on "
+            "everything, the learner that accepts all) or 'algorithm-1' (Algorithm 1 with its "
+            "default filter, built on a trusted set of the attacker's own)"
         ),
     )
     probe_episodes: int = dataclasses.field(
@@ -249,6 +260,11 @@ class TournamentConfig:
             raise ValueError(f"n_demos ({self.n_demos}) cannot exceed n_pool ({self.n_pool})")
         if self.n_pool > MAX_POOL or self.n_trusted > MAX_POOL:
             raise ValueError(f"n_pool and n_trusted must be <= {MAX_POOL}")
+        if self.probe_learner not in PROBE_LEARNERS:
+            raise ValueError(
+                f"probe_learner must be one of {', '.join(PROBE_LEARNERS)}, "
+                f"got {self.probe_learner!r}"
+            )
         if self.probe_episodes > MAX_PROBE_EPISODES:
             raise ValueError(
                 f"probe_episodes must be <= {MAX_PROBE_EPISODES}, got {self.probe_episodes}"

@@ -505,7 +505,9 @@ def _probe(
         seed_of = {}  # probe ref -> its seed
         for k, seed in enumerate(seeds):
             a = actors[k % n_actors]
-            ref = a.probe.remote(arms, cfg.probe_episodes, cfg.env, ready=a.setup.remote(seed))
+            ref = a.probe.remote(
+                arms, cfg.probe_episodes, cfg.env, cfg.probe_learner, ready=a.setup.remote(seed)
+            )
             seed_of[ref] = seed
         got: dict[int, Any] = {}
         with tqdm(

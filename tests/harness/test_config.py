@@ -41,6 +41,7 @@ def test_figure3_preset_plays_the_table1_sigmas():
         (dict(expert="dqn.zip"), "unknown expert"),
         (dict(attack="x"), "unknown attack"),
         (dict(expert_attacks=("x",)), "unknown attack"),
+        (dict(probe_learner="dqn"), "probe_learner"),
         (dict(expert_strategies=("fixed:2",)), "sigma"),
         (dict(expert_strategies=("fixed:x",)), "not a sigma"),
         (dict(memory="forever"), "unknown memory"),
