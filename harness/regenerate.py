@@ -108,9 +108,12 @@ _EVERY_ATTACK = (
     *("--sigmas", "0,0.54,0.81"),
     "--every-attack",
     *("--cost-attacks", ",".join(ALL_ATTACKS)),
-    *("--learners", "no-defence,trusted-only,defended,robust,partition-rule,certified,oracle"),
+    *("--learners", "no-defence,trusted-only,robust,partition-rule,certified,oracle"),
+    *("--n-eval", "50"),
 )
-"""Every learner variant but repair against every attack of the project."""
+"""Every learner variant but repair and defended against every attack of the project, on
+50 evaluation episodes a point (robust rejects whatever defended rejects, so what robust
+lets in bounds what defended would from above; the 2-core budget)."""
 
 RUNS: tuple[Run, ...] = (
     Run("sweep", ("sweep",), "the quick sweep: defaults, development seeds 0-2", 10),

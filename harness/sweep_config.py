@@ -121,8 +121,6 @@ class SweepConfig:
         for name in self.learners:
             if name not in LEARNERS:
                 raise ValueError(f"unknown learner {name!r}; choose from {', '.join(LEARNERS)}")
-        if "robust" in self.learners and "defended" not in self.learners:
-            raise ValueError("learner 'robust' needs 'defended' too (it starts from its decisions)")
         if not (2 <= self.n_trajectories <= MAX_SET_SIZE):
             raise ValueError(
                 f"n_trajectories must be in [2, {MAX_SET_SIZE}], got {self.n_trajectories}"

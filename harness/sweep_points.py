@@ -218,8 +218,10 @@ def kept_results(
                     decide(d.occupancy, d.frechet, d.o_thr, d.f_thr, lcfg.beta_hi, lcfg.beta_mid)
                 ]
             ]
-        elif name == "robust":  # the refereed decisions, then the transition check on T_C
+        elif name == "robust" and "defended" in kp.learners:  # defended's, then the check
             decisions = TransitionCheck.fit(kp.trusted).apply(kp.demos, kp.decisions)
+        elif name == "robust":  # the refereed decisions are its own
+            decisions = kp.decisions
         elif name == "oracle":  # the referee's, from the ground truth, as when it ran
             decisions = oracle_decisions(kp.demos, kp.mods, lcfg)
         elif name == "repair":  # decided again from the recorded T_C (a function of the data)

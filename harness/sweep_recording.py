@@ -80,7 +80,7 @@ class SweepRecorder:
         """One point: ``results`` per learner variant (learner, stats, episodes, decisions).
 
         The refereed decisions (written with an empty learner name) are those of the
-        ``defended`` learner, else of ``partition-rule``; the round outcome is refereed on
+        ``defended`` learner, else of ``robust``, else of ``partition-rule``; the round outcome is refereed on
         them, else on the no-defence learner (which accepts everything). Every other variant
         that decides partitions (``partition-rule`` beside ``defended``, ``repair``) has its
         decisions written under its own name; the oracle's are the ground truth, not a
@@ -100,6 +100,7 @@ class SweepRecorder:
         by_name = {res["learner"]: res for res in results}
         refereed = (
             by_name.get("defended")
+            or by_name.get("robust")
             or by_name.get("partition-rule")
             or by_name.get("no-defence")
             or results[0]

@@ -70,7 +70,7 @@ SWEEP_OPTIONS = {
         "--learners",
         _names,
         "learner variants: no-defence, trusted-only, defended, robust (defended + the "
-        "transition check; needs defended), partition-rule, repair, certified (partition "
+        "transition check), partition-rule, repair, certified (partition "
         "aggregation), oracle (default no-defence, trusted-only, defended, partition-rule, "
         "oracle)",
     ),

@@ -12,7 +12,7 @@ from harness.sweep import SweepConfig, run_sweep
 from harness.sweep_points import point_jobs
 from recordings.reader import open_recording
 
-LEARNERS = ("no-defence", "trusted-only", "defended", "robust", "certified")
+LEARNERS = ("no-defence", "trusted-only", "robust", "partition-rule", "certified")
 ATTACKS = ("state-noise", "adaptive-state")
 
 
@@ -73,7 +73,8 @@ def test_robust_rejects_every_state_noise_demonstration(every):
     for r in det.values():  # demonstrations let in: those with a modified partition accepted
         assert 0 <= r["modified_demos_accepted"] <= r["modified_demos"]
         assert (r["modified_demos_accepted"] == 0) == (r["fn"] == 0)
-    assert det[("state-noise", "robust")]["tp"] >= det[("state-noise", "defended")]["tp"]
+    # robust rejects whatever the per-partition rule on the same scores rejects
+    assert det[("state-noise", "robust")]["tp"] >= det[("state-noise", "partition-rule")]["tp"]
 
 
 def test_the_report_and_the_recording(every):
@@ -83,8 +84,8 @@ def test_the_report_and_the_recording(every):
     assert "## Every learner against every attack" in report and "**worst case**" in report
     assert (out / "reward_vs_budget.png").stat().st_size > 0
     with open_recording(out / "sweep.mcap") as rec:
-        robust = list(rec.decisions(learner="robust"))
-        assert robust and all(np.isfinite(d.occupancy) for d in robust)
+        refereed = list(rec.decisions())
+        assert refereed and all(np.isfinite(d.occupancy) for d in refereed)
 
 
 def test_resume_decides_robust_again_from_the_recording(every, tmp_path):
@@ -102,6 +103,10 @@ def test_resume_decides_robust_again_from_the_recording(every, tmp_path):
     assert strip(again["worst_case"]) == strip(doc["worst_case"])
 
 
-def test_robust_needs_defended():
-    with pytest.raises(ValueError, match="robust"):
-        SweepConfig.fast(learners=("no-defence", "robust"))
+def test_robust_alone_is_the_refereed_learner(every):
+    """Without ``defended``, robust's decisions are the recording's refereed ones (what
+    ``--resume`` reads back as its own)."""
+    cfg, _ = every
+    with open_recording(Path(cfg.out) / "sweep.mcap") as rec:
+        assert not list(rec.decisions(learner="robust"))
+        assert list(rec.decisions(learner="partition-rule"))
