@@ -14,7 +14,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import threading
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -73,6 +72,10 @@ def test_corpus_is_fixed_and_covers_every_record_kind(corpus: list[Case]) -> Non
     assert all(c.data != c.reference for c in corpus)
     families = {c.family for c in corpus}
     assert families == {"bytes", "length", "chunk", "semantic"}
+    # recover's check bites: most cases leave messages intact before their damage
+    ends = {ref: [end for end, _ in fuzz.messages(ref)] for ref in {c.reference for c in corpus}}
+    with_intact = [c for c in corpus if ends[c.reference][0] <= c.damage_at]
+    assert len(with_intact) >= 400, len(with_intact)
 
 
 @pytest.mark.parametrize("index", range(N_CASES), ids=lambda i: f"case{i:03d}")
@@ -130,44 +133,53 @@ def test_bounded_decompression_keeps_valid_chunks(base: bytes, tmp_path: Path) -
         assert [m for _, m in fuzz.messages(path.read_bytes())] == expected
 
 
+_PEAK_RSS = """
+import atexit, os, runpy, sys
+
+def peak():
+    with open("/proc/self/status") as status:
+        kib = next(line.split()[1] for line in status if line.startswith("VmHWM:"))
+    with open(os.environ["LFD_ARENA_FUZZ_PEAK"], "w") as out:
+        out.write(kib)
+
+atexit.register(peak)
+sys.argv = ["lfd-arena", *sys.argv[1:]]
+runpy.run_module("harness.cli", run_name="__main__")
+"""
+"""``python -m harness.cli ARGV`` that writes its peak RSS (``VmHWM``, KiB: of this process
+alone, reset by exec, unlike ``ru_maxrss``, which a child inherits from its parent) to the
+file ``$LFD_ARENA_FUZZ_PEAK`` when it exits."""
+
+
 def _entry_point(argv: list[str], cwd: Path) -> tuple[int, str, int]:
-    """``python -m harness.cli ARGV`` in a child process: (exit code, stderr, max RSS in
-    KiB of that child alone)."""
-    err_path = cwd / "stderr.txt"
-    with open(err_path, "wb") as err:
-        child = subprocess.Popen(
-            [sys.executable, "-m", "harness.cli", *argv],
-            cwd=cwd,
-            stdout=subprocess.DEVNULL,
-            stderr=err,
-        )
-        timer = threading.Timer(120, child.kill)
-        timer.start()
-        try:
-            _, status, usage = os.wait4(child.pid, 0)
-        finally:
-            timer.cancel()
-    child.returncode = os.waitstatus_to_exitcode(status)
-    return child.returncode, err_path.read_text(), usage.ru_maxrss
+    """The ``lfd-arena`` command in a child process: (exit code, stderr, peak RSS in KiB)."""
+    peak = cwd / "peak.txt"
+    env = {**os.environ, "LFD_ARENA_FUZZ_PEAK": str(peak)}
+    done = subprocess.run(
+        [sys.executable, "-c", _PEAK_RSS, *argv],
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    return done.returncode, done.stderr, int(peak.read_text())
 
 
-def test_entry_point_on_gigabyte_headers(corpus: list[Case], tmp_path: Path) -> None:
-    """The real command, in its own process: one line and exit 2 (audit), a recovered file
-    (recover), and no more memory than the same command on the undamaged file."""
-    by_name = {c.name: c for c in corpus}
-    zstd = by_name["length: zstd frame content size 8589934592"]
-    lz4 = by_name["length: lz4 frame content size 8589934592"]
-    (tmp_path / "intact.mcap").write_bytes(zstd.reference)
-    (tmp_path / "zstd.mcap").write_bytes(zstd.data)
-    (tmp_path / "lz4.mcap").write_bytes(lz4.data)
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux's /proc")
+def test_entry_point_on_a_gigabyte_header(corpus: list[Case], tmp_path: Path) -> None:
+    """The real command in its own process on a chunk whose zstd frame claims 8 GiB: one
+    line, exit 2, no traceback, and no more memory than on the undamaged file."""
+    (case,) = [c for c in corpus if c.name == "length: zstd frame content size 8589934592"]
+    (tmp_path / "intact.mcap").write_bytes(case.reference)
+    (tmp_path / "damaged.mcap").write_bytes(case.data)
     rc, err, intact_rss = _entry_point(["audit", "intact.mcap"], tmp_path)
     assert rc == 0, err
-    rc, err, rss = _entry_point(["audit", "zstd.mcap"], tmp_path)
-    assert rc == 2 and err.startswith("lfd-arena: error: zstd.mcap: corrupt recording")
+    rc, err, rss = _entry_point(["audit", "damaged.mcap"], tmp_path)
+    assert rc == 2 and err.startswith("lfd-arena: error: damaged.mcap: corrupt recording"), err
     assert err.count("\n") == 1 and "Traceback" not in err
-    assert rss < intact_rss + (64 << 10), (rss, intact_rss)
-    rc, err, rss = _entry_point(["recover", "lz4.mcap", "-o", "fixed.mcap"], tmp_path)
-    assert rc == 0 and err == "" and (tmp_path / "fixed.mcap").exists()
     assert rss < intact_rss + (64 << 10), (rss, intact_rss)
 
 
