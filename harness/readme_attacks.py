@@ -76,8 +76,9 @@ def _paired(doc: Doc, key: str) -> dict[tuple[Any, ...], Doc]:
 def every_attack_margins(doc: Doc) -> list[str]:
     """Per sigma: the default defence's worst case against trusted-only's and no defence's
     (paired by seed); against each attack that knows the defence, robust minus no defence
-    (paired) and the share of the modified demonstrations the previous default's filter
-    (``defended``) let in."""
+    (paired) and the share of the modified demonstrations the default filter (``robust``)
+    let in: ``defended``, the previous default, rejects only what robust rejects, so it
+    lets in at least as many."""
     worst = _paired(doc, "worst_paired")
     paired = _paired(doc, "paired")
     det = {(r["attack"], r["sigma"], r["learner"]): r for r in doc["detection"]}
@@ -86,18 +87,21 @@ def every_attack_margins(doc: Doc) -> list[str]:
     lines.append("|---|" + "---|" * len(sigmas))
     for a, b in (("robust", "trusted-only"), ("robust", "no-defence"), ("robust", "defended")):
         cells = [_cell(worst.get((s, a, b)), signed=True) for s in sigmas]
-        lines.append(_row([f"worst case: {a} − {b}", *cells]))
+        if any(c != "—" for c in cells):
+            lines.append(_row([f"worst case: {a} − {b}", *cells]))
     for attack in STEALTHY:
-        cells = [_cell(paired.get((attack, s, "robust", "no-defence")), signed=True) for s in sigmas]
+        cells = [
+            _cell(paired.get((attack, s, "robust", "no-defence")), signed=True) for s in sigmas
+        ]
         lines.append(_row([f"{attack}: robust − no defence", *cells]))
     for attack in STEALTHY:
         cells = []
         for s in sigmas:
-            r = det.get((attack, s, "defended"))
+            r = det.get((attack, s, "robust"))
             if r is None or not r.get("modified_demos"):
                 cells.append("—")
                 continue
             n, k = r["modified_demos"], r["modified_demos_accepted"]
             cells.append(f"{k / n:.0%} of {n}")
-        lines.append(_row([f"{attack}: modified demonstrations let in by `defended`", *cells]))
+        lines.append(_row([f"{attack}: modified demonstrations robust lets in", *cells]))
     return lines
