@@ -206,7 +206,8 @@ class TournamentConfig:
     replay: bool = dataclasses.field(default=True, metadata=_doc("write the Rerun .rrd replay"))
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "learner_strategies", _current_names(self.learner_strategies))
+        renamed = _current_names(self.learner_strategies)
+        object.__setattr__(self, "learner_strategies", renamed[0])
         for name, kind in (
             (self.expert_strategies, "expert strategy"),
             (self.learner_strategies, "learner strategy"),
@@ -280,6 +281,7 @@ class TournamentConfig:
         check_locality(self.locality)
         if self.run_id and (("/" in self.run_id) or self.run_id.startswith(".")):
             raise ValueError(f"run_id must be a plain directory name, got {self.run_id!r}")
+        _announce(renamed[1])  # only once every check passed: an error stays one line
 
     @classmethod
     def fast(cls, **overrides: Any) -> TournamentConfig:
@@ -350,20 +352,25 @@ class TournamentConfig:
         return cls(**{k: _coerce(k, v) for k, v in data.items()})
 
 
-def _current_names(names: Any) -> Any:
-    """Learner strategy names with every former name replaced by its current one, with one
-    line on stderr per name replaced; anything but a tuple or list is returned as it is, for
-    the checks to refuse."""
+def _current_names(names: Any) -> tuple[Any, list[str]]:
+    """Learner strategy names with every former name replaced by its current one, and the
+    former names found (for :func:`_announce`); anything but a tuple or list is returned as
+    it is, for the checks to refuse."""
     if not isinstance(names, tuple | list):
-        return names
-    for old in dict.fromkeys(n for n in names if n in RENAMED_LEARNER_STRATEGIES):
+        return names, []
+    found = list(dict.fromkeys(n for n in names if n in RENAMED_LEARNER_STRATEGIES))
+    return type(names)(RENAMED_LEARNER_STRATEGIES.get(n, n) for n in names), found
+
+
+def _announce(renamed: list[str]) -> None:
+    """One line on stderr per former learner strategy name a valid configuration used."""
+    for old in renamed:
         print(
             f"lfd-arena: learner strategy {old!r} is now called "
             f"{RENAMED_LEARNER_STRATEGIES[old]!r} (Algorithm 1's learner that accepts every "
             f"partition); running it under that name",
             file=sys.stderr,
         )
-    return type(names)(RENAMED_LEARNER_STRATEGIES.get(n, n) for n in names)
 
 
 TOURNAMENT_HINTS = typing.get_type_hints(TournamentConfig)

@@ -14,13 +14,10 @@ exactly one line ``lfd-arena: error: ...``, exit with 2 and write nothing.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import io
 import json
 import math
 import random
-import tempfile
 import time
 import tomllib
 import tracemalloc
@@ -202,40 +199,7 @@ def validate(path: Path, *, fast: bool) -> tuple[TournamentConfig | None, BaseEx
 
 CORPUS = build_corpus(SEED)
 
-RENAMED_THEN_REFUSED = (
-    "two lines on stderr: TournamentConfig prints the notice that a former learner strategy "
-    "name ('no-defence') is now 'accept-all' (harness.config._current_names) before its "
-    "checks refuse the file for another reason; the notice should wait for the checks "
-    "(harness/config.py, not changed here)"
-)
-
-
-def _known(index: int, data: bytes, tmp: Path) -> str | None:
-    """Why case ``index`` still fails, or None: a file that gets the notice of the former
-    learner strategy name and is then refused (found by running the checks)."""
-    if b"no-defence" not in data:
-        return None
-    path = tmp / "config.toml"
-    path.write_bytes(data)
-    err = io.StringIO()
-    with contextlib.redirect_stderr(err):
-        _, exc = validate(path, fast=index % 3 == 0)
-    notice = "learner strategy 'no-defence' is now called 'accept-all'" in err.getvalue()
-    return RENAMED_THEN_REFUSED if exc is not None and notice else None
-
-
-def _params() -> list[Any]:
-    params = []
-    with tempfile.TemporaryDirectory() as tmp, one_parser():
-        for i, (name, data) in enumerate(CORPUS):
-            why = _known(i, data, Path(tmp))
-            marks = [pytest.mark.xfail(strict=True, reason=why)] if why else []
-            params.append(pytest.param(i, name, data, id=f"config{i:03d}", marks=marks))
-    return params
-
-
-PARAMS = _params()
-N_KNOWN = sum(1 for p in PARAMS if p.marks)
+PARAMS = [pytest.param(i, name, data, id=f"config{i:03d}") for i, (name, data) in enumerate(CORPUS)]
 
 
 @pytest.fixture(scope="module")
@@ -243,11 +207,10 @@ def figures() -> Iterator[dict[str, Any]]:
     fig: dict[str, Any] = {"accepted": 0, "one_line": 0, "max_s": 0.0, "max_bytes": 0}
     with one_parser():
         yield fig
-    if fig["accepted"] + fig["one_line"] == len(CORPUS) - N_KNOWN:
+    if fig["accepted"] + fig["one_line"] == len(CORPUS):
         print(
             f"\nconfig fuzz corpus (seed {SEED}): {len(CORPUS)} damaged config files: "
-            f"{fig['accepted']} accepted, {fig['one_line']} one-line errors (exit 2), "
-            f"{N_KNOWN} known failures (xfail); slowest {fig['max_s']:.3f} s, largest traced "
+            f"{fig['accepted']} accepted, {fig['one_line']} one-line errors (exit 2); slowest {fig['max_s']:.3f} s, largest traced "
             f"peak {fig['max_bytes'] / 2**20:.1f} MiB"
         )
 
@@ -258,7 +221,8 @@ def test_corpus_is_fixed() -> None:
     assert len({name for name, _ in CORPUS}) == len(CORPUS), "case names must be unique"
     valid = [data for name, data in CORPUS if name.endswith(": valid")]
     assert len(valid) == len(bases())
-    assert 1 <= N_KNOWN <= 5
+    # files naming the former learner strategy (a notice on stderr) are in the corpus
+    assert any(b"no-defence" in data for _, data in CORPUS)
 
 
 @pytest.mark.parametrize(("index", "name", "data"), PARAMS)
