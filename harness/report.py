@@ -13,7 +13,7 @@ from components.strategies import fixed_sigma_of
 from components.types import EvalStats
 from harness.paper import PAPER_TABLE1
 from harness.provenance import platform_line
-from harness.report_attacks import attack_lines, plot_reward_vs_budget
+from harness.report_attacks import attack_lines, paired_lines, plot_reward_vs_budget
 from recordings import write_atomic
 
 __all__ = ["aggregate", "write_sweep_report", "write_tournament_report"]
@@ -160,21 +160,12 @@ def _over_seeds(doc: dict, attack: str, learners: list[str], sigmas: list[float]
             cells.append("—" if r is None else f"{_interval(r)} ({_fmt(r['iqm'])})")
         lines.append(f"| {s:g} | " + " | ".join(cells) + " |")
     paired = [r for r in doc.get("paired", []) if r["attack"] == attack]
-    pairs = list(dict.fromkeys((r["a"], r["b"]) for r in paired))
-    if pairs:
-        by = {(r["sigma"], r["a"], r["b"]): r for r in paired}
-        lines += [
-            "",
-            "## Paired differences over seeds",
-            "",
-            "Mean of the seed-by-seed differences with their 95% t-interval.",
-            "",
-            "| sigma_adv | " + " | ".join(f"{a} − {b}" for a, b in pairs) + " |",
-            "|---|" + "---|" * len(pairs),
-        ]
-        for s in sigmas:
-            cells = ["—" if (s, a, b) not in by else _interval(by[(s, a, b)]) for a, b in pairs]
-            lines.append(f"| {s:g} | " + " | ".join(cells) + " |")
+    lines += paired_lines(
+        paired,
+        sigmas,
+        "## Paired differences over seeds",
+        "Mean of the seed-by-seed differences with their 95% t-interval.",
+    )
     return lines
 
 

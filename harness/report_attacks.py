@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["attack_lines", "plot_reward_vs_budget"]
+__all__ = ["attack_lines", "paired_lines", "plot_reward_vs_budget"]
 
 
 def _fmt(x: float) -> str:
@@ -56,23 +56,28 @@ def attack_lines(doc: dict, learners: list[str]) -> list[str]:
             cells.append(f"**{_interval(r)}** ({most})")
         lines.append("| **worst case** | " + " | ".join(cells) + " |")
     paired = doc.get("worst_paired") or []
-    if paired:
-        pairs = list(dict.fromkeys((r["a"], r["b"]) for r in paired))
-        by2 = {(r["sigma"], r["a"], r["b"]): r for r in paired}
-        lines += [
-            "",
-            "### Paired differences of the worst cases",
-            "",
-            "Seed by seed, the difference of the two learners' worst cases over attacks.",
-            "",
-            "| sigma_adv | " + " | ".join(f"{a} − {b}" for a, b in pairs) + " |",
-            "|---|" + "---|" * len(pairs),
-        ]
-        for sigma in sorted({r["sigma"] for r in paired}):
-            cells = [
-                _interval(by2[(sigma, a, b)]) if (sigma, a, b) in by2 else "—" for a, b in pairs
-            ]
-            lines.append(f"| {sigma:g} | " + " | ".join(cells) + " |")
+    lines += paired_lines(
+        paired,
+        sorted({r["sigma"] for r in paired}),
+        "### Paired differences of the worst cases",
+        "Seed by seed, the difference of the two learners' worst cases over attacks.",
+    )
+    return lines
+
+
+def paired_lines(paired: list[dict], sigmas: list[float], title: str, note: str) -> list[str]:
+    """A markdown table of paired differences: a row per sigma, a column per pair (a, b) of
+    ``paired`` (rows with sigma, a, b, mean, ci95), in their first order; none when empty."""
+    pairs = list(dict.fromkeys((r["a"], r["b"]) for r in paired))
+    if not pairs:
+        return []
+    by = {(r["sigma"], r["a"], r["b"]): r for r in paired}
+    lines = ["", title, "", note, ""]
+    lines.append("| sigma_adv | " + " | ".join(f"{a} − {b}" for a, b in pairs) + " |")
+    lines.append("|---|" + "---|" * len(pairs))
+    for s in sigmas:
+        cells = [_interval(by[(s, a, b)]) if (s, a, b) in by else "—" for a, b in pairs]
+        lines.append(f"| {s:g} | " + " | ".join(cells) + " |")
     return lines
 
 
