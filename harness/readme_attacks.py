@@ -18,7 +18,7 @@ COLUMNS = (
     ("partition-rule", "Algorithm 1 (partition rule)"),
     ("certified", "certified (k = 10)"),
     ("defended", "defended (previous default)"),
-    ("robust", "robust (default defence)"),
+    ("robust", "robust (defended + transition check)"),
     ("oracle", "oracle"),
 )
 """The learner variants of the table, in order, with their headings."""
@@ -74,7 +74,7 @@ def _paired(doc: Doc, key: str) -> dict[tuple[Any, ...], Doc]:
 
 
 def every_attack_margins(doc: Doc) -> list[str]:
-    """Per sigma: the default defence's worst case against trusted-only's and no defence's
+    """Per sigma: robust's worst case against trusted-only's and no defence's
     (paired by seed); against each attack that knows the defence, robust minus no defence
     (paired) and the share of the modified demonstrations the default filter (``robust``)
     let in: ``defended``, the previous default, rejects only what robust rejects, so it

@@ -14,6 +14,7 @@ from components.evaluation import seed_interval
 from components.strategies import fixed_sigma_of
 from harness import sweep_config
 from harness.paper import PAPER_TABLE1
+from harness.readme_attacks import EVERY_ATTACK, every_attack_margins, every_attack_table
 from harness.report import _fmt, _interval
 from recordings import write_atomic
 
@@ -555,6 +556,12 @@ TABLES: dict[str, Table] = {
         Table("table1", (_HEADLINE, _HEADLINE_REPORT), _table1),
         Table("sweep-earlier", (_EARLIER,), _sweep_earlier),
         Table("sweep-paper", (_PAPER, _PAPER_REPORT), _sweep_paper),
+        Table("every-attack", (EVERY_ATTACK,), lambda d: every_attack_table(d.json(EVERY_ATTACK))),
+        Table(
+            "every-attack-margins",
+            (EVERY_ATTACK,),
+            lambda d: every_attack_margins(d.json(EVERY_ATTACK)),
+        ),
     )
 }
 """Every generated table of the README by marker name, in the order the README shows them."""

@@ -48,7 +48,7 @@ DOC = {
 
 def test_the_table_has_a_row_per_attack_and_the_worst_case():
     lines = every_attack_table(DOC)
-    assert lines[0] == "| sigma_adv | attack | no defence | robust (default defence) |"
+    assert lines[0] == "| sigma_adv | attack | no defence | robust (defended + transition check) |"
     rows = {tuple(c.strip() for c in line.strip("|").split("|"))[:2]: line for line in lines}
     assert "220.0 [0.0, 1.0]" in rows[("0.54", "reward-gradient")]
     assert "-100.0 [0.0, 1.0]" in rows[("0.54", "reward-gradient")]
