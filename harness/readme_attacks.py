@@ -7,6 +7,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from harness.formatting import fmt as _fmt
+
 __all__ = ["EVERY_ATTACK", "every_attack_margins", "every_attack_table"]
 
 EVERY_ATTACK = "sweep-every-attack/sweep.json"
@@ -27,10 +29,6 @@ STEALTHY = ("adaptive-gradient", "mimicry", "adaptive-state", "low-intensity")
 """The attacks that know the defence."""
 
 Doc = dict[str, Any]
-
-
-def _fmt(x: float) -> str:
-    return f"{x:.1f}"
 
 
 def _cell(row: Doc | None, signed: bool = False) -> str:

@@ -13,9 +13,10 @@ from typing import Any, NamedTuple
 from components.evaluation import seed_interval
 from components.strategies import fixed_sigma_of
 from harness import sweep_config
+from harness.formatting import fmt as _fmt
+from harness.formatting import interval as _interval
 from harness.paper import PAPER_TABLE1
 from harness.readme_attacks import EVERY_ATTACK, every_attack_margins, every_attack_table
-from harness.report import _fmt, _interval
 from recordings import write_atomic
 
 __all__ = ["TABLES", "Docs", "Table", "check_markers", "render", "render_readme", "update_readme"]

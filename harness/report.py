@@ -11,6 +11,8 @@ import numpy as np
 from components.evaluation import seed_interval
 from components.strategies import fixed_sigma_of
 from components.types import EvalStats
+from harness.formatting import fmt as _fmt
+from harness.formatting import interval as _interval
 from harness.paper import PAPER_TABLE1
 from harness.provenance import platform_line
 from harness.report_attacks import attack_lines, paired_lines, plot_reward_vs_budget
@@ -52,10 +54,6 @@ def _save(fig, path: Path) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     write_atomic(path, buf.getvalue())
-
-
-def _fmt(x: float) -> str:
-    return f"{x:.1f}"
 
 
 def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
@@ -126,11 +124,6 @@ def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
     if budget:
         lines += ["", f"![reward vs budget, per attack]({budget})", ""]
     write_atomic(out / "report.md", "\n".join(lines) + "\n")
-
-
-def _interval(row: dict) -> str:
-    lo, hi = row["ci95"]
-    return f"{_fmt(row['mean'])} [{_fmt(lo)}, {_fmt(hi)}]"
 
 
 def _over_seeds(doc: dict, attack: str, learners: list[str], sigmas: list[float]) -> list[str]:

@@ -6,16 +6,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from harness.formatting import interval as _interval
+
 __all__ = ["attack_lines", "paired_lines", "plot_reward_vs_budget"]
-
-
-def _fmt(x: float) -> str:
-    return f"{x:.1f}"
-
-
-def _interval(row: dict) -> str:
-    lo, hi = row["ci95"]
-    return f"{_fmt(row['mean'])} [{_fmt(lo)}, {_fmt(hi)}]"
 
 
 def attack_lines(doc: dict, learners: list[str]) -> list[str]:
