@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import signal
 import tempfile
 from pathlib import Path
 
@@ -13,6 +11,7 @@ from hypothesis import strategies as st
 
 from recordings import RecordingError, open_recording, recover
 from tests.recordings.factories import write_sample_run
+from tests.recordings.fuzz_run import time_limit
 
 MAGIC = b"\x89MCAP0\r\n"
 FUZZ = settings(
@@ -21,22 +20,6 @@ FUZZ = settings(
     suppress_health_check=[HealthCheck.too_slow],
     database=None,
 )
-
-
-@contextlib.contextmanager
-def _time_limit(seconds: float):
-    """Fail, rather than hang, if the body runs longer than ``seconds``."""
-
-    def on_alarm(signum, frame):
-        raise TimeoutError(f"reader hung for more than {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +37,7 @@ def real(workdir) -> bytes:
 
 
 def _read_everything(path: Path) -> None:
-    with _time_limit(5):
+    with time_limit(5):  # fails (CaseTimeout) rather than hangs
         try:
             with open_recording(path) as rec:
                 rec.summary()
