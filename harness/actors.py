@@ -44,6 +44,7 @@ __all__ = [
     "CERTIFIED_K",
     "ExpertActor",
     "LearnerActor",
+    "attacker_set",
     "clean_pool",
     "fitted_attack",
     "init_ray",
@@ -93,14 +94,9 @@ def fitted_attack(
     :data:`~components.adaptive.OWN_SETS` clean sets of T_C's size of the attacker's own
     (:func:`harness.seeds.attacker_seeds`), with the learner's configuration."""
     if name in ADAPTIVE_ATTACKS:
-        own = generate_trajectories(
-            expert,
-            attacker_seeds(int(seed), OWN_SETS * cfg.n_trusted),
-            ids=[3_000_000 + i for i in range(OWN_SETS * cfg.n_trusted)],
-        )
         return make_adaptive_attack(
             name,
-            own=own,
+            own=attacker_set(expert, int(seed), OWN_SETS * cfg.n_trusted),
             learner=cfg.learner,
             expert=expert,
             scale=scale,
@@ -169,6 +165,14 @@ def robust_decisions(learner: DefendedLearner, trusted, demos) -> list[Any]:
     return TransitionCheck.fit(trusted).apply(demos, learner.filter(demos))
 
 
+def attacker_set(expert, seed: int, n: int) -> list[Any]:
+    """The first ``n`` clean trajectories a defence-aware attacker generates for itself on
+    ``seed`` (:func:`harness.seeds.attacker_seeds`; a smaller ``n`` gives a prefix)."""
+    return generate_trajectories(
+        expert, attacker_seeds(seed, n), ids=[3_000_000 + i for i in range(n)]
+    )
+
+
 def trusted_set(expert, seed: int, n: int) -> list[Any]:
     """The learner's trusted clean set T_C of ``seed``: ``n`` expert trajectories."""
     return generate_trajectories(
@@ -222,10 +226,7 @@ class ExpertActor:
         (:func:`harness.seeds.attacker_seeds`)."""
         surrogate = None
         if learner == "algorithm-1":
-            n = self.cfg.n_trusted
-            own = generate_trajectories(
-                self.expert, attacker_seeds(self.seed, n), ids=[3_000_000 + i for i in range(n)]
-            )
+            own = attacker_set(self.expert, self.seed, self.cfg.n_trusted)
             surrogate = DefendedLearner(own, self.cfg.learner, seed=self.seed)
         return probe_arms(
             self.pool, self._attack, arms, self.seed, self.cfg, n_episodes, env_id, surrogate
