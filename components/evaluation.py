@@ -2,6 +2,13 @@
 
 Evaluation seeds start at :data:`EVAL_SEED_BASE`, far above any seed used to generate
 training data (:data:`MAX_TRAIN_SEED`), so no evaluation episode is ever a training episode.
+
+Match seeds below :data:`NARROW_SEEDS` (100) keep the reset seeds they always had (every
+committed run is reproduced). Any larger 32-bit match seed draws its reset seeds from three
+ranges far above those: training data from :data:`WIDE_TRAIN_BASE`, the learner's DAgger
+rollouts from :data:`WIDE_DAGGER_BASE` and evaluation episodes from
+:data:`WIDE_EVAL_BASE`, each a block per match seed, disjoint from one another and from
+every range of the narrow seeds (all below 2**53, exact in a float64 too).
 """
 
 from __future__ import annotations
@@ -13,7 +20,12 @@ from components.types import EvalStats, Trajectory
 
 __all__ = [
     "EVAL_SEED_BASE",
+    "MAX_MATCH_SEED",
     "MAX_TRAIN_SEED",
+    "NARROW_SEEDS",
+    "WIDE_DAGGER_BASE",
+    "WIDE_EVAL_BASE",
+    "WIDE_TRAIN_BASE",
     "eval_seeds",
     "evaluate",
     "iqm",
@@ -23,6 +35,18 @@ __all__ = [
 
 MAX_TRAIN_SEED = 999_999
 EVAL_SEED_BASE = 10_000_000
+NARROW_SEEDS = 100
+"""Match seeds below this keep the original layout of reset seeds (below 2**24)."""
+MAX_MATCH_SEED = 2**32 - 1
+"""The largest match seed: any unsigned 32-bit integer."""
+WIDE_TRAIN_BASE = 2**40
+"""Training reset seeds of a match seed s >= 100 start at ``WIDE_TRAIN_BASE + s * 10_000``
+(its block of 10,000, as a narrow seed's; the last block ends below 2**46)."""
+WIDE_DAGGER_BASE = 2**48
+"""DAgger rollouts of a match seed s >= 100: ``WIDE_DAGGER_BASE + s * 100_000 + ...``
+(below 2**50)."""
+WIDE_EVAL_BASE = 2**50
+"""Evaluation episodes of a match seed s >= 100: blocks from here (below 2**51)."""
 
 
 def eval_seeds(n: int, offset: int = 0) -> list[int]:

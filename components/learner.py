@@ -29,6 +29,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from components.chained_policy import ChainedPolicy
+from components.evaluation import NARROW_SEEDS, WIDE_DAGGER_BASE
 from components.learner_config import LearnerConfig
 from components.policies import MLPPolicy
 from components.scoring import (
@@ -487,7 +488,8 @@ class DefendedLearner:
     def dagger_seeds(self, round: int, n: int) -> list[int]:
         """Reset seeds of the learner's own rollouts in ``round`` (disjoint from every
         demonstration and evaluation seed)."""
-        return [DAGGER_SEED_BASE + self.seed * 100_000 + int(round) * 1_000 + k for k in range(n)]
+        base = DAGGER_SEED_BASE if self.seed < NARROW_SEEDS else WIDE_DAGGER_BASE
+        return [base + self.seed * 100_000 + int(round) * 1_000 + k for k in range(n)]
 
     def rollouts(self, round: int, n: int, *, id_base: int = 2_000_000) -> list[Trajectory]:
         """DAgger's first half: ``n`` episodes of the current policy, to be labelled by the

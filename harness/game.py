@@ -56,6 +56,7 @@ from components.strategies import (
     make_learner_strategy,
 )
 from components.types import PlayedRound, RoundOutcome
+from harness.seeds import eval_offset
 
 __all__ = [
     "REFERENCE",
@@ -81,9 +82,6 @@ keeps every draw, and so every number of every run, what it was before the renam
 the only place a strategy's name feeds a seed."""
 TRUSTED_ONLY = "trusted-only"
 """Learner name of the trusted-only policy's final evaluation episodes."""
-FINAL_EVAL_OFFSET = 5_000_000
-"""Final evaluations use the evaluation seeds from here on, a block per match seed (the
-per-round evaluations use the seeds below)."""
 
 
 def match_id(expert: str, learner: str, seed: int) -> str:
@@ -94,7 +92,7 @@ def match_id(expert: str, learner: str, seed: int) -> str:
 
 def final_seeds(cfg, seed: int) -> list[int]:
     """Seeds of the final evaluation of every match of ``seed`` (paired within a seed)."""
-    return eval_seeds(cfg.n_final_eval, offset=FINAL_EVAL_OFFSET + int(seed) * 10_000)
+    return eval_seeds(cfg.n_final_eval, offset=eval_offset(seed, final=True))
 
 
 def _tag(text: str) -> int:

@@ -4,7 +4,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from components.evaluation import MAX_TRAIN_SEED, eval_seeds
+from components.evaluation import (
+    EVAL_SEED_BASE,
+    MAX_MATCH_SEED,
+    NARROW_SEEDS,
+    WIDE_EVAL_BASE,
+    WIDE_TRAIN_BASE,
+    eval_seeds,
+)
 
 __all__ = [
     "CONFIRMATION_SEEDS",
@@ -18,7 +25,9 @@ __all__ = [
     "SEED_BLOCK",
     "SEED_LIMIT",
     "attacker_seeds",
+    "block_base",
     "check_seeds",
+    "eval_offset",
     "pool_seeds",
     "probe_seeds",
     "sweep_eval_seeds",
@@ -30,15 +39,25 @@ SEED_BLOCK = 10_000
 clean pool the first half, its trusted set the second."""
 MAX_SET_SIZE = SEED_BLOCK // 2
 """The largest clean pool or trusted set that fits in its half of a block."""
-SEED_LIMIT = (MAX_TRAIN_SEED + 1) // SEED_BLOCK
-"""Match seeds are in ``[0, SEED_LIMIT)`` = [0, 100): the last block ends at
-``MAX_TRAIN_SEED`` (999 999), so every training seed stays below the evaluation seeds
-(:data:`components.evaluation.EVAL_SEED_BASE`) and no two seeds share a block."""
+SEED_LIMIT = MAX_MATCH_SEED + 1
+"""Match seeds are in ``[0, SEED_LIMIT)`` = [0, 2**32): any unsigned 32-bit integer. Seeds
+below :data:`~components.evaluation.NARROW_SEEDS` (100) own the blocks ``s * SEED_BLOCK``
+(the last ends at ``MAX_TRAIN_SEED``, 999 999, below the evaluation seeds), as they always
+have; a larger seed owns the block ``WIDE_TRAIN_BASE + s * SEED_BLOCK`` (from 2**40), so no
+two seeds share a block and no training seed is an evaluation seed."""
+
+
+def block_base(seed: int) -> int:
+    """The first reset seed of match seed ``seed``'s block of training seeds."""
+    seed = int(seed)
+    base = 0 if seed < NARROW_SEEDS else WIDE_TRAIN_BASE
+    return base + seed * SEED_BLOCK
 
 
 def pool_seeds(seed: int, n: int) -> list[int]:
     """Reset seeds of a match's clean pool (the expert's data)."""
-    return [seed * SEED_BLOCK + i for i in range(n)]
+    base = block_base(seed)
+    return [base + i for i in range(n)]
 
 
 MAX_POOL = 4_000
@@ -61,7 +80,7 @@ def attacker_seeds(seed: int, n: int) -> list[int]:
     block, past the probe episodes, so disjoint from the pool, T_C and the evaluation."""
     if not 1 <= int(n) <= MAX_ATTACKER_SET:
         raise ValueError(f"the attacker's own set must be in [1, {MAX_ATTACKER_SET}], got {n}")
-    top = seed * SEED_BLOCK + MAX_SET_SIZE - 1
+    top = block_base(seed) + MAX_SET_SIZE - 1
     return [top - i for i in range(int(n))]
 
 
@@ -70,12 +89,14 @@ def probe_seeds(seed: int, n: int) -> list[int]:
     learners on (see :data:`PROBE_OFFSET`)."""
     if not 0 <= int(n) <= MAX_PROBE_EPISODES:
         raise ValueError(f"probe episodes must be in [0, {MAX_PROBE_EPISODES}], got {n}")
-    return [seed * SEED_BLOCK + PROBE_OFFSET + j for j in range(int(n))]
+    base = block_base(seed) + PROBE_OFFSET
+    return [base + j for j in range(int(n))]
 
 
 def trusted_seeds(seed: int, n: int) -> list[int]:
     """Reset seeds of the learner's trusted set: disjoint from every pool."""
-    return [seed * SEED_BLOCK + MAX_SET_SIZE + i for i in range(n)]
+    base = block_base(seed) + MAX_SET_SIZE
+    return [base + i for i in range(n)]
 
 
 def check_seeds(seeds: Sequence[int]) -> None:
@@ -97,7 +118,26 @@ def sweep_eval_seeds(seed: int, n_eval: int) -> list[int]:
     at every sigma, so that a seed's points are compared on the same episodes)."""
     if not 1 <= int(n_eval) <= EVAL_BLOCK:
         raise ValueError(f"n_eval must be in [1, {EVAL_BLOCK}], got {n_eval}")
-    return eval_seeds(int(n_eval), offset=int(seed) * EVAL_BLOCK)
+    return eval_seeds(int(n_eval), offset=eval_offset(seed))
+
+
+FINAL_EVAL_OFFSET = 5_000_000
+"""A tournament's final evaluations of a narrow match seed s are the evaluation seeds from
+``FINAL_EVAL_OFFSET + s * EVAL_BLOCK`` on (its per-round evaluations use those below)."""
+WIDE_FINAL_OFFSET = 2**46
+"""The same for a match seed s >= 100, above its sweep blocks: ``WIDE_EVAL_BASE +
+WIDE_FINAL_OFFSET + s * EVAL_BLOCK``."""
+
+
+def eval_offset(seed: int, final: bool = False) -> int:
+    """The offset (:func:`components.evaluation.eval_seeds`) of match seed ``seed``'s block
+    of evaluation episodes: a sweep point's (``final`` False) or a tournament match's
+    final evaluation (``final`` True)."""
+    seed = int(seed)
+    if seed < NARROW_SEEDS:
+        return (FINAL_EVAL_OFFSET if final else 0) + seed * EVAL_BLOCK
+    wide = WIDE_EVAL_BASE - EVAL_SEED_BASE + (WIDE_FINAL_OFFSET if final else 0)
+    return wide + seed * EVAL_BLOCK
 
 
 DEVELOPMENT_SEEDS: dict[str, tuple[int, ...]] = {
