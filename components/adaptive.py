@@ -296,16 +296,18 @@ def make_adaptive_attack(
     n_levels: int = 8,
     set_size: int = 5,
     seed: int = 0,
+    surrogate: SurrogateFilter | None = None,
 ) -> AdaptiveAttack:
     """The defence-aware attack ``name`` of :data:`ADAPTIVE_ATTACKS`, its surrogate fitted
-    on the attacker's own clean trajectories ``own`` with the learner's configuration.
+    on the attacker's own clean trajectories ``own`` with the learner's configuration
+    (``surrogate``: that fit already made, e.g. for another of these attacks).
     ``flip_frac``: the largest fraction of steps altered (``adaptive-gradient``,
     ``mimicry``; ``low-intensity`` takes a quarter of it, times sigma); ``adaptive-state``
     shifts by at most half a standard deviation."""
     check_locality(locality)
     n = learner.n_partitions
     common = dict(
-        surrogate=SurrogateFilter.fit(own, learner, set_size=set_size),
+        surrogate=surrogate or SurrogateFilter.fit(own, learner, set_size=set_size),
         scale=scale,
         n_levels=n_levels,
         n_partitions=n,

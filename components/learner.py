@@ -39,6 +39,7 @@ from components.scoring import (
     unscored_decisions,
 )
 from components.training import train_bc, train_bc_many, train_bc_stacked
+from components.transitions import TransitionCheck
 from components.types import PartitionDecision, Trajectory, partition_bounds
 
 __all__ = ["DAGGER_SEED_BASE", "DefendedLearner", "RoundData", "RoundStats"]
@@ -98,6 +99,7 @@ class DefendedLearner:
         self.cfg = cfg or LearnerConfig()
         self.seed = int(seed)
         self.scorer = PartitionScorer(trusted, self.cfg)
+        self.transitions = TransitionCheck.fit(trusted) if self.cfg.transitions else None
         n = self.cfg.n_partitions
         self.data = [_PartData([], [], []) for _ in range(n)]
         self.sel_obs: list[np.ndarray] = []
@@ -273,6 +275,8 @@ class DefendedLearner:
                         match=match,
                     )
                 )
+        if self.transitions is not None and checked and math.isfinite(o_thr):
+            return self.transitions.apply(demos, out)
         return out
 
     def clone(self) -> DefendedLearner:

@@ -98,6 +98,11 @@ class LearnerConfig:
     starts from the whole task; fitted once per learner, and from trusted data only, so
     that accepted data never leaves its partition). The budget-bound refits of
     ``warm_updates`` are unchanged."""
+    transitions: bool = False
+    """Also reject whole every demonstration whose steps T_C's physics cannot explain (the
+    transition check, :mod:`components.transitions`, fitted on T_C), wherever the
+    demonstration-level check applies: not under explicit thresholds alone (Algorithm 1's
+    per-partition rule) nor under a move with an infinite occupancy threshold (accept-all)."""
     hidden: tuple[int, ...] = (64, 64)
     min_updates: int = 600
     """At least this many gradient steps per policy fit (small partitions get more epochs)."""

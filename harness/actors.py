@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import ray
 
-from components.adaptive import ADAPTIVE_ATTACKS, OWN_SETS, make_adaptive_attack
+from components.adaptive import ADAPTIVE_ATTACKS, OWN_SETS, SurrogateFilter, make_adaptive_attack
 from components.attacks import CostScale, make_attack
 from components.certified import fit_partition_aggregation
 from components.env import rollout
@@ -87,16 +87,31 @@ CERTIFIED_K = 10
 
 
 def fitted_attack(
-    name: str, expert, model: RewardModel, scale: CostScale, cfg: ActorConfig, seed: int = 0
+    name: str,
+    expert,
+    model: RewardModel,
+    scale: CostScale,
+    cfg: ActorConfig,
+    seed: int = 0,
+    fitted: dict[str, Any] | None = None,
 ):
     """The attack ``name`` of a run, fitted on a seed's reward model and cost scale; a
     defence-aware one (:data:`~components.adaptive.ADAPTIVE_ATTACKS`) also on
     :data:`~components.adaptive.OWN_SETS` clean sets of T_C's size of the attacker's own
-    (:func:`harness.seeds.attacker_seeds`), with the learner's configuration."""
+    (:func:`harness.seeds.attacker_seeds`), with the learner's configuration. ``fitted``:
+    where the seed's attacker set and surrogate filter are kept once made (they are the
+    same for every defence-aware attack of the seed)."""
     if name in ADAPTIVE_ATTACKS:
+        fitted = {} if fitted is None else fitted
+        if "own" not in fitted:
+            fitted["own"] = attacker_set(expert, int(seed), OWN_SETS * cfg.n_trusted)
+            fitted["surrogate"] = SurrogateFilter.fit(
+                fitted["own"], cfg.learner, set_size=cfg.n_trusted
+            )
         return make_adaptive_attack(
             name,
-            own=attacker_set(expert, int(seed), OWN_SETS * cfg.n_trusted),
+            own=fitted["own"],
+            surrogate=fitted["surrogate"],
             learner=cfg.learner,
             expert=expert,
             scale=scale,
@@ -189,6 +204,8 @@ class ExpertActor:
         self.cfg = cfg
         self.expert = load_expert(cfg.expert)
         self.by_seed: dict[int, tuple[Any, Any, Any, dict[str, Any]]] = {}
+        self.surrogates: dict[int, dict[str, Any]] = {}
+        """Per seed: the defence-aware attacker's own set and surrogate filter."""
 
     def setup(self, seed: int) -> str:
         """Start a new match: the clean pool of ``seed`` and the attack fitted on it (built
@@ -205,7 +222,13 @@ class ExpertActor:
         name = name or self.cfg.attack
         if name not in self.attacks:
             self.attacks[name] = fitted_attack(
-                name, self.expert, self.model, self.scale, self.cfg, self.seed
+                name,
+                self.expert,
+                self.model,
+                self.scale,
+                self.cfg,
+                self.seed,
+                self.surrogates.setdefault(self.seed, {}),  # the seed's surrogate, once
             )
         return self.attacks[name]
 
@@ -218,19 +241,29 @@ class ExpertActor:
         n_episodes: int,
         env_id: str,
         learner: str = "bc",
+        n_demos: int = 0,
         ready: Any = None,
     ) -> list[float]:
         """The surrogate rewards of the best-response expert's ``arms`` on this seed
         (:func:`probe_arms`; an arm's attack None is the run's). ``learner``: ``bc``, or
         ``algorithm-1`` on the first of the attacker's own clean sets of T_C's size
-        (:func:`harness.seeds.attacker_seeds`)."""
+        (:func:`harness.seeds.attacker_seeds`). ``n_demos``: the surrogate learns from the
+        first ``n_demos`` trajectories the expert sends (those of round 0 and on, see
+        :meth:`batch`); 0: the whole pool."""
         surrogate = None
         if learner == "algorithm-1":
             own = attacker_set(self.expert, self.seed, self.cfg.n_trusted)
             surrogate = DefendedLearner(own, self.cfg.learner, seed=self.seed)
+        pool = self.pool
+        if n_demos:
+            pool = [pool[i] for i in np.sort(self._order()[: int(n_demos)])]
         return probe_arms(
-            self.pool, self._attack, arms, self.seed, self.cfg, n_episodes, env_id, surrogate
+            pool, self._attack, arms, self.seed, self.cfg, n_episodes, env_id, surrogate
         )
+
+    def _order(self) -> np.ndarray:
+        """The order in which the pool's trajectories are sent, drawn from the seed."""
+        return np.random.default_rng([self.seed, 0, 3]).permutation(len(self.pool))
 
     def batch(self, round: int, sigma: float, attack: str | None = None, ready: Any = None):
         """Demonstrations of one round (the fraction sigma modified by ``attack``, None: the
@@ -244,7 +277,7 @@ class ExpertActor:
         that an error there (e.g. a bad model file) is raised here too.
         """
         n = self.cfg.n_demos
-        order = np.random.default_rng([self.seed, 0, 3]).permutation(len(self.pool))
+        order = self._order()
         pick = np.sort(order[(int(round) * n + np.arange(n)) % len(self.pool)])
         chosen = [self.pool[i] for i in pick]
         rng = np.random.default_rng([self.seed, int(round), 1])

@@ -23,16 +23,16 @@ from components.adaptive import ALL_ATTACKS
 from components.attacks import check_locality, check_sigma
 from components.env import check_env_id
 from components.experts import is_expert_spec, load_expert
-from components.learner_config import MEMORIES, LearnerConfig
+from components.learner_config import MEMORIES, LearnerConfig, check_partition_init
 from components.strategies import (
     DEFAULT_SIGMA_GRID,
-    LEARNER_STRATEGIES,
     RENAMED_LEARNER_STRATEGIES,
     check_expert_strategy,
+    check_learner_strategy,
 )
 from components.types import ActorConfig
+from harness.seeds import CONFIRMATION_SEEDS, MAX_POOL, MAX_PROBE_EPISODES, check_seeds
 from harness.seeds import DEVELOPMENT_SEEDS as SEEDS_OF_DEVELOPMENT
-from harness.seeds import MAX_POOL, MAX_PROBE_EPISODES, check_seeds
 
 PROBE_LEARNERS = ("bc", "algorithm-1")
 """The surrogates the best response's probe may measure its arms on."""
@@ -42,8 +42,9 @@ __all__ = ["DEVELOPMENT_SEEDS", "TOURNAMENT_HINTS", "TournamentConfig", "load_to
 
 DEVELOPMENT_SEEDS: tuple[int, ...] = SEEDS_OF_DEVELOPMENT["tournament"]
 """Match seeds on which the game's defaults (memory, warm updates, the strategies' bounds
-and arms, DAgger) were chosen. The default seeds (0-9), disjoint from these, are the
-ones the README reports: no constant was chosen on them."""
+and arms, DAgger) were chosen. The default seeds (100-109,
+``CONFIRMATION_SEEDS["tournament-every-attack"]``), disjoint from these and from every seed
+a run used before, are the ones the README reports: no constant was chosen on them."""
 
 
 def _doc(text: str) -> dict[str, str]:
@@ -56,17 +57,20 @@ class TournamentConfig:
 
     expert_strategies: tuple[str, ...] = dataclasses.field(
         default=("fixed", "paper", "best"),
-        metadata=_doc("expert strategies: fixed, fixed:SIGMA, paper, random, exp3, regret, best"),
+        metadata=_doc(
+            "expert strategies: fixed, fixed:SIGMA, fixed:SIGMA:ATTACK, paper, random, exp3, "
+            "regret, best"
+        ),
     )
     learner_strategies: tuple[str, ...] = dataclasses.field(
         default=("accept-all", "paper", "hedge"),
         metadata=_doc(
             "learner strategies: accept-all (Algorithm 1's learner accepting every partition: "
-            "no defence), fixed, paper, hedge, regret"
+            "no defence), fixed, fixed:SCALE, paper, hedge, regret"
         ),
     )
     seeds: tuple[int, ...] = dataclasses.field(
-        default=tuple(range(10)), metadata=_doc("match seeds")
+        default=CONFIRMATION_SEEDS["tournament-every-attack"], metadata=_doc("match seeds")
     )
     rounds: int = dataclasses.field(default=8, metadata=_doc("rounds per match"))
     attack: str = dataclasses.field(
@@ -89,14 +93,14 @@ class TournamentConfig:
         default=0.54, metadata=_doc("sigma of the 'fixed' expert")
     )
     expert_attacks: tuple[str, ...] = dataclasses.field(
-        default=("reward-gradient", "action-noise"),
+        default=ALL_ATTACKS,
         metadata=_doc(
-            "attacks the 'best' expert searches over (with its sigmas); empty: the "
-            "run's attack only"
+            "attacks the 'best' expert searches over (with its sigmas; default: every attack, "
+            "the defence-aware ones included); empty: the run's attack only"
         ),
     )
     probe_learner: str = dataclasses.field(
-        default="bc",
+        default="algorithm-1",
         metadata=_doc(
             "the surrogate the 'best' expert probes its arms on: 'bc' (behaviour cloning on "
             "everything, the learner that accepts all) or 'algorithm-1' (Algorithm 1 with its "
@@ -109,6 +113,13 @@ class TournamentConfig:
             "before its matches the 'best' expert measures each of its arms on a surrogate "
             "learner (behaviour cloning on its whole pool modified by the arm) over this many "
             "episodes of its own, and starts from those rewards; 0: no probe, uniform start"
+        ),
+    )
+    probe_demos: int = dataclasses.field(
+        default=40,
+        metadata=_doc(
+            "the probe's surrogate learns from this many of the expert's pool trajectories, "
+            "those of the first round (0, or more than the pool holds: the whole pool)"
         ),
     )
     reward_only: bool = dataclasses.field(
@@ -172,6 +183,27 @@ class TournamentConfig:
             "'partition' (one contiguous window inside one of the learner's partitions)"
         ),
     )
+    partition_init: str = dataclasses.field(
+        default="pooled",
+        metadata=_doc(
+            "where the learner's full fits start: 'pooled' (one policy fitted on T_C whole, "
+            "as the sweep's learner) or 'trusted' (T_C's policy of each partition)"
+        ),
+    )
+    demo_max_rejected: int = dataclasses.field(
+        default=1,
+        metadata=_doc(
+            "reject a demonstration whole when the per-partition rule rejects more than this "
+            "many of its partitions (-1: no such count)"
+        ),
+    )
+    transitions: bool = dataclasses.field(
+        default=True,
+        metadata=_doc(
+            "the learner's transition check: reject whole a demonstration whose steps T_C's "
+            "physics cannot explain (the sweep's 'robust' defence)"
+        ),
+    )
     epochs: int = dataclasses.field(default=6, metadata=_doc("behaviour-cloning epochs per update"))
     min_updates: int = dataclasses.field(
         default=600, metadata=_doc("at least this many gradient steps per policy fit")
@@ -216,11 +248,9 @@ class TournamentConfig:
                 raise ValueError(f"need at least one {kind}")
             for s in name:
                 if kind == "expert strategy":
-                    check_expert_strategy(s)
-                elif s not in LEARNER_STRATEGIES:
-                    raise ValueError(
-                        f"unknown {kind} {s!r}; choose from {', '.join(LEARNER_STRATEGIES)}"
-                    )
+                    check_expert_strategy(s, ALL_ATTACKS)
+                else:
+                    check_learner_strategy(s)
             if len(set(name)) != len(name):
                 raise ValueError(f"{kind} names must be distinct, got {list(name)}")
         for a in (self.attack, *self.expert_attacks):
@@ -251,6 +281,7 @@ class TournamentConfig:
             ("warm_updates", 0),
             ("dagger", 0),
             ("probe_episodes", 0),
+            ("probe_demos", 0),
             ("evaluators", 1),
             ("max_active", 0),
             ("num_cpus", 0),
@@ -279,6 +310,12 @@ class TournamentConfig:
         if not (0.0 < self.flip_frac <= 1.0):
             raise ValueError(f"flip_frac must be in (0, 1], got {self.flip_frac!r}")
         check_locality(self.locality)
+        check_partition_init(self.partition_init)
+        if not -1 <= self.demo_max_rejected < self.n_partitions:
+            raise ValueError(
+                f"demo_max_rejected must be -1 (none) or in [0, {self.n_partitions}), "
+                f"got {self.demo_max_rejected}"
+            )
         if self.run_id and (("/" in self.run_id) or self.run_id.startswith(".")):
             raise ValueError(f"run_id must be a plain directory name, got {self.run_id!r}")
         _announce(renamed[1])  # only once every check passed: an error stays one line
@@ -301,6 +338,8 @@ class TournamentConfig:
             warm_updates=20,
             dagger=0,
             replay=False,
+            # one attack of each kind: a best response's probe of all 18 arms is the slow part
+            expert_attacks=("reward-gradient", "adaptive-gradient"),
         )
         base.update(overrides)
         return cls(**base)
@@ -339,17 +378,35 @@ class TournamentConfig:
                 min_updates=self.min_updates,
                 memory=self.memory,
                 warm_updates=self.warm_updates,
+                partition_init=self.partition_init,
+                demo_max_rejected=None if self.demo_max_rejected < 0 else self.demo_max_rejected,
+                transitions=self.transitions,
             ),
         )
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TournamentConfig:
-        """The inverse of :meth:`to_dict` (e.g. the config read back from a recording)."""
+        """The inverse of :meth:`to_dict` (e.g. the config read back from a recording); a
+        key that an older version did not write takes the value that version played
+        (:data:`FORMER_DEFAULTS`), not today's default."""
         fields = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - fields)
         if unknown:
             raise ValueError(f"unknown config key(s): {', '.join(unknown)}")
-        return cls(**{k: _coerce(k, v) for k, v in data.items()})
+        return cls(**{k: _coerce(k, v) for k, v in {**FORMER_DEFAULTS, **data}.items()})
+
+
+FORMER_DEFAULTS: dict[str, Any] = {
+    "probe_episodes": 0,
+    "probe_learner": "bc",
+    "probe_demos": 0,
+    "partition_init": "trusted",
+    "demo_max_rejected": -1,
+    "transitions": False,
+}
+"""What a run whose configuration lacks the key played: before the best response's probe,
+its choice of surrogate and of the surrogate's data, the learner's pooled start, its count of rejected partitions and
+its transition check existed."""
 
 
 def _current_names(names: Any) -> tuple[Any, list[str]]:

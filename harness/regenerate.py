@@ -89,10 +89,26 @@ def _headline_without_count(sigmas: str, *more: str) -> tuple[str, ...]:
     )
 
 
+_FORMER_SEEDS = ("--seeds", _seeds(range(10)))
+"""The default tournament's seeds before the robust learner (its report seeds)."""
+_FORMER_GAME = (
+    *("--expert-attacks", "reward-gradient,action-noise"),
+    *("--probe-learner", "bc"),
+    *("--probe-demos", "0"),
+    *("--partition-init", "trusted"),
+    *("--demo-max-rejected", "-1"),
+    *("--transitions", "false"),
+)
+"""The game's defaults before the learner became the ``robust`` defence and the best
+response searched every attack: the runs made with them keep them (and their seeds)."""
+
+
 def _best_response(seeds: Sequence[int]) -> tuple[str, ...]:
-    """The best response against accept-all (no defence) and the paper rule on ``seeds``."""
+    """The best response against accept-all (no defence) and the paper rule on ``seeds``
+    (the former defaults otherwise)."""
     return (
         "tournament",
+        *_FORMER_GAME,
         "--expert-strategies",
         "best",
         "--learner-strategies",
@@ -162,11 +178,23 @@ RUNS: tuple[Run, ...] = (
         14,
     ),
     Run("sweep-paper", ("sweep", "--n-trajectories", "1000"), "the paper-scale sweep", 40),
-    Run("tournament", ("tournament",), "the default tournament (report seeds 0-9)", 12),
+    Run(
+        "tournament-every-attack",
+        ("tournament",),
+        "the default tournament: the robust learner, a best response over every attack "
+        "(confirmation seeds 100-109)",
+        15,
+    ),
+    Run(
+        "tournament",
+        ("tournament", *_FORMER_GAME, *_FORMER_SEEDS),
+        "the former default tournament (before the robust learner; report seeds 0-9)",
+        12,
+    ),
     Run(
         "tournament-aggregate",
-        ("tournament", "--memory", "aggregate"),
-        "the default tournament with the aggregate-forever memory",
+        ("tournament", *_FORMER_GAME, *_FORMER_SEEDS, "--memory", "aggregate"),
+        "the former default tournament with the aggregate-forever memory",
         25,
     ),
     Run(
@@ -183,12 +211,22 @@ RUNS: tuple[Run, ...] = (
     ),
     Run(
         "tournament-fresh-seeds",
-        ("tournament", "--learner-strategies", "accept-all,paper", "--seeds", _seeds(_TOURN_FRESH)),
+        (
+            "tournament",
+            *_FORMER_GAME,
+            *("--learner-strategies", "accept-all,paper"),
+            *("--seeds", _seeds(_TOURN_FRESH)),
+        ),
         "every default expert strategy against accept-all and the paper rule, on the second "
         "set of confirmation seeds (30-39)",
         10,
     ),
-    Run("figure3", ("tournament", "--preset", "figure3"), "Figure 3 through the game", 20),
+    Run(
+        "figure3",
+        ("tournament", *_FORMER_GAME, *_FORMER_SEEDS, "--preset", "figure3"),
+        "Figure 3 through the game (the former defaults)",
+        20,
+    ),
     Run("bench", ("bench",), "lfd-arena bench: BENCHMARKS.md, benchmarks.json", 6),
 )
 """Every run, in the order ``lfd-arena regenerate`` runs them."""

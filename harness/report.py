@@ -9,13 +9,14 @@ from typing import Any
 import numpy as np
 
 from components.evaluation import seed_interval
-from components.strategies import fixed_sigma_of
+from components.strategies import fixed_attack_of, fixed_sigma_of
 from components.types import EvalStats
 from harness.formatting import fmt as _fmt
 from harness.formatting import interval as _interval
 from harness.paper import PAPER_TABLE1
 from harness.provenance import platform_line
 from harness.report_attacks import attack_lines, paired_lines, plot_reward_vs_budget
+from harness.report_game import game_lines
 from recordings import write_atomic
 
 __all__ = ["aggregate", "write_sweep_report", "write_tournament_report"]
@@ -299,8 +300,8 @@ def _figure3_plot(out: Path, results: dict) -> str | None:
     """Final reward against the fixed experts' sigma (a ``fixed:SIGMA`` expert per point),
     per learner strategy, beside trusted-only: Figure 3 through the game."""
     sig = {e: fixed_sigma_of(e) for e in results["expert_strategies"]}
-    sig = {e: v for e, v in sig.items() if v is not None}
-    if len(sig) < 2:
+    sig = {e: v for e, v in sig.items() if v is not None and fixed_attack_of(e) is None}
+    if len(set(sig.values())) < len(sig) or len(sig) < 2:
         return None
     plt = _pyplot()
     order = sorted(sig, key=sig.get)
@@ -345,13 +346,22 @@ def _probe_lines(results: dict) -> list[str]:
     if not probes:
         return []
     arms = next(iter(probes.values()))["arms"]
+    cfg = results["config"]
+    n = cfg.get("probe_demos", 0)
+    data = f"the first {n} trajectories it sends" if n else "its whole pool"
+    surrogate = (
+        "Algorithm 1 with its default filter on a trusted set of its own"
+        if cfg.get("probe_learner") == "algorithm-1"
+        else "behaviour cloning"
+    )
     lines = [
         "",
         "## The best response's probe (surrogate learner's reward per arm)",
         "",
-        f"Before its matches the `best` expert clones its whole pool modified by each arm, "
-        f"evaluates that surrogate on {results['config'].get('probe_episodes', '?')} episodes of "
-        "its own, and starts its EXP3 weights from those rewards.",
+        f"Before its matches the `best` expert fits a surrogate of the learner ({surrogate}) "
+        f"on {data} modified by each arm, evaluates it on "
+        f"{cfg.get('probe_episodes', '?')} episodes of its own, and starts its EXP3 weights "
+        "from those rewards.",
         "",
         "| seed | " + " | ".join(f"sigma {s:g} `{a}`" for s, a in arms) + " |",
         "|---|" + "---|" * len(arms),
@@ -493,6 +503,7 @@ def write_tournament_report(out: Path, results: dict) -> None:
     for name, c in results.get("curves", {}).items():
         lines.append(f"| {name} | " + " | ".join(f"{v:.1f}" for v in c["mean"]) + " |")
     lines += _probe_lines(results)
+    lines += game_lines(results)
     wr = _heatmap(
         out, "win_rate.png", results["expert_win_rate_matrix"], ls, es, "expert win rate", ".2f"
     )

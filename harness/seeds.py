@@ -172,6 +172,7 @@ CONFIRMATION_SEEDS: dict[str, tuple[int, ...]] = {
     "sweep-pooled": tuple(range(70, 80)),
     "sweep-reject-count": tuple(range(80, 100)),
     "sweep-every-attack": (*range(3, 10), 57, 58, 59),
+    "tournament-every-attack": tuple(range(100, 110)),
 }
 """Seeds of the headline runs, disjoint from every development seed; the constants were
 frozen before these runs and not changed after. ``tournament-fresh``: a second set for the
@@ -187,4 +188,8 @@ partitions, 20 seeds never used by any run before them (set at 20 before the run
 even the oracle's margin over trusted-only had a 10-seed interval across 0).
 ``sweep-every-attack``: every learner against every attack, the ``robust`` variant (the
 transition check) and the certified baseline included: the ten seeds below 100 that no
-committed sweep had used."""
+committed sweep had used. ``tournament-every-attack``: the default tournament since its
+learner is the ``robust`` defence and its best response searches every attack, and every
+learner move against every attack (``docs/tournament-every-attack``,
+``docs/tournament-moves``): the first ten seeds past the original range, used by no run
+before."""

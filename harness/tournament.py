@@ -32,6 +32,7 @@ from harness.actors import ExpertActor, LearnerActor, init_ray
 from harness.config import TournamentConfig
 from harness.evaluators import EvaluatorPool
 from harness.game import REFERENCE, REFERENCE_LEARNER, Match
+from harness.game_analysis import exploitability_table, move_changes, moves_by_attack
 from harness.outputs import disk_full, out_of_space, prepare_out_dir
 from harness.provenance import run_platform
 from harness.recorder import RecorderActor
@@ -172,8 +173,8 @@ def run_tournament(
                     "the interrupted run is unchanged: free more space and run --resume again",
                 ) from None
             raise
-        # a recording made before the best response's probe existed was played without one
-        cfg = TournamentConfig.from_dict({"probe_episodes": 0, **state.config, **(runtime or {})})
+        # a key an older recording lacks takes the value it was played with (FORMER_DEFAULTS)
+        cfg = TournamentConfig.from_dict({**state.config, **(runtime or {})})
         out = Path(resume)
     else:
         if out_dir is None:
@@ -506,7 +507,12 @@ def _probe(
         for k, seed in enumerate(seeds):
             a = actors[k % n_actors]
             ref = a.probe.remote(
-                arms, cfg.probe_episodes, cfg.env, cfg.probe_learner, ready=a.setup.remote(seed)
+                arms,
+                cfg.probe_episodes,
+                cfg.env,
+                cfg.probe_learner,
+                cfg.probe_demos,
+                ready=a.setup.remote(seed),
             )
             seed_of[ref] = seed
         got: dict[int, Any] = {}
@@ -661,6 +667,9 @@ def summarize(cfg: TournamentConfig, matches: list[dict[str, Any]]) -> dict[str,
             "bootstrap": boot,
         },
         "curves": curves,
+        "moves": move_changes(played),
+        "moves_by_attack": moves_by_attack(played),
+        "exploitability": exploitability_table(payoff, ls, es, float(nash.value), cells),
         "matches": matches,
     }
 

@@ -50,18 +50,23 @@ DEFAULT_SIGMA_GRID: tuple[float, ...] = (0.0, 0.09, 0.27, 0.36, 0.54, 0.81)
 
 
 class FixedSigma(ExpertStrategy):
-    """Always plays ``sigma``; ignores every outcome."""
+    """Always plays ``sigma`` (and ``attack``, when given; None: the run's attack); ignores
+    every outcome."""
 
     name = "fixed"
 
-    def __init__(self, sigma: float) -> None:
+    def __init__(self, sigma: float, attack: str | None = None) -> None:
         self.sigma = sigma_value(sigma)
+        self.attack = None if attack is None else str(attack)
 
     def config(self) -> dict[str, Any]:
-        return {"sigma": self.sigma}
+        return {"sigma": self.sigma, **({"attack": self.attack} if self.attack else {})}
 
     def choose(self, rng: np.random.Generator) -> float:
         return self.sigma
+
+    def move(self, rng: np.random.Generator) -> tuple[float, str | None]:
+        return self.sigma, self.attack
 
     def update(self, view: ExpertView) -> None:
         check_view(view, ExpertView)

@@ -2,6 +2,8 @@
 simulator integrates positions from velocities, so clean steps are explained and a state
 changed in place is not."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -84,3 +86,36 @@ def test_bad_arguments(data):
         TransitionCheck.fit(trusted, floor=1.0)
     with pytest.raises(ValueError, match="tolerance"):
         TransitionCheck.fit(trusted, tolerance=0.0)
+
+
+def test_the_learner_with_the_check_rejects_what_it_rejects_wherever_its_demo_check_applies(data):
+    """``LearnerConfig.transitions``: the learner's own decisions are those of the check
+    applied to its decisions without it, under its default thresholds and in a round of the
+    game; explicit thresholds alone (Algorithm 1's rule) and an accept-all move skip it."""
+    from components.learner import DefendedLearner
+
+    trusted, demos = data
+    rng = np.random.default_rng(1)
+    noisy = []
+    for t in demos[:4]:
+        obs = np.array(t.obs)
+        steps = rng.choice(len(t), size=len(t) // 5, replace=False)
+        obs[steps, :6] += rng.normal(scale=0.01, size=(len(steps), 6)).astype(np.float32)
+        noisy.append(t.replace(obs=obs))
+    mixed = [*noisy, *demos[4:12]]
+    small = dict(epochs=1, min_updates=5, hidden=(8,))
+    plain = DefendedLearner(trusted, LearnerConfig(**small), seed=0)
+    checked = DefendedLearner(trusted, LearnerConfig(**small, transitions=True), seed=0)
+    check = TransitionCheck.fit(trusted)
+    assert checked.filter(mixed) == check.apply(mixed, plain.filter(mixed))
+    o_thr, f_thr = checked.default_thresholds()
+    demo_thr = checked.default_demo_threshold()
+    _, in_game, _ = checked.clone().play(mixed, o_thr, f_thr, demo_thr)
+    _, without, _ = plain.clone().play(mixed, o_thr, f_thr, demo_thr)
+    assert in_game == check.apply(mixed, without)
+    bad = {t.id for t in noisy}
+    assert all(not d.accepted for d in in_game if d.traj_id in bad)
+    # Algorithm 1's per-partition rule alone, and the move that accepts everything
+    assert checked.filter(mixed, o_thr, f_thr) == plain.filter(mixed, o_thr, f_thr)
+    _, everything, _ = checked.clone().play(mixed, math.inf, math.inf, math.inf)
+    assert all(d.accepted for d in everything)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import re
 
-from harness.actors import clean_pool, fitted_attack, probe_arms
+from harness.actors import attacker_set, clean_pool, fitted_attack, probe_arms
 from harness.cli import main
 from harness.config import TournamentConfig
 from recordings.reader import open_recording
@@ -69,14 +69,19 @@ def test_probe_is_the_surrogates_reward_and_a_resume_measures_it_again(
     # the reported rewards are the probe of seed 0, measured again here in this process
     acfg = cfg.actor_config()
     from components.experts import load_expert
+    from components.learner import DefendedLearner
 
     expert = load_expert(cfg.expert)
     pool, model, scale = clean_pool(expert, 0, acfg)
+    fitted: dict = {}
 
     def attack_of(name):
-        return fitted_attack(name, expert, model, scale, acfg)
+        return fitted_attack(name, expert, model, scale, acfg, 0, fitted)
 
-    want = probe_arms(pool, attack_of, arms, 0, acfg, cfg.probe_episodes, cfg.env)
+    # the default surrogate: Algorithm 1 on a trusted set of the attacker's own
+    assert cfg.probe_learner == "algorithm-1" and cfg.probe_demos >= len(pool)
+    surrogate = DefendedLearner(attacker_set(expert, 0, cfg.n_trusted), acfg.learner, seed=0)
+    want = probe_arms(pool, attack_of, arms, 0, acfg, cfg.probe_episodes, cfg.env, surrogate)
     assert probe["surrogate_reward"] == want
     report = (tmp_path / "full" / "report.md").read_text()
     assert "best response's probe" in report

@@ -50,6 +50,12 @@ def test_figure3_preset_plays_the_table1_sigmas():
         (dict(probe_episodes=1001), "probe_episodes"),
         (dict(n_final_eval=0), "n_final_eval"),
         (dict(warm_updates=-1), "warm_updates"),
+        (dict(demo_max_rejected=5), "demo_max_rejected"),
+        (dict(demo_max_rejected=-2), "demo_max_rejected"),
+        (dict(partition_init="x"), "partition_init"),
+        (dict(probe_demos=-1), "probe_demos"),
+        (dict(expert_strategies=("fixed:0.5:bogus",)), "unknown attack"),
+        (dict(learner_strategies=("fixed:0",)), "scale"),
     ],
 )
 def test_validation(kw, needle):
@@ -90,3 +96,33 @@ def test_the_best_response_may_search_every_attack_of_the_project():
     assert set(ADAPTIVE_ATTACKS) <= set(cfg.expert_attacks)
     with pytest.raises(ValueError, match="unknown attack"):
         TournamentConfig.fast(expert_attacks=("adaptive-nothing",))
+
+
+def test_the_default_tournament_plays_the_robust_learner_against_every_attack():
+    """The learner of the game is the sweep's ``robust`` defence with its pooled start and
+    count of rejected partitions; the best response searches every attack of the project
+    and probes Algorithm 1 built on the attacker's own trusted set."""
+    from components.adaptive import ALL_ATTACKS
+
+    cfg = TournamentConfig()
+    assert cfg.expert_attacks == ALL_ATTACKS and cfg.probe_learner == "algorithm-1"
+    learner = cfg.actor_config().learner
+    assert learner.transitions and learner.partition_init == "pooled"
+    assert learner.demo_max_rejected == 1
+    assert TournamentConfig(demo_max_rejected=-1).actor_config().learner.demo_max_rejected is None
+
+
+def test_a_configuration_of_an_older_version_keeps_what_it_played():
+    """A key an older recording's configuration lacks takes the value that version played,
+    not today's default; a key it has keeps its value."""
+    from harness.config import FORMER_DEFAULTS
+
+    data = TournamentConfig.fast().to_dict()
+    for key in FORMER_DEFAULTS:
+        del data[key]
+    old = TournamentConfig.from_dict(data)
+    assert old.probe_episodes == 0 and old.probe_learner == "bc" and old.probe_demos == 0
+    assert not old.transitions and old.partition_init == "trusted"
+    assert old.actor_config().learner.demo_max_rejected is None
+    new = TournamentConfig.fast()
+    assert TournamentConfig.from_dict(new.to_dict()) == new

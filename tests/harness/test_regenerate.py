@@ -59,3 +59,28 @@ def test_the_benchmark_names_its_output_as_installed_not_the_temporary_one(tmp_p
     assert "--out ." in doc["command"] and "--out ." in md
     assert "lfd-regen-" not in md and "lfd-regen-" not in doc["command"]
     assert [r["id"] for r in doc["rows"]] == ["4"]
+
+
+def test_each_committed_tournament_is_reproduced_by_its_command():
+    """A run's command parses to the configuration its committed results.json records
+    (where it runs aside): changing a default must not change what an older run's command
+    computes."""
+    from pathlib import Path
+
+    from harness.cli import build_parser
+    from harness.cli.tournament import config_from_args
+    from harness.config import TournamentConfig
+
+    runtime = {"out", "run_id", "address", "num_cpus", "max_active", "replay"}
+    checked = 0
+    for run in RUNS:
+        path = Path(__file__).parents[2] / "docs" / run.name / "results.json"
+        if run.command != "tournament" or not path.is_file():
+            continue
+        committed = TournamentConfig.from_dict(json.loads(path.read_text())["config"]).to_dict()
+        parsed = config_from_args(build_parser().parse_args(list(run.argv))).to_dict()
+        assert {k: v for k, v in parsed.items() if k not in runtime} == {
+            k: v for k, v in committed.items() if k not in runtime
+        }, run.name
+        checked += 1
+    assert checked >= 6

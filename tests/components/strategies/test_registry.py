@@ -89,3 +89,30 @@ def test_validation_messages_are_one_line():
         with pytest.raises(ValueError) as info:
             build()
         assert "\n" not in str(info.value) and str(info.value)
+
+
+def test_a_fixed_expert_may_name_its_attack():
+    from components.strategies import fixed_attack_of
+
+    s = make_expert_strategy("fixed:0.81:state-noise")
+    assert s.move(np.random.default_rng(0)) == (0.81, "state-noise")
+    assert fixed_sigma_of("fixed:0.81:state-noise") == 0.81
+    assert fixed_attack_of("fixed:0.81:state-noise") == "state-noise"
+    assert fixed_attack_of("fixed:0.81") is None and fixed_attack_of("best") is None
+    # without an attack, the run's (None)
+    assert make_expert_strategy("fixed:0.54").move(np.random.default_rng(0)) == (0.54, None)
+    check_expert_strategy("fixed:0.81:mimicry", ("mimicry", "state-noise"))
+    with pytest.raises(ValueError, match="unknown attack 'bogus'"):
+        check_expert_strategy("fixed:0.81:bogus", ("mimicry", "state-noise"))
+
+
+def test_a_fixed_learner_may_name_its_scale():
+    from components.strategies import check_learner_strategy, fixed_scale_of, make_learner_strategy
+
+    s = make_learner_strategy("fixed:0.64")
+    assert s.choose(np.random.default_rng(0)) == (0.64, 0.64)
+    assert fixed_scale_of("fixed:0.64") == 0.64 and fixed_scale_of("paper") is None
+    check_learner_strategy("fixed:2")
+    for bad in ("fixed:0", "fixed:-1", "fixed:x", "fixed:", "nope"):
+        with pytest.raises(ValueError):
+            check_learner_strategy(bad)

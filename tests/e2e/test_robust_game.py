@@ -1,0 +1,64 @@
+"""The game's learner is the robust defence, and the report says how the game moved (a real
+local Ray instance, real LunarLander episodes, the real recording read back): the learner
+actor's recorded decisions are Algorithm 1's with the transition check, recomputed here
+from the recorded demonstrations; fixed experts play the attack they name and fixed
+learners the scale they name; results.json and the report carry the moves, the moves x
+attacks rounds against the best response and each learner strategy's exploitability."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+from components.experts import load_expert
+from components.learner import DefendedLearner
+from components.transitions import TransitionCheck
+from harness.actors import trusted_set
+from harness.config import TournamentConfig
+from recordings.reader import open_recording
+
+
+def test_the_robust_learner_in_a_real_tournament(ray_session, tmp_path):
+    from harness.tournament import run_tournament
+
+    cfg = TournamentConfig.fast(
+        expert_strategies=("fixed:0.81:state-noise", "best"),
+        learner_strategies=("fixed:2", "paper"),
+        rounds=2,
+        probe_episodes=2,
+        references=False,
+    )
+    assert cfg.transitions
+    run_tournament(cfg, progress=False, out_dir=tmp_path)
+    res = json.loads((tmp_path / "results.json").read_text())
+    by = {(m["expert"], m["learner"]): m for m in res["matches"]}
+    noise = by[("fixed:0.81:state-noise", "fixed:2")]
+    assert all(r["attack"] == "state-noise" and r["sigma"] == 0.81 for r in noise["rounds"])
+    assert all(r["o_scale"] == r["f_scale"] == 2.0 for r in noise["rounds"])
+    assert res["moves"]["fixed:2"]["*"]["share"] == 0.0
+    assert res["moves"]["fixed:2"]["*"]["moves"] == [[2.0, 2.0]]
+    assert {r["learner"] for r in res["exploitability"]} == {"fixed:2", "paper"}
+    played = {(r["attack"], r["sigma"]) for r in res["moves_by_attack"]["paper"]}
+    best = by[("best", "paper")]["rounds"]
+    assert played == {(r["attack"], r["sigma"]) for r in best}
+    report = (tmp_path / "report.md").read_text()
+    assert "Exploitability of each learner strategy" in report
+    assert "How often each learner strategy changed its move" in report
+
+    # round 0 of the state-noise match, decided again here from the recording's demonstrations
+    acfg = cfg.actor_config()
+    trusted = trusted_set(load_expert(cfg.expert), 0, cfg.n_trusted)
+    with open_recording(tmp_path / "tournament.mcap") as rec:
+        demos = list(rec.demos(match=noise["match"], round=0))
+        recorded = list(rec.decisions(match=noise["match"], round=0))
+    learner = DefendedLearner(trusted, acfg.learner, seed=0)
+    r0 = noise["rounds"][0]
+    _, mine, _ = learner.play(demos, r0["o_thr"], r0["f_thr"], r0["demo_thr"], match=noise["match"])
+    assert mine == recorded
+    # and the check did something there: demonstrations Algorithm 1's rule would keep
+    without = DefendedLearner(trusted, dataclasses.replace(acfg.learner, transitions=False), seed=0)
+    _, plain, _ = without.play(
+        demos, r0["o_thr"], r0["f_thr"], r0["demo_thr"], match=noise["match"]
+    )
+    assert TransitionCheck.fit(trusted).apply(demos, plain) == recorded
+    assert sum(d.accepted for d in plain) > sum(d.accepted for d in recorded)
