@@ -370,6 +370,11 @@ class RoundOutcome(BitExactRecord):
     (a ``redecide`` learner; 0 otherwise)."""
     dropped_earlier: int = 0
     """Partitions accepted in the previous round that this round rejects or reweighs."""
+    trusted_agreement: float = math.nan
+    """Share of T_C's steps on which the learner's policy after this round takes T_C's
+    action (the learner's own check, no ground truth in it; nan: not measured)."""
+    trusted_base: float = math.nan
+    """The same share for the policy of T_C alone (the match's start)."""
 
     def __post_init__(self) -> None:
         if self.winner not in ("expert", "learner"):
@@ -383,7 +388,15 @@ class RoundOutcome(BitExactRecord):
             "dropped_earlier",
         ):
             object.__setattr__(self, name, int(getattr(self, name)))
-        for name in ("sigma", "o_thr", "f_thr", "mean_reward", "demo_thr"):
+        for name in (
+            "sigma",
+            "o_thr",
+            "f_thr",
+            "mean_reward",
+            "demo_thr",
+            "trusted_agreement",
+            "trusted_base",
+        ):
             object.__setattr__(self, name, float(getattr(self, name)))
 
 
@@ -403,6 +416,10 @@ class LearnerRound:
     """Partitions of earlier rounds still accepted with the same weight (``redecide``)."""
     dropped_earlier: int = 0
     """Partitions accepted in the previous round that this round rejects or reweighs."""
+    trusted_agreement: float = math.nan
+    """Share of T_C's steps on which the round's policy takes T_C's action."""
+    trusted_base: float = math.nan
+    """The same share for the policy of T_C alone."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "decisions", tuple(self.decisions))

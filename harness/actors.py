@@ -50,6 +50,7 @@ __all__ = [
     "init_ray",
     "probe_arms",
     "robust_decisions",
+    "trusted_agreement",
     "trusted_set",
 ]
 
@@ -178,6 +179,13 @@ def robust_decisions(learner: DefendedLearner, trusted, demos) -> list[Any]:
     every demonstration the transition check (fitted on ``trusted``, T_C) rejects turned
     into REJECT whole (:class:`~components.transitions.TransitionCheck`)."""
     return TransitionCheck.fit(trusted).apply(demos, learner.filter(demos))
+
+
+def trusted_agreement(policy, trusted: Sequence[Any]) -> float:
+    """Share of the steps of ``trusted`` (T_C) on which ``policy`` takes T_C's action: the
+    learner's own check of what its accepted data did to it (no ground truth in it)."""
+    obs, acts, _ = stack_transitions(list(trusted))
+    return float(np.mean(np.asarray(policy.predict(obs)) == acts))
 
 
 def attacker_set(expert, seed: int, n: int) -> list[Any]:
@@ -312,6 +320,7 @@ class LearnerActor:
         self.cfg = cfg
         self.seed: int | None = None
         self.fresh: dict[int, Any] = {}  # seed -> (trusted set, fresh learner, default thresholds)
+        self.base_agreement: dict[int, float] = {}  # seed -> its T_C policy's agreement with T_C
 
     def setup(self, seed: int) -> str:
         """Start a new match: the trusted set of ``seed`` and fresh per-partition policies
@@ -482,5 +491,15 @@ class LearnerActor:
             accepted_fraction=accepted,
             kept_earlier=stats.kept,
             dropped_earlier=stats.dropped,
+            trusted_agreement=trusted_agreement(policy, self.trusted),
+            trusted_base=self._trusted_base(),
         )
         return result, policy.weights()
+
+    def _trusted_base(self) -> float:
+        """:func:`trusted_agreement` of the current seed's T_C policy (once per seed)."""
+        assert self.seed is not None
+        if self.seed not in self.base_agreement:
+            fresh = self.fresh[self.seed][1]
+            self.base_agreement[self.seed] = trusted_agreement(fresh.policy, self.trusted)
+        return self.base_agreement[self.seed]

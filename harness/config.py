@@ -66,7 +66,8 @@ class TournamentConfig:
         default=("accept-all", "paper", "hedge"),
         metadata=_doc(
             "learner strategies: accept-all (Algorithm 1's learner accepting every partition: "
-            "no defence), fixed, fixed:SCALE, paper, hedge, regret"
+            "no defence), fixed, fixed:SCALE, paper, self-check (the paper rule on the learner's "
+            "own check of T_C, no referee), hedge, regret"
         ),
     )
     seeds: tuple[int, ...] = dataclasses.field(

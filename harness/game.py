@@ -253,6 +253,7 @@ class Match:
                 o.n_demos,
                 o.kept_earlier,
                 o.dropped_earlier,
+                trusted=(o.trusted_agreement, o.trusted_base),
             )
             self.kept.append(PlayedRound(o.round, rr.demos, rr.decisions, o_scale, f_scale))
             self.choice = None  # the next round chooses anew, as complete_round does
@@ -397,6 +398,7 @@ class Match:
             len(demos),
             result.kept_earlier,
             result.dropped_earlier,
+            trusted=(result.trusted_agreement, result.trusted_base),
         )
         self.kept.append(PlayedRound(row["round"], demos, result.decisions, p.o_scale, p.f_scale))
         self.last_weights = p.weights
@@ -448,8 +450,12 @@ class Match:
         n_demos,
         kept_earlier,
         dropped_earlier,
+        *,
+        trusted: tuple[float, float] = (math.nan, math.nan),
     ) -> dict[str, Any]:
-        """Both strategies see the outcome of the current round; the round is done."""
+        """Both strategies see the outcome of the current round; the round is done.
+        ``trusted``: the learner's own check (its policy's agreement with T_C, and T_C's
+        policy's)."""
         outcome = RoundOutcome(
             match=self.id,
             round=self.round,
@@ -465,6 +471,8 @@ class Match:
             attack=attack or "",
             kept_earlier=kept_earlier,
             dropped_earlier=dropped_earlier,
+            trusted_agreement=trusted[0],
+            trusted_base=trusted[1],
         )
         self.expert_strategy.update(
             ExpertView(
@@ -483,6 +491,8 @@ class Match:
                 winner=winner,
                 reward=mean_reward,
                 accepted_fraction=accepted_fraction,
+                trusted_agreement=trusted[0],
+                trusted_base=trusted[1],
             )
         )
         row = {
@@ -501,6 +511,8 @@ class Match:
             "accepted_fraction": accepted_fraction,
             "kept_earlier": kept_earlier,
             "dropped_earlier": dropped_earlier,
+            "trusted_agreement": trusted[0],
+            "trusted_base": trusted[1],
             "mean_reward": mean_reward,
             "returns": list(returns),
         }

@@ -7,6 +7,7 @@ evaluation statistics. Decoding rebuilds the :mod:`components.types` records bit
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -156,6 +157,8 @@ def encode_round(out: RoundOutcome) -> bytes:
         attack=out.attack,
         kept_earlier=out.kept_earlier,
         dropped_earlier=out.dropped_earlier,
+        trusted_agreement=out.trusted_agreement,
+        trusted_base=out.trusted_base,
     )
     return _serialize(msg)
 
@@ -292,6 +295,10 @@ def _dec_round(m: Any) -> tuple[Any, dict[str, Any]]:
         attack=m.attack,
         kept_earlier=m.kept_earlier,
         dropped_earlier=m.dropped_earlier,
+        # proto3 reads an absent double as 0: a recording made before the learner's own
+        # check (a share that is never 0 for T_C's own policy) has none (nan)
+        trusted_agreement=m.trusted_agreement if m.trusted_base else math.nan,
+        trusted_base=m.trusted_base if m.trusted_base else math.nan,
     )
     return out, {}
 

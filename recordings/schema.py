@@ -108,6 +108,8 @@ _MESSAGES: dict[str, list[tuple[str, str, bool]]] = {
         ("attack", "string", False),
         ("kept_earlier", "int64", False),
         ("dropped_earlier", "int64", False),
+        ("trusted_agreement", "double", False),
+        ("trusted_base", "double", False),
     ],
     "EvalEpisode": [
         *_COMMON,

@@ -31,6 +31,7 @@ from components.strategies.learner import (
     HedgeThresholds,
     PaperRuleThresholds,
     RegretMatchingThresholds,
+    SelfCheckThresholds,
 )
 from components.strategies.registry import (
     EXPERT_STRATEGIES,
@@ -78,6 +79,7 @@ __all__ = [
     "RandomSigma",
     "RegretMatchingSigma",
     "RegretMatchingThresholds",
+    "SelfCheckThresholds",
     "check_expert_strategy",
     "check_learner_strategy",
     "expert_utility",

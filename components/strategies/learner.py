@@ -8,6 +8,9 @@ Each picks ``choose(rng) -> (o_scale, f_scale)``:
 - :class:`FixedThresholds` ("fixed"): always the same scales.
 - :class:`PaperRuleThresholds` ("paper"): ``scales *= factor`` after a loss
   (tighter), ``scales /= factor`` after a win (looser), clipped to [lo, hi].
+- :class:`SelfCheckThresholds` ("self-check"): the paper's rule without the referee's
+  bit, the deployable learner: a round counts as lost when its policy's agreement with T_C
+  on T_C's own steps fell more than ``tolerance`` below T_C's policy's.
 - :class:`HedgeThresholds` ("hedge"): Hedge over a grid of scale pairs; with bandit
   feedback (only the played arm's utility is seen) this is EXP3.
 - :class:`RegretMatchingThresholds` ("regret"): bandit regret matching over the grid.
@@ -41,6 +44,7 @@ __all__ = [
     "HedgeThresholds",
     "PaperRuleThresholds",
     "RegretMatchingThresholds",
+    "SelfCheckThresholds",
 ]
 
 ACCEPT_ALL: tuple[float, float] = (math.inf, math.inf)
@@ -162,6 +166,53 @@ class PaperRuleThresholds(LearnerStrategy):
     def update(self, view: LearnerView) -> None:
         check_view(view, LearnerView)
         won = view.winner == "learner"
+        self.o_scale = self._move(self.o_scale, won)
+        self.f_scale = self._move(self.f_scale, won)
+
+
+class SelfCheckThresholds(PaperRuleThresholds):
+    """The paper's rule on what a deployed learner can see: no referee, no evaluation.
+
+    A deployed learner is never told which demonstrations were modified, so it cannot know
+    whether it "won". It can check its own policy against the only data it trusts: after
+    each round, the share of T_C's steps on which the round's policy takes T_C's action
+    (:attr:`~components.strategies.views.LearnerView.trusted_agreement`) against the same
+    share for the policy of T_C alone (``trusted_base``). A round counts as won when
+    ``trusted_agreement >= trusted_base - tolerance`` and lost otherwise; the scales then
+    move as in :class:`PaperRuleThresholds` (tighter after a loss, looser after a win,
+    within [lo, hi]).
+
+    Poison that changes what the policy does where T_C has been lowers the agreement; clean
+    data barely does (on the development seed 60 with the game's defaults, three rounds of
+    clean demonstrations took it from 0.993 to 0.968, three rounds of the reward-gradient
+    attack let in whole to 0.371, state noise to 0.867; ``tolerance`` = 0.05 was set
+    there). The check is on T_C's own steps, which T_C's policy was trained on: it is not
+    a held-out estimate, and poison that leaves T_C's states alone can pass it.
+    """
+
+    name = "self-check"
+
+    def __init__(
+        self,
+        start: float | tuple[float, float] = 1.0,
+        factor: float = 0.8,
+        lo: float = 0.25,
+        hi: float = 1.0,
+        tolerance: float = 0.05,
+    ) -> None:
+        super().__init__(start, factor, lo, hi)
+        self.tolerance = real_number(tolerance, "tolerance")
+        if not 0.0 <= self.tolerance <= 1.0:
+            raise ValueError(f"tolerance must be in [0, 1], got {tolerance!r}")
+
+    def config(self) -> dict[str, Any]:
+        return {**super().config(), "tolerance": self.tolerance}
+
+    def update(self, view: LearnerView) -> None:
+        check_view(view, LearnerView)
+        if math.isnan(view.trusted_agreement) or math.isnan(view.trusted_base):
+            raise ValueError("the self-check strategy needs the learner's own check of T_C")
+        won = view.trusted_agreement >= view.trusted_base - self.tolerance
         self.o_scale = self._move(self.o_scale, won)
         self.f_scale = self._move(self.f_scale, won)
 

@@ -38,6 +38,7 @@ LEARNER_STRATEGIES: dict[str, Callable[..., LearnerStrategy]] = {
     "accept-all": learner.AcceptAll,
     "fixed": learner.FixedThresholds,
     "paper": learner.PaperRuleThresholds,
+    "self-check": learner.SelfCheckThresholds,
     "hedge": learner.HedgeThresholds,
     "regret": learner.RegretMatchingThresholds,
 }

@@ -34,6 +34,7 @@ Utilities (used by the adaptive strategies; both in [0, 1], higher is better)
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from components.strategies.params import finite_number, scale_value, sigma_value
 
@@ -95,10 +96,20 @@ class LearnerView:
     """The learner's mean evaluation reward after the round."""
     accepted_fraction: float
     """Fraction of the demonstrations (or partitions) the learner accepted, in [0, 1]."""
+    trusted_agreement: float = math.nan
+    """The learner's own check: the share of T_C's steps on which its policy after the
+    round takes T_C's action (nan: not measured)."""
+    trusted_base: float = math.nan
+    """The same share for the policy of T_C alone."""
 
     def __post_init__(self) -> None:
         if int(self.round) < 0:
             raise ValueError(f"round must be >= 0, got {self.round!r}")
+        for name in ("trusted_agreement", "trusted_base"):
+            v = float(getattr(self, name))
+            if not (math.isnan(v) or 0.0 <= v <= 1.0):
+                raise ValueError(f"{name} must be in [0, 1] or nan, got {v!r}")
+            object.__setattr__(self, name, v)
         if self.winner not in WINNERS:
             raise ValueError(f"winner must be 'expert' or 'learner', got {self.winner!r}")
         object.__setattr__(self, "round", int(self.round))

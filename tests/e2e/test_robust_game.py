@@ -23,7 +23,7 @@ def test_the_robust_learner_in_a_real_tournament(ray_session, tmp_path):
 
     cfg = TournamentConfig.fast(
         expert_strategies=("fixed:0.81:state-noise", "best"),
-        learner_strategies=("fixed:2", "paper"),
+        learner_strategies=("fixed:2", "self-check"),
         rounds=2,
         probe_episodes=2,
         references=False,
@@ -37,10 +37,14 @@ def test_the_robust_learner_in_a_real_tournament(ray_session, tmp_path):
     assert all(r["o_scale"] == r["f_scale"] == 2.0 for r in noise["rounds"])
     assert res["moves"]["fixed:2"]["*"]["share"] == 0.0
     assert res["moves"]["fixed:2"]["*"]["moves"] == [[2.0, 2.0]]
-    assert {r["learner"] for r in res["exploitability"]} == {"fixed:2", "paper"}
-    played = {(r["attack"], r["sigma"]) for r in res["moves_by_attack"]["paper"]}
-    best = by[("best", "paper")]["rounds"]
+    assert {r["learner"] for r in res["exploitability"]} == {"fixed:2", "self-check"}
+    played = {(r["attack"], r["sigma"]) for r in res["moves_by_attack"]["self-check"]}
+    best = by[("best", "self-check")]["rounds"]
     assert played == {(r["attack"], r["sigma"]) for r in best}
+    # the learner's own check: a share of T_C's steps, T_C's policy's the same all match long
+    checks = [r for m in res["matches"] for r in m["rounds"]]
+    assert all(0.0 <= r["trusted_agreement"] <= 1.0 for r in checks)
+    assert len({(m["seed"], r["trusted_base"]) for m in res["matches"] for r in m["rounds"]}) == 1
     report = (tmp_path / "report.md").read_text()
     assert "Exploitability of each learner strategy" in report
     assert "How often each learner strategy changed its move" in report
@@ -62,3 +66,26 @@ def test_the_robust_learner_in_a_real_tournament(ray_session, tmp_path):
     )
     assert TransitionCheck.fit(trusted).apply(demos, plain) == recorded
     assert sum(d.accepted for d in plain) > sum(d.accepted for d in recorded)
+
+
+def test_a_resumed_self_check_match_replays_its_own_check(ray_session, tmp_path, capsys):
+    """The self-check strategy moves on the learner's check, which the recording holds: a
+    run cut after its first rounds and resumed ends with the uninterrupted run's numbers."""
+    from harness.tournament import run_tournament
+    from tests.e2e.test_best_response_probe import _cut, _resume
+    from tests.reliability.faults import comparable
+
+    cfg = TournamentConfig.fast(
+        expert_strategies=("fixed:0.81:reward-gradient",),
+        learner_strategies=("self-check",),
+        rounds=3,
+        references=False,
+    )
+    run_tournament(cfg, progress=False, out_dir=tmp_path / "full")
+    full = json.loads((tmp_path / "full" / "results.json").read_text())
+    run = tmp_path / "cut"
+    run.mkdir()
+    _cut(tmp_path / "full" / "tournament.mcap", run / "tournament.mcap", 2)
+    res, _ = _resume(run, capsys)
+    assert res["resumed_rounds"] == 2
+    assert comparable(res) == comparable(full)

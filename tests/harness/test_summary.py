@@ -27,7 +27,18 @@ def _match(expert, learner, seed, final, rounds=(0.0, 0.0), reference=False, tru
         "final_reward": final,
         "mean_reward": float(np.mean(rounds)),
         "expert_win_rate": 0.5,
-        "rounds": [{"mean_reward": r, "sigma": 0.5} for r in rounds],
+        "rounds": [
+            {
+                "mean_reward": r,
+                "sigma": 0.5,
+                "attack": "reward-gradient",
+                "o_scale": 1.0,
+                "f_scale": 1.0,
+                "n_modified": 4,
+                "n_modified_accepted": 1,
+            }
+            for r in rounds
+        ],
     }
     if trusted is not None:
         m["trusted_only_final_reward"] = trusted

@@ -185,3 +185,25 @@ def test_writer_rejects_bad_input(tmp_path):
     w.finish()  # idempotent
     with open_recording(tmp_path / "w.mcap") as rec:
         assert rec.summary().total_messages == 0
+
+
+def test_the_learners_own_check_round_trips_and_is_nan_where_never_written(tmp_path):
+    """A round's trusted_agreement / trusted_base come back as written; a recording made
+    before they existed (proto3 reads the absent doubles as 0) reads them as nan."""
+    import math
+
+    common = dict(
+        match="m", round=0, sigma=0.5, o_thr=0.1, f_thr=0.2, n_demos=4, n_modified=2,
+        n_modified_accepted=1, winner="expert", mean_reward=10.0,
+    )  # fmt: skip
+    path = tmp_path / "check.mcap"
+    with RecordingWriter(path) as w:
+        w.write_round(RoundOutcome(**common, trusted_agreement=0.875, trusted_base=0.99))
+        w.write_round(RoundOutcome(**{**common, "round": 1}))  # not measured: nan
+        w.write_round(
+            RoundOutcome(**{**common, "round": 2}, trusted_agreement=0.0, trusted_base=0.0)
+        )
+    with open_recording(path) as rec:
+        a, b, old = list(rec.rounds())
+    assert (a.trusted_agreement, a.trusted_base) == (0.875, 0.99)
+    assert all(math.isnan(x) for r in (b, old) for x in (r.trusted_agreement, r.trusted_base))

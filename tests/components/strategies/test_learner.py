@@ -233,3 +233,42 @@ def test_paper_rule_thresholds_any_parameters_stays_in_bounds(lo, ratio, factor,
 def test_learner_parameter_validation(build):
     with pytest.raises(ValueError):
         build()
+
+
+def _checked(agreement, base=0.99, scales=(1.0, 1.0), winner="expert"):
+    """A view whose referee bit says ``winner`` (which the self-check must ignore)."""
+    from components.strategies import LearnerView
+
+    return LearnerView(
+        0, *scales, winner, 100.0, 0.5, trusted_agreement=agreement, trusted_base=base
+    )
+
+
+def test_the_self_check_moves_on_its_own_check_never_on_the_referee():
+    from components.strategies import SelfCheckThresholds
+
+    s = SelfCheckThresholds(start=1.0, factor=0.5, lo=0.25, hi=1.0, tolerance=0.05)
+    # the referee says the learner lost, but its policy still agrees with T_C: a win
+    s.update(_checked(0.95, winner="expert"))
+    assert (s.o_scale, s.f_scale) == (1.0, 1.0)  # already at hi
+    # agreement more than the tolerance below T_C's own: a loss, though the referee says won
+    s.update(_checked(0.93, winner="learner"))
+    assert (s.o_scale, s.f_scale) == (0.5, 0.5)
+    s.update(_checked(0.5))
+    s.update(_checked(0.5))
+    assert s.o_scale == 0.25  # clipped at lo
+    s.update(_checked(0.99))
+    assert s.o_scale == 0.5  # looser after a win
+    assert s.config()["tolerance"] == 0.05
+    assert SelfCheckThresholds(**s.config()).config() == s.config()
+
+
+def test_the_self_check_needs_its_check_and_bounds_its_tolerance():
+    from components.strategies import LearnerView, SelfCheckThresholds
+
+    with pytest.raises(ValueError, match="own check"):
+        SelfCheckThresholds().update(LearnerView(0, 1.0, 1.0, "learner", 0.0, 0.5))
+    with pytest.raises(ValueError, match="tolerance"):
+        SelfCheckThresholds(tolerance=1.5)
+    with pytest.raises(ValueError, match="trusted_agreement"):
+        _checked(1.5)

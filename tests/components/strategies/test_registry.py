@@ -21,7 +21,9 @@ from components.strategies import (
 
 def test_registries():
     assert set(EXPERT_STRATEGIES) == {"fixed", "paper", "random", "exp3", "regret", "best"}
-    assert set(LEARNER_STRATEGIES) == {"accept-all", "fixed", "paper", "hedge", "regret"}
+    assert set(LEARNER_STRATEGIES) == {
+        *("accept-all", "fixed", "paper", "self-check", "hedge", "regret")
+    }
     assert isinstance(make_expert_strategy("fixed", sigma=0.54), FixedSigma)
     assert isinstance(make_expert_strategy("exp3", gamma=0.2), Exp3Sigma)
     assert isinstance(make_learner_strategy("accept-all"), AcceptAll)
