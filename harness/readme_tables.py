@@ -17,6 +17,7 @@ from harness.formatting import fmt as _fmt
 from harness.formatting import interval as _interval
 from harness.paper import PAPER_TABLE1
 from harness.readme_attacks import EVERY_ATTACK, every_attack_margins, every_attack_table
+from harness.readme_game import GAME, SELF_CHECK, game_table
 from recordings import write_atomic
 
 __all__ = ["TABLES", "Docs", "Table", "check_markers", "render", "render_readme", "update_readme"]
@@ -557,6 +558,11 @@ TABLES: dict[str, Table] = {
         Table("table1", (_HEADLINE, _HEADLINE_REPORT), _table1),
         Table("sweep-earlier", (_EARLIER,), _sweep_earlier),
         Table("sweep-paper", (_PAPER, _PAPER_REPORT), _sweep_paper),
+        Table(
+            "game-every-attack",
+            (GAME, SELF_CHECK),
+            lambda d: game_table(d.json(GAME), d.json(SELF_CHECK)),
+        ),
         Table("every-attack", (EVERY_ATTACK,), lambda d: every_attack_table(d.json(EVERY_ATTACK))),
         Table(
             "every-attack-margins",

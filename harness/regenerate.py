@@ -118,6 +118,9 @@ def _best_response(seeds: Sequence[int]) -> tuple[str, ...]:
     )
 
 
+_FORMER_QUICK = "no-defence,trusted-only,defended,partition-rule,oracle"
+"""The sweep's default variants before ``robust`` joined them (the runs made with them)."""
+
 _EVERY_ATTACK = (
     "sweep",
     *("--seeds", _seeds(CONFIRMATION_SEEDS["sweep-every-attack"])),
@@ -132,7 +135,12 @@ _EVERY_ATTACK = (
 lets in bounds what defended would from above; the 2-core budget)."""
 
 RUNS: tuple[Run, ...] = (
-    Run("sweep", ("sweep",), "the quick sweep: defaults, development seeds 0-2", 10),
+    Run(
+        "sweep",
+        ("sweep", "--learners", _FORMER_QUICK),
+        "the quick sweep: defaults (before robust joined them), development seeds 0-2",
+        10,
+    ),
     Run(
         "sweep-every-attack",
         _EVERY_ATTACK,
@@ -177,13 +185,25 @@ RUNS: tuple[Run, ...] = (
         "confirmation seeds 20-29, 40-49 and 70-79",
         14,
     ),
-    Run("sweep-paper", ("sweep", "--n-trajectories", "1000"), "the paper-scale sweep", 40),
+    Run(
+        "sweep-paper",
+        ("sweep", "--n-trajectories", "1000", "--learners", _FORMER_QUICK),
+        "the paper-scale sweep",
+        40,
+    ),
     Run(
         "tournament-every-attack",
         ("tournament",),
         "the default tournament: the robust learner, a best response over every attack "
         "(confirmation seeds 100-109)",
         15,
+    ),
+    Run(
+        "tournament-self-check",
+        ("tournament", "--learner-strategies", "self-check"),
+        "the deployable learner (self-check: no referee's bit) against the default experts, "
+        "seeds 100-109",
+        8,
     ),
     Run(
         "tournament",

@@ -41,9 +41,11 @@ the demonstrations themselves), the certified baseline (partition aggregation,
 :mod:`components.certified`) and the oracle (the referee's decisions from the ground
 truth)."""
 
-DEFAULT_LEARNERS = ("no-defence", "trusted-only", "defended", "partition-rule", "oracle")
-"""The variants a sweep evaluates unless told: the quick default (``robust``, ``repair`` and
-``certified`` cost more fits a point; name them with ``--learners``)."""
+DEFAULT_LEARNERS = ("no-defence", "trusted-only", "defended", "robust", "partition-rule", "oracle")
+"""The variants a sweep evaluates unless told: the quick default, with the defence this
+project recommends (``robust``: ``defended``'s decisions and the transition check, one fit
+more a point); ``repair`` and ``certified`` cost more fits a point (name them with
+``--learners``)."""
 
 
 @dataclasses.dataclass(frozen=True)

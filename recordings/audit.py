@@ -240,6 +240,7 @@ def trajectory_story(
     check = None if learner else _DemoCheck.of(config)
     for key in keys:
         clean = _clean_original(pool, key[0])
+        physics = _transition_lines(rec, key[0], demos.get(key), outcomes.get(key), config, learner)
         story = _story(
             traj_id,
             key,
@@ -249,6 +250,7 @@ def trajectory_story(
             outcomes.get(key),
             clean,
             check,
+            physics if decs.get(key) else [],
         )
         if config.get("memory") == "redecide" and decs.get(key):
             later = sorted(
@@ -292,6 +294,36 @@ def _redecided(decs: list[PartitionDecision], later: list[Any], config: dict[str
     header = ["round", "o_thr", "f_thr", "demo_thr", "verdict per partition"]
     lines += ["  " + line for line in _table(header, rows)]
     return "\n".join(lines)
+
+
+def _transition_lines(
+    rec: Any, match: str, demo: Any, outcome: Any, config: dict[str, Any], learner: str | None
+) -> list[str]:
+    """The transition check of a learner that has one (a tournament's with ``transitions``,
+    a sweep's ``robust`` variant), fitted again on the recorded T_C: the demonstration's
+    share of steps the physics of T_C cannot explain against the check's threshold. None
+    under a move that accepts everything (the check is off there)."""
+    if demo is None or outcome is None or not math.isfinite(outcome.o_thr):
+        return []
+    if not (config.get("transitions") is True or learner == "robust"):
+        return []
+    by_match: dict[str, list[Trajectory]] = defaultdict(list)
+    for e in rec.entries("/pool/clean"):
+        if e.role == "trusted":
+            by_match[e.match].append(cast(Trajectory, e.record))
+    owners = [m for m in by_match if match == m or match.startswith(m + "/") or m == ""]
+    if not owners or len(by_match[max(owners, key=len)]) < 2:
+        return ["  transition check: T_C is not in the recording, so it cannot be shown"]
+    from components.transitions import TransitionCheck  # the learner's check
+
+    check = TransitionCheck.fit(by_match[max(owners, key=len)])
+    share = float(check.anomalies(demo).mean())
+    over = share > check.threshold
+    return [
+        f"  transition check: {share:.1%} of its steps are not explained by T_C's physics, "
+        f"{'more than' if over else 'at most'} the threshold {check.threshold:.1%}"
+        + (" (rejected whole)" if over else "")
+    ]
 
 
 def _clean_original(pool: dict[str, Any], match: str) -> Any:
@@ -372,6 +404,7 @@ def _story(
     outcome: Any,
     clean: Any,
     check: _DemoCheck | None = None,
+    physics: Sequence[str] = (),
 ) -> str:
     match, rnd = key
     lines = [f"== demonstration {traj_id}, match {_match_name(match)}, round {rnd} =="]
@@ -433,6 +466,7 @@ def _story(
         lines.append("decisions: none recorded")
     if check is not None and outcome is not None and decs and math.isfinite(outcome.demo_thr):
         lines += _check_lines(decs, outcome, check)
+    lines += physics
     if outcome is not None:
         lines.append(
             f"round outcome: winner {outcome.winner}; sigma {outcome.sigma:g}, o_thr "

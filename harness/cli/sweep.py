@@ -121,9 +121,28 @@ SWEEP_OPTIONS = {
 """SweepConfig field -> (flag, type, help) of the options of ``lfd-arena sweep``."""
 
 
+def sweep_config_from_args(args: argparse.Namespace):
+    """The sweep configuration of a command line (not ``--resume``)."""
+    from harness.sweep_config import SweepConfig
+
+    given = {k: getattr(args, k) for k in SWEEP_OPTIONS if getattr(args, k) is not None}
+    given.update({k: None for k, v in given.items() if v == NONE})
+    if args.no_record:
+        given["record"] = False
+    if args.overwrite:
+        given["overwrite"] = True
+    if args.every_attack:
+        given["every_attack"] = True
+    if args.allow_unpickle and "expert" in given:
+        from components.experts import allow_unpickle
+
+        given["expert"] = allow_unpickle(given["expert"])
+    return SweepConfig.fast(**given) if args.fast else SweepConfig(**given)
+
+
 def run(args: argparse.Namespace) -> int:
     loopback_only(args.address)
-    from harness.sweep import RESUMABLE, SweepConfig, run_sweep  # imports ray: after loopback_only
+    from harness.sweep import RESUMABLE, run_sweep  # imports ray: after loopback_only
 
     given = {k: getattr(args, k) for k in SWEEP_OPTIONS if getattr(args, k) is not None}
     given.update({k: None for k, v in given.items() if v == NONE})
@@ -156,17 +175,7 @@ def run(args: argparse.Namespace) -> int:
             f"{doc['wall_seconds']} s)"
         )
         return 0
-    if args.no_record:
-        given["record"] = False
-    if args.overwrite:
-        given["overwrite"] = True
-    if args.every_attack:
-        given["every_attack"] = True
-    if args.allow_unpickle and "expert" in given:
-        from components.experts import allow_unpickle
-
-        given["expert"] = allow_unpickle(given["expert"])
-    cfg = SweepConfig.fast(**given) if args.fast else SweepConfig(**given)
+    cfg = sweep_config_from_args(args)
     doc = run_sweep(cfg, progress=not args.quiet)
     print(
         f"wrote {cfg.out}/sweep.json, {cfg.out}/report.md ({len(doc['points'])} points, "

@@ -14,11 +14,12 @@ from components.experts import load_expert
 from components.learner import DefendedLearner
 from components.transitions import TransitionCheck
 from harness.actors import trusted_set
+from harness.cli import main
 from harness.config import TournamentConfig
 from recordings.reader import open_recording
 
 
-def test_the_robust_learner_in_a_real_tournament(ray_session, tmp_path):
+def test_the_robust_learner_in_a_real_tournament(ray_session, tmp_path, capsys):
     from harness.tournament import run_tournament
 
     cfg = TournamentConfig.fast(
@@ -66,6 +67,16 @@ def test_the_robust_learner_in_a_real_tournament(ray_session, tmp_path):
     )
     assert TransitionCheck.fit(trusted).apply(demos, plain) == recorded
     assert sum(d.accepted for d in plain) > sum(d.accepted for d in recorded)
+
+    # the audit explains such a rejection: Algorithm 1's rule kept a partition, the check not
+    caught = next(
+        p.traj_id for p, r in zip(plain, recorded, strict=True) if p.accepted > r.accepted
+    )
+    capsys.readouterr()
+    argv = ["audit", str(tmp_path / "tournament.mcap"), "--trajectory", str(caught)]
+    assert main([*argv, "--match", noise["match"], "--round", "0"]) == 0
+    story = capsys.readouterr().out
+    assert "transition check:" in story and "(rejected whole)" in story
 
 
 def test_a_resumed_self_check_match_replays_its_own_check(ray_session, tmp_path, capsys):

@@ -84,3 +84,28 @@ def test_each_committed_tournament_is_reproduced_by_its_command():
         }, run.name
         checked += 1
     assert checked >= 6
+
+
+def test_each_committed_sweep_is_reproduced_by_its_command():
+    """The same for the sweeps: a committed sweep.json's configuration (a key an older
+    version did not write taking the value it played) is what its command parses to."""
+    from pathlib import Path
+
+    from harness.cli import build_parser
+    from harness.cli.sweep import sweep_config_from_args
+    from harness.sweep_config import config_of_recording
+
+    runtime = {"out", "overwrite", "record", "address", "workers"}
+    checked = 0
+    for run in RUNS:
+        path = Path(__file__).parents[2] / "docs" / run.name / "sweep.json"
+        if run.command != "sweep" or not path.is_file():
+            continue
+        config = json.loads(path.read_text())["config"]
+        committed = config_of_recording(config, Path("x"), {}).__dict__
+        parsed = sweep_config_from_args(build_parser().parse_args(list(run.argv))).__dict__
+        assert {k: v for k, v in parsed.items() if k not in runtime} == {
+            k: v for k, v in committed.items() if k not in runtime
+        }, run.name
+        checked += 1
+    assert checked >= 7

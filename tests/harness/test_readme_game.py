@@ -1,0 +1,52 @@
+"""The README's game table (harness.readme_game) from two small tournaments' results: the
+worst case is per seed over the expert strategies, paired with trusted-only by seed, and
+the exploitability is the merged meta-game's value minus a strategy's worst mean."""
+
+import pytest
+
+from harness.readme_game import game_table
+
+
+def _row(learner, finals):
+    """finals: expert -> {seed: final reward}"""
+    return {
+        "learner": learner,
+        "against": {
+            e: {"per_seed": {str(s): v for s, v in by.items()}} for e, by in finals.items()
+        },
+    }
+
+
+def _doc(rows, moves=None):
+    return {
+        "expert_strategies": ["fixed", "best"],
+        "leaderboard": rows,
+        "references": {"trusted_only": {"per_seed": {"0": 100.0, "1": 120.0}}},
+        "moves": moves or {},
+    }
+
+
+def test_worst_case_pairs_and_exploitability():
+    main = _doc(
+        [
+            _row("paper", {"fixed": {0: 200.0, 1: 220.0}, "best": {0: 150.0, 1: 230.0}}),
+            _row("accept-all", {"fixed": {0: -100.0, 1: -50.0}, "best": {0: 0.0, 1: 10.0}}),
+        ],
+        moves={"paper": {"best": {"share": 0.25}}},
+    )
+    extra = _doc(
+        [_row("self-check", {"fixed": {0: 210.0, 1: 210.0}, "best": {0: 210.0, 1: 210.0}})]
+    )
+    lines = game_table(main, extra)
+    by = {line.split(" | ")[0].lstrip("| "): line for line in lines if line.startswith("| ")}
+    paper = by["paper rule (referee's bit)"].split(" | ")
+    # worst per seed: min(200, 150) = 150 and min(220, 230) = 220 -> mean 185
+    assert paper[3].startswith("185.0 [")
+    # paired with trusted-only: 150 - 100 and 220 - 120 -> +75.0
+    assert paper[4].startswith("+75.0 [")
+    # the merged meta-game: self-check guarantees 210 (the value); paper's worst mean is 190
+    assert paper[5] == "20.0" and paper[6].rstrip(" |") == "25%"
+    assert by["self-check (deployable: no referee)"].split(" | ")[5] == "0.0"
+    assert "meta-game's value (210.0)" in lines[-1]
+    with pytest.raises(ValueError, match="same expert strategies"):
+        game_table(main, {**extra, "expert_strategies": ["paper"]})
