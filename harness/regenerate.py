@@ -118,6 +118,21 @@ def _best_response(seeds: Sequence[int]) -> tuple[str, ...]:
     )
 
 
+_MOVES = (0.64, 0.8, 1.0, 1.5)
+"""Learner moves of the moves x attacks run: the threshold rule's default and upper bound
+(1.0), its next two steps down (factor 0.8), and one looser move (as Hedge's grid has)."""
+_GAME_MOVES = (
+    "tournament",
+    *("--learner-strategies", ",".join(f"fixed:{s:g}" for s in _MOVES)),
+    *("--expert-strategies", ",".join(f"fixed:0.81:{a}" for a in ALL_ATTACKS)),
+    *("--rounds", "4"),
+    *("--n-eval", "10"),
+    *("--n-final-eval", "50"),
+    *("--references", "false"),
+)
+"""Every learner move against every attack at sigma 0.81 on the default tournament's seeds
+(4 rounds, 50 final evaluation episodes): which move is best against which attack."""
+
 _FORMER_QUICK = "no-defence,trusted-only,defended,partition-rule,oracle"
 """The sweep's default variants before ``robust`` joined them (the runs made with them)."""
 
@@ -204,6 +219,13 @@ RUNS: tuple[Run, ...] = (
         "the deployable learner (self-check: no referee's bit) against the default experts, "
         "seeds 100-109",
         8,
+    ),
+    Run(
+        "tournament-moves",
+        _GAME_MOVES,
+        "every learner move (fixed scales 0.64-1.5) against every attack at sigma 0.81, 4 "
+        "rounds, seeds 100-109",
+        25,
     ),
     Run(
         "tournament",
