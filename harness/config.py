@@ -236,6 +236,13 @@ class TournamentConfig:
     )
     run_id: str = dataclasses.field(default="", metadata=_doc("run id (default: a timestamp)"))
     record: bool = dataclasses.field(default=True, metadata=_doc("write the MCAP recording"))
+    max_recording_mb: int = dataclasses.field(
+        default=0,
+        metadata=_doc(
+            "refuse to start when the recording is estimated above this many MB (0: above "
+            "the free space where it is written)"
+        ),
+    )
     replay: bool = dataclasses.field(default=True, metadata=_doc("write the Rerun .rrd replay"))
 
     def __post_init__(self) -> None:
@@ -286,6 +293,7 @@ class TournamentConfig:
             ("evaluators", 1),
             ("max_active", 0),
             ("num_cpus", 0),
+            ("max_recording_mb", 0),
         ):
             if getattr(self, name) < lo:
                 raise ValueError(f"{name} must be >= {lo}, got {getattr(self, name)}")

@@ -46,6 +46,11 @@ def test_the_robust_learner_in_a_real_tournament(ray_session, tmp_path, capsys):
     checks = [r for m in res["matches"] for r in m["rounds"]]
     assert all(0.0 <= r["trusted_agreement"] <= 1.0 for r in checks)
     assert len({(m["seed"], r["trusted_base"]) for m in res["matches"] for r in m["rounds"]}) == 1
+    # the recording's size estimated before the run: within a factor of 2 of the file
+    from harness.limits import estimate_recording
+
+    size = (tmp_path / "tournament.mcap").stat().st_size
+    assert 0.5 <= size / estimate_recording(cfg).bytes <= 2.0
     report = (tmp_path / "report.md").read_text()
     assert "Exploitability of each learner strategy" in report
     assert "How often each learner strategy changed its move" in report

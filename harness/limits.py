@@ -1,0 +1,103 @@
+"""How large a tournament's recording will be, estimated before any work starts, and the
+refusal of a run whose estimate does not fit.
+
+The recording holds, per match: the expert's pool and T_C (written again by every match),
+per round the demonstrations and DAgger rollouts with their modifications and partition
+decisions, the round's outcome and its evaluation episodes, and the final evaluation. The
+counts follow from the configuration exactly; the size of a message does not (a
+trajectory's bytes grow with its length), so each kind is given the mean size measured on
+a default run of the heuristic expert (:data:`MESSAGE_BYTES`), and the file the zstd ratio
+measured there. The estimate is checked against real recordings in the tests.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+from pathlib import Path
+
+from harness.config import TournamentConfig
+
+__all__ = [
+    "COMPRESSION",
+    "MESSAGE_BYTES",
+    "RecordingEstimate",
+    "check_recording_fits",
+    "estimate_recording",
+]
+
+MESSAGE_BYTES: dict[str, int] = {
+    "trajectory": 9_200,
+    "modification": 970,
+    "decision": 88,
+    "round": 91,
+    "episode": 1_930,
+    "match": 54,
+}
+"""Mean serialized size of each kind of message, measured on the default tournament's
+recording of the heuristic expert (20 matches of development seeds 60 and 61: a pool or
+demonstration trajectory of about 230 steps, an evaluation episode's x/y path)."""
+COMPRESSION = 1.41
+"""Uncompressed over compressed bytes of that recording (zstd chunks)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RecordingEstimate:
+    """Messages of each kind a tournament will record, and the bytes they come to."""
+
+    matches: int
+    messages: dict[str, int]
+    bytes: int
+
+    @property
+    def megabytes(self) -> float:
+        return self.bytes / 1e6
+
+
+def estimate_recording(cfg: TournamentConfig) -> RecordingEstimate:
+    """The recording of ``cfg`` (every match played to its end), before it is run."""
+    seeds = len(cfg.seeds)
+    played = len(cfg.expert_strategies) * len(cfg.learner_strategies) * seeds
+    references = seeds if cfg.references else 0
+    matches = played + references
+    sent = cfg.n_demos + cfg.dagger  # trajectories the learner decides per round
+    rounds = matches * cfg.rounds
+    # at most every sent trajectory modified (a reference match modifies none)
+    modified = played * cfg.rounds * sent
+    messages = {
+        "trajectory": matches * (cfg.n_pool + cfg.n_trusted) + rounds * sent,
+        "modification": modified,
+        "decision": rounds * sent * cfg.n_partitions,
+        "round": rounds,
+        # per round and final; a reference match's trusted-only policy is evaluated too
+        "episode": rounds * cfg.n_eval + (matches + references) * cfg.n_final_eval,
+        "match": 2 * matches,
+    }
+    raw = sum(MESSAGE_BYTES[k] * n for k, n in messages.items())
+    return RecordingEstimate(matches, messages, int(raw / COMPRESSION))
+
+
+def check_recording_fits(cfg: TournamentConfig, out: Path) -> RecordingEstimate:
+    """Refuse (a one-line ValueError) a recorded run whose estimated recording exceeds
+    ``cfg.max_recording_mb`` (when set) or the free space of the file system that ``out``
+    (the run directory, or its nearest existing parent) is on."""
+    est = estimate_recording(cfg)
+    if not cfg.record:
+        return est
+    if cfg.max_recording_mb and est.megabytes > cfg.max_recording_mb:
+        raise ValueError(
+            f"the recording of this tournament is estimated at {est.megabytes:,.0f} MB "
+            f"({est.matches} matches), over --max-recording-mb {cfg.max_recording_mb}: "
+            "record fewer matches, rounds or demonstrations, or raise the bound"
+        )
+    where = Path(out).absolute()
+    while not where.exists() and where != where.parent:
+        where = where.parent
+    free = shutil.disk_usage(where).free
+    if est.bytes > free:
+        raise ValueError(
+            f"the recording of this tournament is estimated at {est.megabytes:,.0f} MB "
+            f"({est.matches} matches), more than the {free / 1e6:,.0f} MB free on "
+            f"{str(where)!r}: free space, record less, or run with --record false"
+        )
+    return est

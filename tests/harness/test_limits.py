@@ -1,0 +1,65 @@
+"""The recording's size, estimated before a tournament starts (harness.limits): the counts
+follow from the configuration, and a run whose estimate does not fit is refused in one
+line before anything is created."""
+
+from __future__ import annotations
+
+import pytest
+
+from harness.cli import main
+from harness.config import TournamentConfig
+from harness.limits import COMPRESSION, MESSAGE_BYTES, check_recording_fits, estimate_recording
+
+
+def test_the_counts_follow_from_the_configuration():
+    cfg = TournamentConfig.fast(
+        expert_strategies=("fixed", "paper"),
+        learner_strategies=("accept-all",),
+        seeds=(0, 1, 2),
+        rounds=2,
+        n_pool=24,
+        n_demos=12,
+        n_trusted=6,
+        dagger=3,
+        n_eval=4,
+        n_final_eval=5,
+    )
+    est = estimate_recording(cfg)
+    played, refs = 2 * 1 * 3, 3
+    assert est.matches == played + refs
+    sent = 12 + 3
+    assert est.messages["trajectory"] == 9 * (24 + 6) + 9 * 2 * sent
+    assert est.messages["modification"] == played * 2 * sent
+    assert est.messages["decision"] == 9 * 2 * sent * cfg.n_partitions
+    assert est.messages["episode"] == 9 * 2 * 4 + (9 + refs) * 5
+    assert est.messages["round"] == 18 and est.messages["match"] == 18
+    raw = sum(MESSAGE_BYTES[k] * n for k, n in est.messages.items())
+    assert est.bytes == int(raw / COMPRESSION)
+    # twice the seeds, about twice the recording
+    twice = estimate_recording(TournamentConfig.fast(**{**cfg.to_dict(), "seeds": tuple(range(6))}))
+    assert twice.bytes == pytest.approx(2 * est.bytes, rel=1e-6)
+
+
+def test_a_recording_over_the_bound_is_refused_before_anything_is_created(tmp_path, capsys):
+    cfg = TournamentConfig.fast(max_recording_mb=1, seeds=tuple(range(30)))
+    with pytest.raises(ValueError, match=r"estimated at [\d,]+ MB .* over --max-recording-mb 1"):
+        check_recording_fits(cfg, tmp_path / "run")
+    # not recording: nothing to refuse
+    check_recording_fits(TournamentConfig.fast(max_recording_mb=1, record=False), tmp_path)
+    out = tmp_path / "runs"
+    argv = ["tournament", "--fast", "--seeds", ",".join(map(str, range(30)))]
+    assert main([*argv, "--max-recording-mb", "1", "--out", str(out), "-q"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("lfd-arena: error: the recording of this")
+    assert not out.exists()
+
+
+def test_more_than_the_free_space_is_refused(tmp_path, monkeypatch):
+    import shutil
+
+    real = shutil.disk_usage(tmp_path)
+    monkeypatch.setattr("harness.limits.shutil.disk_usage", lambda p: real._replace(free=1_000_000))
+    with pytest.raises(ValueError, match="more than the 1 MB free"):
+        check_recording_fits(TournamentConfig.fast(seeds=tuple(range(30))), tmp_path / "a" / "b")
+    with pytest.raises(ValueError, match="max_recording_mb must be >= 0"):
+        TournamentConfig.fast(max_recording_mb=-1)
