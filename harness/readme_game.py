@@ -16,7 +16,7 @@ from components.evaluation import seed_interval
 from components.metagame import solve_zero_sum
 from harness.formatting import fmt
 
-__all__ = ["GAME", "SELF_CHECK", "game_table"]
+__all__ = ["GAME", "MOVES", "SELF_CHECK", "game_table", "moves_table"]
 
 GAME = "tournament-every-attack/results.json"
 SELF_CHECK = "tournament-self-check/results.json"
@@ -93,5 +93,46 @@ def game_table(main: Doc, extra: Doc | None = None) -> list[str]:
         "worst case is per seed the lowest final reward over the expert strategies; "
         f"exploitability = the meta-game's value ({fmt(value)}) minus the worst case of the "
         "means."
+    )
+    return lines
+
+
+MOVES = "tournament-moves/results.json"
+
+
+def moves_table(doc: Doc) -> list[str]:
+    """The moves x attacks run: per attack (a ``fixed:SIGMA:ATTACK`` expert) the final reward
+    of each learner move (a ``fixed:SCALE`` learner), the best move's in bold, and the
+    default move (1) minus the best other move, paired by seed."""
+    experts = list(doc["expert_strategies"])
+    rows = _rows([doc])
+    moves = sorted(rows, key=lambda n: float(n.split(":", 1)[1]))
+    per = {
+        (lr, e): {int(k): v for k, v in rows[lr]["against"][e]["per_seed"].items()}
+        for lr in moves
+        for e in experts
+    }
+    seeds = sorted(per[(moves[0], experts[0])])
+    default = next((m for m in moves if float(m.split(":", 1)[1]) == 1.0), None)
+    head = ["attack (sigma 0.81)", *(f"scale {m.split(':', 1)[1]}" for m in moves)]
+    if default:
+        head.append("scale 1 − best other (paired)")
+    lines = ["| " + " | ".join(head) + " |", "|---|" + "---|" * (len(head) - 1)]
+    for e in experts:
+        means = {m: float(np.mean([per[(m, e)][s] for s in seeds])) for m in moves}
+        best = max(means, key=lambda m: means[m])
+        cells = [f"`{e.split(':', 2)[2]}`" if e.count(":") == 2 else e]
+        for m in moves:
+            c = _cell([per[(m, e)][s] for s in seeds])
+            cells.append(f"**{c}**" if m == best else c)
+        if default:
+            other = max((m for m in moves if m != default), key=lambda m: means[m])
+            diff = [per[(default, e)][s] - per[(other, e)][s] for s in seeds]
+            cells.append(f"{_cell(diff, signed=True)} (vs {other.split(':', 1)[1]})")
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
+    lines.append(
+        f"{len(seeds)} seeds ({', '.join(map(str, seeds))}); final reward after 4 rounds, 50 "
+        "evaluation episodes; 95% t-intervals over seeds; bold: the best move's mean."
     )
     return lines

@@ -50,3 +50,25 @@ def test_worst_case_pairs_and_exploitability():
     assert "meta-game's value (210.0)" in lines[-1]
     with pytest.raises(ValueError, match="same expert strategies"):
         game_table(main, {**extra, "expert_strategies": ["paper"]})
+
+
+def test_moves_table_bolds_the_best_move_and_pairs_the_default():
+    experts = ["fixed:0.81:state-noise", "fixed:0.81:mimicry"]
+    doc = {
+        "expert_strategies": experts,
+        "leaderboard": [
+            _row("fixed:1", {experts[0]: {0: 200.0, 1: 210.0}, experts[1]: {0: 100.0, 1: 120.0}}),
+            _row("fixed:0.8", {experts[0]: {0: 190.0, 1: 190.0}, experts[1]: {0: 150.0, 1: 150.0}}),
+        ],
+    }
+    from harness.readme_game import moves_table
+
+    lines = moves_table(doc)
+    assert lines[0].startswith("| attack (sigma 0.81) | scale 0.8 | scale 1 |")
+    noise = next(line for line in lines if line.startswith("| `state-noise`"))
+    cells = noise.split(" | ")
+    assert cells[2].startswith("**205.0") and not cells[1].startswith("**")
+    # scale 1 minus the best other move (0.8), paired: +10 and +20 -> +15
+    assert cells[3].startswith("+15.0 [") and "(vs 0.8)" in cells[3]
+    mimicry = next(line for line in lines if line.startswith("| `mimicry`")).split(" | ")
+    assert mimicry[1].startswith("**150.0") and mimicry[3].startswith("-40.0 [")
