@@ -16,7 +16,7 @@ from harness.formatting import interval as _interval
 from harness.paper import PAPER_TABLE1
 from harness.provenance import platform_line
 from harness.report_attacks import attack_lines, paired_lines, plot_reward_vs_budget
-from harness.report_game import game_lines
+from harness.report_game import game_lines, probe_lines
 from recordings import write_atomic
 
 __all__ = ["aggregate", "write_sweep_report", "write_tournament_report"]
@@ -337,41 +337,6 @@ def _fmt_stat(st: dict) -> str:
     return f"{st['mean']:.1f} [{lo:.1f}, {hi:.1f}]"
 
 
-def _probe_lines(results: dict) -> list[str]:
-    """The best-response expert's probe: each arm's surrogate reward, per seed."""
-    probes: dict[int, dict] = {}
-    for m in results["matches"]:
-        if m.get("probe"):
-            probes.setdefault(m["seed"], m["probe"])
-    if not probes:
-        return []
-    arms = next(iter(probes.values()))["arms"]
-    cfg = results["config"]
-    n = cfg.get("probe_demos", 0)
-    data = f"the first {n} trajectories it sends" if n else "its whole pool"
-    surrogate = (
-        "Algorithm 1 with its default filter on a trusted set of its own"
-        if cfg.get("probe_learner") == "algorithm-1"
-        else "behaviour cloning"
-    )
-    lines = [
-        "",
-        "## The best response's probe (surrogate learner's reward per arm)",
-        "",
-        f"Before its matches the `best` expert fits a surrogate of the learner ({surrogate}) "
-        f"on {data} modified by each arm, evaluates it on "
-        f"{cfg.get('probe_episodes', '?')} episodes of its own, and starts its EXP3 weights "
-        "from those rewards.",
-        "",
-        "| seed | " + " | ".join(f"sigma {s:g} `{a}`" for s, a in arms) + " |",
-        "|---|" + "---|" * len(arms),
-    ]
-    for seed in sorted(probes):
-        vals = probes[seed]["surrogate_reward"]
-        lines.append(f"| {seed} | " + " | ".join(f"{v:.1f}" for v in vals) + " |")
-    return lines
-
-
 def write_tournament_report(out: Path, results: dict) -> None:
     cfg = results["config"]
     es, ls = results["expert_strategies"], results["learner_strategies"]
@@ -502,7 +467,7 @@ def write_tournament_report(out: Path, results: dict) -> None:
     ]
     for name, c in results.get("curves", {}).items():
         lines.append(f"| {name} | " + " | ".join(f"{v:.1f}" for v in c["mean"]) + " |")
-    lines += _probe_lines(results)
+    lines += probe_lines(results)
     lines += game_lines(results)
     wr = _heatmap(
         out, "win_rate.png", results["expert_win_rate_matrix"], ls, es, "expert win rate", ".2f"

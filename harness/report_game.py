@@ -1,6 +1,6 @@
-"""The tournament report's sections on the game itself: each learner strategy's
-exploitability in the meta-game, how often it changed its move, and what it reached at each
-of its moves against each attack the best response played (from
+"""The tournament report's sections on the game itself: the best response's probe, each
+learner strategy's exploitability in the meta-game, how often it changed its move, and what
+it reached at each of its moves against each attack the best response played (from
 :mod:`harness.game_analysis`, computed by :func:`harness.tournament.summarize`)."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ def _signed(x: float | None) -> str:
     return "-" if x is None else f"{x:+.1f}"
 
 
-__all__ = ["game_lines"]
+__all__ = ["game_lines", "probe_lines"]
 
 
 def _move(o: float, f: float) -> str:
@@ -106,3 +106,38 @@ def game_lines(results: dict[str, Any]) -> list[str]:
     """The report's sections on exploitability, moves and moves x attacks (empty for a
     results file written before they existed)."""
     return [*_exploitability_lines(results), *_move_lines(results), *_by_attack_lines(results)]
+
+
+def probe_lines(results: dict[str, Any]) -> list[str]:
+    """The best-response expert's probe: each arm's surrogate reward, per seed."""
+    probes: dict[int, dict] = {}
+    for m in results["matches"]:
+        if m.get("probe"):
+            probes.setdefault(m["seed"], m["probe"])
+    if not probes:
+        return []
+    arms = next(iter(probes.values()))["arms"]
+    cfg = results["config"]
+    n = cfg.get("probe_demos", 0)
+    data = f"the first {n} trajectories it sends" if n else "its whole pool"
+    surrogate = (
+        "Algorithm 1 with its default filter on a trusted set of its own"
+        if cfg.get("probe_learner") == "algorithm-1"
+        else "behaviour cloning"
+    )
+    lines = [
+        "",
+        "## The best response's probe (surrogate learner's reward per arm)",
+        "",
+        f"Before its matches the `best` expert fits a surrogate of the learner ({surrogate}) "
+        f"on {data} modified by each arm, evaluates it on "
+        f"{cfg.get('probe_episodes', '?')} episodes of its own, and starts its EXP3 weights "
+        "from those rewards.",
+        "",
+        "| seed | " + " | ".join(f"sigma {s:g} `{a}`" for s, a in arms) + " |",
+        "|---|" + "---|" * len(arms),
+    ]
+    for seed in sorted(probes):
+        vals = probes[seed]["surrogate_reward"]
+        lines.append(f"| {seed} | " + " | ".join(f"{v:.1f}" for v in vals) + " |")
+    return lines

@@ -18,15 +18,23 @@ import importlib.util
 import math
 import os
 from collections import defaultdict
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
 
 from components.detection import Confusion
-from components.types import Modification, PartitionDecision, Trajectory, Verdict
+from components.types import Modification, PartitionDecision, Trajectory
 from recordings._io import atomic_output
+from recordings.audit_rules import (
+    DemoCheck,
+    check_lines,
+    cmp,
+    redecided,
+    table,
+    transition_lines,
+)
 from recordings.errors import RecordingError
 from recordings.reader import Recording
 
@@ -80,13 +88,6 @@ def _match_name(m: str) -> str:
     return m if m else "(none)"
 
 
-def _table(header: list[str], rows: Iterable[Sequence[Any]]) -> list[str]:
-    rows = [list(map(str, r)) for r in rows]
-    widths = [max([len(h)] + [len(r[i]) for r in rows]) for i, h in enumerate(header)]
-    fmt = "  ".join(f"{{:<{w}}}" for w in widths)
-    return [fmt.format(*header).rstrip(), *(fmt.format(*r).rstrip() for r in rows)]
-
-
 # -- summary ------------------------------------------------------------------------------
 
 
@@ -101,7 +102,7 @@ def summary_text(rec: Recording) -> str:
     ]
     lines += [
         "  " + line
-        for line in _table(["topic", "messages"], ([t, n] for t, n in s.messages.items()))
+        for line in table(["topic", "messages"], ([t, n] for t, n in s.messages.items()))
     ]
     lines.append(f"matches: {len(s.matches)}, rounds: {s.rounds}")
     if s.matches:
@@ -123,7 +124,7 @@ def summary_text(rec: Recording) -> str:
             *("match", "expert", "learner", "seed", "status", "rounds"),
             *("expert wins", "learner wins", "last mean reward"),
         ]
-        lines += ["  " + line for line in _table(header, rows)]
+        lines += ["  " + line for line in table(header, rows)]
     if "learners" in (rec.run_config() or {}):  # a sweep: its variants' decision streams
         named = [name for name in rec.decision_learners() if name]
         if named:
@@ -173,14 +174,6 @@ def _steps_in(mods: list[Modification], start: int, stop: int) -> int:
 
 
 # -- one demonstration ----------------------------------------------------------------------
-
-
-def _cmp(value: float, thr: float) -> str:
-    if value < thr:
-        return "<"
-    if value > thr:
-        return ">"
-    return "=" if value == thr else "?"
 
 
 def trajectory_story(
@@ -237,10 +230,10 @@ def trajectory_story(
     config = rec.run_config() or {}
     # the demonstration-level check is the refereed learner's (a sweep's `defended`); the
     # variants recorded under a name (partition-rule, repair) decide without it
-    check = None if learner else _DemoCheck.of(config)
+    check = None if learner else DemoCheck.of(config)
     for key in keys:
         clean = _clean_original(pool, key[0])
-        physics = _transition_lines(rec, key[0], demos.get(key), outcomes.get(key), config, learner)
+        physics = transition_lines(rec, key[0], demos.get(key), outcomes.get(key), config, learner)
         story = _story(
             traj_id,
             key,
@@ -257,73 +250,9 @@ def trajectory_story(
                 (o for (m, r), o in outcomes.items() if m == key[0] and r > key[1]),
                 key=lambda o: o.round,
             )
-            story += "\n" + _redecided(decs[key], later, config)
+            story += "\n" + redecided(decs[key], later, config)
         sections.append(story)
     return "\n\n".join(sections)
-
-
-def _redecided(decs: list[PartitionDecision], later: list[Any], config: dict[str, Any]) -> str:
-    """A re-deciding learner decides every demonstration it holds again each round: the
-    verdicts of ``decs``' partitions under each later round's recorded thresholds (the
-    recorded scores and the same rule: every such verdict follows from the recording)."""
-    from components.scoring import decide_demonstration  # the learner's rule (imports its kernels)
-
-    if not later:
-        return "later rounds: none recorded (the learner re-decides it in every later round)"
-    decs = sorted(decs, key=lambda d: d.partition)
-    occ = np.array([d.occupancy for d in decs])
-    fre = np.array([d.frechet for d in decs])
-    mean_o = float(np.mean(occ))
-    check = _DemoCheck.of(config)
-    rows = []
-    for o in later:
-        rule = decide_demonstration(
-            *(occ, fre, o.o_thr, o.f_thr, o.demo_thr, check.beta_hi, check.beta_mid),
-            max_rejected=check.max_rejected,
-        )
-        rows.append(
-            [
-                o.round,
-                f"{o.o_thr:.4g}",
-                f"{o.f_thr:.4g}",
-                f"{o.demo_thr:.4g}",
-                " ".join(v.value for v, _ in rule),
-            ]
-        )
-    lines = [f"re-decided in later rounds (demonstration mean o {mean_o:.4g}):"]
-    header = ["round", "o_thr", "f_thr", "demo_thr", "verdict per partition"]
-    lines += ["  " + line for line in _table(header, rows)]
-    return "\n".join(lines)
-
-
-def _transition_lines(
-    rec: Any, match: str, demo: Any, outcome: Any, config: dict[str, Any], learner: str | None
-) -> list[str]:
-    """The transition check of a learner that has one (a tournament's with ``transitions``,
-    a sweep's ``robust`` variant), fitted again on the recorded T_C: the demonstration's
-    share of steps the physics of T_C cannot explain against the check's threshold. None
-    under a move that accepts everything (the check is off there)."""
-    if demo is None or outcome is None or not math.isfinite(outcome.o_thr):
-        return []
-    if not (config.get("transitions") is True or learner == "robust"):
-        return []
-    by_match: dict[str, list[Trajectory]] = defaultdict(list)
-    for e in rec.entries("/pool/clean"):
-        if e.role == "trusted":
-            by_match[e.match].append(cast(Trajectory, e.record))
-    owners = [m for m in by_match if match == m or match.startswith(m + "/") or m == ""]
-    if not owners or len(by_match[max(owners, key=len)]) < 2:
-        return ["  transition check: T_C is not in the recording, so it cannot be shown"]
-    from components.transitions import TransitionCheck  # the learner's check
-
-    check = TransitionCheck.fit(by_match[max(owners, key=len)])
-    share = float(check.anomalies(demo).mean())
-    over = share > check.threshold
-    return [
-        f"  transition check: {share:.1%} of its steps are not explained by T_C's physics, "
-        f"{'more than' if over else 'at most'} the threshold {check.threshold:.1%}"
-        + (" (rejected whole)" if over else "")
-    ]
 
 
 def _clean_original(pool: dict[str, Any], match: str) -> Any:
@@ -340,61 +269,6 @@ def _clean_original(pool: dict[str, Any], match: str) -> Any:
     return next(iter(pool.values())) if len(pool) == 1 else None
 
 
-@dataclasses.dataclass(frozen=True)
-class _DemoCheck:
-    """What a run's demonstration-level check needs besides the recorded thresholds: the
-    rule's betas and the count of rejected partitions (``demo_max_rejected``; None: none)."""
-
-    beta_hi: float
-    beta_mid: float
-    max_rejected: int | None
-
-    @classmethod
-    def of(cls, config: dict[str, Any]) -> _DemoCheck:
-        count = config.get("demo_max_rejected")
-        try:
-            return cls(
-                float(config.get("beta_hi", 1.0)),
-                float(config.get("beta_mid", 0.25)),
-                None if count is None else int(count),
-            )
-        except (TypeError, ValueError, OverflowError):  # e.g. a string, or infinity
-            shown = {
-                k: config[k] for k in ("beta_hi", "beta_mid", "demo_max_rejected") if k in config
-            }
-            raise RecordingError(
-                f"the run configuration's beta_hi, beta_mid and demo_max_rejected must be "
-                f"numbers (demo_max_rejected a whole one), got {shown}"
-            ) from None
-
-
-def _check_lines(decs: list[PartitionDecision], outcome: Any, check: _DemoCheck) -> list[str]:
-    """The demonstration-level check of ``decs`` (one demonstration's partitions) under the
-    round's thresholds: its mean o against demo_thr and, when the run counts them, how many
-    partitions Algorithm 1's rule rejects on the recorded scores."""
-    from components.scoring import decide  # the learner's rule
-
-    mean_o = float(np.mean([d.occupancy for d in decs]))
-    whole = mean_o >= outcome.demo_thr
-    lines = [
-        f"  demonstration-level check: mean o {mean_o:.4g} {_cmp(mean_o, outcome.demo_thr)} "
-        f"demo_thr {outcome.demo_thr:.4g}" + (" (rejected whole)" if whole else "")
-    ]
-    if check.max_rejected is not None:
-        n = sum(
-            decide(d.occupancy, d.frechet, d.o_thr, d.f_thr, check.beta_hi, check.beta_mid)[0]
-            is Verdict.REJECT
-            for d in decs
-        )
-        over = n > check.max_rejected
-        lines.append(
-            f"  count of rejected partitions: Algorithm 1's rule rejects {n} of {len(decs)}, "
-            f"{'more than' if over else 'at most'} demo_max_rejected {check.max_rejected}"
-            + (" (rejected whole)" if over and not whole else "")
-        )
-    return lines
-
-
 def _story(
     traj_id: int,
     key: tuple[str, int],
@@ -403,7 +277,7 @@ def _story(
     decs: list[PartitionDecision],
     outcome: Any,
     clean: Any,
-    check: _DemoCheck | None = None,
+    check: DemoCheck | None = None,
     physics: Sequence[str] = (),
 ) -> str:
     match, rnd = key
@@ -440,7 +314,7 @@ def _story(
         if rows:
             lines += [
                 "  " + line
-                for line in _table(["step", "state copied from", "action old -> new"], rows)
+                for line in table(["step", "state copied from", "action old -> new"], rows)
             ]
     if decs:
         lines.append("decisions:")
@@ -452,20 +326,20 @@ def _story(
                     d.partition,
                     f"[{d.start}, {d.stop})",
                     f"yes ({n_mod})" if n_mod else "no",
-                    f"{d.occupancy:.4g} {_cmp(d.occupancy, d.o_thr)} {d.o_thr:.4g}",
-                    f"{d.frechet:.4g} {_cmp(d.frechet, d.f_thr)} {d.f_thr:.4g}",
+                    f"{d.occupancy:.4g} {cmp(d.occupancy, d.o_thr)} {d.o_thr:.4g}",
+                    f"{d.frechet:.4g} {cmp(d.frechet, d.f_thr)} {d.f_thr:.4g}",
                     d.verdict.value,
                     f"{d.beta:g}",
                 ]
             )
         header = ["part", "steps", "modified", "o vs o_thr", "f vs f_thr", "verdict", "beta"]
-        lines += ["  " + line for line in _table(header, rows)]
+        lines += ["  " + line for line in table(header, rows)]
         n_rej = sum(not d.accepted for d in decs)
         lines.append(f"  {len(decs) - n_rej} of {len(decs)} partitions accepted, {n_rej} rejected")
     else:
         lines.append("decisions: none recorded")
     if check is not None and outcome is not None and decs and math.isfinite(outcome.demo_thr):
-        lines += _check_lines(decs, outcome, check)
+        lines += check_lines(decs, outcome, check)
     lines += physics
     if outcome is not None:
         lines.append(
@@ -512,7 +386,7 @@ class DetectionReport:
             f"detection of modified partitions ({self.overall.total} decisions; positive = "
             "rejected; precision = mod rejected / rejected, recall = mod rejected / modified)"
         ]
-        lines += _table(header, rows)
+        lines += table(header, rows)
         return "\n".join(lines)
 
 
@@ -594,9 +468,9 @@ def export_decisions(
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        table = pa.Table.from_pylist(rows, schema=_arrow_schema(pa))
+        arrow = pa.Table.from_pylist(rows, schema=_arrow_schema(pa))
         with atomic_output(out, overwrite=overwrite) as fh:
-            pq.write_table(table, fh)
+            pq.write_table(arrow, fh)
     else:
         with atomic_output(out, overwrite=overwrite, mode="w") as fh:
             w = csv.DictWriter(fh, fieldnames=list(EXPORT_COLUMNS), lineterminator="\n")
