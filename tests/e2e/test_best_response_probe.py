@@ -122,3 +122,35 @@ def test_a_recording_made_before_the_probe_resumes_without_one(ray_session, tmp_
     res, _ = _resume(run, capsys)
     assert res["resumed_rounds"] == 2 and res["config"]["probe_episodes"] == 0
     assert comparable(res) == comparable(full)
+
+
+def test_the_probe_learns_from_the_first_rounds_trajectories(ray_session):
+    """``probe_demos``: the surrogate learns from the trajectories the expert sends first
+    (round 0's batch, before modification), not from the whole pool."""
+    import ray
+
+    from components.experts import load_expert
+    from components.learner import DefendedLearner
+    from harness.actors import ExpertActor
+
+    cfg = TournamentConfig.fast(probe_episodes=2, expert_attacks=("reward-gradient",))
+    acfg = cfg.actor_config()
+    actor = ExpertActor.remote(acfg)
+    ready = actor.setup.remote(0)
+    arms = [(0.81, "reward-gradient")]
+    got = ray.get(actor.probe.remote(arms, 2, cfg.env, "algorithm-1", cfg.n_demos, ready=ready))
+    demos, _ = actor.batch.options(num_returns=2).remote(0, 0.0, ready=ready)
+    first = ray.get(demos)  # sigma 0: round 0's trajectories as they are in the pool
+    expert = load_expert(cfg.expert)
+    pool, model, scale = clean_pool(expert, 0, acfg)
+    ids = {t.id for t in first}
+    subset = [t for t in pool if t.id in ids]
+    assert len(subset) == cfg.n_demos < len(pool)
+    fitted: dict = {}
+
+    def attack_of(name):
+        return fitted_attack(name, expert, model, scale, acfg, 0, fitted)
+
+    surrogate = DefendedLearner(attacker_set(expert, 0, cfg.n_trusted), acfg.learner, seed=0)
+    assert got == probe_arms(subset, attack_of, arms, 0, acfg, 2, cfg.env, surrogate)
+    ray.kill(actor)
