@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 import tomllib
 import typing
 from pathlib import Path
@@ -26,11 +25,11 @@ from components.experts import is_expert_spec, load_expert
 from components.learner_config import MEMORIES, LearnerConfig, check_partition_init
 from components.strategies import (
     DEFAULT_SIGMA_GRID,
-    RENAMED_LEARNER_STRATEGIES,
     check_expert_strategy,
     check_learner_strategy,
 )
 from components.types import ActorConfig
+from harness.config_compat import FORMER_DEFAULTS, announce_renamed, current_names
 from harness.seeds import CONFIRMATION_SEEDS, MAX_POOL, MAX_PROBE_EPISODES, check_seeds
 from harness.seeds import DEVELOPMENT_SEEDS as SEEDS_OF_DEVELOPMENT
 
@@ -236,6 +235,13 @@ class TournamentConfig:
     )
     run_id: str = dataclasses.field(default="", metadata=_doc("run id (default: a timestamp)"))
     record: bool = dataclasses.field(default=True, metadata=_doc("write the MCAP recording"))
+    max_memory_mb: int = dataclasses.field(
+        default=0,
+        metadata=_doc(
+            "refuse to start when the driver and actors are estimated to need more than this "
+            "many MiB (0: more than this machine has available; on a cluster, no bound)"
+        ),
+    )
     max_recording_mb: int = dataclasses.field(
         default=0,
         metadata=_doc(
@@ -246,7 +252,7 @@ class TournamentConfig:
     replay: bool = dataclasses.field(default=True, metadata=_doc("write the Rerun .rrd replay"))
 
     def __post_init__(self) -> None:
-        renamed = _current_names(self.learner_strategies)
+        renamed = current_names(self.learner_strategies)
         object.__setattr__(self, "learner_strategies", renamed[0])
         for name, kind in (
             (self.expert_strategies, "expert strategy"),
@@ -294,6 +300,7 @@ class TournamentConfig:
             ("max_active", 0),
             ("num_cpus", 0),
             ("max_recording_mb", 0),
+            ("max_memory_mb", 0),
         ):
             if getattr(self, name) < lo:
                 raise ValueError(f"{name} must be >= {lo}, got {getattr(self, name)}")
@@ -327,7 +334,7 @@ class TournamentConfig:
             )
         if self.run_id and (("/" in self.run_id) or self.run_id.startswith(".")):
             raise ValueError(f"run_id must be a plain directory name, got {self.run_id!r}")
-        _announce(renamed[1])  # only once every check passed: an error stays one line
+        announce_renamed(renamed[1])  # only once every check passed: an error stays one line
 
     @classmethod
     def fast(cls, **overrides: Any) -> TournamentConfig:
@@ -403,40 +410,6 @@ class TournamentConfig:
         if unknown:
             raise ValueError(f"unknown config key(s): {', '.join(unknown)}")
         return cls(**{k: _coerce(k, v) for k, v in {**FORMER_DEFAULTS, **data}.items()})
-
-
-FORMER_DEFAULTS: dict[str, Any] = {
-    "probe_episodes": 0,
-    "probe_learner": "bc",
-    "probe_demos": 0,
-    "partition_init": "trusted",
-    "demo_max_rejected": -1,
-    "transitions": False,
-}
-"""What a run whose configuration lacks the key played: before the best response's probe,
-its choice of surrogate and of the surrogate's data, the learner's pooled start, its count of rejected partitions and
-its transition check existed."""
-
-
-def _current_names(names: Any) -> tuple[Any, list[str]]:
-    """Learner strategy names with every former name replaced by its current one, and the
-    former names found (for :func:`_announce`); anything but a tuple or list is returned as
-    it is, for the checks to refuse."""
-    if not isinstance(names, tuple | list):
-        return names, []
-    found = list(dict.fromkeys(n for n in names if n in RENAMED_LEARNER_STRATEGIES))
-    return type(names)(RENAMED_LEARNER_STRATEGIES.get(n, n) for n in names), found
-
-
-def _announce(renamed: list[str]) -> None:
-    """One line on stderr per former learner strategy name a valid configuration used."""
-    for old in renamed:
-        print(
-            f"lfd-arena: learner strategy {old!r} is now called "
-            f"{RENAMED_LEARNER_STRATEGIES[old]!r} (Algorithm 1's learner that accepts every "
-            f"partition); running it under that name",
-            file=sys.stderr,
-        )
 
 
 TOURNAMENT_HINTS = typing.get_type_hints(TournamentConfig)

@@ -1,5 +1,5 @@
-"""How large a tournament's recording will be, estimated before any work starts, and the
-refusal of a run whose estimate does not fit.
+"""How large a tournament's recording and memory will be, estimated before any work starts,
+and the refusal of a run whose estimate does not fit.
 
 The recording holds, per match: the expert's pool and T_C (written again by every match),
 per round the demonstrations and DAgger rollouts with their modifications and partition
@@ -99,5 +99,77 @@ def check_recording_fits(cfg: TournamentConfig, out: Path) -> RecordingEstimate:
             f"the recording of this tournament is estimated at {est.megabytes:,.0f} MB "
             f"({est.matches} matches), more than the {free / 1e6:,.0f} MB free on "
             f"{str(where)!r}: free space, record less, or run with --record false"
+        )
+    return est
+
+
+PROCESS_MIB: dict[str, float] = {
+    "driver": 412.0,
+    "expert": 550.0,
+    "learner": 463.0,
+    "evaluator": 150.0,
+    "recorder": 125.0,
+}
+"""Resident memory of each process before it holds data (the interpreter, torch, gymnasium,
+Ray's worker), measured per process after the warm-up of the wide run (1,023 matches of the
+fast sizes on 2 CPUs: ``python -m harness.bench.soak --rounds 2 --seeds 33``)."""
+TRAJECTORY_BYTES = 12_000
+"""A trajectory held in memory (float32 states, int64 actions, float64 rewards: about 48
+bytes a step, for the heuristic expert's 230 steps or so)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class MemoryEstimate:
+    """Resident memory of a tournament's driver and actors on one machine, in MiB."""
+
+    processes: dict[str, int]
+    """How many processes of each kind."""
+    data_mib: float
+    """What the seeds' pools and the matches' data add to the processes' own memory."""
+    mib: float
+
+
+def estimate_memory(cfg: TournamentConfig, cpus: int) -> MemoryEstimate:
+    """The peak resident memory of ``cfg`` on ``cpus`` CPUs: every process's own memory plus
+    the data it may come to hold. A slot's expert actor keeps the pool of every seed it has
+    served (any slot may serve any seed), a learner actor the data of its match, the driver
+    every in-flight match's completed rounds."""
+    slots = cfg.max_active or cpus
+    processes = {"driver": 1, "expert": slots, "learner": slots, "evaluator": cfg.evaluators}
+    if cfg.record:
+        processes["recorder"] = 1
+    sent = cfg.n_demos + cfg.dagger
+    pools = slots * len(cfg.seeds) * (cfg.n_pool + cfg.n_trusted)
+    matches = 2 * slots * cfg.rounds * sent  # the learners' and the driver's copies
+    data = (pools + matches) * TRAJECTORY_BYTES / (1 << 20)
+    own = sum(PROCESS_MIB[k] * n for k, n in processes.items())
+    return MemoryEstimate(processes, data, own + data)
+
+
+def _available_mib() -> float | None:
+    """This machine's available memory (``MemAvailable``), None where it cannot be read."""
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) / 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def check_memory_fits(cfg: TournamentConfig, cpus: int) -> MemoryEstimate:
+    """Refuse (a one-line ValueError) a run whose estimated memory exceeds
+    ``cfg.max_memory_mb`` (when set) or, on a local instance, this machine's available
+    memory (a cluster's machines are not this one: only the bound applies there)."""
+    est = estimate_memory(cfg, cpus)
+    bound, what = float(cfg.max_memory_mb), "--max-memory-mb"
+    if not bound and not cfg.address:
+        bound, what = _available_mib() or 0.0, "the memory available on this machine"
+    if bound and est.mib > bound:
+        raise ValueError(
+            f"this tournament is estimated to need {est.mib:,.0f} MiB of memory "
+            f"({sum(est.processes.values())} processes, {est.data_mib:,.0f} MiB of data), "
+            f"over {what} ({bound:,.0f} MiB): use fewer seeds, a smaller pool or fewer "
+            "matches at once (--max-active)"
         )
     return est

@@ -33,7 +33,7 @@ from harness.config import TournamentConfig
 from harness.evaluators import EvaluatorPool
 from harness.game import REFERENCE, REFERENCE_LEARNER, Match
 from harness.game_analysis import exploitability_table, move_changes, moves_by_attack
-from harness.limits import check_recording_fits
+from harness.limits import check_memory_fits, check_recording_fits
 from harness.outputs import disk_full, out_of_space, prepare_out_dir
 from harness.provenance import run_platform
 from harness.recorder import RecorderActor
@@ -180,6 +180,7 @@ def run_tournament(
     else:
         # before anything is created: a recording that cannot fit is refused in one line
         check_recording_fits(cfg, Path(out_dir) if out_dir else Path(cfg.out) / cfg.run_id)
+        check_memory_fits(cfg, cfg.num_cpus or os.cpu_count() or 1)
         if out_dir is None:
             out, created = _run_dir(cfg, overwrite)
         else:

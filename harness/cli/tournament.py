@@ -13,7 +13,7 @@ from harness.config import TOURNAMENT_HINTS, TournamentConfig, load_toml
 
 __all__ = ["config_from_args", "register"]
 
-RUNTIME_FIELDS = ("address", "num_cpus", "max_active", "max_recording_mb")
+RUNTIME_FIELDS = ("address", "num_cpus", "max_active", "max_recording_mb", "max_memory_mb")
 """The fields a resumed run may change: where it runs, not what it computes."""
 
 

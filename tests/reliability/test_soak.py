@@ -21,11 +21,14 @@ import pytest
 GROWTH = 0.10
 SCRIPT = textwrap.dedent("""
     import json, sys
+    from harness.limits import estimate_memory
     from harness.soak import run_soak, soak_config
 
     cfg = soak_config()
     rep = run_soak(cfg)
     print(json.dumps({"rounds": rep.rounds, "table": rep.table(),
+                      "estimate_mib": estimate_memory(cfg, 2).mib,
+                      "tree_mib": rep.window["process tree RSS (sum)"][1] / (1 << 20),
                       "grown": {k: rep.grown(k, float(sys.argv[1])) for k in rep.window},
                       "samples": len(rep.samples), "wall": rep.wall_seconds}))
 """)
@@ -45,6 +48,8 @@ def test_soak_memory_stays_flat():
         f"\n{res['rounds']} rounds in {res['wall']:.0f} s, {res['samples']} samples\n{res['table']}"
     )
     assert res["rounds"] >= 500
+    # the memory estimated before the run (harness.limits) within a factor of 2 of the peak
+    assert 0.5 <= res["tree_mib"] / res["estimate_mib"] <= 2.0, res
     names = (
         "driver RSS",
         "actors RSS (sum)",
