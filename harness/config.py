@@ -246,7 +246,7 @@ class TournamentConfig:
         default=0,
         metadata=_doc(
             "refuse to start when the recording is estimated above this many MB (0: above "
-            "the free space where it is written)"
+            "the free space where it is written; a bound replaces that check)"
         ),
     )
     replay: bool = dataclasses.field(default=True, metadata=_doc("write the Rerun .rrd replay"))

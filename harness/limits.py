@@ -13,6 +13,7 @@ measured there. The estimate is checked against real recordings in the tests.
 from __future__ import annotations
 
 import dataclasses
+import os
 import shutil
 from pathlib import Path
 
@@ -79,26 +80,33 @@ def estimate_recording(cfg: TournamentConfig) -> RecordingEstimate:
 
 def check_recording_fits(cfg: TournamentConfig, out: Path) -> RecordingEstimate:
     """Refuse (a one-line ValueError) a recorded run whose estimated recording exceeds
-    ``cfg.max_recording_mb`` (when set) or the free space of the file system that ``out``
-    (the run directory, or its nearest existing parent) is on."""
+    ``cfg.max_recording_mb`` when set, else the free space of the file system that ``out``
+    (the run directory, or its nearest existing parent) is on. A place that cannot hold a
+    run at all (a file, a directory this process may not write, a file system without a
+    size such as ``/proc``) is left to the writer, which names it."""
     est = estimate_recording(cfg)
     if not cfg.record:
         return est
-    if cfg.max_recording_mb and est.megabytes > cfg.max_recording_mb:
-        raise ValueError(
-            f"the recording of this tournament is estimated at {est.megabytes:,.0f} MB "
-            f"({est.matches} matches), over --max-recording-mb {cfg.max_recording_mb}: "
-            "record fewer matches, rounds or demonstrations, or raise the bound"
-        )
+    if cfg.max_recording_mb:
+        if est.megabytes > cfg.max_recording_mb:
+            raise ValueError(
+                f"the recording of this tournament is estimated at {est.megabytes:,.0f} MB "
+                f"({est.matches} matches), over --max-recording-mb {cfg.max_recording_mb}: "
+                "record fewer matches, rounds or demonstrations, or raise the bound"
+            )
+        return est
     where = Path(out).absolute()
     while not where.exists() and where != where.parent:
         where = where.parent
-    free = shutil.disk_usage(where).free
-    if est.bytes > free:
+    if not where.is_dir() or not os.access(where, os.W_OK):
+        return est
+    usage = shutil.disk_usage(where)
+    if usage.total and est.bytes > usage.free:
         raise ValueError(
             f"the recording of this tournament is estimated at {est.megabytes:,.0f} MB "
-            f"({est.matches} matches), more than the {free / 1e6:,.0f} MB free on "
-            f"{str(where)!r}: free space, record less, or run with --record false"
+            f"({est.matches} matches), more than the {usage.free / 1e6:,.0f} MB free on "
+            f"{str(where)!r}: free space, record less, run with --record false, or set "
+            "--max-recording-mb"
         )
     return est
 

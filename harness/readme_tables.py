@@ -17,7 +17,7 @@ from harness.formatting import fmt as _fmt
 from harness.formatting import interval as _interval
 from harness.paper import PAPER_TABLE1
 from harness.readme_attacks import EVERY_ATTACK, every_attack_margins, every_attack_table
-from harness.readme_game import GAME, SELF_CHECK, game_table
+from harness.readme_game import GAME, MOVES, SELF_CHECK, game_table, moves_table
 from recordings import write_atomic
 
 __all__ = ["TABLES", "Docs", "Table", "check_markers", "render", "render_readme", "update_readme"]
@@ -563,6 +563,7 @@ TABLES: dict[str, Table] = {
             (GAME, SELF_CHECK),
             lambda d: game_table(d.json(GAME), d.json(SELF_CHECK)),
         ),
+        Table("game-moves", (MOVES,), lambda d: moves_table(d.json(MOVES))),
         Table("every-attack", (EVERY_ATTACK,), lambda d: every_attack_table(d.json(EVERY_ATTACK))),
         Table(
             "every-attack-margins",

@@ -30,8 +30,21 @@ from tests.reliability.diskfull import (
 )
 from tests.reliability.faults import assert_same_run, recorded
 
-TOURNAMENT = ["tournament", "--fast", "--rounds", "3", "--dagger", "2", "-q"]
-"""The reliability suite's fast config (tests/reliability/faults.py) through the CLI."""
+TOURNAMENT = [
+    "tournament",
+    "--fast",
+    "--rounds",
+    "3",
+    "--dagger",
+    "2",
+    "--max-recording-mb",
+    "100",
+    "-q",
+]
+"""The reliability suite's fast config (tests/reliability/faults.py) through the CLI. The
+bound on the recording replaces the check of the free space before the run (harness.limits),
+which would refuse a disk too small for the recording before it fills up: this suite is
+about the disk filling up while the recording is written."""
 TOURNAMENT_ROUNDS = 15
 SWEEP = [
     "sweep",
