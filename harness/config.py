@@ -254,24 +254,7 @@ class TournamentConfig:
     def __post_init__(self) -> None:
         renamed = current_names(self.learner_strategies)
         object.__setattr__(self, "learner_strategies", renamed[0])
-        for name, kind in (
-            (self.expert_strategies, "expert strategy"),
-            (self.learner_strategies, "learner strategy"),
-        ):
-            if not name:
-                raise ValueError(f"need at least one {kind}")
-            for s in name:
-                if kind == "expert strategy":
-                    check_expert_strategy(s, ALL_ATTACKS)
-                else:
-                    check_learner_strategy(s)
-            if len(set(name)) != len(name):
-                raise ValueError(f"{kind} names must be distinct, got {list(name)}")
-        for a in (self.attack, *self.expert_attacks):
-            if a not in ALL_ATTACKS:
-                raise ValueError(f"unknown attack {a!r}; choose from {', '.join(ALL_ATTACKS)}")
-        if len(set(self.expert_attacks)) != len(self.expert_attacks):
-            raise ValueError(f"expert_attacks must be distinct, got {list(self.expert_attacks)}")
+        self._check_names()
         if self.memory not in MEMORIES:
             raise ValueError(f"unknown memory {self.memory!r}; choose from {', '.join(MEMORIES)}")
         check_env_id(self.env)
@@ -335,6 +318,27 @@ class TournamentConfig:
         if self.run_id and (("/" in self.run_id) or self.run_id.startswith(".")):
             raise ValueError(f"run_id must be a plain directory name, got {self.run_id!r}")
         announce_renamed(renamed[1])  # only once every check passed: an error stays one line
+
+    def _check_names(self) -> None:
+        """The strategies' and attacks' names: known, and each list without repeats."""
+        for name, kind in (
+            (self.expert_strategies, "expert strategy"),
+            (self.learner_strategies, "learner strategy"),
+        ):
+            if not name:
+                raise ValueError(f"need at least one {kind}")
+            for s in name:
+                if kind == "expert strategy":
+                    check_expert_strategy(s, ALL_ATTACKS)
+                else:
+                    check_learner_strategy(s)
+            if len(set(name)) != len(name):
+                raise ValueError(f"{kind} names must be distinct, got {list(name)}")
+        for a in (self.attack, *self.expert_attacks):
+            if a not in ALL_ATTACKS:
+                raise ValueError(f"unknown attack {a!r}; choose from {', '.join(ALL_ATTACKS)}")
+        if len(set(self.expert_attacks)) != len(self.expert_attacks):
+            raise ValueError(f"expert_attacks must be distinct, got {list(self.expert_attacks)}")
 
     @classmethod
     def fast(cls, **overrides: Any) -> TournamentConfig:

@@ -165,7 +165,10 @@ class PaperRuleThresholds(LearnerStrategy):
 
     def update(self, view: LearnerView) -> None:
         check_view(view, LearnerView)
-        won = view.winner == "learner"
+        self._step(view.winner == "learner")
+
+    def _step(self, won: bool) -> None:
+        """Both scales one step looser after a win, one step tighter after a loss."""
         self.o_scale = self._move(self.o_scale, won)
         self.f_scale = self._move(self.f_scale, won)
 
@@ -212,9 +215,7 @@ class SelfCheckThresholds(PaperRuleThresholds):
         check_view(view, LearnerView)
         if math.isnan(view.trusted_agreement) or math.isnan(view.trusted_base):
             raise ValueError("the self-check strategy needs the learner's own check of T_C")
-        won = view.trusted_agreement >= view.trusted_base - self.tolerance
-        self.o_scale = self._move(self.o_scale, won)
-        self.f_scale = self._move(self.f_scale, won)
+        self._step(view.trusted_agreement >= view.trusted_base - self.tolerance)
 
 
 class _GridLearner(LearnerStrategy):

@@ -22,6 +22,18 @@ def data():
     return trusted, demos
 
 
+def _noisy(demos, rng):
+    """``demos`` with noise of 0.01 sd on the first six state dimensions of a fifth of the
+    steps of each (the actions kept)."""
+    out = []
+    for t in demos:
+        obs = np.array(t.obs)
+        steps = rng.choice(len(t), size=len(t) // 5, replace=False)
+        obs[steps, :6] += rng.normal(scale=0.01, size=(len(steps), 6)).astype(np.float32)
+        out.append(t.replace(obs=obs))
+    return out
+
+
 def test_clean_trajectories_pass(data):
     trusted, demos = data
     check = TransitionCheck.fit(trusted)
@@ -59,13 +71,7 @@ def test_a_shift_of_the_whole_trajectory_keeps_the_physics(data):
 def test_noise_on_many_states_is_rejected_and_apply_rejects_whole(data):
     trusted, demos = data
     check = TransitionCheck.fit(trusted)
-    rng = np.random.default_rng(0)
-    noisy = []
-    for t in demos[:5]:
-        obs = np.array(t.obs)
-        steps = rng.choice(len(t), size=len(t) // 5, replace=False)
-        obs[steps, :6] += rng.normal(scale=0.01, size=(len(steps), 6)).astype(np.float32)
-        noisy.append(t.replace(obs=obs))
+    noisy = _noisy(demos[:5], np.random.default_rng(0))
     assert not check.passes(noisy).any()
     mixed = [*noisy[:2], *demos[5:8]]
     decisions = unscored_decisions(mixed, LearnerConfig())
@@ -95,13 +101,7 @@ def test_the_learner_with_the_check_rejects_what_it_rejects_wherever_its_demo_ch
     from components.learner import DefendedLearner
 
     trusted, demos = data
-    rng = np.random.default_rng(1)
-    noisy = []
-    for t in demos[:4]:
-        obs = np.array(t.obs)
-        steps = rng.choice(len(t), size=len(t) // 5, replace=False)
-        obs[steps, :6] += rng.normal(scale=0.01, size=(len(steps), 6)).astype(np.float32)
-        noisy.append(t.replace(obs=obs))
+    noisy = _noisy(demos[:4], np.random.default_rng(1))
     mixed = [*noisy, *demos[4:12]]
     small = dict(epochs=1, min_updates=5, hidden=(8,))
     plain = DefendedLearner(trusted, LearnerConfig(**small), seed=0)
