@@ -31,6 +31,7 @@ from recordings.audit_rules import (
     DemoCheck,
     check_lines,
     cmp,
+    owner_of,
     redecided,
     table,
     transition_lines,
@@ -217,10 +218,13 @@ def trajectory_story(
         )
         raise RecordingError(f"{rec.path}: no demonstration with trajectory id {traj_id}{where}")
     outcomes = {(o.match, o.round): o for o in rec.rounds(match=match)}
-    pool = {}
+    pool: dict[str, Any] = {}
+    trusted: dict[str, list[Trajectory]] = defaultdict(list)  # T_C by match, for its check
     for e in rec.entries("/pool/clean"):
         if cast(Trajectory, e.record).id == traj_id:
             pool.setdefault(e.match, e.record)
+        if e.role == "trusted":
+            trusted[e.match].append(cast(Trajectory, e.record))
     sections = []
     if len(keys) > 1:
         sections.append(
@@ -232,8 +236,10 @@ def trajectory_story(
     # variants recorded under a name (partition-rule, repair) decide without it
     check = None if learner else DemoCheck.of(config)
     for key in keys:
-        clean = _clean_original(pool, key[0])
-        physics = transition_lines(rec, key[0], demos.get(key), outcomes.get(key), config, learner)
+        clean = owner_of(pool, key[0])
+        physics = transition_lines(
+            owner_of(trusted, key[0]), demos.get(key), outcomes.get(key), config, learner
+        )
         story = _story(
             traj_id,
             key,
@@ -253,20 +259,6 @@ def trajectory_story(
             story += "\n" + redecided(decs[key], later, config)
         sections.append(story)
     return "\n\n".join(sections)
-
-
-def _clean_original(pool: dict[str, Any], match: str) -> Any:
-    """The pool trajectory of a demo's match: same match id, else the longest match id that
-    prefixes it (e.g. a per-seed pool ``sweep/seed=0`` for ``sweep/seed=0/attack=...``),
-    else a run-wide pool (''), else the only candidate."""
-    if match in pool:
-        return pool[match]
-    prefixes = [m for m in pool if m and match.startswith(m)]
-    if prefixes:
-        return pool[max(prefixes, key=len)]
-    if "" in pool:
-        return pool[""]
-    return next(iter(pool.values())) if len(pool) == 1 else None
 
 
 def _story(

@@ -7,16 +7,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections import defaultdict
 from collections.abc import Iterable, Sequence
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 
 from components.types import PartitionDecision, Trajectory, Verdict
 from recordings.errors import RecordingError
 
-__all__ = ["DemoCheck", "check_lines", "cmp", "redecided", "table", "transition_lines"]
+__all__ = ["DemoCheck", "check_lines", "cmp", "owner_of", "redecided", "table", "transition_lines"]
 
 
 def table(header: list[str], rows: Iterable[Sequence[Any]]) -> list[str]:
@@ -69,26 +68,26 @@ def redecided(decs: list[PartitionDecision], later: list[Any], config: dict[str,
 
 
 def transition_lines(
-    rec: Any, match: str, demo: Any, outcome: Any, config: dict[str, Any], learner: str | None
+    trusted: Sequence[Trajectory] | None,
+    demo: Any,
+    outcome: Any,
+    config: dict[str, Any],
+    learner: str | None,
 ) -> list[str]:
     """The transition check of a learner that has one (a tournament's with ``transitions``,
-    a sweep's ``robust`` variant), fitted again on the recorded T_C: the demonstration's
-    share of steps the physics of T_C cannot explain against the check's threshold. None
-    under a move that accepts everything (the check is off there)."""
+    a sweep's ``robust`` variant), fitted again on the recorded T_C (``trusted``, of the
+    demo's match): the demonstration's share of steps the physics of T_C cannot explain
+    against the check's threshold. None under a move that accepts everything (the check is
+    off there)."""
     if demo is None or outcome is None or not math.isfinite(outcome.o_thr):
         return []
     if not (config.get("transitions") is True or learner == "robust"):
         return []
-    by_match: dict[str, list[Trajectory]] = defaultdict(list)
-    for e in rec.entries("/pool/clean"):
-        if e.role == "trusted":
-            by_match[e.match].append(cast(Trajectory, e.record))
-    owners = [m for m in by_match if match == m or match.startswith(m + "/") or m == ""]
-    if not owners or len(by_match[max(owners, key=len)]) < 2:
+    if not trusted or len(trusted) < 2:
         return ["  transition check: T_C is not in the recording, so it cannot be shown"]
     from components.transitions import TransitionCheck  # the learner's check
 
-    check = TransitionCheck.fit(by_match[max(owners, key=len)])
+    check = TransitionCheck.fit(trusted)
     share = float(check.anomalies(demo).mean())
     over = share > check.threshold
     return [
@@ -96,6 +95,20 @@ def transition_lines(
         f"{'more than' if over else 'at most'} the threshold {check.threshold:.1%}"
         + (" (rejected whole)" if over else "")
     ]
+
+
+def owner_of(pool: dict[str, Any], match: str) -> Any:
+    """What the recording holds for a demo's match (its clean original, its T_C): same match id, else the longest match id that
+    prefixes it (e.g. a per-seed pool ``sweep/seed=0`` for ``sweep/seed=0/attack=...``),
+    else a run-wide pool (''), else the only candidate."""
+    if match in pool:
+        return pool[match]
+    prefixes = [m for m in pool if m and match.startswith(m)]
+    if prefixes:
+        return pool[max(prefixes, key=len)]
+    if "" in pool:
+        return pool[""]
+    return next(iter(pool.values())) if len(pool) == 1 else None
 
 
 @dataclasses.dataclass(frozen=True)
