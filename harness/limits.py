@@ -22,9 +22,16 @@ from harness.config import TournamentConfig
 __all__ = [
     "COMPRESSION",
     "MESSAGE_BYTES",
+    "PROCESS_MIB",
+    "TRAJECTORY_BYTES",
+    "MemoryEstimate",
     "RecordingEstimate",
+    "check_memory_fits",
     "check_recording_fits",
+    "estimate_memory",
     "estimate_recording",
+    "refuse_memory",
+    "refuse_recording",
 ]
 
 MESSAGE_BYTES: dict[str, int] = {
@@ -85,30 +92,38 @@ def check_recording_fits(cfg: TournamentConfig, out: Path) -> RecordingEstimate:
     run at all (a file, a directory this process may not write, a file system without a
     size such as ``/proc``) is left to the writer, which names it."""
     est = estimate_recording(cfg)
-    if not cfg.record:
-        return est
-    if cfg.max_recording_mb:
-        if est.megabytes > cfg.max_recording_mb:
+    if cfg.record:
+        refuse_recording(
+            est.bytes,
+            f"the recording of this tournament is estimated at {est.megabytes:,.0f} MB "
+            f"({est.matches} matches)",
+            "record fewer matches, rounds or demonstrations",
+            cfg.max_recording_mb,
+            out,
+        )
+    return est
+
+
+def refuse_recording(nbytes: int, estimated: str, smaller: str, bound_mb: int, out: Path) -> None:
+    """Raise a one-line ValueError, beginning with ``estimated``, when ``nbytes`` exceed
+    ``bound_mb`` (when set) or else the free space where ``out`` is written."""
+    if bound_mb:
+        if nbytes / 1e6 > bound_mb:
             raise ValueError(
-                f"the recording of this tournament is estimated at {est.megabytes:,.0f} MB "
-                f"({est.matches} matches), over --max-recording-mb {cfg.max_recording_mb}: "
-                "record fewer matches, rounds or demonstrations, or raise the bound"
+                f"{estimated}, over --max-recording-mb {bound_mb}: {smaller}, or raise the bound"
             )
-        return est
+        return
     where = Path(out).absolute()
     while not where.exists() and where != where.parent:
         where = where.parent
     if not where.is_dir() or not os.access(where, os.W_OK):
-        return est
+        return
     usage = shutil.disk_usage(where)
-    if usage.total and est.bytes > usage.free:
+    if usage.total and nbytes > usage.free:
         raise ValueError(
-            f"the recording of this tournament is estimated at {est.megabytes:,.0f} MB "
-            f"({est.matches} matches), more than the {usage.free / 1e6:,.0f} MB free on "
-            f"{str(where)!r}: free space, record less, run with --record false, or set "
-            "--max-recording-mb"
+            f"{estimated}, more than the {usage.free / 1e6:,.0f} MB free on {str(where)!r}: "
+            "free space, record less or not at all, or set --max-recording-mb"
         )
-    return est
 
 
 PROCESS_MIB: dict[str, float] = {
@@ -170,14 +185,27 @@ def check_memory_fits(cfg: TournamentConfig, cpus: int) -> MemoryEstimate:
     ``cfg.max_memory_mb`` (when set) or, on a local instance, this machine's available
     memory (a cluster's machines are not this one: only the bound applies there)."""
     est = estimate_memory(cfg, cpus)
-    bound, what = float(cfg.max_memory_mb), "--max-memory-mb"
-    if not bound and not cfg.address:
-        bound, what = _available_mib() or 0.0, "the memory available on this machine"
+    refuse_memory(
+        est,
+        "this tournament",
+        "use fewer seeds, a smaller pool or fewer matches at once (--max-active)",
+        cfg.max_memory_mb,
+        cfg.address,
+    )
+    return est
+
+
+def refuse_memory(
+    est: MemoryEstimate, what: str, smaller: str, bound_mb: int, address: str
+) -> None:
+    """Raise a one-line ValueError when ``est`` exceeds ``bound_mb`` (when set) or, on a local
+    instance (no ``address``), this machine's available memory."""
+    bound, over = float(bound_mb), "--max-memory-mb"
+    if not bound and not address:
+        bound, over = _available_mib() or 0.0, "the memory available on this machine"
     if bound and est.mib > bound:
         raise ValueError(
-            f"this tournament is estimated to need {est.mib:,.0f} MiB of memory "
+            f"{what} is estimated to need {est.mib:,.0f} MiB of memory "
             f"({sum(est.processes.values())} processes, {est.data_mib:,.0f} MiB of data), "
-            f"over {what} ({bound:,.0f} MiB): use fewer seeds, a smaller pool or fewer "
-            "matches at once (--max-active)"
+            f"over {over} ({bound:,.0f} MiB): {smaller}"
         )
-    return est

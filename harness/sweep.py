@@ -32,6 +32,7 @@ from harness.report import write_sweep_report
 from harness.resume import recover_best
 from harness.seeds import sweep_eval_seeds
 from harness.sweep_config import RESUMABLE, SweepConfig, config_of_recording
+from harness.sweep_limits import check_sweep_fits
 from harness.sweep_points import (
     Job,
     compact,
@@ -101,6 +102,7 @@ def run_sweep(
                 f"{str(out)!r} holds an interrupted sweep ({RECORDING} without "
                 f"sweep.json); continue it with --resume {out} or pass --overwrite"
             )
+        check_sweep_fits(cfg, out)  # before anything is created
         out = prepare_out_dir(out, marker="sweep.json", overwrite=cfg.overwrite)
     lock = _lock(out)
     source = None
@@ -120,6 +122,7 @@ def run_sweep(
             if not config:
                 raise ValueError(f"cannot resume: {source.name} has no run configuration")
             cfg = config_of_recording(config, out, runtime or {})
+            check_sweep_fits(cfg, out)
         assert cfg is not None
         return _sweep(cfg, out, source, progress=progress)
     finally:

@@ -110,6 +110,12 @@ class SweepConfig:
     """Write DIR/sweep.mcap (every demonstration, modification, decision, episode)."""
     overwrite: bool = False
     """Replace the results of an earlier sweep in ``out``."""
+    max_recording_mb: int = 0
+    """Refuse to start when the recording is estimated above this many MB (0: above the
+    free space where it is written)."""
+    max_memory_mb: int = 0
+    """Refuse to start when the driver and actors are estimated to need more than this many
+    MiB (0: more than this machine has available; on a cluster, no bound)."""
 
     def __post_init__(self) -> None:
         if not self.sigmas:
@@ -142,6 +148,9 @@ class SweepConfig:
         check_demo_max_rejected(self.demo_max_rejected, N_PARTS)
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
+        for name in ("max_recording_mb", "max_memory_mb"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
         if self.expert != "heuristic" and not self.expert.startswith(("sb3:", "sb3-unpickle:")):
             raise ValueError(
                 f"unknown expert {self.expert!r}; use 'heuristic', 'sb3:PATH' or 'sb3-unpickle:PATH'"
@@ -203,5 +212,5 @@ def config_of_recording(config: dict[str, Any], out: Path, runtime: dict[str, An
     return SweepConfig(**{**values, **runtime, "out": str(out), "overwrite": False})
 
 
-RESUMABLE = ("address", "workers")
+RESUMABLE = ("address", "workers", "max_recording_mb", "max_memory_mb")
 """Options that may be given with ``--resume`` (they do not change results)."""

@@ -1,19 +1,22 @@
 """Peak memory of the paper-scale sweep, every process included.
 
     python -m harness.bench.sweep_memory [--seeds 0] [--n-trajectories 1000] [--workers 2]
+        [--sigmas 0,0.54] [--json]
 
 Runs ``lfd-arena sweep --n-trajectories 1000`` (Table 1's scale: 6 sigmas, the 4 learner
 variants, the cost attacks, 100 evaluation episodes per point) on a fresh local Ray
 instance in this process, with the RSS of the driver and of every Ray process (GCS,
 raylet, workers) sampled every 0.5 s, and prints the peak of their sum, what each kind of
-process held at that moment, and each kind's own peak. Nothing is written outside a
-temporary directory.
+process held at that moment, each kind's own peak, and the peak against the memory
+estimated before the run (:func:`harness.sweep_limits.estimate_sweep_memory`). Nothing is
+written outside a temporary directory.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import os
 import tempfile
 import time
@@ -25,6 +28,7 @@ loopback_only()  # before ray is imported: the local instance listens on 127.0.0
 
 from harness.monitor import MemoryMonitor  # noqa: E402
 from harness.sweep import SweepConfig, run_sweep  # noqa: E402
+from harness.sweep_limits import estimate_sweep_memory  # noqa: E402
 
 GIB = 1 << 30
 MIB = 1 << 20
@@ -34,6 +38,10 @@ def _ints(text: str) -> tuple[int, ...]:
     return tuple(int(x) for x in text.replace(",", " ").split())
 
 
+def _floats(text: str) -> tuple[float, ...]:
+    return tuple(float(x) for x in text.replace(",", " ").split())
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
@@ -41,7 +49,11 @@ def main() -> int:
     )
     ap.add_argument("--n-trajectories", type=int, default=1000)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--sigmas", type=_floats, default=None, help="sigmas (default the paper's)")
     ap.add_argument("--interval", type=float, default=0.5, help="seconds between samples")
+    ap.add_argument(
+        "--json", action="store_true", help="end with one JSON line: the peak and the estimate"
+    )
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="lfd-sweep-memory-") as tmp:
         cfg = SweepConfig(
@@ -49,7 +61,9 @@ def main() -> int:
             seeds=args.seeds,
             n_trajectories=args.n_trajectories,
             workers=args.workers,
+            **({"sigmas": args.sigmas} if args.sigmas else {}),
         )
+        estimate = estimate_sweep_memory(cfg)
         t0 = time.perf_counter()
         with MemoryMonitor(args.interval, store=False) as mon:
             doc = run_sweep(cfg, progress=False)
@@ -88,7 +102,15 @@ def main() -> int:
             f"| {role} | {counts.get(role, 0)} | {at_peak.get(role, 0) / MIB:.0f} | "
             f"{per_role_peak[role] / MIB:.0f} | {per_proc_peak[role] / MIB:.0f} |"
         )
+    tree_mib = peak.total() / MIB
+    print(
+        f"estimated before the run (harness.sweep_limits): {estimate.mib:,.0f} MiB "
+        f"({estimate.data_mib:,.0f} MiB of data); measured peak / estimate "
+        f"{tree_mib / estimate.mib:.2f}"
+    )
     print("config: " + str({k: v for k, v in dataclasses.asdict(cfg).items() if k != "out"}))
+    if args.json:
+        print(json.dumps({"peak_mib": tree_mib, "estimate_mib": estimate.mib, "wall": wall}))
     return 0
 
 

@@ -71,8 +71,8 @@ SWEEP_OPTIONS = {
         _names,
         "learner variants: no-defence, trusted-only, defended, robust (defended + the "
         "transition check), partition-rule, repair, certified (partition "
-        "aggregation), oracle (default no-defence, trusted-only, defended, partition-rule, "
-        "oracle)",
+        "aggregation), oracle (default no-defence, trusted-only, defended, robust, "
+        "partition-rule, oracle)",
     ),
     "expert": (
         "--expert",
@@ -117,6 +117,18 @@ SWEEP_OPTIONS = {
         "learner actors, one CPU each, and the CPUs of the local Ray instance (default 2)",
     ),
     "address": ("--address", str, "run the points on the Ray cluster at ADDR (also RAY_ADDRESS)"),
+    "max_recording_mb": (
+        "--max-recording-mb",
+        int,
+        "refuse to start when the recording is estimated above this many MB (default 0: "
+        "above the free space where it is written)",
+    ),
+    "max_memory_mb": (
+        "--max-memory-mb",
+        int,
+        "refuse to start when the driver and actors are estimated to need more than this "
+        "many MiB (default 0: more than this machine has available; on a cluster, no bound)",
+    ),
 }
 """SweepConfig field -> (flag, type, help) of the options of ``lfd-arena sweep``."""
 
@@ -218,7 +230,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="continue an interrupted sweep (e.g. stopped by a full disk) in DIR from "
         "its recording: its configuration and completed points are kept; only "
-        "--address and --workers may be given with it",
+        "--address, --workers and the --max-* bounds may be given with it",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)

@@ -110,3 +110,35 @@ def test_robust_alone_is_the_refereed_learner(every):
     with open_recording(Path(cfg.out) / "sweep.mcap") as rec:
         assert not list(rec.decisions(learner="robust"))
         assert list(rec.decisions(learner="partition-rule"))
+
+
+def test_the_recording_is_what_was_estimated_before_the_run(every):
+    """The estimate's counts are the recording's (the modifications at most), read back from
+    the real file, and its size within a factor of 2 of the file's."""
+    from collections import Counter
+
+    from harness.sweep_limits import estimate_sweep_recording
+
+    cfg, _ = every
+    est = estimate_sweep_recording(cfg)
+    path = Path(cfg.out) / "sweep.mcap"
+    topics = {
+        "/pool/clean": "trajectory",
+        "/demos": "trajectory",
+        "/modifications": "modification",
+        "/decisions": "decision",
+        "/eval/episodes": "episode",
+        "/eval/stats": "stats",
+        "/rounds": "round",
+        "/matches": "match",
+    }
+    counts: Counter = Counter()
+    with open_recording(path) as rec:
+        for entry, _ in rec.encoded_entries():
+            counts[topics[entry.topic]] += 1
+    for kind, n in est.messages.items():
+        if kind == "modification":
+            assert 0 < counts[kind] <= n
+        else:
+            assert counts[kind] == n, kind
+    assert 0.5 <= est.bytes / path.stat().st_size <= 2.0
