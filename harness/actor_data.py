@@ -15,6 +15,7 @@ from components.adaptive import ADAPTIVE_ATTACKS, OWN_SETS, SurrogateFilter, mak
 from components.attacks import CostScale, make_attack
 from components.env import rollout
 from components.experts import generate_trajectories
+from components.guard import GuardVerdict, check_held_out, reject_all
 from components.learner import DefendedLearner
 from components.policies import stack_transitions
 from components.reward_grad import RewardModel
@@ -28,6 +29,7 @@ __all__ = [
     "attacker_set",
     "clean_pool",
     "fitted_attack",
+    "guarded_fit",
     "probe_arms",
     "robust_decisions",
     "trusted_agreement",
@@ -138,6 +140,26 @@ def robust_decisions(learner: DefendedLearner, trusted, demos) -> list[Any]:
     every demonstration the transition check (fitted on ``trusted``, T_C) rejects turned
     into REJECT whole (:class:`~components.transitions.TransitionCheck`)."""
     return TransitionCheck.fit(trusted).apply(demos, learner.filter(demos))
+
+
+def guarded_fit(
+    fresh: DefendedLearner, trusted, demos, small: DefendedLearner, split
+) -> tuple[Any, list[Any], GuardVerdict | None]:
+    """The ``guarded`` sweep variant: ``robust``'s decisions and policy (``fresh``, fitted
+    on the whole of ``trusted``) kept only when the same defence fitted on the part of T_C
+    not held out (``small``, on ``split``'s first part) passes the held-out check on its
+    second part (:func:`components.guard.split_trusted`); else T_C's policy alone, every partition rejected. Returns
+    (policy, decisions, verdict); no verdict when ``robust`` lets nothing in (its policy
+    is then T_C's alone)."""
+    decisions = robust_decisions(fresh, trusted, demos)
+    if not any(d.accepted for d in decisions):
+        return fresh.policy, decisions, None
+    fit, held = split
+    small_decisions = robust_decisions(small, fit, demos)
+    verdict = check_held_out(small.clone().update(demos, small_decisions), small.policy, held)
+    if verdict.keep:
+        return fresh.clone().update(demos, decisions), decisions, verdict
+    return fresh.policy, reject_all(decisions), verdict
 
 
 def trusted_agreement(policy, trusted: Sequence[Any]) -> float:

@@ -27,6 +27,7 @@ import ray
 
 from components.certified import fit_partition_aggregation
 from components.experts import load_expert
+from components.guard import split_trusted
 from components.learner import DefendedLearner, RoundData
 from components.policies import stack_transitions
 from components.repair import repair_decisions
@@ -37,6 +38,7 @@ from harness.actor_data import (
     attacker_set,
     clean_pool,
     fitted_attack,
+    guarded_fit,
     probe_arms,
     robust_decisions,
     trusted_agreement,
@@ -198,6 +200,7 @@ class LearnerActor:
         self.seed: int | None = None
         self.fresh: dict[int, Any] = {}  # seed -> (trusted set, fresh learner, default thresholds)
         self.base_agreement: dict[int, float] = {}  # seed -> its T_C policy's agreement with T_C
+        self.guard: dict[int, Any] = {}  # seed -> (fresh learner on T_C's fit part, split)
 
     def setup(self, seed: int) -> str:
         """Start a new match: the trusted set of ``seed`` and fresh per-partition policies
@@ -261,9 +264,10 @@ class LearnerActor:
         (T_C alone), ``defended`` (Algorithm 1 with its default thresholds and the
         demonstration-level check), ``partition-rule`` (the same without that check: Algorithm
         1's per-partition rule alone), ``repair`` (partitions kept by their disagreement with
-        a policy cloned from the demonstrations themselves: :mod:`components.repair`) or
-        ``oracle``
-        (``decisions`` made by the referee from the ground truth).
+        a policy cloned from the demonstrations themselves: :mod:`components.repair`),
+        ``guarded`` (``robust`` kept only where it passes the held-out check of
+        :mod:`components.guard`, else T_C alone) or ``oracle`` (``decisions`` made by the
+        referee from the ground truth).
         """
         t0 = time.perf_counter()
         seed = int(seed)
@@ -286,6 +290,10 @@ class LearnerActor:
             fresh = self._fresh(seed)
             decisions = robust_decisions(fresh, self.trusted, demos)
             policy = fresh.clone().update(demos, decisions)
+        elif name == "guarded":  # robust, kept only if it passes the held-out check
+            fresh = self._fresh(seed)
+            small, split = self._guard(seed)
+            policy, decisions, _ = guarded_fit(fresh, self.trusted, demos, small, split)
         elif name == "certified":  # partition aggregation: no trusted set, no decisions
             policy = fit_partition_aggregation(
                 demos,
@@ -323,9 +331,19 @@ class LearnerActor:
         """Drop the fresh learner of ``seed`` (a sweep that is done with the seed: what the
         actor holds does not grow with the seeds)."""
         self.fresh.pop(int(seed), None)
+        self.guard.pop(int(seed), None)
         if self.seed == int(seed):
             self.learner = self.trusted = self.base = None
             self.seed = None
+
+    def _guard(self, seed: int):
+        """The guard's fresh learner of ``seed``, fitted on T_C without its held-out part,
+        and T_C's split (built on first use, then kept)."""
+        if seed not in self.guard:
+            fresh = self._fresh(seed)
+            split = split_trusted(self.trusted)
+            self.guard[seed] = (DefendedLearner(split[0], fresh.cfg, seed=seed), split)
+        return self.guard[seed]
 
     def _fresh(self, seed: int):
         """The fresh learner of ``seed`` (built on first use, then kept)."""

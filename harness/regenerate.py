@@ -149,6 +149,18 @@ _EVERY_ATTACK = (
 50 evaluation episodes a point (robust rejects whatever defended rejects, so what robust
 lets in bounds what defended would from above; the 2-core budget)."""
 
+_GUARD = (
+    "sweep",
+    *("--seeds", _seeds(CONFIRMATION_SEEDS["sweep-guard"])),
+    *("--sigmas", "0,0.54,0.81"),
+    "--every-attack",
+    *("--cost-attacks", ",".join(ALL_ATTACKS)),
+    *("--learners", "trusted-only,robust,guarded"),
+    *("--n-eval", "50"),
+)
+"""The held-out guard against every attack of the project, beside the defence it guards
+(``robust``) and T_C alone, on 50 evaluation episodes a point."""
+
 RUNS: tuple[Run, ...] = (
     Run(
         "sweep",
@@ -162,6 +174,13 @@ RUNS: tuple[Run, ...] = (
         "every learner against every attack (the defence-aware ones included), sigma 0, "
         "0.54, 0.81, confirmation seeds 3-9 and 57-59",
         80,
+    ),
+    Run(
+        "sweep-guard",
+        _GUARD,
+        "the held-out guard (guarded) beside robust and trusted-only against every attack, "
+        "sigma 0, 0.54, 0.81, confirmation seeds 110-119",
+        70,
     ),
     Run(
         "sweep-headline",

@@ -146,6 +146,7 @@ DEVELOPMENT_SEEDS: dict[str, tuple[int, ...]] = {
     "sweep-pooled": (0, 1, 2, *range(50, 57)),
     "sweep-reject-count": (0, 1, 2, *range(50, 57)),
     "sweep-every-attack": (0, 1, 2),
+    "sweep-guard": (0, 1, 2),
 }
 """Seeds on which constants were chosen, per experiment: the game's defaults (memory, warm
 updates, the strategies' bounds and arms, DAgger) on 60-62 and the best response's probe
@@ -162,7 +163,8 @@ largest value (sigma 0 and 0.81, both attack forms). It was looked for because o
 of the held-out set ``sweep``, where four modified demonstrations passed the threshold
 with two or three of their partitions rejected. ``sweep-every-attack``: where the transition
 check's constants (tolerance, floor) and the defence-aware attacks' (their grid, the
-attacker's number of own sets) were chosen, and where every learner was first run against
+attacker's number of own sets) were chosen (``sweep-guard``: where the held-out guard's
+number of held-out trajectories was chosen), and where every learner was first run against
 every attack."""
 CONFIRMATION_SEEDS: dict[str, tuple[int, ...]] = {
     "tournament": tuple(range(10, 20)),
@@ -173,6 +175,7 @@ CONFIRMATION_SEEDS: dict[str, tuple[int, ...]] = {
     "sweep-reject-count": tuple(range(80, 100)),
     "sweep-every-attack": (*range(3, 10), 57, 58, 59),
     "tournament-every-attack": tuple(range(100, 110)),
+    "sweep-guard": tuple(range(110, 120)),
 }
 """Seeds of the headline runs, disjoint from every development seed; the constants were
 frozen before these runs and not changed after. ``tournament-fresh``: a second set for the
@@ -192,4 +195,5 @@ committed sweep had used. ``tournament-every-attack``: the default tournament si
 learner is the ``robust`` defence and its best response searches every attack, and every
 learner move against every attack (``docs/tournament-every-attack``,
 ``docs/tournament-moves``): the first ten seeds past the original range, used by no run
-before."""
+before. ``sweep-guard``: the held-out guard (the ``guarded`` variant) against every attack,
+beside ``robust`` and trusted-only: the next ten, used by no run before."""

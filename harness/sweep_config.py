@@ -9,6 +9,7 @@ from typing import Any
 from components.adaptive import ALL_ATTACKS
 from components.attacks import check_locality, check_sigma
 from components.experts import load_expert
+from components.guard import GUARD_HOLDOUT
 from components.learner_config import (
     LearnerConfig,
     check_demo_max_rejected,
@@ -31,6 +32,7 @@ LEARNERS = (
     "partition-rule",
     "repair",
     "certified",
+    "guarded",
     "oracle",
 )
 """The learner variants: BC on every demonstration, BC on T_C alone, Algorithm 1 with the
@@ -38,7 +40,9 @@ demonstration-level check, the same with the transition check
 (:mod:`components.transitions`), Algorithm 1's per-partition rule alone, partition repair
 (:mod:`components.repair`: partitions kept by their disagreement with a policy cloned from
 the demonstrations themselves), the certified baseline (partition aggregation,
-:mod:`components.certified`) and the oracle (the referee's decisions from the ground
+:mod:`components.certified`), ``robust`` behind the held-out guard (:mod:`components.guard`:
+kept only where it agrees with a held-out part of T_C at least as often as T_C's policy,
+else T_C alone) and the oracle (the referee's decisions from the ground
 truth)."""
 
 DEFAULT_LEARNERS = ("no-defence", "trusted-only", "defended", "robust", "partition-rule", "oracle")
@@ -143,6 +147,11 @@ class SweepConfig:
             raise ValueError(f"min_updates must be >= 1, got {self.min_updates}")
         if not (0.0 < self.flip_frac <= 1.0):
             raise ValueError(f"flip_frac must be in (0, 1], got {self.flip_frac!r}")
+        if "guarded" in self.learners and self.n_trusted <= GUARD_HOLDOUT:
+            raise ValueError(
+                f"the guarded learner holds out {GUARD_HOLDOUT} of T_C's trajectories: "
+                f"n_trusted must be > {GUARD_HOLDOUT}, got {self.n_trusted}"
+            )
         check_locality(self.locality)
         check_partition_init(self.partition_init)
         check_demo_max_rejected(self.demo_max_rejected, N_PARTS)

@@ -56,7 +56,7 @@ every attack (``docs/sweep-every-attack``: 10 seeds, 190 points, 300 heuristic
 demonstrations a point, 50 evaluation episodes a variant; 536 MB)."""
 SWEEP_COMPRESSION = 1.47
 """Uncompressed over compressed bytes of that recording (zstd chunks)."""
-DECIDING = ("defended", "robust", "partition-rule", "repair")
+DECIDING = ("defended", "robust", "partition-rule", "repair", "guarded")
 """The variants whose partition decisions are recorded (the oracle's are the ground truth,
 and are not)."""
 

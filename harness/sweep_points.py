@@ -222,6 +222,8 @@ def kept_results(
             decisions = TransitionCheck.fit(kp.trusted).apply(kp.demos, kp.decisions)
         elif name == "robust":  # the refereed decisions are its own
             decisions = kp.decisions
+        elif name == "guarded":  # its fit's (the held-out check's outcome): as recorded
+            decisions = kp.named.get(name, [])
         elif name == "oracle":  # the referee's, from the ground truth, as when it ran
             decisions = oracle_decisions(kp.demos, kp.mods, lcfg)
         elif name == "repair":  # decided again from the recorded T_C (a function of the data)
@@ -256,6 +258,8 @@ PAIRS = (
     ("repair", "trusted-only"),
     ("repair", "no-defence"),
     ("repair", "defended"),
+    ("guarded", "trusted-only"),
+    ("guarded", "robust"),
     ("oracle", "defended"),
 )
 """The paired comparisons the sweep reports (first minus second, seed by seed)."""

@@ -173,6 +173,9 @@ class KeptPoint:
     """Evaluation episodes by learner variant, as recorded."""
     trusted: list[Any] = dataclasses.field(default_factory=list)
     """The seed's trusted set T_C, as recorded with its pool."""
+    named: dict[str, list[Any]] = dataclasses.field(default_factory=dict)
+    """The other deciding variants' decisions, by variant, as recorded (read back for the
+    variants whose decisions come from a fit, not from the data alone: ``guarded``)."""
 
 
 def count_complete(path: Path) -> int:
@@ -246,9 +249,12 @@ def _seed_of(match: str) -> int | None:
 
 def _kept_point(start, outcome, buf, trusted: list[Any]) -> KeptPoint:
     episodes: dict[str, list[EvalEpisode]] = {}
+    named: dict[str, list[Any]] = {}
     for e, _ in buf:
         if e.topic == "/eval/episodes":
             episodes.setdefault(e.learner, []).append(e.record)
+        elif e.topic == "/decisions" and e.learner:
+            named.setdefault(e.learner, []).append(e.record)
     return KeptPoint(
         seed=int(start.seed),
         sigma=float(outcome.sigma),
@@ -259,4 +265,5 @@ def _kept_point(start, outcome, buf, trusted: list[Any]) -> KeptPoint:
         decisions=[e.record for e, _ in buf if e.topic == "/decisions" and not e.learner],
         episodes=episodes,
         trusted=list(trusted),
+        named=named,
     )

@@ -70,9 +70,9 @@ SWEEP_OPTIONS = {
         "--learners",
         _names,
         "learner variants: no-defence, trusted-only, defended, robust (defended + the "
-        "transition check), partition-rule, repair, certified (partition "
-        "aggregation), oracle (default no-defence, trusted-only, defended, robust, "
-        "partition-rule, oracle)",
+        "transition check), partition-rule, repair, certified (partition aggregation), "
+        "guarded (robust, kept only if it passes a held-out part of T_C), oracle (default "
+        "no-defence, trusted-only, defended, robust, partition-rule, oracle)",
     ),
     "expert": (
         "--expert",

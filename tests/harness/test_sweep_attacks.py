@@ -1,6 +1,7 @@
 """A sweep in which every learner faces every attack (``--every-attack``), on a real local
 Ray instance: the points, each learner's worst case over attacks, the transition check of
-the ``robust`` variant, the certified baseline's vote, the report and ``--resume``."""
+the ``robust`` variant, the held-out guard of ``guarded``, the certified baseline's vote,
+the report and ``--resume``."""
 
 import json
 from pathlib import Path
@@ -12,7 +13,7 @@ from harness.sweep import SweepConfig, run_sweep
 from harness.sweep_points import point_jobs
 from recordings.reader import open_recording
 
-LEARNERS = ("no-defence", "trusted-only", "robust", "partition-rule", "certified")
+LEARNERS = ("no-defence", "trusted-only", "robust", "partition-rule", "certified", "guarded")
 ATTACKS = ("state-noise", "adaptive-state")
 
 
@@ -142,3 +143,27 @@ def test_the_recording_is_what_was_estimated_before_the_run(every):
         else:
             assert counts[kind] == n, kind
     assert 0.5 <= est.bytes / path.stat().st_size <= 2.0
+
+
+def test_guarded_is_robust_or_trusted_only_at_every_point(every):
+    """The guard keeps robust's policy (refitted as robust is: the same policy, the same
+    evaluation) or falls back to T_C's alone, rejecting every partition; never a third."""
+    cfg, doc = every
+    mean = {(p["seed"], p["sigma"], p["attack"], p["learner"]): p["mean"] for p in doc["points"]}
+    det = {(r["attack"], r["sigma"], r["learner"]): r for r in doc["detection"]}
+    fell_back = kept = 0
+    for (seed, sigma, attack, name), value in mean.items():
+        if name != "guarded":
+            continue
+        robust = mean[(seed, sigma, attack, "robust")]
+        trusted = mean[(seed, sigma, attack, "trusted-only")]
+        assert value in (robust, trusted)
+        d, r = det[(attack, sigma, "guarded")], det[(attack, sigma, "robust")]
+        if d["rejected"] == d["modified"] + d["clean"] and r["rejected"] < d["rejected"]:
+            assert value == trusted  # fell back: T_C alone
+            fell_back += 1
+        else:
+            same = json.dumps({**r, "learner": "guarded"}, sort_keys=True)
+            assert value == robust and json.dumps(d, sort_keys=True) == same
+            kept += 1
+    assert kept + fell_back == len(cfg.seeds) * (1 + 3 * 1)
