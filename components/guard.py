@@ -27,7 +27,11 @@ from components.types import PartitionDecision, Trajectory, Verdict
 __all__ = ["GUARD_HOLDOUT", "GuardVerdict", "check_held_out", "reject_all", "split_trusted"]
 
 GUARD_HOLDOUT = 2
-"""T_C trajectories the guard holds out (of the default 5: the check's fits keep 3)."""
+"""T_C trajectories the guard holds out (of the default 5: the check's fits keep 3). Chosen
+over 1 and 3, and the tie rule (keep when no worse) over tolerances of 0.01-0.05, on the
+development seeds 0-2 (``DEVELOPMENT_SEEDS["sweep-guard"]``) by the worst case over attacks
+and the number of points below T_C alone; holding out 1 kept robust at 52 of 54 points,
+falling below T_C at 12 of them."""
 
 
 @dataclasses.dataclass(frozen=True)

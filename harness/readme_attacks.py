@@ -1,6 +1,7 @@
-"""The README's tables of the every-attack sweep (``docs/sweep-every-attack``): every
-learner against every attack with its worst case, and the margins the robustness claims
-rest on. Registered in :data:`harness.readme_tables.TABLES`."""
+"""The README's tables of the every-attack sweeps (``docs/sweep-every-attack``,
+``docs/sweep-guard``): every learner against every attack with its worst case, the margins
+the robustness claims rest on, and how often each defence fell below T_C alone. Registered
+in :data:`harness.readme_tables.TABLES`."""
 
 from __future__ import annotations
 
@@ -9,10 +10,12 @@ from typing import Any
 
 from harness.formatting import fmt as _fmt
 
-__all__ = ["EVERY_ATTACK", "every_attack_margins", "every_attack_table"]
+__all__ = ["EVERY_ATTACK", "GUARD", "every_attack_margins", "every_attack_table", "guard_table"]
 
 EVERY_ATTACK = "sweep-every-attack/sweep.json"
 """The run both tables are read from."""
+GUARD = "sweep-guard/sweep.json"
+"""The held-out guard's run (its tables: :func:`every_attack_table`, :func:`guard_table`)."""
 
 COLUMNS = (
     ("no-defence", "no defence"),
@@ -21,6 +24,7 @@ COLUMNS = (
     ("certified", "certified (k = 10)"),
     ("defended", "defended (previous default)"),
     ("robust", "robust (defended + transition check)"),
+    ("guarded", "guarded (robust + held-out guard)"),
     ("oracle", "oracle"),
 )
 """The learner variants of the table, in order, with their headings."""
@@ -102,4 +106,43 @@ def every_attack_margins(doc: Doc) -> list[str]:
             n, k = r["modified_demos"], r["modified_demos_accepted"]
             cells.append(f"{k / n:.0%} of {n}")
         lines.append(_row([f"{attack}: modified demonstrations robust lets in", *cells]))
+    return lines
+
+
+def guard_table(doc: Doc) -> list[str]:
+    """Per sigma: for ``robust`` and ``guarded``, the points (seed x attack) below T_C alone
+    and the largest shortfall, the worst case minus trusted-only's (paired by seed), and
+    how often the guard fell back (its result T_C's where robust's was not)."""
+    mean = {(p["seed"], p["sigma"], p["attack"], p["learner"]): p["mean"] for p in doc["points"]}
+    worst = _paired(doc, "worst_paired")
+    sigmas = sorted({k[1] for k in mean})
+    lines = [_row(["per point (seed x attack)", *(f"sigma {s:g}" for s in sigmas)])]
+    lines.append("|---|" + "---|" * len(sigmas))
+    for name in ("robust", "guarded"):
+        cells = []
+        for s in sigmas:
+            gaps = [
+                mean[(seed, sig, a, name)] - mean[(seed, sig, a, "trusted-only")]
+                for (seed, sig, a, n) in mean
+                if n == name and sig == s
+            ]
+            below = [g for g in gaps if g < 0]
+            low = f", at worst {min(below):+.1f}" if below else ""
+            cells.append(f"{len(below)} of {len(gaps)}{low}")
+        lines.append(_row([f"{name}: points below trusted-only", *cells]))
+    cells = []
+    for s in sigmas:
+        keys = [k for k in mean if k[3] == "guarded" and k[1] == s]
+        back = sum(
+            1
+            for seed, sig, a, _ in keys
+            if mean[(seed, sig, a, "guarded")] == mean[(seed, sig, a, "trusted-only")]
+            and mean[(seed, sig, a, "robust")] != mean[(seed, sig, a, "trusted-only")]
+        )
+        cells.append(f"{back} of {len(keys)}")
+    lines.append(_row(["guarded fell back to T_C alone", *cells]))
+    for a, b in (("guarded", "trusted-only"), ("robust", "trusted-only"), ("guarded", "robust")):
+        cells = [_cell(worst.get((s, a, b)), signed=True) for s in sigmas]
+        if any(c != "—" for c in cells):
+            lines.append(_row([f"worst case over attacks: {a} − {b}", *cells]))
     return lines

@@ -16,7 +16,13 @@ from harness import sweep_config
 from harness.formatting import fmt as _fmt
 from harness.formatting import interval as _interval
 from harness.paper import PAPER_TABLE1
-from harness.readme_attacks import EVERY_ATTACK, every_attack_margins, every_attack_table
+from harness.readme_attacks import (
+    EVERY_ATTACK,
+    GUARD,
+    every_attack_margins,
+    every_attack_table,
+    guard_table,
+)
 from harness.readme_game import GAME, MOVES, SELF_CHECK, game_table, moves_table
 from recordings import write_atomic
 
@@ -570,6 +576,8 @@ TABLES: dict[str, Table] = {
             (EVERY_ATTACK,),
             lambda d: every_attack_margins(d.json(EVERY_ATTACK)),
         ),
+        Table("guard-every-attack", (GUARD,), lambda d: every_attack_table(d.json(GUARD))),
+        Table("guard-below-trusted", (GUARD,), lambda d: guard_table(d.json(GUARD))),
     )
 }
 """Every generated table of the README by marker name, in the order the README shows them."""

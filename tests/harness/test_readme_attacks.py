@@ -69,3 +69,36 @@ def test_the_margins_are_paired_and_the_evasion_is_a_share_of_demonstrations():
     assert "| mimicry: robust − no defence | -5.0 [-9.0, -1.0] |" in text
     assert "| mimicry: modified demonstrations robust lets in | 75% of 40 |" in text
     assert "| adaptive-state: modified demonstrations robust lets in | — |" in text
+
+
+def test_the_guard_table_counts_points_below_trusted_only_and_fallbacks():
+    from harness.readme_attacks import guard_table
+
+    def point(seed, attack, learner, mean):
+        return {"seed": seed, "sigma": 0.54, "attack": attack, "learner": learner, "mean": mean}
+
+    doc = {
+        "points": [
+            # seed 1: robust below T_C under mimicry, the guard fell back to T_C
+            point(1, "mimicry", "trusted-only", 200.0),
+            point(1, "mimicry", "robust", 150.0),
+            point(1, "mimicry", "guarded", 200.0),
+            # seed 1, state noise: robust kept, above T_C
+            point(1, "state-noise", "trusted-only", 200.0),
+            point(1, "state-noise", "robust", 230.0),
+            point(1, "state-noise", "guarded", 230.0),
+            # seed 2: the guard fell back where robust was better (a cost)
+            point(2, "mimicry", "trusted-only", 180.0),
+            point(2, "mimicry", "robust", 220.0),
+            point(2, "mimicry", "guarded", 180.0),
+        ],
+        "worst_paired": [
+            {"sigma": 0.54, "a": "guarded", "b": "robust", "mean": 5.0, "ci95": [-1, 11]},
+        ],
+    }
+    text = "\n".join(guard_table(doc))
+    assert "| robust: points below trusted-only | 1 of 3, at worst -50.0 |" in text
+    assert "| guarded: points below trusted-only | 0 of 3 |" in text
+    assert "| guarded fell back to T_C alone | 2 of 3 |" in text
+    assert "| worst case over attacks: guarded − robust | +5.0 [-1.0, 11.0] |" in text
+    assert "guarded − trusted-only" not in text  # no such pair in the run
