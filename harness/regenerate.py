@@ -180,7 +180,7 @@ RUNS: tuple[Run, ...] = (
         _GUARD,
         "the held-out guard (guarded) beside robust and trusted-only against every attack, "
         "sigma 0, 0.54, 0.81, confirmation seeds 110-119",
-        70,
+        25,
     ),
     Run(
         "sweep-headline",

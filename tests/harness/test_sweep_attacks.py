@@ -167,3 +167,20 @@ def test_guarded_is_robust_or_trusted_only_at_every_point(every):
             assert value == robust and json.dumps(d, sort_keys=True) == same
             kept += 1
     assert kept + fell_back == len(cfg.seeds) * (1 + 3 * 1)
+
+
+def test_resume_checks_the_bounds_it_is_given(every, tmp_path, capsys):
+    """``--resume`` takes new --max-* bounds: a resumed sweep over one is refused in one
+    line, and the interrupted run stays resumable."""
+    from harness.cli import main
+
+    cfg, _ = every
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    (copy / "sweep.mcap").write_bytes((Path(cfg.out) / "sweep.mcap").read_bytes())
+    assert main(["sweep", "--resume", str(copy), "--max-memory-mb", "100", "-q"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "this sweep is estimated to need" in err[0]
+    assert not (copy / "sweep.json").exists()
+    again = run_sweep(None, progress=False, resume=copy)  # without the bound: completes
+    assert again["points"]
