@@ -10,10 +10,20 @@ from typing import Any
 
 from harness.formatting import fmt as _fmt
 
-__all__ = ["EVERY_ATTACK", "GUARD", "every_attack_margins", "every_attack_table", "guard_table"]
+__all__ = [
+    "AS_WRITTEN",
+    "EVERY_ATTACK",
+    "GUARD",
+    "every_attack_margins",
+    "every_attack_table",
+    "guard_table",
+    "with_variant",
+]
 
 EVERY_ATTACK = "sweep-every-attack/sweep.json"
 """The run both tables are read from."""
+AS_WRITTEN = "sweep-every-attack-as-written/sweep.json"
+"""Algorithm 1 as written on the every-attack run's seeds (a column of its table)."""
 GUARD = "sweep-guard/sweep.json"
 """The held-out guard's run (its tables: :func:`every_attack_table`, :func:`guard_table`)."""
 
@@ -21,6 +31,7 @@ COLUMNS = (
     ("no-defence", "no defence"),
     ("trusted-only", "trusted-only"),
     ("partition-rule", "Algorithm 1 (partition rule)"),
+    ("as-written", "Algorithm 1 as written (T_C start)"),
     ("certified", "certified (k = 10)"),
     ("defended", "defended (previous default)"),
     ("robust", "robust (defended + transition check)"),
@@ -33,6 +44,16 @@ STEALTHY = ("adaptive-gradient", "mimicry", "adaptive-state", "low-intensity")
 """The attacks that know the defence."""
 
 Doc = dict[str, Any]
+
+
+def with_variant(doc: Doc, other: Doc, name: str, label: str) -> Doc:
+    """``doc`` with ``other``'s rows of learner ``name`` added as learner ``label`` (its
+    means over seeds and worst cases: a variant another run evaluated on the same seeds)."""
+    out = dict(doc)
+    for key in ("over_seeds", "worst_case"):
+        extra = [{**r, "learner": label} for r in other.get(key, []) if r["learner"] == name]
+        out[key] = [*doc.get(key, []), *extra]
+    return out
 
 
 def _cell(row: Doc | None, signed: bool = False) -> str:

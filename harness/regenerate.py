@@ -149,6 +149,20 @@ _EVERY_ATTACK = (
 50 evaluation episodes a point (robust rejects whatever defended rejects, so what robust
 lets in bounds what defended would from above; the 2-core budget)."""
 
+_AS_WRITTEN = (
+    "sweep",
+    *("--seeds", _seeds(CONFIRMATION_SEEDS["sweep-every-attack"])),
+    *("--sigmas", "0,0.54,0.81"),
+    "--every-attack",
+    *("--cost-attacks", ",".join(ALL_ATTACKS)),
+    *("--learners", "partition-rule"),
+    *("--partition-init", "trusted"),
+    *("--n-eval", "50"),
+)
+"""Algorithm 1 as the paper writes it (the per-partition rule, each partition's policy
+started from T_C's) against every attack, on the every-attack run's seeds and evaluation
+episodes (a column of that run's table; no constant is chosen on it)."""
+
 _GUARD = (
     "sweep",
     *("--seeds", _seeds(CONFIRMATION_SEEDS["sweep-guard"])),
@@ -174,6 +188,13 @@ RUNS: tuple[Run, ...] = (
         "every learner against every attack (the defence-aware ones included), sigma 0, "
         "0.54, 0.81, confirmation seeds 3-9 and 57-59",
         80,
+    ),
+    Run(
+        "sweep-every-attack-as-written",
+        _AS_WRITTEN,
+        "Algorithm 1 as written (T_C's start) against every attack, on the every-attack "
+        "run's seeds 3-9 and 57-59",
+        22,
     ),
     Run(
         "sweep-guard",

@@ -102,3 +102,24 @@ def test_the_guard_table_counts_points_below_trusted_only_and_fallbacks():
     assert "| guarded fell back to T_C alone | 2 of 3 |" in text
     assert "| worst case over attacks: guarded − robust | +5.0 [-1.0, 11.0] |" in text
     assert "guarded − trusted-only" not in text  # no such pair in the run
+
+
+def test_a_variant_of_another_run_is_a_column_of_the_same_table():
+    from harness.readme_attacks import with_variant
+
+    other = {
+        "over_seeds": [
+            _row("reward-gradient", 0.54, "partition-rule", 111.0),
+            _row("reward-gradient", 0.54, "trusted-only", 5.0),  # not the variant: left out
+        ],
+        "worst_case": [{"sigma": 0.54, "learner": "partition-rule", "mean": 99.0, "ci95": [1, 2]}],
+    }
+    lines = every_attack_table(with_variant(DOC, other, "partition-rule", "as-written"))
+    assert lines[0] == (
+        "| sigma_adv | attack | no defence | Algorithm 1 as written (T_C start) | "
+        "robust (defended + transition check) |"
+    )
+    rows = {tuple(c.strip() for c in line.strip("|").split("|"))[:2]: line for line in lines}
+    assert "| 111.0 [0.0, 1.0] |" in rows[("0.54", "reward-gradient")]
+    assert "**99.0 [1.0, 2.0]**" in rows[("0.54", "**worst case over attacks**")]
+    assert "5.0" not in rows[("0.54", "reward-gradient")]
