@@ -148,9 +148,9 @@ def guarded_fit(
     """The ``guarded`` sweep variant: ``robust``'s decisions and policy (``fresh``, fitted
     on the whole of ``trusted``) kept only when the same defence fitted on the part of T_C
     not held out (``small``, on ``split``'s first part) passes the held-out check on its
-    second part (:func:`components.guard.split_trusted`); else T_C's policy alone, every partition rejected. Returns
-    (policy, decisions, verdict); no verdict when ``robust`` lets nothing in (its policy
-    is then T_C's alone)."""
+    second part (:func:`components.guard.split_trusted`); else T_C's policy alone, every
+    partition rejected. Returns (policy, decisions, verdict); no verdict when ``robust``
+    lets nothing in (its policy is then T_C's alone)."""
     decisions = robust_decisions(fresh, trusted, demos)
     if not any(d.accepted for d in decisions):
         return fresh.policy, decisions, None

@@ -3,11 +3,21 @@
 from __future__ import annotations
 
 import errno
+import fcntl
+import os
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
-__all__ = ["OutOfSpace", "disk_full", "out_of_space", "prepare_out_dir"]
+__all__ = [
+    "LOCK",
+    "OutOfSpace",
+    "disk_full",
+    "lock_run_dir",
+    "out_of_space",
+    "prepare_out_dir",
+    "unlock_run_dir",
+]
 
 DISK_FULL_ERRNOS = (errno.ENOSPC, errno.EDQUOT)
 
@@ -80,3 +90,28 @@ def prepare_out_dir(
     except OSError as exc:
         raise ValueError(f"output directory {str(out)!r} is not writable: {exc.strerror}") from exc
     return out
+
+
+LOCK = ".lfd-arena.lock"
+"""A run holds an exclusive lock on this file of its directory while it runs (released by
+the system if the process dies, so a killed run can be resumed)."""
+
+
+def lock_run_dir(out: Path) -> int:
+    """Lock ``out`` for this run; a one-line error if another run holds it."""
+    fd = os.open(out / LOCK, os.O_CREAT | os.O_RDWR, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise ValueError(
+            f"{str(out)!r} is in use by another lfd-arena run; choose another "
+            f"--run-id or wait for it to finish"
+        ) from None
+    return fd
+
+
+def unlock_run_dir(out: Path, fd: int) -> None:
+    """Release the lock of :func:`lock_run_dir` (and remove its file)."""
+    (out / LOCK).unlink(missing_ok=True)
+    os.close(fd)

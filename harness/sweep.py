@@ -26,7 +26,13 @@ from components.referee import oracle_decisions
 from components.types import EvalStats
 from harness.actors import ExpertActor, LearnerActor, init_ray
 from harness.evaluators import EvaluatorPool
-from harness.outputs import disk_full, out_of_space, prepare_out_dir
+from harness.outputs import (
+    disk_full,
+    lock_run_dir,
+    out_of_space,
+    prepare_out_dir,
+    unlock_run_dir,
+)
 from harness.provenance import run_platform
 from harness.report import write_sweep_report
 from harness.resume import recover_best
@@ -53,7 +59,6 @@ from harness.sweep_recording import (
     copy_complete,
     count_complete,
 )
-from harness.tournament import _lock, _unlock
 from recordings import write_atomic
 from recordings.reader import open_recording
 
@@ -104,7 +109,7 @@ def run_sweep(
             )
         check_sweep_fits(cfg, out)  # before anything is created
         out = prepare_out_dir(out, marker="sweep.json", overwrite=cfg.overwrite)
-    lock = _lock(out)
+    lock = lock_run_dir(out)
     source = None
     try:
         if resume is not None:
@@ -126,7 +131,7 @@ def run_sweep(
         assert cfg is not None
         return _sweep(cfg, out, source, progress=progress)
     finally:
-        _unlock(out, lock)
+        unlock_run_dir(out, lock)
 
 
 def _stopped(out: Path, kept: bool) -> str:

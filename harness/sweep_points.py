@@ -222,8 +222,9 @@ def kept_results(
             decisions = TransitionCheck.fit(kp.trusted).apply(kp.demos, kp.decisions)
         elif name == "robust":  # the refereed decisions are its own
             decisions = kp.decisions
-        elif name == "guarded":  # its fit's (the held-out check's outcome): as recorded
-            decisions = kp.named.get(name, [])
+        elif name == "guarded":  # its fit's (the held-out check's outcome): as recorded,
+            # under its name, or unnamed where it was the point's refereed learner
+            decisions = kp.named.get(name, kp.decisions)
         elif name == "oracle":  # the referee's, from the ground truth, as when it ran
             decisions = oracle_decisions(kp.demos, kp.mods, lcfg)
         elif name == "repair":  # decided again from the recorded T_C (a function of the data)

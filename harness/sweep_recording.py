@@ -80,11 +80,12 @@ class SweepRecorder:
         """One point: ``results`` per learner variant (learner, stats, episodes, decisions).
 
         The refereed decisions (written with an empty learner name) are those of the
-        ``defended`` learner, else of ``robust``, else of ``partition-rule``; the round outcome is refereed on
-        them, else on the no-defence learner (which accepts everything). Every other variant
-        that decides partitions (``partition-rule`` beside ``defended``, ``repair``) has its
-        decisions written under its own name; the oracle's are the ground truth, not a
-        learner's, and are not recorded."""
+        ``defended`` learner, else of ``robust``, else of ``partition-rule``, else of
+        ``no-defence`` (none: it accepts everything), else of the first variant; the round
+        outcome is refereed on them. Every other variant that
+        decides partitions (``partition-rule`` beside ``defended``, ``repair``,
+        ``guarded``) has its decisions written under its own name; the oracle's are the
+        ground truth, not a learner's, and are not recorded."""
         w = self.writer
         match = point_match_id(seed, attack, sigma)
         learners = [res["learner"] for res in results]

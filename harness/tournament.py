@@ -11,7 +11,6 @@ Output: ``<out>/<run-id>/{tournament.mcap, results.json, report.md, *.png}``.
 
 from __future__ import annotations
 
-import fcntl
 import json
 import os
 import sys
@@ -34,7 +33,14 @@ from harness.evaluators import EvaluatorPool
 from harness.game import REFERENCE, REFERENCE_LEARNER, Match
 from harness.game_analysis import exploitability_table, move_changes, moves_by_attack
 from harness.limits import check_memory_fits, check_recording_fits
-from harness.outputs import disk_full, out_of_space, prepare_out_dir
+from harness.outputs import (
+    LOCK,
+    disk_full,
+    lock_run_dir,
+    out_of_space,
+    prepare_out_dir,
+    unlock_run_dir,
+)
 from harness.provenance import run_platform
 from harness.recorder import RecorderActor
 from harness.report import write_tournament_report
@@ -42,7 +48,7 @@ from harness.resume import load_resume_state
 from recordings import write_atomic
 from recordings.replay import replay_to_rrd
 
-__all__ = ["run_tournament", "summarize"]
+__all__ = ["next_for_slot", "run_tournament", "summarize"]
 
 
 def _first_missing(path: Path) -> Path | None:
@@ -79,30 +85,6 @@ def _run_dir(cfg: TournamentConfig, overwrite: bool) -> tuple[Path, Path | None]
             target, marker="results.json", overwrite=False
         ), created or target.absolute()
     raise ValueError(f"too many runs started at {stamp} in {str(parent)!r}")
-
-
-LOCK = ".lfd-arena.lock"
-"""A run holds an exclusive lock on this file of its directory while it runs (released by
-the system if the process dies, so a killed run can be resumed)."""
-
-
-def _lock(out: Path) -> int:
-    """Lock ``out`` for this run; a one-line error if another run holds it."""
-    fd = os.open(out / LOCK, os.O_CREAT | os.O_RDWR, 0o644)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        os.close(fd)
-        raise ValueError(
-            f"{str(out)!r} is in use by another lfd-arena run; choose another "
-            f"--run-id or wait for it to finish"
-        ) from None
-    return fd
-
-
-def _unlock(out: Path, fd: int) -> None:
-    (out / LOCK).unlink(missing_ok=True)
-    os.close(fd)
 
 
 RETRY_DELAYS = (0.0, 2.0, 5.0, 10.0, 20.0, 40.0)
@@ -154,7 +136,7 @@ def run_tournament(
     submitted again (after :data:`RETRY_DELAYS`), at most ``RETRIES_PER_ROUND`` times.
     Results do not change.
 
-    Concurrent runs: a run locks its directory (:data:`LOCK`); another run of the same
+    Concurrent runs: a run locks its directory (:data:`~harness.outputs.LOCK`); another run of the same
     directory is refused with a one-line error, and runs without a ``run_id`` started in
     the same second get distinct directories.
     """
@@ -163,11 +145,11 @@ def run_tournament(
     if resume is not None:
         if not Path(resume).is_dir():
             raise ValueError(f"{str(resume)!r} is not a run directory")
-        lock = _lock(Path(resume))
+        lock = lock_run_dir(Path(resume))
         try:
             state = load_resume_state(Path(resume))
         except BaseException as exc:
-            _unlock(Path(resume), lock)
+            unlock_run_dir(Path(resume), lock)
             if disk_full(exc) is not None:
                 raise out_of_space(
                     disk_full(exc),
@@ -187,11 +169,11 @@ def run_tournament(
             out = Path(out_dir)
             created = _first_missing(out.absolute())
             out.mkdir(parents=True, exist_ok=True)
-        lock = _lock(out)
+        lock = lock_run_dir(out)
     try:
         return _run(cfg, out, created, state, progress=progress, on_round=on_round)
     finally:
-        _unlock(out, lock)
+        unlock_run_dir(out, lock)
 
 
 def _run(
@@ -321,7 +303,7 @@ def _run(
                 while queue and (free or not queue[0].needs_actors):
                     if queue[0].needs_actors:
                         slot = free.pop()
-                        m = queue.pop(_affine(queue, held.setdefault(slot[0], set())))
+                        m = queue.pop(next_for_slot(queue, held.setdefault(slot[0], set())))
                         held[slot[0]].add(m.seed)
                         m.start(slot)
                     else:
@@ -469,7 +451,7 @@ def _run(
     return results
 
 
-def _affine(queue: list[Match], held: set[int]) -> int:
+def next_for_slot(queue: list[Match], held: set[int]) -> int:
     """The index in ``queue`` of the match a free slot whose actors hold the seeds ``held``
     takes: the first one needing actors of a held seed (its pool, reward model and fresh
     learner are built already), else the first one. Where a match runs does not change its

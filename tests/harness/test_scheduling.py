@@ -1,4 +1,4 @@
-"""The driver's choice of the next match for a free slot (``harness.tournament._affine``):
+"""The driver's choice of the next match for a free slot (``harness.tournament.next_for_slot``):
 a slot whose actors already built some seeds' pools and fresh learners takes the first
 waiting match of one of those seeds, else the queue's first; matches that need no actors
 (only a final evaluation left) are never chosen by affinity."""
@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
-from harness.tournament import _affine
+from harness.tournament import next_for_slot
 
 
 def _queue(*specs):
@@ -16,17 +16,17 @@ def _queue(*specs):
 
 def test_a_slot_takes_the_first_match_of_a_seed_it_holds():
     q = _queue((0, True), (1, True), (2, True), (1, True))
-    assert _affine(q, {1}) == 1
-    assert _affine(q, {2, 1}) == 1  # the first in queue order, not the first seed held
-    assert _affine(q, {2}) == 2
+    assert next_for_slot(q, {1}) == 1
+    assert next_for_slot(q, {2, 1}) == 1  # the first in queue order, not the first seed held
+    assert next_for_slot(q, {2}) == 2
 
 
 def test_without_a_held_seed_in_the_queue_it_takes_the_first():
     q = _queue((0, True), (1, True))
-    assert _affine(q, set()) == 0
-    assert _affine(q, {5}) == 0
+    assert next_for_slot(q, set()) == 0
+    assert next_for_slot(q, {5}) == 0
 
 
 def test_a_match_that_needs_no_actors_is_not_taken_for_its_seed():
     q = _queue((0, True), (3, False), (3, True))
-    assert _affine(q, {3}) == 2
+    assert next_for_slot(q, {3}) == 2

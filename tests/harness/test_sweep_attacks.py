@@ -184,3 +184,28 @@ def test_resume_checks_the_bounds_it_is_given(every, tmp_path, capsys):
     assert not (copy / "sweep.json").exists()
     again = run_sweep(None, progress=False, resume=copy)  # without the bound: completes
     assert again["points"]
+
+
+def test_guarded_as_the_refereed_learner_resumes_to_the_same_points(ray_session, tmp_path):
+    """Without defended, robust, partition-rule or no-defence, guarded's decisions are the
+    recording's refereed ones; resuming reads them back as its own."""
+    cfg = SweepConfig.fast(
+        out=str(tmp_path / "g"),
+        n_trajectories=16,
+        n_eval=3,
+        learners=("guarded", "trusted-only"),
+    )
+    doc = run_sweep(cfg, progress=False)
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    (copy / "sweep.mcap").write_bytes((Path(cfg.out) / "sweep.mcap").read_bytes())
+    with open_recording(copy / "sweep.mcap") as rec:
+        assert list(rec.decisions()) and not list(rec.decisions(learner="guarded"))
+    again = run_sweep(None, progress=False, resume=copy)
+    assert [r for r in again["detection"] if r["learner"] == "guarded"]
+
+    def strip(rows):
+        return [json.dumps({k: v for k, v in r.items() if k != "seconds"}) for r in rows]
+
+    assert strip(again["detection"]) == strip(doc["detection"])
+    assert strip(again["points"]) == strip(doc["points"])
