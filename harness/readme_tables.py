@@ -17,11 +17,13 @@ from harness.formatting import fmt as _fmt
 from harness.formatting import interval as _interval
 from harness.paper import PAPER_TABLE1
 from harness.readme_attacks import (
+    AS_WRITTEN,
     EVERY_ATTACK,
     GUARD,
     every_attack_margins,
     every_attack_table,
     guard_table,
+    with_variant,
 )
 from harness.readme_game import GAME, MOVES, SELF_CHECK, game_table, moves_table
 from recordings import write_atomic
@@ -570,7 +572,15 @@ TABLES: dict[str, Table] = {
             lambda d: game_table(d.json(GAME), d.json(SELF_CHECK)),
         ),
         Table("game-moves", (MOVES,), lambda d: moves_table(d.json(MOVES))),
-        Table("every-attack", (EVERY_ATTACK,), lambda d: every_attack_table(d.json(EVERY_ATTACK))),
+        Table(
+            "every-attack",
+            (EVERY_ATTACK, AS_WRITTEN),
+            lambda d: every_attack_table(
+                with_variant(
+                    d.json(EVERY_ATTACK), d.json(AS_WRITTEN), "partition-rule", "as-written"
+                )
+            ),
+        ),
         Table(
             "every-attack-margins",
             (EVERY_ATTACK,),
