@@ -55,8 +55,12 @@ SWEEP = [
     "12",
     "--n-eval",
     "3",
+    "--max-recording-mb",
+    "100",
     "-q",
 ]
+"""A fast sweep through the CLI, its recording bound set for the same reason as the
+tournament's (harness.sweep_limits checks the free space too)."""
 SWEEP_POINTS = 4
 
 
