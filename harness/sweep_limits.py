@@ -19,6 +19,7 @@ plus that seed's points), and per learner actor one fit's demonstrations and wor
 from __future__ import annotations
 
 import dataclasses
+from collections import Counter
 from pathlib import Path
 
 from harness.limits import (
@@ -107,7 +108,7 @@ def estimate_sweep_memory(cfg: SweepConfig) -> MemoryEstimate:
     workers = max(1, min(cfg.workers, len(jobs) * len(cfg.learners)))
     processes = {"driver": 1, "expert": 1, "learner": workers, "evaluator": workers}
     n = cfg.n_trajectories
-    per_seed = max(sum(1 for j in jobs if j[0] == s) for s in cfg.seeds)
+    per_seed = max(Counter(j[0] for j in jobs).values())
     held = 2 * workers + 2 + per_seed  # points attacked and not recorded
     trajectories = (
         2 * held * n  # the driver's copy and the object store's
