@@ -4,6 +4,8 @@ is refused in one line before anything is created."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from harness.cli import main
@@ -44,14 +46,8 @@ def test_the_recording_counts_follow_from_the_points():
     raw = sum(SWEEP_MESSAGE_BYTES[k] * n for k, n in est.messages.items())
     assert est.bytes == int(raw / SWEEP_COMPRESSION)
     # every variant against every attack records more
-    every = estimate_sweep_recording(SweepConfig.fast(**{**_fields(cfg), "every_attack": True}))
+    every = estimate_sweep_recording(dataclasses.replace(cfg, every_attack=True))
     assert every.points == est.points and every.bytes > est.bytes
-
-
-def _fields(cfg: SweepConfig) -> dict:
-    import dataclasses
-
-    return {f.name: getattr(cfg, f.name) for f in dataclasses.fields(cfg)}
 
 
 def test_the_memory_counts_one_expert_and_each_learners_fit():
@@ -67,9 +63,9 @@ def test_the_memory_counts_one_expert_and_each_learners_fit():
     assert est.data_mib == pytest.approx(data / (1 << 20))
     assert est.mib == pytest.approx(own + data / (1 << 20))
     # the seeds do not add memory (one expert at a time); the pool's size does
-    more_seeds = estimate_sweep_memory(SweepConfig.fast(**{**_fields(cfg), "seeds": (0, 1, 2, 3)}))
+    more_seeds = estimate_sweep_memory(dataclasses.replace(cfg, seeds=(0, 1, 2, 3)))
     assert more_seeds.mib == pytest.approx(est.mib)
-    larger = estimate_sweep_memory(SweepConfig.fast(**{**_fields(cfg), "n_trajectories": 400}))
+    larger = estimate_sweep_memory(dataclasses.replace(cfg, n_trajectories=400))
     assert larger.data_mib > 9 * est.data_mib
 
 
@@ -78,7 +74,7 @@ def test_a_sweep_over_a_bound_is_refused_before_anything_is_created(tmp_path, ca
     with pytest.raises(ValueError, match=r"sweep is estimated at [\d,.]+ MB \(400 points\)"):
         check_sweep_fits(big, tmp_path / "a")
     # not recorded: nothing to refuse on the recording's account
-    check_sweep_fits(SweepConfig.fast(**{**_fields(big), "record": False}), tmp_path / "a")
+    check_sweep_fits(dataclasses.replace(big, record=False), tmp_path / "a")
     out = tmp_path / "sweep"
     seeds = ",".join(map(str, range(200)))
     argv = ["sweep", "--fast", "--seeds", seeds, "--out", str(out), "-q"]
@@ -100,7 +96,7 @@ def test_a_pool_past_the_machine_is_refused_without_a_bound(monkeypatch, tmp_pat
     with pytest.raises(ValueError, match="over the memory available on this machine"):
         check_sweep_fits(cfg, tmp_path / "s")
     # a cluster's machines are not this one: only a bound applies there
-    check_sweep_fits(SweepConfig.fast(**{**_fields(cfg), "address": "10.0.0.1:6379"}), tmp_path)
+    check_sweep_fits(dataclasses.replace(cfg, address="10.0.0.1:6379"), tmp_path)
 
 
 def test_more_than_the_free_space_is_refused(tmp_path, monkeypatch):

@@ -14,6 +14,8 @@ from harness.config import TournamentConfig
 
 # small enough for the default suite, with more rounds than matches in flight
 CONFIG = dict(rounds=3, replay=False, dagger=2)
+FAST_ARGV = ("tournament", "--fast", "--rounds", "3", "--dagger", "2")
+"""The same tournament's ``lfd-arena`` arguments (the replay left to each caller)."""
 
 
 def fast_config(**kw) -> TournamentConfig:

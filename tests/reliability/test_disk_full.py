@@ -28,19 +28,9 @@ from tests.reliability.diskfull import (
     tmpfs,
     uninstall_full_disk,
 )
-from tests.reliability.faults import assert_same_run, recorded
+from tests.reliability.faults import FAST_ARGV, assert_same_run, recorded
 
-TOURNAMENT = [
-    "tournament",
-    "--fast",
-    "--rounds",
-    "3",
-    "--dagger",
-    "2",
-    "--max-recording-mb",
-    "100",
-    "-q",
-]
+TOURNAMENT = [*FAST_ARGV, "--max-recording-mb", "100", "-q"]
 """The reliability suite's fast config (tests/reliability/faults.py) through the CLI. The
 bound on the recording replaces the check of the free space before the run (harness.limits),
 which would refuse a disk too small for the recording before it fills up: this suite is

@@ -14,7 +14,7 @@ import time
 
 from harness.cli import main
 from recordings.reader import open_recording
-from tests.reliability.faults import assert_same_run
+from tests.reliability.faults import FAST_ARGV, assert_same_run
 
 CLI = [sys.executable, "-m", "harness.cli"]
 
@@ -23,12 +23,7 @@ def _start(out, run_id, log):
     return subprocess.Popen(
         [
             *CLI,
-            "tournament",
-            "--fast",
-            "--rounds",
-            "3",
-            "--dagger",
-            "2",
+            *FAST_ARGV,
             "--out",
             str(out),
             "--run-id",
