@@ -15,7 +15,7 @@ from recordings import audit
 from recordings.errors import RecordingError
 from recordings.reader import open_recording
 from recordings.recovery import recover
-from recordings.replay import replay_to_rrd
+from recordings.replay import write_replay
 
 __all__ = ["audit_command", "recover_command", "replay_command"]
 
@@ -75,20 +75,31 @@ def replay_command(
     out: str | os.PathLike[str] | None = None,
     spawn: bool = False,
     match: str | None = None,
+    all_matches: bool = False,
     round: int | None = None,
     trajectory: int | None = None,
     quiet: bool = False,
     overwrite: bool = False,
 ) -> int:
-    """Write the Rerun recording of ``recording`` to ``out`` (default: ``RUN.rrd`` next to it)."""
+    """Write the Rerun recording of ``recording`` to ``out`` (default: ``RUN.rrd`` next to it):
+    every match's series and the paths of ``match`` (default: the first match to play a
+    round), or of every match with ``all_matches``."""
+    if match is not None and all_matches:
+        raise RecordingError("--match and --all exclude each other: give one of them")
     src = Path(recording)
     dst = Path(out) if out is not None else src.with_suffix(".rrd")
     if dst.exists() and not overwrite:
         raise RecordingError(f"{dst}: already exists (use --overwrite to replace it)")
-    path = replay_to_rrd(
-        src, dst, match=match, round=round, trajectory=trajectory, progress=not quiet, spawn=spawn
+    result = write_replay(
+        src,
+        dst,
+        match=match,
+        all_matches=all_matches,
+        round=round,
+        trajectory=trajectory,
+        progress=not quiet,
+        spawn=spawn,
     )
     if not quiet:
-        size = path.stat().st_size
-        print(f"wrote {path} ({size / 1e6:.1f} MB); open it with `rerun {path}`")
+        print(result.text())
     return 0

@@ -8,7 +8,6 @@ import math
 import re
 from collections import defaultdict
 from collections.abc import Iterable
-from typing import Any
 
 import numpy as np
 
@@ -17,7 +16,6 @@ from recordings.records import EvalEpisode
 
 __all__ = [
     "ReplayRound",
-    "collect_rounds",
     "decision_line",
     "entity_part",
     "finite",
@@ -82,41 +80,6 @@ class ReplayRound:
     @property
     def n_records(self) -> int:
         return len(self.demos) + len(self.episodes)
-
-
-def collect_rounds(
-    rec: Any, *, match: str | None, round: int | None, trajectory: int | None
-) -> dict[tuple[str, int], ReplayRound]:
-    rounds: dict[tuple[str, int], ReplayRound] = {}
-
-    def slot(m: str, r: int) -> ReplayRound:
-        key = (m, int(r))
-        if key not in rounds:
-            rounds[key] = ReplayRound(m, int(r))
-        return rounds[key]
-
-    for e in rec.entries("/demos", match=match, round=round):
-        if trajectory is None or e.record.id == trajectory:
-            slot(e.match, e.round).demos.append(e.record)
-    for e in rec.entries("/modifications", match=match, round=round):
-        if trajectory is None or e.record.traj_id == trajectory:
-            slot(e.match, e.round).mods[e.record.traj_id] = e.record
-    for d in rec.decisions(match=match, round=round):
-        if trajectory is None or d.traj_id == trajectory:
-            slot(d.match, d.round).decisions[d.traj_id].append(d)
-    selected = set(rounds) if trajectory is not None else None
-    for out in rec.rounds(match=match):
-        if round is not None and out.round != round:
-            continue
-        if selected is None or (out.match, out.round) in selected:
-            slot(out.match, out.round).outcome = out
-    for ep in rec.eval_episodes(match=match, round=round):
-        if selected is None or (ep.match, ep.round) in selected:
-            slot(ep.match, ep.round).episodes.append(ep)
-    for r in rounds.values():
-        for decs in r.decisions.values():
-            decs.sort(key=lambda d: d.partition)
-    return dict(sorted(rounds.items()))
 
 
 def modified_steps(mod: Modification | None, start: int, stop: int) -> np.ndarray:

@@ -1,24 +1,22 @@
-"""The Rerun side of a replay: colors, markers, batched entities per round and match, blueprint."""
+"""The Rerun side of a replay's paths: colors, markers, batched entities per (match, round).
+
+The per-match series, logs and the blueprint are in :mod:`recordings.replay_overview`."""
 
 from __future__ import annotations
 
-import math
 from collections import defaultdict
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from components.types import PartitionDecision, Verdict
+from components.types import Verdict
 from recordings.records import EvalEpisode
 from recordings.replay_rounds import (
     ReplayRound,
-    decision_line,
     entity_part,
-    finite,
     fmt,
     modified_steps,
-    outcome_line,
 )
 
 __all__ = [
@@ -29,7 +27,6 @@ __all__ = [
     "VERDICT_COLORS",
     "VERDICT_RADII",
     "Replayer",
-    "blueprint",
 ]
 
 CLEAN_COLOR = (40, 200, 80)
@@ -59,7 +56,9 @@ PAD_COLOR = (250, 210, 60)
 GROUND_COLOR = (85, 85, 90)
 EVAL_COLORS = ((0, 200, 255), (200, 90, 255), (255, 255, 255), (255, 150, 40))
 """Colors of the evaluation episodes, one per learner (no green and no red)."""
-LOG_LEVELS = {Verdict.ACCEPT_HI: "INFO", Verdict.ACCEPT_MID: "INFO", Verdict.REJECT: "WARN"}
+EVAL_DRAW_ORDER = 5.0
+"""Evaluation paths are drawn below the demonstrations (whose line strips have Rerun's
+default draw order, 20)."""
 
 
 class Replayer:
@@ -68,6 +67,8 @@ class Replayer:
         self.rec = stream
         self.parts = match_parts
         self.learner_colors: dict[str, tuple[int, int, int]] = {}
+        self.logged: defaultdict[str, list[str]] = defaultdict(list)
+        """Entities logged per round (by its base path), for :meth:`clear_earlier`."""
         from components.env import obs_to_world
 
         self.obs_to_world = obs_to_world
@@ -152,7 +153,8 @@ class Replayer:
             return
         self.at(rnd.round)
         mods = [rnd.mods.get(d.id) for d in rnd.demos]
-        self.rec.log(
+        self._log(
+            base,
             f"{base}/demos",
             rr.AnyValues(
                 traj_id=np.array([d.id for d in rnd.demos], np.int64),
@@ -225,14 +227,16 @@ class Replayer:
                     dots.append(xy[steps])
                     dot_labels += [f"demo {demo.id} step {int(s)}" for s in steps]
         if whole:
-            self.rec.log(f"{base}/paths", whole.archetype(rr))
+            self._log(base, f"{base}/paths", whole.archetype(rr))
         if part:
-            self.rec.log(
+            self._log(
+                base,
                 f"{base}/partitions",
                 part.archetype(rr),
                 rr.AnyValues(**{k: _column(v) for k, v in part_values.items()}),
             )
-            self.rec.log(
+            self._log(
+                base,
                 f"{base}/verdicts",
                 rr.Points2D(
                     np.array(markers, np.float32),
@@ -243,7 +247,8 @@ class Replayer:
                 ),
             )
         if dots:
-            self.rec.log(
+            self._log(
+                base,
                 f"{base}/modified_steps",
                 rr.Points2D(
                     np.concatenate(dots),
@@ -253,6 +258,41 @@ class Replayer:
                     show_labels=False,
                 ),
             )
+
+    def clear_earlier(self, rounds: Sequence[ReplayRound], bases: Sequence[str]) -> None:
+        """One round at a time on the ``round`` timeline: every entity of a round (logged
+        under ``bases[i]`` for ``rounds[i]``, in round order) is cleared at the next round with
+        demonstrations, and its evaluation episodes at the next round with episodes when that
+        comes first. The viewer, opening on the last round, shows the last round's
+        demonstrations and the final evaluation (a round of episodes only); scrubbing
+        ``round`` shows each round alone."""
+        with_demos = [rnd.round for rnd in rounds if rnd.demos]
+        with_eps = [rnd.round for rnd in rounds if rnd.episodes]
+        for rnd, base in zip(rounds, bases, strict=True):
+            next_demos = next((r for r in with_demos if r > rnd.round), None)
+            next_eps = next((r for r in with_eps if r > rnd.round), None)
+            logged = self.logged.pop(base, [])
+            evals = [p for p in logged if p.startswith(f"{base}/eval/")]
+            eps_first = next_eps is not None and (next_demos is None or next_eps < next_demos)
+            if next_eps is not None and eps_first:
+                self._clear(next_eps, evals)
+                logged = [p for p in logged if p not in evals]
+            if next_demos is not None:
+                self._clear(next_demos, logged)
+
+    def _clear(self, round: int, paths: Sequence[str]) -> None:
+        self.at(round, step=None)  # on `round` only: `step` keeps every round
+        for path in paths:
+            self.rec.log(path, self.rr.Clear(recursive=False))
+
+    def _log(self, base: str, path: str, *archetypes: Any) -> None:
+        """Log ``archetypes`` at ``path``, an entity of the round logged under ``base``."""
+        self.logged[base].append(path)
+        self.rec.log(path, *archetypes)
+
+    def _send_columns(self, base: str, path: str, **columns: Any) -> None:
+        self.logged[base].append(path)
+        self.rec.send_columns(path, **columns)
 
     def episodes(self, rnd: ReplayRound, base: str) -> None:
         """The evaluation episodes of one round, per learner: every path in one batch
@@ -276,12 +316,14 @@ class Replayer:
             xys = [self.world(ep.x, ep.y) for _, ep in drawn]
             path = f"{base}/eval/{entity_part(learner)}"
             self.at(rnd.round)
-            self.rec.log(
+            self._log(
+                base,
                 f"{path}/paths",
                 rr.LineStrips2D(
                     xys,
                     colors=[color],
                     radii=[-0.6],
+                    draw_order=EVAL_DRAW_ORDER,
                     labels=[
                         f"{ep.learner} seed {ep.seed}: return {fmt(ep.ret)}" for _, ep in drawn
                     ],
@@ -300,7 +342,8 @@ class Replayer:
             for i, xy in enumerate(xys):
                 pos[: len(xy), i] = xy
                 pos[len(xy) :, i] = xy[-1]
-            self.rec.send_columns(
+            self._send_columns(
+                base,
                 f"{path}/lander",
                 indexes=[
                     rr.TimeColumn("round", sequence=np.full(n, rnd.round, np.int64)),
@@ -316,103 +359,6 @@ class Replayer:
                     ),
                 ],
             )
-
-    # one match: every round's scalars and log lines in one call per entity ---------------
-
-    def match_scalars(self, rounds: Sequence[ReplayRound], mpart: str) -> None:
-        """Each series of the match sent once with ``send_columns`` on ``round``; non-finite
-        values are left out (not plotted)."""
-        rr = self.rr
-        series: dict[str, tuple[str, list[int], list[float]]] = {}
-
-        def point(path: str, name: str, r: int, value: float) -> None:
-            _, rs, vs = series.setdefault(path, (name, [], []))
-            if finite(value):
-                rs.append(r)
-                vs.append(float(value))
-
-        for rnd in rounds:
-            r = rnd.round
-            out = rnd.outcome
-            if out is not None:
-                point(f"stats/game/{mpart}/sigma_adv", "sigma_adv", r, out.sigma)
-                point(
-                    f"stats/game/{mpart}/expert_won",
-                    "expert won (1) / learner won (0)",
-                    r,
-                    1.0 if out.winner == "expert" else 0.0,
-                )
-                point(f"stats/reward/{mpart}/mean_reward", "mean reward", r, out.mean_reward)
-            decs = [d for ds in rnd.decisions.values() for d in ds]
-            o_thr = out.o_thr if out is not None else (decs[0].o_thr if decs else math.nan)
-            f_thr = out.f_thr if out is not None else (decs[0].f_thr if decs else math.nan)
-            if out is not None or decs:
-                point(f"stats/occupancy/{mpart}/o_thr", "o_Thr", r, o_thr)
-                point(f"stats/frechet/{mpart}/f_thr", "f_Thr", r, f_thr)
-            by_part: defaultdict[int, list[PartitionDecision]] = defaultdict(list)
-            for d in decs:
-                by_part[d.partition].append(d)
-            for i, ds in sorted(by_part.items()):
-                o = [d.occupancy for d in ds if finite(d.occupancy)]
-                f = [d.frechet for d in ds if finite(d.frechet)]
-                if o:
-                    point(
-                        f"stats/occupancy/{mpart}/partition_{i}",
-                        f"mean o, partition {i}",
-                        r,
-                        float(np.mean(o)),
-                    )
-                if f:
-                    point(
-                        f"stats/frechet/{mpart}/partition_{i}",
-                        f"mean f, partition {i}",
-                        r,
-                        float(np.mean(f)),
-                    )
-        for path, (name, rs, vs) in series.items():
-            self.rec.log(
-                path,
-                rr.SeriesLines(names=[name], widths=[1.5]),
-                rr.SeriesPoints(names=[name], marker_sizes=[3.0]),
-                static=True,
-            )
-            if rs:
-                self.rec.send_columns(
-                    path,
-                    indexes=[rr.TimeColumn("round", sequence=np.array(rs, np.int64))],
-                    columns=rr.Scalars.columns(scalars=np.array(vs, np.float64)),
-                )
-
-    def match_log(self, rounds: Sequence[ReplayRound], mpart: str) -> None:
-        """Every decision and outcome line of the match in one ``send_columns`` call."""
-        rr = self.rr
-        texts: list[str] = []
-        levels: list[str] = []
-        at: list[int] = []
-        for rnd in rounds:
-            demo_ids = [d.id for d in rnd.demos]
-            order = demo_ids + sorted(set(rnd.decisions) - set(demo_ids))
-            for traj_id in order:
-                mod = rnd.mods.get(traj_id)
-                for dec in rnd.decisions.get(traj_id, []):
-                    modified = len(modified_steps(mod, dec.start, dec.stop)) > 0
-                    texts.append(decision_line(dec, modified))
-                    levels.append(LOG_LEVELS[dec.verdict])
-                    at.append(rnd.round)
-            if rnd.outcome is not None:
-                texts.append(outcome_line(rnd.outcome))
-                levels.append("INFO")
-                at.append(rnd.round)
-        if not texts:
-            return
-        self.rec.send_columns(
-            f"log/{mpart}",
-            indexes=[
-                rr.TimeColumn("round", sequence=np.array(at, np.int64)),
-                rr.TimeColumn("step", sequence=np.zeros(len(at), np.int64)),
-            ],
-            columns=rr.TextLog.columns(text=texts, level=levels),
-        )
 
 
 class _Strips:
@@ -452,44 +398,3 @@ def _column(values: list[Any]) -> Any:
     if all(isinstance(v, float | int | np.floating | np.integer) for v in values):
         return np.array(values, np.float64)
     return list(values)
-
-
-def blueprint(rr: Any) -> Any:
-    rrb = rr.blueprint
-    from rerun.blueprint.encodings import TextLogColumn
-
-    bounds = rrb.VisualBounds2D(x_range=[0.0, 20.0], y_range=[-13.8, -0.5])
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial2DView(
-                name="landing area (world coordinates)",
-                origin="/",
-                contents=["+ /landing_area/**", "+ /match/**"],
-                visual_bounds=bounds,
-                background=[20, 20, 28],
-            ),
-            rrb.Vertical(
-                rrb.TimeSeriesView(name="sigma_adv, expert won", origin="/stats/game"),
-                rrb.TimeSeriesView(name="o per partition vs o_Thr", origin="/stats/occupancy"),
-                rrb.TimeSeriesView(name="f per partition vs f_Thr", origin="/stats/frechet"),
-                rrb.TimeSeriesView(name="mean reward", origin="/stats/reward"),
-            ),
-            rrb.TextLogView(
-                name="decisions",
-                origin="/log",
-                columns=rrb.TextLogColumns(
-                    timeline_columns=["round"],
-                    text_log_columns=[
-                        TextLogColumn("EntityPath", visible=False),
-                        "LogLevel",
-                        "Body",
-                    ],
-                ),
-            ),
-            column_shares=[3, 2, 2],
-        ),
-        rrb.TimePanel(timeline="round", state="collapsed"),
-        rrb.SelectionPanel(state="collapsed"),
-        rrb.BlueprintPanel(state="collapsed"),
-        collapse_panels=False,
-    )

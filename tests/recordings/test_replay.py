@@ -171,14 +171,20 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     return {"mcap": mcap, "rrd": rrd, "demos": demos, "rows": _load(rrd)}
 
 
+CLEAR = "#clear"
+"""Key suffix of an entity's ``Clear`` rows in :func:`_load`'s result."""
+
+
 def _load(path: Path) -> dict[str, list[dict[str, Any]]]:
-    """Every row of the recording store, by entity path (static rows get ``_static``)."""
+    """Every row of the recording store, by entity path (static rows get ``_static``); the
+    rows of a ``Clear`` go under ``PATH#clear``."""
     rows: defaultdict[str, list[dict[str, Any]]] = defaultdict(list)
     for chunk in RrdReader(path).stream():
         for row in chunk.to_record_batch().to_pylist():
             row.pop("rerun.controls.RowId", None)
             row["_static"] = chunk.is_static
-            rows[chunk.entity_path].append(row)
+            key = chunk.entity_path + (CLEAR if "Clear:is_recursive" in row else "")
+            rows[key].append(row)
     return dict(rows)
 
 
@@ -470,8 +476,11 @@ def test_filters_select_round_and_trajectory(run, tmp_path):
     assert {traj_id for traj_id, _ in _partitions(rows, 1)} == {10}
     assert _one(rows, f"/match/{MPART}/round/1/demos")["traj_id"] == [10]
 
-    with pytest.raises(RecordingError, match="nothing to replay for match nope"):
+    with pytest.raises(RecordingError, match="no match 'nope' in the recording"):
         replay.replay_to_rrd(run["mcap"], tmp_path / "none.rrd", match="nope")
+    assert not (tmp_path / "none.rrd").exists()
+    with pytest.raises(RecordingError, match="nothing to replay for match m/0 x, round 9"):
+        replay.replay_to_rrd(run["mcap"], tmp_path / "none.rrd", match=MATCH, round=9)
     assert not (tmp_path / "none.rrd").exists()
     assert [p.name for p in tmp_path.iterdir() if p.name.endswith(".partial")] == []
 

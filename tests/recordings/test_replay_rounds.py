@@ -8,8 +8,8 @@ import numpy as np
 
 from components.types import Modification, PartitionDecision, RoundOutcome
 from recordings.reader import open_recording
+from recordings.replay_collect import collect_rounds
 from recordings.replay_rounds import (
-    collect_rounds,
     decision_line,
     entity_part,
     fmt,

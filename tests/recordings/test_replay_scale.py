@@ -1,12 +1,15 @@
 """``recordings.replay`` at the size of a default tournament: a recording with its message
 counts (its 90 strategy matches x 8 rounds, 48 demonstrations of 5 partitions per round,
 20 evaluation episodes per round, the pool) is built from synthetic records with ``RecordingWriter``,
-replayed, and the ``.rrd`` is checked with the real ``rerun`` command: ``rerun rrd verify``
-accepts it, ``rerun rrd stats`` reads its chunk index, and the chunk count and the size stay
-within bounds. A per-partition ``log`` wrote 43,423 chunks for a run of 72 rounds (about
-600 a round), which ``verify`` rejected; the bulk replay writes a chunk per round entity (6
-a round: a match's demonstrations, partitions, verdicts, modified steps, evaluation paths
-and landers) and one or two per time series and log of a match.
+replayed twice, by default (every match's series, one match's paths) and with every match's
+paths (``all_matches``, ``--all``), and each ``.rrd`` is checked with the real ``rerun``
+command: ``rerun rrd verify`` accepts it, ``rerun rrd stats`` reads its chunk index, and the
+chunk count and the size stay within bounds. A per-partition ``log`` wrote 43,423 chunks for
+a run of 72 rounds (about 600 a round), which ``verify`` rejected; the bulk replay writes a
+chunk per round entity (6 a round: a match's demonstrations, partitions, verdicts, modified
+steps, evaluation paths and landers), as many clears (a round's entities are cleared at the
+next round) and one or two per time series and log of a drawn match, and a few for the
+series of every match (one entity per series, an instance per match).
 
 Not marked slow: building and replaying take one to two minutes on 2 cores.
 """
@@ -34,9 +37,16 @@ MATCH_SERIES = 16  # a match's time series and its decision log
 MAX_SIZE_RATIO = 2.0  # .rrd bytes / .mcap bytes
 MATCHES = 3 * 3 * 10  # the default tournament: 3 expert x 3 learner strategies x 10 seeds
 ROUNDS = 8
-MAX_CHUNKS = MATCHES * (ROUND_ENTITIES * ROUNDS + 2 * MATCH_SERIES) * 3 // 2
-"""Half as many again as the bulk writer's design gives: 10,800 for the default, where a
-per-partition ``log`` would write about 600 a round (430,000)."""
+MATCH_CHUNKS = 2 * ROUND_ENTITIES * ROUNDS + 2 * MATCH_SERIES
+"""A drawn match's chunks by the bulk writer's design: its round entities, their clears, its
+series (styling and values) and its log."""
+EVERY_MATCH_CHUNKS = 2 * MATCH_SERIES + 50
+"""The series of every match and their log, and the blueprint's few dozen chunks."""
+MAX_CHUNKS = (MATCHES * MATCH_CHUNKS + EVERY_MATCH_CHUNKS) * 3 // 2
+"""Half as many again as the bulk writer's design gives for ``--all``: about 20,000 for the
+default tournament, where a per-partition ``log`` would write about 600 a round (430,000)."""
+MAX_DEFAULT_CHUNKS = (MATCH_CHUNKS + EVERY_MATCH_CHUNKS) * 3 // 2
+"""The same for the default replay, one match's paths."""
 TOURNAMENT_COUNTS = {
     "/matches": 2 * MATCHES,  # a start and an end event
     "/pool/clean": 325 * MATCHES,
@@ -69,8 +79,30 @@ def big(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     root = tmp_path_factory.mktemp("replay_scale")
     mcap = root / "tournament.mcap"
     counts = write_tournament_sized_run(mcap)
-    rrd = replay.replay_to_rrd(mcap, progress=False)
-    return {"mcap": mcap, "rrd": rrd, "counts": counts}
+    everything = replay.write_replay(mcap, root / "all.rrd", all_matches=True, progress=False)
+    default = replay.write_replay(mcap, progress=False)
+    return {
+        "mcap": mcap,
+        "rrd": everything.path,
+        "default": default,
+        "all": everything,
+        "counts": counts,
+    }
+
+
+def _num_chunks(rrd: Path) -> int:
+    out = _rerun("rrd", "stats", str(rrd))
+    assert out.returncode == 0, out.stderr[-2000:]
+    # it exits 0 even when the chunk index cannot be read, and logs an ERROR instead
+    assert "ERROR" not in out.stderr, out.stderr[-2000:]
+    assert "failed to parse chunk index" not in out.stderr
+    found = re.search(r"^num_chunks = (\d.*)$", out.stdout, flags=re.M)
+    assert found, out.stdout[:2000]
+    n_stats = int(re.sub(r"\D", "", found.group(1)))  # digits grouped by a (thin) space
+    # stats counts the blueprint's chunks too; RrdReader streams the recording's only
+    n_read = sum(1 for _ in RrdReader(rrd).stream())
+    assert 0 < n_read <= n_stats
+    return n_stats
 
 
 def test_the_recording_has_the_size_of_a_default_tournament(big):
@@ -81,30 +113,44 @@ def test_the_recording_has_the_size_of_a_default_tournament(big):
     assert 0.35 * n < counts["/modifications"] < 0.6 * n
 
 
-def test_rerun_rrd_verify_accepts_it(big):
-    out = _rerun("rrd", "verify", str(big["rrd"]))
+@pytest.mark.parametrize("which", ["default", "all"])
+def test_rerun_rrd_verify_accepts_it(big, which):
+    out = _rerun("rrd", "verify", str(big[which].path))
     assert out.returncode == 0, (out.stdout + out.stderr)[-2000:]
     assert "verified without error" in out.stdout + out.stderr
 
 
 def test_rerun_rrd_stats_reads_the_chunk_index_and_counts_few_chunks(big):
-    out = _rerun("rrd", "stats", str(big["rrd"]))
-    assert out.returncode == 0, out.stderr[-2000:]
-    # it exits 0 even when the chunk index cannot be read, and logs an ERROR instead
-    assert "ERROR" not in out.stderr, out.stderr[-2000:]
-    assert "failed to parse chunk index" not in out.stderr
-    found = re.search(r"^num_chunks = (\d.*)$", out.stdout, flags=re.M)
-    assert found, out.stdout[:2000]
-    n_stats = int(re.sub(r"\D", "", found.group(1)))  # digits grouped by a (thin) space
-    # stats counts the blueprint's chunks too; RrdReader streams the recording's only
-    n_read = sum(1 for _ in RrdReader(big["rrd"]).stream())
-    assert 0 < n_read <= n_stats
-    assert n_stats <= MAX_CHUNKS, f"{n_stats} chunks"
+    n_all = _num_chunks(big["rrd"])
+    assert n_all <= MAX_CHUNKS, f"{n_all} chunks"
+    n_default = _num_chunks(big["default"].path)
+    assert n_default <= MAX_DEFAULT_CHUNKS, f"{n_default} chunks"
 
 
 def test_the_rrd_is_at_most_twice_the_mcap(big):
     rrd, mcap = big["rrd"].stat().st_size, big["mcap"].stat().st_size
     assert rrd <= MAX_SIZE_RATIO * mcap, f".rrd {rrd / 1e6:.1f} MB, .mcap {mcap / 1e6:.1f} MB"
+
+
+def test_the_default_replay_draws_one_match_and_every_match_s_series(big):
+    default, everything = big["default"], big["all"]
+    n_matches = TOURNAMENT_COUNTS["/matches"] // 2
+    assert len(default.matches) == n_matches and len(default.shown) == 1
+    assert sorted(everything.shown) == sorted(default.matches)
+    (shown,) = default.shown
+    drawn, series = set(), {}
+    for chunk in RrdReader(default.path).stream():
+        path = chunk.entity_path
+        if path.startswith("/match/") and path.count("/") > 2:
+            drawn.add(path.split("/")[2])
+        if path.startswith("/stats/every_match/") and not chunk.is_static:
+            batch = chunk.to_record_batch()
+            series[path] = {len(v) for v in batch.column("Scalars:scalars").to_pylist()}
+    assert drawn == {shown}  # the paths of one match (its id is a safe entity part)
+    assert series["/stats/every_match/game/sigma_adv"] == {n_matches}  # a line per match
+    assert series["/stats/every_match/reward/mean_reward"] == {n_matches}
+    # a tenth of --all's size at most: one match's paths of 90 (a bound by design)
+    assert default.path.stat().st_size <= everything.path.stat().st_size / 10
 
 
 def test_everything_is_drawn(big):
@@ -115,6 +161,8 @@ def test_everything_is_drawn(big):
         if chunk.is_static:
             continue
         batch = chunk.to_record_batch()
+        if "Clear:is_recursive" in batch.schema.names:
+            continue  # a round's entities cleared at the next round
         path = chunk.entity_path
         if path.endswith("/partitions"):
             strips += sum(len(s) for s in batch.column("LineStrips2D:strips").to_pylist())
@@ -128,5 +176,7 @@ def test_everything_is_drawn(big):
     assert paths == TOURNAMENT_COUNTS["/eval/episodes"]
     assert landers == TOURNAMENT_COUNTS["/rounds"]  # one learner per match
     n_matches = TOURNAMENT_COUNTS["/matches"] // 2  # a start and an end event each
-    assert sum(p.startswith("/log/") for p in entities) == n_matches
-    assert sum(p.endswith("/sigma_adv") for p in entities) == n_matches
+    per_match = {p for p in entities if "/every_match" not in p}
+    assert sum(p.startswith("/log/") for p in per_match) == n_matches
+    assert sum(p.endswith("/sigma_adv") for p in per_match) == n_matches
+    assert {"/log/every_match", "/stats/every_match/game/sigma_adv"} <= entities
