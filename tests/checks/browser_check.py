@@ -1,6 +1,6 @@
 """Check that a replay (``RUN.rrd``) renders in Rerun's web viewer, in headless Chromium.
 
-    python tests/checks/browser_check.py RUN.rrd [--screenshot docs/replay.png] [--timeout 240]
+    python tests/checks/browser_check.py RUN.rrd [--screenshot docs/replay.png] [--timeout 60]
     python tests/checks/browser_check.py RUN.mcap ...   # replays it to a temporary .rrd first
 
 What it does:
@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import base64
 import contextlib
+import dataclasses
 import http.client
 import io
 import json
@@ -45,6 +46,8 @@ import numpy as np
 SKIP = 77
 CHROMIUM_CANDIDATES = ("/usr/bin/chromium", "chromium", "chromium-browser", "google-chrome")
 WINDOW = (1600, 900)
+DEFAULT_TIMEOUT = 60.0
+"""Seconds the default replay of a default tournament may take to show its paths (issue 32)."""
 
 
 # -- a minimal websocket client for the DevTools protocol (RFC 6455, text frames) -------------
@@ -252,6 +255,155 @@ def shows_recording(stats: dict[str, Any], min_px: int) -> bool:
 # -- the check ----------------------------------------------------------------------------------
 
 
+class CheckFailed(Exception):
+    """A step of the check failed; the message says which and where its log is."""
+
+
+@dataclasses.dataclass
+class Watch:
+    """What the screenshots showed: ``first_s`` seconds from the page's opening to the first
+    shot showing the paths (None: never), ``total_s`` to the last shot, its PNG and stats."""
+
+    ok: bool
+    first_s: float | None
+    total_s: float
+    png: bytes
+    stats: dict[str, Any]
+
+
+def _start_server(
+    rerun_cmd: list[str], rrd: Path, work: Path
+) -> tuple[subprocess.Popen[Any], int, int]:
+    web_port, grpc_port = _free_port(), _free_port()
+    env = dict(os.environ, RERUN_ANALYTICS="false")
+    server = subprocess.Popen(
+        [*rerun_cmd, "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port",
+         str(web_port), "--port", str(grpc_port), "--hide-welcome-screen", str(rrd)],
+        stdin=subprocess.DEVNULL, stdout=(work / "rerun.log").open("wb"),
+        stderr=subprocess.STDOUT, env=env, start_new_session=True,
+    )  # fmt: skip
+    return server, web_port, grpc_port
+
+
+def _start_browser(chromium: str, url: str, work: Path) -> subprocess.Popen[Any]:
+    profile = work / "profile"
+    profile.mkdir()
+    flags = [
+        "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync",
+        "--disable-default-apps", "--disable-extensions", "--no-default-browser-check",
+        "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+        f"--user-data-dir={profile}", f"--window-size={WINDOW[0]},{WINDOW[1]}",
+        "--remote-debugging-address=127.0.0.1", "--remote-debugging-port=0",
+    ]  # fmt: skip
+    return subprocess.Popen(
+        [chromium, *flags, url],
+        stdin=subprocess.DEVNULL, stdout=(work / "chromium.log").open("wb"),
+        stderr=subprocess.STDOUT, start_new_session=True,
+    )  # fmt: skip
+
+
+def _devtools(browser: subprocess.Popen[Any], work: Path) -> _WebSocket:
+    """The DevTools websocket of the browser's page."""
+    port_file = work / "profile" / "DevToolsActivePort"
+    deadline = time.monotonic() + 60
+    while not port_file.is_file() or not port_file.read_text().strip():
+        if time.monotonic() > deadline or browser.poll() is not None:
+            raise CheckFailed(f"Chromium did not start; see {work / 'chromium.log'}")
+        time.sleep(0.25)
+    devtools_port = int(port_file.read_text().split()[0])
+    conn = http.client.HTTPConnection("127.0.0.1", devtools_port, timeout=10)
+    conn.request("GET", "/json/list")
+    pages = [p for p in json.loads(conn.getresponse().read()) if p.get("type") == "page"]
+    conn.close()
+    if not pages:
+        raise CheckFailed("Chromium shows no page")
+    ws_url = pages[0]["webSocketDebuggerUrl"]
+    return _WebSocket("127.0.0.1", devtools_port, "/" + ws_url.split("/", 3)[3], timeout=180.0)
+
+
+def _shot(ws: _WebSocket) -> bytes:
+    return base64.b64decode(ws.call("Page.captureScreenshot", format="png")["data"])
+
+
+def _watch(ws: _WebSocket, args: argparse.Namespace) -> Watch:
+    """Shoot every ``interval`` s until the paths show (or ``timeout``), then until two shots
+    agree (data may still be streaming in; at most ``settle`` s more)."""
+    start = time.monotonic()
+    first: float | None = None
+    time.sleep(args.min_wait)
+    while True:
+        png = _shot(ws)
+        stats = analyse(png)
+        elapsed = time.monotonic() - start
+        if not args.quiet:
+            print(f"browser_check: {elapsed:5.1f} s: {json.dumps(stats)}", file=sys.stderr)
+        if shows_recording(stats, args.min_pixels):
+            first = elapsed
+            break
+        if elapsed > args.timeout:
+            return Watch(False, None, elapsed, png, stats)
+        time.sleep(args.interval)
+    settle_end = time.monotonic() + args.settle
+    prev = png
+    while time.monotonic() < settle_end:
+        time.sleep(args.interval)
+        png = _shot(ws)
+        change = frame_change(prev, png)
+        if not args.quiet:
+            print(f"browser_check: settling, change {change:.2f}", file=sys.stderr)
+        if change < 0.5:
+            break
+        prev = png
+    stats = analyse(png)
+    return Watch(
+        shows_recording(stats, args.min_pixels), first, time.monotonic() - start, png, stats
+    )
+
+
+def _report(watch: Watch, out: Path) -> str:
+    s = watch.stats
+    verdict = "shows the recording" if watch.ok else "does NOT show the recording"
+    first = f"paths first shown after {watch.first_s:.1f} s, " if watch.first_s is not None else ""
+    return (
+        f"browser_check: {verdict}: {first}last shot after {watch.total_s:.0f} s: green "
+        f"{s.get('green_px')} px, red {s.get('red_px')} px, std {s.get('std', 0):.1f}, "
+        f"{s.get('colors')} colors; screenshot {out}"
+    )
+
+
+def _check(args: argparse.Namespace, chromium: str, rerun_cmd: list[str], work: Path) -> bool:
+    rrd = Path(args.recording)
+    if rrd.suffix == ".mcap":
+        from recordings.replay import replay_to_rrd
+
+        rrd = replay_to_rrd(rrd, work / (rrd.stem + ".rrd"), progress=False)
+    if not rrd.is_file():
+        raise CheckFailed(f"{rrd}: no such file")
+    server: subprocess.Popen[Any] | None = None
+    browser: subprocess.Popen[Any] | None = None
+    ws: _WebSocket | None = None
+    try:
+        server, web_port, grpc_port = _start_server(rerun_cmd, rrd, work)
+        if not _wait_port(web_port, time.monotonic() + 60, server):
+            raise CheckFailed(f"the rerun web viewer did not start; see {work / 'rerun.log'}")
+        proxy = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
+        url = f"http://127.0.0.1:{web_port}/?url={proxy}&renderer={args.renderer}"
+        browser = _start_browser(chromium, url, work)
+        ws = _devtools(browser, work)
+        watch = _watch(ws, args)
+        out = Path(args.screenshot) if args.screenshot else work / "replay.png"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_bytes(watch.png)
+        print(_report(watch, out))
+        return watch.ok
+    finally:
+        if ws is not None:
+            ws.close()
+        _stop(browser)
+        _stop(server)
+
+
 def run(args: argparse.Namespace) -> int:
     chromium = _find_chromium(args.chromium)
     if chromium is None:
@@ -262,136 +414,34 @@ def run(args: argparse.Namespace) -> int:
         print("browser_check: skipped: no `rerun` command (pip install rerun-sdk)", file=sys.stderr)
         return SKIP
     work = Path(tempfile.mkdtemp(prefix="lfd-browser-check-"))
-    rrd = Path(args.recording)
-    if rrd.suffix == ".mcap":
-        from recordings.replay import replay_to_rrd
-
-        rrd = replay_to_rrd(rrd, work / (rrd.stem + ".rrd"), progress=False)
-    if not rrd.is_file():
-        print(f"browser_check: {rrd}: no such file", file=sys.stderr)
-        return 1
-    web_port, grpc_port = _free_port(), _free_port()
-    env = dict(os.environ, RERUN_ANALYTICS="false")
-    server: subprocess.Popen[Any] | None = None
-    browser: subprocess.Popen[Any] | None = None
-    ws: _WebSocket | None = None
     passed = False
     try:
-        server = subprocess.Popen(
-            [*rerun_cmd, "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port",
-             str(web_port), "--port", str(grpc_port), "--hide-welcome-screen", str(rrd)],
-            stdin=subprocess.DEVNULL, stdout=(work / "rerun.log").open("wb"),
-            stderr=subprocess.STDOUT, env=env, start_new_session=True,
-        )  # fmt: skip
-        if not _wait_port(web_port, time.monotonic() + 60, server):
-            print("browser_check: the rerun web viewer did not start; see "
-                  f"{work / 'rerun.log'}", file=sys.stderr)  # fmt: skip
-            return 1
-        proxy = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
-        url = f"http://127.0.0.1:{web_port}/?url={proxy}&renderer={args.renderer}"
-        profile = work / "profile"
-        profile.mkdir()
-        flags = [
-            "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-            "--disable-background-networking", "--disable-component-update", "--disable-sync",
-            "--disable-default-apps", "--disable-extensions", "--no-default-browser-check",
-            "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-            f"--user-data-dir={profile}", f"--window-size={WINDOW[0]},{WINDOW[1]}",
-            "--remote-debugging-address=127.0.0.1", "--remote-debugging-port=0",
-        ]  # fmt: skip
-        browser = subprocess.Popen(
-            [chromium, *flags, url],
-            stdin=subprocess.DEVNULL, stdout=(work / "chromium.log").open("wb"),
-            stderr=subprocess.STDOUT, start_new_session=True,
-        )  # fmt: skip
-        port_file = profile / "DevToolsActivePort"
-        deadline = time.monotonic() + 60
-        while not port_file.is_file() or not port_file.read_text().strip():
-            if time.monotonic() > deadline or browser.poll() is not None:
-                print(f"browser_check: Chromium did not start; see {work / 'chromium.log'}",
-                      file=sys.stderr)  # fmt: skip
-                return 1
-            time.sleep(0.25)
-        devtools_port = int(port_file.read_text().split()[0])
-        conn = http.client.HTTPConnection("127.0.0.1", devtools_port, timeout=10)
-        conn.request("GET", "/json/list")
-        pages = [p for p in json.loads(conn.getresponse().read()) if p.get("type") == "page"]
-        conn.close()
-        if not pages:
-            print("browser_check: Chromium shows no page", file=sys.stderr)
-            return 1
-        ws_url = pages[0]["webSocketDebuggerUrl"]
-        ws = _WebSocket("127.0.0.1", devtools_port, "/" + ws_url.split("/", 3)[3], timeout=180.0)
-        start = time.monotonic()
-        png = b""
-        stats: dict[str, Any] = {}
-        ok = False
-        time.sleep(args.min_wait)
-        while True:
-            shot = ws.call("Page.captureScreenshot", format="png")
-            png = base64.b64decode(shot["data"])
-            stats = analyse(png)
-            elapsed = time.monotonic() - start
-            if not args.quiet:
-                print(f"browser_check: {elapsed:5.1f} s: {json.dumps(stats)}", file=sys.stderr)
-            if shows_recording(stats, args.min_pixels):
-                ok = True
-                break
-            if elapsed > args.timeout:
-                break
-            time.sleep(args.interval)
-        if ok:
-            # the paths show; data may still be streaming in: shoot until two frames agree
-            settle_end = time.monotonic() + args.settle
-            prev = png
-            while time.monotonic() < settle_end:
-                time.sleep(args.interval)
-                png = base64.b64decode(ws.call("Page.captureScreenshot", format="png")["data"])
-                change = frame_change(prev, png)
-                if not args.quiet:
-                    print(f"browser_check: settling, change {change:.2f}", file=sys.stderr)
-                if change < 0.5:
-                    break
-                prev = png
-            stats = analyse(png)
-            ok = shows_recording(stats, args.min_pixels)
-        out = Path(args.screenshot) if args.screenshot else work / "replay.png"
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_bytes(png)
-        verdict = "shows the recording" if ok else "does NOT show the recording"
-        print(f"browser_check: {verdict} after {time.monotonic() - start:.0f} s: green "
-              f"{stats.get('green_px')} px, red {stats.get('red_px')} px, std "
-              f"{stats.get('std', 0):.1f}, {stats.get('colors')} colors; screenshot {out}")  # fmt: skip
-        passed = ok
-        return 0 if ok else 1
-    except OSError as exc:
+        passed = _check(args, chromium, rerun_cmd, work)
+    except (OSError, CheckFailed) as exc:
         print(f"browser_check: {exc}", file=sys.stderr)
-        return 1
     finally:
-        if ws is not None:
-            ws.close()
-        _stop(browser)
-        _stop(server)
         if not args.keep:
             shutil.rmtree(work / "profile", ignore_errors=True)
             if passed:  # keep the logs of a failed check, they say why
                 shutil.rmtree(work, ignore_errors=True)
             else:
                 print(f"browser_check: logs in {work}", file=sys.stderr)
+    return 0 if passed else 1
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0])
     p.add_argument("recording", help="RUN.rrd (or RUN.mcap: replayed to a temporary .rrd first)")
     p.add_argument("--screenshot", metavar="PNG", help="where to save the screenshot")
     p.add_argument("--chromium", metavar="PATH", help="the Chromium binary (default: search)")
     p.add_argument("--renderer", default="webgl", choices=("webgl", "webgpu"),
                    help="the web viewer's renderer (webgl: works with the software renderer)")  # fmt: skip
-    p.add_argument("--timeout", type=float, default=240.0,
-                   help="seconds to wait for the recording to show")  # fmt: skip
-    p.add_argument("--min-wait", type=float, default=10.0, help="seconds before the first shot")
-    p.add_argument("--interval", type=float, default=5.0, help="seconds between shots")
-    p.add_argument("--settle", type=float, default=300.0,
+    p.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT,
+                   help="seconds to wait for the recording to show (counted from the page's "
+                   "opening)")  # fmt: skip
+    p.add_argument("--min-wait", type=float, default=3.0, help="seconds before the first shot")
+    p.add_argument("--interval", type=float, default=2.0, help="seconds between shots")
+    p.add_argument("--settle", type=float, default=60.0,
                    help="once the paths show, at most this many seconds more for the data "
                    "to finish streaming in (until two shots agree)")  # fmt: skip
     p.add_argument("--min-pixels", type=int, default=200,
