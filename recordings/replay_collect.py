@@ -206,7 +206,8 @@ class _Collector:
         if sel.match is not None and sel.match not in self.matches:
             raise RecordingError(_unknown_match(where, sel.match, list(self.matches)))
         if self.pick is None and not sel.all_matches and self.pending:
-            self.choose(next(iter(self.pending)))  # no demonstrations: the first match met
+            # no demonstrations: the first match met (a match event counts) with anything
+            self.choose(next(m for m in self.matches if m in self.pending))
         keep = self.traj_slots if sel.trajectory is not None else None
         rounds = {k: v for k, v in self.rounds.items() if keep is None or k in keep}
         summaries = {

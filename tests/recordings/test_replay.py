@@ -358,6 +358,19 @@ def test_verdicts_set_line_width_and_have_their_own_marker(run):
     assert len(marker_colors) == 3, "one marker color per verdict"
 
 
+def test_one_round_at_a_time_on_the_round_timeline(run):
+    """Round 1's entities are cleared at round 2 (on ``round`` only: ``step`` keeps every
+    round); round 2's, the last, never are."""
+    rows = run["rows"]
+    base = f"/match/{MPART}/round"
+    cleared = {p.removesuffix(CLEAR): r for p, r in rows.items() if p.endswith(CLEAR)}
+    drawn = {p for p in rows if not p.endswith(CLEAR)}
+    assert set(cleared) == {p for p in drawn if p.startswith(f"{base}/1/")}
+    assert {p for p in drawn if p.startswith(f"{base}/2/")}  # drawn, never cleared
+    for path, clears in cleared.items():
+        assert [(c["round"], c.get("step")) for c in clears] == [(2, None)], path
+
+
 def test_landing_area_in_world_coordinates(run):
     rows = run["rows"]
     geo = terrain(0)
