@@ -1,19 +1,25 @@
-"""Replay of a recording to Rerun: the per-point writer vs the bulk writer, side by side.
+"""Replay of a recording to Rerun: the default replay (every match's series, one match's
+paths) vs ``--all`` (every match's paths, the baseline) vs the per-point writer, side by side.
 
-    lfd-arena tournament --out /tmp/t --replay false          # a default tournament, ~3 min
+    lfd-arena tournament --out /tmp/t --replay false          # a default tournament
     python -m harness.bench.replay_writers /tmp/t/<run-id>/tournament.mcap
     python -m harness.bench.replay_writers --synthetic    # a tournament-sized synthetic run
-    python -m harness.bench.replay_writers RUN.mcap --skip-old  # the bulk writer only
+    python -m harness.bench.replay_writers RUN.mcap --skip-old  # default and --all only
 
-Both writers run in this process on the same recording. The bulk writer is the committed
-``recordings/replay.py``; the per-point writer (one ``log`` call per partition, verdict
-marker and modified-step set) is ``recordings/replay.py`` as of commit ``--old-ref``, read
-with ``git show`` and imported under another name, so nothing of it is copied here. For each
-it prints the seconds to write the ``.rrd``, its size, the MCAP size, their ratio, the chunk
-count (from ``rerun rrd stats``, else by reading the file with ``rerun.chunk.RrdReader``) and
-whether ``rerun rrd verify`` and ``rerun rrd stats`` accept the file. Figures are printed,
-not asserted; the ``.rrd`` files are written to a temporary directory and deleted. Needs a
-source checkout (``git`` history; ``--synthetic`` also the tests' recording factories).
+Every writer runs in this process on the same recording, one after the other. ``default``
+and ``--all`` are the committed ``recordings/replay.py`` (``lfd-arena replay RUN.mcap`` and
+``lfd-arena replay RUN.mcap --all``); ``--all`` is the named baseline the default is compared
+with. The per-point writer (one ``log`` call per partition, verdict marker and modified-step
+set, every match's paths) is ``recordings/replay.py`` as of commit ``--old-ref``, read with
+``git show`` and imported under another name, so nothing of it is copied here. For each it
+prints the seconds to write the ``.rrd`` (reading the recording included), its size, the
+MCAP size, their ratio, the chunk count (from ``rerun rrd stats``, else by reading the file
+with ``rerun.chunk.RrdReader``) and whether ``rerun rrd verify`` and ``rerun rrd stats``
+accept the file; then the seconds the reader alone takes to open the recording and decode
+what a replay reads (the floor of any replay through ``recordings.reader``). Figures are
+printed, not asserted; the ``.rrd`` files are written to a temporary directory and deleted.
+Needs a source checkout (``git`` history; ``--synthetic`` also the tests' recording
+factories).
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -102,10 +109,41 @@ def _gist(line: str) -> str:
     return f"{head[:60]}: {cause[:40]}" if cause != line else head[:100]
 
 
-def measure(name: str, module: Any, mcap: Path, out_dir: Path) -> dict[str, Any]:
-    rrd = out_dir / f"{name}.rrd"
+Writer = Callable[[Path, Path], Any]
+"""Writes the replay of an MCAP file (first argument) to an ``.rrd`` (second)."""
+
+
+def writers(old: ModuleType | None) -> list[tuple[str, Writer]]:
+    """The writers measured, by name: the default replay, ``--all`` (the baseline) and, given
+    ``old``, the per-point writer."""
+    rows: list[tuple[str, Writer]] = [
+        ("default", lambda src, dst: bulk.replay_to_rrd(src, dst, progress=False)),
+        (
+            "--all",
+            lambda src, dst: bulk.replay_to_rrd(src, dst, all_matches=True, progress=False),
+        ),
+    ]
+    if old is not None:
+        rows.append(("per-point", lambda src, dst: old.replay_to_rrd(src, dst, progress=False)))
+    return rows
+
+
+def reader_floor(mcap: Path) -> float:
+    """Seconds to open ``mcap`` and decode every message of the topics a replay reads."""
+    from recordings.reader import open_recording
+    from recordings.replay_collect import TOPICS
+
     t0 = time.perf_counter()
-    module.replay_to_rrd(mcap, rrd, progress=False)
+    with open_recording(mcap) as rec:
+        for _ in rec.entries(TOPICS):
+            pass
+    return time.perf_counter() - t0
+
+
+def measure(name: str, write: Writer, mcap: Path, out_dir: Path) -> dict[str, Any]:
+    rrd = out_dir / f"{name.strip('-')}.rrd"
+    t0 = time.perf_counter()
+    write(mcap, rrd)
     seconds = time.perf_counter() - t0
     verify = _rerun("rrd", "verify", str(rrd))
     stats = _rerun("rrd", "stats", str(rrd))
@@ -142,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
         help="build a recording with a default tournament's message counts instead",
     )
     ap.add_argument("--old-ref", default=OLD_REF, help="git commit of the per-point writer")
-    ap.add_argument("--skip-old", action="store_true", help="measure the bulk writer only")
+    ap.add_argument("--skip-old", action="store_true", help="measure the default and --all only")
     args = ap.parse_args(argv)
     os.environ.setdefault("RERUN_ANALYTICS", "false")
 
@@ -160,15 +198,15 @@ def main(argv: list[str] | None = None) -> int:
                 return _error(f"{mcap}: no such file")
         else:
             return _error("give RUN.mcap or --synthetic")
-        writers: list[tuple[str, Any]] = []
+        old = None
         if not args.skip_old:
             try:
-                writers.append(("per-point", old_replay(args.old_ref)))
+                old = old_replay(args.old_ref)
             except ValueError as exc:
                 return _error(str(exc))
-        writers.append(("bulk", bulk))
         try:
-            rows = [measure(name, mod, mcap, Path(tmp)) for name, mod in writers]
+            rows = [measure(name, w, mcap, Path(tmp)) for name, w in writers(old)]
+            floor = reader_floor(mcap)
         except ValueError as exc:  # RecordingError: a bad recording
             return _error(str(exc))
 
@@ -177,6 +215,30 @@ def main(argv: list[str] | None = None) -> int:
         f"rerun-sdk {rerun.__version__}; {os.cpu_count()} cores; "
         f"load average {', '.join(f'{x:.2f}' for x in os.getloadavg())}"
     )
+    _table(rows)
+    by = {r["writer"]: r for r in rows}
+    new, base = by["default"], by["--all"]
+    print(
+        f"default vs --all (the baseline): {base['seconds'] / new['seconds']:.1f}x faster "
+        f"({new['seconds']:.1f} s vs {base['seconds']:.1f} s), "
+        f"{base['rrd_mb'] / new['rrd_mb']:.1f}x smaller "
+        f"({new['rrd_mb']:.1f} MB vs {base['rrd_mb']:.1f} MB)"
+    )
+    print(
+        f"the reader alone (open, decode what a replay reads): {floor:.1f} s, "
+        f"{100 * floor / new['seconds']:.0f}% of the default's seconds"
+    )
+    if "per-point" in by:
+        old_row = by["per-point"]
+        print(
+            f"--all vs per-point: {old_row['seconds'] / base['seconds']:.1f}x faster, "
+            f"{old_row['rrd_mb'] / base['rrd_mb']:.1f}x smaller, "
+            f"{old_row['chunks'] / max(base['chunks'], 1):.0f}x fewer chunks"
+        )
+    return 0
+
+
+def _table(rows: list[dict[str, Any]]) -> None:
     print(
         "| writer | seconds | .rrd MB | .mcap MB | .rrd / .mcap | chunks | rrd verify | rrd stats |"
     )
@@ -189,14 +251,6 @@ def main(argv: list[str] | None = None) -> int:
             f"| {r['writer']} | {r['seconds']:.1f} | {r['rrd_mb']:.1f} | {r['mcap_mb']:.1f} | "
             f"{r['rrd_mb'] / r['mcap_mb']:.2f} | {chunks} | {r['verify']} | {r['stats']} |"
         )
-    if len(rows) == 2:
-        old, new = rows
-        print(
-            f"bulk vs per-point: {old['seconds'] / new['seconds']:.1f}x faster, "
-            f"{old['rrd_mb'] / new['rrd_mb']:.1f}x smaller, "
-            f"{old['chunks'] / max(new['chunks'], 1):.0f}x fewer chunks"
-        )
-    return 0
 
 
 if __name__ == "__main__":
