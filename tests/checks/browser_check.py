@@ -303,8 +303,9 @@ def _start_browser(chromium: str, url: str, work: Path) -> subprocess.Popen[Any]
     )  # fmt: skip
 
 
-def _devtools(browser: subprocess.Popen[Any], work: Path) -> _WebSocket:
-    """The DevTools websocket of the browser's page."""
+def _devtools(browser: subprocess.Popen[Any], work: Path, timeout: float) -> _WebSocket:
+    """The DevTools websocket of the browser's page; a call that takes more than ``timeout``
+    s (a screenshot of a viewer swamped by data) raises ``TimeoutError``."""
     port_file = work / "profile" / "DevToolsActivePort"
     deadline = time.monotonic() + 60
     while not port_file.is_file() or not port_file.read_text().strip():
@@ -319,7 +320,7 @@ def _devtools(browser: subprocess.Popen[Any], work: Path) -> _WebSocket:
     if not pages:
         raise CheckFailed("Chromium shows no page")
     ws_url = pages[0]["webSocketDebuggerUrl"]
-    return _WebSocket("127.0.0.1", devtools_port, "/" + ws_url.split("/", 3)[3], timeout=180.0)
+    return _WebSocket("127.0.0.1", devtools_port, "/" + ws_url.split("/", 3)[3], timeout=timeout)
 
 
 def _shot(ws: _WebSocket) -> bytes:
@@ -361,14 +362,15 @@ def _watch(ws: _WebSocket, args: argparse.Namespace) -> Watch:
     )
 
 
-def _report(watch: Watch, out: Path) -> str:
+def _report(watch: Watch, out: Path | None) -> str:
     s = watch.stats
     verdict = "shows the recording" if watch.ok else "does NOT show the recording"
     first = f"paths first shown after {watch.first_s:.1f} s, " if watch.first_s is not None else ""
     return (
         f"browser_check: {verdict}: {first}last shot after {watch.total_s:.0f} s: green "
         f"{s.get('green_px')} px, red {s.get('red_px')} px, std {s.get('std', 0):.1f}, "
-        f"{s.get('colors')} colors; screenshot {out}"
+        f"{s.get('colors')} colors; "
+        + (f"screenshot {out}" if out is not None else "screenshot not kept (--screenshot PNG)")
     )
 
 
@@ -390,12 +392,18 @@ def _check(args: argparse.Namespace, chromium: str, rerun_cmd: list[str], work: 
         proxy = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
         url = f"http://127.0.0.1:{web_port}/?url={proxy}&renderer={args.renderer}"
         browser = _start_browser(chromium, url, work)
-        ws = _devtools(browser, work)
-        watch = _watch(ws, args)
+        ws = _devtools(browser, work, max(30.0, args.timeout))
+        try:
+            watch = _watch(ws, args)
+        except TimeoutError:
+            raise CheckFailed(
+                f"the viewer did not answer a screenshot within {max(30.0, args.timeout):.0f} s"
+            ) from None
         out = Path(args.screenshot) if args.screenshot else work / "replay.png"
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_bytes(watch.png)
-        print(_report(watch, out))
+        kept = args.screenshot or args.keep or not watch.ok  # a passed check's work dir goes
+        print(_report(watch, out if kept else None))
         return watch.ok
     finally:
         if ws is not None:
