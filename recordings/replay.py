@@ -6,14 +6,16 @@ viewer shows, the entity paths, the colors and the markers are described in the 
 "Replay in Rerun" of ``recordings/README.md``.
 
 By default a replay holds an overview of every match (its per-round time series and round
-outcomes: cheap) and the paths of one match, the first to play a round; ``match`` picks
-another, ``all_matches`` draws every match's paths (a default tournament's 100 matches make
-that about 5x the recording's... see the README's figures). The blueprint shows one match at a
-time, a tab each, and a tab of every match's series.
+outcomes: cheap) and the paths of one match, the first to play a round
+(:mod:`recordings.replay_collect` reads it all in one pass); ``match`` picks another,
+``all_matches`` draws every match's paths (on a default tournament about 3 MB a match, 90x
+the default replay's size). The blueprint shows one match at a time, a tab each, and a tab
+of every match's series (:mod:`recordings.replay_overview`).
 
 Everything is logged in bulk: the demonstrations, partitions, verdict markers, modified
 steps and evaluation episodes of a round are a few batched entities, one call each, and
-each time series and decision log of a match is one ``send_columns`` call. The chunk count
+each time series and decision log of a drawn match is one ``send_columns`` call, each series
+of every match one entity with an instance per match. The chunk count
 then grows with the rounds, not with the partitions (a per-partition ``log`` cost a chunk
 each: 43,423 for the default tournament, more than ``rerun rrd verify`` can index).
 
