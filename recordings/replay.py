@@ -202,7 +202,7 @@ def write_replay(
 
     with open_recording(src) as rec:
         data = collect(rec, sel)
-        if not data:
+        if not data.rounds and (sel.match is not None or not data.summaries):
             what = sel.describe()
             raise RecordingError(
                 f"{src}: nothing to replay"

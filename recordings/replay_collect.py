@@ -110,9 +110,6 @@ class ReplayData:
     def n_records(self) -> int:
         return sum(r.n_records for r in self.rounds.values())
 
-    def __bool__(self) -> bool:
-        return bool(self.rounds) or bool(self.summaries)
-
 
 class _Collector:
     """The state of the one pass: a slot per (match, round) for the overview and, for the

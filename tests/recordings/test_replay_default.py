@@ -152,13 +152,14 @@ def test_all_draws_every_match_and_match_picks_one(three, tmp_path):
     assert {p for p in _entities(one) if p.startswith("/match/")} == mine | {"/match/m2"}
 
 
-def _interleaved(path: Path, *, demos: bool = True) -> None:
+def _interleaved(path: Path, *, demos: bool = True, idle: bool = False) -> None:
     """Matches b and a started in that order, a playing its round first (as Ray's parallel
     matches do), with decisions, outcomes and evaluation episodes; ``demos=False`` leaves
-    the demonstrations out."""
+    the demonstrations out, ``idle=True`` adds a match ``idle`` that starts and plays no
+    round."""
     rng = np.random.default_rng(3)
     with RecordingWriter(path, config={"test": "interleaved"}) as w:
-        for m in ("b", "a"):
+        for m in ("b", "a", "idle") if idle else ("b", "a"):
             w.write_match_event(MatchEvent(match=m, event="start", expert="e", learner="l", seed=1))
         for m in ("a", "b"):
             traj = make_traj(rng, 1)
@@ -230,6 +231,17 @@ def test_cli_default_all_and_match(three, tmp_path, capsys):
     assert code == 0 and stdout == "" and _drawn(tmp_path / "a.rrd") == set(MATCHES)
     code, _, _ = _cli(capsys, str(three), "--out", str(tmp_path / "m1.rrd"), "--match", "m1")
     assert code == 0 and _drawn(tmp_path / "m1.rrd") == {"m1"}
+
+
+def test_a_match_with_nothing_to_draw_is_an_error(tmp_path):
+    """A match that started and played no round (``--match`` names it): nothing to replay,
+    though the other matches have series."""
+    src = tmp_path / "run.mcap"
+    _interleaved(src, idle=True)
+    assert replay.write_replay(src, tmp_path / "a.rrd", all_matches=True).shown == ["a", "b"]
+    with pytest.raises(RecordingError, match="nothing to replay for match idle"):
+        replay.write_replay(src, tmp_path / "x.rrd", match="idle")
+    assert not (tmp_path / "x.rrd").exists()
 
 
 def test_selection_refuses_match_with_all():
