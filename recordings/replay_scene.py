@@ -4,13 +4,14 @@ The per-match series, logs and the blueprint are in :mod:`recordings.replay_over
 
 from __future__ import annotations
 
+import dataclasses
 from collections import defaultdict
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from components.types import Verdict
+from components.types import Modification, PartitionDecision, Trajectory, Verdict
 from recordings.records import EvalEpisode
 from recordings.replay_rounds import (
     ReplayRound,
@@ -169,92 +170,43 @@ class Replayer:
                 ),
             ),
         )
-        part = _Strips()  # partitions of decided demonstrations
-        whole = _Strips()  # demonstrations nobody decided on
-        part_values: defaultdict[str, list[Any]] = defaultdict(list)
-        markers: list[np.ndarray] = []
-        marker_colors: list[tuple[int, int, int]] = []
-        marker_labels: list[str] = []
-        dots: list[np.ndarray] = []
-        dot_labels: list[str] = []
+        drawing = _RoundDrawing()
         for demo, mod in zip(rnd.demos, mods, strict=True):
-            decs = rnd.decisions.get(demo.id, [])
             xy = self.world(demo.obs[:, 0], demo.obs[:, 1])
-            if not decs:  # one path, colored by the ground truth
-                steps = modified_steps(mod, 0, len(demo))
-                whole.add(
-                    xy,
-                    ADVERSARIAL_COLOR if mod is not None else CLEAN_COLOR,
-                    UNDECIDED_RADIUS,
-                    f"demo {demo.id}: no decision"
-                    + (f", {mod.n_steps} modified steps" if mod is not None else ", clean"),
-                )
-                if len(steps):
-                    dots.append(xy[steps])
-                    dot_labels += [f"demo {demo.id} step {int(s)}" for s in steps]
-                continue
-            for dec in decs:
-                start = min(max(dec.start, 0), len(demo))
-                stop = min(max(dec.stop, start + 1), len(demo))
-                steps = modified_steps(mod, start, stop)  # steps of the drawn states only
-                modified = len(steps) > 0
-                seg = xy[start : stop + 1]  # the states of steps start..stop-1 and the next one
-                part.add(
-                    seg,
-                    ADVERSARIAL_COLOR if modified else CLEAN_COLOR,
-                    VERDICT_RADII[dec.verdict],
-                    f"demo {demo.id} partition {dec.partition}: {dec.verdict.value}",
-                )
-                for key, value in (
-                    ("traj_id", demo.id),
-                    ("partition", dec.partition),
-                    ("start", dec.start),
-                    ("stop", dec.stop),
-                    ("occupancy", dec.occupancy),
-                    ("frechet", dec.frechet),
-                    ("o_thr", dec.o_thr),
-                    ("f_thr", dec.f_thr),
-                    ("verdict", dec.verdict.value),
-                    ("beta", dec.beta),
-                    ("modified", modified),
-                    ("n_modified_steps", len(steps)),
-                ):
-                    part_values[key].append(value)
-                markers.append(seg[len(seg) // 2])
-                marker_colors.append(VERDICT_COLORS[dec.verdict])
-                marker_labels.append(dec.verdict.value)
-                if modified:
-                    dots.append(xy[steps])
-                    dot_labels += [f"demo {demo.id} step {int(s)}" for s in steps]
-        if whole:
-            self._log(base, f"{base}/paths", whole.archetype(rr))
-        if part:
+            drawing.add_demo(demo, mod, rnd.decisions.get(demo.id, []), xy)
+        self._log_drawing(drawing, base)
+
+    def _log_drawing(self, d: _RoundDrawing, base: str) -> None:
+        rr = self.rr
+        if d.whole:
+            self._log(base, f"{base}/paths", d.whole.archetype(rr))
+        if d.part:
             self._log(
                 base,
                 f"{base}/partitions",
-                part.archetype(rr),
-                rr.AnyValues(**{k: _column(v) for k, v in part_values.items()}),
+                d.part.archetype(rr),
+                rr.AnyValues(**{k: _column(v) for k, v in d.part_values.items()}),
             )
             self._log(
                 base,
                 f"{base}/verdicts",
                 rr.Points2D(
-                    np.array(markers, np.float32),
-                    colors=np.array(marker_colors, np.uint8),
+                    np.array(d.markers, np.float32),
+                    colors=np.array(d.marker_colors, np.uint8),
                     radii=[VERDICT_MARKER_RADIUS],
-                    labels=marker_labels,
+                    labels=d.marker_labels,
                     show_labels=False,
                 ),
             )
-        if dots:
+        if d.dots:
             self._log(
                 base,
                 f"{base}/modified_steps",
                 rr.Points2D(
-                    np.concatenate(dots),
+                    np.concatenate(d.dots),
                     colors=[MODIFIED_STEP_COLOR],
                     radii=[-1.5],
-                    labels=dot_labels,
+                    labels=d.dot_labels,
                     show_labels=False,
                 ),
             )
@@ -359,6 +311,83 @@ class Replayer:
                     ),
                 ],
             )
+
+
+@dataclasses.dataclass
+class _RoundDrawing:
+    """What :meth:`Replayer.round_geometry` draws of one round, batched: the partitions of
+    decided demonstrations (``part``, with their ``AnyValues`` columns), the demonstrations
+    nobody decided on (``whole``), the verdict markers and the modified-step dots."""
+
+    part: _Strips = dataclasses.field(default_factory=lambda: _Strips())
+    whole: _Strips = dataclasses.field(default_factory=lambda: _Strips())
+    part_values: defaultdict[str, list[Any]] = dataclasses.field(
+        default_factory=lambda: defaultdict(list)
+    )
+    markers: list[np.ndarray] = dataclasses.field(default_factory=list)
+    marker_colors: list[tuple[int, int, int]] = dataclasses.field(default_factory=list)
+    marker_labels: list[str] = dataclasses.field(default_factory=list)
+    dots: list[np.ndarray] = dataclasses.field(default_factory=list)
+    dot_labels: list[str] = dataclasses.field(default_factory=list)
+
+    def add_demo(
+        self,
+        demo: Trajectory,
+        mod: Modification | None,
+        decs: Sequence[PartitionDecision],
+        xy: np.ndarray,
+    ) -> None:
+        if not decs:  # one path, colored by the ground truth
+            self.whole.add(
+                xy,
+                ADVERSARIAL_COLOR if mod is not None else CLEAN_COLOR,
+                UNDECIDED_RADIUS,
+                f"demo {demo.id}: no decision"
+                + (f", {mod.n_steps} modified steps" if mod is not None else ", clean"),
+            )
+            self._dots(demo, xy, modified_steps(mod, 0, len(demo)))
+            return
+        for dec in decs:
+            start = min(max(dec.start, 0), len(demo))
+            stop = min(max(dec.stop, start + 1), len(demo))
+            steps = modified_steps(mod, start, stop)  # steps of the drawn states only
+            self._partition(demo, dec, xy[start : stop + 1], steps)
+            self._dots(demo, xy, steps)
+
+    def _partition(
+        self, demo: Trajectory, dec: PartitionDecision, seg: np.ndarray, steps: np.ndarray
+    ) -> None:
+        """``seg``: the states of steps start..stop-1 and the next one."""
+        modified = len(steps) > 0
+        self.part.add(
+            seg,
+            ADVERSARIAL_COLOR if modified else CLEAN_COLOR,
+            VERDICT_RADII[dec.verdict],
+            f"demo {demo.id} partition {dec.partition}: {dec.verdict.value}",
+        )
+        for key, value in (
+            ("traj_id", demo.id),
+            ("partition", dec.partition),
+            ("start", dec.start),
+            ("stop", dec.stop),
+            ("occupancy", dec.occupancy),
+            ("frechet", dec.frechet),
+            ("o_thr", dec.o_thr),
+            ("f_thr", dec.f_thr),
+            ("verdict", dec.verdict.value),
+            ("beta", dec.beta),
+            ("modified", modified),
+            ("n_modified_steps", len(steps)),
+        ):
+            self.part_values[key].append(value)
+        self.markers.append(seg[len(seg) // 2])
+        self.marker_colors.append(VERDICT_COLORS[dec.verdict])
+        self.marker_labels.append(dec.verdict.value)
+
+    def _dots(self, demo: Trajectory, xy: np.ndarray, steps: np.ndarray) -> None:
+        if len(steps):
+            self.dots.append(xy[steps])
+            self.dot_labels += [f"demo {demo.id} step {int(s)}" for s in steps]
 
 
 class _Strips:
