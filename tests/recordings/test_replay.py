@@ -33,9 +33,7 @@ from components.types import (  # noqa: E402
     Trajectory,
     Verdict,
 )
-from harness.cli import main as cli_main  # noqa: E402
 from recordings import replay, replay_scene  # noqa: E402
-from recordings.errors import RecordingError  # noqa: E402
 from recordings.reader import open_recording  # noqa: E402
 from recordings.writer import RecordingWriter  # noqa: E402
 
@@ -84,9 +82,86 @@ def _frechet(traj_id: int, partition: int) -> float:
     return round(4.0 + 0.5 * partition + 0.1 * (traj_id % 10), 6)
 
 
-@pytest.fixture(scope="module")
-def run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    root = tmp_path_factory.mktemp("replay")
+def _write_round(
+    w: RecordingWriter, r: int, demo_mods: dict[int, list[int]]
+) -> dict[tuple[int, int], Trajectory]:
+    """Round ``r`` of the module's recording: its demonstrations, modifications, decisions,
+    evaluation episodes and outcome. Returns the demonstrations by (round, id)."""
+    demos: dict[tuple[int, int], Trajectory] = {}
+    for traj_id, steps in demo_mods.items():
+        demo = _demo(traj_id, seed=traj_id % 2)
+        demos[(r, traj_id)] = demo
+        w.write_demo(demo, match=MATCH, round=r)
+        if steps:
+            k = len(steps)
+            w.write_modification(
+                Modification(
+                    traj_id=traj_id,
+                    attack="reward-gradient",
+                    steps=steps,
+                    src_steps=[-1] * k,
+                    old_acts=demo.acts[steps],
+                    new_acts=(demo.acts[steps] + 1) % 4,
+                    sigma=OUTCOMES[r]["sigma"],
+                    n_flips=k,
+                    cost=float(k),
+                ),
+                match=MATCH,
+                round=r,
+            )
+        for i, (start, stop) in enumerate(BOUNDS):
+            verdict = _verdict(traj_id, i)
+            w.write_decision(
+                PartitionDecision(
+                    round=r,
+                    traj_id=traj_id,
+                    partition=i,
+                    start=start,
+                    stop=stop,
+                    occupancy=_occupancy(traj_id, i),
+                    frechet=_frechet(traj_id, i),
+                    o_thr=OUTCOMES[r]["o_thr"],
+                    f_thr=OUTCOMES[r]["f_thr"],
+                    verdict=verdict,
+                    beta=0.0 if verdict is Verdict.REJECT else 1.0,
+                    match=MATCH,
+                )
+            )
+    for k, length in enumerate(EVAL_LENGTHS[r]):
+        p = np.arange(length + 1, dtype=np.float32)
+        w.write_eval_episode(
+            EvalEpisode(
+                match=MATCH,
+                round=r,
+                learner="defended",
+                seed=100 + k,
+                ret=10.0 * k,
+                length=length,
+                x=0.02 * p,
+                y=1.0 - p / (length + 1),
+            )
+        )
+    o = OUTCOMES[r]
+    w.write_round(
+        RoundOutcome(
+            match=MATCH,
+            round=r,
+            sigma=o["sigma"],
+            o_thr=o["o_thr"],
+            f_thr=o["f_thr"],
+            n_demos=3,
+            n_modified=sum(bool(s) for s in demo_mods.values()),
+            n_modified_accepted=1,
+            winner=o["winner"],
+            mean_reward=o["mean_reward"],
+        )
+    )
+    return demos
+
+
+def write_run(root: Path) -> dict[str, Any]:
+    """The module's recording ``root/run.mcap`` and its default replay ``root/run.rrd``:
+    ``mcap``, ``rrd``, ``demos`` (by (round, id)) and ``rows`` (:func:`_load`)."""
     mcap = root / "run.mcap"
     demos: dict[tuple[int, int], Trajectory] = {}
     with RecordingWriter(mcap, config={"test": "replay", "n_partitions": N}) as w:
@@ -94,74 +169,7 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
             MatchEvent(match=MATCH, event="start", expert="a", learner="defended", seed=1)
         )
         for r, demo_mods in MODIFIED.items():
-            for traj_id, steps in demo_mods.items():
-                demo = _demo(traj_id, seed=traj_id % 2)
-                demos[(r, traj_id)] = demo
-                w.write_demo(demo, match=MATCH, round=r)
-                if steps:
-                    k = len(steps)
-                    w.write_modification(
-                        Modification(
-                            traj_id=traj_id,
-                            attack="reward-gradient",
-                            steps=steps,
-                            src_steps=[-1] * k,
-                            old_acts=demo.acts[steps],
-                            new_acts=(demo.acts[steps] + 1) % 4,
-                            sigma=OUTCOMES[r]["sigma"],
-                            n_flips=k,
-                            cost=float(k),
-                        ),
-                        match=MATCH,
-                        round=r,
-                    )
-                for i, (start, stop) in enumerate(BOUNDS):
-                    verdict = _verdict(traj_id, i)
-                    w.write_decision(
-                        PartitionDecision(
-                            round=r,
-                            traj_id=traj_id,
-                            partition=i,
-                            start=start,
-                            stop=stop,
-                            occupancy=_occupancy(traj_id, i),
-                            frechet=_frechet(traj_id, i),
-                            o_thr=OUTCOMES[r]["o_thr"],
-                            f_thr=OUTCOMES[r]["f_thr"],
-                            verdict=verdict,
-                            beta=0.0 if verdict is Verdict.REJECT else 1.0,
-                            match=MATCH,
-                        )
-                    )
-            for k, length in enumerate(EVAL_LENGTHS[r]):
-                p = np.arange(length + 1, dtype=np.float32)
-                w.write_eval_episode(
-                    EvalEpisode(
-                        match=MATCH,
-                        round=r,
-                        learner="defended",
-                        seed=100 + k,
-                        ret=10.0 * k,
-                        length=length,
-                        x=0.02 * p,
-                        y=1.0 - p / (length + 1),
-                    )
-                )
-            o = OUTCOMES[r]
-            w.write_round(
-                RoundOutcome(
-                    match=MATCH,
-                    round=r,
-                    sigma=o["sigma"],
-                    o_thr=o["o_thr"],
-                    f_thr=o["f_thr"],
-                    n_demos=3,
-                    n_modified=sum(bool(s) for s in demo_mods.values()),
-                    n_modified_accepted=1,
-                    winner=o["winner"],
-                    mean_reward=o["mean_reward"],
-                )
-            )
+            demos.update(_write_round(w, r, demo_mods))
         w.write_match_event(
             MatchEvent(
                 match=MATCH, event="end", expert="a", learner="defended", seed=1, status="ok"
@@ -169,6 +177,11 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
         )
     rrd = replay.replay_to_rrd(mcap, progress=False)
     return {"mcap": mcap, "rrd": rrd, "demos": demos, "rows": _load(rrd)}
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    return write_run(tmp_path_factory.mktemp("replay"))
 
 
 CLEAR = "#clear"
@@ -471,114 +484,3 @@ def test_decision_log_one_readable_line_per_decision(run):
     levels = {row["TextLog:level"][0] for row in rows[f"/log/{MPART}"]}
     assert levels == {"INFO", "WARN"}
     assert any("round 2: learner wins" in ln for ln in lines)
-
-
-# -- filters, safety, errors ---------------------------------------------------------------
-
-
-def test_filters_select_round_and_trajectory(run, tmp_path):
-    out = replay.replay_to_rrd(run["mcap"], tmp_path / "r2.rrd", round=2, progress=False)
-    rows = _load(out)
-    assert not any("/round/1/" in p for p in rows)
-    assert (20, 2) in _partitions(rows, 2)
-    assert set(_series(rows, f"/stats/game/{MPART}/sigma_adv")) == {2}
-
-    out = replay.replay_to_rrd(run["mcap"], tmp_path / "t10.rrd", trajectory=10, progress=False)
-    rows = _load(out)
-    assert [p for p in rows if p.endswith("/partitions")] == [f"/match/{MPART}/round/1/partitions"]
-    assert {traj_id for traj_id, _ in _partitions(rows, 1)} == {10}
-    assert _one(rows, f"/match/{MPART}/round/1/demos")["traj_id"] == [10]
-
-    with pytest.raises(RecordingError, match="no match 'nope' in the recording"):
-        replay.replay_to_rrd(run["mcap"], tmp_path / "none.rrd", match="nope")
-    assert not (tmp_path / "none.rrd").exists()
-    with pytest.raises(RecordingError, match="nothing to replay for match m/0 x, round 9"):
-        replay.replay_to_rrd(run["mcap"], tmp_path / "none.rrd", match=MATCH, round=9)
-    assert not (tmp_path / "none.rrd").exists()
-    assert [p.name for p in tmp_path.iterdir() if p.name.endswith(".partial")] == []
-
-
-def test_spawn_without_display_is_a_one_line_error(run, tmp_path, monkeypatch):
-    monkeypatch.delenv("DISPLAY", raising=False)
-    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    with pytest.raises(ValueError, match="no display") as info:
-        replay.replay_to_rrd(run["mcap"], tmp_path / "s.rrd", spawn=True)
-    assert "\n" not in str(info.value)
-    assert not (tmp_path / "s.rrd").exists()
-
-
-def _cli(capsys, *argv: str) -> tuple[int, str, str]:
-    code = cli_main(["replay", *argv])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def test_cli_writes_and_refuses_to_overwrite(run, tmp_path, capsys):
-    out = tmp_path / "cli.rrd"
-    code, stdout, _ = _cli(capsys, str(run["mcap"]), "--out", str(out), "-q")
-    assert code == 0 and out.is_file() and stdout == ""
-    out.write_bytes(b"keep me")
-    code, _, err = _cli(capsys, str(run["mcap"]), "--out", str(out), "-q")
-    assert code == 2
-    assert err.startswith("lfd-arena: error: ") and err.count("\n") == 1
-    assert "--overwrite" in err
-    assert out.read_bytes() == b"keep me"
-    code, stdout, _ = _cli(capsys, str(run["mcap"]), "--out", str(out), "--overwrite")
-    assert code == 0 and "wrote" in stdout
-    assert RrdReader(out).recordings()
-
-
-@pytest.mark.parametrize("kind", ["missing", "not-mcap", "truncated"])
-def test_cli_bad_input_is_one_line_and_exit_2(run, tmp_path, capsys, kind):
-    src = tmp_path / "bad.mcap"
-    if kind == "not-mcap":
-        src.write_text("hello, not an mcap file\n")
-    elif kind == "truncated":
-        src.write_bytes(run["mcap"].read_bytes()[:2000])
-    code, _, err = _cli(capsys, str(src), "--out", str(tmp_path / "bad.rrd"))
-    assert code == 2
-    assert err.startswith("lfd-arena: error: ") and err.count("\n") == 1, err
-    assert str(src) in err
-    assert not (tmp_path / "bad.rrd").exists()
-
-
-def test_demonstrations_without_decisions_are_whole_paths_colored_by_ground_truth(tmp_path):
-    """A round like a sweep point of the ``no-defence`` variant alone (plain BC): demonstrations,
-    one of them modified, and no decision."""
-    mcap = tmp_path / "undecided.mcap"
-    modified = {1: [2, 7], 2: []}
-    demos = {i: _demo(i, seed=0) for i in modified}
-    with RecordingWriter(mcap, config={"test": "undecided"}) as w:
-        for traj_id, demo in demos.items():
-            w.write_demo(demo, match="nd", round=1)
-            if steps := modified[traj_id]:
-                w.write_modification(
-                    Modification(
-                        traj_id=traj_id,
-                        attack="reward-gradient",
-                        steps=steps,
-                        src_steps=[-1] * len(steps),
-                        old_acts=demo.acts[steps],
-                        new_acts=(demo.acts[steps] + 1) % 4,
-                        sigma=0.5,
-                        n_flips=len(steps),
-                        cost=1.0,
-                    ),
-                    match="nd",
-                    round=1,
-                )
-    rows = _load(replay.replay_to_rrd(mcap, progress=False))
-    assert "/match/nd/round/1/partitions" not in rows
-    assert "/match/nd/round/1/verdicts" not in rows
-    paths = _one(rows, "/match/nd/round/1/paths")
-    assert [_rgb(c) for c in paths["LineStrips2D:colors"]] == [
-        replay_scene.ADVERSARIAL_COLOR,
-        replay_scene.CLEAN_COLOR,
-    ]
-    assert paths["LineStrips2D:radii"] == [replay_scene.UNDECIDED_RADIUS] * 2
-    for strip, demo in zip(paths["LineStrips2D:strips"], demos.values(), strict=True):
-        np.testing.assert_allclose(strip, _world(demo.obs[:, 0], demo.obs[:, 1]), rtol=1e-5)
-    dots = _one(rows, "/match/nd/round/1/modified_steps")
-    xy = _world(demos[1].obs[:, 0], demos[1].obs[:, 1])
-    np.testing.assert_allclose(dots["Points2D:positions"], xy[[2, 7]], rtol=1e-5)
-    assert dots["Points2D:labels"] == ["demo 1 step 2", "demo 1 step 7"]
