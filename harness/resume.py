@@ -36,6 +36,7 @@ from typing import Any
 
 from components.strategies import RENAMED_LEARNER_STRATEGIES
 from components.types import PartitionDecision, RoundOutcome, Trajectory
+from recordings.convert import copy_entry
 from recordings.errors import RecordingError
 from recordings.reader import open_recording
 from recordings.recovery import recover
@@ -233,12 +234,14 @@ def _kept(entry, keep: set[tuple[str, int]], ended: set[str]) -> bool:
 
 
 def copy_kept(source: Path, writer, keep: set[tuple[str, int]], ended: set[str]) -> int:
-    """Copy the kept messages of ``source`` into ``writer`` unchanged; returns how many."""
+    """Copy the kept messages of ``source`` into ``writer`` unchanged (a reference to a match
+    that is not kept written again, :func:`~recordings.convert.copy_entry`);
+    returns how many."""
     n = 0
     with open_recording(source) as rec:
         for entry, data in rec.encoded_entries():
             if _kept(entry, keep, ended):
-                writer.write_encoded(entry.topic, data)
+                copy_entry(writer, entry, data)
                 n += 1
     writer.flush()
     return n

@@ -19,6 +19,7 @@ from typing import Any
 
 from components.referee import referee
 from components.types import EvalEpisode, MatchEvent, Modification, RoundOutcome, Trajectory
+from recordings.convert import copy_entry
 from recordings.reader import open_recording
 from recordings.writer import RecordingWriter
 
@@ -95,7 +96,7 @@ class SweepRecorder:
             )
         )
         for t in demos:
-            w.write_demo(t, match=match)
+            w.write_demo(t, match=match, pool=seed_match_id(seed))
         for m in mods:
             w.write_modification(m, match=match)
         by_name = {res["learner"]: res for res in results}
@@ -211,8 +212,8 @@ def copy_complete(
                 n_p = sum(1 for e, _ in buf if e.role == "pool")
                 n_t = sum(1 for e, _ in buf if e.role == "trusted")
                 if n_p == n_pool and n_t == n_trusted and len(buf) == n_pool + n_trusted:
-                    for _, d in buf:
-                        writer.write_encoded("/pool/clean", d)
+                    for e, d in buf:
+                        copy_entry(writer, e, d)
                     seed = _seed_of(entry.match)
                     if seed is not None:
                         kept_seeds.add(seed)
@@ -235,7 +236,7 @@ def copy_complete(
                 if start is None or outcome is None or start.seed not in kept_seeds:
                     continue
                 for e, d in buf:
-                    writer.write_encoded(e.topic, d)
+                    copy_entry(writer, e, d)
                 on_point(_kept_point(start, outcome, buf, trusted[int(start.seed)]))
     writer.flush()
     return kept_seeds

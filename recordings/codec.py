@@ -23,9 +23,11 @@ from components.types import (
     Trajectory,
     Verdict,
 )
+from recordings.arrays import pack_columns, unpack_columns
+from recordings.delta import Delta, TrajectoryRef
 from recordings.errors import RecordingError
 from recordings.records import Entry, EvalEpisode, MatchEvent
-from recordings.schema import SCHEMA_VERSION, message_class
+from recordings.schema import READABLE_VERSIONS, SCHEMA_VERSION, message_class, supported_versions
 
 __all__ = [
     "DECODABLE",
@@ -38,6 +40,7 @@ __all__ = [
     "encode_modification",
     "encode_round",
     "encode_trajectory",
+    "version_of",
 ]
 
 ROLES = ("pool", "trusted", "demo")
@@ -73,9 +76,41 @@ def _build(cls: Any, what: str, **fields: Any) -> Any:
         raise RecordingError(f"cannot encode {what}: {exc}") from exc
 
 
-def encode_trajectory(traj: Trajectory, *, role: str, match: str, round: int) -> bytes:
+def encode_trajectory(
+    traj: Trajectory,
+    *,
+    role: str,
+    match: str,
+    round: int,
+    ref_match: str | None = None,
+    delta: Delta | None = None,
+    plain: bool = False,
+) -> bytes:
+    """A trajectory, whole; or, given ``ref_match``, as a reference to trajectory
+    ``traj.id`` of that match on ``/pool/clean`` with ``delta`` applied (None: an exact
+    copy). The caller vouches that the reference resolves to ``traj``. Whole, its states
+    are delta-coded (:mod:`recordings.arrays`), or raw with ``plain`` (as version 1)."""
     if role not in ROLES:
         raise RecordingError(f"role must be one of {ROLES}, got {role!r}")
+    if ref_match is None:
+        states = "obs_f32" if plain else "obs_delta_f32"
+        arrays: dict[str, Any] = {
+            states: _raw(traj.obs, "<f4") if plain else pack_columns(traj.obs),
+            "acts_u8": _raw(traj.acts, "u1"),
+            "rews_f32": _raw(traj.rews, "<f4"),
+        }
+    else:
+        d = delta or Delta.empty(traj.obs.shape[1])
+        arrays = {
+            "ref": True,
+            "ref_match": ref_match,
+            "obs_rows": d.obs_rows.tolist(),
+            "obs_rows_f32": _raw(d.obs, "<f4"),
+            "act_steps": d.act_steps.tolist(),
+            "act_steps_u8": _raw(d.acts, "u1"),
+            "rew_steps": d.rew_steps.tolist(),
+            "rew_steps_f32": _raw(d.rews, "<f4"),
+        }
     msg = _build(
         _Traj,
         f"trajectory {traj.id}",
@@ -87,10 +122,8 @@ def encode_trajectory(traj: Trajectory, *, role: str, match: str, round: int) ->
         source=traj.source,
         terminated=traj.terminated,
         n_steps=len(traj.acts),
-        obs_f32=_raw(traj.obs, "<f4"),
-        acts_u8=_raw(traj.acts, "u1"),
-        rews_f32=_raw(traj.rews, "<f4"),
         ret=traj.ret,
+        **arrays,
     )
     return _serialize(msg)
 
@@ -163,7 +196,14 @@ def encode_round(out: RoundOutcome) -> bytes:
     return _serialize(msg)
 
 
-def encode_eval_episode(ep: EvalEpisode) -> bytes:
+def encode_eval_episode(ep: EvalEpisode, *, plain: bool = False) -> bytes:
+    """An evaluation episode; its path delta-coded (:mod:`recordings.arrays`), or raw
+    with ``plain`` (as version 1)."""
+    path = (
+        {"x_f32": _raw(ep.x, "<f4"), "y_f32": _raw(ep.y, "<f4")}
+        if plain
+        else {"x_delta_f32": pack_columns(ep.x), "y_delta_f32": pack_columns(ep.y)}
+    )
     msg = _build(
         _Ep,
         "evaluation episode",
@@ -173,8 +213,7 @@ def encode_eval_episode(ep: EvalEpisode) -> bytes:
         seed=ep.seed,
         ret=ep.ret,
         length=ep.length,
-        x_f32=_raw(ep.x, "<f4"),
-        y_f32=_raw(ep.y, "<f4"),
+        **path,
     )
     return _serialize(msg)
 
@@ -219,17 +258,57 @@ def encode_match_event(ev: MatchEvent) -> bytes:
 # --- decoding -------------------------------------------------------------------------
 
 
+def _floats(m: Any, name: str, size: int | None, cols: int) -> np.ndarray:
+    """Float32 field ``name`` of ``m``, raw (``NAME_f32``) or delta-coded
+    (``NAME_delta_f32``); ``size``: the number of values expected (None: any)."""
+    raw, coded = getattr(m, f"{name}_f32"), getattr(m, f"{name}_delta_f32")
+    if raw and coded:
+        raise RecordingError(f"both {name}_f32 and {name}_delta_f32 are set")
+    if not coded:
+        values = _array(raw, "<f4", f"{name}_f32")
+    else:
+        n = len(coded) // 4 if size is None else size
+        try:
+            values = unpack_columns(coded, n // cols, cols).ravel()
+        except ValueError as exc:
+            raise RecordingError(f"{name}_delta_f32: {exc}") from None
+    if size is not None and values.size != size:
+        raise RecordingError(f"{name}_f32 holds {values.size} values, expected {size}")
+    return values
+
+
+def _dec_reference(m: Any) -> TrajectoryRef:
+    if m.obs_f32 or m.obs_delta_f32 or m.acts_u8 or m.rews_f32:
+        raise RecordingError("a reference holds arrays of its own")
+    return TrajectoryRef(
+        ref_match=str(m.ref_match),
+        id=int(m.id),
+        seed=int(m.seed),
+        source=str(m.source),
+        terminated=bool(m.terminated),
+        n_steps=int(m.n_steps),
+        delta=Delta(
+            obs_rows=np.array(m.obs_rows, dtype=np.int64),
+            obs=_array(m.obs_rows_f32, "<f4", "obs_rows_f32"),
+            act_steps=np.array(m.act_steps, dtype=np.int64),
+            acts=_array(m.act_steps_u8, "u1", "act_steps_u8").astype(np.int64),
+            rew_steps=np.array(m.rew_steps, dtype=np.int64),
+            rews=_array(m.rew_steps_f32, "<f4", "rew_steps_f32"),
+        ),
+    )
+
+
 def _dec_trajectory(m: Any) -> tuple[Any, dict[str, Any]]:
+    if m.role not in ROLES:
+        raise RecordingError(f"unknown trajectory role {m.role!r}")
+    if m.ref:
+        return _dec_reference(m), {"role": m.role}
     n = int(m.n_steps)
-    obs = _array(m.obs_f32, "<f4", "obs_f32")
-    if obs.size != (n + 1) * OBS_DIM:
-        raise RecordingError(f"obs_f32 holds {obs.size} values, expected ({n} + 1) x {OBS_DIM}")
+    obs = _floats(m, "obs", (n + 1) * OBS_DIM, OBS_DIM)
     acts = _array(m.acts_u8, "u1", "acts_u8")
     rews = _array(m.rews_f32, "<f4", "rews_f32")
     if len(acts) != n or len(rews) != n:
         raise RecordingError(f"acts/rews hold {len(acts)}/{len(rews)} values, expected {n}")
-    if m.role not in ROLES:
-        raise RecordingError(f"unknown trajectory role {m.role!r}")
     traj = Trajectory(
         obs=obs.reshape(n + 1, OBS_DIM),
         acts=acts,
@@ -311,8 +390,8 @@ def _dec_eval_episode(m: Any) -> tuple[Any, dict[str, Any]]:
         seed=m.seed,
         ret=m.ret,
         length=m.length,
-        x=_array(m.x_f32, "<f4", "x_f32"),
-        y=_array(m.y_f32, "<f4", "y_f32"),
+        x=_floats(m, "x", None, 1),
+        y=_floats(m, "y", None, 1),
     )
     return ep, {"learner": m.learner}
 
@@ -358,6 +437,14 @@ _DECODERS: dict[str, tuple[Any, Callable[[Any], tuple[Any, dict[str, Any]]]]] = 
 DECODABLE = frozenset(_DECODERS)
 
 
+def version_of(type_name: str, data: bytes) -> int:
+    """The schema version a message of short type ``type_name`` carries (field 1)."""
+    try:
+        return int(_DECODERS[type_name][0].FromString(data).schema_version)
+    except DecodeError as exc:
+        raise RecordingError(f"corrupt lfd_arena.{type_name} message: {exc}") from exc
+
+
 def decode(type_name: str, data: bytes, *, topic: str, log_time: int, sequence: int) -> Entry:
     """Decode one message of short type ``type_name``; any problem is a RecordingError."""
     cls, build = _DECODERS[type_name]
@@ -366,11 +453,13 @@ def decode(type_name: str, data: bytes, *, topic: str, log_time: int, sequence: 
         msg = cls.FromString(data)
     except DecodeError as exc:
         raise RecordingError(f"corrupt {where}: {exc}") from exc
-    if msg.schema_version != SCHEMA_VERSION:
+    if msg.schema_version not in READABLE_VERSIONS:
         raise RecordingError(
             f"unknown schema version {msg.schema_version} in {where} (lfd_arena.{type_name}); "
-            f"this reader supports version {SCHEMA_VERSION}"
+            f"this reader supports {supported_versions()}"
         )
+    if msg.schema_version < 2 and type_name == "Trajectory" and msg.ref:
+        raise RecordingError(f"corrupt {where}: a version 1 message cannot be a reference")
     try:
         record, ctx = build(msg)
     except RecordingError as exc:

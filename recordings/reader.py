@@ -36,58 +36,25 @@ from components.types import EvalStats, Modification, PartitionDecision, RoundOu
 from recordings import codec
 from recordings._chunks import chunk_records
 from recordings._io import StrictStream, load_bytes
+from recordings._resolve import References
 from recordings.errors import RecordingError
 from recordings.records import Entry, EvalEpisode, MatchEvent
-from recordings.schema import PACKAGE, SCHEMA_VERSION, TOPIC_TYPES, TOPICS, message_class
+from recordings.schema import (
+    PACKAGE,
+    READABLE_VERSIONS,
+    SCHEMA_VERSION,
+    TOPIC_TYPES,
+    TOPICS,
+    message_class,
+    supported_versions,
+)
+from recordings.summary import MatchSummary, RecordingSummary, match_summaries
 from recordings.writer import FORMAT_METADATA, RUN_METADATA
 
 __all__ = ["MatchSummary", "Recording", "RecordingSummary", "open_recording"]
 
 _PREFIX = PACKAGE + "."
-
-
-@dataclasses.dataclass(frozen=True)
-class MatchSummary:
-    match: str
-    expert: str
-    learner: str
-    seed: int | None
-    status: str
-    """Status of the last ``/matches`` event ('' when the match has none)."""
-    rounds: int
-    expert_wins: int
-    learner_wins: int
-    last_mean_reward: float | None
-    """``mean_reward`` of the match's last round."""
-
-
-@dataclasses.dataclass(frozen=True)
-class RecordingSummary:
-    path: str
-    size_bytes: int
-    library: str
-    format_version: str
-    messages: dict[str, int]
-    """Messages per topic, every topic of the file (also foreign ones)."""
-    start_ns: int | None
-    end_ns: int | None
-    chunks: int
-    matches: tuple[MatchSummary, ...]
-    metadata_names: tuple[str, ...]
-
-    @property
-    def total_messages(self) -> int:
-        return sum(self.messages.values())
-
-    @property
-    def rounds(self) -> int:
-        return sum(m.rounds for m in self.matches)
-
-    @property
-    def duration_s(self) -> float:
-        if self.start_ns is None or self.end_ns is None:
-            return 0.0
-        return (self.end_ns - self.start_ns) / 1e9
+_READABLE = frozenset(str(v) for v in READABLE_VERSIONS)
 
 
 @dataclasses.dataclass
@@ -113,6 +80,7 @@ class Recording:
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
         self._loaded = load_bytes(self.path)
+        self._references = References(self._pool_entries, str(self.path))
         try:
             self._scan()
             self._check_lfd_arena()
@@ -228,10 +196,10 @@ class Recording:
                 f"(written by {self.library!r}; topics: {shown or 'none'})"
             )
         fmt = meta.get(FORMAT_METADATA, {}).get("format_version")
-        if fmt is not None and fmt != str(SCHEMA_VERSION):
+        if fmt is not None and fmt not in _READABLE:
             raise RecordingError(
                 f"{self.path}: unknown recording format version {fmt!r}; this reader supports "
-                f"version {SCHEMA_VERSION} (upgrade lfd-arena)"
+                f"{supported_versions()} (upgrade lfd-arena)"
             )
         self.format_version = fmt or str(SCHEMA_VERSION)
         self._types: dict[int, str] = {}
@@ -247,10 +215,10 @@ class Recording:
                     f"messages {ch.message_encoding!r}"
                 )
             version = ch.metadata.get("schema_version")
-            if version is not None and version != str(SCHEMA_VERSION):
+            if version is not None and version not in _READABLE:
                 raise RecordingError(
-                    f"{where}: unknown schema version {version!r}; this reader supports version "
-                    f"{SCHEMA_VERSION} (upgrade lfd-arena)"
+                    f"{where}: unknown schema version {version!r}; this reader supports "
+                    f"{supported_versions()} (upgrade lfd-arena)"
                 )
             if short not in codec.DECODABLE:
                 continue  # a type this reader does not know: counted, never decoded
@@ -262,10 +230,10 @@ class Recording:
                     got = message_class(short).FromString(first.data).schema_version
                 except Exception as exc:
                     raise RecordingError(f"{where}: corrupt message: {_one_line(exc)}") from None
-                if got != SCHEMA_VERSION:
+                if got not in READABLE_VERSIONS:
                     raise RecordingError(
                         f"{where}: unknown schema version {got} in its messages; this reader "
-                        f"supports version {SCHEMA_VERSION} (upgrade lfd-arena)"
+                        f"supports {supported_versions()} (upgrade lfd-arena)"
                     )
             self._types[cid] = short
 
@@ -347,7 +315,7 @@ class Recording:
                 if isinstance(rec, Message) and rec.channel_id in wanted:
                     yield self._channels[rec.channel_id], rec
 
-    def _decoded(self, topics: Iterable[str] | None) -> Iterator[tuple[Entry, Message]]:
+    def _decoded_raw(self, topics: Iterable[str] | None) -> Iterator[tuple[Entry, Message]]:
         for ch, msg in self._messages(topics):
             try:
                 entry = codec.decode(
@@ -360,6 +328,15 @@ class Recording:
             except RecordingError as exc:
                 raise RecordingError(f"{self.path}: {exc}") from None
             yield entry, msg
+
+    def _decoded(self, topics: Iterable[str] | None) -> Iterator[tuple[Entry, Message]]:
+        """Decoded messages, references resolved (:mod:`recordings.delta`)."""
+        for entry, msg in self._decoded_raw(topics):
+            yield self._references.entry(entry), msg
+
+    def _pool_entries(self) -> Iterator[Entry]:
+        for entry, _ in self._decoded_raw(["/pool/clean"]):
+            yield entry
 
     def entries(
         self,
@@ -443,48 +420,7 @@ class Recording:
     # -- summary ------------------------------------------------------------------------
 
     def summary(self) -> RecordingSummary:
-        info: dict[str, dict[str, Any]] = {}
-
-        def slot(match: str) -> dict[str, Any]:
-            return info.setdefault(
-                match,
-                {
-                    "expert": "",
-                    "learner": "",
-                    "seed": None,
-                    "status": "",
-                    "rounds": 0,
-                    "expert_wins": 0,
-                    "learner_wins": 0,
-                    "last": None,
-                },
-            )
-
-        for ev in self.match_events():
-            s = slot(ev.match)
-            s["expert"] = ev.expert or s["expert"]
-            s["learner"] = ev.learner or s["learner"]
-            s["seed"] = ev.seed
-            s["status"] = ev.status or ev.event
-        for out in self.rounds():
-            s = slot(out.match)
-            s["rounds"] += 1
-            s[f"{out.winner}_wins"] += 1
-            s["last"] = out.mean_reward
-        matches = tuple(
-            MatchSummary(
-                match=m,
-                expert=s["expert"],
-                learner=s["learner"],
-                seed=s["seed"],
-                status=s["status"],
-                rounds=s["rounds"],
-                expert_wins=s["expert_wins"],
-                learner_wins=s["learner_wins"],
-                last_mean_reward=s["last"],
-            )
-            for m, s in info.items()
-        )
+        """What the file holds: sizes, versions, messages per topic, one line per match."""
         return RecordingSummary(
             path=str(self.path),
             size_bytes=self.size_bytes,
@@ -494,7 +430,7 @@ class Recording:
             start_ns=self._start_ns,
             end_ns=self._end_ns,
             chunks=sum(isinstance(i, _ChunkRef) for i in self._items),
-            matches=matches,
+            matches=match_summaries(self.match_events(), self.rounds()),
             metadata_names=tuple(dict.fromkeys(name for name, _ in self._metadata)),
         )
 

@@ -27,6 +27,10 @@ Record = (
     | EvalEpisode
     | MatchEvent
 )
+"""What a message decodes to. (:func:`recordings.codec.decode` also gives a
+:class:`~recordings.delta.TrajectoryRef` for a reference, which a
+:class:`~recordings.reader.Recording` resolves to the :class:`~components.types.Trajectory`
+it stands for before handing it out.)"""
 
 
 @dataclasses.dataclass(frozen=True)

@@ -23,6 +23,7 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 __all__ = [
     "MESSAGE_TYPES",
     "PACKAGE",
+    "READABLE_VERSIONS",
     "SCHEMA_VERSION",
     "TOPICS",
     "TOPIC_TYPES",
@@ -30,10 +31,14 @@ __all__ = [
     "message_class",
     "proto_file",
     "schema_name",
+    "supported_versions",
 ]
 
-SCHEMA_VERSION = 1
-"""Version of the schemas below. A reader refuses any other version."""
+SCHEMA_VERSION = 2
+"""Version of the schemas below, the one a writer writes. Version 2 added references
+(:mod:`recordings.delta`): a ``Trajectory`` with ``ref`` set holds no arrays of its own."""
+READABLE_VERSIONS: tuple[int, ...] = (1, 2)
+"""The versions a reader decodes (a version 1 file has no references); it refuses others."""
 PACKAGE = "lfd_arena"
 
 _F = descriptor_pb2.FieldDescriptorProto
@@ -66,6 +71,16 @@ _MESSAGES: dict[str, list[tuple[str, str, bool]]] = {
         ("acts_u8", "bytes", False),
         ("rews_f32", "bytes", False),
         ("ret", "double", False),
+        # format version 2: a reference to trajectory ``id`` of ``ref_match`` on /pool/clean
+        ("ref", "bool", False),
+        ("ref_match", "string", False),
+        ("obs_rows", "sint64", True),
+        ("obs_rows_f32", "bytes", False),
+        ("act_steps", "sint64", True),
+        ("act_steps_u8", "bytes", False),
+        ("rew_steps", "sint64", True),
+        ("rew_steps_f32", "bytes", False),
+        ("obs_delta_f32", "bytes", False),
     ],
     "Modification": [
         *_COMMON,
@@ -119,6 +134,9 @@ _MESSAGES: dict[str, list[tuple[str, str, bool]]] = {
         ("length", "int64", False),
         ("x_f32", "bytes", False),
         ("y_f32", "bytes", False),
+        # format version 2: the path as delta-coded byte planes (recordings.arrays)
+        ("x_delta_f32", "bytes", False),
+        ("y_delta_f32", "bytes", False),
     ],
     "EvalStats": [
         *_COMMON,
@@ -199,6 +217,12 @@ _FDS_BYTES = {
     short: descriptor_pb2.FileDescriptorSet(file=[fdp]).SerializeToString()
     for short, fdp in _FILES.items()
 }
+
+
+def supported_versions() -> str:
+    """``versions 1 and 2``: the readable versions, for error messages."""
+    *head, last = (str(v) for v in READABLE_VERSIONS)
+    return f"versions {', '.join(head)} and {last}" if head else f"version {last}"
 
 
 def schema_name(short: str) -> str:

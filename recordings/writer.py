@@ -20,7 +20,6 @@ so it holds every chunk flushed before the failure and then at most a cut-off re
 from __future__ import annotations
 
 import atexit
-import datetime as _dt
 import json
 import os
 import platform
@@ -29,66 +28,28 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Mapping
-from importlib import metadata as _im
 from pathlib import Path
 from types import FrameType, TracebackType
 from typing import Any
 
-from mcap.writer import LIBRARY_IDENTIFIER as _MCAP_LIBRARY
 from mcap.writer import CompressionType
 from mcap.writer import Writer as _McapWriter
 
 from components.types import EvalStats, Modification, PartitionDecision, RoundOutcome, Trajectory
 from recordings import codec
+from recordings.delta import CleanIndex, TrajectoryRef, delta_of, resolve
 from recordings.errors import RecordingError, RecordingWriteError
+from recordings.provenance import (
+    FORMAT_METADATA,
+    LIBRARY,
+    RUN_METADATA,
+    iso_time,
+    package_versions,
+)
 from recordings.records import EvalEpisode, MatchEvent
 from recordings.schema import SCHEMA_VERSION, TOPIC_TYPES, file_descriptor_set, schema_name
 
 __all__ = ["FORMAT_METADATA", "LIBRARY", "RUN_METADATA", "RecordingWriter", "package_versions"]
-
-
-def _lfd_version() -> str:
-    try:
-        return _im.version("lfd-arena")
-    except _im.PackageNotFoundError:
-        return "0+unknown"
-
-
-LIBRARY = f"lfd-arena/{_lfd_version()} {_MCAP_LIBRARY}"
-"""Written to the MCAP header's ``library`` field."""
-FORMAT_METADATA = "lfd_arena.format"
-"""Name of the metadata record that marks a file as an lfd-arena recording."""
-RUN_METADATA = "lfd_arena.run"
-"""Name of the metadata record with the run configuration and package versions."""
-
-_VERSIONED_PACKAGES = (
-    "lfd-arena",
-    "numpy",
-    "mcap",
-    "mcap-protobuf-support",
-    "protobuf",
-    "torch",
-    "ray",
-    "gymnasium",
-    "stable-baselines3",
-    "numba",
-    "rerun-sdk",
-)
-
-
-def package_versions(packages: Iterable[str] = _VERSIONED_PACKAGES) -> dict[str, str]:
-    """Installed versions (from package metadata, nothing is imported) and Python's."""
-    out = {"python": platform.python_version()}
-    for name in packages:
-        try:
-            out[name] = _im.version(name)
-        except _im.PackageNotFoundError:
-            continue
-    return out
-
-
-def _iso(ns: int) -> str:
-    return _dt.datetime.fromtimestamp(ns / 1e9, tz=_dt.UTC).isoformat(timespec="milliseconds")
 
 
 def _resource_errno(exc: OSError) -> bool:
@@ -117,6 +78,10 @@ class RecordingWriter:
     :param config: if given, written at once as the ``lfd_arena.run`` metadata record
         (see :meth:`write_run_config`).
     :param fsync: also ``os.fsync`` on every flush (survives power loss, not just a crash).
+    :param compact: write a copy of a clean trajectory, and a demonstration whose clean
+        original its match holds, as references (:mod:`recordings.delta`), and states and
+        paths delta-coded (:mod:`recordings.arrays`); False: every trajectory whole and every
+        array raw, as format version 1 did (what the format benchmark compares with).
 
     Use it as a context manager: leaving the block, also by an exception or Ctrl-C, calls
     :meth:`finish`, which writes the summary and footer; it is idempotent.
@@ -131,6 +96,7 @@ class RecordingWriter:
         chunk_size: int = 1 << 20,
         config: Mapping[str, Any] | None = None,
         fsync: bool = False,
+        compact: bool = True,
     ) -> None:
         if flush_every_messages is not None and flush_every_messages < 0:
             raise RecordingError(f"flush_every_messages must be >= 0, got {flush_every_messages}")
@@ -154,6 +120,8 @@ class RecordingWriter:
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._failed: OSError | None = None
+        self._compact = bool(compact)
+        self._clean = CleanIndex()
         try:
             self._fh = open(self._path, "wb")
         except OSError as exc:
@@ -178,7 +146,7 @@ class RecordingWriter:
                     "schema_version": str(SCHEMA_VERSION),
                     "message_encoding": "protobuf",
                     "schema_package": "lfd_arena",
-                    "created_at": _iso(self._started_ns),
+                    "created_at": iso_time(self._started_ns),
                     "library": LIBRARY,
                 },
             )
@@ -217,14 +185,32 @@ class RecordingWriter:
         on ``/pool/clean``. Returns the message's sequence number."""
         if role not in ("pool", "trusted"):
             raise RecordingError(f"role must be 'pool' or 'trusted', got {role!r}")
-        data = codec.encode_trajectory(traj, role=role, match=match, round=round)
+        owner = self._clean.remember(match, role, traj) if self._compact else None
+        data = codec.encode_trajectory(
+            traj, role=role, match=match, round=round, ref_match=owner, plain=not self._compact
+        )
         return self._emit("/pool/clean", data)
 
-    def write_demo(self, traj: Trajectory, *, match: str = "", round: int = 0) -> int:
-        """A demonstration as sent to the learner, on ``/demos``."""
-        return self._emit(
-            "/demos", codec.encode_trajectory(traj, role="demo", match=match, round=round)
+    def write_demo(
+        self, traj: Trajectory, *, match: str = "", round: int = 0, pool: str | None = None
+    ) -> int:
+        """A demonstration as sent to the learner, on ``/demos``. ``pool``: the match under
+        which its clean original was written (default ``match``); when that holds trajectory
+        ``traj.id``, the demonstration is written as a reference to it plus the rows that
+        differ, if that is smaller (:mod:`recordings.delta`)."""
+        pool = match if pool is None else pool
+        base = self._clean.get(pool, traj.id) if self._compact else None
+        delta = delta_of(base, traj) if base is not None else None
+        data = codec.encode_trajectory(
+            traj,
+            role="demo",
+            match=match,
+            round=round,
+            ref_match=pool if delta is not None else None,
+            delta=delta,
+            plain=not self._compact,
         )
+        return self._emit("/demos", data)
 
     def write_modification(self, mod: Modification, *, match: str = "", round: int = 0) -> int:
         """Ground truth of one modified demonstration, on ``/modifications``."""
@@ -243,8 +229,27 @@ class RecordingWriter:
         the lfd-arena topics; it is checked to decode first."""
         if topic not in TOPIC_TYPES:
             raise RecordingError(f"unknown topic {topic!r}")
-        codec.decode(TOPIC_TYPES[topic], data, topic=topic, log_time=0, sequence=0)
+        entry = codec.decode(TOPIC_TYPES[topic], data, topic=topic, log_time=0, sequence=0)
+        record = entry.record
+        if isinstance(record, TrajectoryRef):
+            base = self._clean.get(record.ref_match, record.id)
+            if base is None:
+                raise RecordingError(
+                    f"a reference to trajectory {record.id} of match {record.ref_match!r}, "
+                    "which this recording does not hold"
+                )
+            try:
+                record = resolve(base, record)
+            except ValueError as exc:
+                raise RecordingError(f"corrupt reference: {exc}") from None
+        if topic == "/pool/clean" and isinstance(record, Trajectory):
+            self._clean.remember(entry.match, entry.role, record)
         return self._emit(topic, bytes(data))
+
+    def holds(self, match: str, traj_id: int) -> bool:
+        """Whether a reference to trajectory ``traj_id`` of ``match`` resolves in this file
+        (a ``/pool/clean`` trajectory was written under that key)."""
+        return self._clean.get(match, traj_id) is not None
 
     def write_round(self, outcome: RoundOutcome) -> int:
         """The referee's outcome of one round, on ``/rounds``."""
@@ -254,7 +259,7 @@ class RecordingWriter:
         """One evaluation episode with the lander's x/y path, on ``/eval/episodes``."""
         if not isinstance(ep, EvalEpisode):
             raise RecordingError(f"expected an EvalEpisode, got {type(ep).__name__}")
-        return self._emit("/eval/episodes", codec.encode_eval_episode(ep))
+        return self._emit("/eval/episodes", codec.encode_eval_episode(ep, plain=not self._compact))
 
     def write_eval_stats(
         self, stats: EvalStats, *, match: str = "", round: int = 0, learner: str = ""
@@ -290,7 +295,7 @@ class RecordingWriter:
         record: dict[str, Any] = {
             "config": json.dumps(dict(config), sort_keys=True, default=str),
             "versions": json.dumps(package_versions(), sort_keys=True),
-            "started_at": _iso(self._started_ns),
+            "started_at": iso_time(self._started_ns),
             "argv": json.dumps(sys.argv),
             "host": platform.node(),
             "pid": str(os.getpid()),

@@ -21,12 +21,13 @@ from harness.cli import (
     sweep,
     tournament,
     train_expert,
+    upgrade,
 )
 from harness.cli.loopback import LOOPBACK_ENV, loopback_only
 
 __all__ = ["COMMANDS", "EXAMPLES", "LOOPBACK_ENV", "build_parser", "loopback_only", "main"]
 
-COMMANDS = (tournament, sweep, train_expert, audit, recover, replay, bench, regenerate)
+COMMANDS = (tournament, sweep, train_expert, audit, recover, upgrade, replay, bench, regenerate)
 """Every subcommand, in the order ``lfd-arena --help`` lists them: each module's
 ``register(subparsers)`` adds its parser and sets its handler as ``func``."""
 

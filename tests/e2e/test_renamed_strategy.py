@@ -37,6 +37,8 @@ def _as_before_the_rename(src, dst, ids: dict[str, str], rounds: int) -> None:
             for entry, data in rec.encoded_entries():
                 msg = message_class(TOPIC_TYPES[entry.topic]).FromString(data)
                 msg.match = ids.get(msg.match, msg.match)
+                if entry.topic in ("/pool/clean", "/demos") and msg.ref:  # what it refers to
+                    msg.ref_match = ids.get(msg.ref_match, msg.ref_match)
                 if "learner" in msg.DESCRIPTOR.fields_by_name and msg.learner == NEW:
                     msg.learner = OLD
                 w.write_encoded(entry.topic, msg.SerializeToString())

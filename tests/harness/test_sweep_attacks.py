@@ -125,7 +125,7 @@ def test_the_recording_is_what_was_estimated_before_the_run(every):
     path = Path(cfg.out) / "sweep.mcap"
     topics = {
         "/pool/clean": "trajectory",
-        "/demos": "trajectory",
+        "/demos": "demo",
         "/modifications": "modification",
         "/decisions": "decision",
         "/eval/episodes": "episode",

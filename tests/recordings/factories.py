@@ -117,7 +117,7 @@ def write_sample_run(
                     n_mod += 1
                 else:
                     demo = clean
-                w.write_demo(demo, match=m, round=r)
+                w.write_demo(demo, match=m, round=r, pool="")  # references to the pool
                 written.append(("/demos", demo, {"match": m, "round": r, "role": "demo"}))
                 if i in mods:
                     w.write_modification(mods[i], match=m, round=r)

@@ -20,7 +20,7 @@ from mcap.records import Channel, DataEnd, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from recordings.schema import TOPIC_TYPES, message_class
+from recordings.schema import SCHEMA_VERSION, TOPIC_TYPES, message_class
 
 __all__ = ["Hooks", "deterministic", "retype", "rewrite", "semantic_cases"]
 
@@ -86,6 +86,7 @@ def rewrite(
     return out.getvalue()
 
 
+_NEWER = SCHEMA_VERSION + 1  # a version no reader of this code knows
 _T0 = 1_700_000_000 * 10**9
 _FIXED = {  # what a recording says about when, where and with what it was written
     "lfd_arena.format": {"created_at": "2024-01-01T00:00:00+00:00", "library": "lfd-arena/fuzz"},
@@ -327,12 +328,15 @@ def semantic_cases() -> list[tuple[str, Hooks]]:
                 )
     for topic in TOPIC_TYPES:
         for index in (0, -1):
-            change = _proto(topic, {"schema_version": 2})
-            cases.append((f"{topic}[{index}]: schema version 2", _on(topic, index, change)))
+            change = _proto(topic, {"schema_version": _NEWER})
+            cases.append((f"{topic}[{index}]: schema version {_NEWER}", _on(topic, index, change)))
         cases.append((f"{topic}[0].match: invalid UTF-8", _on(topic, 0, _bad_utf8)))
         cases.append((f"{topic}[0]: truncated protobuf", _on(topic, 0, lambda d: d[: len(d) // 2])))
         cases.append(
-            (f"{topic}: channel schema_version 2", _channel(topic, meta={"schema_version": "2"}))
+            (
+                f"{topic}: channel schema_version {_NEWER}",
+                _channel(topic, meta={"schema_version": str(_NEWER)}),
+            )
         )
         cases.append((f"{topic}: channel encoding json", _channel(topic, encoding="json")))
     for topic, index, changes in _VALUE_CHANGES:
@@ -362,7 +366,7 @@ def _file_level_cases() -> list[tuple[str, Hooks]]:
         ),
         ("/rounds[0]: log time 2**64-1", _log_time("/rounds", 2**64 - 1)),
         ("/demos[0]: log time 2**63", _log_time("/demos", 2**63)),
-        ("format version 2", _meta("lfd_arena.format", "format_version", "2")),
+        (f"format version {_NEWER}", _meta("lfd_arena.format", "format_version", str(_NEWER))),
         ("format version ''", _meta("lfd_arena.format", "format_version", "")),
         ("run config not JSON", _meta(run, "config", "{not json")),
         ("run config a list", _meta(run, "config", "[1, 2]")),

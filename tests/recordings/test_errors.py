@@ -10,7 +10,7 @@ from mcap.writer import Writer as McapWriter
 
 from harness.cli import main
 from recordings import RecordingError, open_recording
-from recordings.schema import file_descriptor_set, message_class
+from recordings.schema import READABLE_VERSIONS, SCHEMA_VERSION, file_descriptor_set, message_class
 
 
 def _cli(capsys, *argv: str) -> tuple[int, str, str]:
@@ -88,16 +88,19 @@ def test_mcap_from_another_tool(tmp_path, capsys):
         open_recording(p)
 
 
+_NEWER = SCHEMA_VERSION + 1  # a version no reader of this code knows
+
+
 def test_unknown_schema_version_in_channel_metadata(tmp_path, capsys):
-    p = tmp_path / "v2.mcap"
-    _versioned(p, channel_version="2", message_version=2)
+    p = tmp_path / "newer.mcap"
+    _versioned(p, channel_version=str(_NEWER), message_version=_NEWER)
     _assert_one_line_error(capsys, p, "unknown schema version")
 
 
 def test_unknown_schema_version_in_messages_only(tmp_path, capsys):
-    p = tmp_path / "v2m.mcap"
-    _versioned(p, channel_version=None, message_version=2)
-    _assert_one_line_error(capsys, p, "unknown schema version 2")
+    p = tmp_path / "newer-m.mcap"
+    _versioned(p, channel_version=None, message_version=_NEWER)
+    _assert_one_line_error(capsys, p, f"unknown schema version {_NEWER}")
 
 
 def test_unknown_format_version(tmp_path, capsys):
@@ -105,14 +108,15 @@ def test_unknown_format_version(tmp_path, capsys):
     with open(p, "wb") as f:
         w = McapWriter(f)
         w.start()
-        w.add_metadata("lfd_arena.format", {"format_version": "2"})
+        w.add_metadata("lfd_arena.format", {"format_version": str(_NEWER)})
         w.finish()
     _assert_one_line_error(capsys, p, "unknown recording format version")
 
 
-def test_same_version_is_accepted(tmp_path):
-    p = tmp_path / "v1.mcap"
-    _versioned(p, channel_version="1", message_version=1)
+@pytest.mark.parametrize("version", READABLE_VERSIONS)
+def test_readable_versions_are_accepted(tmp_path, version):
+    p = tmp_path / f"v{version}.mcap"
+    _versioned(p, channel_version=str(version), message_version=version)
     with open_recording(p) as rec:
         assert [r.winner for r in rec.rounds()] == ["expert"]
 

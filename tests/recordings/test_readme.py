@@ -7,7 +7,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-from recordings.schema import _MESSAGES, TOPIC_TYPES
+from mcap.reader import make_reader
+
+from recordings import open_recording
+from recordings.schema import _MESSAGES, TOPIC_TYPES, message_class
 
 README = Path(__file__).resolve().parents[2] / "recordings" / "README.md"
 
@@ -31,7 +34,7 @@ def test_readme_example_runs(sample_run, tmp_path):
     run = sample_run("run.mcap")
     code = README.read_text().split("## Reading a run with only", 1)[1].split("```python\n", 1)[1]
     code = code.split("```", 1)[0]
-    assert len(code.strip().splitlines()) <= 12
+    assert len(code.strip().splitlines()) <= 35  # a page's example: references, delta arrays
     out = subprocess.run(
         [sys.executable, "-c", code],
         cwd=run.path.parent,
@@ -40,4 +43,18 @@ def test_readme_example_runs(sample_run, tmp_path):
         timeout=60,
     )
     assert out.returncode == 0, out.stderr
-    assert len(out.stdout.splitlines()) == len(run.on("/demos"))
+    lines = out.stdout.splitlines()
+    assert len(lines) == len(run.on("/demos"))
+    with open_recording(run.path) as rec:
+        entries = list(rec.entries("/demos"))
+    assert any(r.ref for r in _raw_demos(run.path)), "the sample has no references to resolve"
+    for line, e in zip(lines, entries, strict=True):  # what the reader resolves, printed alike
+        d = e.record
+        assert line.startswith(f"{e.match} {e.round} {d.id} {d.obs.shape} {d.acts[:5]} ")
+
+
+def _raw_demos(path):
+    cls = message_class("Trajectory")
+    with open(path, "rb") as f:
+        for _, _, message in make_reader(f).iter_messages(topics=["/demos"]):
+            yield cls.FromString(message.data)

@@ -11,7 +11,7 @@ import pytest
 from components.types import EvalStats, PartitionDecision, RoundOutcome, Verdict
 from recordings import RecordingError, RecordingWriter, open_recording
 from recordings.records import EvalEpisode, MatchEvent
-from recordings.schema import TOPICS
+from recordings.schema import SCHEMA_VERSION, TOPICS
 from tests.recordings.factories import make_mod, make_traj
 
 
@@ -138,7 +138,7 @@ def test_metadata_and_run_config(tmp_path):
         w.write_metadata("custom", {"text": "hello", "number": 3, "list": [1, 2]})
     with open_recording(path) as rec:
         meta = rec.metadata()
-        assert meta["lfd_arena.format"]["format_version"] == "1"
+        assert meta["lfd_arena.format"]["format_version"] == str(SCHEMA_VERSION)
         assert meta["custom"] == {"text": "hello", "number": "3", "list": "[1, 2]"}
         assert rec.run_config() == {"lr": 1e-3, "algo": "dqn", "nested": {"a": [1, 2]}}
         versions = rec.versions()

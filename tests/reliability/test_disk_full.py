@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
 
 from harness.cli import main
 from recordings import RecordingWriteError, RecordingWriter, open_recording, recover
@@ -217,11 +218,34 @@ def sweep_baseline(ray_session, tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep-baseline") / "sweep"
     assert main([*SWEEP, "--out", str(out)]) == 0
     doc = json.loads((out / "sweep.json").read_text())
+    ends = _point_ends(out / "sweep.mcap")
+    assert len(ends) == SWEEP_POINTS
+    half = SWEEP_POINTS // 2
     return {
         "doc": doc,
         "recorded": recorded(out / "sweep.mcap"),
         "size": (out / "sweep.mcap").stat().st_size,
+        # room for the first half of the points and part of the next: the disk fills there
+        "room": (ends[half - 1] + ends[half]) // 2,
     }
+
+
+def _point_ends(path: Path) -> list[int]:
+    """Per point, in order, the file offset at which the chunk holding its end event (and
+    that chunk's message index) ends: a file cut there holds the point."""
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    with open_recording(path) as rec:
+        times = [e.log_time for e in rec.entries("/matches") if e.record.event == "end"]
+    return [
+        max(
+            c.chunk_start_offset + c.chunk_length + c.message_index_length
+            for c in summary.chunk_indexes
+            if c.message_start_time <= t <= c.message_end_time
+        )
+        for t in times
+    ]
 
 
 def _without_seconds(points):
@@ -244,7 +268,7 @@ def _sweep_resumes(out: Path, base, capsys) -> None:
 
 def test_sweep_recording_on_a_full_disk(sweep_baseline, tmp_path, capsys):
     """ENOSPC injected at the file layer of the sweep's writer (in the driver)."""
-    room = int(sweep_baseline["size"] * 0.6)
+    room = sweep_baseline["room"]
     out = tmp_path / "sweep"
     install_full_disk(room, "sweep.mcap")
     try:
@@ -268,7 +292,7 @@ def test_sweep_recording_on_a_full_disk(sweep_baseline, tmp_path, capsys):
 
 
 def test_sweep_on_a_full_tmpfs(sweep_baseline, tmp_path, capsys):
-    with tmpfs(tmp_path / "disk", _page(sweep_baseline["size"] * 0.6)) as disk:
+    with tmpfs(tmp_path / "disk", _page(sweep_baseline["room"])) as disk:
         out = disk / "sweep"
         code = main([*SWEEP, "--out", str(out)])
         _check_stopped(code, capsys.readouterr().err, out, "sweep")
