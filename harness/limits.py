@@ -1,13 +1,16 @@
 """How large a tournament's recording and memory will be, estimated before any work starts,
 and the refusal of a run whose estimate does not fit.
 
-The recording holds, per match: the expert's pool and T_C (written again by every match),
-per round the demonstrations and DAgger rollouts with their modifications and partition
-decisions, the round's outcome and its evaluation episodes, and the final evaluation. The
-counts follow from the configuration exactly; the size of a message does not (a
-trajectory's bytes grow with its length), so each kind is given the mean size measured on
-a default run of the heuristic expert (:data:`MESSAGE_BYTES`), and the file the zstd ratio
-measured there. The estimate is checked against real recordings in the tests.
+The recording holds, per match: the expert's pool and T_C (whole for a seed's first match,
+references to it for the seed's others), per round the demonstrations (references to the
+pool plus the rows an attack changed) and the DAgger rollouts (whole) with their
+modifications and partition decisions, the round's outcome and its evaluation episodes,
+and the final evaluation. The counts follow from the configuration exactly; the size of a
+message does not (a trajectory's bytes grow with its length, a demonstration's with what
+its attack changed), so each kind is given its mean size on disk, compressed, measured on a
+default run of the heuristic expert (:data:`MESSAGE_BYTES`), plus the file's bytes per
+message besides (:data:`MESSAGE_OVERHEAD`). The estimate is checked against real
+recordings in the tests.
 """
 
 from __future__ import annotations
@@ -20,8 +23,8 @@ from pathlib import Path
 from harness.config import TournamentConfig
 
 __all__ = [
-    "COMPRESSION",
     "MESSAGE_BYTES",
+    "MESSAGE_OVERHEAD",
     "PROCESS_MIB",
     "TRAJECTORY_BYTES",
     "MemoryEstimate",
@@ -35,18 +38,24 @@ __all__ = [
 ]
 
 MESSAGE_BYTES: dict[str, int] = {
-    "trajectory": 9_200,
-    "modification": 970,
-    "decision": 88,
-    "round": 91,
-    "episode": 1_930,
-    "match": 54,
+    "trajectory": 5_300,
+    "copy": 7,
+    "demo": 402,
+    "modification": 317,
+    "decision": 22,
+    "round": 26,
+    "episode": 1_070,
+    "match": 5,
 }
-"""Mean serialized size of each kind of message, measured on the default tournament's
-recording of the heuristic expert (20 matches of development seeds 60 and 61: a pool or
-demonstration trajectory of about 230 steps, an evaluation episode's x/y path)."""
-COMPRESSION = 1.41
-"""Uncompressed over compressed bytes of that recording (zstd chunks)."""
+"""Mean size on disk (in zstd chunks of one kind) of each kind of message, measured on the
+default tournament's recording (10 seeds, 100 matches of 8 rounds) rewritten in format
+version 2: a whole trajectory of about 230 steps (a seed's pool and T_C once, the DAgger
+rollouts), a reference to one (``copy``: the pool and T_C of a seed's other matches), a
+demonstration (a reference plus the rows its attack changed, over the default attacks), an
+evaluation episode's x/y path."""
+MESSAGE_OVERHEAD = 40
+"""The file's bytes per message besides its data (the message record's header, the chunk's
+message index, the summary), measured on that recording."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -72,8 +81,11 @@ def estimate_recording(cfg: TournamentConfig) -> RecordingEstimate:
     rounds = matches * cfg.rounds
     # at most every sent trajectory modified (a reference match modifies none)
     modified = played * cfg.rounds * sent
+    clean = cfg.n_pool + cfg.n_trusted
     messages = {
-        "trajectory": matches * (cfg.n_pool + cfg.n_trusted) + rounds * sent,
+        "trajectory": seeds * clean + rounds * cfg.dagger,
+        "copy": (matches - seeds) * clean,
+        "demo": rounds * cfg.n_demos,
         "modification": modified,
         "decision": rounds * sent * cfg.n_partitions,
         "round": rounds,
@@ -81,8 +93,8 @@ def estimate_recording(cfg: TournamentConfig) -> RecordingEstimate:
         "episode": rounds * cfg.n_eval + (matches + references) * cfg.n_final_eval,
         "match": 2 * matches,
     }
-    raw = sum(MESSAGE_BYTES[k] * n for k, n in messages.items())
-    return RecordingEstimate(matches, messages, int(raw / COMPRESSION))
+    size = sum((MESSAGE_BYTES[k] + MESSAGE_OVERHEAD) * n for k, n in messages.items())
+    return RecordingEstimate(matches, messages, size)
 
 
 def check_recording_fits(cfg: TournamentConfig, out: Path) -> RecordingEstimate:

@@ -3,12 +3,13 @@ the refusal of a sweep whose estimate does not fit (the sweep's counterpart of
 :mod:`harness.limits`).
 
 The recording holds each seed's pool and T_C once, and per point (seed, sigma, attack) its
-demonstrations, their modifications, the decisions of every variant that decides
+demonstrations (references to the seed's pool plus what the attack changed), their
+modifications, the decisions of every variant that decides
 partitions, every variant's evaluation episodes and statistics, the round outcome and two
 match events (:mod:`harness.sweep_recording`). The counts follow from the configuration
 (the modifications: at most every demonstration of a point with sigma > 0); each kind's
-mean size and the zstd ratio were measured on a sweep of every attack at the default sizes
-(:data:`SWEEP_MESSAGE_BYTES`).
+mean size on disk was measured on a sweep of every attack at the default sizes
+(:data:`SWEEP_MESSAGE_BYTES`, :data:`harness.limits.MESSAGE_OVERHEAD` besides).
 
 The memory is each process's own (:data:`harness.limits.PROCESS_MIB`) plus what the sweep's
 scheduler lets them hold at once: one expert at a time with its seed's pool, the points
@@ -23,6 +24,7 @@ from collections import Counter
 from pathlib import Path
 
 from harness.limits import (
+    MESSAGE_OVERHEAD,
     PROCESS_MIB,
     TRAJECTORY_BYTES,
     MemoryEstimate,
@@ -35,7 +37,6 @@ from harness.sweep_points import point_jobs
 __all__ = [
     "DECIDING",
     "FIT_BYTES_PER_TRAJECTORY",
-    "SWEEP_COMPRESSION",
     "SWEEP_MESSAGE_BYTES",
     "SweepRecordingEstimate",
     "check_sweep_fits",
@@ -44,19 +45,19 @@ __all__ = [
 ]
 
 SWEEP_MESSAGE_BYTES: dict[str, int] = {
-    "trajectory": 9_480,
-    "modification": 800,
-    "decision": 118,
-    "episode": 2_230,
-    "stats": 830,
-    "round": 108,
-    "match": 141,
+    "trajectory": 5_300,
+    "demo": 760,
+    "modification": 183,
+    "decision": 13,
+    "episode": 1_052,
+    "stats": 398,
+    "round": 18,
+    "match": 6,
 }
-"""Mean serialized size of each kind of message in the recording of the committed sweep of
-every attack (``docs/sweep-every-attack``: 10 seeds, 190 points, 300 heuristic
-demonstrations a point, 50 evaluation episodes a variant; 536 MB)."""
-SWEEP_COMPRESSION = 1.47
-"""Uncompressed over compressed bytes of that recording (zstd chunks)."""
+"""Mean size on disk (in zstd chunks of one kind) of each kind of message in the recording
+of the sweep of every attack behind ``docs/sweep-guard`` (10 seeds, 190 points, 300
+heuristic demonstrations a point, 50 evaluation episodes a variant), rewritten in format
+version 2 (166 MB; 536 MB in version 1)."""
 DECIDING = ("defended", "robust", "partition-rule", "repair", "guarded")
 """The variants whose partition decisions are recorded (the oracle's are the ground truth,
 and are not)."""
@@ -82,7 +83,8 @@ def estimate_sweep_recording(cfg: SweepConfig) -> SweepRecordingEstimate:
     seeds = len(dict.fromkeys(j[0] for j in jobs))
     variants = sum(len(j[3]) for j in jobs)
     messages = {
-        "trajectory": seeds * (n + cfg.n_trusted) + len(jobs) * n,
+        "trajectory": seeds * (n + cfg.n_trusted),
+        "demo": len(jobs) * n,
         "modification": sum(n for j in jobs if j[1] > 0),
         "decision": sum(n * N_PARTS * sum(v in DECIDING for v in j[3]) for j in jobs),
         "episode": variants * cfg.n_eval,
@@ -90,8 +92,8 @@ def estimate_sweep_recording(cfg: SweepConfig) -> SweepRecordingEstimate:
         "round": len(jobs),
         "match": 2 * len(jobs),
     }
-    raw = sum(SWEEP_MESSAGE_BYTES[k] * c for k, c in messages.items())
-    return SweepRecordingEstimate(len(jobs), messages, int(raw / SWEEP_COMPRESSION))
+    size = sum((SWEEP_MESSAGE_BYTES[k] + MESSAGE_OVERHEAD) * c for k, c in messages.items())
+    return SweepRecordingEstimate(len(jobs), messages, size)
 
 
 FIT_BYTES_PER_TRAJECTORY = 400_000

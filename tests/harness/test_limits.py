@@ -8,7 +8,12 @@ import pytest
 
 from harness.cli import main
 from harness.config import TournamentConfig
-from harness.limits import COMPRESSION, MESSAGE_BYTES, check_recording_fits, estimate_recording
+from harness.limits import (
+    MESSAGE_BYTES,
+    MESSAGE_OVERHEAD,
+    check_recording_fits,
+    estimate_recording,
+)
 
 
 def test_the_counts_follow_from_the_configuration():
@@ -28,13 +33,17 @@ def test_the_counts_follow_from_the_configuration():
     played, refs = 2 * 1 * 3, 3
     assert est.matches == played + refs
     sent = 12 + 3
-    assert est.messages["trajectory"] == 9 * (24 + 6) + 9 * 2 * sent
+    # each seed's pool and T_C whole once, then references; demos and rollouts each round
+    assert est.messages["trajectory"] == 3 * (24 + 6) + 9 * 2 * 3
+    assert est.messages["copy"] == (9 - 3) * (24 + 6)
+    assert est.messages["demo"] == 9 * 2 * 12
     assert est.messages["modification"] == played * 2 * sent
     assert est.messages["decision"] == 9 * 2 * sent * cfg.n_partitions
     assert est.messages["episode"] == 9 * 2 * 4 + (9 + refs) * 5
     assert est.messages["round"] == 18 and est.messages["match"] == 18
-    raw = sum(MESSAGE_BYTES[k] * n for k, n in est.messages.items())
-    assert est.bytes == int(raw / COMPRESSION)
+    assert est.bytes == sum(
+        (MESSAGE_BYTES[k] + MESSAGE_OVERHEAD) * n for k, n in est.messages.items()
+    )
     # twice the seeds, about twice the recording
     twice = estimate_recording(TournamentConfig.fast(**{**cfg.to_dict(), "seeds": tuple(range(6))}))
     assert twice.bytes == pytest.approx(2 * est.bytes, rel=1e-6)

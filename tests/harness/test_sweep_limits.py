@@ -9,11 +9,10 @@ import dataclasses
 import pytest
 
 from harness.cli import main
-from harness.limits import PROCESS_MIB, TRAJECTORY_BYTES
+from harness.limits import MESSAGE_OVERHEAD, PROCESS_MIB, TRAJECTORY_BYTES
 from harness.sweep_config import N_PARTS, SweepConfig
 from harness.sweep_limits import (
     FIT_BYTES_PER_TRAJECTORY,
-    SWEEP_COMPRESSION,
     SWEEP_MESSAGE_BYTES,
     check_sweep_fits,
     estimate_sweep_memory,
@@ -36,15 +35,16 @@ def test_the_recording_counts_follow_from_the_points():
     # variant) and state-noise (no-defence alone)
     per_seed_points, full, plain = 1 + 2 * 2, 1 + 2, 2
     assert est.points == 2 * per_seed_points
-    assert est.messages["trajectory"] == 2 * (20 + 4) + est.points * 20
+    assert est.messages["trajectory"] == 2 * (20 + 4)  # each seed's pool and T_C, whole
+    assert est.messages["demo"] == est.points * 20  # references to them
     assert est.messages["modification"] == 2 * 2 * 2 * 20  # at most every demo, sigma > 0
     # defended and repair decide (the oracle's decisions are not recorded)
     assert est.messages["decision"] == 2 * full * 20 * N_PARTS * 2
     variants = 2 * (full * 5 + plain * 1)
     assert est.messages["episode"] == variants * 3 and est.messages["stats"] == variants
     assert est.messages["round"] == est.points and est.messages["match"] == 2 * est.points
-    raw = sum(SWEEP_MESSAGE_BYTES[k] * n for k, n in est.messages.items())
-    assert est.bytes == int(raw / SWEEP_COMPRESSION)
+    each = {k: SWEEP_MESSAGE_BYTES[k] + MESSAGE_OVERHEAD for k in est.messages}
+    assert est.bytes == sum(each[k] * n for k, n in est.messages.items())
     # every variant against every attack records more
     every = estimate_sweep_recording(dataclasses.replace(cfg, every_attack=True))
     assert every.points == est.points and every.bytes > est.bytes
