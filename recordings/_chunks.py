@@ -13,17 +13,19 @@ the records are parsed by ``breakup_chunk`` from the decompressed bytes.
 from __future__ import annotations
 
 import dataclasses
+import struct
 import zlib
+from collections.abc import Collection, Iterator
 from typing import Any
 
 import lz4.frame
 import zstandard
-from mcap.records import Chunk
+from mcap.records import Chunk, Message
 from mcap.stream_reader import CRCValidationError, breakup_chunk
 
 from recordings.errors import RecordingError
 
-__all__ = ["PIECE", "chunk_records", "decompress"]
+__all__ = ["PIECE", "chunk_messages", "chunk_records", "decompress"]
 
 PIECE = 1 << 20
 """Largest buffer allocated per decompression step."""
@@ -45,6 +47,47 @@ def chunk_records(chunk: Chunk, *, validate_crc: bool = True) -> list[Any]:
             raise CRCValidationError(expected=chunk.uncompressed_crc, actual=crc, record=chunk)
     plain = dataclasses.replace(chunk, compression="", data=data, uncompressed_crc=0)
     return breakup_chunk(plain, validate_crc=False)
+
+
+_OP_MESSAGE = 0x05
+_RECORD = struct.Struct("<BQ")  # opcode, record length
+_MESSAGE = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
+
+
+def chunk_messages(chunk: Chunk, channels: Collection[int]) -> Iterator[Message]:
+    """The message records of ``chunk`` on ``channels``, in order: decompressed and its CRC
+    checked as :func:`chunk_records` does, the records walked by their headers alone (only
+    the wanted messages are built). For a chunk already checked record by record (a
+    :class:`~recordings.reader.Recording` checks every chunk when it opens the file); a
+    record running past the chunk's end is a RecordingError."""
+    data = decompress(chunk)
+    if chunk.uncompressed_crc != 0:
+        crc = zlib.crc32(data)
+        if crc != chunk.uncompressed_crc:
+            raise CRCValidationError(expected=chunk.uncompressed_crc, actual=crc, record=chunk)
+    off, end = 0, len(data)
+    head, fixed = _RECORD.size, _MESSAGE.size
+    while off < end:
+        if off + head > end:
+            raise RecordingError(f"a record header runs past the chunk's end at byte {off}")
+        op, length = _RECORD.unpack_from(data, off)
+        body = off + head
+        off = body + length
+        if off > end:
+            raise RecordingError(f"a record runs past the chunk's end at byte {body - head}")
+        if op != _OP_MESSAGE:
+            continue
+        if length < fixed:
+            raise RecordingError(f"a message record of {length} bytes at byte {body - head}")
+        channel, sequence, log_time, publish_time = _MESSAGE.unpack_from(data, body)
+        if channel in channels:
+            yield Message(
+                channel_id=channel,
+                log_time=log_time,
+                data=data[body + fixed : off],
+                publish_time=publish_time,
+                sequence=sequence,
+            )
 
 
 def decompress(chunk: Chunk) -> bytes:

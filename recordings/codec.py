@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 from google.protobuf.message import DecodeError
@@ -445,8 +445,25 @@ def version_of(type_name: str, data: bytes) -> int:
         raise RecordingError(f"corrupt lfd_arena.{type_name} message: {exc}") from exc
 
 
-def decode(type_name: str, data: bytes, *, topic: str, log_time: int, sequence: int) -> Entry:
-    """Decode one message of short type ``type_name``; any problem is a RecordingError."""
+@overload
+def decode(
+    type_name: str, data: bytes, *, topic: str, log_time: int, sequence: int, match: None = None
+) -> Entry: ...
+@overload
+def decode(
+    type_name: str, data: bytes, *, topic: str, log_time: int, sequence: int, match: str
+) -> Entry | None: ...
+def decode(
+    type_name: str,
+    data: bytes,
+    *,
+    topic: str,
+    log_time: int,
+    sequence: int,
+    match: str | None = None,
+) -> Entry | None:
+    """Decode one message of short type ``type_name``; any problem is a RecordingError.
+    ``match``: None for a message of another match, whose record is then not built."""
     cls, build = _DECODERS[type_name]
     where = f"message {sequence} on {topic}"
     try:
@@ -460,6 +477,8 @@ def decode(type_name: str, data: bytes, *, topic: str, log_time: int, sequence: 
         )
     if msg.schema_version < 2 and type_name == "Trajectory" and msg.ref:
         raise RecordingError(f"corrupt {where}: a version 1 message cannot be a reference")
+    if match is not None and msg.match != match:
+        return None
     try:
         record, ctx = build(msg)
     except RecordingError as exc:

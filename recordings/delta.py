@@ -113,6 +113,11 @@ def resolve(base: Trajectory, ref: TrajectoryRef) -> Trajectory:
             f"references a trajectory of {len(base.acts)} steps but has {ref.n_steps} steps"
         )
     d = ref.delta
+    same_fields = (ref.id, ref.seed, ref.source, ref.terminated) == (
+        base.id, base.seed, base.source, base.terminated,
+    )  # fmt: skip
+    if d.n_rows == 0 and not d.obs.size and same_fields:
+        return base  # an exact copy: the record itself (records are immutable)
     width = base.obs.shape[1]
     if d.obs.size % width:
         raise ValueError(f"{d.obs.size} observation values are not whole rows of {width}")

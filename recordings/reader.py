@@ -34,7 +34,7 @@ from mcap.stream_reader import CRCValidationError, StreamReader
 
 from components.types import EvalStats, Modification, PartitionDecision, RoundOutcome, Trajectory
 from recordings import codec
-from recordings._chunks import chunk_records
+from recordings._chunks import chunk_messages, chunk_records
 from recordings._io import StrictStream, load_bytes
 from recordings._resolve import References
 from recordings.errors import RecordingError
@@ -306,16 +306,19 @@ class Recording:
                 stream = ReadDataStream(
                     cast("IO[bytes]", StrictStream(buf[item.start + 9 : item.end]))
                 )
-                records = chunk_records(Chunk.read(stream))
+                messages = list(chunk_messages(Chunk.read(stream), wanted))
             except Exception as exc:  # the file changed under us
                 raise RecordingError(
                     f"{self.path}: corrupt chunk at byte {item.start}: {_one_line(exc)}"
                 ) from None
-            for rec in records:
-                if isinstance(rec, Message) and rec.channel_id in wanted:
-                    yield self._channels[rec.channel_id], rec
+            for rec in messages:
+                yield self._channels[rec.channel_id], rec
 
-    def _decoded_raw(self, topics: Iterable[str] | None) -> Iterator[tuple[Entry, Message]]:
+    def _decoded_raw(
+        self, topics: Iterable[str] | None, match: str | None = None
+    ) -> Iterator[tuple[Entry, Message]]:
+        """Decoded messages (of ``match`` only, when given: another match's are parsed but
+        their records not built)."""
         for ch, msg in self._messages(topics):
             try:
                 entry = codec.decode(
@@ -324,14 +327,18 @@ class Recording:
                     topic=ch.topic,
                     log_time=msg.log_time,
                     sequence=msg.sequence,
+                    match=match,
                 )
             except RecordingError as exc:
                 raise RecordingError(f"{self.path}: {exc}") from None
-            yield entry, msg
+            if entry is not None:
+                yield entry, msg
 
-    def _decoded(self, topics: Iterable[str] | None) -> Iterator[tuple[Entry, Message]]:
+    def _decoded(
+        self, topics: Iterable[str] | None, match: str | None = None
+    ) -> Iterator[tuple[Entry, Message]]:
         """Decoded messages, references resolved (:mod:`recordings.delta`)."""
-        for entry, msg in self._decoded_raw(topics):
+        for entry, msg in self._decoded_raw(topics, match):
             yield self._references.entry(entry), msg
 
     def _pool_entries(self) -> Iterator[Entry]:
@@ -349,9 +356,7 @@ class Recording:
         (one name or several); unknown and foreign topics are skipped."""
         if isinstance(topics, str):
             topics = [topics]
-        for entry, _ in self._decoded(topics):
-            if match is not None and entry.match != match:
-                continue
+        for entry, _ in self._decoded(topics, match):
             if round is not None and entry.round != round:
                 continue
             yield entry
