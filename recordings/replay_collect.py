@@ -27,8 +27,13 @@ from recordings.replay_rounds import ReplayRound, finite
 
 __all__ = ["ReplayData", "RoundSummary", "Selection", "collect", "collect_rounds"]
 
-TOPICS = ("/matches", "/demos", "/modifications", "/decisions", "/rounds", "/eval/episodes")
-"""Every topic a replay reads, read in one pass (chunks hold several of them)."""
+OVERVIEW_TOPICS = ("/matches", "/decisions", "/rounds")
+"""What a replay reads of every match: the series and outcomes of the overview."""
+DRAWN_TOPICS = ("/demos", "/modifications", "/eval/episodes")
+"""What it reads of the matches whose paths it draws only (the reader builds no record of
+another match's messages)."""
+TOPICS = OVERVIEW_TOPICS + DRAWN_TOPICS
+"""Every topic a replay reads."""
 
 LISTED_MATCHES = 5
 """How many match ids an unknown ``--match`` error names."""
@@ -231,10 +236,27 @@ def _unknown_match(where: str, match: str, matches: list[str]) -> str:
     )
 
 
+def _first_drawn(rec: Any, sel: Selection) -> str | None:
+    """The match the default replay draws: that of the first demonstration (of
+    ``sel.trajectory`` when given); None when there is none."""
+    for e in rec.entries("/demos"):
+        if sel.trajectory is None or e.record.id == sel.trajectory:
+            return e.match
+    return None
+
+
 def collect(rec: Any, sel: Selection) -> ReplayData:
-    """Read what a replay of ``rec`` under ``sel`` draws, in one pass over :data:`TOPICS`."""
+    """Read what a replay of ``rec`` under ``sel`` draws: :data:`OVERVIEW_TOPICS` of every
+    match, then :data:`DRAWN_TOPICS` of the drawn match only (of every match with
+    ``all_matches``)."""
+    if not sel.all_matches and sel.match is None:
+        pick = _first_drawn(rec, sel)
+        if pick is not None:  # else the first match met, once every match is known
+            sel = dataclasses.replace(sel, match=pick)
     c = _Collector(sel)
-    for e in rec.entries(TOPICS):
+    for e in rec.entries(OVERVIEW_TOPICS):
+        c.add(e)
+    for e in rec.entries(DRAWN_TOPICS, match=None if sel.all_matches else sel.match):
         c.add(e)
     return c.result(str(rec.path))
 

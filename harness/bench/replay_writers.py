@@ -15,8 +15,8 @@ set, every match's paths) is ``recordings/replay.py`` as of commit ``--old-ref``
 prints the seconds to write the ``.rrd`` (reading the recording included), its size, the
 MCAP size, their ratio, the chunk count (from ``rerun rrd stats``, else by reading the file
 with ``rerun.chunk.RrdReader``) and whether ``rerun rrd verify`` and ``rerun rrd stats``
-accept the file; then the seconds the reader alone takes to open the recording and decode
-what a replay reads (the floor of any replay through ``recordings.reader``). Figures are
+accept the file; then the seconds the reader alone takes to open the recording and read
+what the default replay reads (the floor of that replay through ``recordings.reader``). Figures are
 printed, not asserted; the ``.rrd`` files are written to a temporary directory and deleted.
 Needs a source checkout (``git`` history; ``--synthetic`` also the tests' recording
 factories).
@@ -129,14 +129,14 @@ def writers(old: ModuleType | None) -> list[tuple[str, Writer]]:
 
 
 def reader_floor(mcap: Path) -> float:
-    """Seconds to open ``mcap`` and decode every message of the topics a replay reads."""
+    """Seconds to open ``mcap`` and read what the default replay reads (every match's
+    overview topics, the drawn match's paths: ``recordings.replay_collect.collect``)."""
     from recordings.reader import open_recording
-    from recordings.replay_collect import TOPICS
+    from recordings.replay_collect import Selection, collect
 
     t0 = time.perf_counter()
     with open_recording(mcap) as rec:
-        for _ in rec.entries(TOPICS):
-            pass
+        collect(rec, Selection())
     return time.perf_counter() - t0
 
 
@@ -205,8 +205,8 @@ def main(argv: list[str] | None = None) -> int:
             except ValueError as exc:
                 return _error(str(exc))
         try:
+            floor = reader_floor(mcap)  # first: not after --all's gigabyte and more
             rows = [measure(name, w, mcap, Path(tmp)) for name, w in writers(old)]
-            floor = reader_floor(mcap)
         except ValueError as exc:  # RecordingError: a bad recording
             return _error(str(exc))
 
@@ -225,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
         f"({new['rrd_mb']:.1f} MB vs {base['rrd_mb']:.1f} MB)"
     )
     print(
-        f"the reader alone (open, decode what a replay reads): {floor:.1f} s, "
+        f"the reader alone (open, read what the default replay reads): {floor:.1f} s, "
         f"{100 * floor / new['seconds']:.0f}% of the default's seconds"
     )
     if "per-point" in by:
