@@ -16,11 +16,12 @@ in which order the actors run.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 import ray
@@ -32,7 +33,7 @@ from components.learner import DefendedLearner, RoundData
 from components.policies import stack_transitions
 from components.repair import repair_decisions
 from components.training import train_bc
-from components.types import ActorConfig, LearnerFit, LearnerRound, PlayedRound
+from components.types import ActorConfig, LearnerFit, LearnerRound, PlayedRound, Trajectory
 from harness.actor_data import (
     CERTIFIED_K,
     attacker_set,
@@ -61,6 +62,21 @@ __all__ = [
 ]
 
 
+_Fresh = tuple[Sequence[Trajectory], DefendedLearner, tuple[float, float]]
+"""A seed's trusted set T_C, its fresh learner and T_C's default thresholds."""
+_Guard = tuple[DefendedLearner, tuple[list[Trajectory], list[Trajectory]]]
+"""A seed's guard: the fresh learner on T_C's fit part, and T_C's split (fit, held out)."""
+
+
+class _InitOptions(TypedDict):
+    """The ``ray.init`` options of every Ray instance this package starts or joins."""
+
+    include_dashboard: bool
+    log_to_driver: bool
+    configure_logging: bool
+    logging_level: int
+
+
 def init_ray(address: str = "", num_cpus: int | None = None) -> bool:
     """Join ``address`` / ``RAY_ADDRESS`` or start a local instance of ``num_cpus`` CPUs
     (None: all) bound to 127.0.0.1; nothing if Ray is already up.
@@ -69,12 +85,12 @@ def init_ray(address: str = "", num_cpus: int | None = None) -> bool:
     if ray.is_initialized():
         return False
     address = address or os.environ.get("RAY_ADDRESS", "")
-    common = dict(
-        include_dashboard=False,
-        log_to_driver=False,
-        configure_logging=True,
-        logging_level="warning",
-    )
+    common: _InitOptions = {
+        "include_dashboard": False,
+        "log_to_driver": False,
+        "configure_logging": True,
+        "logging_level": logging.WARNING,
+    }
     if address:
         ray.init(address=address, **common)
     else:
@@ -198,44 +214,58 @@ class LearnerActor:
         one_thread()
         self.cfg = cfg
         self.seed: int | None = None
-        self.fresh: dict[int, Any] = {}  # seed -> (trusted set, fresh learner, default thresholds)
+        # the current seed's T_C, learner and T_C's default thresholds (set by setup, dropped
+        # by forget): see _state
+        self.trusted: Sequence[Trajectory] | None
+        self.learner: DefendedLearner | None
+        self.base: tuple[float, float] | None
+        # seed -> (trusted set, fresh learner, default thresholds)
+        self.fresh: dict[int, _Fresh] = {}
         self.base_agreement: dict[int, float] = {}  # seed -> its T_C policy's agreement with T_C
-        self.guard: dict[int, Any] = {}  # seed -> (fresh learner on T_C's fit part, split)
+        self.guard: dict[int, _Guard] = {}  # seed -> (fresh learner on T_C's fit part, split)
 
     def setup(self, seed: int) -> str:
         """Start a new match: the trusted set of ``seed`` and fresh per-partition policies
         (built once per seed and actor and cloned: a fresh learner depends on the seed alone)."""
-        self._fresh(int(seed))
-        self.learner = self.learner.clone()
+        self.learner = self._fresh(int(seed)).clone()
         return ray.get_runtime_context().get_node_id()
 
-    def _build(self, seed: int) -> None:
+    def _build(self, seed: int) -> _Fresh:
         cfg = self.cfg
         self.seed = int(seed)
         trusted = trusted_set(load_expert(cfg.expert), self.seed, cfg.n_trusted)
         self.trusted = trusted
         self.learner = DefendedLearner(trusted, cfg.learner, seed=self.seed)
         self.base = self.learner.default_thresholds()
+        return self.trusted, self.learner, self.base
+
+    def _state(self) -> tuple[int, DefendedLearner, Sequence[Trajectory], tuple[float, float]]:
+        """The current seed, its match's learner, T_C and T_C's default thresholds (set by
+        :meth:`setup`, dropped by :meth:`forget`)."""
+        if self.seed is None or self.learner is None or self.trusted is None or self.base is None:
+            raise RuntimeError("no seed is set up: call setup(seed) first")
+        return self.seed, self.learner, self.trusted, self.base
 
     def base_weights(self, ready: Any = None):
         """The trusted-only policy (T_C alone) of the current match's seed, as weights."""
-        return self.fresh[self.seed][1].policy.weights()
+        return self.fresh[self._state()[0]][1].policy.weights()
 
     def weights(self, ready: Any = None):
         """The current chained policy, as weights (a final evaluation after a restore)."""
-        return self.learner.policy.weights()
+        return self._state()[1].policy.weights()
 
     def rollouts(self, round: int, n: int, ready: Any = None):
         """DAgger: ``n`` episodes of the current policy (states for the expert to label)."""
-        return self.learner.rollouts(round, n)
+        return self._state()[1].rollouts(round, n)
 
     def thresholds_of(self, o_scale: float, f_scale: float) -> tuple[float, float, float]:
         """(o_thr, f_thr, demo_thr) of a learner move: each scale times its clean default
         from T_C; the demonstration-level threshold follows ``o_scale`` (the same statistic,
         averaged over a demonstration). An infinite scale disables the test."""
-        demo = self.learner.default_demo_threshold()
-        o_thr = math.inf if math.isinf(o_scale) else o_scale * self.base[0]
-        f_thr = math.inf if math.isinf(f_scale) else f_scale * self.base[1]
+        _, learner, _, base = self._state()
+        demo = learner.default_demo_threshold()
+        o_thr = math.inf if math.isinf(o_scale) else o_scale * base[0]
+        f_thr = math.inf if math.isinf(f_scale) else f_scale * base[1]
         demo_thr = math.inf if math.isinf(o_scale) or math.isinf(demo) else o_scale * demo
         return o_thr, f_thr, demo_thr
 
@@ -245,14 +275,15 @@ class LearnerActor:
     def restore(self, rounds: Sequence[PlayedRound]) -> int:
         """Re-learn the state after completed rounds, in order (kept by the driver, or read
         back from the recording on ``--resume``)."""
-        if self.learner.cfg.memory == "redecide":
+        learner = self._state()[1]
+        if learner.cfg.memory == "redecide":
             data = [
                 RoundData(r.round, r.demos, *self.thresholds_of(r.o_scale, r.f_scale))
                 for r in rounds
             ]
-            self.learner.restore(data)
+            learner.restore(data)
         else:
-            self.learner.restore([(list(r.demos), list(r.decisions)) for r in rounds])
+            learner.restore([(list(r.demos), list(r.decisions)) for r in rounds])
         return len(rounds)
 
     def sweep_fit(
@@ -319,7 +350,7 @@ class LearnerActor:
         else:
             raise ValueError(f"unknown learner variant {name!r}")
         return LearnerFit(
-            weights=policy.weights(), decisions=decisions, seconds=time.perf_counter() - t0
+            weights=policy.weights(), decisions=tuple(decisions), seconds=time.perf_counter() - t0
         )
 
     def sweep_trusted(self, seed: int):
@@ -336,20 +367,19 @@ class LearnerActor:
             self.learner = self.trusted = self.base = None
             self.seed = None
 
-    def _guard(self, seed: int):
+    def _guard(self, seed: int) -> _Guard:
         """The guard's fresh learner of ``seed``, fitted on T_C without its held-out part,
         and T_C's split (built on first use, then kept)."""
         if seed not in self.guard:
             fresh = self._fresh(seed)
-            split = split_trusted(self.trusted)
+            split = split_trusted(self.fresh[seed][0])  # T_C of seed, as _fresh just set it
             self.guard[seed] = (DefendedLearner(split[0], fresh.cfg, seed=seed), split)
         return self.guard[seed]
 
-    def _fresh(self, seed: int):
+    def _fresh(self, seed: int) -> DefendedLearner:
         """The fresh learner of ``seed`` (built on first use, then kept)."""
         if seed not in self.fresh:
-            self._build(seed)
-            self.fresh[seed] = (self.trusted, self.learner, self.base)
+            self.fresh[seed] = self._build(seed)
         self.trusted, fresh, self.base = self.fresh[seed]
         self.learner, self.seed = fresh, seed
         return fresh
@@ -373,8 +403,9 @@ class LearnerActor:
         of numpy arrays (for the evaluators). Called with ``num_returns=2``.
         """
         o_thr, f_thr, demo_thr = self.thresholds_of(o_scale, f_scale)
+        _, learner, trusted, _ = self._state()
         every = [*demos, *(labelled or [])]
-        policy, decisions, stats = self.learner.play(
+        policy, decisions, stats = learner.play(
             every, o_thr, f_thr, demo_thr, round=round, match=match
         )
         accepted = sum(d.accepted for d in decisions) / max(1, len(decisions))
@@ -386,15 +417,15 @@ class LearnerActor:
             accepted_fraction=accepted,
             kept_earlier=stats.kept,
             dropped_earlier=stats.dropped,
-            trusted_agreement=trusted_agreement(policy, self.trusted),
+            trusted_agreement=trusted_agreement(policy, trusted),
             trusted_base=self._trusted_base(),
         )
         return result, policy.weights()
 
     def _trusted_base(self) -> float:
         """:func:`trusted_agreement` of the current seed's T_C policy (once per seed)."""
-        assert self.seed is not None
-        if self.seed not in self.base_agreement:
-            fresh = self.fresh[self.seed][1]
-            self.base_agreement[self.seed] = trusted_agreement(fresh.policy, self.trusted)
-        return self.base_agreement[self.seed]
+        seed, _, trusted, _ = self._state()
+        if seed not in self.base_agreement:
+            fresh = self.fresh[seed][1]
+            self.base_agreement[seed] = trusted_agreement(fresh.policy, trusted)
+        return self.base_agreement[seed]

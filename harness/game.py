@@ -41,7 +41,7 @@ import dataclasses
 import hashlib
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import ray
@@ -50,12 +50,13 @@ from components.evaluation import eval_seeds
 from components.referee import referee
 from components.strategies import (
     RENAMED_LEARNER_STRATEGIES,
+    BestResponse,
     ExpertView,
     LearnerView,
     make_expert_strategy,
     make_learner_strategy,
 )
-from components.types import PlayedRound, RoundOutcome
+from components.types import Evaluation, PlayedRound, RoundOutcome
 from harness.seeds import eval_offset
 
 __all__ = [
@@ -151,8 +152,8 @@ class Match:
         self.rng = np.random.default_rng([self.seed, _tag(rng_key(expert, learner, seed))])
         self.round = 0
         self.history: list[dict[str, Any]] = []
-        self.expert_actor = None
-        self.learner_actor = None
+        self.expert_actor: Any = None  # Ray actor handles, while the match holds a slot
+        self.learner_actor: Any = None
         self.pending: _Pending | None = None
         self.choice: tuple[float, str | None, float, float] | None = None
         self.kept: list[PlayedRound] = []
@@ -179,14 +180,14 @@ class Match:
     @property
     def arms(self) -> list[tuple[float, str | None]]:
         """The best-response expert's arms (sigma, attack); an attack None is the run's."""
-        return [(float(s), a) for s, a in self.expert_strategy.arms]
+        return [(float(s), a) for s, a in cast(BestResponse, self.expert_strategy).arms]
 
     def set_probe(self, rewards: Sequence[float]) -> None:
         """Start the best-response expert from its arms' surrogate rewards (before the
         first round, also when a recording is resumed: the probe is a function of the seed
         and is measured again)."""
         self.probe = [float(r) for r in rewards]
-        self.expert_strategy.prior(self.probe)
+        cast(BestResponse, self.expert_strategy).prior(self.probe)
 
     @property
     def rounds_done(self) -> bool:
@@ -400,7 +401,9 @@ class Match:
             result.dropped_earlier,
             trusted=(result.trusted_agreement, result.trusted_base),
         )
-        self.kept.append(PlayedRound(row["round"], demos, result.decisions, p.o_scale, p.f_scale))
+        self.kept.append(
+            PlayedRound(row["round"], tuple(demos), result.decisions, p.o_scale, p.f_scale)
+        )
         self.last_weights = p.weights
         acks = []
         recorded = None
@@ -420,7 +423,7 @@ class Match:
     def _complete_final(self, recorder) -> dict[str, Any]:
         p = self.pending
         assert p is not None
-        evaluations = {self.label: ray.get(p.episodes)}
+        evaluations: dict[str, Evaluation] = {self.label: ray.get(p.episodes)}
         if p.base_episodes is not None:
             evaluations[TRUSTED_ONLY] = ray.get(p.base_episodes)
         self.final = {k: ev.returns for k, ev in evaluations.items()}
