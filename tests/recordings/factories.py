@@ -230,10 +230,10 @@ def write_tournament_sized_run(
 ) -> dict[str, int]:
     """A recording with the message counts of a default ``lfd-arena tournament`` (3 experts x
     3 learners x 10 seeds = 90 matches of 8 rounds; per round 48 demonstrations (40 and 8
-    DAgger rollouts) of 88 to 1000 steps cut into 5 partitions, about half of them modified
-    in 80% of their steps, and 20 evaluation episodes; 325 pool and trusted trajectories per
-    match), built from synthetic lander-like paths. Returns the message counts written, by
-    topic."""
+    DAgger rollouts) of 88 to 1000 steps cut into 5 partitions, about half of them with the
+    actions of 80% of their steps overwritten, and 20 evaluation episodes; 325 pool and
+    trusted trajectories per match, the same for a seed's every match, as in a real run),
+    built from synthetic lander-like paths. Returns the message counts written, by topic."""
     rng = np.random.default_rng(seed)
     verdicts = (Verdict.ACCEPT_HI, Verdict.ACCEPT_MID, Verdict.REJECT)
     counts: dict[str, int] = {}
@@ -247,6 +247,14 @@ def write_tournament_sized_run(
         y = 1.4 * (1 - k) ** 1.5 + np.abs(np.cumsum(rng.normal(scale=0.002, size=steps + 1)))
         return np.column_stack([x, y]).astype(np.float32)
 
+    def make_pool_traj(i: int) -> Trajectory:
+        steps = int(np.clip(rng.gamma(4.0, 64.0), 88, 1000))
+        traj = make_traj(rng, i, steps=steps)
+        obs = traj.obs.copy()
+        obs[:, :2] = lander_path(steps)
+        return traj.replace(obs=obs)
+
+    pools: dict[int, list[Trajectory]] = {}
     with RecordingWriter(path, config={"synthetic": "tournament-sized", "seed": seed}) as w:
         for expert in TOURNAMENT_EXPERTS:
             for learner in TOURNAMENT_LEARNERS:
@@ -262,32 +270,28 @@ def write_tournament_sized_run(
                         )
                     )
                     count("/matches")
-                    trajs = []
-                    for i in range(pool):
-                        steps = int(np.clip(rng.gamma(4.0, 64.0), 88, 1000))
-                        traj = make_traj(rng, i, steps=steps)
-                        obs = traj.obs.copy()
-                        obs[:, :2] = lander_path(steps)
-                        trajs.append(traj.replace(obs=obs))
-                        w.write_trajectory(
-                            trajs[-1], role="trusted" if i < 5 else "pool", match=match
-                        )
+                    if match_seed not in pools:  # a seed's pool, as its every match's
+                        pools[match_seed] = [make_pool_traj(i) for i in range(pool)]
+                    trajs = pools[match_seed]
+                    for i, traj in enumerate(trajs):
+                        w.write_trajectory(traj, role="trusted" if i < 5 else "pool", match=match)
                         count("/pool/clean")
                     for r in range(1, rounds + 1):
                         picked = rng.choice(pool, size=demos, replace=False)
                         n_mod = 0
-                        for j, idx in enumerate(picked):
-                            clean = trajs[int(idx)]
-                            demo = clean.replace(id=1000 * r + j)
-                            w.write_demo(demo, match=match, round=r)
-                            count("/demos")
+                        for idx in picked:
+                            demo = trajs[int(idx)]
+                            mod = None
                             if rng.random() < 0.47:
                                 n_mod += 1
-                                w.write_modification(
-                                    make_mod(rng, demo, k=int(0.8 * len(demo))),
-                                    match=match,
-                                    round=r,
-                                )
+                                mod = make_mod(rng, demo, k=int(0.8 * len(demo)))
+                                acts = demo.acts.copy()
+                                acts[mod.steps] = mod.new_acts
+                                demo = demo.replace(acts=acts)
+                            w.write_demo(demo, match=match, round=r)
+                            count("/demos")
+                            if mod is not None:
+                                w.write_modification(mod, match=match, round=r)
                                 count("/modifications")
                             bounds = np.linspace(0, len(demo), partitions + 1).astype(int)
                             for p in range(partitions):

@@ -30,11 +30,12 @@ pytest.importorskip("rerun")
 from rerun.chunk import RrdReader
 
 from recordings import replay
+from recordings.convert import rewrite
 from tests.recordings.factories import write_tournament_sized_run
 
 ROUND_ENTITIES = 6  # the entities logged each round (see the module's docstring)
 MATCH_SERIES = 16  # a match's time series and its decision log
-MAX_SIZE_RATIO = 2.0  # .rrd bytes / .mcap bytes
+MAX_SIZE_RATIO = 2.0  # .rrd bytes / bytes of the recording written whole
 MATCHES = 3 * 3 * 10  # the default tournament: 3 expert x 3 learner strategies x 10 seeds
 ROUNDS = 8
 MATCH_CHUNKS = 2 * ROUND_ENTITIES * ROUNDS + 2 * MATCH_SERIES
@@ -127,9 +128,13 @@ def test_rerun_rrd_stats_reads_the_chunk_index_and_counts_few_chunks(big):
     assert n_default <= MAX_DEFAULT_CHUNKS, f"{n_default} chunks"
 
 
-def test_the_rrd_is_at_most_twice_the_mcap(big):
-    rrd, mcap = big["rrd"].stat().st_size, big["mcap"].stat().st_size
-    assert rrd <= MAX_SIZE_RATIO * mcap, f".rrd {rrd / 1e6:.1f} MB, .mcap {mcap / 1e6:.1f} MB"
+def test_the_rrd_is_at_most_twice_the_recording_written_whole(big, tmp_path):
+    # the records' own size: every trajectory whole, every array raw (format version 1's
+    # layout); version 2 writes the repeated pools and the demonstrations as references
+    whole = rewrite(big["mcap"], tmp_path / "whole.mcap", compact=False).bytes_out
+    rrd = big["rrd"].stat().st_size
+    assert rrd <= MAX_SIZE_RATIO * whole, f".rrd {rrd / 1e6:.1f} MB, whole {whole / 1e6:.1f} MB"
+    assert big["mcap"].stat().st_size < whole / 4  # 8 of a seed's 9 matches copy its pool
 
 
 def test_the_default_replay_draws_one_match_and_every_match_s_series(big):
