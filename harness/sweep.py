@@ -116,10 +116,10 @@ def run_sweep(
             try:
                 source = recover_best(out, RECORDING, INTERRUPTED, count_complete)
             except OSError as exc:
-                if disk_full(exc) is None:
+                if (full := disk_full(exc)) is None:
                     raise
                 raise out_of_space(
-                    disk_full(exc),
+                    full,
                     "the interrupted sweep is unchanged: free more space and run --resume again",
                 ) from None
             with open_recording(source) as rec:
@@ -225,9 +225,9 @@ def _sweep(cfg: SweepConfig, out: Path, source: Path | None, *, progress: bool) 
         write_sweep_report(out, doc, ordered)
         write_atomic(out / "sweep.json", json.dumps(doc, indent=2))
     except OSError as exc:
-        if disk_full(exc) is None:
+        if (full := disk_full(exc)) is None:
             raise
-        raise out_of_space(disk_full(exc), _stopped(out, cfg.record)) from None
+        raise out_of_space(full, _stopped(out, cfg.record)) from None
     if source is not None:
         source.unlink(missing_ok=True)
     return doc
@@ -338,18 +338,16 @@ def _run_on_actors(
                 point_refs[job[:3]] = (d, m)
             queue.extend(f for f in fits if f[0][0] == seed and f[1] != "oracle")
 
-        def pick(i: int) -> tuple[tuple, str] | None:
-            """The next fit for learner i: one of a seed it holds, else of a seed no
-            learner holds yet, else the first waiting (a fresh learner per seed is built
-            once per actor)."""
-            if not queue:
-                return None
+        def pick(i: int) -> tuple[tuple, str]:
+            """The next fit for learner i (``queue`` is not empty): one of a seed it holds,
+            else of a seed no learner holds yet, else the first waiting (a fresh learner per
+            seed is built once per actor)."""
             anyone = set().union(*held)
-            for want in (lambda k: k[0] in held[i], lambda k: k[0] not in anyone, lambda k: True):
+            for want in (lambda k: k[0] in held[i], lambda k: k[0] not in anyone):
                 for n, f in enumerate(queue):
                     if want(f[0]):
                         return queue.pop(n)
-            return None
+            return queue.pop(0)
 
         def dispatch() -> None:
             while idle and queue:

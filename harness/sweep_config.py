@@ -187,7 +187,7 @@ class SweepConfig:
     @classmethod
     def fast(cls, **overrides: Any) -> SweepConfig:
         """A preset that runs in well under a minute (for tests and smoke runs)."""
-        base = dict(
+        base: dict[str, Any] = dict(
             sigmas=(0.0, 0.54),
             seeds=(0,),
             n_trajectories=30,

@@ -150,15 +150,17 @@ def run_tournament(
             state = load_resume_state(Path(resume))
         except BaseException as exc:
             unlock_run_dir(Path(resume), lock)
-            if disk_full(exc) is not None:
+            if (full := disk_full(exc)) is not None:
                 raise out_of_space(
-                    disk_full(exc),
+                    full,
                     "the interrupted run is unchanged: free more space and run --resume again",
                 ) from None
             raise
         # a key an older recording lacks takes the value it was played with (FORMER_DEFAULTS)
         cfg = TournamentConfig.from_dict({**state.config, **(runtime or {})})
         out = Path(resume)
+    elif cfg is None:
+        raise ValueError("run_tournament needs a configuration or a run directory to resume")
     else:
         # before anything is created: a recording that cannot fit is refused in one line
         check_recording_fits(cfg, Path(out_dir) if out_dir else Path(cfg.out) / cfg.run_id)
@@ -204,7 +206,7 @@ def _run(
     started = init_ray(cfg.address, cfg.num_cpus or None)
     t0 = time.perf_counter()
     faults = 0
-    recorder = None
+    recorder: Any = None  # the recorder's Ray actor handle
     try:
         probers, probed = _probe(cfg, matches, progress)
         if state is not None:  # after the probe: the best response's prior shapes its choices
@@ -231,7 +233,7 @@ def _run(
         max_active = cfg.max_active or max(1, cpus)
         acfg = cfg.actor_config()
 
-        def new_slot():
+        def new_slot() -> tuple[Any, Any]:
             return (
                 ExpertActor.options(scheduling_strategy="SPREAD").remote(acfg),
                 LearnerActor.options(scheduling_strategy="SPREAD").remote(acfg),
@@ -240,7 +242,7 @@ def _run(
         todo = [m for m in matches if not m.done]
         n_slots = min(max_active, len(todo))
         # the probe's expert actors hold their seeds' pools and attacks: the first slots keep them
-        free = [
+        free: list[tuple[Any, Any]] = [
             (probers.pop(), LearnerActor.options(scheduling_strategy="SPREAD").remote(acfg))
             if probers
             else new_slot()
@@ -426,10 +428,10 @@ def _run(
         write_tournament_report(out, results)
         write_atomic(out / "results.json", json.dumps(results, indent=2, default=float))
     except OSError as exc:
-        if disk_full(exc) is None:
+        if (full := disk_full(exc)) is None:
             raise
         raise out_of_space(
-            disk_full(exc),
+            full,
             f"the recording is complete: free space, then write "
             f"the results with `lfd-arena tournament --resume {out}`",
         ) from None
@@ -439,10 +441,10 @@ def _run(
         try:
             replay_to_rrd(out / "tournament.mcap", out / "tournament.rrd", progress=False)
         except OSError as exc:
-            if disk_full(exc) is None:
+            if (full := disk_full(exc)) is None:
                 raise
             raise out_of_space(
-                disk_full(exc),
+                full,
                 f"the run is complete (results.json) but has no "
                 f"replay: free space, then run `lfd-arena replay "
                 f"{out / 'tournament.mcap'}`",
@@ -484,7 +486,7 @@ def _probe(
             file=sys.stderr,
         )
     n_actors = max(1, min(len(seeds), int(ray.cluster_resources().get("CPU", 1))))
-    actors = [
+    actors: list[Any] = [
         ExpertActor.options(scheduling_strategy="SPREAD").remote(cfg.actor_config())
         for _ in range(n_actors)
     ]

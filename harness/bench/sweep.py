@@ -26,7 +26,7 @@ def _sweep_fits(cfg) -> list[str]:
 
 def row_sweep(ctx: Context, full: bool = False) -> dict[str, Any]:
     small_kw = dict(ctx.sizes.sweep_small)
-    full_cfg_kw = dict(n_trajectories=PAPER_DEMOS, n_eval=100, workers=2)
+    full_cfg_kw: dict[str, Any] = dict(n_trajectories=PAPER_DEMOS, n_eval=100, workers=2)
     with tempfile.TemporaryDirectory(prefix="lfd-bench-sweep-") as tmp:
         small = SweepConfig(**{**full_cfg_kw, **small_kw, "out": str(Path(tmp) / "small")})
         small_fits, paper = (
