@@ -7,7 +7,6 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-import numba
 import numpy as np
 
 from components import frechet as dist
@@ -15,7 +14,7 @@ from components.learner_config import LearnerConfig
 from components.scoring import PartitionScorer
 from components.types import partition_bounds
 from harness.bench.context import Context
-from harness.bench.measure import best_of, loadavg_1min
+from harness.bench.measure import best_of, loadavg_1min, numba_threads
 from harness.bench.rows import Check, make_row
 from harness.bench.sizes import PAPER_DEMOS, PAPER_TRUSTED
 
@@ -40,7 +39,7 @@ def row_frechet(ctx: Context) -> dict[str, Any]:
     s = ctx.sizes
     n, d = s.frechet_len, s.frechet_dim
     cells = n * n
-    all_threads = int(numba.config.NUMBA_NUM_THREADS)
+    all_threads = numba_threads()
     t0 = time.perf_counter()
     dist.warmup()
     warm = time.perf_counter() - t0
@@ -143,7 +142,7 @@ def row_learner_round(ctx: Context) -> dict[str, Any]:
     scorer = PartitionScorer(trusted, LearnerConfig())
     t_init = time.perf_counter() - t0
     scorer.score(demos[:4])  # compile / load the kernels
-    all_threads = int(numba.config.NUMBA_NUM_THREADS)
+    all_threads = numba_threads()
     prev = dist.get_threads()
     timings: dict[int, tuple[float, float]] = {}
     packed = frechet_inputs(scorer, demos)

@@ -10,7 +10,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-import numba
+import numba.core.config as numba_config
 import numpy as np
 
 from harness.provenance import cpu_model
@@ -22,11 +22,17 @@ def loadavg_1min() -> float:
     return round(os.getloadavg()[0], 2)
 
 
+def numba_threads() -> int:
+    """numba's ``NUMBA_NUM_THREADS``: the most threads its parallel kernels may use."""
+    # numba's config module sets its attributes from the environment at import
+    return int(numba_config.NUMBA_NUM_THREADS)  # pyright: ignore[reportAttributeAccessIssue]
+
+
 def machine_info() -> dict[str, Any]:
     return {
         "cpu_count": os.cpu_count(),
         "cpu_model": cpu_model(),
-        "numba_threads": int(numba.config.NUMBA_NUM_THREADS),
+        "numba_threads": numba_threads(),
         "python": platform.python_version(),
         "platform": platform.platform(),
     }

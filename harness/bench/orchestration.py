@@ -26,7 +26,7 @@ import os
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -164,8 +164,8 @@ def recorder_ceiling(n_rounds: int, num_cpus: int = 2) -> dict[str, Any]:
         path = os.path.join(tmp, "rec.mcap")
         init_local(num_cpus)
         try:
-            rec = RecorderActor.remote(path, {"bench": "orchestration"})
-            pid = ray.get(rec.__ray_call__.remote(lambda self: os.getpid()))
+            rec: Any = RecorderActor.remote(path, {"bench": "orchestration"})  # Ray handle
+            pid: int = ray.get(rec.__ray_call__.remote(lambda self: os.getpid()))
             refs = [ray.put(demos), ray.put(mods), ray.put(result), ray.put(episodes)]
 
             def cpu() -> float:
@@ -191,7 +191,7 @@ def recorder_ceiling(n_rounds: int, num_cpus: int = 2) -> dict[str, Any]:
                 )
                 acks.append(rec.round.remote(outcome, *refs))
             ray.get(acks)
-            messages = ray.get(rec.finish.remote())
+            messages: int = ray.get(rec.finish.remote())
             wall, used = time.perf_counter() - wall0, cpu() - cpu0
             size = Path(path).stat().st_size
         finally:
@@ -215,7 +215,7 @@ def recorder_ceiling(n_rounds: int, num_cpus: int = 2) -> dict[str, Any]:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=cast(str, __doc__).splitlines()[0])
     ap.add_argument("--seeds", type=int, default=8, help="match seeds of the tiny tournament")
     ap.add_argument("--rounds", type=int, default=6, help="rounds per match of the tiny tournament")
     ap.add_argument("--record-rounds", type=int, default=200, help="rounds fed to the recorder")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import logging
 import os
 import tempfile
 import time
@@ -39,7 +40,7 @@ def init_local(num_cpus: int) -> None:
         log_to_driver=False,
         _node_ip_address="127.0.0.1",
         configure_logging=True,
-        logging_level="warning",
+        logging_level=logging.WARNING,
     )
 
 

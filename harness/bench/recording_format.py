@@ -19,6 +19,7 @@ import tempfile
 import time
 from collections import Counter
 from pathlib import Path
+from typing import cast
 
 from recordings.convert import rewrite
 from recordings.reader import open_recording
@@ -35,7 +36,7 @@ def _read(path: Path) -> tuple[float, int, int]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=cast(str, __doc__).splitlines()[0])
     ap.add_argument("recording", help="RUN.mcap, e.g. a default tournament's")
     args = ap.parse_args(argv)
     src = Path(args.recording)

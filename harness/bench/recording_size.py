@@ -17,6 +17,7 @@ import os
 import tempfile
 import time
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -41,8 +42,9 @@ def lander_trajectories(n: int, seed: int = 0) -> list[Trajectory]:
             rews.append(r)
             if term or trunc:
                 break
-        out.append(Trajectory(obs=obs, acts=acts, rews=rews, id=i, seed=seed + i,
-                              source="heuristic", terminated=bool(term)))  # fmt: skip
+        out.append(Trajectory(obs=np.asarray(obs), acts=np.asarray(acts), rews=np.asarray(rews),
+                              id=i, seed=seed + i, source="heuristic",
+                              terminated=bool(term)))  # fmt: skip
     env.close()
     return out
 
@@ -83,7 +85,7 @@ def write_demos(path: Path, trajs: list[Trajectory], repeat: int, **kw: object) 
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=cast(str, __doc__).splitlines()[0])
     ap.add_argument("--episodes", type=int, default=60)
     ap.add_argument("--synthetic", action="store_true")
     args = ap.parse_args()

@@ -57,7 +57,7 @@ def _loads(r: dict[str, Any]) -> str:
 
 def console_table(rows: Sequence[dict[str, Any]]) -> str:
     head = ("#", "what", "measured", "baseline", "ratio", "target", "met?", "load")
-    lines = [head]
+    lines: list[tuple[Any, ...]] = [head]
     for r in rows:
         ok = r["status"] == "ok"
         lines.append(
@@ -174,7 +174,7 @@ def plot_scaling(scaling: dict[str, Any]) -> bytes:
             ax.loglog(x, y, "o", color=color)
             ax.loglog(xs, np.exp(c) * xs**k, "-", color=color, label=f"{label}: slope {k:.2f}")
         ax.set_title(f"expected slope ~{part['expected']:g}", fontsize=9)
-        ax.xaxis.set_major_locator(FixedLocator(x))
+        ax.xaxis.set_major_locator(FixedLocator(x.tolist()))
         ax.xaxis.set_major_formatter(FixedFormatter([f"{v:g}" for v in x]))
         ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_xlabel(xlabel)

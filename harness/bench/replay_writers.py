@@ -36,7 +36,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import Any, cast
 
 from recordings import replay as bulk
 
@@ -172,7 +172,7 @@ def measure(name: str, write: Writer, mcap: Path, out_dir: Path) -> dict[str, An
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=cast(str, __doc__).splitlines()[0])
     ap.add_argument("recording", nargs="?", help="RUN.mcap (e.g. a default tournament's)")
     ap.add_argument(
         "--synthetic",

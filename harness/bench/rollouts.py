@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -15,6 +15,7 @@ from components.evaluation import evaluate
 from components.experts import HeuristicExpert, generate_trajectories
 from components.learner import DefendedLearner
 from components.learner_config import LearnerConfig
+from components.types import EvalStats, Trajectory
 from harness.bench.context import Context
 from harness.bench.rows import Check, make_row
 
@@ -84,8 +85,9 @@ def row_policy_eval(ctx: Context) -> dict[str, Any]:
 
     def subject(r: int) -> tuple[float, int]:
         return _step_rate(
-            lambda: evaluate(
-                policy, s.eval_episodes, offset=r * s.eval_episodes, return_episodes=True
+            lambda: cast(
+                tuple[EvalStats, list[Trajectory]],
+                evaluate(policy, s.eval_episodes, offset=r * s.eval_episodes, return_episodes=True),
             )[1]
         )
 

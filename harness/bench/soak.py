@@ -22,6 +22,7 @@ import argparse
 import os
 import time
 from pathlib import Path
+from typing import cast
 
 from harness.cli.loopback import loopback_only
 
@@ -52,7 +53,7 @@ def _read_back(path: Path, matches: int, rounds: int) -> str:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=cast(str, __doc__).splitlines()[0])
     ap.add_argument("--rounds", type=int, default=6, help="rounds per match (default 6)")
     ap.add_argument("--seeds", type=int, default=3, help="match seeds 0..N-1 (default 3)")
     ap.add_argument("--num-cpus", type=int, default=2)

@@ -21,6 +21,7 @@ import os
 import tempfile
 import time
 from pathlib import Path
+from typing import cast
 
 from harness.cli.loopback import loopback_only
 
@@ -43,7 +44,7 @@ def _floats(text: str) -> tuple[float, ...]:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=cast(str, __doc__).splitlines()[0])
     ap.add_argument(
         "--seeds", type=_ints, default=(0, 1, 2), help="seeds (default 0,1,2: the full sweep)"
     )
