@@ -83,12 +83,14 @@ def object_store_usage() -> tuple[int, int] | None:
     the ``object_store_memory`` resource (they report it as objects come and go)."""
     try:
         import ray
+        import ray._private.worker as ray_worker
 
         if not ray.is_initialized():
             return None
         total = ray.cluster_resources().get("object_store_memory", 0.0)
         free = ray.available_resources().get("object_store_memory", 0.0)
-        local = ray._private.worker.global_worker.core_worker.get_local_memory_store_bytes_used()
+        worker: Any = ray_worker.global_worker  # its core_worker is set when Ray connects
+        local = worker.core_worker.get_local_memory_store_bytes_used()
         return int(total - free), int(local)
     except Exception:
         return None

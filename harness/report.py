@@ -304,7 +304,7 @@ def _figure3_plot(out: Path, results: dict) -> str | None:
     if len(set(sig.values())) < len(sig) or len(sig) < 2:
         return None
     plt = _pyplot()
-    order = sorted(sig, key=sig.get)
+    order = sorted(sig, key=sig.__getitem__)
     x = np.array([sig[e] for e in order])
     fig, ax = plt.subplots(figsize=(6.5, 4), dpi=110)
     for row in results["leaderboard"]:

@@ -30,9 +30,9 @@ and recorded decisions equal those of an uninterrupted run.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Set
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from components.strategies import RENAMED_LEARNER_STRATEGIES
 from components.types import PartitionDecision, RoundOutcome, Trajectory
@@ -180,10 +180,10 @@ def load_resume_state(run_dir: Path) -> ResumeState:
         n_final = int(config.get("n_final_eval", 0))
         # one pass over each topic (not one per match and round), grouped by (match, round)
         wanted = {(m, r) for m, k in kept.items() for r in range(k)}
-        demos_of: dict[tuple[str, int], list[Trajectory]] = {}
+        demos_of: dict[tuple[str, int | None], list[Trajectory]] = {}
         for e in rec.entries("/demos"):
             if (e.match, e.round) in wanted:
-                demos_of.setdefault((e.match, e.round), []).append(e.record)
+                demos_of.setdefault((e.match, e.round), []).append(cast(Trajectory, e.record))
         decisions_of: dict[tuple[str, int], list[PartitionDecision]] = {}
         for d in rec.decisions():
             if (d.match, d.round) in wanted:
@@ -222,7 +222,7 @@ def load_resume_state(run_dir: Path) -> ResumeState:
     )
 
 
-def _kept(entry, keep: set[tuple[str, int]], ended: set[str]) -> bool:
+def _kept(entry, keep: Set[tuple[str, int]], ended: Set[str]) -> bool:
     """Whether a message of the interrupted recording is copied into the resumed one."""
     if entry.topic == "/matches":
         if (entry.match, 0) not in keep:
@@ -233,7 +233,7 @@ def _kept(entry, keep: set[tuple[str, int]], ended: set[str]) -> bool:
     return (entry.match, int(entry.round)) in keep
 
 
-def copy_kept(source: Path, writer, keep: set[tuple[str, int]], ended: set[str]) -> int:
+def copy_kept(source: str | Path, writer, keep: Set[tuple[str, int]], ended: Set[str]) -> int:
     """Copy the kept messages of ``source`` into ``writer`` unchanged (a reference to a match
     that is not kept written again, :func:`~recordings.convert.copy_entry`);
     returns how many."""

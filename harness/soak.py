@@ -13,6 +13,7 @@ the peaks of the RSS, the means of the object stores (which hold only what is in
 from __future__ import annotations
 
 import dataclasses
+import logging
 import tempfile
 import time
 from pathlib import Path
@@ -126,7 +127,7 @@ def run_soak(
         _node_ip_address="127.0.0.1",
         include_dashboard=False,
         log_to_driver=False,
-        logging_level="warning",
+        logging_level=logging.WARNING,
     )
     t0 = time.perf_counter()
     try:

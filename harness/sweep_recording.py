@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from components.referee import referee
 from components.types import EvalEpisode, MatchEvent, Modification, RoundOutcome, Trajectory
@@ -222,7 +222,7 @@ def copy_complete(
                 continue
             buf = points.setdefault(entry.match, [])
             buf.append((entry, data))
-            if entry.topic == "/matches" and entry.record.event == "end":
+            if entry.topic == "/matches" and cast(MatchEvent, entry.record).event == "end":
                 del points[entry.match]
                 start = next(
                     (

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any, cast
 
 import gymnasium as gym
 import stable_baselines3 as sb3
@@ -15,6 +16,7 @@ from tqdm import tqdm
 from components.env import ENV_ID
 from components.evaluation import evaluate
 from components.experts import SB3Expert
+from components.types import EvalStats
 from recordings import atomic_path
 
 __all__ = ["ZOO_HYPERPARAMS", "train_expert"]
@@ -56,7 +58,7 @@ def train_expert(
     n_eval: int,
     overwrite: bool,
     progress: bool,
-):
+) -> tuple[Path, EvalStats]:
     if algo not in ZOO_HYPERPARAMS:
         raise ValueError(f"unknown algorithm {algo!r}; choose dqn or ppo")
     hp = ZOO_HYPERPARAMS[algo]
@@ -78,17 +80,22 @@ def train_expert(
     class _Bar(BaseCallback):
         def __init__(self) -> None:
             super().__init__()
-            self.bar = None
+            self.bar: tqdm[Any] | None = None
 
         def _on_training_start(self) -> None:
             self.bar = tqdm(total=steps, desc=f"train {algo}", unit="step", disable=not progress)
 
+        def _started(self) -> tqdm[Any]:
+            if self.bar is None:  # SB3 calls _on_training_start before any step
+                raise RuntimeError("the progress bar is used before training started")
+            return self.bar
+
         def _on_step(self) -> bool:
-            self.bar.update(self.training_env.num_envs)
+            self._started().update(self.training_env.num_envs)
             return True
 
         def _on_training_end(self) -> None:
-            self.bar.close()
+            self._started().close()
 
     if algo == "ppo":
         env = make_vec_env(ENV_ID, n_envs=hp["n_envs"], seed=seed)
@@ -99,5 +106,5 @@ def train_expert(
     model.learn(total_timesteps=steps, callback=_Bar())
     with atomic_path(path, overwrite=overwrite, suffix=".zip") as tmp:
         model.save(tmp)
-    stats = evaluate(SB3Expert.load(path), n_eval)
+    stats = cast(EvalStats, evaluate(SB3Expert.load(path), n_eval))  # no episodes asked for
     return path, stats
