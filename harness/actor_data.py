@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from components.actor_records import ActorConfig
 from components.adaptive import ADAPTIVE_ATTACKS, OWN_SETS, SurrogateFilter, make_adaptive_attack
 from components.attacks import CostScale, make_attack
 from components.env import rollout
@@ -21,7 +22,6 @@ from components.policies import stack_transitions
 from components.reward_grad import RewardModel
 from components.training import train_bc
 from components.transitions import TransitionCheck
-from components.types import ActorConfig
 from harness.seeds import attacker_seeds, pool_seeds, probe_seeds, trusted_seeds
 
 __all__ = [

@@ -9,7 +9,7 @@ The evaluators are in :mod:`harness.evaluators`, the recorder in :mod:`harness.r
 A match holds one expert and one learner actor while it runs. Actors are pooled in
 "slots" (one per match in flight) and reset with ``setup(seed)`` when a new match takes
 the slot, so worker processes start once per slot, not once per match, and memory stays
-bounded. Both are built from an :class:`~components.types.ActorConfig`.
+bounded. Both are built from an :class:`~components.actor_records.ActorConfig`.
 All randomness is derived from (match seed, round), so results do not depend on where or
 in which order the actors run.
 """
@@ -26,6 +26,7 @@ from typing import Any, TypedDict
 import numpy as np
 import ray
 
+from components.actor_records import ActorConfig, LearnerFit, LearnerRound, PlayedRound
 from components.certified import fit_partition_aggregation
 from components.experts import load_expert
 from components.guard import split_trusted
@@ -33,7 +34,7 @@ from components.learner import DefendedLearner, RoundData
 from components.policies import stack_transitions
 from components.repair import repair_decisions
 from components.training import train_bc
-from components.types import ActorConfig, LearnerFit, LearnerRound, PlayedRound, Trajectory
+from components.types import Trajectory
 from harness.actor_data import (
     CERTIFIED_K,
     attacker_set,
@@ -398,7 +399,7 @@ class LearnerActor:
         (``labelled``, None without DAgger; ``ready``: the result of :meth:`setup` /
         :meth:`restore`, so that their errors are raised here too).
 
-        Returns (result, weights): a :class:`~components.types.LearnerRound` (decisions,
+        Returns (result, weights): a :class:`~components.actor_records.LearnerRound` (decisions,
         thresholds, what happened to earlier data) and the chained policy as nested lists
         of numpy arrays (for the evaluators). Called with ``num_returns=2``.
         """

@@ -18,6 +18,7 @@ import typing
 from pathlib import Path
 from typing import Any
 
+from components.actor_records import ActorConfig
 from components.adaptive import ALL_ATTACKS
 from components.attacks import check_locality, check_sigma
 from components.env import check_env_id
@@ -28,7 +29,6 @@ from components.strategies import (
     check_expert_strategy,
     check_learner_strategy,
 )
-from components.types import ActorConfig
 from harness.config_compat import FORMER_DEFAULTS, announce_renamed, current_names
 from harness.seeds import CONFIRMATION_SEEDS, MAX_POOL, MAX_PROBE_EPISODES, check_seeds
 from harness.seeds import DEVELOPMENT_SEEDS as SEEDS_OF_DEVELOPMENT

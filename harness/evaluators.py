@@ -19,11 +19,12 @@ import numpy as np
 import ray
 from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
+from components.actor_records import Evaluation
 from components.certified import VoteWeights, VotingPolicy
 from components.chained_policy import ChainedPolicy
 from components.env import rollout
 from components.policies import MLPPolicy
-from components.types import EvalEpisode, Evaluation
+from components.types import EvalEpisode
 from harness.workers import one_thread
 
 __all__ = ["EvaluatorActor", "EvaluatorPool"]

@@ -46,6 +46,7 @@ from typing import Any, cast
 import numpy as np
 import ray
 
+from components.actor_records import Evaluation, PlayedRound
 from components.evaluation import eval_seeds
 from components.referee import referee
 from components.strategies import (
@@ -56,7 +57,7 @@ from components.strategies import (
     make_expert_strategy,
     make_learner_strategy,
 )
-from components.types import Evaluation, PlayedRound, RoundOutcome
+from components.types import RoundOutcome
 from harness.seeds import eval_offset
 
 __all__ = [
@@ -117,7 +118,7 @@ class _Pending:
     labelled: Any
     label_mods: Any
     result: Any
-    """The learner's :class:`~components.types.LearnerRound` (a ref)."""
+    """The learner's :class:`~components.actor_records.LearnerRound` (a ref)."""
     weights: Any
     episodes: Any
     """The policy's :class:`~components.types.Evaluation` (a ref), once submitted."""

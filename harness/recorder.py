@@ -7,15 +7,8 @@ from typing import Any
 
 import ray
 
-from components.types import (
-    EvalEpisode,
-    KeptMessages,
-    LearnerRound,
-    MatchEvent,
-    Modification,
-    RoundOutcome,
-    Trajectory,
-)
+from components.actor_records import KeptMessages, LearnerRound
+from components.types import EvalEpisode, MatchEvent, Modification, RoundOutcome, Trajectory
 from harness.resume import copy_kept
 from recordings.writer import RecordingWriter
 

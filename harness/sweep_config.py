@@ -6,6 +6,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
+from components.actor_records import ActorConfig
 from components.adaptive import ALL_ATTACKS
 from components.attacks import check_locality, check_sigma
 from components.experts import load_expert
@@ -15,7 +16,6 @@ from components.learner_config import (
     check_demo_max_rejected,
     check_partition_init,
 )
-from components.types import ActorConfig
 from harness.paper import PAPER_SIGMAS
 from harness.seeds import EVAL_BLOCK, MAX_SET_SIZE, check_seeds
 

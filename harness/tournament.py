@@ -24,9 +24,10 @@ from ray import exceptions as rex
 from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 from tqdm import tqdm
 
+from components.actor_records import KeptMessages
 from components.evaluation import seed_interval
 from components.metagame import exploitability, nash_bootstrap_table, solve_zero_sum
-from components.types import KeptMessages, MatchEvent, bootstrap_ci
+from components.types import MatchEvent, bootstrap_ci
 from harness.actors import ExpertActor, LearnerActor, init_ray
 from harness.config import TournamentConfig
 from harness.evaluators import EvaluatorPool

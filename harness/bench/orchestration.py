@@ -36,11 +36,11 @@ loopback_only()  # before ray is imported: the local instance listens on 127.0.0
 
 import ray  # noqa: E402
 
+from components.actor_records import LearnerRound  # noqa: E402
 from components.attacks import CostScale, make_attack  # noqa: E402
 from components.experts import HeuristicExpert, generate_trajectories  # noqa: E402
 from components.types import (  # noqa: E402
     EvalEpisode,
-    LearnerRound,
     PartitionDecision,
     RoundOutcome,
     Verdict,
