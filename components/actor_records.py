@@ -2,8 +2,10 @@
 built with (:class:`ActorConfig`), what a learner actor returns of a round or a fit
 (:class:`LearnerRound`, :class:`LearnerFit`), what an evaluator returns
 (:class:`Evaluation`), a completed round as a new learner re-learns it
-(:class:`PlayedRound`), and the messages a resumed run's recording opens with
-(:class:`KeptMessages`). Frozen dataclasses like those of :mod:`components.types`."""
+(:class:`PlayedRound`) and as a ``redecide`` learner plays it again (:class:`RoundData`;
+what a round did to earlier ones, :class:`RoundStats`), and the messages a resumed run's
+recording opens with (:class:`KeptMessages`). Frozen dataclasses like those of
+:mod:`components.types`."""
 
 from __future__ import annotations
 
@@ -23,6 +25,8 @@ __all__ = [
     "LearnerFit",
     "LearnerRound",
     "PlayedRound",
+    "RoundData",
+    "RoundStats",
 ]
 
 
@@ -154,3 +158,28 @@ class KeptMessages:
         object.__setattr__(self, "source", str(self.source))
         object.__setattr__(self, "keep", frozenset(self.keep))
         object.__setattr__(self, "ended", frozenset(self.ended))
+
+
+@dataclasses.dataclass(frozen=True)
+class RoundData:
+    """What a ``redecide`` learner needs to play a completed round again (resume, faults)."""
+
+    round: int
+    demos: tuple[Trajectory, ...]
+    """Every demonstration of the round, DAgger-labelled rollouts included, in play order."""
+    o_thr: float
+    f_thr: float
+    demo_thr: float
+
+
+@dataclasses.dataclass(frozen=True)
+class RoundStats:
+    """What a round did to the demonstrations of earlier rounds (``redecide``; zeros for
+    ``aggregate``), counted in partitions."""
+
+    kept: int
+    """Earlier partitions accepted before and now, with the same weight."""
+    dropped: int
+    """Partitions accepted before that this round rejects (or weighs differently)."""
+    regained: int
+    """Earlier partitions accepted now that the previous round did not accept."""

@@ -22,12 +22,12 @@ receives :class:`Modification` records. Only :func:`components.referee.oracle_de
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from components.actor_records import RoundData, RoundStats
 from components.chained_policy import ChainedPolicy
 from components.evaluation import NARROW_SEEDS, WIDE_DAGGER_BASE
 from components.learner_config import LearnerConfig
@@ -38,51 +38,16 @@ from components.scoring import (
     decide_demonstration,
     unscored_decisions,
 )
-from components.training import train_bc, train_bc_many, train_bc_stacked
+from components.training import PartData, train_bc, train_bc_many, train_bc_stacked
 from components.transitions import TransitionCheck
 from components.types import PartitionDecision, Trajectory, partition_bounds
 
-__all__ = ["DAGGER_SEED_BASE", "DefendedLearner", "RoundData", "RoundStats"]
-
-
-@dataclasses.dataclass
-class _PartData:
-    obs: list[np.ndarray]
-    acts: list[np.ndarray]
-    w: list[np.ndarray]
-
-    def arrays(self):
-        return (np.concatenate(self.obs), np.concatenate(self.acts), np.concatenate(self.w))
+__all__ = ["DAGGER_SEED_BASE", "DefendedLearner"]
 
 
 DAGGER_SEED_BASE = 5_000_000
 """Reset seeds of the learner's DAgger rollouts start here: above every training seed of a
 demonstration pool or trusted set, below the evaluation seeds."""
-
-
-@dataclasses.dataclass(frozen=True)
-class RoundData:
-    """What a ``redecide`` learner needs to play a completed round again (resume, faults)."""
-
-    round: int
-    demos: tuple[Trajectory, ...]
-    """Every demonstration of the round, DAgger-labelled rollouts included, in play order."""
-    o_thr: float
-    f_thr: float
-    demo_thr: float
-
-
-@dataclasses.dataclass(frozen=True)
-class RoundStats:
-    """What a round did to the demonstrations of earlier rounds (``redecide``; zeros for
-    ``aggregate``), counted in partitions."""
-
-    kept: int
-    """Earlier partitions accepted before and now, with the same weight."""
-    dropped: int
-    """Partitions accepted before that this round rejects (or weighs differently)."""
-    regained: int
-    """Earlier partitions accepted now that the previous round did not accept."""
 
 
 class DefendedLearner:
@@ -101,7 +66,7 @@ class DefendedLearner:
         self.scorer = PartitionScorer(trusted, self.cfg)
         self.transitions = TransitionCheck.fit(trusted) if self.cfg.transitions else None
         n = self.cfg.n_partitions
-        self.data = [_PartData([], [], []) for _ in range(n)]
+        self.data = [PartData([], [], []) for _ in range(n)]
         self.sel_obs: list[np.ndarray] = []
         self.sel_y: list[np.ndarray] = []
         sel_obs, sel_y = self.sel_obs, self.sel_y
@@ -114,7 +79,7 @@ class DefendedLearner:
                 d.w.append(np.ones(b[i + 1] - b[i], np.float32))
                 sel_obs.append(np.asarray(t.obs[b[i] : b[i + 1]]))
                 sel_y.append(np.full(b[i + 1] - b[i], i))
-        self.trusted_data = [_PartData(list(d.obs), list(d.acts), list(d.w)) for d in self.data]
+        self.trusted_data = [d.copy() for d in self.data]
         self.trusted_sel = (list(sel_obs), list(sel_y))
         self.selector = self._train_selector()
         self._pooled: MLPPolicy | None = None
@@ -284,7 +249,7 @@ class DefendedLearner:
         arrays and networks shared: updates never modify them in place)."""
         twin = object.__new__(DefendedLearner)
         twin.__dict__.update(self.__dict__)
-        twin.data = [_PartData(list(d.obs), list(d.acts), list(d.w)) for d in self.data]
+        twin.data = [d.copy() for d in self.data]
         twin.sel_obs, twin.sel_y = list(self.sel_obs), list(self.sel_y)
         twin.policies = list(self.policies)
         twin.base = list(self.base)
@@ -432,7 +397,7 @@ class DefendedLearner:
         """Make T_C plus ``accepted`` the data set and refit what it changed (see :meth:`play`)."""
         n = self.cfg.n_partitions
         old = self.current
-        self.data = [_PartData(list(d.obs), list(d.acts), list(d.w)) for d in self.trusted_data]
+        self.data = [d.copy() for d in self.trusted_data]
         self.sel_obs, self.sel_y = list(self.trusted_sel[0]), list(self.trusted_sel[1])
         for (k, i), beta in sorted(accepted.items()):
             t = self.store[k][0]

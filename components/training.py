@@ -11,6 +11,7 @@ fit up to floating-point rounding (``tests/components/test_training.py`` compare
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 
@@ -22,7 +23,24 @@ from components.optim import FlatAdam
 from components.policies import MLPPolicy
 from components.types import N_ACTIONS, OBS_DIM
 
-__all__ = ["from_torch", "to_torch", "train_bc", "train_bc_many", "train_bc_stacked"]
+__all__ = ["PartData", "from_torch", "to_torch", "train_bc", "train_bc_many", "train_bc_stacked"]
+
+
+@dataclasses.dataclass
+class PartData:
+    """One partition's training data as the learner gathers it: per trajectory piece its
+    states, actions and per-step weights."""
+
+    obs: list[np.ndarray]
+    acts: list[np.ndarray]
+    w: list[np.ndarray]
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return (np.concatenate(self.obs), np.concatenate(self.acts), np.concatenate(self.w))
+
+    def copy(self) -> PartData:
+        """A copy whose lists can grow apart (the arrays are shared, never written)."""
+        return PartData(list(self.obs), list(self.acts), list(self.w))
 
 
 def to_torch(policy: MLPPolicy) -> nn.Sequential:

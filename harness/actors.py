@@ -26,11 +26,11 @@ from typing import Any, TypedDict
 import numpy as np
 import ray
 
-from components.actor_records import ActorConfig, LearnerFit, LearnerRound, PlayedRound
+from components.actor_records import ActorConfig, LearnerFit, LearnerRound, PlayedRound, RoundData
 from components.certified import fit_partition_aggregation
 from components.experts import load_expert
 from components.guard import split_trusted
-from components.learner import DefendedLearner, RoundData
+from components.learner import DefendedLearner
 from components.policies import stack_transitions
 from components.repair import repair_decisions
 from components.training import train_bc

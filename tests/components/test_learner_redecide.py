@@ -7,9 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from components.actor_records import RoundData
 from components.attacks import ActionNoiseAttack, CostScale
 from components.experts import HeuristicExpert
-from components.learner import DefendedLearner, RoundData
+from components.learner import DefendedLearner
 from components.learner_config import LearnerConfig
 
 FAST = LearnerConfig(epochs=1, hidden=(16,), min_updates=50, memory="redecide", warm_updates=20)
