@@ -116,7 +116,8 @@ def resolve(base: Trajectory, ref: TrajectoryRef) -> Trajectory:
     same_fields = (ref.id, ref.seed, ref.source, ref.terminated) == (
         base.id, base.seed, base.source, base.terminated,
     )  # fmt: skip
-    if d.n_rows == 0 and not d.obs.size and same_fields:
+    values = d.obs.size + d.acts.size + d.rews.size
+    if d.n_rows == 0 and values == 0 and same_fields:
         return base  # an exact copy: the record itself (records are immutable)
     width = base.obs.shape[1]
     if d.obs.size % width:

@@ -191,6 +191,21 @@ def test_a_bad_reference_is_a_one_line_error(tmp_path, capsys, pool, has_pool, f
     assert len(err.strip().splitlines()) == 1 and message in err
 
 
+def test_values_without_rows_are_an_error_even_in_a_copy(tmp_path, pool):
+    """A reference carrying its target's fields and no row indices is an exact copy, unless
+    it also carries values: those are rows of nowhere."""
+    t = pool[0]
+    same = {"seed": t.seed, "source": t.source, "terminated": t.terminated}
+    path = tmp_path / "copy.mcap"
+    _hand_written(path, t, _message(**same))
+    with open_recording(path) as rec:
+        assert next(rec.demos()) is not None  # the copy itself reads
+    _hand_written(path, t, _message(**same, act_steps_u8=b"\x01"))
+    with pytest.raises(RecordingError, match="0 action step indices but 1 values"):
+        with open_recording(path) as rec:
+            list(rec.demos())
+
+
 def test_a_writer_refuses_a_reference_it_cannot_resolve(tmp_path, pool):
     with RecordingWriter(tmp_path / "w.mcap") as w:
         with pytest.raises(RecordingError, match="does not hold"):
