@@ -175,19 +175,27 @@ class CleanIndex:
     def get(self, match: str, traj_id: int) -> Trajectory | None:
         return self._first.get((match, int(traj_id)))
 
-    def remember(self, match: str, role: str, traj: Trajectory) -> str | None:
-        """Record that ``traj`` is written under ``match``; returns the match of an identical
-        trajectory recorded before, which a reference may point to (None: write it whole)."""
+    def find(self, role: str, traj: Trajectory) -> tuple[bytes, str | None]:
+        """``traj``'s digest and the match of an identical trajectory (same role) recorded
+        before, which a reference may point to (None: it must be written whole)."""
         digest = _digest(role, traj)
-        owner = None
         for candidate in self._owners.get(digest, ()):
             first = self._first.get((candidate, traj.id))
             if first is not None and same(first, traj):
-                owner = candidate
-                break
+                return digest, candidate
+        return digest, None
+
+    def add(self, match: str, traj: Trajectory, digest: bytes, owner: str | None) -> None:
+        """Record that ``traj`` (of ``digest``, a copy of ``owner``'s) was written under
+        ``match``."""
         key = (match, traj.id)
         if key not in self._first:  # a reference to a key means its first trajectory
             # one object per distinct trajectory, however many matches record it
             self._first[key] = self._first[(owner, traj.id)] if owner is not None else traj
             self._owners.setdefault(digest, []).append(match)
+
+    def remember(self, match: str, role: str, traj: Trajectory) -> str | None:
+        """:meth:`find` then :meth:`add`: the match a reference to ``traj`` may point to."""
+        digest, owner = self.find(role, traj)
+        self.add(match, traj, digest, owner)
         return owner

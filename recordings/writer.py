@@ -185,11 +185,14 @@ class RecordingWriter:
         on ``/pool/clean``. Returns the message's sequence number."""
         if role not in ("pool", "trusted"):
             raise RecordingError(f"role must be 'pool' or 'trusted', got {role!r}")
-        owner = self._clean.remember(match, role, traj) if self._compact else None
+        digest, owner = self._clean.find(role, traj) if self._compact else (b"", None)
         data = codec.encode_trajectory(
             traj, role=role, match=match, round=round, ref_match=owner, plain=not self._compact
         )
-        return self._emit("/pool/clean", data)
+        seq = self._emit("/pool/clean", data)
+        if self._compact:  # once written: a reference may point to it
+            self._clean.add(match, traj, digest, owner)
+        return seq
 
     def write_demo(
         self, traj: Trajectory, *, match: str = "", round: int = 0, pool: str | None = None
@@ -242,9 +245,10 @@ class RecordingWriter:
                 record = resolve(base, record)
             except ValueError as exc:
                 raise RecordingError(f"corrupt reference: {exc}") from None
+        seq = self._emit(topic, bytes(data))
         if topic == "/pool/clean" and isinstance(record, Trajectory):
             self._clean.remember(entry.match, entry.role, record)
-        return self._emit(topic, bytes(data))
+        return seq
 
     def holds(self, match: str, traj_id: int) -> bool:
         """Whether a reference to trajectory ``traj_id`` of ``match`` resolves in this file

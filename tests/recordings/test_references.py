@@ -206,6 +206,16 @@ def test_values_without_rows_are_an_error_even_in_a_copy(tmp_path, pool):
             list(rec.demos())
 
 
+def test_a_trajectory_that_could_not_be_written_is_no_target(tmp_path, pool):
+    big = pool[0].replace(id=2**64)  # beyond int64: the encoder refuses it
+    with RecordingWriter(tmp_path / "w.mcap") as w:
+        with pytest.raises(RecordingError, match="cannot encode"):
+            w.write_trajectory(big, match="m")
+        assert not w.holds("m", 2**64)
+        w.write_trajectory(pool[0], match="m")
+        assert w.holds("m", pool[0].id)
+
+
 def test_a_writer_refuses_a_reference_it_cannot_resolve(tmp_path, pool):
     with RecordingWriter(tmp_path / "w.mcap") as w:
         with pytest.raises(RecordingError, match="does not hold"):
