@@ -52,12 +52,11 @@ from components.referee import referee
 from components.strategies import (
     RENAMED_LEARNER_STRATEGIES,
     BestResponse,
-    ExpertView,
-    LearnerView,
     make_expert_strategy,
     make_learner_strategy,
 )
 from components.types import RoundOutcome
+from harness.game_round import RoundPlay
 from harness.seeds import eval_offset
 
 __all__ = [
@@ -239,23 +238,26 @@ class Match:
             n = len(rr.decisions)
             accepted = sum(d.accepted for d in rr.decisions) / max(1, n)
             self._advance(
-                sigma,
-                attack,
-                o_scale,
-                f_scale,
-                o.o_thr,
-                o.f_thr,
-                o.demo_thr,
-                o.winner,
-                o.n_modified,
-                o.n_modified_accepted,
-                accepted,
-                o.mean_reward,
-                rr.returns,
-                o.n_demos,
-                o.kept_earlier,
-                o.dropped_earlier,
-                trusted=(o.trusted_agreement, o.trusted_base),
+                RoundPlay(
+                    sigma=sigma,
+                    attack=attack,
+                    o_scale=o_scale,
+                    f_scale=f_scale,
+                    o_thr=o.o_thr,
+                    f_thr=o.f_thr,
+                    demo_thr=o.demo_thr,
+                    winner=o.winner,
+                    n_modified=o.n_modified,
+                    n_modified_accepted=o.n_modified_accepted,
+                    accepted_fraction=accepted,
+                    mean_reward=o.mean_reward,
+                    returns=tuple(rr.returns),
+                    n_demos=o.n_demos,
+                    kept_earlier=o.kept_earlier,
+                    dropped_earlier=o.dropped_earlier,
+                    trusted_agreement=o.trusted_agreement,
+                    trusted_base=o.trusted_base,
+                )
             )
             self.kept.append(PlayedRound(o.round, rr.demos, rr.decisions, o_scale, f_scale))
             self.choice = None  # the next round chooses anew, as complete_round does
@@ -384,23 +386,26 @@ class Match:
         verdict = referee([], mods, result.decisions)
         rets = evaluation.returns
         row = self._advance(
-            p.sigma,
-            p.attack,
-            p.o_scale,
-            p.f_scale,
-            result.o_thr,
-            result.f_thr,
-            result.demo_thr,
-            verdict.winner,
-            verdict.n_modified,
-            verdict.n_modified_accepted,
-            result.accepted_fraction,
-            float(np.mean(rets)),
-            rets,
-            len(demos),
-            result.kept_earlier,
-            result.dropped_earlier,
-            trusted=(result.trusted_agreement, result.trusted_base),
+            RoundPlay(
+                sigma=p.sigma,
+                attack=p.attack,
+                o_scale=p.o_scale,
+                f_scale=p.f_scale,
+                o_thr=result.o_thr,
+                f_thr=result.f_thr,
+                demo_thr=result.demo_thr,
+                winner=verdict.winner,
+                n_modified=verdict.n_modified,
+                n_modified_accepted=verdict.n_modified_accepted,
+                accepted_fraction=result.accepted_fraction,
+                mean_reward=float(np.mean(rets)),
+                returns=tuple(rets),
+                n_demos=len(demos),
+                kept_earlier=result.kept_earlier,
+                dropped_earlier=result.dropped_earlier,
+                trusted_agreement=result.trusted_agreement,
+                trusted_base=result.trusted_base,
+            )
         )
         self.kept.append(
             PlayedRound(row["round"], tuple(demos), result.decisions, p.o_scale, p.f_scale)
@@ -436,92 +441,13 @@ class Match:
         self.pending = None
         return {"row": None, "acks": [] if recorded is None else [recorded], "recorded": recorded}
 
-    def _advance(
-        self,
-        sigma,
-        attack,
-        o_scale,
-        f_scale,
-        o_thr,
-        f_thr,
-        demo_thr,
-        winner,
-        n_modified,
-        n_modified_accepted,
-        accepted_fraction,
-        mean_reward,
-        returns,
-        n_demos,
-        kept_earlier,
-        dropped_earlier,
-        *,
-        trusted: tuple[float, float] = (math.nan, math.nan),
-    ) -> dict[str, Any]:
-        """Both strategies see the outcome of the current round; the round is done.
-        ``trusted``: the learner's own check (its policy's agreement with T_C, and T_C's
-        policy's)."""
-        outcome = RoundOutcome(
-            match=self.id,
-            round=self.round,
-            sigma=sigma,
-            o_thr=o_thr,
-            f_thr=f_thr,
-            n_demos=n_demos,
-            n_modified=n_modified,
-            n_modified_accepted=n_modified_accepted,
-            winner=winner,
-            mean_reward=mean_reward,
-            demo_thr=demo_thr,
-            attack=attack or "",
-            kept_earlier=kept_earlier,
-            dropped_earlier=dropped_earlier,
-            trusted_agreement=trusted[0],
-            trusted_base=trusted[1],
-        )
-        self.expert_strategy.update(
-            ExpertView(
-                round=self.round,
-                sigma=sigma,
-                winner=None if self.cfg.reward_only else winner,
-                learner_reward=mean_reward,
-                attack=attack,
-            )
-        )
-        self.learner_strategy.update(
-            LearnerView(
-                round=self.round,
-                o_scale=o_scale,
-                f_scale=f_scale,
-                winner=winner,
-                reward=mean_reward,
-                accepted_fraction=accepted_fraction,
-                trusted_agreement=trusted[0],
-                trusted_base=trusted[1],
-            )
-        )
-        row = {
-            "round": self.round,
-            "sigma": sigma,
-            "attack": attack or self.cfg.attack,
-            "o_scale": o_scale,
-            "f_scale": f_scale,
-            "o_thr": o_thr,
-            "f_thr": f_thr,
-            "demo_thr": demo_thr,
-            "winner": winner,
-            "n_demos": n_demos,
-            "n_modified": n_modified,
-            "n_modified_accepted": n_modified_accepted,
-            "accepted_fraction": accepted_fraction,
-            "kept_earlier": kept_earlier,
-            "dropped_earlier": dropped_earlier,
-            "trusted_agreement": trusted[0],
-            "trusted_base": trusted[1],
-            "mean_reward": mean_reward,
-            "returns": list(returns),
-        }
+    def _advance(self, play: RoundPlay) -> dict[str, Any]:
+        """Both strategies see the outcome of the current round; the round is done."""
+        self.expert_strategy.update(play.expert_view(self.round, self.cfg.reward_only))
+        self.learner_strategy.update(play.learner_view(self.round))
+        row = play.row(self.round, self.cfg.attack)
         self.history.append(row)
-        self.outcomes.append(outcome)
+        self.outcomes.append(play.outcome(self.id, self.round))
         self.round += 1
         return row
 
