@@ -40,11 +40,7 @@ def chunk_records(chunk: Chunk, *, validate_crc: bool = True) -> list[Any]:
     """The schema, channel and message records of ``chunk``. Raises RecordingError for a
     payload that does not decompress to its stated size, CRCValidationError for a CRC
     mismatch, and whatever ``breakup_chunk`` raises for malformed records."""
-    data = decompress(chunk)
-    if validate_crc and chunk.uncompressed_crc != 0:
-        crc = zlib.crc32(data)
-        if crc != chunk.uncompressed_crc:
-            raise CRCValidationError(expected=chunk.uncompressed_crc, actual=crc, record=chunk)
+    data = _payload(chunk, validate_crc=validate_crc)
     plain = dataclasses.replace(chunk, compression="", data=data, uncompressed_crc=0)
     return breakup_chunk(plain, validate_crc=False)
 
@@ -60,11 +56,7 @@ def chunk_messages(chunk: Chunk, channels: Collection[int]) -> Iterator[Message]
     the wanted messages are built). For a chunk already checked record by record (a
     :class:`~recordings.reader.Recording` checks every chunk when it opens the file); a
     record running past the chunk's end is a RecordingError."""
-    data = decompress(chunk)
-    if chunk.uncompressed_crc != 0:
-        crc = zlib.crc32(data)
-        if crc != chunk.uncompressed_crc:
-            raise CRCValidationError(expected=chunk.uncompressed_crc, actual=crc, record=chunk)
+    data = _payload(chunk, validate_crc=True)
     off, end = 0, len(data)
     head, fixed = _RECORD.size, _MESSAGE.size
     while off < end:
@@ -88,6 +80,16 @@ def chunk_messages(chunk: Chunk, channels: Collection[int]) -> Iterator[Message]
                 publish_time=publish_time,
                 sequence=sequence,
             )
+
+
+def _payload(chunk: Chunk, *, validate_crc: bool) -> bytes:
+    """The decompressed payload of ``chunk``, its CRC checked (when it has one)."""
+    data = decompress(chunk)
+    if validate_crc and chunk.uncompressed_crc != 0:
+        crc = zlib.crc32(data)
+        if crc != chunk.uncompressed_crc:
+            raise CRCValidationError(expected=chunk.uncompressed_crc, actual=crc, record=chunk)
+    return data
 
 
 def decompress(chunk: Chunk) -> bytes:

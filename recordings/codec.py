@@ -40,7 +40,6 @@ __all__ = [
     "encode_modification",
     "encode_round",
     "encode_trajectory",
-    "version_of",
 ]
 
 ROLES = ("pool", "trusted", "demo")
@@ -435,14 +434,6 @@ _DECODERS: dict[str, tuple[Any, Callable[[Any], tuple[Any, dict[str, Any]]]]] = 
 }
 
 DECODABLE = frozenset(_DECODERS)
-
-
-def version_of(type_name: str, data: bytes) -> int:
-    """The schema version a message of short type ``type_name`` carries (field 1)."""
-    try:
-        return int(_DECODERS[type_name][0].FromString(data).schema_version)
-    except DecodeError as exc:
-        raise RecordingError(f"corrupt lfd_arena.{type_name} message: {exc}") from exc
 
 
 @overload

@@ -18,6 +18,8 @@ import os
 from pathlib import Path
 from typing import cast
 
+from google.protobuf.message import DecodeError
+
 from components.types import (
     EvalStats,
     MatchEvent,
@@ -26,13 +28,11 @@ from components.types import (
     RoundOutcome,
     Trajectory,
 )
-from recordings import codec
 from recordings._io import atomic_path
-from recordings.delta import TrajectoryRef
 from recordings.errors import RecordingError
 from recordings.reader import open_recording
 from recordings.records import Entry, EvalEpisode
-from recordings.schema import SCHEMA_VERSION, TOPIC_TYPES
+from recordings.schema import SCHEMA_VERSION, TOPIC_TYPES, message_class
 from recordings.writer import FORMAT_METADATA, RecordingWriter
 
 __all__ = ["RewriteReport", "copy_entry", "rewrite", "write_entry"]
@@ -57,10 +57,13 @@ def copy_entry(writer: RecordingWriter, entry: Entry, data: bytes) -> int:
     again from ``entry`` (:func:`write_entry`)."""
     if entry.topic not in TOPIC_TYPES:
         raise RecordingError(f"unknown topic {entry.topic!r}")
-    raw = codec.decode(TOPIC_TYPES[entry.topic], data, topic=entry.topic, log_time=0, sequence=0)
-    ref = raw.record
-    missing = isinstance(ref, TrajectoryRef) and not writer.holds(ref.ref_match, ref.id)
-    if missing or codec.version_of(TOPIC_TYPES[entry.topic], data) != SCHEMA_VERSION:
+    try:  # the fields that decide; write_encoded decodes and checks the whole message
+        msg = message_class(TOPIC_TYPES[entry.topic]).FromString(data)
+    except DecodeError as exc:
+        raise RecordingError(f"corrupt {entry.topic} message: {exc}") from None
+    ref = entry.topic in ("/pool/clean", "/demos") and msg.ref
+    missing = ref and not writer.holds(msg.ref_match, msg.id)
+    if missing or msg.schema_version != SCHEMA_VERSION:
         return write_entry(writer, entry)
     return writer.write_encoded(entry.topic, data)
 
