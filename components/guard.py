@@ -8,7 +8,7 @@ the expert's recorded action there. The filtered policy is kept when it agrees a
 often as the trusted-only policy; otherwise the learner falls back to T_C alone.
 
 The held-out trajectories are used for nothing else, so the check is out of sample (the
-in-sample check of :func:`harness.actor_data.trusted_agreement` compares policies on the
+in-sample check of :func:`harness.distributed.actor_data.trusted_agreement` compares policies on the
 steps they were trained on). What it costs: the check's fits see a smaller T_C; the policy
 finally kept is refitted on the whole of T_C (selection, then refit).
 """

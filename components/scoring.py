@@ -246,7 +246,7 @@ class PartitionScorer:
     def visitation(self, demos: Sequence[Trajectory]) -> np.ndarray:
         """(len(demos), N): the true occupancy-measure distance of every partition to T_C,i
         (:func:`components.occupancy.visitation_distance`, on the cells of ``o``): compared
-        with ``o`` by ``python -m harness.separability``, not used by the rule."""
+        with ``o`` by ``python -m harness.sweep.separability``, not used by the rule."""
         _check_partitions(demos, self.cfg.n_partitions)
         return np.array(
             [

@@ -20,7 +20,7 @@ import os
 import shutil
 from pathlib import Path
 
-from harness.config import TournamentConfig
+from harness.tournament.config import TournamentConfig
 
 __all__ = [
     "MESSAGE_BYTES",

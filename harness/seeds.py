@@ -193,7 +193,7 @@ even the oracle's margin over trusted-only had a 10-seed interval across 0).
 transition check) and the certified baseline included: the ten seeds below 100 that no
 committed sweep had used. ``tournament-every-attack``: the default tournament since its
 learner is the ``robust`` defence and its best response searches every attack, and every
-learner move against every attack (``docs/tournament-every-attack``,
-``docs/tournament-moves``): the first ten seeds past the original range, used by no run
+learner move against every attack (``results/tournament-every-attack``,
+``results/tournament-moves``): the first ten seeds past the original range, used by no run
 before. ``sweep-guard``: the held-out guard (the ``guarded`` variant) against every attack,
 beside ``robust`` and trusted-only: the next ten, used by no run before."""

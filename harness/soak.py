@@ -29,7 +29,7 @@ def soak_config(rounds: int = 6, seeds: int = 3, **overrides: Any):
     """The fast tournament with more strategies: 6 expert strategies x 5 learner strategies
     x ``seeds`` seeds plus a reference per seed, ``rounds`` rounds each (6 x 3 seeds:
     93 matches, 558 rounds)."""
-    from harness.config import TournamentConfig
+    from harness.tournament.config import TournamentConfig
 
     base: dict[str, Any] = dict(
         expert_strategies=("fixed", "paper", "random", "exp3", "regret", "best"),
@@ -54,7 +54,7 @@ class SoakReport:
     matches: int
     wall_seconds: float
     samples: list[Any]
-    """The :class:`~harness.monitor.Sample` s, in order."""
+    """The :class:`~harness.distributed.monitor.Sample` s, in order."""
     series: dict[str, list[tuple[int, float]]]
     """Per quantity: (completed rounds, bytes) of every sample."""
     window: dict[str, tuple[float, float]]
@@ -112,12 +112,12 @@ def run_soak(
     warmup: float = 0.2,
 ) -> SoakReport:
     """``run_tournament(cfg)`` on a fresh local Ray instance of ``num_cpus`` CPUs (127.0.0.1
-    only) with a :class:`~harness.monitor.MemoryMonitor`; the windows are the rounds
+    only) with a :class:`~harness.distributed.monitor.MemoryMonitor`; the windows are the rounds
     ``[warmup, 2 warmup)`` and ``[1 - warmup, 1)`` of the total."""
     import ray
 
-    from harness.monitor import MemoryMonitor
-    from harness.tournament import run_tournament
+    from harness.distributed.monitor import MemoryMonitor
+    from harness.tournament.run import run_tournament
 
     if ray.is_initialized():
         raise RuntimeError("the soak starts its own local Ray instance")

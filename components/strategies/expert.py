@@ -244,7 +244,7 @@ class BestResponse(ExpertStrategy):
 
     :meth:`prior` starts it from a measurement instead of uniform play: the reward a
     surrogate learner reached on data modified by each arm (the tournament's expert probes
-    plain behaviour cloning on its own pool, see :func:`harness.actors.probe_arms`).
+    plain behaviour cloning on its own pool, see :func:`harness.distributed.actors.probe_arms`).
     """
 
     name = "best"

@@ -52,9 +52,9 @@ learner *variant* of ``lfd-arena sweep`` (plain behaviour cloning on every demon
 which is not this strategy (Algorithm 1's chained learner accepting every partition).
 The harness maps a former name in a tournament configuration (command line, TOML file, a
 recording's run configuration) to its current one with a note on stderr
-(:mod:`harness.config`); :func:`make_learner_strategy` refuses it. What a rename must not
+(:mod:`harness.tournament.config`); :func:`make_learner_strategy` refuses it. What a rename must not
 change, the random streams of the matches, is keyed on the former name
-(:data:`harness.game.RNG_NAMES`)."""
+(:data:`harness.tournament.game.RNG_NAMES`)."""
 
 
 def _make(registry: dict[str, Callable[..., Any]], kind: str, name: str, kw: dict[str, Any]) -> Any:

@@ -21,7 +21,7 @@ from components.types import partition_bounds
 from harness.bench.context import Context
 from harness.bench.measure import best_of
 from harness.bench.rows import Check, make_row
-from harness.sweep_config import SweepConfig
+from harness.sweep.config import SweepConfig
 
 __all__ = ["row_defended_fit"]
 

@@ -13,7 +13,7 @@ from typing import Any
 import numba.core.config as numba_config
 import numpy as np
 
-from harness.provenance import cpu_model
+from harness.reporting.provenance import cpu_model
 
 __all__ = ["best_of", "cpu_model", "json_safe", "loadavg_1min", "machine_info"]
 

@@ -3,7 +3,7 @@ sampled in a thread."""
 
 from __future__ import annotations
 
-from harness.monitor import PeriodicSampler, tree_processes
+from harness.distributed.monitor import PeriodicSampler, tree_processes
 
 __all__ = ["MemorySampler", "tree_memory"]
 

@@ -47,9 +47,9 @@ from components.types import (  # noqa: E402
     partition_bounds,
 )
 from harness.bench.pinned import init_local  # noqa: E402
-from harness.config import TournamentConfig  # noqa: E402
-from harness.recorder import RecorderActor  # noqa: E402
-from harness.tournament import run_tournament  # noqa: E402
+from harness.distributed.recorder import RecorderActor  # noqa: E402
+from harness.tournament.config import TournamentConfig  # noqa: E402
+from harness.tournament.run import run_tournament  # noqa: E402
 
 __all__ = ["driver_ceiling", "main", "recorder_ceiling"]
 

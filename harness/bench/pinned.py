@@ -17,7 +17,7 @@ import ray
 
 from harness.bench.measure import loadavg_1min
 from harness.bench.memory import MemorySampler
-from harness.tournament import run_tournament
+from harness.tournament.run import run_tournament
 
 __all__ = ["init_local", "pinned_cores", "run_local_tournament"]
 

@@ -14,7 +14,7 @@ from harness.bench.context import Context
 from harness.bench.measure import json_safe, loadavg_1min
 from harness.bench.rows import Check, make_row
 from harness.bench.sizes import PAPER_DEMOS
-from harness.sweep import SweepConfig, learner_fits, point_jobs, run_sweep
+from harness.sweep.run import SweepConfig, learner_fits, point_jobs, run_sweep
 
 __all__ = ["row_sweep"]
 

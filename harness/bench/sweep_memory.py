@@ -8,7 +8,7 @@ variants, the cost attacks, 100 evaluation episodes per point) on a fresh local 
 instance in this process, with the RSS of the driver and of every Ray process (GCS,
 raylet, workers) sampled every 0.5 s, and prints the peak of their sum, what each kind of
 process held at that moment, each kind's own peak, and the peak against the memory
-estimated before the run (:func:`harness.sweep_limits.estimate_sweep_memory`). Nothing is
+estimated before the run (:func:`harness.sweep.limits.estimate_sweep_memory`). Nothing is
 written outside a temporary directory.
 """
 
@@ -27,9 +27,9 @@ from harness.cli.loopback import loopback_only
 
 loopback_only()  # before ray is imported: the local instance listens on 127.0.0.1
 
-from harness.monitor import MemoryMonitor  # noqa: E402
-from harness.sweep import SweepConfig, run_sweep  # noqa: E402
-from harness.sweep_limits import estimate_sweep_memory  # noqa: E402
+from harness.distributed.monitor import MemoryMonitor  # noqa: E402
+from harness.sweep.limits import estimate_sweep_memory  # noqa: E402
+from harness.sweep.run import SweepConfig, run_sweep  # noqa: E402
 
 GIB = 1 << 30
 MIB = 1 << 20
@@ -105,7 +105,7 @@ def main() -> int:
         )
     tree_mib = peak.total() / MIB
     print(
-        f"estimated before the run (harness.sweep_limits): {estimate.mib:,.0f} MiB "
+        f"estimated before the run (harness.sweep.limits): {estimate.mib:,.0f} MiB "
         f"({estimate.data_mib:,.0f} MiB of data); measured peak / estimate "
         f"{tree_mib / estimate.mib:.2f}"
     )

@@ -9,7 +9,7 @@ from typing import Any
 from harness.bench.context import Context
 from harness.bench.rows import Check, make_row
 from harness.bench.sizes import GIB
-from harness.config import TournamentConfig
+from harness.tournament.config import TournamentConfig
 
 __all__ = ["row_current_default", "row_memory", "row_recording", "row_tournament_cpus"]
 

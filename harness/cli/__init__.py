@@ -42,7 +42,7 @@ examples:
   lfd-arena audit out/sweep/sweep.mcap
   lfd-arena replay runs/RUN_ID/tournament.mcap
   lfd-arena bench --fast --out /tmp/bench
-  lfd-arena regenerate --list                   every run behind docs/, with its command
+  lfd-arena regenerate --list                   every run behind results/, with its command
 """
 
 

@@ -1,4 +1,4 @@
-"""``lfd-arena regenerate``: rerun what ``docs/`` and ``BENCHMARKS.md`` show (:mod:`harness.regenerate`)."""
+"""``lfd-arena regenerate``: rerun what ``results/`` and ``BENCHMARKS.md`` show (:mod:`harness.reproduce.regenerate`)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ def _names(text: str) -> tuple[str, ...]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from harness.regenerate import regenerate, select
+    from harness.reproduce.regenerate import regenerate, select
 
     if args.readme and (args.only or args.list):
         raise ValueError("--readme runs nothing: it takes neither --only nor --list")
@@ -26,11 +26,11 @@ def run(args: argparse.Namespace) -> int:
     root = Path(args.root)
     if not (root / "pyproject.toml").is_file():
         raise ValueError(f"{str(root)!r} is not the repository's root (no pyproject.toml)")
-    from harness.readme_tables import check_markers, update_readme
+    from harness.reproduce.tables import check_markers, update_readme
 
     if args.readme:
         names, changed = update_readme(root)
-        state = "rewritten" if changed else "unchanged: already as docs/ gives them"
+        state = "rewritten" if changed else "unchanged: already as results/ gives them"
         print(f"{root / 'README.md'}: {len(names)} generated table(s) {state}")
         return 0
     readme = root / "README.md"
@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
         check_markers(readme.read_bytes().decode("utf-8", "replace"), str(readme))
     try:
         seconds = regenerate(runs, root)
-    except RuntimeError as exc:  # a run failed: its own output said why; docs/ unchanged
+    except RuntimeError as exc:  # a run failed: its own output said why; results/ unchanged
         print(f"lfd-arena: error: {exc}", file=sys.stderr)
         return 1
     print(f"regenerated {', '.join(seconds)} in {sum(seconds.values()) / 60:.1f} min")
@@ -48,12 +48,12 @@ def run(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "regenerate",
-        help="rerun every run behind docs/ and BENCHMARKS.md (or the ones named)",
+        help="rerun every run behind results/ and BENCHMARKS.md (or the ones named)",
         description="Run each named run (default: all, hours on 2 cores) in a fresh process "
-        "and replace docs/NAME with its reports, JSON and plots once it has finished, then "
+        "and replace results/NAME with its reports, JSON and plots once it has finished, then "
         "re-render the Results tables of README.md (between its <!-- generated: NAME --> "
-        "markers) from docs/; `--list` prints every run with its command and seeds, "
-        "`--readme` re-renders the README's tables from docs/ as they are, running nothing.",
+        "markers) from results/; `--list` prints every run with its command and seeds, "
+        "`--readme` re-renders the README's tables from results/ as they are, running nothing.",
     )
     p.add_argument("--only", type=_names, default=None, help="comma-separated run names")
     p.add_argument("--list", action="store_true", help="print the runs and their commands only")
@@ -61,7 +61,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--readme",
         action="store_true",
         help="run nothing: rewrite the generated Results tables of README.md from the JSON "
-        "in docs/ (the files each table is read from: harness.readme_tables.TABLES)",
+        "in results/ (the files each table is read from: harness.reproduce.tables.TABLES)",
     )
     p.add_argument("--root", default=".", help="the repository's root (default: .)")
     p.set_defaults(func=run)

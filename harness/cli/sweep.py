@@ -135,7 +135,7 @@ SWEEP_OPTIONS = {
 
 def sweep_config_from_args(args: argparse.Namespace):
     """The sweep configuration of a command line (not ``--resume``)."""
-    from harness.sweep_config import SweepConfig
+    from harness.sweep.config import SweepConfig
 
     given = {k: getattr(args, k) for k in SWEEP_OPTIONS if getattr(args, k) is not None}
     given.update({k: None for k, v in given.items() if v == NONE})
@@ -154,7 +154,7 @@ def sweep_config_from_args(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     loopback_only(args.address)
-    from harness.sweep import RESUMABLE, run_sweep  # imports ray: after loopback_only
+    from harness.sweep.run import RESUMABLE, run_sweep  # imports ray: after loopback_only
 
     given = {k: getattr(args, k) for k in SWEEP_OPTIONS if getattr(args, k) is not None}
     given.update({k: None for k, v in given.items() if v == NONE})

@@ -9,7 +9,7 @@ from typing import Any
 
 from components.experts import allow_unpickle
 from harness.cli.loopback import loopback_only
-from harness.config import TOURNAMENT_HINTS, TournamentConfig, load_toml
+from harness.tournament.config import TOURNAMENT_HINTS, TournamentConfig, load_toml
 
 __all__ = ["config_from_args", "register"]
 
@@ -117,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
         cfg = config_from_args(args)
         address = cfg.address
     loopback_only(address)
-    from harness.tournament import run_tournament  # imports ray: after loopback_only
+    from harness.tournament.run import run_tournament  # imports ray: after loopback_only
 
     if args.resume:
         res = run_tournament(None, progress=not args.quiet, resume=args.resume, runtime=runtime)

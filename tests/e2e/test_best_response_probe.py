@@ -1,6 +1,6 @@
 """The best-response expert's probe of its arms in real tournaments (a real local Ray
 instance, real LunarLander episodes): what results.json reports is the surrogate's reward
-of :func:`harness.actors.probe_arms` for the match's seed, both matches of a seed start from
+of :func:`harness.distributed.actors.probe_arms` for the match's seed, both matches of a seed start from
 the same probe, and a run resumed from its recording measures it again and continues to
 the uninterrupted run's numbers; a recording made before the probe existed resumes
 without one."""
@@ -10,9 +10,9 @@ from __future__ import annotations
 import json
 import re
 
-from harness.actors import attacker_set, clean_pool, fitted_attack, probe_arms
 from harness.cli import main
-from harness.config import TournamentConfig
+from harness.distributed.actors import attacker_set, clean_pool, fitted_attack, probe_arms
+from harness.tournament.config import TournamentConfig
 from recordings.reader import open_recording
 from recordings.writer import RecordingWriter
 from tests.reliability.faults import comparable
@@ -47,7 +47,7 @@ def _resume(run, capsys, quiet: bool = True) -> tuple[dict, str]:
 def test_probe_is_the_surrogates_reward_and_a_resume_measures_it_again(
     ray_session, tmp_path, capsys
 ):
-    from harness.tournament import run_tournament
+    from harness.tournament.run import run_tournament
 
     cfg = TournamentConfig.fast(
         expert_strategies=("best", "fixed"),
@@ -104,7 +104,7 @@ def test_probe_is_the_surrogates_reward_and_a_resume_measures_it_again(
 def test_a_recording_made_before_the_probe_resumes_without_one(ray_session, tmp_path, capsys):
     """Such a recording's configuration has no ``probe_episodes``: its best response started
     uniform, and the resume must replay that, not probe."""
-    from harness.tournament import run_tournament
+    from harness.tournament.run import run_tournament
 
     cfg = TournamentConfig.fast(
         expert_strategies=("best",),
@@ -131,7 +131,7 @@ def test_the_probe_learns_from_the_first_rounds_trajectories(ray_session):
 
     from components.experts import load_expert
     from components.learner import DefendedLearner
-    from harness.actors import ExpertActor
+    from harness.distributed.actors import ExpertActor
 
     cfg = TournamentConfig.fast(probe_episodes=2, expert_attacks=("reward-gradient",))
     acfg = cfg.actor_config()

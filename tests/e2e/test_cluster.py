@@ -20,8 +20,8 @@ SCRIPT = textwrap.dedent("""
     import json, sys
     import ray
     from ray.cluster_utils import Cluster
-    from harness.config import TournamentConfig
-    from harness.tournament import run_tournament
+    from harness.tournament.config import TournamentConfig
+    from harness.tournament.run import run_tournament
     from pathlib import Path
 
     out = Path(sys.argv[1])

@@ -11,7 +11,7 @@ import json
 from mcap.reader import make_reader
 
 from harness.cli import main
-from harness.config import TournamentConfig
+from harness.tournament.config import TournamentConfig
 from recordings.convert import rewrite
 from recordings.reader import open_recording
 from recordings.schema import message_class
@@ -41,7 +41,7 @@ def _demos(path) -> list[tuple[str, int, int, bytes, bytes, bytes]]:
 def test_a_version_1_recording_of_a_real_run_resumes_to_the_same_results(
     ray_session, tmp_path, capsys
 ):
-    from harness.tournament import run_tournament
+    from harness.tournament.run import run_tournament
 
     cfg = TournamentConfig.fast(
         expert_strategies=("fixed", "paper"),

@@ -18,9 +18,11 @@ import numpy as np
 import ray
 
 from components.types import Modification, PartitionDecision, Trajectory
-from harness import actors, sweep, tournament
-from harness.config import TournamentConfig
-from harness.sweep import SweepConfig
+from harness.distributed import actors
+from harness.sweep import run as sweep
+from harness.sweep.run import SweepConfig
+from harness.tournament import run as tournament
+from harness.tournament.config import TournamentConfig
 
 INBOX = "LFD_ARENA_TEST_INBOX"
 

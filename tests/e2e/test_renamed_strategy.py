@@ -13,8 +13,8 @@ import json
 import shutil
 
 from harness.cli import main
-from harness.config import TournamentConfig
-from harness.game import match_id
+from harness.tournament.config import TournamentConfig
+from harness.tournament.game import match_id
 from recordings.reader import open_recording
 from recordings.schema import TOPIC_TYPES, message_class
 from recordings.writer import RecordingWriter
@@ -74,7 +74,7 @@ def _names(mcap) -> tuple[set[str], set[str]]:
 def test_a_recording_made_before_the_rename_resumes_audits_and_replays(
     ray_session, tmp_path, capsys
 ):
-    from harness.tournament import run_tournament
+    from harness.tournament.run import run_tournament
 
     # the random expert draws from the match's stream: the resume draws again and must find the
     # recorded sigmas (whatever the recording calls a match, its stream is keyed on one name;

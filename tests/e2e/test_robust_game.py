@@ -13,14 +13,14 @@ import json
 from components.experts import load_expert
 from components.learner import DefendedLearner
 from components.transitions import TransitionCheck
-from harness.actors import trusted_set
 from harness.cli import main
-from harness.config import TournamentConfig
+from harness.distributed.actors import trusted_set
+from harness.tournament.config import TournamentConfig
 from recordings.reader import open_recording
 
 
 def test_the_robust_learner_in_a_real_tournament(ray_session, tmp_path, capsys):
-    from harness.tournament import run_tournament
+    from harness.tournament.run import run_tournament
 
     cfg = TournamentConfig.fast(
         expert_strategies=("fixed:0.81:state-noise", "best"),
@@ -87,7 +87,7 @@ def test_the_robust_learner_in_a_real_tournament(ray_session, tmp_path, capsys):
 def test_a_resumed_self_check_match_replays_its_own_check(ray_session, tmp_path, capsys):
     """The self-check strategy moves on the learner's check, which the recording holds: a
     run cut after its first rounds and resumed ends with the uninterrupted run's numbers."""
-    from harness.tournament import run_tournament
+    from harness.tournament.run import run_tournament
     from tests.e2e.test_best_response_probe import _cut, _resume
     from tests.reliability.faults import comparable
 

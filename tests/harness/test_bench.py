@@ -17,7 +17,7 @@ from harness.bench.run import run_bench
 from harness.bench.sizes import EARLIER_DEFAULT
 from harness.bench.tournament import _cpu_seconds_per_round, _small_tournament
 from harness.cli import bench as bench_cli
-from harness.config import TournamentConfig
+from harness.tournament.config import TournamentConfig
 
 ROW_FIELDS = (
     "id",

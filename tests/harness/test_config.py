@@ -2,7 +2,7 @@ import dataclasses
 
 import pytest
 
-from harness.config import TournamentConfig, load_toml
+from harness.tournament.config import TournamentConfig, load_toml
 
 
 def test_defaults_are_valid_and_fast_preset_small():
@@ -17,7 +17,7 @@ def test_defaults_are_valid_and_fast_preset_small():
 
 
 def test_report_seeds_are_not_development_seeds():
-    from harness.config import DEVELOPMENT_SEEDS
+    from harness.tournament.config import DEVELOPMENT_SEEDS
 
     assert not set(TournamentConfig().seeds) & set(DEVELOPMENT_SEEDS)
 
@@ -115,7 +115,7 @@ def test_the_default_tournament_plays_the_robust_learner_against_every_attack():
 def test_a_configuration_of_an_older_version_keeps_what_it_played():
     """A key an older recording's configuration lacks takes the value that version played,
     not today's default; a key it has keeps its value."""
-    from harness.config import FORMER_DEFAULTS
+    from harness.tournament.config import FORMER_DEFAULTS
 
     data = TournamentConfig.fast().to_dict()
     for key in FORMER_DEFAULTS:

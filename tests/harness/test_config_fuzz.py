@@ -28,7 +28,7 @@ from typing import Any
 import pytest
 
 from harness.cli.tournament import config_from_args
-from harness.config import TournamentConfig
+from harness.tournament.config import TournamentConfig
 from tests.recordings.fuzz_run import TIME_LIMIT_S, CaseTimeout, one_parser, run_cli, time_limit
 
 SEED = 34

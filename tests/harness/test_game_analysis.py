@@ -1,4 +1,4 @@
-"""harness.game_analysis from the round histories it reads: move changes counted over
+"""harness.tournament.game_analysis from the round histories it reads: move changes counted over
 round-to-round transitions, the best response's rounds grouped by move and attack, and each
 learner strategy's exploitability in a meta-game whose value is known."""
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from components.metagame import solve_zero_sum
-from harness.game_analysis import exploitability_table, move_changes, moves_by_attack
+from harness.tournament.game_analysis import exploitability_table, move_changes, moves_by_attack
 
 
 def _round(o, attack="state-noise", sigma=0.81, reward=100.0, modified=10, accepted=0):

@@ -7,13 +7,13 @@ from __future__ import annotations
 import pytest
 
 from harness.cli import main
-from harness.config import TournamentConfig
 from harness.limits import (
     MESSAGE_BYTES,
     MESSAGE_OVERHEAD,
     check_recording_fits,
     estimate_recording,
 )
+from harness.tournament.config import TournamentConfig
 
 
 def test_the_counts_follow_from_the_configuration():

@@ -5,9 +5,9 @@ import math
 import pytest
 
 from components.types import RoundOutcome
-from harness.config import TournamentConfig
-from harness.game import Match
-from harness.resume import MatchRecord, RoundRecord
+from harness.tournament.config import TournamentConfig
+from harness.tournament.game import Match
+from harness.tournament.resume import MatchRecord, RoundRecord
 
 
 def _outcome(match, r, sigma, winner):

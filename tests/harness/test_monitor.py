@@ -6,7 +6,7 @@ import os
 import time
 
 from harness.bench.memory import MemorySampler, tree_memory
-from harness.monitor import MemoryMonitor, PeriodicSampler, process_tree
+from harness.distributed.monitor import MemoryMonitor, PeriodicSampler, process_tree
 
 
 class _Flaky(PeriodicSampler):

@@ -1,4 +1,4 @@
-"""The best-response expert's surrogate learner (harness.actors.probe_arms) on real
+"""The best-response expert's surrogate learner (harness.distributed.actors.probe_arms) on real
 heuristic trajectories and real LunarLander episodes."""
 
 from __future__ import annotations
@@ -6,8 +6,8 @@ from __future__ import annotations
 from components.attacks import CostScale
 from components.experts import HeuristicExpert
 from components.reward_grad import RewardModel
-from harness.actors import fitted_attack, probe_arms
-from harness.config import TournamentConfig
+from harness.distributed.actors import fitted_attack, probe_arms
+from harness.tournament.config import TournamentConfig
 
 
 def test_a_surrogate_cloned_from_poisoned_data_scores_below_the_clean_one(heuristic_pool):

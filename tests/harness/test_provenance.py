@@ -1,8 +1,8 @@
-"""Where a run was measured (harness.provenance): the machine and the package versions."""
+"""Where a run was measured (harness.reporting.provenance): the machine and the package versions."""
 
 from importlib import metadata
 
-from harness.provenance import PACKAGES, platform_line, run_platform
+from harness.reporting.provenance import PACKAGES, platform_line, run_platform
 
 
 def test_run_platform_names_the_installed_versions():
@@ -20,7 +20,7 @@ def test_a_run_made_before_it_has_no_platform_line():
 
 
 def test_a_package_not_installed_is_none(monkeypatch):
-    monkeypatch.setattr("harness.provenance.PACKAGES", ("numpy", "no-such-package-xyz"))
+    monkeypatch.setattr("harness.reporting.provenance.PACKAGES", ("numpy", "no-such-package-xyz"))
     info = run_platform()
     assert info["packages"] == {"numpy": metadata.version("numpy"), "no-such-package-xyz": None}
     assert "no-such-package-xyz" not in platform_line(info)

@@ -1,8 +1,8 @@
-"""The README's every-attack tables (harness.readme_attacks) rendered from a hand-built
+"""The README's every-attack tables (harness.reproduce.tables_attacks) rendered from a hand-built
 sweep.json: every cell is the number of its row, the worst case is the worst-case row,
 the evasion share is accepted / modified demonstrations."""
 
-from harness.readme_attacks import every_attack_margins, every_attack_table
+from harness.reproduce.tables_attacks import every_attack_margins, every_attack_table
 
 
 def _row(attack, sigma, learner, mean):
@@ -72,7 +72,7 @@ def test_the_margins_are_paired_and_the_evasion_is_a_share_of_demonstrations():
 
 
 def test_the_guard_table_counts_points_below_trusted_only_and_fallbacks():
-    from harness.readme_attacks import guard_table
+    from harness.reproduce.tables_attacks import guard_table
 
     def point(seed, attack, learner, mean):
         return {"seed": seed, "sigma": 0.54, "attack": attack, "learner": learner, "mean": mean}
@@ -105,7 +105,7 @@ def test_the_guard_table_counts_points_below_trusted_only_and_fallbacks():
 
 
 def test_a_variant_of_another_run_is_a_column_of_the_same_table():
-    from harness.readme_attacks import with_variant
+    from harness.reproduce.tables_attacks import with_variant
 
     other = {
         "over_seeds": [

@@ -1,10 +1,10 @@
-"""The README's game table (harness.readme_game) from two small tournaments' results: the
+"""The README's game table (harness.reproduce.tables_game) from two small tournaments' results: the
 worst case is per seed over the expert strategies, paired with trusted-only by seed, and
 the exploitability is the merged meta-game's value minus a strategy's worst mean."""
 
 import pytest
 
-from harness.readme_game import game_table
+from harness.reproduce.tables_game import game_table
 
 
 def _row(learner, finals):
@@ -61,7 +61,7 @@ def test_moves_table_bolds_the_best_move_and_pairs_the_default():
             _row("fixed:0.8", {experts[0]: {0: 190.0, 1: 190.0}, experts[1]: {0: 150.0, 1: 150.0}}),
         ],
     }
-    from harness.readme_game import moves_table
+    from harness.reproduce.tables_game import moves_table
 
     lines = moves_table(doc)
     assert lines[0].startswith("| attack (sigma 0.81) | scale 0.8 | scale 1 |")

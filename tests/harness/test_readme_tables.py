@@ -1,4 +1,4 @@
-"""The README's Results tables are what docs/ gives; `lfd-arena regenerate --readme` rewrites them."""
+"""The README's Results tables are what results/ gives; `lfd-arena regenerate --readme` rewrites them."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ from typing import Any
 
 import pytest
 
-from harness import sweep_config
 from harness.cli import main
-from harness.readme_tables import TABLES, check_markers, render, render_readme
+from harness.reproduce.tables import TABLES, check_markers, render, render_readme
+from harness.sweep import config as sweep_config
 
 REPO = Path(__file__).resolve().parents[2]
 README = REPO / "README.md"
@@ -29,13 +29,13 @@ def _project(tmp_path: Path) -> Path:
     for name in ("README.md", "pyproject.toml"):
         shutil.copy2(REPO / name, root / name)
     for rel in {rel for t in TABLES.values() for rel in t.sources}:
-        (root / "docs" / rel).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(REPO / "docs" / rel, root / "docs" / rel)
+        (root / "results" / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(REPO / "results" / rel, root / "results" / rel)
     return root
 
 
 def _edit(root: Path, rel: str, change: Callable[[dict[str, Any]], None]) -> None:
-    path = root / "docs" / rel
+    path = root / "results" / rel
     doc = json.loads(path.read_text())
     change(doc)
     path.write_text(json.dumps(doc, indent=2))
@@ -67,15 +67,15 @@ def _set(rows: str, key: tuple[Any, ...], field: str, value: Any) -> Callable[[d
     return apply
 
 
-# --- (a) the committed README is what the committed docs/ give
+# --- (a) the committed README is what the committed results/ give
 
 
 def test_the_readme_is_what_docs_gives():
     text = _text(README)
     assert sorted(check_markers(text)) == sorted(TABLES), "every table has its markers, once"
-    rendered = render_readme(text, REPO / "docs")
+    rendered = render_readme(text, REPO / "results")
     assert rendered == text, (
-        "README.md's generated tables differ from docs/: run `lfd-arena regenerate --readme`"
+        "README.md's generated tables differ from results/: run `lfd-arena regenerate --readme`"
     )
 
 
@@ -84,7 +84,7 @@ def test_a_hand_edit_of_a_generated_number_is_caught():
     row = "| 0.81 | localized | 210.2 [195.0, 225.4] |"
     assert text.count(row) == 1
     edited = text.replace(row, "| 0.81 | localized | 230.2 [195.0, 225.4] |")
-    assert render_readme(edited, REPO / "docs") == text != edited
+    assert render_readme(edited, REPO / "results") == text != edited
 
 
 # --- (b) a number changed in a docs JSON changes exactly its cell
@@ -173,7 +173,7 @@ def test_a_number_changed_in_docs_changes_exactly_its_cell(tmp_path, case):
     root = _project(tmp_path)
     text = _text(root / "README.md")
     _edit(root, rel, change)
-    changed = _changed_cells(text, render_readme(text, root / "docs"))
+    changed = _changed_cells(text, render_readme(text, root / "results"))
     assert [(o.strip("| "), n.strip("| ")) for _, o, n in changed] == [(old, new)]
 
 
@@ -181,7 +181,7 @@ def test_the_memory_table_compares_on_the_seeds_both_runs_played(tmp_path):
     """A seed only the default run played changes none of the memory table's cells (the
     other tables read it), and a run that shares no seed with the aggregate one is refused."""
     root = _project(tmp_path)
-    before = render("tournament-memory", root / "docs")
+    before = render("tournament-memory", root / "results")
 
     def extra_seed(doc: dict[str, Any]) -> None:
         doc["config"]["seeds"].append(99)
@@ -191,24 +191,24 @@ def test_the_memory_table_compares_on_the_seeds_both_runs_played(tmp_path):
                 stat["mean"] = sum(stat["per_seed"].values()) / len(stat["per_seed"])
 
     _edit(root, "tournament/results.json", extra_seed)
-    assert render("tournament-memory", root / "docs") == before
+    assert render("tournament-memory", root / "results") == before
 
     def other_seeds(doc: dict[str, Any]) -> None:
         doc["config"]["seeds"] = [99]
 
     _edit(root, "tournament/results.json", other_seeds)
     with pytest.raises(ValueError, match="share no seed"):
-        render("tournament-memory", root / "docs")
+        render("tournament-memory", root / "results")
 
 
 def test_the_earlier_seeds_table_has_a_row_pair_per_confirmation_set_in_the_run():
     """One row per (set, sigma > 0) of the confirmation sets the run's seeds fall in, in the
-    order of harness.readme_tables._EARLIER_SETS; a set the run did not play has none."""
+    order of harness.reproduce.tables._EARLIER_SETS; a set the run did not play has none."""
     from harness.seeds import CONFIRMATION_SEEDS
 
-    doc = json.loads((REPO / "docs" / "sweep-earlier-seeds" / "sweep.json").read_text())
+    doc = json.loads((REPO / "results" / "sweep-earlier-seeds" / "sweep.json").read_text())
     seeds = doc["config"]["seeds"]
-    rows = render("sweep-earlier", REPO / "docs").split("\n")[2:]
+    rows = render("sweep-earlier", REPO / "results").split("\n")[2:]
     sets = [
         n
         for n in ("sweep", "sweep-pooled-all", "sweep-pooled")
@@ -226,13 +226,13 @@ def test_the_earlier_seeds_table_has_a_row_pair_per_confirmation_set_in_the_run(
 
 def test_a_set_the_earlier_run_did_not_play_has_no_rows(tmp_path):
     root = _project(tmp_path)
-    before = render("sweep-earlier", root / "docs").split("\n")
+    before = render("sweep-earlier", root / "results").split("\n")
 
     def drop_70s(doc: dict[str, Any]) -> None:
         doc["config"]["seeds"] = [k for k in doc["config"]["seeds"] if not 70 <= k <= 79]
 
     _edit(root, "sweep-earlier-seeds/sweep.json", drop_70s)
-    after = render("sweep-earlier", root / "docs").split("\n")
+    after = render("sweep-earlier", root / "results").split("\n")
     assert after == [r for r in before if not r.startswith("| 70-79 |")] != before
 
 
@@ -266,12 +266,12 @@ def test_a_new_learner_variant_adds_a_headline_column_in_the_order_of_learners(
     tmp_path, monkeypatch
 ):
     root = _project(tmp_path)
-    before = _columns(render("sweep-headline", root / "docs"))
+    before = _columns(render("sweep-headline", root / "results"))
     _add_variant(root, "variant-y", 1.0)
     known = list(sweep_config.LEARNERS)
     k = known.index("partition-rule") + 1
     monkeypatch.setattr(sweep_config, "LEARNERS", (*known[:k], "variant-y", *known[k:]))
-    after = _columns(render("sweep-headline", root / "docs"))
+    after = _columns(render("sweep-headline", root / "results"))
     # the variants the docs' run has (no-defence is headed "no defence")
     present = [n for n in known if n.replace("no-defence", "no defence") in before[0]]
     at = present.index("partition-rule") + 1
@@ -283,9 +283,9 @@ def test_a_new_learner_variant_adds_a_headline_column_in_the_order_of_learners(
 
 def test_a_variant_not_in_learners_comes_after_them(tmp_path):
     root = _project(tmp_path)
-    before = _columns(render("sweep-headline", root / "docs"))
+    before = _columns(render("sweep-headline", root / "results"))
     _add_variant(root, "variant-x", -1.0)
-    after = _columns(render("sweep-headline", root / "docs"))
+    after = _columns(render("sweep-headline", root / "results"))
     col = before[0].index("defended - trusted-only")
     assert after[0][col - 1 : col + 2] == ["oracle", "variant-x", "defended - trusted-only"]
     assert [row[:col] + row[col + 1 :] for row in after] == before
@@ -316,14 +316,14 @@ def test_bad_markers_are_a_value_error_naming_them(text, message):
     with pytest.raises(ValueError, match=message):
         check_markers(text)
     with pytest.raises(ValueError, match=message):
-        render_readme(text, REPO / "docs")
+        render_readme(text, REPO / "results")
 
 
 def test_a_missing_field_is_a_one_line_error_naming_the_table(tmp_path):
     root = _project(tmp_path)
     _edit(root, "figure3/results.json", lambda d: d.pop("leaderboard"))
     with pytest.raises(ValueError, match=r"README table 'figure3'.*figure3/results\.json"):
-        render("figure3", root / "docs")
+        render("figure3", root / "results")
 
 
 # --- (e) the command
@@ -376,8 +376,11 @@ def test_regenerate_readme_follows_a_changed_json(tmp_path):
             lambda r: (r / "README.md").write_text("# README without markers\n"),
             "no generated tables",
         ),
-        (lambda r: (r / "docs" / "figure3" / "results.json").unlink(), "figure3/results.json"),
-        (lambda r: (r / "docs" / "tournament" / "results.json").write_text("{"), "not valid JSON"),
+        (lambda r: (r / "results" / "figure3" / "results.json").unlink(), "figure3/results.json"),
+        (
+            lambda r: (r / "results" / "tournament" / "results.json").write_text("{"),
+            "not valid JSON",
+        ),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, damage, message):
@@ -407,7 +410,7 @@ def _fake_run(changed_mean: float, calls: list[list[str]]) -> Callable[[list[str
         calls.append(cmd)
         out = Path(cmd[cmd.index("--out") + 1]) / cmd[cmd.index("--run-id") + 1]
         out.mkdir(parents=True)
-        doc = json.loads((REPO / "docs" / "figure3" / "results.json").read_text())
+        doc = json.loads((REPO / "results" / "figure3" / "results.json").read_text())
         doc["references"]["trusted_only"]["mean"] = changed_mean
         (out / "results.json").write_text(json.dumps(doc))
         (out / "report.md").write_text("# lfd-arena tournament\n")
@@ -417,7 +420,7 @@ def _fake_run(changed_mean: float, calls: list[list[str]]) -> Callable[[list[str
 
 
 def test_regenerate_rewrites_the_tables_after_its_runs(tmp_path, monkeypatch):
-    import harness.regenerate as regen
+    import harness.reproduce.regenerate as regen
 
     root = _project(tmp_path)
     before = _text(root / "README.md")
@@ -433,7 +436,7 @@ def test_regenerate_rewrites_the_tables_after_its_runs(tmp_path, monkeypatch):
 
 
 def test_regenerate_refuses_bad_markers_before_running_anything(tmp_path, monkeypatch, capsys):
-    import harness.regenerate as regen
+    import harness.reproduce.regenerate as regen
 
     root = _project(tmp_path)
     (root / "README.md").write_text("<!-- generated: figure3 -->\n| x |\n")

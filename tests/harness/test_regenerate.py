@@ -1,11 +1,11 @@
-"""lfd-arena regenerate: a run replaces its docs/NAME only once it has finished."""
+"""lfd-arena regenerate: a run replaces its results/NAME only once it has finished."""
 
 import json
 
 import pytest
 
 from harness.cli import main
-from harness.regenerate import RUNS, Run, regenerate, select
+from harness.reproduce.regenerate import RUNS, Run, regenerate, select
 
 
 def test_every_run_is_listed_with_its_command(capsys):
@@ -21,23 +21,23 @@ def test_a_run_replaces_its_outputs_only_when_it_succeeds(tmp_path):
     (tmp_path / "pyproject.toml").write_text("")
     ok = Run("quick", ("sweep", "--fast"), "a quick sweep", 1)
     regenerate([ok], tmp_path, say=lambda _: None)
-    docs = tmp_path / "docs" / "quick"
+    docs = tmp_path / "results" / "quick"
     names = sorted(p.name for p in docs.iterdir())
     assert {"report.md", "sweep.json", "reward_vs_sigma.png"} <= set(names)
     assert not any(n.endswith(".mcap") for n in names)
     # the run's output directory is recorded as where it now lives, not the temporary one
-    assert json.loads((docs / "sweep.json").read_text())["config"]["out"] == "docs/quick"
+    assert json.loads((docs / "sweep.json").read_text())["config"]["out"] == "results/quick"
     before = {p.name: p.read_bytes() for p in docs.iterdir()}
 
     bad = Run("quick", ("sweep", "--fast", "--sigmas", "2"), "fails at once", 1)
-    with pytest.raises(RuntimeError, match="docs/quick is unchanged"):
+    with pytest.raises(RuntimeError, match="results/quick is unchanged"):
         regenerate([bad], tmp_path, say=lambda _: None)
     assert {p.name: p.read_bytes() for p in docs.iterdir()} == before
-    assert sorted(p.name for p in (tmp_path / "docs").iterdir()) == ["quick"]
+    assert sorted(p.name for p in (tmp_path / "results").iterdir()) == ["quick"]
 
 
 def test_a_failed_run_ends_the_command_with_one_line(tmp_path, capsys, monkeypatch):
-    import harness.regenerate as regen
+    import harness.reproduce.regenerate as regen
 
     (tmp_path / "pyproject.toml").write_text("")
     bad = Run("sweep", ("sweep", "--fast", "--sigmas", "2"), "fails at once", 1)
@@ -45,7 +45,7 @@ def test_a_failed_run_ends_the_command_with_one_line(tmp_path, capsys, monkeypat
     assert main(["regenerate", "--root", str(tmp_path)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("lfd-arena: error: sweep failed") and "unchanged" in err[-1]
-    assert not (tmp_path / "docs").exists() or not any((tmp_path / "docs").iterdir())
+    assert not (tmp_path / "results").exists() or not any((tmp_path / "results").iterdir())
 
 
 def test_the_benchmark_names_its_output_as_installed_not_the_temporary_one(tmp_path):
@@ -69,12 +69,12 @@ def test_each_committed_tournament_is_reproduced_by_its_command():
 
     from harness.cli import build_parser
     from harness.cli.tournament import config_from_args
-    from harness.config import TournamentConfig
+    from harness.tournament.config import TournamentConfig
 
     runtime = {"out", "run_id", "address", "num_cpus", "max_active", "replay"}
     checked = 0
     for run in RUNS:
-        path = Path(__file__).parents[2] / "docs" / run.name / "results.json"
+        path = Path(__file__).parents[2] / "results" / run.name / "results.json"
         if run.command != "tournament" or not path.is_file():
             continue
         committed = TournamentConfig.from_dict(json.loads(path.read_text())["config"]).to_dict()
@@ -93,12 +93,12 @@ def test_each_committed_sweep_is_reproduced_by_its_command():
 
     from harness.cli import build_parser
     from harness.cli.sweep import sweep_config_from_args
-    from harness.sweep_config import config_of_recording
+    from harness.sweep.config import config_of_recording
 
     runtime = {"out", "overwrite", "record", "address", "workers"}
     checked = 0
     for run in RUNS:
-        path = Path(__file__).parents[2] / "docs" / run.name / "sweep.json"
+        path = Path(__file__).parents[2] / "results" / run.name / "sweep.json"
         if run.command != "sweep" or not path.is_file():
             continue
         config = json.loads(path.read_text())["config"]

@@ -11,8 +11,8 @@ from components.strategies import LEARNER_STRATEGIES, RENAMED_LEARNER_STRATEGIES
 from components.strategies import make_learner_strategy as make
 from harness.cli import build_parser
 from harness.cli.tournament import config_from_args
-from harness.config import TournamentConfig, load_toml
-from harness.game import REFERENCE_LEARNER, RNG_NAMES, Match, _tag, match_id, rng_key
+from harness.tournament.config import TournamentConfig, load_toml
+from harness.tournament.game import REFERENCE_LEARNER, RNG_NAMES, Match, _tag, match_id, rng_key
 
 NOTE = "lfd-arena: learner strategy 'no-defence' is now called 'accept-all'"
 

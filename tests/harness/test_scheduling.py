@@ -1,4 +1,4 @@
-"""The driver's choice of the next match for a free slot (``harness.tournament.next_for_slot``):
+"""The driver's choice of the next match for a free slot (``harness.tournament.run.next_for_slot``):
 a slot whose actors already built some seeds' pools and fresh learners takes the first
 waiting match of one of those seeds, else the queue's first; matches that need no actors
 (only a final evaluation left) are never chosen by affinity."""
@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
-from harness.tournament import next_for_slot
+from harness.tournament.run import next_for_slot
 
 
 def _queue(*specs):

@@ -6,7 +6,6 @@ import pytest
 
 from components.evaluation import EVAL_SEED_BASE, MAX_TRAIN_SEED, NARROW_SEEDS, eval_seeds
 from components.learner import DefendedLearner
-from harness.config import TournamentConfig
 from harness.seeds import (
     EVAL_BLOCK,
     MAX_ATTACKER_SET,
@@ -23,7 +22,8 @@ from harness.seeds import (
     sweep_eval_seeds,
     trusted_seeds,
 )
-from harness.sweep import SweepConfig
+from harness.sweep.run import SweepConfig
+from harness.tournament.config import TournamentConfig
 
 
 def test_seed_blocks_are_disjoint_and_below_the_evaluation_seeds():

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from components.evaluation import seed_interval
-from harness.config import TournamentConfig
-from harness.tournament import summarize
+from harness.tournament.config import TournamentConfig
+from harness.tournament.run import summarize
 
 
 def test_seed_interval_is_the_t_interval():

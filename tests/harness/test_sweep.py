@@ -9,7 +9,7 @@ import time
 import ray
 
 from components.learner_config import LearnerConfig
-from harness.sweep import SweepConfig, run_sweep
+from harness.sweep.run import SweepConfig, run_sweep
 from recordings.reader import open_recording
 
 ALL = ("no-defence", "trusted-only", "defended", "oracle")
@@ -103,7 +103,7 @@ def test_demo_max_rejected_option_parses_none_and_counts():
 def test_a_resumed_sweep_keeps_the_start_its_recording_was_made_with(tmp_path):
     """A recording's configuration without ``partition_init`` was written before the pooled
     start existed, with T_C's start: resuming it must not switch to the new default."""
-    from harness.sweep_config import config_of_recording
+    from harness.sweep.config import config_of_recording
 
     recorded = {
         k: list(v) if isinstance(v, tuple) else v

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.sweep import SweepConfig, run_sweep
-from harness.sweep_points import point_jobs
+from harness.sweep.points import point_jobs
+from harness.sweep.run import SweepConfig, run_sweep
 from recordings.reader import open_recording
 
 LEARNERS = ("no-defence", "trusted-only", "robust", "partition-rule", "certified", "guarded")
@@ -118,7 +118,7 @@ def test_the_recording_is_what_was_estimated_before_the_run(every):
     the real file, and its size within a factor of 2 of the file's."""
     from collections import Counter
 
-    from harness.sweep_limits import estimate_sweep_recording
+    from harness.sweep.limits import estimate_sweep_recording
 
     cfg, _ = every
     est = estimate_sweep_recording(cfg)

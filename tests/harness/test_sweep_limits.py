@@ -1,4 +1,4 @@
-"""A sweep's recording and memory, estimated before it starts (harness.sweep_limits): the
+"""A sweep's recording and memory, estimated before it starts (harness.sweep.limits): the
 counts follow from the points the sweep will run, and a sweep whose estimate does not fit
 is refused in one line before anything is created."""
 
@@ -10,8 +10,8 @@ import pytest
 
 from harness.cli import main
 from harness.limits import MESSAGE_OVERHEAD, PROCESS_MIB, TRAJECTORY_BYTES
-from harness.sweep_config import N_PARTS, SweepConfig
-from harness.sweep_limits import (
+from harness.sweep.config import N_PARTS, SweepConfig
+from harness.sweep.limits import (
     FIT_BYTES_PER_TRAJECTORY,
     SWEEP_MESSAGE_BYTES,
     check_sweep_fits,

@@ -17,7 +17,7 @@ import pytest
 from components.learner_config import LearnerConfig
 from components.scoring import decide
 from components.types import Verdict, partition_bounds
-from harness.sweep import SweepConfig, run_sweep
+from harness.sweep.run import SweepConfig, run_sweep
 from recordings import audit
 from recordings.errors import RecordingError
 from recordings.reader import open_recording

@@ -12,8 +12,8 @@ def test_evaluator_process_loads_neither_torch_nor_numba():
     interpreter, as a Ray worker starts, with the actor's own set-up and one evaluation."""
     code = (
         "import sys\n"
-        "from harness.evaluators import EvaluatorActor\n"
-        "from harness.workers import one_thread\n"
+        "from harness.distributed.evaluators import EvaluatorActor\n"
+        "from harness.distributed.workers import one_thread\n"
         "one_thread()\n"
         "from components.evaluation import evaluate\n"
         "from components.experts import HeuristicExpert\n"

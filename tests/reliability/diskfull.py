@@ -77,7 +77,7 @@ def recorder_on_full_disk(room: int):
     writer's file layer in the recorder's own process fails with ENOSPC)."""
     import ray
 
-    from harness.recorder import Recorder
+    from harness.distributed.recorder import Recorder
 
     class FullDiskRecorder(Recorder):
         def __init__(self, path, *args, **kwargs):

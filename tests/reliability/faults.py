@@ -10,7 +10,7 @@ from pathlib import Path
 
 import psutil
 
-from harness.config import TournamentConfig
+from harness.tournament.config import TournamentConfig
 
 # small enough for the default suite, with more rounds than matches in flight
 CONFIG = dict(rounds=3, replay=False, dagger=2)
@@ -113,7 +113,7 @@ def assert_same_run(results: dict, mcap: Path, want_results: dict, want_recorded
 
 def run_killing(title: str, out: Path) -> dict:
     """A fast tournament while a :class:`Killer` SIGKILLs the first ``ray::<title>`` worker."""
-    from harness.tournament import run_tournament
+    from harness.tournament.run import run_tournament
 
     killer = Killer(title)
     killer.start()

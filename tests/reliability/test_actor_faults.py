@@ -9,7 +9,7 @@ import signal
 
 import pytest
 
-from harness.tournament import run_tournament
+from harness.tournament.run import run_tournament
 from tests.reliability.faults import assert_same_run, fast_config, ray_processes, run_killing
 
 

@@ -51,7 +51,7 @@ SWEEP = [
     "-q",
 ]
 """A fast sweep through the CLI, its recording bound set for the same reason as the
-tournament's (harness.sweep_limits checks the free space too)."""
+tournament's (harness.sweep.limits checks the free space too)."""
 SWEEP_POINTS = 4
 
 
@@ -177,10 +177,10 @@ def _tournament_resumes(run: Path, baseline, capsys) -> None:
 def test_tournament_recorder_on_a_full_disk(baseline, tmp_path, monkeypatch, capsys):
     """ENOSPC injected at the file layer of the recorder actor's writer, half-way through
     the recording of the reference run."""
-    import harness.tournament
+    import harness.tournament.run
 
     room = (baseline["dir"] / "tournament.mcap").stat().st_size // 2
-    monkeypatch.setattr(harness.tournament, "RecorderActor", recorder_on_full_disk(room))
+    monkeypatch.setattr(harness.tournament.run, "RecorderActor", recorder_on_full_disk(room))
     code = main([*TOURNAMENT, "--out", str(tmp_path), "--run-id", "run"])
     run = tmp_path / "run"
     _check_stopped(code, capsys.readouterr().err, run, "tournament")

@@ -24,8 +24,8 @@ SCRIPT = textwrap.dedent("""
     from pathlib import Path
     import ray
     from ray.cluster_utils import Cluster
-    from harness.config import TournamentConfig
-    from harness.tournament import run_tournament
+    from harness.tournament.config import TournamentConfig
+    from harness.tournament.run import run_tournament
 
     out = Path(sys.argv[1])
     cfg = TournamentConfig.fast(rounds=3, replay=False)

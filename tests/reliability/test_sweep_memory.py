@@ -1,4 +1,4 @@
-"""The memory a sweep is estimated to need before it starts (harness.sweep_limits), against
+"""The memory a sweep is estimated to need before it starts (harness.sweep.limits), against
 what a real sweep's process tree used: ``python -m harness.bench.sweep_memory`` with every
 default variant on one seed at 150 demonstrations a point (not a size the estimate's
 constants were measured at: 300 and 1,000), its RSS summed over the driver and every Ray

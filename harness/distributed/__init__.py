@@ -1,0 +1,1 @@
+"""The Ray layer: the expert, learner, evaluator and recorder actors and what their workers do."""

@@ -1,0 +1,1 @@
+"""Reports of a run: report.md, plots, number formatting and where a run was measured."""

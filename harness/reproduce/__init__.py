@@ -1,0 +1,1 @@
+"""Reproducing the committed runs: ``lfd-arena regenerate`` and the generated result tables."""
