@@ -26,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
     root = Path(args.root)
     if not (root / "pyproject.toml").is_file():
         raise ValueError(f"{str(root)!r} is not the repository's root (no pyproject.toml)")
-    from harness.reproduce.tables import check_markers, update_readme
+    from harness.reproduce.pages import check_markers, update_readme
 
     if args.readme:
         names, changed = update_readme(root)

@@ -1,7 +1,7 @@
 """The tournament report's sections on the game itself: the best response's probe, each
 learner strategy's exploitability in the meta-game, how often it changed its move, and what
 it reached at each of its moves against each attack the best response played (from
-:mod:`harness.tournament.game_analysis`, computed by :func:`harness.tournament.run.summarize`)."""
+:mod:`harness.tournament.game_analysis`, computed by :func:`harness.tournament.results.summarize`)."""
 
 from __future__ import annotations
 

@@ -23,7 +23,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from components.adaptive import ALL_ATTACKS
-from harness.reproduce.tables import update_readme
+from harness.reproduce.pages import update_readme
 from harness.seeds import CONFIRMATION_SEEDS
 
 __all__ = ["RUNS", "Run", "regenerate", "relocate", "relocate_text", "select"]

@@ -3,7 +3,7 @@ changed its move, which attacks the best response played and what the learner re
 under each, and each learner strategy's exploitability in the empirical meta-game.
 
 All of it is computed from the matches' round histories and the payoff matrix that
-:func:`harness.tournament.run.summarize` already holds; nothing is measured again.
+:func:`harness.tournament.results.summarize` already holds; nothing is measured again.
 """
 
 from __future__ import annotations

@@ -11,7 +11,8 @@ from typing import Any
 import pytest
 
 from harness.cli import main
-from harness.reproduce.tables import TABLES, check_markers, render, render_readme
+from harness.reproduce.pages import check_markers, render_readme
+from harness.reproduce.tables import TABLES, render
 from harness.sweep import config as sweep_config
 
 REPO = Path(__file__).resolve().parents[2]

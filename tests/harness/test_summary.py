@@ -7,7 +7,7 @@ import pytest
 
 from components.evaluation import seed_interval
 from harness.tournament.config import TournamentConfig
-from harness.tournament.run import summarize
+from harness.tournament.results import summarize
 
 
 def test_seed_interval_is_the_t_interval():
