@@ -19,7 +19,15 @@ import time
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ACTORS", "NOISE", "STORES", "SoakReport", "run_soak", "soak_config"]
+__all__ = [
+    "ACTORS",
+    "NOISE",
+    "STORES",
+    "SoakReport",
+    "run_soak",
+    "sample_quantities",
+    "soak_config",
+]
 
 ACTORS = ("ExpertActor", "LearnerActor", "EvaluatorActor", "Recorder")
 """The actor classes whose processes are followed (by the title Ray gives them)."""
@@ -91,7 +99,9 @@ class SoakReport:
         return "\n".join(rows)
 
 
-def _quantities(sample) -> dict[str, float]:
+def sample_quantities(sample) -> dict[str, float]:
+    """One :class:`~harness.distributed.monitor.Sample` as the quantities the soak follows
+    (bytes), by name."""
     by = sample.by_role()
     q = {"driver RSS": by.get("driver", 0), "actors RSS (sum)": sum(by.get(a, 0) for a in ACTORS)}
     for a in ACTORS:
@@ -143,7 +153,7 @@ def run_soak(
     total = len(res["matches"]) * cfg.rounds
     series: dict[str, list[tuple[int, float]]] = {}
     for s in mon.samples:
-        for name, v in _quantities(s).items():
+        for name, v in sample_quantities(s).items():
             series.setdefault(name, []).append((s.progress, float(v)))
     lo, hi, end = warmup * total, 2 * warmup * total, (1 - warmup) * total
     window, means = {}, {}

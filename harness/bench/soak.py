@@ -28,7 +28,7 @@ from harness.cli.loopback import loopback_only
 
 loopback_only()  # before ray is imported: the local instance listens on 127.0.0.1
 
-from harness.soak import run_soak, soak_config  # noqa: E402
+from harness.soak import run_soak, sample_quantities, soak_config  # noqa: E402
 
 
 def _read_back(path: Path, matches: int, rounds: int) -> str:
@@ -78,14 +78,12 @@ def main() -> int:
     if out is not None:
         print(_read_back(out / "tournament.mcap", rep.matches, cfg.rounds))
     if args.series:
-        from harness.soak import _quantities
-
         mib = 1 << 20
         names = list(rep.window)
         print("| rounds | seconds | " + " | ".join(names) + " |")
         print("|---|---|" + "---|" * len(names))
         for s in rep.samples:
-            q = _quantities(s)
+            q = sample_quantities(s)
             print(
                 f"| {s.progress} | {s.t:.0f} | "
                 + " | ".join(f"{q[n] / mib:.1f}" if n in q else "" for n in names)
