@@ -34,7 +34,7 @@ from harness.outputs import (
     unlock_run_dir,
 )
 from harness.reporting.provenance import run_platform
-from harness.reporting.report import write_sweep_report
+from harness.reporting.sweep_report import write_sweep_report
 from harness.seeds import sweep_eval_seeds
 from harness.sweep.config import RESUMABLE, SweepConfig, config_of_recording
 from harness.sweep.limits import check_sweep_fits

@@ -38,7 +38,7 @@ from harness.outputs import (
     unlock_run_dir,
 )
 from harness.reporting.provenance import run_platform
-from harness.reporting.report import write_tournament_report
+from harness.reporting.tournament_report import write_tournament_report
 from harness.tournament.config import TournamentConfig
 from harness.tournament.game import REFERENCE, REFERENCE_LEARNER, Match
 from harness.tournament.results import summarize
