@@ -221,6 +221,183 @@ def _tanh_(z: torch.Tensor) -> torch.Tensor:
     return torch.sigmoid(z.mul_(2.0), out=z).mul_(2.0).sub_(1.0)
 
 
+@dataclasses.dataclass
+class _Params:
+    """The parameters of every layer, stacked over the K policies, as views of one flat
+    buffer (Adam's), their gradients views of another of the same layout, so that Adam
+    updates all at once. The output layer is kept transposed ([K, out, in]) and computes
+    the logits transposed ([K, out, batch]): a product with a handful of output columns is
+    several times faster that way round."""
+
+    adam: FlatAdam
+    grad: torch.Tensor
+    dims: list[tuple[int, int, int]]
+    weights: list[torch.Tensor]
+    biases: list[torch.Tensor]
+    d_weights: list[torch.Tensor]
+    d_biases: list[torch.Tensor]
+
+    @property
+    def last(self) -> int:
+        """The index of the output layer."""
+        return len(self.dims) - 1
+
+    def read(self, j: int, name: str) -> MLPPolicy:
+        """Policy ``j`` as its parameters stand now (copied out)."""
+        last = self.last
+        layers = [
+            (self.weights[i][j].numpy().copy(), self.biases[i][j, 0].numpy().copy())
+            if i < last
+            else (self.weights[i][j].T.numpy().copy(), self.biases[i][j, :, 0].numpy().copy())
+            for i in range(len(self.dims))
+        ]
+        return MLPPolicy(layers, name=name)
+
+
+def _stack_params(inits: Sequence[MLPPolicy], lr: float) -> _Params:
+    """The stacked parameters of ``inits`` (of the same layer shapes), copied in."""
+    k = len(inits)
+    shape = [w.shape for w, _ in inits[0].layers]
+    n_layers = len(shape)
+    last = n_layers - 1
+    dims = [(k, *shape[i]) if i < last else (k, *shape[i][::-1]) for i in range(n_layers)]
+    numels = [math.prod(d) + k * (d[2] if i < last else d[1]) for i, d in enumerate(dims)]
+    adam = FlatAdam([torch.empty(sum(numels))], lr)  # torch.optim.Adam's update
+    params = _Params(adam, torch.zeros_like(adam.flat), dims, [], [], [], [])
+    offset = 0
+    for i, d in enumerate(dims):
+        n_w = math.prod(d)
+        bias_shape = (k, 1, d[2]) if i < last else (k, d[1], 1)
+        for buf, w_views, b_views in (
+            (adam.flat, params.weights, params.biases),
+            (params.grad, params.d_weights, params.d_biases),
+        ):
+            w_views.append(buf[offset : offset + n_w].view(d))
+            b_views.append(buf[offset + n_w : offset + numels[i]].view(bias_shape))
+        w_np = np.stack([p.layers[i][0] if i < last else p.layers[i][0].T for p in inits])
+        params.weights[i].copy_(torch.from_numpy(w_np))
+        params.biases[i].copy_(
+            torch.from_numpy(np.stack([p.layers[i][1] for p in inits])).view(bias_shape)
+        )
+        offset += numels[i]
+    return params
+
+
+@dataclasses.dataclass(frozen=True)
+class _Batches:
+    """Every policy's minibatch rows for all the steps, into one concatenated data set whose
+    extra last row (weight 0) pads the short batches: ``index[t]`` holds step ``t``'s rows,
+    policy after policy, ``bsz`` each."""
+
+    x: torch.Tensor
+    y: torch.Tensor
+    w: torch.Tensor
+    index: torch.Tensor
+    bsz: int
+
+
+def _positive(
+    data: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]],
+) -> tuple[list[torch.Tensor], list[torch.Tensor], list[torch.Tensor]]:
+    """Each data set's samples of positive weight, as tensors (states, actions, weights)."""
+    xs, ys, ws = [], [], []
+    for obs, acts, w in data:
+        keep = np.asarray(w, np.float32) > 0
+        xs.append(torch.from_numpy(np.asarray(obs, np.float32)[keep]))
+        ys.append(torch.from_numpy(np.asarray(acts, np.int64)[keep]))
+        ws.append(torch.from_numpy(np.asarray(w, np.float32)[keep]))
+    if any(len(y) == 0 for y in ys):
+        raise ValueError("every stacked policy needs at least one sample of positive weight")
+    return xs, ys, ws
+
+
+def _batches(
+    data: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    gens: Sequence[torch.Generator],
+    steps: int,
+    batch_size: int,
+) -> _Batches:
+    """The minibatches of ``steps`` steps, policy k's drawn as seeded epoch permutations
+    from ``gens[k]`` (the last batch of an epoch smaller)."""
+    xs, ys, ws = _positive(data)
+    k = len(ys)
+    bsz = min(batch_size, max(len(y) for y in ys))
+    index = np.full((max(steps, 0), k, bsz), sum(len(y) for y in ys), np.int64)
+    offset = 0
+    for j in range(k):
+        gen, n = gens[j], len(ys[j])
+        batches: list[np.ndarray] = []
+        while len(batches) < steps:
+            perm = torch.randperm(n, generator=gen).numpy()
+            batches += [perm[lo : lo + batch_size] for lo in range(0, n, batch_size)]
+        for t, b in enumerate(batches[:steps]):
+            index[t, j, : len(b)] = b + offset
+        offset += n
+    return _Batches(
+        torch.cat([*xs, torch.zeros((1, OBS_DIM))]),
+        torch.cat([*ys, torch.zeros(1, dtype=torch.int64)]),
+        torch.cat([*ws, torch.zeros(1)]),
+        torch.from_numpy(index.reshape(max(steps, 0), k * bsz)),
+        bsz,
+    )
+
+
+class _Buffers:
+    """The activations (tanh outputs), their gradients and the logits of one step, allocated
+    once (each step overwrites them)."""
+
+    def __init__(self, dims: Sequence[tuple[int, int, int]], bsz: int) -> None:
+        k, last = dims[0][0], len(dims) - 1
+        self.hidden_acts = [torch.empty(k, bsz, d[2]) for d in dims[:last]]
+        self.hidden_grads = [torch.empty(k, bsz, d[2]) for d in dims[:last]]
+        self.slope = [torch.empty(k, bsz, d[2]) for d in dims[:last]]
+        self.logits = torch.empty(k, dims[last][1], bsz)  # transposed: [K, classes, batch]
+        self.minus_one = torch.full((k, 1, bsz), -1.0)
+
+
+def _forward(p: _Params, buf: _Buffers, xb: torch.Tensor) -> torch.Tensor:
+    """The logits of the batch ``xb`` ([K, batch, OBS_DIM]) into ``buf.logits``; returns the
+    last hidden layer's activations."""
+    h = xb
+    for i in range(p.last):  # forward through the tanh layers
+        torch.bmm(h, p.weights[i], out=buf.hidden_acts[i]).add_(p.biases[i])
+        h = _tanh_(buf.hidden_acts[i])
+    torch.bmm(p.weights[p.last], h.transpose(1, 2), out=buf.logits).add_(p.biases[p.last])
+    return h
+
+
+def _loss_grad(buf: _Buffers, yb: torch.Tensor, wb: torch.Tensor) -> torch.Tensor:
+    """d loss / d logits of sum_k (sum_i w_ki CE_ki / sum_i w_ki), in place of the logits:
+    policy k's (softmax - one-hot) times w_ki / sum_i w_ki (0 for the padding rows)."""
+    g = buf.logits
+    g.sub_(g.amax(dim=1, keepdim=True)).exp_()
+    g.div_(g.sum(dim=1, keepdim=True))
+    g.scatter_add_(1, yb, buf.minus_one)
+    total = wb.sum(dim=2, keepdim=True)
+    g.mul_(wb / torch.where(total > 0, total, 1.0))
+    return g
+
+
+def _backward(
+    p: _Params, buf: _Buffers, g: torch.Tensor, h: torch.Tensor, xb: torch.Tensor
+) -> None:
+    """The gradients into ``p.grad``: the output layer (transposed), then the tanh layers."""
+    last = p.last
+    torch.bmm(g, h, out=p.d_weights[last])
+    torch.sum(g, dim=2, keepdim=True, out=p.d_biases[last])
+    if last:
+        torch.bmm(g.transpose(1, 2), p.weights[last], out=buf.hidden_grads[last - 1])
+    for i in range(last - 1, -1, -1):
+        gi = buf.hidden_grads[i]
+        a = buf.hidden_acts[i]
+        gi.mul_(torch.mul(a, a, out=buf.slope[i]).neg_().add_(1.0))  # tanh' = 1 - tanh^2
+        below = buf.hidden_acts[i - 1] if i else xb
+        torch.bmm(below.transpose(1, 2), gi, out=p.d_weights[i])
+        torch.sum(gi, dim=1, keepdim=True, out=p.d_biases[i])
+        if i:
+            torch.bmm(gi, p.weights[i].transpose(1, 2), out=buf.hidden_grads[i - 1])
+
+
 def _stacked(
     data: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]],
     inits: Sequence[MLPPolicy],
@@ -241,117 +418,25 @@ def _stacked(
     if any(s != shapes[0] for s in shapes):
         raise ValueError("stacked policies must have the same layer shapes")
     names = list(names) if names is not None else [p.name for p in inits]
-    xs, ys, ws = [], [], []
-    for obs, acts, w in data:
-        keep = np.asarray(w, np.float32) > 0
-        xs.append(torch.from_numpy(np.asarray(obs, np.float32)[keep]))
-        ys.append(torch.from_numpy(np.asarray(acts, np.int64)[keep]))
-        ws.append(torch.from_numpy(np.asarray(w, np.float32)[keep]))
-    if any(len(y) == 0 for y in ys):
-        raise ValueError("every stacked policy needs at least one sample of positive weight")
-    n_layers = len(shapes[0])
-    last = n_layers - 1
-    # The parameters of every layer, stacked over the K policies, are views of one flat
-    # buffer, their gradients views of another of the same layout, so that Adam updates
-    # all at once. The output layer is kept transposed ([K, out, in]) and computes the
-    # logits transposed ([K, out, batch]): a product with a handful of output columns is
-    # several times faster that way round.
-    dims = [(k, *shapes[0][i]) if i < last else (k, *shapes[0][i][::-1]) for i in range(n_layers)]
-    numels = [math.prod(d) + k * (d[2] if i < last else d[1]) for i, d in enumerate(dims)]
-    adam = FlatAdam([torch.empty(sum(numels))], lr)  # torch.optim.Adam's update
-    flat = adam.flat
-    grad = torch.zeros_like(flat)
-    weights: list[torch.Tensor] = []
-    biases: list[torch.Tensor] = []
-    d_weights: list[torch.Tensor] = []
-    d_biases: list[torch.Tensor] = []
-    offset = 0
-    for i, d in enumerate(dims):
-        n_w = math.prod(d)
-        bias_shape = (k, 1, d[2]) if i < last else (k, d[1], 1)
-        for buf, w_views, b_views in ((flat, weights, biases), (grad, d_weights, d_biases)):
-            w_views.append(buf[offset : offset + n_w].view(d))
-            b_views.append(buf[offset + n_w : offset + numels[i]].view(bias_shape))
-        w_np = np.stack([p.layers[i][0] if i < last else p.layers[i][0].T for p in inits])
-        weights[i].copy_(torch.from_numpy(w_np))
-        biases[i].copy_(
-            torch.from_numpy(np.stack([p.layers[i][1] for p in inits])).view(bias_shape)
-        )
-        offset += numels[i]
     steps = max((int(u) for u in updates), default=0)
-    # every policy's minibatch indices for all the steps, into one concatenated data set
-    # whose extra last row (weight 0) pads the short batches
-    bsz = min(batch_size, max(len(y) for y in ys))
-    index = np.full((max(steps, 0), k, bsz), sum(len(y) for y in ys), np.int64)
-    offset = 0
-    for j in range(k):
-        gen, n = gens[j], len(ys[j])
-        batches: list[np.ndarray] = []
-        while len(batches) < steps:
-            perm = torch.randperm(n, generator=gen).numpy()
-            batches += [perm[lo : lo + batch_size] for lo in range(0, n, batch_size)]
-        for t, b in enumerate(batches[:steps]):
-            index[t, j, : len(b)] = b + offset
-        offset += n
-    x_all = torch.cat([*xs, torch.zeros((1, OBS_DIM))])
-    y_all = torch.cat([*ys, torch.zeros(1, dtype=torch.int64)])
-    w_all = torch.cat([*ws, torch.zeros(1)])
-    index_t = torch.from_numpy(index.reshape(max(steps, 0), k * bsz))
-
-    def read(j: int) -> MLPPolicy:
-        layers = [
-            (weights[i][j].numpy().copy(), biases[i][j, 0].numpy().copy())
-            if i < last
-            else (weights[i][j].T.numpy().copy(), biases[i][j, :, 0].numpy().copy())
-            for i in range(n_layers)
-        ]
-        return MLPPolicy(layers, name=names[j])
-
-    # activations (tanh outputs) and their gradients, allocated once (each step overwrites)
-    hidden_acts = [torch.empty(k, bsz, d[2]) for d in dims[:last]]
-    hidden_grads = [torch.empty(k, bsz, d[2]) for d in dims[:last]]
-    slope = [torch.empty(k, bsz, d[2]) for d in dims[:last]]
-    logits = torch.empty(k, dims[last][1], bsz)  # transposed: [K, classes, batch]
-    minus_one = torch.full((k, 1, bsz), -1.0)
+    batches = _batches(data, gens, steps, batch_size)
+    params = _stack_params(inits, lr)
+    buf = _Buffers(params.dims, batches.bsz)
+    bsz = batches.bsz
     out: list[MLPPolicy | None] = [None] * k
     for j in range(k):
         if int(updates[j]) <= 0:
-            out[j] = read(j)
+            out[j] = params.read(j, names[j])
     with torch.no_grad():
         for t in range(steps):
-            idx = index_t[t]
-            xb = torch.index_select(x_all, 0, idx).view(k, bsz, OBS_DIM)
-            yb = torch.index_select(y_all, 0, idx).view(k, 1, bsz)
-            wb = torch.index_select(w_all, 0, idx).view(k, 1, bsz)
-            h = xb
-            for i in range(last):  # forward through the tanh layers
-                torch.bmm(h, weights[i], out=hidden_acts[i]).add_(biases[i])
-                h = _tanh_(hidden_acts[i])
-            torch.bmm(weights[last], h.transpose(1, 2), out=logits).add_(biases[last])
-            # d loss / d logits of sum_k (sum_i w_ki CE_ki / sum_i w_ki): policy k's
-            # (softmax - one-hot) times w_ki / sum_i w_ki (0 for the padding rows)
-            g = logits
-            g.sub_(g.amax(dim=1, keepdim=True)).exp_()
-            g.div_(g.sum(dim=1, keepdim=True))
-            g.scatter_add_(1, yb, minus_one)
-            total = wb.sum(dim=2, keepdim=True)
-            g.mul_(wb / torch.where(total > 0, total, 1.0))
-            # backward: the output layer (transposed), then the tanh layers
-            torch.bmm(g, h, out=d_weights[last])
-            torch.sum(g, dim=2, keepdim=True, out=d_biases[last])
-            if last:
-                torch.bmm(g.transpose(1, 2), weights[last], out=hidden_grads[last - 1])
-            for i in range(last - 1, -1, -1):
-                gi = hidden_grads[i]
-                a = hidden_acts[i]
-                gi.mul_(torch.mul(a, a, out=slope[i]).neg_().add_(1.0))  # tanh' = 1 - tanh^2
-                below = hidden_acts[i - 1] if i else xb
-                torch.bmm(below.transpose(1, 2), gi, out=d_weights[i])
-                torch.sum(gi, dim=1, keepdim=True, out=d_biases[i])
-                if i:
-                    torch.bmm(gi, weights[i].transpose(1, 2), out=hidden_grads[i - 1])
-            adam.step(grad)
+            idx = batches.index[t]
+            xb = torch.index_select(batches.x, 0, idx).view(k, bsz, OBS_DIM)
+            yb = torch.index_select(batches.y, 0, idx).view(k, 1, bsz)
+            wb = torch.index_select(batches.w, 0, idx).view(k, 1, bsz)
+            h = _forward(params, buf, xb)
+            _backward(params, buf, _loss_grad(buf, yb, wb), h, xb)
+            params.adam.step(params.grad)
             for j in range(k):
                 if int(updates[j]) == t + 1:
-                    out[j] = read(j)
-    return [p if p is not None else read(j) for j, p in enumerate(out)]
+                    out[j] = params.read(j, names[j])
+    return [p if p is not None else params.read(j, names[j]) for j, p in enumerate(out)]
