@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any, cast
 
@@ -118,6 +119,73 @@ def _why(exc: BaseException, at: int) -> str:
     )
 
 
+class _Walk:
+    """The top-level records of the damaged file, copied one by one: the header starts the
+    new file, chunks are opened and their records copied, and reading stops at the data
+    end (``complete``) or at a record that cannot be read (``stopped`` says why)."""
+
+    def __init__(self, writer: _McapWriter, src: Path) -> None:
+        self.writer = writer
+        self.src = src
+        self.copier = _Copier(writer)
+        self.started = False
+        self.complete = False
+        self.stopped = ""
+        self.chunks = self.metadata = self.attachments = 0
+        self.last_end = 8
+        """Offset just past the last record read."""
+
+    def run(self, records: Iterator[Any], stream: StrictStream) -> None:
+        while True:
+            try:
+                rec = next(records)
+            except StopIteration:
+                break
+            except Exception as exc:  # the damaged tail
+                self.stopped = _why(exc, self.last_end)
+                break
+            if not self.take(rec, stream.tell()):
+                break
+        if not self.started:
+            raise RecordingError(f"{self.src}: cannot recover: the file has no MCAP header")
+        if not self.complete and not self.stopped:  # pragma: no cover - the parser always raises
+            self.stopped = "the file ends early"
+
+    def take(self, rec: Any, end: int) -> bool:
+        """Copy one record that ends at ``end``; False when reading stops here."""
+        writer = self.writer
+        if isinstance(rec, Header):
+            if not self.started:
+                library = f"{rec.library} (recovered by lfd-arena)".strip()
+                writer.start(profile=rec.profile, library=library)
+                self.started = True
+        elif not self.started:
+            raise RecordingError(f"{self.src}: cannot recover: the file has no MCAP header")
+        elif isinstance(rec, Chunk):
+            try:
+                inner = chunk_records(rec)
+            except Exception as exc:
+                self.stopped = _why(exc, self.last_end)
+                return False
+            for r in inner:
+                self.copier.take(r)
+            self.chunks += 1
+        elif isinstance(rec, Schema | Channel | Message):
+            self.copier.take(rec)
+        elif isinstance(rec, Metadata):
+            writer.add_metadata(rec.name, dict(rec.metadata))
+            self.metadata += 1
+        elif isinstance(rec, Attachment):
+            writer.add_attachment(rec.create_time, rec.log_time, rec.name, rec.media_type, rec.data)
+            self.attachments += 1
+        elif isinstance(rec, DataEnd | Footer):
+            self.last_end = end
+            self.complete = True
+            return False
+        self.last_end = end
+        return True
+
+
 def recover(
     src: str | os.PathLike[str],
     dst: str | os.PathLike[str],
@@ -142,72 +210,23 @@ def recover(
             validate_crcs=False,
             record_size_limit=len(buf),
         )
-        records = iter(reader.records)
         with atomic_output(dst_p, overwrite=overwrite) as fh:
             writer = _McapWriter(fh, chunk_size=chunk_size, compression=CompressionType.ZSTD)
-            copier = _Copier(writer)
-            started = False
-            complete = False
-            stopped = ""
-            chunks = metadata = attachments = 0
-            last_end = 8
-            while True:
-                try:
-                    rec = next(records)
-                except StopIteration:
-                    break
-                except Exception as exc:  # the damaged tail
-                    stopped = _why(exc, last_end)
-                    break
-                end = stream.tell()
-                if isinstance(rec, Header):
-                    if not started:
-                        library = f"{rec.library} (recovered by lfd-arena)".strip()
-                        writer.start(profile=rec.profile, library=library)
-                        started = True
-                elif not started:
-                    raise RecordingError(f"{src_p}: cannot recover: the file has no MCAP header")
-                elif isinstance(rec, Chunk):
-                    try:
-                        inner = chunk_records(rec)
-                    except Exception as exc:
-                        stopped = _why(exc, last_end)
-                        break
-                    for r in inner:
-                        copier.take(r)
-                    chunks += 1
-                elif isinstance(rec, Schema | Channel | Message):
-                    copier.take(rec)
-                elif isinstance(rec, Metadata):
-                    writer.add_metadata(rec.name, dict(rec.metadata))
-                    metadata += 1
-                elif isinstance(rec, Attachment):
-                    writer.add_attachment(
-                        rec.create_time, rec.log_time, rec.name, rec.media_type, rec.data
-                    )
-                    attachments += 1
-                elif isinstance(rec, DataEnd | Footer):
-                    last_end = end
-                    complete = True
-                    break
-                last_end = end
-            if not started:
-                raise RecordingError(f"{src_p}: cannot recover: the file has no MCAP header")
-            if not complete and not stopped:  # pragma: no cover - the parser always raises
-                stopped = "the file ends early"
+            walk = _Walk(writer, src_p)
+            walk.run(iter(reader.records), stream)
             writer.finish()
     finally:
         loaded.close()
     return RecoveryReport(
         source=str(src_p),
         output=str(dst_p),
-        messages_kept=copier.messages,
-        chunks_kept=chunks,
-        metadata_kept=metadata,
-        attachments_kept=attachments,
-        messages_dropped=copier.dropped,
+        messages_kept=walk.copier.messages,
+        chunks_kept=walk.chunks,
+        metadata_kept=walk.metadata,
+        attachments_kept=walk.attachments,
+        messages_dropped=walk.copier.dropped,
         source_bytes=stream.size,
-        bytes_used=last_end,
-        complete=complete,
-        stopped=stopped,
+        bytes_used=walk.last_end,
+        complete=walk.complete,
+        stopped=walk.stopped,
     )
