@@ -18,7 +18,6 @@ import importlib.util
 import math
 import os
 from collections import defaultdict
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, cast
 
@@ -177,6 +176,59 @@ def _steps_in(mods: list[Modification], start: int, stop: int) -> int:
 # -- one demonstration ----------------------------------------------------------------------
 
 
+class _Sightings:
+    """Where one demonstration appears, by (match, round) in the order first seen: its
+    demonstration, its modifications and the learner's decisions on it."""
+
+    def __init__(self) -> None:
+        self.keys: dict[tuple[str, int], None] = {}
+        self.demos: dict[tuple[str, int], Any] = {}
+        self.mods: dict[tuple[str, int], list[Modification]] = defaultdict(list)
+        self.decs: dict[tuple[str, int], list[PartitionDecision]] = defaultdict(list)
+
+
+def _sightings(
+    rec: Recording, traj_id: int, *, match: str | None, round: int | None, learner: str
+) -> _Sightings:
+    """Every (match, round) in which demonstration ``traj_id`` was sent, modified or decided;
+    a RecordingError if none."""
+    seen = _Sightings()
+    for e in rec.entries("/demos", match=match, round=round):
+        if cast(Trajectory, e.record).id == traj_id:
+            key = (e.match, int(e.round or 0))
+            seen.keys.setdefault(key)
+            seen.demos.setdefault(key, e.record)
+    for (m, r, tid), lst in _modifications(rec, match=match, round=round).items():
+        if tid == traj_id:
+            seen.keys.setdefault((m, r))
+            seen.mods[(m, r)].extend(lst)
+    any_decision = False
+    for d in rec.decisions(match=match, round=round, learner=learner):
+        any_decision = True
+        if d.traj_id == traj_id:
+            seen.keys.setdefault((d.match, d.round))
+            seen.decs[(d.match, d.round)].append(d)
+    _check_stream(rec, learner, any_decision)
+    if not seen.keys:
+        where = (f" in match {match!r}" if match is not None else "") + (
+            f" in round {round}" if round is not None else ""
+        )
+        raise RecordingError(f"{rec.path}: no demonstration with trajectory id {traj_id}{where}")
+    return seen
+
+
+def _clean_pool(rec: Recording, traj_id: int) -> tuple[dict[str, Any], dict[str, list[Trajectory]]]:
+    """The clean original of ``traj_id`` by match, and T_C by match (for its check)."""
+    pool: dict[str, Any] = {}
+    trusted: dict[str, list[Trajectory]] = defaultdict(list)
+    for e in rec.entries("/pool/clean"):
+        if cast(Trajectory, e.record).id == traj_id:
+            pool.setdefault(e.match, e.record)
+        if e.role == "trusted":
+            trusted[e.match].append(cast(Trajectory, e.record))
+    return pool, trusted
+
+
 def trajectory_story(
     rec: Recording,
     traj_id: int,
@@ -189,99 +241,52 @@ def trajectory_story(
     modification (ground truth), the learner's decision on each partition against the
     thresholds (the refereed learner's, or those a sweep recorded for the variant
     ``learner``), and the round's outcome. One section per (match, round) it appears in."""
-    keys: dict[tuple[str, int], None] = {}
-    demos: dict[tuple[str, int], Any] = {}
-    for e in rec.entries("/demos", match=match, round=round):
-        if cast(Trajectory, e.record).id == traj_id:
-            key = (e.match, int(e.round or 0))
-            keys.setdefault(key)
-            demos.setdefault(key, e.record)
-    mods: dict[tuple[str, int], list[Modification]] = defaultdict(list)
-    for (m, r, tid), lst in _modifications(rec, match=match, round=round).items():
-        if tid == traj_id:
-            keys.setdefault((m, r))
-            mods[(m, r)].extend(lst)
-    decs: dict[tuple[str, int], list[PartitionDecision]] = defaultdict(list)
-    seen = False
-    for d in rec.decisions(match=match, round=round, learner=learner):
-        seen = True
-        if d.traj_id == traj_id:
-            keys.setdefault((d.match, d.round))
-            decs[(d.match, d.round)].append(d)
-    _check_stream(rec, learner, seen)
-    if not keys:
-        where = "".join(
-            [
-                f" in match {match!r}" if match is not None else "",
-                f" in round {round}" if round is not None else "",
-            ]
-        )
-        raise RecordingError(f"{rec.path}: no demonstration with trajectory id {traj_id}{where}")
+    seen = _sightings(rec, traj_id, match=match, round=round, learner=learner)
     outcomes = {(o.match, o.round): o for o in rec.rounds(match=match)}
-    pool: dict[str, Any] = {}
-    trusted: dict[str, list[Trajectory]] = defaultdict(list)  # T_C by match, for its check
-    for e in rec.entries("/pool/clean"):
-        if cast(Trajectory, e.record).id == traj_id:
-            pool.setdefault(e.match, e.record)
-        if e.role == "trusted":
-            trusted[e.match].append(cast(Trajectory, e.record))
+    pool, trusted = _clean_pool(rec, traj_id)
     sections = []
-    if len(keys) > 1:
+    if len(seen.keys) > 1:
         sections.append(
-            f"trajectory {traj_id} appears in {len(keys)} (match, round) pairs; "
+            f"trajectory {traj_id} appears in {len(seen.keys)} (match, round) pairs; "
             "narrow with --match / --round"
         )
     config = rec.run_config() or {}
     # the demonstration-level check is the refereed learner's (a sweep's `defended`); the
     # variants recorded under a name (partition-rule, repair) decide without it
     check = None if learner else DemoCheck.of(config)
-    for key in keys:
+    for key in seen.keys:
+        demo, decs, outcome = seen.demos.get(key), seen.decs.get(key, []), outcomes.get(key)
         clean = owner_of(pool, key[0])
-        physics = transition_lines(
-            owner_of(trusted, key[0]), demos.get(key), outcomes.get(key), config, learner
-        )
-        story = _story(
-            traj_id,
-            key,
-            demos.get(key),
-            mods.get(key, []),
-            decs.get(key, []),
-            outcomes.get(key),
-            clean,
-            check,
-            physics if decs.get(key) else [],
-        )
-        if config.get("memory") == "redecide" and decs.get(key):
+        physics = transition_lines(owner_of(trusted, key[0]), demo, outcome, config, learner)
+        lines = [f"== demonstration {traj_id}, match {_match_name(key[0])}, round {key[1]} =="]
+        lines += _demo_lines(demo, clean)
+        lines += _modification_lines(seen.mods.get(key, []))
+        lines += _decision_lines(decs, seen.mods.get(key, []))
+        if check is not None and outcome is not None and decs and math.isfinite(outcome.demo_thr):
+            lines += check_lines(decs, outcome, check)
+        lines += physics if decs else []
+        lines.append(_outcome_line(outcome))
+        story = "\n".join(lines)
+        if config.get("memory") == "redecide" and decs:
             later = sorted(
                 (o for (m, r), o in outcomes.items() if m == key[0] and r > key[1]),
                 key=lambda o: o.round,
             )
-            story += "\n" + redecided(decs[key], later, config)
+            story += "\n" + redecided(decs, later, config)
         sections.append(story)
     return "\n\n".join(sections)
 
 
-def _story(
-    traj_id: int,
-    key: tuple[str, int],
-    demo: Any,
-    mods: list[Modification],
-    decs: list[PartitionDecision],
-    outcome: Any,
-    clean: Any,
-    check: DemoCheck | None = None,
-    physics: Sequence[str] = (),
-) -> str:
-    match, rnd = key
-    lines = [f"== demonstration {traj_id}, match {_match_name(match)}, round {rnd} =="]
-    if demo is not None:
+def _demo_lines(demo: Any, clean: Any) -> list[str]:
+    """The demonstration as sent, and how it differs from its clean original (if recorded)."""
+    if demo is None:
+        lines = ["demo: not recorded on /demos"]
+    else:
         end = "terminated" if demo.terminated else "cut by the time limit"
-        lines.append(
+        lines = [
             f"demo: {len(demo)} steps, return {demo.ret:.2f}, seed {demo.seed}, "
             f"source {demo.source}, {end}"
-        )
-    else:
-        lines.append("demo: not recorded on /demos")
+        ]
     if clean is not None:
         line = f"clean original (pool): {len(clean)} steps, return {clean.ret:.2f}"
         if demo is not None and len(demo) == len(clean):
@@ -289,8 +294,14 @@ def _story(
             states = int(np.count_nonzero(np.any(demo.obs != clean.obs, axis=1)))
             line += f"; the demo differs from it in actions: {acts}, states: {states}"
         lines.append(line)
+    return lines
+
+
+def _modification_lines(mods: list[Modification]) -> list[str]:
+    """The ground truth: each modification and the steps it altered."""
     if not mods:
-        lines.append("modification: none (the expert sent this demonstration unmodified)")
+        return ["modification: none (the expert sent this demonstration unmodified)"]
+    lines = []
     for mod in mods:
         lines.append(
             f"modification: attack {mod.attack}, sigma {mod.sigma:g}, {mod.n_steps} steps altered "
@@ -303,46 +314,47 @@ def _story(
             copied = f"step {src}" if src >= 0 else "-"
             change = f"{old} -> {new}" if old != new else f"{old} (unchanged)"
             rows.append([s, copied, change])
-        if rows:
-            lines += [
-                "  " + line
-                for line in table(["step", "state copied from", "action old -> new"], rows)
+        head = ["step", "state copied from", "action old -> new"]
+        lines += ["  " + line for line in table(head, rows)] if rows else []
+    return lines
+
+
+def _decision_lines(decs: list[PartitionDecision], mods: list[Modification]) -> list[str]:
+    """The learner's decision on each partition: its scores against the thresholds."""
+    if not decs:
+        return ["decisions: none recorded"]
+    rows = []
+    for d in sorted(decs, key=lambda d: d.partition):
+        n_mod = _steps_in(mods, d.start, d.stop)
+        rows.append(
+            [
+                d.partition,
+                f"[{d.start}, {d.stop})",
+                f"yes ({n_mod})" if n_mod else "no",
+                f"{d.occupancy:.4g} {cmp(d.occupancy, d.o_thr)} {d.o_thr:.4g}",
+                f"{d.frechet:.4g} {cmp(d.frechet, d.f_thr)} {d.f_thr:.4g}",
+                d.verdict.value,
+                f"{d.beta:g}",
             ]
-    if decs:
-        lines.append("decisions:")
-        rows = []
-        for d in sorted(decs, key=lambda d: d.partition):
-            n_mod = _steps_in(mods, d.start, d.stop)
-            rows.append(
-                [
-                    d.partition,
-                    f"[{d.start}, {d.stop})",
-                    f"yes ({n_mod})" if n_mod else "no",
-                    f"{d.occupancy:.4g} {cmp(d.occupancy, d.o_thr)} {d.o_thr:.4g}",
-                    f"{d.frechet:.4g} {cmp(d.frechet, d.f_thr)} {d.f_thr:.4g}",
-                    d.verdict.value,
-                    f"{d.beta:g}",
-                ]
-            )
-        header = ["part", "steps", "modified", "o vs o_thr", "f vs f_thr", "verdict", "beta"]
-        lines += ["  " + line for line in table(header, rows)]
-        n_rej = sum(not d.accepted for d in decs)
-        lines.append(f"  {len(decs) - n_rej} of {len(decs)} partitions accepted, {n_rej} rejected")
-    else:
-        lines.append("decisions: none recorded")
-    if check is not None and outcome is not None and decs and math.isfinite(outcome.demo_thr):
-        lines += check_lines(decs, outcome, check)
-    lines += physics
-    if outcome is not None:
-        lines.append(
-            f"round outcome: winner {outcome.winner}; sigma {outcome.sigma:g}, o_thr "
-            f"{outcome.o_thr:g}, f_thr {outcome.f_thr:g}; {outcome.n_demos} demos, "
-            f"{outcome.n_modified} modified, {outcome.n_modified_accepted} modified accepted; "
-            f"mean reward {outcome.mean_reward:.2f}"
         )
-    else:
-        lines.append("round outcome: not recorded")
-    return "\n".join(lines)
+    header = ["part", "steps", "modified", "o vs o_thr", "f vs f_thr", "verdict", "beta"]
+    n_rej = sum(not d.accepted for d in decs)
+    return [
+        "decisions:",
+        *("  " + line for line in table(header, rows)),
+        f"  {len(decs) - n_rej} of {len(decs)} partitions accepted, {n_rej} rejected",
+    ]
+
+
+def _outcome_line(outcome: Any) -> str:
+    if outcome is None:
+        return "round outcome: not recorded"
+    return (
+        f"round outcome: winner {outcome.winner}; sigma {outcome.sigma:g}, o_thr "
+        f"{outcome.o_thr:g}, f_thr {outcome.f_thr:g}; {outcome.n_demos} demos, "
+        f"{outcome.n_modified} modified, {outcome.n_modified_accepted} modified accepted; "
+        f"mean reward {outcome.mean_reward:.2f}"
+    )
 
 
 # -- detection ------------------------------------------------------------------------------
