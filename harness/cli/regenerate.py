@@ -26,16 +26,13 @@ def run(args: argparse.Namespace) -> int:
     root = Path(args.root)
     if not (root / "pyproject.toml").is_file():
         raise ValueError(f"{str(root)!r} is not the repository's root (no pyproject.toml)")
-    from harness.reproduce.pages import check_markers, update_readme
+    from harness.reproduce.pages import page_paths, page_tables, update_pages
 
     if args.readme:
-        names, changed = update_readme(root)
-        state = "rewritten" if changed else "unchanged: already as results/ gives them"
-        print(f"{root / 'README.md'}: {len(names)} generated table(s) {state}")
+        print(f"{root}: {update_pages(root).summary()}")
         return 0
-    readme = root / "README.md"
-    if readme.is_file():  # bad markers are found before hours of runs, not after
-        check_markers(readme.read_bytes().decode("utf-8", "replace"), str(readme))
+    if page_paths(root):  # bad markers are found before hours of runs, not after
+        page_tables(root)
     try:
         seconds = regenerate(runs, root)
     except RuntimeError as exc:  # a run failed: its own output said why; results/ unchanged
@@ -51,17 +48,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="rerun every run behind results/ and BENCHMARKS.md (or the ones named)",
         description="Run each named run (default: all, hours on 2 cores) in a fresh process "
         "and replace results/NAME with its reports, JSON and plots once it has finished, then "
-        "re-render the Results tables of README.md (between its <!-- generated: NAME --> "
-        "markers) from results/; `--list` prints every run with its command and seeds, "
-        "`--readme` re-renders the README's tables from results/ as they are, running nothing.",
+        "re-render the generated tables of README.md and of the documentation pages "
+        "docs/**/*.md (between their <!-- generated: NAME --> markers) from results/; "
+        "`--list` prints every run with its command and seeds, `--readme` re-renders those "
+        "tables from results/ as they are, running nothing.",
     )
     p.add_argument("--only", type=_names, default=None, help="comma-separated run names")
     p.add_argument("--list", action="store_true", help="print the runs and their commands only")
     p.add_argument(
         "--readme",
         action="store_true",
-        help="run nothing: rewrite the generated Results tables of README.md from the JSON "
-        "in results/ (the files each table is read from: harness.reproduce.tables.TABLES)",
+        help="run nothing: rewrite the generated tables of README.md and docs/**/*.md from "
+        "the JSON in results/ (the files each table is read from: "
+        "harness.reproduce.tables.TABLES)",
     )
     p.add_argument("--root", default=".", help="the repository's root (default: .)")
     p.set_defaults(func=run)

@@ -5,8 +5,8 @@ Each run writes into a temporary directory next to its target; only a run that f
 replaces its ``results/NAME`` (reports, ``results.json`` / ``sweep.json`` and plots; the
 recordings are left out: they are large and every figure is read from the JSON), so an
 interrupted or failed run leaves the committed outputs as they were. Once every run has
-finished, the Results tables of ``README.md`` are re-rendered from the installed ``results/``
-(:mod:`harness.reproduce.tables`).
+finished, the generated tables of ``README.md`` and of the documentation pages ``docs/**/*.md``
+are re-rendered from the installed ``results/`` (:mod:`harness.reproduce.pages`).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from components.adaptive import ALL_ATTACKS
-from harness.reproduce.pages import update_readme
+from harness.reproduce.pages import page_paths, update_pages
 from harness.seeds import CONFIRMATION_SEEDS
 
 __all__ = ["RUNS", "Run", "regenerate", "relocate", "relocate_text", "select"]
@@ -387,7 +387,8 @@ def regenerate(
 ) -> dict[str, float]:
     """Run each of ``runs`` (``python -m harness.cli ...``, a fresh process each) and
     install its outputs under ``root`` (``results/NAME``; the benchmark's at ``root``), then
-    rewrite the generated tables of ``root/README.md`` (if there is one) from ``root/results``.
+    rewrite the generated tables of ``root/README.md`` and ``root/docs/**/*.md`` (if there are
+    such pages) from ``root/results``.
     Returns the wall seconds per run; stops at the first run that fails."""
     root = Path(root)
     seconds: dict[str, float] = {}
@@ -413,13 +414,13 @@ def regenerate(
             else:
                 _install(out, dest)
             say(f"    {seconds[run.name]:.0f} s -> {dest}")
-    if (root / "README.md").is_file():
+    if page_paths(root):
         try:
-            names, changed = update_readme(root)
+            update = update_pages(root)
         except ValueError as exc:
             raise ValueError(
-                f"{exc} (the runs finished and are installed; README.md is unchanged: fix "
-                "this, then `lfd-arena regenerate --readme`)"
+                f"{exc} (the runs finished and are installed; README.md and docs/ are "
+                "unchanged: fix this, then `lfd-arena regenerate --readme`)"
             ) from None
-        say(f"README.md: {len(names)} generated table(s) {'rewritten' if changed else 'unchanged'}")
+        say(update.summary())
     return seconds

@@ -1,9 +1,11 @@
-"""The README's Results tables are what results/ gives; `lfd-arena regenerate --readme` rewrites them."""
+"""The generated tables of README.md and docs/ are what results/ gives; `lfd-arena regenerate
+--readme` rewrites them."""
 
 from __future__ import annotations
 
 import json
 import shutil
+from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -11,28 +13,54 @@ from typing import Any
 import pytest
 
 from harness.cli import main
-from harness.reproduce.pages import check_markers, render_readme
+from harness.reproduce.pages import check_markers, page_paths, page_tables, render_page
 from harness.reproduce.tables import TABLES, render
 from harness.sweep import config as sweep_config
 
 REPO = Path(__file__).resolve().parents[2]
-README = REPO / "README.md"
 
 
 def _text(path: Path) -> str:
     return path.read_bytes().decode("utf-8")
 
 
+def _pages(root: Path) -> dict[str, str]:
+    """Every page under ``root`` (README.md, docs/**/*.md) by its path relative to ``root``."""
+    return {p.relative_to(root).as_posix(): _text(p) for p in page_paths(root)}
+
+
+def _tables(root: Path) -> dict[str, list[str]]:
+    """The generated tables' names of every page that has any, by page."""
+    found = page_tables(root)
+    return {p.relative_to(root).as_posix(): names for p, names in found.items() if names}
+
+
+def _holding(root: Path, name: str) -> str:
+    """The one page of docs/ that holds the table ``name``."""
+    (rel,) = [r for r, names in _tables(root).items() if r != "README.md" and name in names]
+    return rel
+
+
 def _project(tmp_path: Path) -> Path:
-    """A copy of the repository's README, pyproject.toml and every docs file a table reads."""
+    """A copy of the repository's pages (README.md, docs/**/*.md), pyproject.toml and every
+    results file a table reads."""
     root = tmp_path / "repo"
     root.mkdir()
-    for name in ("README.md", "pyproject.toml"):
-        shutil.copy2(REPO / name, root / name)
+    shutil.copy2(REPO / "pyproject.toml", root / "pyproject.toml")
+    for page in page_paths(REPO):
+        rel = page.relative_to(REPO)
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(page, root / rel)
     for rel in {rel for t in TABLES.values() for rel in t.sources}:
         (root / "results" / rel).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(REPO / "results" / rel, root / "results" / rel)
     return root
+
+
+def _render_all(root: Path) -> dict[str, str]:
+    """Every page that holds generated tables, rendered from ``root/results``."""
+    pages = _pages(root)
+    return {rel: render_page(pages[rel], root / "results", rel) for rel in _tables(root)}
 
 
 def _edit(root: Path, rel: str, change: Callable[[dict[str, Any]], None]) -> None:
@@ -45,7 +73,7 @@ def _edit(root: Path, rel: str, change: Callable[[dict[str, Any]], None]) -> Non
 def _changed_cells(before: str, after: str) -> list[tuple[int, str, str]]:
     """(line number, old cell, new cell) of every table cell that differs."""
     old, new = before.split("\n"), after.split("\n")
-    assert len(old) == len(new), "the rendered README has other lines than before"
+    assert len(old) == len(new), "the rendered page has other lines than before"
     out = []
     for k, (a, b) in enumerate(zip(old, new, strict=True), 1):
         if a != b:
@@ -68,24 +96,59 @@ def _set(rows: str, key: tuple[Any, ...], field: str, value: Any) -> Callable[[d
     return apply
 
 
-# --- (a) the committed README is what the committed results/ give
+def _all_cells(before: dict[str, str], after: dict[str, str]) -> list[tuple[str, str, str]]:
+    """(page, old cell, new cell) of every table cell that differs, over every page."""
+    assert before.keys() == after.keys()
+    return [(rel, o, n) for rel in before for _, o, n in _changed_cells(before[rel], after[rel])]
 
 
-def test_the_readme_is_what_docs_gives():
-    text = _text(README)
-    assert sorted(check_markers(text)) == sorted(TABLES), "every table has its markers, once"
-    rendered = render_readme(text, REPO / "results")
-    assert rendered == text, (
-        "README.md's generated tables differ from results/: run `lfd-arena regenerate --readme`"
-    )
+# --- (a) the committed pages are what the committed results/ give
 
 
-def test_a_hand_edit_of_a_generated_number_is_caught():
-    text = _text(README)
-    row = "| 0.81 | localized | 210.2 [195.0, 225.4] |"
-    assert text.count(row) == 1
-    edited = text.replace(row, "| 0.81 | localized | 230.2 [195.0, 225.4] |")
-    assert render_readme(edited, REPO / "results") == text != edited
+def test_every_table_sits_in_one_page_and_the_readme_repeats_one():
+    """Every table of TABLES is generated exactly once in the pages of docs/ (the site is
+    complete without the README); README.md holds exactly one of them again, its headline."""
+    tables = _tables(REPO)
+    docs = Counter(n for rel, names in tables.items() if rel != "README.md" for n in names)
+    assert docs == Counter(list(TABLES)), "every table has its markers once in docs/"
+    readme = tables.get("README.md", [])
+    assert len(readme) == 1 and readme[0] in TABLES, "README.md has one headline table"
+
+
+def test_the_pages_are_what_results_gives():
+    pages = _pages(REPO)
+    assert "README.md" in pages and any(rel.startswith("docs/") for rel in pages)
+    for rel, text in pages.items():  # every page's markers are checked, tables or none
+        names = [b for b in text.splitlines() if b.lstrip().startswith("<!-- generated: ")]
+        assert len(names) == len(_tables(REPO).get(rel, [])), rel
+    for rel, rendered in _render_all(REPO).items():
+        assert rendered == pages[rel], (
+            f"{rel}: generated tables differ from results/: run `lfd-arena regenerate --readme`"
+        )
+
+
+def _headline_row() -> tuple[str, str]:
+    """The first row of the README's headline table, and that row with its first digit after
+    the row's label changed."""
+    (name,) = _tables(REPO)["README.md"]
+    row = render(name, REPO / "results").split("\n")[2]
+    label, rest = row.split(" | ", 1)
+    k = next(i for i, ch in enumerate(rest) if ch.isdigit())
+    return row, f"{label} | {rest[:k]}{'2' if rest[k] == '1' else '1'}{rest[k + 1 :]}"
+
+
+@pytest.mark.parametrize("page", ["docs", "README.md"])
+def test_a_hand_edit_of_a_generated_number_is_caught(page):
+    if page == "docs":
+        rel = _holding(REPO, "sweep-headline")
+        row = "| 0.81 | localized | 210.2 [195.0, 225.4] |"
+        edited = "| 0.81 | localized | 230.2 [195.0, 225.4] |"
+    else:
+        rel, (row, edited) = page, _headline_row()
+    text = _text(REPO / rel)
+    assert text.count(row) == 1 and edited != row
+    changed = text.replace(row, edited)
+    assert render_page(changed, REPO / "results", rel) == text != changed
 
 
 # --- (b) a number changed in a docs JSON changes exactly its cell
@@ -172,9 +235,9 @@ _CASES = {
 def test_a_number_changed_in_docs_changes_exactly_its_cell(tmp_path, case):
     rel, change, old, new = _CASES[case]
     root = _project(tmp_path)
-    text = _text(root / "README.md")
+    before = _render_all(root)
     _edit(root, rel, change)
-    changed = _changed_cells(text, render_readme(text, root / "results"))
+    changed = _all_cells(before, _render_all(root))
     assert [(o.strip("| "), n.strip("| ")) for _, o, n in changed] == [(old, new)]
 
 
@@ -317,7 +380,7 @@ def test_bad_markers_are_a_value_error_naming_them(text, message):
     with pytest.raises(ValueError, match=message):
         check_markers(text)
     with pytest.raises(ValueError, match=message):
-        render_readme(text, REPO / "results")
+        render_page(text, REPO / "results")
 
 
 def test_a_missing_field_is_a_one_line_error_naming_the_table(tmp_path):
@@ -344,54 +407,115 @@ def _between(text: str, inside: str) -> str:
     return "".join(out)
 
 
+def _files(root: Path) -> dict[str, bytes]:
+    """Every file under ``root`` (but results/) by its relative path, with its bytes."""
+    return {
+        p.relative_to(root).as_posix(): p.read_bytes()
+        for p in sorted(root.rglob("*"))
+        if p.is_file() and p.relative_to(root).parts[0] != "results"
+    }
+
+
 def test_regenerate_readme_rewrites_the_tables_and_nothing_else(tmp_path, capsys):
     root = _project(tmp_path)
-    readme = root / "README.md"
     tail = "\r\na line with CRLF and trailing blanks  \t\r\nno final newline"
-    expected = (_text(readme) + tail).encode("utf-8")
-    stale = _between(_text(readme), "| stale | table |\n|---|---|\n| 1 | 2 |\n") + tail
-    assert stale.encode("utf-8") != expected
-    readme.write_bytes(stale.encode("utf-8"))
+    holding = _tables(root)
+    assert "README.md" in holding and len(holding) > 1
+    expected = {}
+    for rel in holding:
+        page = root / rel
+        expected[rel] = (_text(page) + tail).encode("utf-8")
+        stale = _between(_text(page), "| stale | table |\n|---|---|\n| 1 | 2 |\n") + tail
+        assert stale.encode("utf-8") != expected[rel]
+        page.write_bytes(stale.encode("utf-8"))
+    before = _files(root)
     assert main(["regenerate", "--readme", "--root", str(root)]) == 0
-    assert readme.read_bytes() == expected
-    assert f"{len(TABLES)} generated table(s) rewritten" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert f"{len(TABLES)} generated table(s) in {len(holding)} page(s): rewritten" in out
+    assert all(rel in out for rel in holding)
+    after = _files(root)
+    assert after == {**before, **expected}  # the pages' tables, nothing else, no stray file
     assert main(["regenerate", "--readme", "--root", str(root)]) == 0
     assert "unchanged" in capsys.readouterr().out
-    assert readme.read_bytes() == expected
-    assert not [p.name for p in root.iterdir() if p.name.startswith(".README")]
+    assert _files(root) == after
 
 
 def test_regenerate_readme_follows_a_changed_json(tmp_path):
     root = _project(tmp_path)
-    before = _text(root / "README.md")
+    before = _pages(root)
     _edit(root, "figure3/results.json", lambda d: d["references"]["trusted_only"].update(mean=150))
     assert main(["regenerate", "--readme", "--root", str(root)]) == 0
-    changed = _changed_cells(before, _text(root / "README.md"))
+    changed = _all_cells(before, _pages(root))
     assert [(o, n) for _, o, n in changed] == [("163.1", "150.0")]
+    assert [rel for rel, _, _ in changed] == [_holding(root, "figure3")]
+
+
+def _strip_markers(root: Path) -> None:
+    """Every page's generated tables left as plain text, without their markers."""
+    for rel in _tables(root):
+        text = _text(root / rel)
+        kept = [line for line in text.splitlines(keepends=True) if "generated" not in line]
+        (root / rel).write_text("".join(kept))
+
+
+def _move_table(name: str, into: str) -> Callable[[Path], None]:
+    """Copies the block of table ``name`` from its page of docs/ to the page ``into``."""
+
+    def damage(root: Path) -> None:
+        text = _text(root / _holding(root, name))
+        i = text.index(f"<!-- generated: {name} -->")
+        block = text[i : text.index("<!-- /generated -->", i) + len("<!-- /generated -->")]
+        (root / into).write_text(_text(root / into) + "\n" + block + "\n")
+
+    return damage
+
+
+def _unmark(name: str) -> Callable[[Path], None]:
+    """Table ``name``'s page of docs/ without that table's two markers (its rows kept)."""
+
+    def damage(root: Path) -> None:
+        page = root / _holding(root, name)
+        lines = _text(page).splitlines(keepends=True)
+        i = next(k for k, line in enumerate(lines) if f"<!-- generated: {name} -->" in line)
+        j = next(k for k in range(i, len(lines)) if "<!-- /generated -->" in lines[k])
+        page.write_text("".join(lines[:i] + lines[i + 1 : j] + lines[j + 1 :]))
+
+    return damage
 
 
 @pytest.mark.parametrize(
     ("damage", "message"),
     [
-        (
-            lambda r: (r / "README.md").write_text("# README without markers\n"),
-            "no generated tables",
-        ),
+        (_strip_markers, "no generated tables"),
         (lambda r: (r / "results" / "figure3" / "results.json").unlink(), "figure3/results.json"),
         (
             lambda r: (r / "results" / "tournament" / "results.json").write_text("{"),
             "not valid JSON",
+        ),
+        (_unmark("table1"), "table 'table1' is in no page of"),
+        (_move_table("figure3", "docs/status.md"), "'figure3' is generated in more than one"),
+        (
+            _move_table("every-attack-margins", "README.md"),
+            "'every-attack-margins' is generated more than once there",
+        ),
+        (
+            lambda r: (r / "docs" / "status.md").write_text("<!-- generated: nope -->\n"),
+            "status.md: unknown marker 'nope'",
+        ),
+        (
+            lambda r: (r / "docs" / "testing.md").write_text("<!--generated: figure3 -->\n"),
+            "testing.md: line 1: malformed marker",
         ),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, damage, message):
     root = _project(tmp_path)
     damage(root)
-    before = (root / "README.md").read_bytes()
+    before = _files(root)
     assert main(["regenerate", "--readme", "--root", str(root)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("lfd-arena: error: ") and message in err[0]
-    assert (root / "README.md").read_bytes() == before
+    assert _files(root) == before
 
 
 def test_readme_takes_no_only_and_has_help(tmp_path, capsys):
@@ -424,24 +548,29 @@ def test_regenerate_rewrites_the_tables_after_its_runs(tmp_path, monkeypatch):
     import harness.reproduce.regenerate as regen
 
     root = _project(tmp_path)
-    before = _text(root / "README.md")
+    before = _pages(root)
     calls: list[list[str]] = []
     monkeypatch.setattr(regen.subprocess, "call", _fake_run(160.0, calls))
     said: list[str] = []
     run = next(r for r in regen.RUNS if r.name == "figure3")
     regen.regenerate([run], root, say=said.append)
     assert len(calls) == 1
-    changed = _changed_cells(before, _text(root / "README.md"))
+    changed = _all_cells(before, _pages(root))
     assert [(o, n) for _, o, n in changed] == [("163.1", "160.0")]
-    assert any("README.md" in s and "rewritten" in s for s in said)
+    page = _holding(root, "figure3")
+    assert any(s.endswith(f"rewritten {page}") for s in said), said
 
 
-def test_regenerate_refuses_bad_markers_before_running_anything(tmp_path, monkeypatch, capsys):
+@pytest.mark.parametrize("page", ["README.md", "docs/status.md"])
+def test_regenerate_refuses_bad_markers_before_running_anything(
+    tmp_path, monkeypatch, capsys, page
+):
     import harness.reproduce.regenerate as regen
 
     root = _project(tmp_path)
-    (root / "README.md").write_text("<!-- generated: figure3 -->\n| x |\n")
+    (root / page).write_text("<!-- generated: figure3 -->\n| x |\n")
     calls: list[list[str]] = []
     monkeypatch.setattr(regen.subprocess, "call", _fake_run(160.0, calls))
     assert main(["regenerate", "--only", "figure3", "--root", str(root)]) == 2
-    assert "'figure3'" in capsys.readouterr().err and calls == []
+    err = capsys.readouterr().err
+    assert "'figure3'" in err and page in err and calls == []
