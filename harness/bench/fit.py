@@ -4,6 +4,7 @@ same demonstrations, with the training of the partition policies shown both ways
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from typing import Any
 
@@ -42,7 +43,24 @@ def _partition_data(trajs, n: int) -> list[tuple[np.ndarray, np.ndarray, np.ndar
     return parts
 
 
-def row_defended_fit(ctx: Context) -> dict[str, Any]:
+@dataclasses.dataclass(frozen=True)
+class _FitTimes:
+    """Wall (w_) and CPU (c_) seconds, best of the repeats, of the defended fit and what
+    it is compared with, and the fit's decisions."""
+
+    w_fit: float
+    c_fit: float
+    w_score: float
+    w_bc: float
+    c_bc: float
+    w_stacked: float
+    w_loop: float
+    decisions: list[Any]
+
+
+def _attacked(ctx: Context) -> tuple[list, list, list, list]:
+    """The row's demonstrations, trusted set and the demonstrations attacked at
+    :data:`SIGMA` (with the attack's modifications)."""
     s = ctx.sizes
     demos = ctx.heuristic("demos", s.fit_demos)
     trusted = ctx.heuristic("trusted", s.fit_trusted)
@@ -54,8 +72,13 @@ def row_defended_fit(ctx: Context) -> dict[str, Any]:
         reward_model=RewardModel.fit(demos, seed=0),
     )
     attacked, mods = attack.apply(demos, SIGMA, np.random.default_rng(0))
-    cfg = SweepConfig().actor_config().learner  # the sweep's learner: 15 epochs
-    threads = min(2, os.cpu_count() or 1)
+    return demos, trusted, attacked, mods
+
+
+def _time_fits(ctx: Context, trusted, attacked, cfg, threads: int) -> _FitTimes:
+    """The defended fit, its scoring, plain behaviour cloning and the partition policies
+    (stacked and one by one), each on ``threads`` torch and numba threads."""
+    repeat = ctx.sizes.fit_repeat
     prev_torch, prev_numba = torch.get_num_threads(), frechet.get_threads()
     torch.set_num_threads(threads)
     frechet.set_threads(threads)
@@ -63,13 +86,13 @@ def row_defended_fit(ctx: Context) -> dict[str, Any]:
         ctx.say(f"fresh defended learner on T_C of {len(trusted)}")
         fresh = DefendedLearner(trusted, cfg, seed=0)
         ctx.say(f"defended fit of {len(attacked)} demonstrations on {threads} threads")
-        w_fit, c_fit, (_, decisions) = best_of(lambda: fresh.clone().fit(attacked), s.fit_repeat)
-        w_score, _, _ = best_of(lambda: fresh.scorer.score(attacked), s.fit_repeat)
+        w_fit, c_fit, (_, decisions) = best_of(lambda: fresh.clone().fit(attacked), repeat)
+        w_score, _, _ = best_of(lambda: fresh.scorer.score(attacked), repeat)
         obs, acts, w = stack_transitions(attacked)
         ctx.say("plain behaviour cloning on the same demonstrations")
         w_bc, c_bc, _ = best_of(
             lambda: train_bc(obs, acts, w, seed=0, epochs=cfg.epochs, min_updates=cfg.min_updates),
-            s.fit_repeat,
+            repeat,
         )
         parts = _partition_data(attacked, cfg.n_partitions)
         ctx.say("the N partition policies: stacked vs one train_bc each")
@@ -82,47 +105,55 @@ def row_defended_fit(ctx: Context) -> dict[str, Any]:
                 epochs=cfg.epochs,
                 min_updates=cfg.min_updates,
             ),
-            s.fit_repeat,
+            repeat,
         )
         w_loop, _, _ = best_of(
             lambda: [
                 train_bc(o, a, ww, seed=k, epochs=cfg.epochs, min_updates=cfg.min_updates)
                 for k, (o, a, ww) in enumerate(parts)
             ],
-            s.fit_repeat,
+            repeat,
         )
     finally:
         torch.set_num_threads(prev_torch)
         frechet.set_threads(prev_numba)
-    accepted = sum(d.accepted for d in decisions) / max(1, len(decisions))
-    n_steps = int(sum(len(t) for t in attacked))
+    return _FitTimes(w_fit, c_fit, w_score, w_bc, c_bc, w_stacked, w_loop, decisions)
+
+
+def row_defended_fit(ctx: Context) -> dict[str, Any]:
+    _, trusted, attacked, mods = _attacked(ctx)
+    cfg = SweepConfig().actor_config().learner  # the sweep's learner: 15 epochs
+    threads = min(2, os.cpu_count() or 1)
+    t = _time_fits(ctx, trusted, attacked, cfg, threads)
+    accepted = sum(d.accepted for d in t.decisions) / max(1, len(t.decisions))
+    n_steps = int(sum(len(tr) for tr in attacked))
     return make_row(
         "9",
         what=(
             f"one defended fit: {len(attacked)} demonstrations ({len(mods)} attacked at sigma "
             f"{SIGMA}), T_C of {len(trusted)}, scoring + filtering + training"
         ),
-        measured=w_fit,
-        baseline=w_bc,
+        measured=t.w_fit,
+        baseline=t.w_bc,
         unit="s",
         measured_label=f"DefendedLearner.fit on {threads} threads",
         baseline_label=f"train_bc on every demonstration ({n_steps} samples) on {threads} threads",
-        checks=[Check("seconds", w_fit, "<=", 5.0)],
+        checks=[Check("seconds", t.w_fit, "<=", 5.0)],
         timed="wall seconds of the best of the repeats; the fresh learner (built once per "
         "seed and actor in a sweep) is not timed",
         details={
-            "scoring_seconds": w_score,
-            "fit_cpu_seconds": c_fit,
-            "bc_cpu_seconds": c_bc,
-            "partition_policies_stacked_seconds": w_stacked,
-            "partition_policies_loop_seconds": w_loop,
+            "scoring_seconds": t.w_score,
+            "fit_cpu_seconds": t.c_fit,
+            "bc_cpu_seconds": t.c_bc,
+            "partition_policies_stacked_seconds": t.w_stacked,
+            "partition_policies_loop_seconds": t.w_loop,
             "accepted_fraction": accepted,
             "samples": n_steps,
         },
         notes=[
-            f"scoring {w_score:.2f} s of the fit; the N partition policies trained as one "
-            f"stacked model {w_stacked:.2f} s vs {w_loop:.2f} s as one train_bc each "
-            f"({w_loop / w_stacked:.2f}x; equal results up to rounding); "
+            f"scoring {t.w_score:.2f} s of the fit; the N partition policies trained as one "
+            f"stacked model {t.w_stacked:.2f} s vs {t.w_loop:.2f} s as one train_bc each "
+            f"({t.w_loop / t.w_stacked:.2f}x; equal results up to rounding); "
             f"{accepted:.0%} of the partitions accepted",
         ],
     )

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -133,16 +134,12 @@ def frechet_part(scorer, packed) -> list[np.ndarray]:
     ]
 
 
-def row_learner_round(ctx: Context) -> dict[str, Any]:
+def _score_times(
+    ctx: Context, scorer: PartitionScorer, demos: list, all_threads: int
+) -> tuple[dict[int, tuple[float, float]], float]:
+    """Thread count -> (wall, CPU) seconds of ``scorer.score(demos)`` on all threads and on
+    one, and the wall seconds of its Fréchet kernel calls alone on all threads."""
     s = ctx.sizes
-    demos = ctx.heuristic("demos", s.round_demos)
-    trusted = ctx.heuristic("trusted", s.round_trusted)
-    ctx.say(f"PartitionScorer on {len(trusted)} trusted")
-    t0 = time.perf_counter()
-    scorer = PartitionScorer(trusted, LearnerConfig())
-    t_init = time.perf_counter() - t0
-    scorer.score(demos[:4])  # compile / load the kernels
-    all_threads = numba_threads()
     prev = dist.get_threads()
     timings: dict[int, tuple[float, float]] = {}
     packed = frechet_inputs(scorer, demos)
@@ -157,18 +154,50 @@ def row_learner_round(ctx: Context) -> dict[str, Any]:
         f_wall, _, _ = best_of(lambda: frechet_part(scorer, packed), s.round_repeat)
     finally:
         dist.set_threads(prev)
+    return timings, f_wall
+
+
+def _frechet_cells(scorer: PartitionScorer, demos: list) -> float:
+    """The DP cells of the Fréchet kernel calls of ``scorer.score(demos)``."""
     n = scorer.cfg.n_partitions
     cells = 0
     for i in range(n):
         ref_len = np.diff(scorer.ref_packed[i][1]).astype(np.float64)
         q_len = np.array([np.diff(partition_bounds(len(t), n))[i] for t in demos], np.float64)
         cells += float(q_len.sum() * ref_len.sum())
+    return cells
+
+
+@dataclasses.dataclass(frozen=True)
+class _PaperScale:
+    """score() at the paper's sizes: the Fréchet part scaled with demonstrations x trusted
+    trajectories, the rest with the demonstrations."""
+
+    rest: float
+    scale: float
+    at_paper: float
+
+    @classmethod
+    def of(cls, measured: float, f_wall: float, nd: int, nt: int) -> _PaperScale:
+        rest = max(0.0, measured - f_wall)
+        scale = (PAPER_DEMOS * PAPER_TRUSTED) / (nd * nt)
+        return cls(rest, scale, rest * PAPER_DEMOS / nd + f_wall * scale)
+
+    @property
+    def extrapolated(self) -> bool:
+        return self.scale != 1.0
+
+
+def _round_notes(
+    timings: dict[int, tuple[float, float]],
+    all_threads: int,
+    f_wall: float,
+    cells: float,
+    paper: _PaperScale,
+    nd: int,
+    nt: int,
+) -> list[str]:
     measured, baseline = timings[all_threads][0], timings[1][0]
-    nd, nt = len(demos), len(trusted)
-    rest = max(0.0, measured - f_wall)
-    scale = (PAPER_DEMOS * PAPER_TRUSTED) / (nd * nt)
-    at_paper = rest * PAPER_DEMOS / nd + f_wall * scale
-    extrapolated = scale != 1.0
     notes = [
         f"{1 / (measured / baseline):.2f}x faster on {all_threads} threads "
         f"({timings[all_threads][1] / measured:.2f} cores busy); the Fréchet kernel calls "
@@ -176,12 +205,31 @@ def row_learner_round(ctx: Context) -> dict[str, Any]:
         f"{f_wall / cells * 1e9:.2f} ns per DP cell over {cells:.3g} cells); the rest "
         "(curves, cells, occupancy distances) is per-demonstration Python/numpy work"
     ]
-    if extrapolated:
+    if paper.extrapolated:
         notes.append(
             f"EXTRAPOLATED to paper scale: rest x 1000 / {nd} + Fréchet x (1000 x 1000) "
-            f"/ ({nd} x {nt}) = {rest:.2f} x {PAPER_DEMOS / nd:g} + {f_wall:.2f} x "
-            f"{scale:g} = {at_paper:.1f} s"
+            f"/ ({nd} x {nt}) = {paper.rest:.2f} x {PAPER_DEMOS / nd:g} + {f_wall:.2f} x "
+            f"{paper.scale:g} = {paper.at_paper:.1f} s"
         )
+    return notes
+
+
+def row_learner_round(ctx: Context) -> dict[str, Any]:
+    s = ctx.sizes
+    demos = ctx.heuristic("demos", s.round_demos)
+    trusted = ctx.heuristic("trusted", s.round_trusted)
+    ctx.say(f"PartitionScorer on {len(trusted)} trusted")
+    t0 = time.perf_counter()
+    scorer = PartitionScorer(trusted, LearnerConfig())
+    t_init = time.perf_counter() - t0
+    scorer.score(demos[:4])  # compile / load the kernels
+    all_threads = numba_threads()
+    timings, f_wall = _score_times(ctx, scorer, demos, all_threads)
+    n = scorer.cfg.n_partitions
+    cells = _frechet_cells(scorer, demos)
+    measured, baseline = timings[all_threads][0], timings[1][0]
+    nd, nt = len(demos), len(trusted)
+    paper = _PaperScale.of(measured, f_wall, nd, nt)
     return make_row(
         "2",
         what=(
@@ -195,8 +243,8 @@ def row_learner_round(ctx: Context) -> dict[str, Any]:
         baseline_label="score() on 1 thread (frechet.set_threads(1))",
         checks=[
             Check(
-                "paper-scale seconds" + (" (extrapolated)" if extrapolated else ""),
-                at_paper,
+                "paper-scale seconds" + (" (extrapolated)" if paper.extrapolated else ""),
+                paper.at_paper,
                 "<=",
                 30,
             )
@@ -221,15 +269,15 @@ def row_learner_round(ctx: Context) -> dict[str, Any]:
             "threads": all_threads,
             "frechet_cells": cells,
             "scorer_init_seconds": t_init,
-            "paper_scale_seconds": at_paper,
+            "paper_scale_seconds": paper.at_paper,
             "frechet_part_seconds_all_threads": f_wall,
-            "rest_seconds": rest,
-            "extrapolated": extrapolated,
-            "extrapolation_factor": scale,
+            "rest_seconds": paper.rest,
+            "extrapolated": paper.extrapolated,
+            "extrapolation_factor": paper.scale,
             "mean_demo_length": float(np.mean([len(t) for t in demos])),
             "generation": ctx.generation,
         },
-        notes=notes,
+        notes=_round_notes(timings, all_threads, f_wall, cells, paper, nd, nt),
     )
 
 

@@ -76,47 +76,9 @@ def run_bench(
         bar.set_postfix_str(msg[:70], refresh=True)
 
     ctx = Context(sizes, say)
-    runners: dict[str, Callable[[], dict[str, Any]]] = {
-        "1": lambda: row_frechet(ctx),
-        "2": lambda: row_learner_round(ctx),
-        "3": lambda: row_policy_eval(ctx),
-        "4": lambda: row_generation(ctx),
-        "5": lambda: row_tournament_cpus(ctx),
-        "6": lambda: row_recording(ctx),
-        "7": lambda: row_memory(ctx, full=full_memory),
-        "8": lambda: row_sweep(ctx, full=full_sweep),
-        "9": lambda: row_defended_fit(ctx),
-        "10": lambda: row_current_default(ctx),
-    }
-    results: list[dict[str, Any]] = []
-    scaling: dict[str, Any] | None = None
+    runners = _runners(ctx, full_memory=full_memory, full_sweep=full_sweep)
     try:
-        for rid in ids:
-            bar.set_description(f"bench {rid} {ROWS[rid]}")
-            l0, t0 = loadavg_1min(), time.perf_counter()
-            if rid == "scaling":
-                try:
-                    scaling = run_scaling(ctx)
-                except Exception as exc:
-                    scaling = {"error": f"{type(exc).__name__}: {exc}"}
-                bar.update()
-                continue
-            if rid == "8" and fast and not full_sweep:
-                row = empty_row(
-                    rid,
-                    "skipped",
-                    "skipped in fast mode: the default mode "
-                    "estimates the paper-scale sweep, --full-sweep runs it",
-                )
-            else:
-                try:
-                    row = runners[rid]()
-                except Exception as exc:
-                    row = empty_row(rid, "error", f"{type(exc).__name__}: {exc}")
-            row["seconds"] = time.perf_counter() - t0
-            row["loadavg"] = [l0, loadavg_1min()]
-            results.append(row)
-            bar.update()
+        results, scaling = _run_rows(ids, runners, ctx, bar, skip_sweep=fast and not full_sweep)
     finally:
         bar.close()
     doc: dict[str, Any] = {
@@ -138,9 +100,72 @@ def run_bench(
         doc["scaling"] = scaling
     doc = json_safe(doc)
     if out_dir is not None:
-        with_plot = bool(scaling) and "error" not in scaling
-        if with_plot:
-            write_atomic(out_dir / "learner_scaling.png", plot_scaling(doc["scaling"]))
-        write_atomic(out_dir / "benchmarks.json", json.dumps(doc, indent=2) + "\n")
-        write_atomic(out_dir / "BENCHMARKS.md", markdown(doc, with_plot))
+        _write(out_dir, doc, with_plot=bool(scaling) and "error" not in scaling)
     return doc
+
+
+def _runners(
+    ctx: Context, *, full_memory: bool, full_sweep: bool
+) -> dict[str, Callable[[], dict[str, Any]]]:
+    """Row id -> the function that measures it (every row but ``scaling``)."""
+    return {
+        "1": lambda: row_frechet(ctx),
+        "2": lambda: row_learner_round(ctx),
+        "3": lambda: row_policy_eval(ctx),
+        "4": lambda: row_generation(ctx),
+        "5": lambda: row_tournament_cpus(ctx),
+        "6": lambda: row_recording(ctx),
+        "7": lambda: row_memory(ctx, full=full_memory),
+        "8": lambda: row_sweep(ctx, full=full_sweep),
+        "9": lambda: row_defended_fit(ctx),
+        "10": lambda: row_current_default(ctx),
+    }
+
+
+def _run_rows(
+    ids: Sequence[str],
+    runners: dict[str, Callable[[], dict[str, Any]]],
+    ctx: Context,
+    bar: tqdm,
+    *,
+    skip_sweep: bool,
+) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
+    """The rows ``ids`` measured in order (a row that raises is an error row), each with
+    its seconds and load averages, and the scaling section if ``scaling`` is among them."""
+    results: list[dict[str, Any]] = []
+    scaling: dict[str, Any] | None = None
+    for rid in ids:
+        bar.set_description(f"bench {rid} {ROWS[rid]}")
+        l0, t0 = loadavg_1min(), time.perf_counter()
+        if rid == "scaling":
+            try:
+                scaling = run_scaling(ctx)
+            except Exception as exc:
+                scaling = {"error": f"{type(exc).__name__}: {exc}"}
+            bar.update()
+            continue
+        if rid == "8" and skip_sweep:
+            row = empty_row(
+                rid,
+                "skipped",
+                "skipped in fast mode: the default mode "
+                "estimates the paper-scale sweep, --full-sweep runs it",
+            )
+        else:
+            try:
+                row = runners[rid]()
+            except Exception as exc:
+                row = empty_row(rid, "error", f"{type(exc).__name__}: {exc}")
+        row["seconds"] = time.perf_counter() - t0
+        row["loadavg"] = [l0, loadavg_1min()]
+        results.append(row)
+        bar.update()
+    return results, scaling
+
+
+def _write(out_dir: Path, doc: dict[str, Any], *, with_plot: bool) -> None:
+    """The plot (if any), benchmarks.json and BENCHMARKS.md of ``doc``, each atomically."""
+    if with_plot:
+        write_atomic(out_dir / "learner_scaling.png", plot_scaling(doc["scaling"]))
+    write_atomic(out_dir / "benchmarks.json", json.dumps(doc, indent=2) + "\n")
+    write_atomic(out_dir / "BENCHMARKS.md", markdown(doc, with_plot))
