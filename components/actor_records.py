@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from components.policies import PolicyWeights
 from components.types import EvalEpisode, PartitionDecision, Trajectory
 
 if TYPE_CHECKING:  # the learner's module imports the records
@@ -130,9 +131,9 @@ class PlayedRound:
 class LearnerFit:
     """What a learner actor returns of one fit of a sweep point."""
 
-    weights: Any
-    """The learned policy as weights (a chained policy's nested lists of arrays, or a
-    single MLP's list), for the evaluators."""
+    weights: PolicyWeights
+    """The learned policy as weights (a chained policy's, a single MLP's or a vote's), for
+    the evaluators."""
     decisions: tuple[PartitionDecision, ...]
     """Its partition decisions (none for the variants that decide nothing)."""
     seconds: float

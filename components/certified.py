@@ -54,7 +54,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from components.policies import MLPPolicy, stack_transitions
+from components.policies import MLPPolicy, MLPWeights, PolicyWeights, stack_transitions
 from components.types import N_ACTIONS, OBS_DIM, Trajectory
 
 __all__ = [
@@ -142,7 +142,7 @@ def _check_subsets(subsets: Sequence[int], k: int, n_policies: int) -> tuple[int
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class VoteWeights:
+class VoteWeights(PolicyWeights):
     """A :class:`VotingPolicy` as plain arrays, for an evaluator in another process."""
 
     policies: tuple[tuple[np.ndarray, ...], ...]
@@ -187,6 +187,17 @@ class VoteWeights:
         )
 
     __hash__ = None  # pyright: ignore[reportAssignmentType]  # holds arrays: unhashable
+
+    def policy(self, name: str = "copa") -> VotingPolicy:
+        return VotingPolicy(
+            [
+                MLPWeights(a).policy(name=f"vote_{s}")
+                for a, s in zip(self.policies, self.subsets, strict=True)
+            ],
+            subsets=self.subsets,
+            k=self.k,
+            name=name,
+        )
 
 
 class VotingPolicy:
@@ -238,22 +249,15 @@ class VotingPolicy:
 
     def weights(self) -> VoteWeights:
         return VoteWeights(
-            policies=tuple(tuple(p.weights()) for p in self.policies),
+            policies=tuple(p.weights().arrays for p in self.policies),
             subsets=self.subsets,
             k=self.k,
         )
 
     @classmethod
     def from_weights(cls, weights: VoteWeights, name: str = "copa") -> VotingPolicy:
-        return cls(
-            [
-                MLPPolicy.from_weights(list(a), name=f"vote_{s}")
-                for a, s in zip(weights.policies, weights.subsets, strict=True)
-            ],
-            subsets=weights.subsets,
-            k=weights.k,
-            name=name,
-        )
+        """The policy of ``weights`` (:meth:`VoteWeights.policy`)."""
+        return weights.policy(name)
 
 
 def certified_fraction(policy: VotingPolicy, obs: np.ndarray, r: int) -> float:

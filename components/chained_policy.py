@@ -10,13 +10,34 @@ on any batch of states.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
 
-from components.policies import MLPPolicy
+from components.policies import MLPPolicy, MLPWeights, PolicyWeights
 
-__all__ = ["ChainedPolicy"]
+__all__ = ["ChainedPolicy", "ChainedWeights"]
+
+
+@dataclasses.dataclass(frozen=True)
+class ChainedWeights(PolicyWeights):
+    """A :class:`ChainedPolicy`'s weights: its selector's and each Pi_i's, in partition
+    order (equality: bit-exact, as :class:`~components.policies.MLPWeights`')."""
+
+    selector: MLPWeights
+    policies: tuple[MLPWeights, ...]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "policies", tuple(self.policies))
+
+    def policy(self, name: str = "chained") -> ChainedPolicy:
+        return ChainedPolicy(self.selector.policy(), [p.policy() for p in self.policies], name)
+
+    @property
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """Every array: the selector's, then Pi_0's, Pi_1's, ..."""
+        return tuple(a for w in (self.selector, *self.policies) for a in w.arrays)
 
 
 class ChainedPolicy:
@@ -43,16 +64,11 @@ class ChainedPolicy:
                 acts[sel] = pol.predict(obs[sel])
         return acts
 
-    def weights(self) -> list[list[np.ndarray]]:
-        """[selector weights, Pi_0 weights, ...]: plain numpy arrays, no Python objects."""
-        return [self.selector.weights()] + [p.weights() for p in self.policies]
+    def weights(self) -> ChainedWeights:
+        """The selector's and every Pi_i's weights: plain numpy arrays, no Python objects."""
+        return ChainedWeights(self.selector.weights(), tuple(p.weights() for p in self.policies))
 
     @classmethod
-    def from_weights(
-        cls, arrays: Sequence[Sequence[np.ndarray]], name: str = "chained"
-    ) -> ChainedPolicy:
-        return cls(
-            MLPPolicy.from_weights(arrays[0]),
-            [MLPPolicy.from_weights(a) for a in arrays[1:]],
-            name=name,
-        )
+    def from_weights(cls, weights: ChainedWeights, name: str = "chained") -> ChainedPolicy:
+        """The policy of ``weights`` (:meth:`ChainedWeights.policy`)."""
+        return weights.policy(name)

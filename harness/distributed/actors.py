@@ -31,7 +31,7 @@ from components.certified import fit_partition_aggregation
 from components.experts import load_expert
 from components.guard import split_trusted
 from components.learner import DefendedLearner
-from components.policies import stack_transitions
+from components.policies import PolicyWeights, stack_transitions
 from components.repair import repair_decisions
 from components.training import train_bc
 from components.types import Trajectory
@@ -247,11 +247,11 @@ class LearnerActor:
             raise RuntimeError("no seed is set up: call setup(seed) first")
         return self.seed, self.learner, self.trusted, self.base
 
-    def base_weights(self, ready: Any = None):
+    def base_weights(self, ready: Any = None) -> PolicyWeights:
         """The trusted-only policy (T_C alone) of the current match's seed, as weights."""
         return self.fresh[self._state()[0]][1].policy.weights()
 
-    def weights(self, ready: Any = None):
+    def weights(self, ready: Any = None) -> PolicyWeights:
         """The current chained policy, as weights (a final evaluation after a restore)."""
         return self._state()[1].policy.weights()
 
@@ -394,14 +394,15 @@ class LearnerActor:
         f_scale: float,
         match: str,
         ready: Any = None,
-    ) -> tuple[LearnerRound, Any]:
+    ) -> tuple[LearnerRound, PolicyWeights]:
         """Filter and learn from one round's demonstrations and DAgger-labelled rollouts
         (``labelled``, None without DAgger; ``ready``: the result of :meth:`setup` /
         :meth:`restore`, so that their errors are raised here too).
 
         Returns (result, weights): a :class:`~components.actor_records.LearnerRound` (decisions,
-        thresholds, what happened to earlier data) and the chained policy as nested lists
-        of numpy arrays (for the evaluators). Called with ``num_returns=2``.
+        thresholds, what happened to earlier data) and the chained policy's weights
+        (:class:`~components.chained_policy.ChainedWeights`, for the evaluators). Called with
+        ``num_returns=2``.
         """
         o_thr, f_thr, demo_thr = self.thresholds_of(o_scale, f_scale)
         _, learner, trusted, _ = self._state()

@@ -15,15 +15,12 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-import numpy as np
 import ray
 from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
 from components.actor_records import Evaluation
-from components.certified import VoteWeights, VotingPolicy
-from components.chained_policy import ChainedPolicy
 from components.env import rollout
-from components.policies import MLPPolicy
+from components.policies import PolicyWeights
 from components.types import EvalEpisode
 from harness.distributed.workers import one_thread
 
@@ -39,19 +36,19 @@ class EvaluatorActor:
         self.env_id = env_id
 
     def evaluate(
-        self, weights, seeds: Sequence[int], *, match: str = "", round: int = 0, learner: str = ""
+        self,
+        weights: PolicyWeights,
+        seeds: Sequence[int],
+        *,
+        match: str = "",
+        round: int = 0,
+        learner: str = "",
     ) -> Evaluation:
-        """Episodes of the policy given by ``weights`` (a chained policy's, or a single
-        MLP's), labelled with the ``match``, ``round`` and ``learner`` they evaluate, and
-        the seconds taken."""
+        """Episodes of the policy given by ``weights`` (a chained policy's, a single MLP's
+        or the certified baseline's vote: each record rebuilds its own policy), labelled
+        with the ``match``, ``round`` and ``learner`` they evaluate, and the seconds taken."""
         t0 = time.perf_counter()
-        if isinstance(weights, VoteWeights):  # the certified baseline's vote
-            policy = VotingPolicy.from_weights(weights)
-        elif len(weights) > 0 and isinstance(weights[0], np.ndarray):
-            policy = MLPPolicy.from_weights(weights)
-        else:
-            policy = ChainedPolicy.from_weights(weights)
-        eps = rollout(policy, seeds, source="eval", env_id=self.env_id)
+        eps = rollout(weights.policy(), seeds, source="eval", env_id=self.env_id)
         episodes = [
             EvalEpisode(
                 match=match,
@@ -94,8 +91,9 @@ class EvaluatorPool:
         self._of[ref] = i
         return ref
 
-    def evaluate(self, weights, seeds: Sequence[int], **labels: Any) -> Any:
-        """:meth:`EvaluatorActor.evaluate` on the least busy evaluator; returns its ref."""
+    def evaluate(self, weights: Any, seeds: Sequence[int], **labels: Any) -> Any:
+        """:meth:`EvaluatorActor.evaluate` on the least busy evaluator; returns its ref.
+        ``weights``: a :class:`~components.policies.PolicyWeights` or a ref to one."""
         return self.submit(lambda actor: actor.evaluate.remote(weights, seeds, **labels))
 
     def release(self, ref: Any) -> None:

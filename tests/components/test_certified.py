@@ -72,7 +72,7 @@ def literal_radius(counts: np.ndarray) -> int:
 def same_policy(p: MLPPolicy, q: MLPPolicy) -> bool:
     return all(
         x.shape == y.shape and x.tobytes() == y.tobytes()
-        for x, y in zip(p.weights(), q.weights(), strict=True)
+        for x, y in zip(p.weights().arrays, q.weights().arrays, strict=True)
     )
 
 

@@ -122,11 +122,14 @@ def test_update_uses_only_accepted_partitions(trusted, heuristic_pool):
     assert all(d.verdict is Verdict.REJECT for d in decs)
     a.update(demos, decs)
     for pa, pb in zip(a.policies, b.policies, strict=True):
-        assert all(np.array_equal(x, y) for x, y in zip(pa.weights(), pb.weights(), strict=True))
+        assert all(
+            np.array_equal(x, y)
+            for x, y in zip(pa.weights().arrays, pb.weights().arrays, strict=True)
+        )
     decs = b.filter(demos, math.inf, math.inf)
     b.update(demos, decs)
     assert any(
-        not np.array_equal(pa.weights()[0], pb.weights()[0])
+        not np.array_equal(pa.weights().arrays[0], pb.weights().arrays[0])
         for pa, pb in zip(a.policies, b.policies, strict=True)
     )
 
@@ -227,21 +230,21 @@ def test_a_clone_learns_as_a_fresh_learner_and_leaves_its_source_alone(
         return learner.update(demos, decisions), decisions
 
     base = DefendedLearner(trusted, FAST, seed=0)
-    before = [a.copy() for layer in base.policy.weights() for a in layer]
+    before = [a.copy() for a in base.policy.weights().arrays]
     alone, d_alone = learn(DefendedLearner(trusted, FAST, seed=0))
     shared, d_shared = learn(base.clone())
-    wa = [a for layer in alone.weights() for a in layer]
-    ws = [a for layer in shared.weights() for a in layer]
+    wa = list(alone.weights().arrays)
+    ws = list(shared.weights().arrays)
     assert all(np.array_equal(x, y) for x, y in zip(wa, ws, strict=True))
     key = [(d.traj_id, d.partition, d.verdict, d.beta) for d in d_alone]
     assert key == [(d.traj_id, d.partition, d.verdict, d.beta) for d in d_shared]
-    after = [a for layer in base.policy.weights() for a in layer]
+    after = list(base.policy.weights().arrays)
     assert all(np.array_equal(x, y) for x, y in zip(before, after, strict=True))
 
 
 def _same(p, q) -> bool:
     """Whether two policies have identical weights."""
-    a, b = p.weights(), q.weights()
+    a, b = p.weights().arrays, q.weights().arrays
     return len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
 
 

@@ -18,7 +18,9 @@ LOOSE = (math.inf, math.inf, math.inf)
 
 
 def _weights_equal(a, b) -> bool:
-    return all(np.array_equal(x, y) for x, y in zip(a.weights(), b.weights(), strict=True))
+    return all(
+        np.array_equal(x, y) for x, y in zip(a.weights().arrays, b.weights().arrays, strict=True)
+    )
 
 
 def _policies_equal(p, q) -> bool:

@@ -17,8 +17,10 @@ def test_bc_is_deterministic(heuristic_pool):
     a = train_bc(obs, acts, w, seed=1, epochs=2)
     b = train_bc(obs, acts, w, seed=1, epochs=2)
     c = train_bc(obs, acts, w, seed=2, epochs=2)
-    assert all(np.array_equal(x, y) for x, y in zip(a.weights(), b.weights(), strict=True))
-    assert not np.array_equal(a.weights()[0], c.weights()[0])
+    assert all(
+        np.array_equal(x, y) for x, y in zip(a.weights().arrays, b.weights().arrays, strict=True)
+    )
+    assert not np.array_equal(a.weights().arrays[0], c.weights().arrays[0])
 
 
 def test_sample_weights_matter(rng):
@@ -58,9 +60,9 @@ def test_stacked_training_is_independent_runs():
     together = train_bc_stacked(data, inits, seeds=[5, 6, 7], updates=30)
     for j in range(3):
         (alone,) = train_bc_stacked([data[j]], [inits[j]], seeds=[5 + j], updates=30)
-        for a, b in zip(together[j].weights(), alone.weights(), strict=True):
+        for a, b in zip(together[j].weights().arrays, alone.weights().arrays, strict=True):
             np.testing.assert_allclose(a, b, atol=2e-5)
-        assert not np.allclose(together[j].weights()[0], inits[j].weights()[0])
+        assert not np.allclose(together[j].weights().arrays[0], inits[j].weights().arrays[0])
 
 
 def test_stacked_training_ignores_zero_weight_samples():
@@ -79,7 +81,7 @@ def test_stacked_training_ignores_zero_weight_samples():
     )
     (a,) = train_bc_stacked([(x, y, w)], [init], seeds=[3], updates=20)
     (b,) = train_bc_stacked([padded], [init], seeds=[3], updates=20)
-    for p, q in zip(a.weights(), b.weights(), strict=True):
+    for p, q in zip(a.weights().arrays, b.weights().arrays, strict=True):
         np.testing.assert_allclose(p, q, atol=2e-5)
 
 
@@ -106,8 +108,48 @@ def test_stacked_fits_equal_one_train_bc_each(heuristic_pool, with_init):
     got = train_bc_many(data, inits, seeds=[100 + k for k in range(len(data))], **kw)
     assert len({len(d[1]) for d in data[:3]}) == 3  # three different step counts
     for r, g in zip(ref, got, strict=True):
-        for x, y in zip(r.weights(), g.weights(), strict=True):
+        for x, y in zip(r.weights().arrays, g.weights().arrays, strict=True):
             np.testing.assert_allclose(x, y, atol=1e-5)
     if with_init:  # nothing to learn from: the start policy itself
-        for x, y in zip(got[3].weights(), inits[3].weights(), strict=True):
+        for x, y in zip(got[3].weights().arrays, inits[3].weights().arrays, strict=True):
             np.testing.assert_array_equal(x, y)
+
+
+def test_each_kind_of_weights_rebuilds_a_policy_acting_the_same(heuristic_pool, learner):
+    """An MLP's, a chained policy's and a vote's weights, pickled as Ray sends them to an
+    evaluator, rebuild (``.policy()``) a policy of the same kind that takes the same action
+    at every state of real LunarLander episodes."""
+    import pickle
+
+    from components.certified import VoteWeights, VotingPolicy, fit_partition_aggregation
+    from components.chained_policy import ChainedPolicy, ChainedWeights
+    from components.policies import MLPWeights, PolicyWeights
+
+    obs = np.concatenate([t.obs for t in heuristic_pool[10:20]])
+    mlp = train_bc(*stack_transitions(heuristic_pool[:10]), seed=0, epochs=1, min_updates=20)
+    vote = fit_partition_aggregation(
+        heuristic_pool[:12], 3, seed=0, epochs=1, min_updates=20, hidden=(8,)
+    )
+    kinds = [
+        (mlp, MLPWeights, MLPPolicy),
+        (learner.policy, ChainedWeights, ChainedPolicy),
+        (vote, VoteWeights, VotingPolicy),
+    ]
+    for policy, record, kind in kinds:
+        w = policy.weights()
+        assert isinstance(w, record) and isinstance(w, PolicyWeights)
+        sent = pickle.loads(pickle.dumps(w))
+        assert sent == w
+        again = sent.policy()
+        assert type(again) is kind
+        assert np.array_equal(again.predict(obs), policy.predict(obs))
+        assert again.weights() == w
+    # every array travels (the selector's and each partition policy's, in order)
+    chained = learner.policy.weights()
+    assert len(chained.policies) == len(learner.policy.policies)
+    want = [
+        a for p in (learner.policy.selector, *learner.policy.policies) for a in p.weights().arrays
+    ]
+    assert all(x is y for x, y in zip(chained.arrays, want, strict=True))
+    with pytest.raises(ValueError, match="pairs"):
+        MLPWeights(mlp.weights().arrays[:-1])
