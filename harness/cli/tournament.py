@@ -121,20 +121,21 @@ def run(args: argparse.Namespace) -> int:
 
     if args.resume:
         res = run_tournament(None, progress=not args.quiet, resume=args.resume, runtime=runtime)
-        cfg = TournamentConfig.from_dict(res["config"])
+        cfg = res.tournament_config()
     else:
         res = run_tournament(cfg, progress=not args.quiet, overwrite=args.overwrite)
+    wall = res.run.wall_seconds if res.run else float("nan")
     print(
-        f"wrote {res['out']}/report.md, results.json"
+        f"wrote {res.out}/report.md, results.json"
         + (", tournament.mcap" if cfg.record else "")
-        + f" ({len(res['matches'])} matches, {res['wall_seconds']} s)"
+        + f" ({len(res.matches)} matches, {wall} s)"
     )
-    best = res["leaderboard"][0]
-    ref = res["references"]["trusted_only"]["mean"]
+    best = res.leaderboard[0]
+    ref = res.references.trusted_only.mean
     print(
-        f"best learner strategy: {best['learner']} (final reward {best['final_reward']['mean']:.1f}, "
-        f"worst case {best['worst_final_reward']:.1f} against {best['worst_expert']}); "
-        f"trusted-only {ref:.1f}; Nash value {res['nash']['value']:.1f}"
+        f"best learner strategy: {best.learner} (final reward {best.final_reward.mean:.1f}, "
+        f"worst case {best.worst_final_reward:.1f} against {best.worst_expert}); "
+        f"trusted-only {ref:.1f}; Nash value {res.nash.value:.1f}"
     )
     return 0
 

@@ -7,7 +7,7 @@ move against the best response. Registered in :data:`harness.reproduce.tables.TA
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -15,13 +15,18 @@ import numpy as np
 from components.evaluation import seed_interval
 from components.metagame import solve_zero_sum
 from harness.reporting.formatting import fmt
+from harness.reproduce.markdown import Docs
+from harness.reproduce.tables_tournament import results_of
+from harness.tournament.records import LeaderboardRow, TournamentResults
 
-__all__ = ["GAME", "MOVES", "SELF_CHECK", "game_table", "moves_table"]
+__all__ = ["GAME", "MOVES", "SELF_CHECK", "game", "game_table", "moves", "moves_table"]
 
 GAME = "tournament-every-attack/results.json"
 SELF_CHECK = "tournament-self-check/results.json"
 
-Doc = dict[str, Any]
+Results = TournamentResults | Mapping[str, Any]
+"""A tournament's results, or its ``results.json`` document (read with
+:meth:`TournamentResults.from_json`)."""
 
 _LABEL = {
     "accept-all": "accept-all (no defence)",
@@ -38,35 +43,41 @@ def _cell(values: Sequence[float], signed: bool = False) -> str:
     return f"{head} [{fmt(lo)}, {fmt(hi)}]"
 
 
-def _rows(docs: Sequence[Doc]) -> dict[str, Doc]:
+def _records(res: Results) -> TournamentResults:
+    return res if isinstance(res, TournamentResults) else TournamentResults.from_json(res)
+
+
+def _rows(runs: Sequence[TournamentResults]) -> dict[str, LeaderboardRow]:
     """Every learner strategy's leaderboard row, the first run's first."""
-    out: dict[str, Doc] = {}
-    for doc in docs:
-        for row in doc["leaderboard"]:
-            out.setdefault(row["learner"], row)
+    out: dict[str, LeaderboardRow] = {}
+    for res in runs:
+        for row in res.leaderboard:
+            out.setdefault(row.learner, row)
     return out
 
 
-def game_table(main: Doc, extra: Doc | None = None) -> list[str]:
+def game(d: Docs) -> list[str]:
+    """:func:`game_table` of the every-attack and the self-check runs."""
+    return game_table(results_of(d, GAME), results_of(d, SELF_CHECK))
+
+
+def game_table(main: Results, extra: Results | None = None) -> list[str]:
     """One row per learner strategy of ``main`` and ``extra`` (same experts and seeds)."""
-    docs = [main, *([extra] if extra else [])]
-    experts = list(main["expert_strategies"])
-    if extra and list(extra["expert_strategies"]) != experts:
+    first = _records(main)
+    runs = [first, *([_records(extra)] if extra else [])]
+    experts = list(first.expert_strategies)
+    if len(runs) > 1 and list(runs[1].expert_strategies) != experts:
         raise ValueError("the two tournaments must play the same expert strategies")
-    rows = _rows(docs)
-    trusted = {int(k): v for k, v in main["references"]["trusted_only"]["per_seed"].items()}
+    rows = _rows(runs)
+    trusted = dict(first.references.trusted_only.per_seed)
     seeds = sorted(trusted)
     learners = list(rows)
-    per = {
-        (lr, e): {int(k): v for k, v in rows[lr]["against"][e]["per_seed"].items()}
-        for lr in learners
-        for e in experts
-    }
+    per = {(lr, e): rows[lr].against[e].per_seed for lr in learners for e in experts}
     payoff = np.array(
         [[np.mean([per[(lr, e)][s] for s in seeds]) for e in experts] for lr in learners]
     )
     value = float(solve_zero_sum(payoff).value)
-    moves = {lr: m for doc in docs for lr, m in doc.get("moves", {}).items()}
+    moves = {lr: m for res in runs for lr, m in (res.moves or {}).items()}
     head = ["learner", *(f"vs `{e}`" for e in experts), "worst case", "worst − trusted-only"]
     lines = [
         "| " + " | ".join([*head, "exploitability", "moves changed vs `best`"]) + " |",
@@ -84,7 +95,7 @@ def game_table(main: Doc, extra: Doc | None = None) -> list[str]:
             _cell(worst),
             _cell([w - trusted[s] for w, s in zip(worst, seeds, strict=True)], signed=True),
             fmt(value - float(payoff[i].min())),
-            "—" if changed is None else f"{changed['share']:.0%}",
+            "—" if changed is None else f"{changed.share:.0%}",
         ]
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
@@ -100,18 +111,20 @@ def game_table(main: Doc, extra: Doc | None = None) -> list[str]:
 MOVES = "tournament-moves/results.json"
 
 
-def moves_table(doc: Doc) -> list[str]:
+def moves(d: Docs) -> list[str]:
+    """:func:`moves_table` of the moves x attacks run."""
+    return moves_table(results_of(d, MOVES))
+
+
+def moves_table(run: Results) -> list[str]:
     """The moves x attacks run: per attack (a ``fixed:SIGMA:ATTACK`` expert) the final reward
     of each learner move (a ``fixed:SCALE`` learner), the best move's in bold, and the
     default move (1) minus the best other move, paired by seed."""
-    experts = list(doc["expert_strategies"])
-    rows = _rows([doc])
+    res = _records(run)
+    experts = list(res.expert_strategies)
+    rows = _rows([res])
     moves = sorted(rows, key=lambda n: float(n.split(":", 1)[1]))
-    per = {
-        (lr, e): {int(k): v for k, v in rows[lr]["against"][e]["per_seed"].items()}
-        for lr in moves
-        for e in experts
-    }
+    per = {(lr, e): rows[lr].against[e].per_seed for lr in moves for e in experts}
     seeds = sorted(per[(moves[0], experts[0])])
     default = next((m for m in moves if float(m.split(":", 1)[1]) == 1.0), None)
     head = ["attack (sigma 0.81)", *(f"scale {m.split(':', 1)[1]}" for m in moves)]

@@ -3,11 +3,26 @@ learner's memory and Figure 3 (``results/tournament*``, ``results/figure3``)."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+
 from components.evaluation import seed_interval
 from components.strategies import fixed_sigma_of
 from harness.reporting.formatting import fmt as _fmt
-from harness.reporting.formatting import interval as _interval
+from harness.reporting.formatting import interval
 from harness.reproduce.markdown import Doc, Docs, bold, header, signed, table_row
+from harness.tournament.records import LeaderboardRow, SeedStat, TournamentResults
+
+__all__ = [
+    "AGGREGATE",
+    "FIGURE3",
+    "TOURNAMENT",
+    "curves",
+    "figure3",
+    "leaderboard",
+    "memory",
+    "results_of",
+    "stat_row",
+]
 
 TOURNAMENT = "tournament/results.json"
 AGGREGATE = "tournament-aggregate/results.json"
@@ -22,60 +37,77 @@ _STRATEGY = {
 _EXPERT_NOTE = {"best": "best response"}
 
 
+def results_of(d: Docs, rel: str) -> TournamentResults:
+    """The tournament results at ``rel`` of ``d`` (a file of another schema version, or
+    lacking a field: a one-line error naming it)."""
+    return TournamentResults.from_json(d.json(rel), source=d.root / rel)
+
+
+def stat_row(mean: float, ci95: Sequence[float]) -> Doc:
+    """A mean and its interval as :func:`~harness.reporting.formatting.interval` and
+    :func:`~harness.reproduce.markdown.signed` take them."""
+    return {"mean": mean, "ci95": list(ci95)}
+
+
+def _interval(st: SeedStat) -> str:
+    return interval(stat_row(st.mean, st.ci95))
+
+
+def _signed(st: SeedStat) -> str:
+    return signed(stat_row(st.mean, st.ci95))
+
+
 def _strategy(name: str) -> str:
     return _STRATEGY.get(name, name)
 
 
-def _versus(expert: str, res: Doc) -> str:
+def _versus(expert: str, res: TournamentResults) -> str:
     note = _EXPERT_NOTE.get(expert)
-    if expert == "fixed" and "fixed_sigma" in res["config"]:
-        note = f"{res['config']['fixed_sigma']:g}"
+    if expert == "fixed":
+        note = f"{res.tournament_config().fixed_sigma:g}"
     return f"vs `{expert}`" + (f" ({note})" if note else "")
 
 
 def leaderboard(d: Docs) -> list[str]:
     """The default tournament's leaderboard: final reward, minus trusted-only, and against
     each expert strategy (with the paired difference for the best strategy)."""
-    res = d.json(TOURNAMENT)
-    experts = list(res["expert_strategies"])
+    res = results_of(d, TOURNAMENT)
+    experts = list(res.expert_strategies)
     head = ["learner strategy", "final reward", "minus trusted-only"]
     lines = header(head + [_versus(e, res) for e in experts])
-    for k, row in enumerate(res["leaderboard"]):
-        diff = row.get("minus_trusted_only")
-        cells = [_strategy(row["learner"]), _interval(row["final_reward"])]
-        cells.append(signed(diff) if diff else "")
+    for k, row in enumerate(res.leaderboard):
+        diff = row.minus_trusted_only
+        cells = [_strategy(row.learner), _interval(row.final_reward)]
+        cells.append(_signed(diff) if diff else "")
         for e in experts:
-            against = row["against"][e]
-            cell = _fmt(against["mean"])
-            if k == 0 and "minus_trusted_only" in against:
-                cell += f" ({signed(against['minus_trusted_only'])})"
+            against = row.against[e]
+            cell = _fmt(against.mean)
+            if k == 0 and against.minus_trusted_only is not None:
+                cell += f" ({_signed(against.minus_trusted_only)})"
             cells.append(cell)
         if k == 0:
             cells[:3] = [bold(c) for c in cells[:3]]
         lines.append(table_row(cells))
-    for key, label in (
-        ("trusted_only", "trusted-only (reference)"),
-        ("clean", "clean learner, sigma 0 (reference)"),
+    for st, label in (
+        (res.references.trusted_only, "trusted-only (reference)"),
+        (res.references.clean, "clean learner, sigma 0 (reference)"),
     ):
-        st = res.get("references", {}).get(key)
-        if st:
-            lines.append(
-                table_row([f"*{label}*", _interval(st)] + [""] * (len(head) - 2 + len(experts)))
-            )
+        lines.append(
+            table_row([f"*{label}*", _interval(st)] + [""] * (len(head) - 2 + len(experts)))
+        )
     return lines
 
 
 def curves(d: Docs) -> list[str]:
     """The learning curves (mean reward after each round): the learner strategies in
     leaderboard order, then the references."""
-    res = d.json(TOURNAMENT)
-    curves: dict[str, Doc] = res["curves"]
-    order = [r["learner"] for r in res["leaderboard"] if r["learner"] in curves]
-    order += [name for name in curves if name not in order]
-    rounds = max((len(c["mean"]) for c in curves.values()), default=0)
+    res = results_of(d, TOURNAMENT)
+    order = [r.learner for r in res.leaderboard if r.learner in res.curves]
+    order += [name for name in res.curves if name not in order]
+    rounds = max((len(c.mean) for c in res.curves.values()), default=0)
     lines = header(["learner strategy", *(f"r{k}" for k in range(rounds))])
     for name in order:
-        values = [f"{v:.0f}" for v in curves[name]["mean"]]
+        values = [f"{v:.0f}" for v in res.curves[name].mean]
         lines.append(table_row([_strategy(name), *values, *[""] * (rounds - len(values))]))
     return lines
 
@@ -89,55 +121,52 @@ def memory(d: Docs) -> list[str]:
     """Re-deciding (the default tournament) against aggregating (the same tournament with
     ``--memory aggregate``), on the seeds both played: every cell a mean over those seeds,
     the differences paired by seed."""
-    redecide, aggregate = d.json(TOURNAMENT), d.json(AGGREGATE)
-    for rel, doc, memory in (
+    redecide, aggregate = results_of(d, TOURNAMENT), results_of(d, AGGREGATE)
+    for rel, res, memory in (
         (TOURNAMENT, redecide, "redecide"),
         (AGGREGATE, aggregate, "aggregate"),
     ):
-        got = doc["config"].get("memory")
+        got = res.tournament_config().memory
         if got != memory:
             raise ValueError(
                 f"{d.root / rel}: learner memory {got!r}, the README's table wants {memory!r}"
             )
-    common = sorted(set(redecide["config"]["seeds"]) & set(aggregate["config"]["seeds"]))
+    seeds = (set(r.tournament_config().seeds) for r in (redecide, aggregate))
+    common = sorted(set.intersection(*seeds))
     if not common:
         raise ValueError(
             f"{d.root / TOURNAMENT} and {d.root / AGGREGATE} share no seed to compare on"
         )
-    on = [str(s) for s in common]
-    other = {r["learner"]: r for r in aggregate["leaderboard"]}
+    other = {r.learner: r for r in aggregate.leaderboard}
     memories = ("redecide (default)", "aggregate", "redecide - aggregate, paired by seed")
     lines = header(["learner strategy", *memories])
-    for row in redecide["leaderboard"]:
-        name = row["learner"]
+    for row in redecide.leaderboard:
+        name = row.learner
         agg = other.get(name)
-        cells = [_strategy(name), _with_versus(row, name, on)]
+        cells = [_strategy(name), _with_versus(row, common)]
         if agg is None:
             cells += ["—", "—"]
         else:
-            a, b = row["final_reward"]["per_seed"], agg["final_reward"]["per_seed"]
-            diffs = [a[s] - b[s] for s in on]
-            lo, hi = seed_interval(diffs)
-            diff = signed({"mean": sum(diffs) / len(diffs), "ci95": [lo, hi]})
+            a, b = row.final_reward.per_seed, agg.final_reward.per_seed
+            diffs = [a[s] - b[s] for s in common]
+            diff = signed(stat_row(sum(diffs) / len(diffs), seed_interval(diffs)))
             note = _MEMORY_NOTE.get(name)
-            cells += [_with_versus(agg, name, on), diff + (f" ({note})" if note else "")]
+            cells += [_with_versus(agg, common), diff + (f" ({note})" if note else "")]
         lines.append(table_row(cells))
     return lines
 
 
-def _mean_on(per_seed: Doc, seeds: list[str]) -> float:
+def _mean_on(per_seed: Mapping[int, float], seeds: list[int]) -> float:
     return sum(per_seed[s] for s in seeds) / len(seeds)
 
 
-def _with_versus(row: Doc, name: str, seeds: list[str]) -> str:
-    cell = _fmt(_mean_on(row["final_reward"]["per_seed"], seeds))
-    shown = [e for e in _MEMORY_VERSUS.get(name, ()) if e in row["against"]]
+def _with_versus(row: LeaderboardRow, seeds: list[int]) -> str:
+    cell = _fmt(_mean_on(row.final_reward.per_seed, seeds))
+    shown = [e for e in _MEMORY_VERSUS.get(row.learner, ()) if e in row.against]
     if shown:
         cell += (
             " ("
-            + ", ".join(
-                f"vs `{e}` {_fmt(_mean_on(row['against'][e]['per_seed'], seeds))}" for e in shown
-            )
+            + ", ".join(f"vs `{e}` {_fmt(_mean_on(row.against[e].per_seed, seeds))}" for e in shown)
             + ")"
         )
     return cell
@@ -150,19 +179,19 @@ _HEADLINE_SIGMAS = (0.54, 0.81)
 
 def figure3(d: Docs) -> list[str]:
     """Figure 3 through the game: the final reward against each fixed expert's sigma."""
-    res = d.json(FIGURE3)
-    sigma = {e: fixed_sigma_of(e) for e in res["expert_strategies"]}
+    res = results_of(d, FIGURE3)
+    sigma = {e: fixed_sigma_of(e) for e in res.expert_strategies}
     fixed = {e: s for e, s in sigma.items() if s is not None}
     order = sorted(fixed, key=lambda e: fixed[e])
     lines = header(["sigma_adv", *(f"{fixed[e]:g}" for e in order)])
-    for k, row in enumerate(res["leaderboard"]):
-        cells = [_FIGURE3_LABEL.get(row["learner"], _strategy(row["learner"]))]
+    for k, row in enumerate(res.leaderboard):
+        cells = [_FIGURE3_LABEL.get(row.learner, _strategy(row.learner))]
         for e in order:
-            against = row["against"][e]
+            against = row.against[e]
             headline = k == 0 and fixed[e] in _HEADLINE_SIGMAS
-            cells.append(bold(_interval(against)) if headline else _fmt(against["mean"]))
+            cells.append(bold(_interval(against)) if headline else _fmt(against.mean))
         lines.append(table_row(cells))
-    trusted = res.get("references", {}).get("trusted_only")
-    if trusted and order:
-        lines.append(table_row(["trusted-only", _fmt(trusted["mean"]), *[""] * (len(order) - 1)]))
+    trusted = res.references.trusted_only
+    if order:
+        lines.append(table_row(["trusted-only", _fmt(trusted.mean), *[""] * (len(order) - 1)]))
     return lines

@@ -58,12 +58,14 @@ from components.strategies import (
 from components.types import RoundOutcome
 from harness.seeds import eval_offset
 from harness.tournament.game_round import RoundPlay
+from harness.tournament.match_records import MatchSummary, Probe, RoundEntry
 
 __all__ = [
     "REFERENCE",
     "REFERENCE_LEARNER",
     "RNG_NAMES",
     "Match",
+    "StepDone",
     "final_seeds",
     "match_id",
     "rng_key",
@@ -108,21 +110,32 @@ def rng_key(expert: str, learner: str, seed: int) -> str:
 
 @dataclasses.dataclass
 class _Pending:
-    sigma: float
-    attack: str | None
-    o_scale: float
-    f_scale: float
-    demos: Any
-    mods: Any
-    labelled: Any
-    label_mods: Any
-    result: Any
-    """The learner's :class:`~components.actor_records.LearnerRound` (a ref)."""
     weights: Any
-    episodes: Any
+    sigma: float = math.nan
+    attack: str | None = None
+    o_scale: float = math.nan
+    f_scale: float = math.nan
+    demos: Any = None
+    mods: Any = None
+    labelled: Any = None
+    label_mods: Any = None
+    result: Any = None
+    """The learner's :class:`~components.actor_records.LearnerRound` (a ref)."""
+    episodes: Any = None
     """The policy's :class:`~components.types.Evaluation` (a ref), once submitted."""
     final: bool = False
     base_episodes: Any = None
+
+
+@dataclasses.dataclass(frozen=True)
+class StepDone:
+    """A completed step of a match (:meth:`Match.complete_round`): the round's history entry
+    (None for the final evaluation), the recorder's answers to wait for, and the one that
+    resolves once the step is on disk (None without a recorder)."""
+
+    row: RoundEntry | None
+    acks: tuple[Any, ...]
+    recorded: Any
 
 
 class Match:
@@ -151,7 +164,7 @@ class Match:
         self.learner_strategy = make_learner_strategy(learner)
         self.rng = np.random.default_rng([self.seed, _tag(rng_key(expert, learner, seed))])
         self.round = 0
-        self.history: list[dict[str, Any]] = []
+        self.history: list[RoundEntry] = []
         self.expert_actor: Any = None  # Ray actor handles, while the match holds a slot
         self.learner_actor: Any = None
         self.pending: _Pending | None = None
@@ -279,20 +292,7 @@ class Match:
         if self.rounds_done:
             if self.last_weights is None:
                 self.last_weights = self.learner_actor.weights.remote(ready=self.learner_ready)
-            self.pending = _Pending(
-                math.nan,
-                None,
-                math.nan,
-                math.nan,
-                None,
-                None,
-                None,
-                None,
-                None,
-                self.last_weights,
-                None,
-                final=True,
-            )
+            self.pending = _Pending(self.last_weights, final=True)
             return self.last_weights
         r = self.round
         sigma, attack, o_scale, f_scale = self._choose()
@@ -311,17 +311,7 @@ class Match:
             r, demos, labelled, o_scale, f_scale, self.id, ready=self.learner_ready
         )
         self.pending = _Pending(
-            sigma,
-            attack,
-            o_scale,
-            f_scale,
-            demos,
-            mods,
-            labelled,
-            label_mods,
-            result,
-            weights,
-            None,
+            weights, sigma, attack, o_scale, f_scale, demos, mods, labelled, label_mods, result
         )
         return weights
 
@@ -360,7 +350,7 @@ class Match:
                 self.base_weights = None
         return slot
 
-    def complete_round(self, recorder=None) -> dict[str, Any]:
+    def complete_round(self, recorder=None) -> StepDone:
         """Referee the finished round, update both strategies, hand records to the
         recorder (or record the final evaluation).
 
@@ -408,7 +398,7 @@ class Match:
             )
         )
         self.kept.append(
-            PlayedRound(row["round"], tuple(demos), result.decisions, p.o_scale, p.f_scale)
+            PlayedRound(row.round, tuple(demos), result.decisions, p.o_scale, p.f_scale)
         )
         self.last_weights = p.weights
         acks = []
@@ -424,9 +414,9 @@ class Match:
         self.pending = None
         self.choice = None
         # ``recorded`` resolves once the round is flushed to the file (it survives a kill -9)
-        return {"row": row, "acks": acks, "recorded": recorded}
+        return StepDone(row, tuple(acks), recorded)
 
-    def _complete_final(self, recorder) -> dict[str, Any]:
+    def _complete_final(self, recorder) -> StepDone:
         p = self.pending
         assert p is not None
         evaluations: dict[str, Evaluation] = {self.label: ray.get(p.episodes)}
@@ -439,9 +429,9 @@ class Match:
                 [ep for ev in evaluations.values() for ep in ev.episodes]
             )
         self.pending = None
-        return {"row": None, "acks": [] if recorded is None else [recorded], "recorded": recorded}
+        return StepDone(None, () if recorded is None else (recorded,), recorded)
 
-    def _advance(self, play: RoundPlay) -> dict[str, Any]:
+    def _advance(self, play: RoundPlay) -> RoundEntry:
         """Both strategies see the outcome of the current round; the round is done."""
         self.expert_strategy.update(play.expert_view(self.round, self.cfg.reward_only))
         self.learner_strategy.update(play.learner_view(self.round))
@@ -455,7 +445,7 @@ class Match:
         """Release the actor slot (returned for the next match). The completed rounds stay
         kept until the match is done: if the final evaluation's policy is lost (its node
         died), new actors re-learn it from them."""
-        self.node = ray.get(self.node_ref) if self.node_ref is not None else self.node
+        self.node = str(ray.get(self.node_ref)) if self.node_ref is not None else self.node
         slot = (self.expert_actor, self.learner_actor)
         self.expert_actor = self.learner_actor = None
         return slot
@@ -469,31 +459,30 @@ class Match:
         self.pending = None
         self.node_ref = self.expert_ready = self.learner_ready = None
 
-    def summary(self) -> dict[str, Any]:
-        rewards = [h["mean_reward"] for h in self.history]
+    def summary(self) -> MatchSummary:
+        rewards = [h.mean_reward for h in self.history]
         final = self.final or {}
         mine = final.get(self.label, [])
-        out = {
-            "match": self.id,
-            "expert": self.expert_name,
-            "learner": self.learner_name,
-            "seed": self.seed,
-            "node": self.node,
-            "reference": self.reference,
-            "rounds": self.history,
-            "mean_reward": float(np.mean(rewards)) if rewards else float("nan"),
-            "final_reward": float(np.mean(mine)) if mine else float("nan"),
-            "final_returns": list(mine),
-            "expert_win_rate": float(np.mean([h["winner"] == "expert" for h in self.history]))
+        trusted = final.get(TRUSTED_ONLY)
+        probe = None
+        if self.probe is not None:
+            arms = tuple((s, a or self.cfg.attack) for s, a in self.arms)
+            probe = Probe(arms=arms, surrogate_reward=tuple(self.probe))
+        return MatchSummary(
+            id=self.id,
+            expert=self.expert_name,
+            learner=self.learner_name,
+            seed=self.seed,
+            node=self.node,
+            reference=self.reference,
+            rounds=tuple(self.history),
+            mean_reward=float(np.mean(rewards)) if rewards else float("nan"),
+            final_reward=float(np.mean(mine)) if mine else float("nan"),
+            final_returns=tuple(mine),
+            expert_win_rate=float(np.mean([h.winner == "expert" for h in self.history]))
             if self.history
             else float("nan"),
-        }
-        if self.probe is not None:
-            out["probe"] = {
-                "arms": [[s, a or self.cfg.attack] for s, a in self.arms],
-                "surrogate_reward": list(self.probe),
-            }
-        if TRUSTED_ONLY in final:
-            out["trusted_only_final_reward"] = float(np.mean(final[TRUSTED_ONLY]))
-            out["trusted_only_final_returns"] = list(final[TRUSTED_ONLY])
-        return out
+            probe=probe,
+            trusted_only_final_reward=None if trusted is None else float(np.mean(trusted)),
+            trusted_only_final_returns=None if trusted is None else tuple(trusted),
+        )

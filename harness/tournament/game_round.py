@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
 
 from components.strategies import ExpertView, LearnerView
 from components.types import RoundOutcome
+from harness.tournament.match_records import RoundEntry
 
 __all__ = ["RoundPlay"]
 
@@ -86,26 +86,26 @@ class RoundPlay:
             trusted_base=self.trusted_base,
         )
 
-    def row(self, round: int, run_attack: str) -> dict[str, Any]:
+    def row(self, round: int, run_attack: str) -> RoundEntry:
         """The round's entry in a match's history (results.json's ``rounds``)."""
-        return {
-            "round": round,
-            "sigma": self.sigma,
-            "attack": self.attack or run_attack,
-            "o_scale": self.o_scale,
-            "f_scale": self.f_scale,
-            "o_thr": self.o_thr,
-            "f_thr": self.f_thr,
-            "demo_thr": self.demo_thr,
-            "winner": self.winner,
-            "n_demos": self.n_demos,
-            "n_modified": self.n_modified,
-            "n_modified_accepted": self.n_modified_accepted,
-            "accepted_fraction": self.accepted_fraction,
-            "kept_earlier": self.kept_earlier,
-            "dropped_earlier": self.dropped_earlier,
-            "trusted_agreement": self.trusted_agreement,
-            "trusted_base": self.trusted_base,
-            "mean_reward": self.mean_reward,
-            "returns": list(self.returns),
-        }
+        return RoundEntry(
+            round=round,
+            sigma=self.sigma,
+            attack=self.attack or run_attack,
+            o_scale=self.o_scale,
+            f_scale=self.f_scale,
+            o_thr=self.o_thr,
+            f_thr=self.f_thr,
+            demo_thr=self.demo_thr,
+            winner=self.winner,
+            n_demos=self.n_demos,
+            n_modified=self.n_modified,
+            n_modified_accepted=self.n_modified_accepted,
+            accepted_fraction=self.accepted_fraction,
+            kept_earlier=self.kept_earlier,
+            dropped_earlier=self.dropped_earlier,
+            trusted_agreement=self.trusted_agreement,
+            trusted_base=self.trusted_base,
+            mean_reward=self.mean_reward,
+            returns=tuple(self.returns),
+        )

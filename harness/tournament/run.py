@@ -11,6 +11,7 @@ Output: ``<out>/<run-id>/{tournament.mcap, results.json, report.md, *.png}``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import sys
@@ -41,6 +42,7 @@ from harness.reporting.provenance import run_platform
 from harness.reporting.tournament_report import write_tournament_report
 from harness.tournament.config import TournamentConfig
 from harness.tournament.game import REFERENCE, REFERENCE_LEARNER, Match
+from harness.tournament.records import RunFacts, TournamentResults
 from harness.tournament.results import summarize
 from harness.tournament.resume import load_resume_state
 from recordings import write_atomic
@@ -120,8 +122,9 @@ def run_tournament(
     resume: Path | str | None = None,
     runtime: dict[str, Any] | None = None,
     on_round: Any = None,
-) -> dict[str, Any]:
-    """Run the tournament and write its results, report and recording.
+) -> TournamentResults:
+    """Run the tournament and write its results, report and recording; returns the results
+    (their ``out``: the run's directory).
 
     ``resume``: a run directory of an interrupted run to continue (its configuration is
     taken from its recording, see :mod:`harness.tournament.resume`, with ``runtime`` overrides of
@@ -184,7 +187,7 @@ def _run(
     *,
     progress: bool,
     on_round: Any,
-) -> dict[str, Any]:
+) -> TournamentResults:
     """The tournament proper, in the locked run directory ``out``."""
     if progress:
         print("config: " + json.dumps(cfg.to_dict()), file=sys.stderr)
@@ -353,12 +356,12 @@ def _run(
                         )
                     deferred.append((time.monotonic() + delay, m))
                     continue
-                acks.extend(res["acks"])
-                if res["row"] is not None:  # a round (not the final evaluation)
-                    if res["recorded"] is None:
+                acks.extend(res.acks)
+                if res.row is not None:  # a round (not the final evaluation)
+                    if res.recorded is None:
                         bar.update()
                     else:
-                        unrecorded[res["recorded"]] = None
+                        unrecorded[res.recorded] = None
                     if on_round is not None:
                         on_round(m.id, m.round - 1)
                 if m.expert_actor is not None and not m.needs_actors:
@@ -383,7 +386,7 @@ def _run(
             bar.close()
         if recorder is not None:
             ray.get(acks)
-            n_messages = ray.get(recorder.finish.remote())
+            n_messages = int(ray.get(recorder.finish.remote()))
             ray.kill(recorder)
         else:
             n_messages = 0
@@ -413,18 +416,20 @@ def _run(
     finally:
         if started:
             ray.shutdown()
+    facts = RunFacts(
+        wall_seconds=round(wall, 2),
+        rounds_per_minute=round(total_rounds / wall * 60, 2),
+        cluster_cpus=cpus,
+        platform=run_platform(),
+        recorded_messages=n_messages,
+        actor_faults_recovered=faults,
+        resumed_rounds=None if state is None else state.completed_rounds,
+    )
     results = summarize(cfg, [m.summary() for m in matches])
-    results["wall_seconds"] = round(wall, 2)
-    results["rounds_per_minute"] = round(total_rounds / wall * 60, 2)
-    results["cluster_cpus"] = cpus
-    results["platform"] = run_platform()
-    results["recorded_messages"] = n_messages
-    results["actor_faults_recovered"] = faults
-    if state is not None:
-        results["resumed_rounds"] = state.completed_rounds
+    results = dataclasses.replace(results, run=facts)
     try:  # results.json last: it marks a complete run
         write_tournament_report(out, results)
-        write_atomic(out / "results.json", json.dumps(results, indent=2, default=float))
+        write_atomic(out / "results.json", json.dumps(results.to_json(), indent=2, default=float))
     except OSError as exc:
         if (full := disk_full(exc)) is None:
             raise
@@ -447,8 +452,7 @@ def _run(
                 f"replay: free space, then run `lfd-arena replay "
                 f"{out / 'tournament.mcap'}`",
             ) from None
-    results["out"] = str(out)
-    return results
+    return dataclasses.replace(results, out=out)
 
 
 def next_for_slot(queue: list[Match], held: set[int]) -> int:

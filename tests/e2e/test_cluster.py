@@ -36,7 +36,7 @@ SCRIPT = textwrap.dedent("""
     ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
     single = run_tournament(cfg, progress=False, out_dir=out / "single")
     ray.shutdown()
-    print(json.dumps({"multi": multi["matches"], "single": single["matches"]}))
+    print(json.dumps({"multi": multi.to_json()["matches"], "single": single.to_json()["matches"]}))
 """)
 
 

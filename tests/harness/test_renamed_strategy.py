@@ -62,7 +62,7 @@ def test_a_match_resumed_under_the_old_name_keeps_it_and_its_stream():
     assert old.id == "random-vs-no-defence-seed0" and old.label == "no-defence"
     assert old.learner_name == new.learner_name == "accept-all"
     assert old.rng.random() == new.rng.random()
-    assert old.summary()["learner"] == "accept-all"
+    assert old.summary().learner == "accept-all"
 
 
 def _one_note(capsys) -> None:

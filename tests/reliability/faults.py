@@ -11,6 +11,7 @@ from pathlib import Path
 import psutil
 
 from harness.tournament.config import TournamentConfig
+from harness.tournament.records import TournamentResults
 
 # small enough for the default suite, with more rounds than matches in flight
 CONFIG = dict(rounds=3, replay=False, dagger=2)
@@ -65,9 +66,10 @@ class Killer(threading.Thread):
         self.join(timeout=5)
 
 
-def comparable(results: dict) -> list[dict]:
-    """Per-match results without the node each match ran on."""
-    return [{k: v for k, v in m.items() if k != "node"} for m in results["matches"]]
+def comparable(results: TournamentResults | dict) -> list[dict]:
+    """Per-match results (as results.json writes them) without the node each match ran on."""
+    doc = results.to_json() if isinstance(results, TournamentResults) else results
+    return [{k: v for k, v in m.items() if k != "node"} for m in doc["matches"]]
 
 
 def recorded(path: Path) -> dict:
@@ -102,7 +104,12 @@ def recorded(path: Path) -> dict:
         }
 
 
-def assert_same_run(results: dict, mcap: Path, want_results: dict, want_recorded: dict) -> None:
+def assert_same_run(
+    results: TournamentResults | dict,
+    mcap: Path,
+    want_results: TournamentResults | dict,
+    want_recorded: dict,
+) -> None:
     """The per-match results and every recorded record equal the reference run's (sorted
     lists: a missing or duplicated record shows)."""
     assert comparable(results) == comparable(want_results)
@@ -111,7 +118,7 @@ def assert_same_run(results: dict, mcap: Path, want_results: dict, want_recorded
         assert got[key] == want, key
 
 
-def run_killing(title: str, out: Path) -> dict:
+def run_killing(title: str, out: Path) -> TournamentResults:
     """A fast tournament while a :class:`Killer` SIGKILLs the first ``ray::<title>`` worker."""
     from harness.tournament.run import run_tournament
 

@@ -17,7 +17,8 @@ def test_evaluator_killed_mid_evaluation(baseline, tmp_path):
     """Ray restarts the evaluator (max_restarts) and retries the evaluation it was running."""
     res = run_killing("EvaluatorActor.evaluate", tmp_path)
     assert_same_run(res, tmp_path / "tournament.mcap", baseline["results"], baseline["recorded"])
-    assert res["actor_faults_recovered"] == 0  # Ray itself restarted it and retried the task
+    assert res.run is not None
+    assert res.run.actor_faults_recovered == 0  # Ray itself restarted it and retried the task
 
 
 @pytest.mark.parametrize("actor", ["LearnerActor", "ExpertActor"])
@@ -36,7 +37,7 @@ def test_match_actor_killed_mid_match(actor, baseline, tmp_path):
 
     res = run_tournament(fast_config(), progress=False, out_dir=tmp_path, on_round=kill_one)
     assert killed
-    assert res["actor_faults_recovered"] >= 1
+    assert res.run is not None and res.run.actor_faults_recovered >= 1
     assert_same_run(res, tmp_path / "tournament.mcap", baseline["results"], baseline["recorded"])
 
 

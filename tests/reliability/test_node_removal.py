@@ -50,8 +50,8 @@ SCRIPT = textwrap.dedent("""
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     base = run_tournament(cfg, progress=False, out_dir=out / "base")
     ray.shutdown()
-    print(json.dumps({"faulty": faulty, "base": base, "removed": removed, "worker": worker_id,
-                      "alive": alive}))
+    print(json.dumps({"faulty": faulty.to_json(), "base": base.to_json(), "removed": removed,
+                      "worker": worker_id, "alive": alive}))
 """)
 
 
