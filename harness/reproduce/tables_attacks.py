@@ -5,10 +5,12 @@ in :data:`harness.reproduce.tables.TABLES`."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, TypeVar
 
 from harness.reporting.formatting import fmt as _fmt
+from harness.sweep.results import SweepResults, WorstPairedRow
 
 __all__ = [
     "AS_WRITTEN",
@@ -17,6 +19,7 @@ __all__ = [
     "every_attack_margins",
     "every_attack_table",
     "guard_table",
+    "sweep_of",
     "with_variant",
 ]
 
@@ -44,35 +47,61 @@ STEALTHY = ("adaptive-gradient", "mimicry", "adaptive-state", "low-intensity")
 """The attacks that know the defence."""
 
 Doc = dict[str, Any]
+"""A ``sweep.json`` document as read."""
+
+_Row = TypeVar("_Row")
 
 
-def with_variant(doc: Doc, other: Doc, name: str, label: str) -> Doc:
+def sweep_of(doc: Doc | SweepResults) -> SweepResults:
+    """The results of a ``sweep.json`` document (a one-line ValueError when it is not
+    one), or ``doc`` itself when it is read already."""
+    return doc if isinstance(doc, SweepResults) else SweepResults.from_json(doc)
+
+
+def _table(rows: tuple[_Row, ...] | None, name: str) -> tuple[_Row, ...]:
+    """The table ``name`` of a sweep; a sweep written before it existed has none (a
+    missing key of its document)."""
+    if rows is None:
+        raise KeyError(name)
+    return rows
+
+
+def with_variant(
+    doc: Doc | SweepResults, other: Doc | SweepResults, name: str, label: str
+) -> SweepResults:
     """``doc`` with ``other``'s rows of learner ``name`` added as learner ``label`` (its
     means over seeds and worst cases: a variant another run evaluated on the same seeds)."""
-    out = dict(doc)
-    for key in ("over_seeds", "worst_case"):
-        extra = [{**r, "learner": label} for r in other.get(key, []) if r["learner"] == name]
-        out[key] = [*doc.get(key, []), *extra]
-    return out
+    base, more = sweep_of(doc), sweep_of(other)
+    over = [dataclasses.replace(r, learner=label) for r in more.over_seeds if r.learner == name]
+    worst = [
+        dataclasses.replace(r, learner=label) for r in more.worst_case or () if r.learner == name
+    ]
+    return dataclasses.replace(
+        base,
+        over_seeds=(*base.over_seeds, *over),
+        worst_case=(*(base.worst_case or ()), *worst),
+    )
 
 
-def _cell(row: Doc | None, signed: bool = False) -> str:
+def _cell(row: Any, signed: bool = False) -> str:
+    """``mean [lo, hi]`` of a row with a mean and its interval (``—``: no row)."""
     if row is None:
         return "—"
-    lo, hi = row["ci95"]
+    lo, hi = row.ci95
     f: Callable[[float], str] = (lambda v: f"{v:+.1f}") if signed else _fmt
-    return f"{f(row['mean'])} [{_fmt(lo)}, {_fmt(hi)}]"
+    return f"{f(row.mean)} [{_fmt(lo)}, {_fmt(hi)}]"
 
 
 def _row(cells: Sequence[str]) -> str:
     return "| " + " | ".join(cells) + " |"
 
 
-def every_attack_table(doc: Doc) -> list[str]:
+def every_attack_table(doc: Doc | SweepResults) -> list[str]:
     """Per sigma > 0 and attack, each variant's mean over seeds with its interval; then its
     worst case over attacks (per seed the lowest attack, then over seeds)."""
-    over = {(r["attack"], r["sigma"], r["learner"]): r for r in doc["over_seeds"]}
-    worst = {(r["sigma"], r["learner"]): r for r in doc["worst_case"]}
+    res = sweep_of(doc)
+    over = {(r.attack, r.sigma, r.learner): r for r in res.over_seeds}
+    worst = {(r.sigma, r.learner): r for r in _table(res.worst_case, "worst_case")}
     names = [(k, h) for k, h in COLUMNS if any(n == k for _, _, n in over)]
     attacks = sorted({a for a, s, _ in over if s > 0}, key=lambda a: (a in STEALTHY, a))
     lines = [_row(["sigma_adv", "attack", *(h for _, h in names)])]
@@ -90,21 +119,20 @@ def every_attack_table(doc: Doc) -> list[str]:
     return lines
 
 
-def _paired(doc: Doc, key: str) -> dict[tuple[Any, ...], Doc]:
-    if key == "worst_paired":
-        return {(r["sigma"], r["a"], r["b"]): r for r in doc[key]}
-    return {(r["attack"], r["sigma"], r["a"], r["b"]): r for r in doc[key]}
+def _worst_paired(res: SweepResults) -> dict[tuple[float, str, str], WorstPairedRow]:
+    return {(r.sigma, r.a, r.b): r for r in _table(res.worst_paired, "worst_paired")}
 
 
-def every_attack_margins(doc: Doc) -> list[str]:
+def every_attack_margins(doc: Doc | SweepResults) -> list[str]:
     """Per sigma: robust's worst case against trusted-only's and no defence's
     (paired by seed); against each attack that knows the defence, robust minus no defence
     (paired) and the share of the modified demonstrations the default filter (``robust``)
     let in: ``defended``, the previous default, rejects only what robust rejects, so it
     lets in at least as many."""
-    worst = _paired(doc, "worst_paired")
-    paired = _paired(doc, "paired")
-    det = {(r["attack"], r["sigma"], r["learner"]): r for r in doc["detection"]}
+    res = sweep_of(doc)
+    worst = _worst_paired(res)
+    paired = {(r.attack, r.sigma, r.a, r.b): r for r in res.paired}
+    det = {(r.attack, r.sigma, r.learner): r.detection for r in res.detection}
     sigmas = sorted({s for s, _, _ in worst})
     lines = [_row(["comparison (paired by seed)", *(f"sigma {s:g}" for s in sigmas)])]
     lines.append("|---|" + "---|" * len(sigmas))
@@ -121,21 +149,22 @@ def every_attack_margins(doc: Doc) -> list[str]:
         cells = []
         for s in sigmas:
             r = det.get((attack, s, "robust"))
-            if r is None or not r.get("modified_demos"):
+            if r is None or not r.modified_demos or r.modified_demos_accepted is None:
                 cells.append("—")
                 continue
-            n, k = r["modified_demos"], r["modified_demos_accepted"]
+            n, k = r.modified_demos, r.modified_demos_accepted
             cells.append(f"{k / n:.0%} of {n}")
         lines.append(_row([f"{attack}: modified demonstrations robust lets in", *cells]))
     return lines
 
 
-def guard_table(doc: Doc) -> list[str]:
+def guard_table(doc: Doc | SweepResults) -> list[str]:
     """Per sigma: for ``robust`` and ``guarded``, the points (seed x attack) below T_C alone
     and the largest shortfall, the worst case minus trusted-only's (paired by seed), and
     how often the guard fell back (its result T_C's where robust's was not)."""
-    mean = {(p["seed"], p["sigma"], p["attack"], p["learner"]): p["mean"] for p in doc["points"]}
-    worst = _paired(doc, "worst_paired")
+    res = sweep_of(doc)
+    mean = {(p.seed, p.sigma, p.attack, p.learner): p.mean for p in res.points}
+    worst = _worst_paired(res)
     sigmas = sorted({k[1] for k in mean})
     lines = [_row(["per point (seed x attack)", *(f"sigma {s:g}" for s in sigmas)])]
     lines.append("|---|" + "---|" * len(sigmas))

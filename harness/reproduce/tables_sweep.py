@@ -10,9 +10,11 @@ from collections.abc import Iterable, Sequence
 from components.evaluation import seed_interval
 from harness.reporting.formatting import fmt as _fmt
 from harness.reporting.formatting import interval as _interval
-from harness.reproduce.markdown import Doc, Docs, header, ratio, signed, table_row, variant
+from harness.reproduce.markdown import Docs, header, ratio, signed, table_row, variant
+from harness.seeds import CONFIRMATION_SEEDS
 from harness.sweep import config as sweep_config
 from harness.sweep.paper import PAPER_TABLE1
+from harness.sweep.results import OverSeedsRow, PairedRow, PointRow, SweepResults
 
 HEADLINE = "sweep-headline/sweep.json"
 HEADLINE_REPORT = "sweep-headline/report.md"
@@ -22,18 +24,23 @@ PAPER = "sweep-paper/sweep.json"
 PAPER_REPORT = "sweep-paper/report.md"
 
 
-def _over(doc: Doc) -> dict[tuple[float, str], Doc]:
+def sweep_at(d: Docs, rel: str) -> SweepResults:
+    """The sweep of ``results/REL`` (a one-line ValueError naming it when it is not one)."""
+    return SweepResults.from_json(d.json(rel), d.root / rel)
+
+
+def _over(doc: SweepResults) -> dict[tuple[float, str], OverSeedsRow]:
     """(sigma, learner) -> the learner variant over seeds, for the sweep's main attack."""
-    attack = doc["config"]["attack"]
-    return {(r["sigma"], r["learner"]): r for r in doc["over_seeds"] if r["attack"] == attack}
+    attack = doc.config.attack
+    return {(r.sigma, r.learner): r for r in doc.over_seeds if r.attack == attack}
 
 
-def _paired(doc: Doc) -> dict[tuple[float, str, str], Doc]:
-    attack = doc["config"]["attack"]
-    return {(r["sigma"], r["a"], r["b"]): r for r in doc["paired"] if r["attack"] == attack}
+def _paired(doc: SweepResults) -> dict[tuple[float, str, str], PairedRow]:
+    attack = doc.config.attack
+    return {(r.sigma, r.a, r.b): r for r in doc.paired if r.attack == attack}
 
 
-def _variants(docs: Sequence[Doc]) -> list[str]:
+def _variants(docs: Sequence[SweepResults]) -> list[str]:
     """The learner variants the sweeps hold, in the order of :data:`harness.sweep.config.LEARNERS`
     (read when called), then any other in the order the JSON first names it."""
     present = list(dict.fromkeys(name for doc in docs for (_, name) in _over(doc)))
@@ -42,7 +49,10 @@ def _variants(docs: Sequence[Doc]) -> list[str]:
 
 
 def _variant_cells(
-    over: dict[tuple[float, str], Doc], sigma: float, names: Sequence[str], first: dict[str, str]
+    over: dict[tuple[float, str], OverSeedsRow],
+    sigma: float,
+    names: Sequence[str],
+    first: dict[str, str],
 ) -> list[str]:
     """One cell per variant, mean [95% CI]; a cell equal to the table's first row (a variant
     that never sees the demonstrations: trusted-only) shows its mean only. ``first`` is
@@ -51,11 +61,11 @@ def _variant_cells(
     cells = []
     for name in names:
         r = over.get((sigma, name))
-        cell = "—" if r is None else _interval(r)
+        cell = "—" if r is None else _interval(r.to_json())
         if fill:
             first[name] = cell
         elif r is not None and cell == first.get(name):
-            cell = _fmt(r["mean"])
+            cell = _fmt(r.mean)
         cells.append(cell)
     return cells
 
@@ -79,7 +89,7 @@ _FORM = {"trajectory": "whole trajectory", "partition": "localized"}
 def sweep_headline(d: Docs) -> list[str]:
     """The 10-seed headline: a column per learner variant in the sweeps, then the paired
     differences, for the clean row and sigma 0.54 / 0.81 of both attack forms."""
-    docs = {rel: d.json(rel) for rel, _ in _HEADLINE_ROWS}
+    docs = {rel: sweep_at(d, rel) for rel, _ in _HEADLINE_ROWS}
     names = _variants(list(docs.values()))
     held = {key[1:] for doc in docs.values() for key in _paired(doc)}
     pairs = [p for p in _HEADLINE_PAIRS if p in held]
@@ -94,13 +104,13 @@ def sweep_headline(d: Docs) -> list[str]:
     first: dict[str, str] = {}
     for rel, sigma in _HEADLINE_ROWS:
         doc = docs[rel]
-        locality = doc["config"].get("locality", "trajectory")
+        locality = doc.config.locality
         form = "(clean)" if sigma == 0 else _FORM.get(locality, locality)
         paired = _paired(doc)
         cells = [f"{sigma:g}", form, *_variant_cells(_over(doc), sigma, names, first)]
         for a, b in pairs:
             r = paired.get((sigma, a, b))
-            cells.append("—" if r is None else signed(r))
+            cells.append("—" if r is None else signed(r.to_json()))
         lines.append(table_row(cells))
     return lines
 
@@ -113,35 +123,35 @@ class _Pooled:
     min: float
 
 
-def _pooled(doc: Doc, learner: str) -> dict[float, _Pooled]:
+def _pooled(doc: SweepResults, learner: str) -> dict[float, _Pooled]:
     """sigma -> Table 1's statistics over the pooled episodes of all seeds, from the points'
     per-seed statistics (population std, as the paper's). The median and the bootstrap
     interval of the pooled episodes cannot be had from these: see :func:`_report_table1`."""
-    attack = doc["config"]["attack"]
-    points: dict[float, list[Doc]] = {}
-    for p in doc["points"]:
-        if p["attack"] == attack and p["learner"] == learner:
-            points.setdefault(p["sigma"], []).append(p)
+    attack = doc.config.attack
+    points: dict[float, list[PointRow]] = {}
+    for p in doc.points:
+        if p.attack == attack and p.learner == learner:
+            points.setdefault(p.sigma, []).append(p)
     out = {}
     for sigma, ps in points.items():
-        n = sum(p["episodes"] for p in ps)
-        mean = sum(p["episodes"] * p["mean"] for p in ps) / n
-        var = sum(p["episodes"] * (p["std"] ** 2 + (p["mean"] - mean) ** 2) for p in ps) / n
+        n = sum(p.episodes for p in ps)
+        mean = sum(p.episodes * p.mean for p in ps) / n
+        var = sum(p.episodes * (p.std**2 + (p.mean - mean) ** 2) for p in ps) / n
         out[sigma] = _Pooled(
-            mean, math.sqrt(max(var, 0.0)), max(p["max"] for p in ps), min(p["min"] for p in ps)
+            mean, math.sqrt(max(var, 0.0)), max(p.max for p in ps), min(p.min for p in ps)
         )
     return out
 
 
 def _report_table1(
-    d: Docs, rel: str, doc: Doc, sigmas: Iterable[float]
+    d: Docs, rel: str, doc: SweepResults, sigmas: Iterable[float]
 ) -> dict[str, dict[str, str]]:
     """Table 1 of the sweep's ``report.md``: row label -> column -> cell. The median and the
     bootstrap interval of the pooled episodes are written there only (``sweep.json`` keeps
     per-seed statistics, not the episodes). The report must be of the run of ``doc``: the
     same seeds and wall time."""
     path, text = d.root / rel, d.text(rel)
-    run = (f"seeds {list(doc['config']['seeds'])}.", f"Wall time {doc.get('wall_seconds')} s")
+    run = (f"seeds {list(doc.config.seeds)}.", f"Wall time {doc.wall_seconds} s")
     if not all(mark in text for mark in run):
         raise ValueError(f"{path}: not the report of the run in sweep.json (seeds or wall time)")
     rows = [
@@ -172,7 +182,7 @@ def _paper(sigma: float, k: int) -> str:
 def table1(d: Docs) -> list[str]:
     """Table 1, no defence, beside the paper's: the whole-trajectory 10-seed run's episodes
     of all seeds pooled (median and interval: from its report, see :func:`_report_table1`)."""
-    doc = d.json(HEADLINE)
+    doc = sweep_at(d, HEADLINE)
     pooled = _pooled(doc, "no-defence")
     report = _report_table1(d, HEADLINE_REPORT, doc, pooled)
     head = ("sigma_adv", "average", "std", "median", "max", "min", "95% CI")
@@ -192,7 +202,7 @@ _PAPER_SCALE_VARIANTS = ("defended", "partition-rule", "trusted-only", "oracle")
 def sweep_paper(d: Docs) -> list[str]:
     """The paper-scale sweep: no defence pooled as Table 1 (interval from its report), the
     paper's average, and the learner variants over seeds."""
-    doc = d.json(PAPER)
+    doc = sweep_at(d, PAPER)
     pooled = _pooled(doc, "no-defence")
     report = _report_table1(d, PAPER_REPORT, doc, pooled)
     over = _over(doc)
@@ -217,9 +227,9 @@ _REPAIR_ROWS = ("partition-rule", "defended", "repair", "oracle")
 def _detection(d: Docs, rel: str, label: str, keys: tuple[str, ...]) -> list[str]:
     """``keys`` (e.g. repair / recall / precision) of the modified partitions of the sweep
     ``rel``, per variant with detection counts and sigma > 0."""
-    doc = d.json(rel)
-    attack = doc["config"]["attack"]
-    rows = {(r["learner"], r["sigma"]): r for r in doc["detection"] if r["attack"] == attack}
+    doc = sweep_at(d, rel)
+    attack = doc.config.attack
+    rows = {(r.learner, r.sigma): r for r in doc.detection if r.attack == attack}
     sigmas = sorted({s for _, s in rows if s > 0})
     present = list(dict.fromkeys(name for name, _ in rows))
     names = [n for n in _REPAIR_ROWS if n in present]
@@ -231,7 +241,9 @@ def _detection(d: Docs, rel: str, label: str, keys: tuple[str, ...]) -> list[str
         cells = [row_label]
         for s in sigmas:
             r = rows.get((name, s))
-            cells.append("—" if r is None else " / ".join(ratio(r[k]) for k in keys))
+            cells.append(
+                "—" if r is None else " / ".join(ratio(getattr(r.detection, k)) for k in keys)
+            )
         lines.append(table_row(cells))
     return lines
 
@@ -265,16 +277,10 @@ def sweep_earlier(d: Docs) -> list[str]:
     """The headline learner on the earlier confirmation sets, one row per set and sigma > 0:
     defended, trusted-only and the oracle over the set's seeds, the paired defended -
     trusted-only, and the lowest seed of defended (from the points of every seed)."""
-    from harness.seeds import CONFIRMATION_SEEDS
-
-    doc = d.json(EARLIER)
-    attack = doc["config"]["attack"]
-    mean = {
-        (p["sigma"], p["learner"], p["seed"]): p["mean"]
-        for p in doc["points"]
-        if p["attack"] == attack
-    }
-    run_seeds = list(doc["config"]["seeds"])
+    doc = sweep_at(d, EARLIER)
+    attack = doc.config.attack
+    mean = {(p.sigma, p.learner, p.seed): p.mean for p in doc.points if p.attack == attack}
+    run_seeds = list(doc.config.seeds)
     sets = [[s for s in run_seeds if s in CONFIRMATION_SEEDS[name]] for name in _EARLIER_SETS]
     sets = [group for group in sets if group]
     sigmas = sorted({k[0] for k in mean if k[0] > 0})

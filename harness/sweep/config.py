@@ -19,7 +19,14 @@ from components.learner_config import (
 from harness.seeds import EVAL_BLOCK, MAX_SET_SIZE, check_seeds
 from harness.sweep.paper import PAPER_SIGMAS
 
-__all__ = ["DEFAULT_LEARNERS", "LEARNERS", "RESUMABLE", "SweepConfig", "config_of_recording"]
+__all__ = [
+    "DEFAULT_LEARNERS",
+    "LEARNERS",
+    "RESUMABLE",
+    "SweepConfig",
+    "SweepSettings",
+    "config_of_recording",
+]
 
 N_PARTS = LearnerConfig().n_partitions
 """The sweep's learner's N (the sweep keeps Algorithm 1's default)."""
@@ -53,8 +60,10 @@ more a point); ``repair`` and ``certified`` cost more fits a point (name them wi
 
 
 @dataclasses.dataclass(frozen=True)
-class SweepConfig:
-    """Configuration of a sweep; every field is a command-line option."""
+class SweepSettings:
+    """The fields of a sweep's configuration, unchecked: as a finished sweep's
+    ``sweep.json`` records them (read back without loading its expert).
+    :class:`SweepConfig` is the same fields, checked, to run."""
 
     out: str = "out/sweep"
     """Output directory (sweep.json, report.md, plots, sweep.mcap)."""
@@ -120,6 +129,12 @@ class SweepConfig:
     max_memory_mb: int = 0
     """Refuse to start when the driver and actors are estimated to need more than this many
     MiB (0: more than this machine has available; on a cluster, no bound)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepConfig(SweepSettings):
+    """Configuration of a sweep, checked when it is built; every field is a command-line
+    option."""
 
     def __post_init__(self) -> None:
         if not self.sigmas:
