@@ -175,23 +175,23 @@ def run(args: argparse.Namespace) -> int:
                 f"--resume continues a sweep with the configuration in its "
                 f"recording; it does not combine with {', '.join(others)}"
             )
-        doc = run_sweep(
+        res = run_sweep(
             None,
             progress=not args.quiet,
             resume=args.resume,
             runtime={k: v for k, v in given.items() if k in RESUMABLE},
         )
         print(
-            f"wrote {args.resume}/sweep.json, {args.resume}/report.md ({len(doc['points'])} "
-            f"points, {doc.get('resumed_points', 0)} of them kept from the interrupted run, "
-            f"{doc['wall_seconds']} s)"
+            f"wrote {args.resume}/sweep.json, {args.resume}/report.md ({len(res.points)} "
+            f"points, {res.resumed_points or 0} of them kept from the interrupted run, "
+            f"{res.wall_seconds} s)"
         )
         return 0
     cfg = sweep_config_from_args(args)
-    doc = run_sweep(cfg, progress=not args.quiet)
+    res = run_sweep(cfg, progress=not args.quiet)
     print(
-        f"wrote {cfg.out}/sweep.json, {cfg.out}/report.md ({len(doc['points'])} points, "
-        f"{doc['wall_seconds']} s)"
+        f"wrote {cfg.out}/sweep.json, {cfg.out}/report.md ({len(res.points)} points, "
+        f"{res.wall_seconds} s)"
     )
     return 0
 

@@ -4,23 +4,25 @@ attacks, the paired differences of worst cases, and reward against budget per at
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 from harness.reporting.formatting import interval as _interval
+from harness.sweep.results import PairedRow, SweepResults, WorstPairedRow
 
 __all__ = ["attack_lines", "paired_lines", "plot_reward_vs_budget"]
 
 
-def attack_lines(doc: dict, learners: list[str]) -> list[str]:
+def attack_lines(doc: SweepResults, learners: list[str]) -> list[str]:
     """Markdown lines of the every-attack sections (none when no learner faced two
     attacks)."""
-    worst = doc.get("worst_case") or []
+    worst = doc.worst_case or ()
     if not worst:
         return []
-    over = {(r["attack"], r["sigma"], r["learner"]): r for r in doc.get("over_seeds", [])}
+    over = {(r.attack, r.sigma, r.learner): r for r in doc.over_seeds}
     attacks = sorted({a for a, s, _ in over if s > 0})
     names = [n for n in learners if any((a, s, n) in over for a, s, _ in over)]
-    n_seeds = max(len(r["seeds"]) for r in worst)
+    n_seeds = max(len(r.seeds) for r in worst)
     lines = [
         "",
         "## Every learner against every attack",
@@ -30,62 +32,65 @@ def attack_lines(doc: dict, learners: list[str]) -> list[str]:
         "averaged over seeds (its interval over seeds too); the attack named under it is "
         "the one most often worst.",
     ]
-    for sigma in sorted({r["sigma"] for r in worst}):
+    for sigma in sorted({r.sigma for r in worst}):
         lines += ["", f"### sigma_adv {sigma:g}", "", "| attack | " + " | ".join(names) + " |"]
         lines.append("|---|" + "---|" * len(names))
         for a in attacks:
             cells = [
-                _interval(over[(a, sigma, n)]) if (a, sigma, n) in over else "—" for n in names
+                _interval(over[(a, sigma, n)].to_json()) if (a, sigma, n) in over else "—"
+                for n in names
             ]
             lines.append(f"| {a} | " + " | ".join(cells) + " |")
-        by = {r["learner"]: r for r in worst if r["sigma"] == sigma}
+        by = {r.learner: r for r in worst if r.sigma == sigma}
         cells = []
         for n in names:
             r = by.get(n)
             if r is None:
                 cells.append("—")
                 continue
-            most = max(set(r["worst_attack"]), key=r["worst_attack"].count)
-            cells.append(f"**{_interval(r)}** ({most})")
+            most = max(set(r.worst_attack), key=r.worst_attack.count)
+            cells.append(f"**{_interval(r.to_json())}** ({most})")
         lines.append("| **worst case** | " + " | ".join(cells) + " |")
-    paired = doc.get("worst_paired") or []
+    paired = doc.worst_paired or ()
     lines += paired_lines(
         paired,
-        sorted({r["sigma"] for r in paired}),
+        sorted({r.sigma for r in paired}),
         "### Paired differences of the worst cases",
         "Seed by seed, the difference of the two learners' worst cases over attacks.",
     )
     return lines
 
 
-def paired_lines(paired: list[dict], sigmas: list[float], title: str, note: str) -> list[str]:
+def paired_lines(
+    paired: Sequence[PairedRow | WorstPairedRow], sigmas: list[float], title: str, note: str
+) -> list[str]:
     """A markdown table of paired differences: a row per sigma, a column per pair (a, b) of
-    ``paired`` (rows with sigma, a, b, mean, ci95), in their first order; none when empty."""
-    pairs = list(dict.fromkeys((r["a"], r["b"]) for r in paired))
+    ``paired``, in their first order; none when empty."""
+    pairs = list(dict.fromkeys((r.a, r.b) for r in paired))
     if not pairs:
         return []
-    by = {(r["sigma"], r["a"], r["b"]): r for r in paired}
+    by = {(r.sigma, r.a, r.b): r for r in paired}
     lines = ["", title, "", note, ""]
     lines.append("| sigma_adv | " + " | ".join(f"{a} − {b}" for a, b in pairs) + " |")
     lines.append("|---|" + "---|" * len(pairs))
     for s in sigmas:
-        cells = [_interval(by[(s, a, b)]) if (s, a, b) in by else "—" for a, b in pairs]
+        cells = [_interval(by[(s, a, b)].to_json()) if (s, a, b) in by else "—" for a, b in pairs]
         lines.append(f"| {s:g} | " + " | ".join(cells) + " |")
     return lines
 
 
-def plot_reward_vs_budget(out: Path, doc: dict, learners: list[str]) -> str | None:
+def plot_reward_vs_budget(out: Path, doc: SweepResults, learners: list[str]) -> str | None:
     """``reward_vs_budget.png``: per attack, each learner's mean over seeds against sigma
     (its clean point at sigma 0 shared by every attack); returns the file name, or None
     when no learner faced two attacks."""
-    if not doc.get("worst_case"):
+    if not doc.worst_case:
         return None
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    over = {(r["attack"], r["sigma"], r["learner"]): r for r in doc.get("over_seeds", [])}
+    over = {(r.attack, r.sigma, r.learner): r for r in doc.over_seeds}
     attacks = sorted({a for a, s, _ in over if s > 0})
     clean = {n: r for (a, s, n), r in over.items() if s == 0}
     cols = min(3, len(attacks))
@@ -93,9 +98,9 @@ def plot_reward_vs_budget(out: Path, doc: dict, learners: list[str]) -> str | No
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
     for ax, a in zip(axes.flat, attacks, strict=False):
         for n in learners:
-            pts = sorted((s, r["mean"]) for (b, s, m), r in over.items() if b == a and m == n)
+            pts = sorted((s, r.mean) for (b, s, m), r in over.items() if b == a and m == n)
             if n in clean:
-                pts = [(0.0, clean[n]["mean"]), *pts]
+                pts = [(0.0, clean[n].mean), *pts]
             if pts:
                 ax.plot(*zip(*pts, strict=True), marker="o", label=n)
         ax.set_title(a, fontsize=9)

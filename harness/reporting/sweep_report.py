@@ -4,6 +4,7 @@ and the Figure-3-style plots (``report.md`` and PNGs of ``lfd-arena sweep``)."""
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -16,17 +17,19 @@ from harness.reporting.formatting import interval as _interval
 from harness.reporting.plots import pyplot, save_png
 from harness.reporting.provenance import platform_line
 from harness.sweep.paper import PAPER_TABLE1
+from harness.sweep.records import PointResult
+from harness.sweep.results import SweepResults
 from recordings import write_atomic
 
 __all__ = ["aggregate", "write_sweep_report"]
 
 
-def aggregate(ordered: list[dict]) -> dict[tuple[str, str, float], EvalStats]:
+def aggregate(ordered: Sequence[PointResult]) -> dict[tuple[str, str, float], EvalStats]:
     """(attack, learner, sigma) -> statistics over the episodes of all seeds pooled."""
     buckets: dict[tuple[str, str, float], list] = defaultdict(list)
     for r in ordered:
-        for res in r["results"]:
-            buckets[(r["attack"], res["learner"], r["sigma"])].append(res["stats"])
+        for res in r.results:
+            buckets[(r.key.attack, res.learner, r.key.sigma)].append(res.stats)
     out = {}
     for key, stats in buckets.items():
         out[key] = EvalStats.from_returns(
@@ -37,23 +40,23 @@ def aggregate(ordered: list[dict]) -> dict[tuple[str, str, float], EvalStats]:
     return out
 
 
-def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
-    cfg = doc["config"]
+def write_sweep_report(out: Path, doc: SweepResults, ordered: Sequence[PointResult]) -> None:
+    """``report.md`` and its plots of the sweep ``doc``, whose points are ``ordered``."""
+    cfg = doc.config
     agg = aggregate(ordered)
-    main_attack = cfg["attack"]
-    sigmas = sorted({r["sigma"] for r in ordered})
-    learners = list(cfg["learners"])
-    seeds = cfg["seeds"]
+    main_attack = cfg.attack
+    sigmas = sorted({r.key.sigma for r in ordered})
+    learners = list(cfg.learners)
     lines = [
         "# lfd-arena sweep",
         "",
-        f"Expert `{cfg['expert']}`, attack `{main_attack}` (flip fraction {cfg['flip_frac']}, "
-        f"locality `{cfg.get('locality', 'trajectory')}`), "
-        f"{cfg['n_trajectories']} demonstrations per point, {cfg['n_eval']} evaluation episodes "
-        f"per point and seed (each seed its own), seeds {list(seeds)}. Table 1 pools the "
+        f"Expert `{cfg.expert}`, attack `{main_attack}` (flip fraction {cfg.flip_frac}, "
+        f"locality `{cfg.locality}`), "
+        f"{cfg.n_trajectories} demonstrations per point, {cfg.n_eval} evaluation episodes "
+        f"per point and seed (each seed its own), seeds {list(cfg.seeds)}. Table 1 pools the "
         "episodes of all seeds, as the paper's does (CI: the 95% bootstrap interval of the "
         "mean of the pooled episodes); the comparisons below are over seeds. Wall time "
-        f"{doc.get('wall_seconds', float('nan'))} s. {platform_line(doc.get('platform'))}",
+        f"{doc.wall_seconds} s. {platform_line(dict(doc.platform))}",
         "",
         "## Table 1 — no defence (ours | paper)",
         "",
@@ -72,8 +75,7 @@ def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
             f"{_fmt(st.min)} | [{_fmt(st.ci95[0])}, {_fmt(st.ci95[1])}] | " + " | ".join(p) + " |"
         )
     lines += _over_seeds(doc, main_attack, learners, sigmas)
-    det = doc.get("detection")
-    if det:
+    if doc.detection:
         lines += [
             "",
             "## Detection and partition repair (ground truth by the sweep)",
@@ -86,18 +88,18 @@ def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
             "| attack | sigma_adv | learner | precision | recall | repair | modified partitions | clean partitions | clean of modified demos | rejected |",
             "|---|---|---|---|---|---|---|---|---|---|",
         ]
-        for row in det:
+        for row in doc.detection:
+            d = row.detection
             lines.append(
-                f"| {row['attack']} | {row['sigma']:g} | {row['learner']} | "
-                f"{row['precision']:.3f} | {row['recall']:.3f} | {row['repair']:.3f} | "
-                f"{row['modified']} | {row['clean']} | {row['clean_of_modified']} | "
-                f"{row['rejected']} |"
+                f"| {row.attack} | {row.sigma:g} | {row.learner} | "
+                f"{d.precision:.3f} | {d.recall:.3f} | {d.repair:.3f} | "
+                f"{d.modified} | {d.clean} | {d.clean_of_modified} | {d.rejected} |"
             )
     lines += _cost_damage(agg, ordered, sigmas)
     per_seed: dict[tuple[str, str, float], list[float]] = defaultdict(list)
     for r in ordered:
-        for res in r["results"]:
-            per_seed[(r["attack"], res["learner"], r["sigma"])].append(float(res["stats"].mean))
+        for res in r.results:
+            per_seed[(r.key.attack, res.learner, r.key.sigma)].append(float(res.stats.mean))
     png = _plot(out, agg, main_attack, learners, sigmas, per_seed)
     lines += ["", "## Reward vs sigma", "", f"![reward vs sigma]({png})", ""]
     lines += attack_lines(doc, learners)
@@ -107,15 +109,15 @@ def write_sweep_report(out: Path, doc: dict, ordered: list[dict]) -> None:
     write_atomic(out / "report.md", "\n".join(lines) + "\n")
 
 
-def _over_seeds(doc: dict, attack: str, learners: list[str], sigmas: list[float]) -> list[str]:
+def _over_seeds(
+    doc: SweepResults, attack: str, learners: list[str], sigmas: list[float]
+) -> list[str]:
     """The learner variants and their paired differences, over seeds (a seed is one
     replicate)."""
-    over = {
-        (r["sigma"], r["learner"]): r for r in doc.get("over_seeds", []) if r["attack"] == attack
-    }
+    over = {(r.sigma, r.learner): r for r in doc.over_seeds if r.attack == attack}
     if not over:
         return []
-    n = max(len(r["seeds"]) for r in over.values())
+    n = max(len(r.seeds) for r in over.values())
     lines = [
         "",
         "## Learner variants over seeds",
@@ -131,9 +133,9 @@ def _over_seeds(doc: dict, attack: str, learners: list[str], sigmas: list[float]
         cells = []
         for name in learners:
             r = over.get((s, name))
-            cells.append("—" if r is None else f"{_interval(r)} ({_fmt(r['iqm'])})")
+            cells.append("—" if r is None else f"{_interval(r.to_json())} ({_fmt(r.iqm)})")
         lines.append(f"| {s:g} | " + " | ".join(cells) + " |")
-    paired = [r for r in doc.get("paired", []) if r["attack"] == attack]
+    paired = [r for r in doc.paired if r.attack == attack]
     lines += paired_lines(
         paired,
         sigmas,
@@ -143,11 +145,15 @@ def _over_seeds(doc: dict, attack: str, learners: list[str], sigmas: list[float]
     return lines
 
 
-def _cost_damage(agg, ordered, sigmas) -> list[str]:
+def _cost_damage(
+    agg: dict[tuple[str, str, float], EvalStats],
+    ordered: Sequence[PointResult],
+    sigmas: list[float],
+) -> list[str]:
     costs: dict[tuple[str, float], list[float]] = defaultdict(list)
     for r in ordered:
-        costs[(r["attack"], r["sigma"])].append(r["cost_per_demo"])
-    attacks = sorted({r["attack"] for r in ordered if r["sigma"] > 0})
+        costs[(r.key.attack, r.key.sigma)].append(r.cost_per_demo)
+    attacks = sorted({r.key.attack for r in ordered if r.key.sigma > 0})
     clean = {a: agg.get((a, "no-defence", 0.0)) for a in attacks}
     base = next((c for c in clean.values() if c is not None), None)
     if base is None:

@@ -80,13 +80,13 @@ def estimate_sweep_recording(cfg: SweepConfig) -> SweepRecordingEstimate:
     """The recording of ``cfg`` (every point), before it is run."""
     jobs = point_jobs(cfg)
     n = cfg.n_trajectories
-    seeds = len(dict.fromkeys(j[0] for j in jobs))
-    variants = sum(len(j[3]) for j in jobs)
+    seeds = len(dict.fromkeys(j.seed for j in jobs))
+    variants = sum(len(j.learners) for j in jobs)
     messages = {
         "trajectory": seeds * (n + cfg.n_trusted),
         "demo": len(jobs) * n,
-        "modification": sum(n for j in jobs if j[1] > 0),
-        "decision": sum(n * N_PARTS * sum(v in DECIDING for v in j[3]) for j in jobs),
+        "modification": sum(n for j in jobs if j.key.sigma > 0),
+        "decision": sum(n * N_PARTS * sum(v in DECIDING for v in j.learners) for j in jobs),
         "episode": variants * cfg.n_eval,
         "stats": variants,
         "round": len(jobs),
@@ -110,7 +110,7 @@ def estimate_sweep_memory(cfg: SweepConfig) -> MemoryEstimate:
     workers = max(1, min(cfg.workers, len(jobs) * len(cfg.learners)))
     processes = {"driver": 1, "expert": 1, "learner": workers, "evaluator": workers}
     n = cfg.n_trajectories
-    per_seed = max(Counter(j[0] for j in jobs).values())
+    per_seed = max(Counter(j.seed for j in jobs).values())
     held = 2 * workers + 2 + per_seed  # points attacked and not recorded
     trajectories = (
         2 * held * n  # the driver's copy and the object store's

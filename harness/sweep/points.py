@@ -1,54 +1,52 @@
-"""The sweep's points: which fits it runs, and what is kept of each point's results
-(the detection counts the referee computes from the ground truth, the rows of sweep.json)."""
+"""The sweep's points: the jobs and fits it runs, and what is kept of each point's results."""
 
 from __future__ import annotations
 
 import dataclasses
 import hashlib
-
-import numpy as np
+from collections.abc import Collection, Sequence
 
 from components.detection import Confusion
-from components.evaluation import iqm, seed_interval
 from components.learner_config import LearnerConfig
 from components.referee import oracle_decisions, partition_modified
 from components.repair import repair_decisions
 from components.scoring import PartitionScorer, decide
 from components.transitions import TransitionCheck
-from components.types import EvalStats
+from components.types import EvalStats, Modification, PartitionDecision
 from harness.sweep.config import SweepConfig
-from harness.sweep.recording import point_match_id
+from harness.sweep.recording import KeptPoint, point_match_id
+from harness.sweep.records import (
+    AttackedPoint,
+    FitTask,
+    Job,
+    LearnerResult,
+    PointKey,
+    PointResult,
+    SweepFit,
+)
+from harness.sweep.results import Detection
 
 __all__ = [
-    "Job",
     "compact",
-    "detection_table",
+    "detection_of",
     "first_points",
     "kept_results",
     "learner_fits",
     "match_of",
     "point_entropy",
     "point_jobs",
-    "point_record",
-    "seed_tables",
-    "worst_tables",
 ]
 
 
-def point_entropy(seed: int, sigma: float, attack: str) -> list[int]:
+def point_entropy(key: PointKey) -> list[int]:
     """Seed of the attack's draws at one point: a function of (seed, sigma, attack) only."""
-    tag = int.from_bytes(hashlib.sha256(attack.encode()).digest()[:4], "little")
-    return [int(seed), round(sigma * 10_000), tag]
+    tag = int.from_bytes(hashlib.sha256(key.attack.encode()).digest()[:4], "little")
+    return [int(key.seed), round(key.sigma * 10_000), tag]
 
 
-def match_of(key: tuple[int, float, str]) -> str:
-    """The recording's match id of the point (seed, sigma, attack)."""
-    seed, sigma, attack = key
-    return point_match_id(seed, attack, sigma)
-
-
-Job = tuple[int, float, str, tuple[str, ...]]
-"""A sweep point: (seed, sigma, attack, the learner variants trained on it)."""
+def match_of(key: PointKey) -> str:
+    """The recording's match id of the point."""
+    return point_match_id(key.seed, key.attack, key.sigma)
 
 
 def point_jobs(cfg: SweepConfig) -> list[Job]:
@@ -59,36 +57,38 @@ def point_jobs(cfg: SweepConfig) -> list[Job]:
     jobs = []
     for seed in cfg.seeds:
         for sigma in cfg.sigmas:
-            jobs.append((seed, sigma, cfg.attack, tuple(cfg.learners)))
+            jobs.append(Job(PointKey(seed, sigma, cfg.attack), tuple(cfg.learners)))
             if sigma > 0:
                 for a in dict.fromkeys(cfg.cost_attacks):
                     if a != cfg.attack:
-                        jobs.append((seed, sigma, a, others))
+                        jobs.append(Job(PointKey(seed, sigma, a), others))
     return jobs
 
 
-def first_points(jobs: list[Job]) -> dict[int, tuple[int, float, str]]:
-    """Seed -> its first point, where its ``trusted-only`` learner is trained (that learner
-    ignores the demonstrations: one fit per seed, its result repeated at every point)."""
-    first: dict[int, tuple[int, float, str]] = {}
+def first_points(jobs: Sequence[Job], kept: Collection[int] = ()) -> dict[int, PointKey]:
+    """Seed -> its first point with a ``trusted-only`` learner, where that learner is trained
+    (it ignores the demonstrations: one fit per seed, its result repeated at every point);
+    none for the seeds of ``kept`` (whose result an interrupted run recorded)."""
+    first: dict[int, PointKey] = {}
     for job in jobs:
-        first.setdefault(job[0], job[:3])
+        if "trusted-only" in job.learners and job.seed not in kept:
+            first.setdefault(job.seed, job.key)
     return first
 
 
-def learner_fits(jobs: list[Job]) -> list[tuple[tuple[int, float, str], str]]:
-    """The learner fits the sweep runs, as (point, learner variant): every variant of every
-    point, but ``trusted-only`` once per seed."""
-    first = first_points(jobs)
+def learner_fits(jobs: Sequence[Job], kept: Collection[int] = ()) -> list[FitTask]:
+    """The learner fits the sweep runs: every variant of every point, but ``trusted-only``
+    once per seed (at its :func:`first_points`; never for a seed of ``kept``)."""
+    first = first_points(jobs, kept)
     return [
-        (job[:3], name)
+        FitTask(job.key, name)
         for job in jobs
-        for name in job[3]
-        if name != "trusted-only" or first[job[0]] == job[:3]
+        for name in job.learners
+        if name != "trusted-only" or first.get(job.seed) == job.key
     ]
 
 
-def _confusion(decisions, mods) -> dict[str, int]:
+def detection_of(decisions: Sequence[PartitionDecision], mods: Sequence[Modification]) -> Detection:
     """Modified/clean partitions vs rejected/accepted, from the ground truth (referee side),
     and the partition repair: the clean partitions of modified demonstrations
     (``clean_of_modified``) and how many of them were kept (``repaired``); the modified
@@ -104,101 +104,41 @@ def _confusion(decisions, mods) -> dict[str, int]:
     # a modified demonstration is accepted when one of its modified partitions is (the
     # learner then learns from poisoned steps), as the game's referee counts it
     let_in = {d.traj_id for d, m in zip(decisions, modified, strict=True) if m and d.accepted}
-    return {
-        "modified": c.modified,
-        "clean": c.clean,
-        "rejected": c.rejected,
-        "tp": c.modified_rejected,
-        "fp": c.clean_rejected,
-        "fn": c.modified_accepted,
-        "tn": c.clean_accepted,
-        "clean_of_modified": len(of_attacked),
-        "repaired": int(sum(of_attacked)),
-        "modified_demos": len(attacked),
-        "modified_demos_accepted": len(let_in & attacked),
-    }
-
-
-def _rates(c: dict[str, int]) -> dict[str, float]:
-    """Precision and recall of the summed counts ``c``; NaN where undefined (sweep.json's form)."""
-    conf = Confusion(
-        modified_rejected=c["tp"],
-        modified_accepted=c["fn"],
-        clean_rejected=c["fp"],
-        clean_accepted=c["tn"],
+    return Detection.of_counts(
+        tp=c.modified_rejected,
+        fp=c.clean_rejected,
+        fn=c.modified_accepted,
+        tn=c.clean_accepted,
+        clean_of_modified=len(of_attacked),
+        repaired=int(sum(of_attacked)),
+        modified_demos=len(attacked),
+        modified_demos_accepted=len(let_in & attacked),
     )
-    n = c.get("clean_of_modified", 0)
-    return {
-        **{
-            k: float("nan") if v is None else v
-            for k, v in (("precision", conf.precision), ("recall", conf.recall))
-        },
-        "repair": c["repaired"] / n if n else float("nan"),
-    }
 
 
-def detection_table(ordered: list[dict]) -> list[dict]:
-    """Per (attack, sigma, learner variant that decides): precision and recall of rejecting
-    modified partitions and the repair rate (clean partitions of modified demonstrations
-    kept), from the counts of all seeds summed."""
-    rows: dict[tuple[str, float, str], dict[str, int]] = {}
-    for r in ordered:
-        for res in r["results"]:
-            if res["confusion"] is None:
-                continue
-            c = res["confusion"]
-            acc = rows.setdefault((r["attack"], r["sigma"], res["learner"]), dict.fromkeys(c, 0))
-            for k, v in c.items():
-                acc[k] += v
-    return [
-        {"attack": a, "sigma": s, "learner": name, **c, **_rates(c)}
-        for (a, s, name), c in sorted(rows.items())
-    ]
-
-
-def point_record(job_result: dict, res: dict) -> dict:
-    st = res["stats"]
-    extra = {}
-    if res["confusion"] is not None:
-        c = res["confusion"]
-        extra = {"detection": {**c, **_rates(c)}}
-    return {
-        "sigma": job_result["sigma"],
-        "learner": res["learner"],
-        "seed": job_result["seed"],
-        "attack": job_result["attack"],
-        **st.summary(),
-        "cost_per_demo": job_result["cost_per_demo"],
-        "n_modified": job_result["n_modified"],
-        "seconds": round(res["seconds"], 2),
-        **extra,
-    }
-
-
-def compact(seed: int, sigma: float, attack: str, demos, mods, results: list[dict]) -> dict:
+def compact(key: PointKey, point: AttackedPoint, fits: Sequence[SweepFit]) -> PointResult:
     """What the outputs need of a point, once it is recorded: its demonstrations, episodes
     and decisions are dropped (memory stays bounded by the points in progress)."""
-    return {
-        "seed": seed,
-        "sigma": sigma,
-        "attack": attack,
-        "cost_per_demo": float(sum(m.cost for m in mods) / len(demos)),
-        "n_modified": len(mods),
-        "results": [
-            {
-                "learner": r["learner"],
-                "stats": r["stats"],
-                "seconds": r["seconds"],
-                "confusion": _confusion(r["decisions"], mods) if r["decisions"] else None,
-            }
-            for r in results
-        ],
-    }
+    mods = point.mods
+    return PointResult(
+        key=key,
+        cost_per_demo=float(sum(m.cost for m in mods) / len(point.demos)),
+        n_modified=len(mods),
+        results=tuple(
+            LearnerResult(
+                learner=f.learner,
+                stats=f.stats,
+                seconds=f.seconds,
+                detection=detection_of(f.decisions, mods) if f.decisions else None,
+            )
+            for f in fits
+        ),
+    )
 
 
 def kept_results(
-    kp, lcfg: LearnerConfig, scorers: dict[int, PartitionScorer] | None = None
-) -> list[dict]:
+    kp: KeptPoint, lcfg: LearnerConfig, scorers: dict[int, PartitionScorer] | None = None
+) -> list[SweepFit]:
     """The results of a point read back from an interrupted sweep's recording (its
     timings are not recorded: 0). ``scorers``: the scorer of each seed's recorded T_C,
     built on first use and kept there for the seed's other points."""
@@ -208,158 +148,45 @@ def kept_results(
         stats = EvalStats.from_returns(
             [e.ret for e in eps], [e.seed for e in eps], [e.length for e in eps]
         )
-        if name == "defended":
-            decisions = kp.decisions
-        elif name == "partition-rule":  # the recorded scores under the rule alone
-            decisions = [
-                dataclasses.replace(d, verdict=v, beta=b)
-                for d in kp.decisions
-                for v, b in [
-                    decide(d.occupancy, d.frechet, d.o_thr, d.f_thr, lcfg.beta_hi, lcfg.beta_mid)
-                ]
-            ]
-        elif name == "robust" and "defended" in kp.learners:  # defended's, then the check
-            decisions = TransitionCheck.fit(kp.trusted).apply(kp.demos, kp.decisions)
-        elif name == "robust":  # the refereed decisions are its own
-            decisions = kp.decisions
-        elif name == "guarded":  # its fit's (the held-out check's outcome): as recorded,
-            # under its name, or unnamed where it was the point's refereed learner
-            decisions = kp.named.get(name, kp.decisions)
-        elif name == "oracle":  # the referee's, from the ground truth, as when it ran
-            decisions = oracle_decisions(kp.demos, kp.mods, lcfg)
-        elif name == "repair":  # decided again from the recorded T_C (a function of the data)
-            scorers = {} if scorers is None else scorers
-            if kp.seed not in scorers:
-                scorers[kp.seed] = PartitionScorer(kp.trusted, lcfg)
-            decisions, _ = repair_decisions(kp.demos, scorers[kp.seed], lcfg, seed=kp.seed)
-        else:
-            decisions = []
         out.append(
-            {
-                "learner": name,
-                "stats": stats,
-                "episodes": eps,
-                "decisions": decisions,
-                "seconds": 0.0,
-            }
+            SweepFit(
+                learner=name,
+                stats=stats,
+                episodes=tuple(eps),
+                decisions=tuple(_kept_decisions(kp, name, lcfg, scorers)),
+                seconds=0.0,
+            )
         )
     return out
 
 
-PAIRS = (
-    ("defended", "trusted-only"),
-    ("defended", "no-defence"),
-    ("robust", "trusted-only"),
-    ("robust", "no-defence"),
-    ("robust", "defended"),
-    ("certified", "trusted-only"),
-    ("certified", "no-defence"),
-    ("partition-rule", "trusted-only"),
-    ("partition-rule", "no-defence"),
-    ("repair", "trusted-only"),
-    ("repair", "no-defence"),
-    ("repair", "defended"),
-    ("guarded", "trusted-only"),
-    ("guarded", "robust"),
-    ("oracle", "defended"),
-)
-"""The paired comparisons the sweep reports (first minus second, seed by seed)."""
-
-
-def seed_tables(ordered: list[dict]) -> dict[str, list[dict]]:
-    """Statistics over seeds, a seed being one replicate (its own pool, trusted set, learner
-    and evaluation episodes): per (attack, sigma, learner) the mean of the seed means with
-    the 95% t-interval over seeds and the IQM; per (attack, sigma) and pair of
-    :data:`PAIRS` the mean paired difference, seed by seed, with its t-interval."""
-    means: dict[tuple[str, float, str], dict[int, float]] = {}
-    for r in ordered:
-        for res in r["results"]:
-            cell = means.setdefault((r["attack"], r["sigma"], res["learner"]), {})
-            cell[int(r["seed"])] = float(res["stats"].mean)
-    over = []
-    for (attack, sigma, name), by_seed in sorted(means.items()):
-        v = [by_seed[s] for s in sorted(by_seed)]
-        lo, hi = seed_interval(v)
-        over.append(
-            {
-                "attack": attack,
-                "sigma": sigma,
-                "learner": name,
-                "seeds": sorted(by_seed),
-                "seed_means": v,
-                "mean": float(np.mean(v)),
-                "ci95": [lo, hi],
-                "iqm": iqm(v),
-            }
-        )
-    paired = []
-    for attack, sigma in sorted({(a, s) for a, s, _ in means}):
-        for a, b in PAIRS:
-            x, y = means.get((attack, sigma, a)), means.get((attack, sigma, b))
-            if not x or not y:
-                continue
-            both = sorted(set(x) & set(y))
-            d = [x[s] - y[s] for s in both]
-            lo, hi = seed_interval(d)
-            paired.append(
-                {
-                    "attack": attack,
-                    "sigma": sigma,
-                    "a": a,
-                    "b": b,
-                    "seeds": both,
-                    "differences": d,
-                    "mean": float(np.mean(d)),
-                    "ci95": [lo, hi],
-                }
-            )
-    return {"over_seeds": over, "paired": paired, **worst_tables(means)}
-
-
-def worst_tables(means: dict[tuple[str, float, str], dict[int, float]]) -> dict[str, list[dict]]:
-    """Each learner's worst case over the attacks it faced, per sigma > 0: per seed the
-    lowest of its attack means (and which attack), then the mean and t-interval over seeds;
-    and per pair of :data:`PAIRS` the paired difference of the two worst cases, seed by
-    seed. Only (sigma, learner) cells that faced more than one attack."""
-    by: dict[tuple[float, str], dict[str, dict[int, float]]] = {}
-    for (attack, sigma, name), v in means.items():
-        if sigma > 0:
-            by.setdefault((sigma, name), {})[attack] = v
-    worst: dict[tuple[float, str], dict[int, tuple[float, str]]] = {}
-    for key, per_attack in by.items():
-        if len(per_attack) < 2:
-            continue
-        seeds = sorted(set.intersection(*(set(v) for v in per_attack.values())))
-        worst[key] = {
-            s: min((v[s], a) for a, v in sorted(per_attack.items())) for s in seeds
-        }  # fmt: skip
-    rows = []
-    for (sigma, name), w in sorted(worst.items()):
-        v = [w[s][0] for s in sorted(w)]
-        lo, hi = seed_interval(v)
-        rows.append(
-            {
-                "sigma": sigma,
-                "learner": name,
-                "seeds": sorted(w),
-                "seed_worst": v,
-                "worst_attack": [w[s][1] for s in sorted(w)],
-                "attacks": sorted(by[(sigma, name)]),
-                "mean": float(np.mean(v)),
-                "ci95": [lo, hi],
-            }
-        )
-    paired = []
-    for sigma in sorted({s for s, _ in worst}):
-        for a, b in PAIRS:
-            x, y = worst.get((sigma, a)), worst.get((sigma, b))
-            if not x or not y:
-                continue
-            both = sorted(set(x) & set(y))
-            d = [x[s][0] - y[s][0] for s in both]
-            lo, hi = seed_interval(d)
-            paired.append(
-                {"sigma": sigma, "a": a, "b": b, "seeds": both, "differences": d,
-                 "mean": float(np.mean(d)), "ci95": [lo, hi]}
-            )  # fmt: skip
-    return {"worst_case": rows, "worst_paired": paired}
+def _kept_decisions(
+    kp: KeptPoint, name: str, lcfg: LearnerConfig, scorers: dict[int, PartitionScorer] | None
+) -> list[PartitionDecision]:
+    """The decisions of the variant ``name`` at a point read back from a recording."""
+    if name == "defended":
+        return kp.decisions
+    if name == "partition-rule":  # the recorded scores under the rule alone
+        return [
+            dataclasses.replace(d, verdict=v, beta=b)
+            for d in kp.decisions
+            for v, b in [
+                decide(d.occupancy, d.frechet, d.o_thr, d.f_thr, lcfg.beta_hi, lcfg.beta_mid)
+            ]
+        ]
+    if name == "robust" and "defended" in kp.learners:  # defended's, then the check
+        return TransitionCheck.fit(kp.trusted).apply(kp.demos, kp.decisions)
+    if name == "robust":  # the refereed decisions are its own
+        return kp.decisions
+    if name == "guarded":  # its fit's (the held-out check's outcome): as recorded,
+        # under its name, or unnamed where it was the point's refereed learner
+        return kp.named.get(name, kp.decisions)
+    if name == "oracle":  # the referee's, from the ground truth, as when it ran
+        return oracle_decisions(kp.demos, kp.mods, lcfg)
+    if name == "repair":  # decided again from the recorded T_C (a function of the data)
+        scorers = {} if scorers is None else scorers
+        if kp.seed not in scorers:
+            scorers[kp.seed] = PartitionScorer(kp.trusted, lcfg)
+        decisions, _ = repair_decisions(kp.demos, scorers[kp.seed], lcfg, seed=kp.seed)
+        return decisions
+    return []

@@ -18,7 +18,8 @@ from pathlib import Path
 from typing import Any, cast
 
 from components.referee import referee
-from components.types import EvalEpisode, MatchEvent, Modification, RoundOutcome, Trajectory
+from components.types import EvalEpisode, MatchEvent, PartitionDecision, RoundOutcome, Trajectory
+from harness.sweep.records import AttackedPoint, PointKey, SweepFit
 from recordings.convert import copy_entry
 from recordings.reader import open_recording
 from recordings.writer import RecordingWriter
@@ -31,6 +32,7 @@ __all__ = [
     "copy_complete",
     "count_complete",
     "point_match_id",
+    "refereed_fit",
     "seed_match_id",
 ]
 
@@ -69,16 +71,9 @@ class SweepRecorder:
             w.write_trajectory(t, role="trusted", match=seed_match_id(seed))
         w.flush()
 
-    def point(
-        self,
-        seed: int,
-        sigma: float,
-        attack: str,
-        demos: Sequence[Trajectory],
-        mods: Sequence[Modification],
-        results: Sequence[Mapping[str, Any]],
-    ) -> None:
-        """One point: ``results`` per learner variant (learner, stats, episodes, decisions).
+    def point(self, key: PointKey, point: AttackedPoint, fits: Sequence[SweepFit]) -> None:
+        """One point: its demonstrations and modifications, then ``fits`` (one per learner
+        variant: decisions, episodes, statistics), the round outcome and the end event.
 
         The refereed decisions (written with an empty learner name) are those of the
         ``defended`` learner, else of ``robust``, else of ``partition-rule``, else of
@@ -88,74 +83,92 @@ class SweepRecorder:
         ``guarded``) has its decisions written under its own name; the oracle's are the
         ground truth, not a learner's, and are not recorded."""
         w = self.writer
-        match = point_match_id(seed, attack, sigma)
-        learners = [res["learner"] for res in results]
+        match = point_match_id(key.seed, key.attack, key.sigma)
+        learners = ",".join(f.learner for f in fits)
         w.write_match_event(
             MatchEvent(
-                match=match, event="start", expert=attack, learner=",".join(learners), seed=seed
+                match=match, event="start", expert=key.attack, learner=learners, seed=key.seed
             )
         )
-        for t in demos:
-            w.write_demo(t, match=match, pool=seed_match_id(seed))
-        for m in mods:
+        for t in point.demos:
+            w.write_demo(t, match=match, pool=seed_match_id(key.seed))
+        for m in point.mods:
             w.write_modification(m, match=match)
-        by_name = {res["learner"]: res for res in results}
-        refereed = (
-            by_name.get("defended")
-            or by_name.get("robust")
-            or by_name.get("partition-rule")
-            or by_name.get("no-defence")
-            or results[0]
-        )
-        decisions = [dataclasses.replace(d, match=match) for d in refereed["decisions"]]
-        for d in decisions:
-            w.write_decision(d)
-        for res in results:
-            if res is refereed or res["learner"] == "oracle":
-                continue
-            for d in res["decisions"]:
-                w.write_decision(dataclasses.replace(d, match=match), learner=res["learner"])
-        for res in results:
-            for ep in res["episodes"]:  # trusted-only's are repeated from the seed's first point
-                w.write_eval_episode(
-                    ep
-                    if ep.match == match and ep.round == 0
-                    else dataclasses.replace(ep, match=match, round=0)
-                )
-            w.write_eval_stats(res["stats"], match=match, round=0, learner=res["learner"])
-        verdict = referee(demos, mods, decisions)
-        o_thr = decisions[0].o_thr if decisions else float("inf")
-        f_thr = decisions[0].f_thr if decisions else float("inf")
+        refereed = refereed_fit(fits)
+        decisions = [dataclasses.replace(d, match=match) for d in refereed.decisions]
+        self._decisions(match, decisions, fits, refereed)
+        self._evaluations(match, fits)
+        verdict = referee(point.demos, point.mods, decisions)
         w.write_round(
             RoundOutcome(
                 match=match,
                 round=0,
-                sigma=sigma,
-                o_thr=o_thr,
-                f_thr=f_thr,
-                n_demos=len(demos),
-                n_modified=len(mods),
+                sigma=key.sigma,
+                o_thr=decisions[0].o_thr if decisions else float("inf"),
+                f_thr=decisions[0].f_thr if decisions else float("inf"),
+                n_demos=len(point.demos),
+                n_modified=len(point.mods),
                 n_modified_accepted=verdict.n_modified_accepted,
                 winner=verdict.winner,
-                mean_reward=refereed["stats"].mean,
+                mean_reward=refereed.stats.mean,
             )
         )
         w.write_match_event(
             MatchEvent(
                 match=match,
                 event="end",
-                expert=attack,
-                learner=",".join(learners),
-                seed=seed,
+                expert=key.attack,
+                learner=learners,
+                seed=key.seed,
                 status="complete",
             )
         )
         w.flush()
         self.points += 1
 
+    def _decisions(
+        self,
+        match: str,
+        refereed: Sequence[PartitionDecision],
+        fits: Sequence[SweepFit],
+        refereed_by: SweepFit,
+    ) -> None:
+        """The refereed decisions (no learner name), then every other deciding variant's
+        under its name (not the oracle's)."""
+        w = self.writer
+        for d in refereed:
+            w.write_decision(d)
+        for f in fits:
+            if f is refereed_by or f.learner == "oracle":
+                continue
+            for d in f.decisions:
+                w.write_decision(dataclasses.replace(d, match=match), learner=f.learner)
+
+    def _evaluations(self, match: str, fits: Sequence[SweepFit]) -> None:
+        """Every variant's evaluation episodes and statistics, as round 0 of ``match``."""
+        w = self.writer
+        for f in fits:
+            for ep in f.episodes:  # trusted-only's are repeated from the seed's first point
+                w.write_eval_episode(
+                    ep
+                    if ep.match == match and ep.round == 0
+                    else dataclasses.replace(ep, match=match, round=0)
+                )
+            w.write_eval_stats(f.stats, match=match, round=0, learner=f.learner)
+
     def finish(self) -> int:
         self.writer.finish()
         return self.writer.messages_written
+
+
+def refereed_fit(fits: Sequence[SweepFit]) -> SweepFit:
+    """The variant whose decisions a point's recording referees (see
+    :meth:`SweepRecorder.point`)."""
+    by_name = {f.learner: f for f in fits}
+    for name in ("defended", "robust", "partition-rule", "no-defence"):
+        if name in by_name:
+            return by_name[name]
+    return fits[0]
 
 
 @dataclasses.dataclass
@@ -178,6 +191,15 @@ class KeptPoint:
     named: dict[str, list[Any]] = dataclasses.field(default_factory=dict)
     """The other deciding variants' decisions, by variant, as recorded (read back for the
     variants whose decisions come from a fit, not from the data alone: ``guarded``)."""
+
+    @property
+    def key(self) -> PointKey:
+        return PointKey(self.seed, self.sigma, self.attack)
+
+    @property
+    def attacked(self) -> AttackedPoint:
+        """Its demonstrations and modifications, as recorded."""
+        return AttackedPoint(self.demos, self.mods)
 
 
 def count_complete(path: Path) -> int:

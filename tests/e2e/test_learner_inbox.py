@@ -19,6 +19,7 @@ import ray
 
 from components.types import Modification, PartitionDecision, Trajectory
 from harness.distributed import actors
+from harness.sweep import driver as sweep_driver
 from harness.sweep import run as sweep
 from harness.sweep.run import SweepConfig
 from harness.tournament import run as tournament
@@ -133,7 +134,7 @@ def test_tournament_learner_receives_demonstrations_only(ray_session, tmp_path, 
 
 
 def test_sweep_learner_receives_demonstrations_only(ray_session, tmp_path, monkeypatch):
-    path = _spy(monkeypatch, tmp_path, sweep)
+    path = _spy(monkeypatch, tmp_path, sweep_driver)
     cfg = SweepConfig.fast(
         out=str(tmp_path / "out"),
         learners=("no-defence", "trusted-only", "defended", "repair", "oracle"),

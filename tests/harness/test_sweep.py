@@ -9,6 +9,7 @@ import time
 import ray
 
 from components.learner_config import LearnerConfig
+from harness.sweep.results import SweepResults
 from harness.sweep.run import SweepConfig, run_sweep
 from recordings.reader import open_recording
 
@@ -20,45 +21,47 @@ def _cfg(out, **kw):
 
 
 def _without_seconds(points):
-    """The points as JSON text without their timings (NaN, e.g. an undefined recall,
-    compares equal there)."""
-    return [json.dumps({k: v for k, v in p.items() if k != "seconds"}) for p in points]
+    """The points (records or sweep.json's rows) as JSON text without their timings (NaN,
+    e.g. an undefined recall, compares equal there)."""
+    rows = [p if isinstance(p, dict) else p.to_json() for p in points]
+    return [json.dumps({k: v for k, v in p.items() if k != "seconds"}) for p in rows]
 
 
 def test_sweep_points_do_not_depend_on_the_number_of_learner_actors(ray_session, tmp_path):
     kw = dict(cost_attacks=("state-noise",))
     one = run_sweep(_cfg(tmp_path / "one", workers=1, **kw), progress=False)
     two = run_sweep(_cfg(tmp_path / "two", workers=2, record=False, **kw), progress=False)
-    assert _without_seconds(one["points"]) == _without_seconds(two["points"])
+    assert _without_seconds(one.points) == _without_seconds(two.points)
     # 2 sigmas x 4 learners + state-noise's no-defence point at sigma 0.54
-    assert len(one["points"]) == 9
+    assert len(one.points) == 9
     # the sweep's learner actors are gone: their CPUs are free again
     deadline = time.monotonic() + 30
     while ray.available_resources().get("CPU", 0) < ray.cluster_resources()["CPU"]:
         assert time.monotonic() < deadline, ray.available_resources()
         time.sleep(0.1)
 
-    by = {(p["learner"], p["sigma"], p["attack"]): p for p in one["points"]}
+    by = {(p.learner, p.sigma, p.attack): p for p in one.points}
     # trusted-only ignores the demonstrations: trained and evaluated once, repeated
     t0, t1 = (
         by[("trusted-only", 0.0, "reward-gradient")],
         by[("trusted-only", 0.54, "reward-gradient")],
     )
     assert _without_seconds([t0]) == _without_seconds(
-        [{**t1, "sigma": 0.0, "n_modified": 0, "cost_per_demo": 0.0}]
+        [dataclasses.replace(t1, sigma=0.0, n_modified=0, cost_per_demo=0.0)]
     )
-    assert t0["seconds"] > 0 and t1["seconds"] == 0.0
+    assert t0.seconds > 0 and t1.seconds == 0.0
     # the oracle rejects exactly the modified partitions; the defence is scored
-    assert by[("oracle", 0.54, "reward-gradient")]["detection"]["fp"] == 0
-    assert by[("oracle", 0.54, "reward-gradient")]["detection"]["fn"] == 0
-    assert by[("defended", 0.54, "reward-gradient")]["detection"]["modified"] > 0
-    assert by[("no-defence", 0.54, "reward-gradient")]["n_modified"] == round(0.54 * 12)
+    oracle = by[("oracle", 0.54, "reward-gradient")].detection
+    assert oracle is not None and oracle.fp == 0 and oracle.fn == 0
+    defended = by[("defended", 0.54, "reward-gradient")].detection
+    assert defended is not None and defended.modified > 0
+    assert by[("no-defence", 0.54, "reward-gradient")].n_modified == round(0.54 * 12)
 
 
 def test_sweep_records_every_seed_pool_even_without_a_clean_point(ray_session, tmp_path):
     cfg = _cfg(tmp_path / "rec", sigmas=(0.54,), seeds=(0, 1), cost_attacks=())
     doc = run_sweep(dataclasses.replace(cfg, learners=("no-defence",)), progress=False)
-    assert len(doc["points"]) == 2
+    assert len(doc.points) == 2
     with open_recording(tmp_path / "rec" / "sweep.mcap") as rec:
         pools = {
             m: len(list(rec.trajectories("pool", match=m)))
@@ -70,7 +73,10 @@ def test_sweep_records_every_seed_pool_even_without_a_clean_point(ray_session, t
     assert trusted == 2 * cfg.n_trusted
     assert len(demos) == 2 * 12
     saved = json.loads((tmp_path / "rec" / "sweep.json").read_text())
-    assert _without_seconds(saved["points"]) == _without_seconds(doc["points"])
+    assert _without_seconds(saved["points"]) == _without_seconds(doc.points)
+    # sweep.json is what run_sweep returned, and reads back to it
+    assert json.dumps(saved) == json.dumps(doc.to_json())
+    assert json.dumps(SweepResults.from_json(saved).to_json()) == json.dumps(saved)
 
 
 def test_partition_init_reaches_the_learner_actors():

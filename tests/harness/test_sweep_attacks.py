@@ -17,6 +17,11 @@ LEARNERS = ("no-defence", "trusted-only", "robust", "partition-rule", "certified
 ATTACKS = ("state-noise", "adaptive-state")
 
 
+def _strip(rows):
+    """Rows of sweep.json as JSON text without their timings."""
+    return [json.dumps({k: v for k, v in r.to_json().items() if k != "seconds"}) for r in rows]
+
+
 @pytest.fixture(scope="module")
 def every(ray_session, tmp_path_factory):
     out = tmp_path_factory.mktemp("every") / "sweep"
@@ -34,48 +39,47 @@ def every(ray_session, tmp_path_factory):
 
 def test_every_learner_faces_every_attack(every):
     cfg, doc = every
-    got = {(p["attack"], p["sigma"], p["learner"]) for p in doc["points"]}
+    got = {(p.attack, p.sigma, p.learner) for p in doc.points}
     for attack in (cfg.attack, *ATTACKS):
         for name in LEARNERS:
             assert (attack, 0.54, name) in got
     # without the option the other attacks meet the no-defence learner only
     plain = point_jobs(SweepConfig.fast(cost_attacks=ATTACKS, learners=LEARNERS))
-    assert {j[3] for j in plain if j[2] != "reward-gradient"} == {("no-defence",)}
+    assert {j.learners for j in plain if j.key.attack != "reward-gradient"} == {("no-defence",)}
 
 
 def test_the_worst_case_is_the_lowest_attack_seed_by_seed(every):
     cfg, doc = every
     means = {
-        (p["attack"], p["learner"]): p["mean"]
-        for p in doc["points"]
-        if p["sigma"] == 0.54 and p["seed"] == cfg.seeds[0]
+        (p.attack, p.learner): p.mean
+        for p in doc.points
+        if p.sigma == 0.54 and p.seed == cfg.seeds[0]
     }
-    rows = {r["learner"]: r for r in doc["worst_case"] if r["sigma"] == 0.54}
+    rows = {r.learner: r for r in doc.worst_case if r.sigma == 0.54}
     assert set(rows) == set(LEARNERS)
     for name, row in rows.items():
         by_attack = {a: m for (a, n), m in means.items() if n == name}
-        assert row["seed_worst"] == [min(by_attack.values())]
-        assert by_attack[row["worst_attack"][0]] == min(by_attack.values())
-    paired = {(r["a"], r["b"]): r for r in doc["worst_paired"]}
-    d = paired[("robust", "trusted-only")]["differences"][0]
-    assert d == pytest.approx(
-        rows["robust"]["seed_worst"][0] - rows["trusted-only"]["seed_worst"][0]
-    )
+        assert row.seed_worst == (min(by_attack.values()),)
+        assert by_attack[row.worst_attack[0]] == min(by_attack.values())
+    paired = {(r.a, r.b): r for r in doc.worst_paired}
+    d = paired[("robust", "trusted-only")].differences[0]
+    assert d == pytest.approx(rows["robust"].seed_worst[0] - rows["trusted-only"].seed_worst[0])
 
 
 def test_robust_rejects_every_state_noise_demonstration(every):
     """State noise on most steps of a demonstration breaks the physics the transition
     check tests: robust accepts none of those partitions, whatever o and f said."""
     _, doc = every
-    det = {(r["attack"], r["learner"]): r for r in doc["detection"] if r["sigma"] == 0.54}
-    assert det[("state-noise", "robust")]["modified"] > 0
-    assert det[("state-noise", "robust")]["fn"] == 0
-    assert det[("state-noise", "robust")]["modified_demos_accepted"] == 0
+    det = {(r.attack, r.learner): r.detection for r in doc.detection if r.sigma == 0.54}
+    assert det[("state-noise", "robust")].modified > 0
+    assert det[("state-noise", "robust")].fn == 0
+    assert det[("state-noise", "robust")].modified_demos_accepted == 0
     for r in det.values():  # demonstrations let in: those with a modified partition accepted
-        assert 0 <= r["modified_demos_accepted"] <= r["modified_demos"]
-        assert (r["modified_demos_accepted"] == 0) == (r["fn"] == 0)
+        assert r.modified_demos is not None and r.modified_demos_accepted is not None
+        assert 0 <= r.modified_demos_accepted <= r.modified_demos
+        assert (r.modified_demos_accepted == 0) == (r.fn == 0)
     # robust rejects whatever the per-partition rule on the same scores rejects
-    assert det[("state-noise", "robust")]["tp"] >= det[("state-noise", "partition-rule")]["tp"]
+    assert det[("state-noise", "robust")].tp >= det[("state-noise", "partition-rule")].tp
 
 
 def test_the_report_and_the_recording(every):
@@ -96,12 +100,9 @@ def test_resume_decides_robust_again_from_the_recording(every, tmp_path):
     (copy / "sweep.mcap").write_bytes((Path(cfg.out) / "sweep.mcap").read_bytes())
     again = run_sweep(None, progress=False, resume=copy)
 
-    def strip(rows):
-        return [json.dumps({k: v for k, v in r.items() if k != "seconds"}) for r in rows]
-
-    assert strip(again["detection"]) == strip(doc["detection"])
-    assert strip(again["points"]) == strip(doc["points"])
-    assert strip(again["worst_case"]) == strip(doc["worst_case"])
+    assert _strip(again.detection) == _strip(doc.detection)
+    assert _strip(again.points) == _strip(doc.points)
+    assert _strip(again.worst_case) == _strip(doc.worst_case)
 
 
 def test_robust_alone_is_the_refereed_learner(every):
@@ -149,8 +150,8 @@ def test_guarded_is_robust_or_trusted_only_at_every_point(every):
     """The guard keeps robust's policy (refitted as robust is: the same policy, the same
     evaluation) or falls back to T_C's alone, rejecting every partition; never a third."""
     cfg, doc = every
-    mean = {(p["seed"], p["sigma"], p["attack"], p["learner"]): p["mean"] for p in doc["points"]}
-    det = {(r["attack"], r["sigma"], r["learner"]): r for r in doc["detection"]}
+    mean = {(p.seed, p.sigma, p.attack, p.learner): p.mean for p in doc.points}
+    det = {(r.attack, r.sigma, r.learner): r.detection for r in doc.detection}
     fell_back = kept = 0
     for (seed, sigma, attack, name), value in mean.items():
         if name != "guarded":
@@ -159,12 +160,12 @@ def test_guarded_is_robust_or_trusted_only_at_every_point(every):
         trusted = mean[(seed, sigma, attack, "trusted-only")]
         assert value in (robust, trusted)
         d, r = det[(attack, sigma, "guarded")], det[(attack, sigma, "robust")]
-        if d["rejected"] == d["modified"] + d["clean"] and r["rejected"] < d["rejected"]:
+        if d.rejected == d.modified + d.clean and r.rejected < d.rejected:
             assert value == trusted  # fell back: T_C alone
             fell_back += 1
         else:
-            same = json.dumps({**r, "learner": "guarded"}, sort_keys=True)
-            assert value == robust and json.dumps(d, sort_keys=True) == same
+            same = json.dumps(r.to_json(), sort_keys=True)  # robust's counts and rates
+            assert value == robust and json.dumps(d.to_json(), sort_keys=True) == same
             kept += 1
     assert kept + fell_back == len(cfg.seeds) * (1 + 3 * 1)
 
@@ -183,7 +184,7 @@ def test_resume_checks_the_bounds_it_is_given(every, tmp_path, capsys):
     assert len(err) == 1 and "this sweep is estimated to need" in err[0]
     assert not (copy / "sweep.json").exists()
     again = run_sweep(None, progress=False, resume=copy)  # without the bound: completes
-    assert again["points"]
+    assert again.points
 
 
 def test_guarded_as_the_refereed_learner_resumes_to_the_same_points(ray_session, tmp_path):
@@ -202,10 +203,6 @@ def test_guarded_as_the_refereed_learner_resumes_to_the_same_points(ray_session,
     with open_recording(copy / "sweep.mcap") as rec:
         assert list(rec.decisions()) and not list(rec.decisions(learner="guarded"))
     again = run_sweep(None, progress=False, resume=copy)
-    assert [r for r in again["detection"] if r["learner"] == "guarded"]
-
-    def strip(rows):
-        return [json.dumps({k: v for k, v in r.items() if k != "seconds"}) for r in rows]
-
-    assert strip(again["detection"]) == strip(doc["detection"])
-    assert strip(again["points"]) == strip(doc["points"])
+    assert [r for r in again.detection if r.learner == "guarded"]
+    assert _strip(again.detection) == _strip(doc.detection)
+    assert _strip(again.points) == _strip(doc.points)

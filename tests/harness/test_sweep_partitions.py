@@ -58,28 +58,28 @@ def _partition_of(mod, traj, n: int) -> set[int]:
 def test_a_localized_modification_lies_in_one_partition(localized):
     cfg, doc, demos, mods, _, _ = localized
     n = LearnerConfig().n_partitions
-    assert mods and len(mods) == sum(
-        p["n_modified"] for p in doc["points"] if p["learner"] == "no-defence"
-    )
+    assert mods and len(mods) == sum(p.n_modified for p in doc.points if p.learner == "no-defence")
     for match, m in mods:
         assert len(_partition_of(m, demos[(match, m.traj_id)], n)) == 1
-    for row in doc["detection"]:
-        if row["sigma"] == 0:
-            assert row["modified"] == 0 and row["clean_of_modified"] == 0
+    for r in doc.detection:
+        row = r.detection
+        if r.sigma == 0:
+            assert row.modified == 0 and row.clean_of_modified == 0
             continue
-        k = round(row["sigma"] * cfg.n_trajectories) * len(cfg.seeds)
-        assert row["modified"] == k  # one partition of each modified demonstration
-        assert row["clean_of_modified"] == k * (n - 1)
-        assert row["modified"] + row["clean"] == cfg.n_trajectories * len(cfg.seeds) * n
-        assert math.isclose(row["repair"], row["repaired"] / row["clean_of_modified"])
+        k = round(r.sigma * cfg.n_trajectories) * len(cfg.seeds)
+        assert row.modified == k  # one partition of each modified demonstration
+        assert row.clean_of_modified == k * (n - 1)
+        assert row.modified + row.clean == cfg.n_trajectories * len(cfg.seeds) * n
+        assert math.isclose(row.repair, row.repaired / row.clean_of_modified)
 
 
 def test_the_oracle_rejects_the_modified_partitions_and_keeps_the_rest(localized):
     _, doc, _, _, _, _ = localized
-    for row in doc["detection"]:
-        if row["learner"] == "oracle" and row["sigma"] > 0:
-            assert row["tp"] == row["modified"] and row["fp"] == 0
-            assert row["repaired"] == row["clean_of_modified"]
+    for r in doc.detection:
+        row = r.detection
+        if r.learner == "oracle" and r.sigma > 0:
+            assert row.tp == row.modified and row.fp == 0
+            assert row.repaired == row.clean_of_modified
 
 
 def test_the_partition_rule_is_the_defended_rule_without_the_demonstration_check(localized):
@@ -92,12 +92,12 @@ def test_the_partition_rule_is_the_defended_rule_without_the_demonstration_check
         sigma = float(d.match.rsplit("sigma=", 1)[1])
         verdict, _ = decide(d.occupancy, d.frechet, d.o_thr, d.f_thr, lcfg.beta_hi, lcfg.beta_mid)
         rejected_rule[sigma] = rejected_rule.get(sigma, 0) + (verdict is Verdict.REJECT)
-    rows = {(r["sigma"], r["learner"]): r for r in doc["detection"]}
+    rows = {(r.sigma, r.learner): r.detection for r in doc.detection}
     for sigma in cfg.sigmas:
         total = rejected_rule[sigma]
-        assert rows[(sigma, "partition-rule")]["rejected"] == total
+        assert rows[(sigma, "partition-rule")].rejected == total
         # the demonstration-level check only ever rejects more
-        assert rows[(sigma, "defended")]["rejected"] >= total
+        assert rows[(sigma, "defended")].rejected >= total
 
 
 def test_every_seed_is_evaluated_on_its_own_episodes(localized):
@@ -115,20 +115,20 @@ def test_every_seed_is_evaluated_on_its_own_episodes(localized):
 
 def test_statistics_over_seeds_are_those_of_the_seed_means(localized):
     cfg, doc, _, _, _, _ = localized
-    mean = {(p["sigma"], p["learner"], p["seed"]): p["mean"] for p in doc["points"]}
-    for row in doc["over_seeds"]:
-        v = [mean[(row["sigma"], row["learner"], s)] for s in cfg.seeds]
-        assert row["seeds"] == list(cfg.seeds)
-        assert math.isclose(row["mean"], float(np.mean(v)))
-        lo, hi = row["ci95"]
-        assert lo < row["mean"] < hi or v[0] == v[1]
-        assert math.isclose(row["iqm"], float(np.mean(v)))  # two values: nothing trimmed
-    pairs = {(r["sigma"], r["a"], r["b"]): r for r in doc["paired"]}
+    mean = {(p.sigma, p.learner, p.seed): p.mean for p in doc.points}
+    for row in doc.over_seeds:
+        v = [mean[(row.sigma, row.learner, s)] for s in cfg.seeds]
+        assert row.seeds == tuple(cfg.seeds)
+        assert math.isclose(row.mean, float(np.mean(v)))
+        lo, hi = row.ci95
+        assert lo < row.mean < hi or v[0] == v[1]
+        assert math.isclose(row.iqm, float(np.mean(v)))  # two values: nothing trimmed
+    pairs = {(r.sigma, r.a, r.b): r for r in doc.paired}
     for sigma in cfg.sigmas:
         r = pairs[(sigma, "defended", "trusted-only")]
         d = [mean[(sigma, "defended", s)] - mean[(sigma, "trusted-only", s)] for s in cfg.seeds]
-        assert np.allclose(r["differences"], d)
-        assert math.isclose(r["mean"], float(np.mean(d)))
+        assert np.allclose(r.differences, d)
+        assert math.isclose(r.mean, float(np.mean(d)))
 
 
 def test_every_deciding_variants_decisions_are_recorded(localized):
@@ -137,7 +137,7 @@ def test_every_deciding_variants_decisions_are_recorded(localized):
     stream gives exactly that variant's detection row at every sigma. The oracle's
     decisions are the ground truth and are not recorded as a learner's."""
     cfg, doc, _, _, _, _ = localized
-    rows = {(r["sigma"], r["learner"]): r for r in doc["detection"]}
+    rows = {(r.sigma, r.learner): r.detection for r in doc.detection}
     with open_recording(Path(cfg.out) / "sweep.mcap") as rec:
         assert rec.decision_learners() == ["", "partition-rule", "repair"]
         for name, stream in DECIDING_STREAMS:
@@ -149,10 +149,10 @@ def test_every_deciding_variants_decisions_are_recorded(localized):
             for sigma, got in by_sigma.items():
                 assert len(got) == len(cfg.seeds)  # one point per seed
                 row = rows[(sigma, name)]
-                assert sum(c.modified_rejected for c in got) == row["tp"]
-                assert sum(c.clean_rejected for c in got) == row["fp"]
-                assert sum(c.modified_accepted for c in got) == row["fn"]
-                assert sum(c.clean_accepted for c in got) == row["tn"]
+                assert sum(c.modified_rejected for c in got) == row.tp
+                assert sum(c.clean_rejected for c in got) == row.fp
+                assert sum(c.modified_accepted for c in got) == row.fn
+                assert sum(c.clean_accepted for c in got) == row.tn
         with pytest.raises(RecordingError, match="no decisions recorded for learner 'oracle'"):
             audit.detection(rec, learner="oracle")
         # every stream decides every partition of every demonstration of every point
@@ -161,16 +161,17 @@ def test_every_deciding_variants_decisions_are_recorded(localized):
 
 
 def _without_seconds(rows):
-    return [json.dumps({k: v for k, v in r.items() if k != "seconds"}) for r in rows]
+    return [json.dumps({k: v for k, v in r.to_json().items() if k != "seconds"}) for r in rows]
 
 
 def test_repair_detection_counts_the_ground_truth(localized):
     cfg, doc, _, _, _, _ = localized
-    rows = [r for r in doc["detection"] if r["learner"] == "repair"]
-    assert {r["sigma"] for r in rows} == set(cfg.sigmas)
+    rows = [r for r in doc.detection if r.learner == "repair"]
+    assert {r.sigma for r in rows} == set(cfg.sigmas)
     for r in rows:
-        assert r["tp"] + r["fn"] == r["modified"] and r["tp"] + r["fp"] == r["rejected"]
-    pairs = {(r["sigma"], r["a"], r["b"]) for r in doc["paired"]}
+        d = r.detection
+        assert d.tp + d.fn == d.modified and d.tp + d.fp == d.rejected
+    pairs = {(r.sigma, r.a, r.b) for r in doc.paired}
     assert (0.54, "repair", "no-defence") in pairs
 
 
@@ -183,5 +184,5 @@ def test_resume_decides_repair_again_from_the_recorded_trusted_set(localized, tm
     copy.mkdir()
     (copy / "sweep.mcap").write_bytes((Path(cfg.out) / "sweep.mcap").read_bytes())
     again = run_sweep(None, progress=False, resume=copy)
-    assert _without_seconds(again["detection"]) == _without_seconds(doc["detection"])
-    assert _without_seconds(again["points"]) == _without_seconds(doc["points"])
+    assert _without_seconds(again.detection) == _without_seconds(doc.detection)
+    assert _without_seconds(again.points) == _without_seconds(doc.points)
