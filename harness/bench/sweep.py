@@ -83,9 +83,9 @@ def _extrapolate(ctx: Context, small: SweepConfig, paper: SweepConfig) -> _Extra
     small_wall = time.perf_counter() - t0
     load1 = loadavg_1min()
     per_variant: dict[str, list[float]] = {}
-    for p in doc["points"]:
-        if float(p["seconds"]) > 0:  # trusted-only's repeats cost nothing
-            per_variant.setdefault(p["learner"], []).append(float(p["seconds"]))
+    for p in doc.points:
+        if float(p.seconds) > 0:  # trusted-only's repeats cost nothing
+            per_variant.setdefault(p.learner, []).append(float(p.seconds))
     c = {v: float(np.mean(x)) for v, x in per_variant.items()}
     missing = sorted(set(paper_fits) - set(c))
     if missing:

@@ -85,7 +85,7 @@ def main() -> int:
         counts[role] = counts.get(role, 0) + 1
     print(
         f"sweep: seeds {list(cfg.seeds)}, {cfg.n_trajectories} trajectories per point, "
-        f"{len(doc['points'])} points, {cfg.workers} learner actors; wall {wall:.0f} s; "
+        f"{len(doc.points)} points, {cfg.workers} learner actors; wall {wall:.0f} s; "
         f"recording {mcap_mb:.1f} MB; {len(mon.samples)} samples every {args.interval} s; "
         f"load average {os.getloadavg()[0]:.1f}"
     )
