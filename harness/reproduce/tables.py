@@ -15,7 +15,7 @@ from harness.reproduce.tables_attacks import (
     guard_table,
     with_variant,
 )
-from harness.reproduce.tables_game import GAME, MOVES, SELF_CHECK, game_table, moves_table
+from harness.reproduce.tables_game import GAME, MOVES, SELF_CHECK, game, moves
 from harness.reproduce.tables_sweep import (
     EARLIER,
     HEADLINE,
@@ -25,6 +25,7 @@ from harness.reproduce.tables_sweep import (
     PAPER_REPORT,
     detection_whole,
     partition_repair,
+    sweep_at,
     sweep_earlier,
     sweep_headline,
     sweep_paper,
@@ -56,28 +57,27 @@ TABLES: dict[str, Table] = {
         Table("table1", (HEADLINE, HEADLINE_REPORT), table1),
         Table("sweep-earlier", (EARLIER,), sweep_earlier),
         Table("sweep-paper", (PAPER, PAPER_REPORT), sweep_paper),
-        Table(
-            "game-every-attack",
-            (GAME, SELF_CHECK),
-            lambda d: game_table(d.json(GAME), d.json(SELF_CHECK)),
-        ),
-        Table("game-moves", (MOVES,), lambda d: moves_table(d.json(MOVES))),
+        Table("game-every-attack", (GAME, SELF_CHECK), game),
+        Table("game-moves", (MOVES,), moves),
         Table(
             "every-attack",
             (EVERY_ATTACK, AS_WRITTEN),
             lambda d: every_attack_table(
                 with_variant(
-                    d.json(EVERY_ATTACK), d.json(AS_WRITTEN), "partition-rule", "as-written"
+                    sweep_at(d, EVERY_ATTACK),
+                    sweep_at(d, AS_WRITTEN),
+                    "partition-rule",
+                    "as-written",
                 )
             ),
         ),
         Table(
             "every-attack-margins",
             (EVERY_ATTACK,),
-            lambda d: every_attack_margins(d.json(EVERY_ATTACK)),
+            lambda d: every_attack_margins(sweep_at(d, EVERY_ATTACK)),
         ),
-        Table("guard-every-attack", (GUARD,), lambda d: every_attack_table(d.json(GUARD))),
-        Table("guard-below-trusted", (GUARD,), lambda d: guard_table(d.json(GUARD))),
+        Table("guard-every-attack", (GUARD,), lambda d: every_attack_table(sweep_at(d, GUARD))),
+        Table("guard-below-trusted", (GUARD,), lambda d: guard_table(sweep_at(d, GUARD))),
     )
 }
 """Every generated table of the README by marker name, in the order the README shows them."""
