@@ -1,4 +1,5 @@
-"""Output directories that are never silently overwritten (files: :func:`recordings.write_atomic`)."""
+"""Output and run directories: never silently overwritten, claimed and locked by one run at
+a time, and removed again when a run wrote nothing (files: :func:`recordings.write_atomic`)."""
 
 from __future__ import annotations
 
@@ -6,13 +7,17 @@ import errno
 import fcntl
 import os
 import tempfile
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
 __all__ = [
     "LOCK",
     "OutOfSpace",
+    "claim_run_dir",
+    "discard_run_dir",
     "disk_full",
+    "first_missing",
     "lock_run_dir",
     "out_of_space",
     "prepare_out_dir",
@@ -115,3 +120,57 @@ def unlock_run_dir(out: Path, fd: int) -> None:
     """Release the lock of :func:`lock_run_dir` (and remove its file)."""
     (out / LOCK).unlink(missing_ok=True)
     os.close(fd)
+
+
+def first_missing(path: Path) -> Path | None:
+    """The highest ancestor of ``path`` (or ``path`` itself) that does not exist yet."""
+    missing = None
+    for p in [path, *path.parents]:
+        if p.exists():
+            break
+        missing = p
+    return missing
+
+
+def claim_run_dir(
+    parent: Path, run_id: str, *, marker: str, overwrite: bool
+) -> tuple[Path, Path | None]:
+    """The run's directory ``parent/run_id``, created (refused if it holds a run: a file
+    ``marker``, unless ``overwrite``), and the highest directory this call created (None
+    if the run directory existed).
+
+    Without a ``run_id`` the id is the start time; runs started in the same second claim
+    distinct directories (``<time>``, ``<time>-2``, ...: creating a directory is atomic)."""
+    if run_id:
+        target = Path(parent) / run_id
+        created = first_missing(target.absolute())
+        return prepare_out_dir(target, marker=marker, overwrite=overwrite), created
+    parent = Path(parent)
+    created = first_missing(parent.absolute())
+    prepare_out_dir(parent, marker=marker, overwrite=False)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    for k in range(1, 1000):
+        target = parent / (stamp if k == 1 else f"{stamp}-{k}")
+        try:
+            target.mkdir()
+        except FileExistsError:
+            continue
+        return prepare_out_dir(target, marker=marker, overwrite=False), created or target.absolute()
+    raise ValueError(f"too many runs started at {stamp} in {str(parent)!r}")
+
+
+def discard_run_dir(out: Path, created: Path | None, files: Sequence[str]) -> None:
+    """Remove what a run that completed nothing wrote (its ``files`` in ``out`` and its
+    :data:`LOCK`), and the directories it created (up to ``created``) when they are empty."""
+    for name in files:
+        (out / name).unlink(missing_ok=True)
+    (out / LOCK).unlink(missing_ok=True)
+    if created is None:
+        return
+    for p in [out.absolute(), *out.absolute().parents]:
+        try:
+            p.rmdir()
+        except OSError:
+            return
+        if p == created:
+            return

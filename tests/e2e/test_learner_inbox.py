@@ -22,6 +22,7 @@ from harness.distributed import actors
 from harness.sweep import driver as sweep_driver
 from harness.sweep import run as sweep
 from harness.sweep.run import SweepConfig
+from harness.tournament import driver as tournament_driver
 from harness.tournament import run as tournament
 from harness.tournament.config import TournamentConfig
 
@@ -110,7 +111,7 @@ def _check(calls: list[dict], allow_decisions: bool = False) -> set[str]:
 
 
 def test_tournament_learner_receives_demonstrations_only(ray_session, tmp_path, monkeypatch):
-    path = _spy(monkeypatch, tmp_path, tournament)
+    path = _spy(monkeypatch, tmp_path, tournament_driver)
     cfg = TournamentConfig.fast(
         rounds=2,
         expert_strategies=("fixed",),

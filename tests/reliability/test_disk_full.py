@@ -177,10 +177,10 @@ def _tournament_resumes(run: Path, baseline, capsys) -> None:
 def test_tournament_recorder_on_a_full_disk(baseline, tmp_path, monkeypatch, capsys):
     """ENOSPC injected at the file layer of the recorder actor's writer, half-way through
     the recording of the reference run."""
-    import harness.tournament.run
+    import harness.tournament.driver
 
     room = (baseline["dir"] / "tournament.mcap").stat().st_size // 2
-    monkeypatch.setattr(harness.tournament.run, "RecorderActor", recorder_on_full_disk(room))
+    monkeypatch.setattr(harness.tournament.driver, "RecorderActor", recorder_on_full_disk(room))
     code = main([*TOURNAMENT, "--out", str(tmp_path), "--run-id", "run"])
     run = tmp_path / "run"
     _check_stopped(code, capsys.readouterr().err, run, "tournament")
