@@ -7,8 +7,7 @@ move against the best response. Registered in :data:`harness.reproduce.tables.TA
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -23,10 +22,6 @@ __all__ = ["GAME", "MOVES", "SELF_CHECK", "game", "game_table", "moves", "moves_
 
 GAME = "tournament-every-attack/results.json"
 SELF_CHECK = "tournament-self-check/results.json"
-
-Results = TournamentResults | Mapping[str, Any]
-"""A tournament's results, or its ``results.json`` document (read with
-:meth:`TournamentResults.from_json`)."""
 
 _LABEL = {
     "accept-all": "accept-all (no defence)",
@@ -43,10 +38,6 @@ def _cell(values: Sequence[float], signed: bool = False) -> str:
     return f"{head} [{fmt(lo)}, {fmt(hi)}]"
 
 
-def _records(res: Results) -> TournamentResults:
-    return res if isinstance(res, TournamentResults) else TournamentResults.from_json(res)
-
-
 def _rows(runs: Sequence[TournamentResults]) -> dict[str, LeaderboardRow]:
     """Every learner strategy's leaderboard row, the first run's first."""
     out: dict[str, LeaderboardRow] = {}
@@ -61,15 +52,14 @@ def game(d: Docs) -> list[str]:
     return game_table(results_of(d, GAME), results_of(d, SELF_CHECK))
 
 
-def game_table(main: Results, extra: Results | None = None) -> list[str]:
+def game_table(main: TournamentResults, extra: TournamentResults | None = None) -> list[str]:
     """One row per learner strategy of ``main`` and ``extra`` (same experts and seeds)."""
-    first = _records(main)
-    runs = [first, *([_records(extra)] if extra else [])]
-    experts = list(first.expert_strategies)
-    if len(runs) > 1 and list(runs[1].expert_strategies) != experts:
+    runs = [main, *([extra] if extra else [])]
+    experts = list(main.expert_strategies)
+    if extra and list(extra.expert_strategies) != experts:
         raise ValueError("the two tournaments must play the same expert strategies")
     rows = _rows(runs)
-    trusted = dict(first.references.trusted_only.per_seed)
+    trusted = dict(main.references.trusted_only.per_seed)
     seeds = sorted(trusted)
     learners = list(rows)
     per = {(lr, e): rows[lr].against[e].per_seed for lr in learners for e in experts}
@@ -116,11 +106,10 @@ def moves(d: Docs) -> list[str]:
     return moves_table(results_of(d, MOVES))
 
 
-def moves_table(run: Results) -> list[str]:
+def moves_table(res: TournamentResults) -> list[str]:
     """The moves x attacks run: per attack (a ``fixed:SIGMA:ATTACK`` expert) the final reward
     of each learner move (a ``fixed:SCALE`` learner), the best move's in bold, and the
     default move (1) minus the best other move, paired by seed."""
-    res = _records(run)
     experts = list(res.expert_strategies)
     rows = _rows([res])
     moves = sorted(rows, key=lambda n: float(n.split(":", 1)[1]))
