@@ -283,12 +283,14 @@ class TournamentDriver:
             None
             if state is None
             else KeptMessages(
-                source=str(state.source), keep=frozenset(state.keep), ended=frozenset(state.ended)
+                source=str(Path(state.source).absolute()),
+                keep=frozenset(state.keep),
+                ended=frozenset(state.ended),
             )
         )
         self.recorder = RecorderActor.options(
             scheduling_strategy=NodeAffinitySchedulingStrategy(node_id=node, soft=False)
-        ).remote(str(self.out / RECORDING), self.cfg.to_dict(), resume=kept)
+        ).remote(str((self.out / RECORDING).absolute()), self.cfg.to_dict(), resume=kept)
 
     def new_slot(self) -> Slot:
         return (
