@@ -150,7 +150,7 @@ def run_soak(
     finally:
         ray.shutdown()
     wall = time.perf_counter() - t0
-    total = len(res["matches"]) * cfg.rounds
+    total = len(res.matches) * cfg.rounds
     series: dict[str, list[tuple[int, float]]] = {}
     for s in mon.samples:
         for name, v in sample_quantities(s).items():
@@ -164,4 +164,4 @@ def run_soak(
         if warm and last:
             window[name] = (max(warm), max(last))
             means[name] = (sum(warm) / len(warm), sum(last) / len(last))
-    return SoakReport(total, len(res["matches"]), wall, mon.samples, series, window, means)
+    return SoakReport(total, len(res.matches), wall, mon.samples, series, window, means)

@@ -84,12 +84,12 @@ def driver_ceiling(seeds: int, rounds: int, num_cpus: int = 2) -> dict[str, Any]
             cpu0, wall0 = time.process_time(), time.perf_counter()
             res = run_tournament(cfg, progress=False, out_dir=Path(tmp) / "run")
             cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
-            messages = int(res.get("recorded_messages", 0))
+            messages = res.run.recorded_messages if res.run else 0
         finally:
             ray.shutdown()
-    n_rounds = sum(len(m["rounds"]) for m in res["matches"])
+    n_rounds = sum(len(m.rounds) for m in res.matches)
     return {
-        "matches": len(res["matches"]),
+        "matches": len(res.matches),
         "rounds": n_rounds,
         "wall_seconds": wall,
         "driver_cpu_seconds": cpu,

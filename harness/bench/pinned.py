@@ -99,14 +99,16 @@ def _run_local_tournament(
             mcap_bytes = mcap.stat().st_size if mcap.exists() else 0
         finally:
             ray.shutdown()
+    run = res.run
+    assert run is not None, "a run just played has its facts"
     out: dict[str, Any] = {
         "config": cfg.to_dict(),
         "num_cpus": num_cpus,
-        "cluster_cpus": res.get("cluster_cpus"),
-        "matches": len(res["matches"]),
-        "rounds": len(res["matches"]) * cfg.rounds,
-        "wall_seconds": float(res["wall_seconds"]),
-        "rounds_per_minute": float(res["rounds_per_minute"]),
+        "cluster_cpus": run.cluster_cpus,
+        "matches": len(res.matches),
+        "rounds": len(res.matches) * cfg.rounds,
+        "wall_seconds": float(run.wall_seconds),
+        "rounds_per_minute": float(run.rounds_per_minute),
         "ray_init_seconds": t_init,
         "total_seconds": time.perf_counter() - t0,
         "memory_sampled": mem is not None,
@@ -115,7 +117,7 @@ def _run_local_tournament(
         "peak_pss_bytes": None,
         "processes_at_peak": None,
         "samples": 0,
-        "recorded_messages": int(res.get("recorded_messages", 0)),
+        "recorded_messages": int(run.recorded_messages),
         "mcap_bytes": int(mcap_bytes),
         "loadavg": [load0, load1],
         "cores": sorted(pinned) if pinned is not None else None,

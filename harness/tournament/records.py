@@ -422,15 +422,6 @@ class TournamentResults:
             payoff_note=d["payoff"],
         )
 
-    def __getitem__(self, key: str) -> Any:
-        """results.json's value of ``key``, for callers that still read the results by key
-        (``harness.soak``, ``harness.bench``); read the attributes instead."""
-        return self.to_json()[key]
-
-    def get(self, key: str, default: Any = None) -> Any:
-        """:meth:`__getitem__`, or ``default`` for a key results.json does not have."""
-        return self.to_json().get(key, default)
-
 
 def load_results(path: Path | str) -> TournamentResults:
     """The records of the ``results.json`` at ``path``; a file that is missing, unreadable,
