@@ -83,3 +83,10 @@ nav:
       - harness.tournament.run: api/tournament-run.md
       - harness.sweep.config: api/sweep-config.md
       - harness.sweep.run: api/sweep-run.md
+      - harness.tournament.records: api/tournament-records.md
+      - harness.tournament.match_records: api/tournament-match-records.md
+      - harness.tournament.driver: api/tournament-driver.md
+      - harness.sweep.results: api/sweep-results.md
+      - harness.sweep.records: api/sweep-records.md
+      - harness.sweep.driver: api/sweep-driver.md
+      - harness.outputs: api/outputs.md
