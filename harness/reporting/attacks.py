@@ -37,8 +37,7 @@ def attack_lines(doc: SweepResults, learners: list[str]) -> list[str]:
         lines.append("|---|" + "---|" * len(names))
         for a in attacks:
             cells = [
-                _interval(over[(a, sigma, n)].to_json()) if (a, sigma, n) in over else "—"
-                for n in names
+                _interval(over[(a, sigma, n)]) if (a, sigma, n) in over else "—" for n in names
             ]
             lines.append(f"| {a} | " + " | ".join(cells) + " |")
         by = {r.learner: r for r in worst if r.sigma == sigma}
@@ -49,7 +48,7 @@ def attack_lines(doc: SweepResults, learners: list[str]) -> list[str]:
                 cells.append("—")
                 continue
             most = max(set(r.worst_attack), key=r.worst_attack.count)
-            cells.append(f"**{_interval(r.to_json())}** ({most})")
+            cells.append(f"**{_interval(r)}** ({most})")
         lines.append("| **worst case** | " + " | ".join(cells) + " |")
     paired = doc.worst_paired or ()
     lines += paired_lines(
@@ -74,7 +73,7 @@ def paired_lines(
     lines.append("| sigma_adv | " + " | ".join(f"{a} − {b}" for a, b in pairs) + " |")
     lines.append("|---|" + "---|" * len(pairs))
     for s in sigmas:
-        cells = [_interval(by[(s, a, b)].to_json()) if (s, a, b) in by else "—" for a, b in pairs]
+        cells = [_interval(by[(s, a, b)]) if (s, a, b) in by else "—" for a, b in pairs]
         lines.append(f"| {s:g} | " + " | ".join(cells) + " |")
     return lines
 

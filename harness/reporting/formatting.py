@@ -2,9 +2,29 @@
 
 from __future__ import annotations
 
-from typing import Any
+import dataclasses
+from collections.abc import Sequence
+from typing import Protocol
 
-__all__ = ["fmt", "interval"]
+__all__ = ["MeanCI", "WithInterval", "fmt", "interval"]
+
+
+class WithInterval(Protocol):
+    """Anything with a mean and its 95% interval (a seed statistic, a row over seeds)."""
+
+    @property
+    def mean(self) -> float: ...
+
+    @property
+    def ci95(self) -> Sequence[float]: ...
+
+
+@dataclasses.dataclass(frozen=True)
+class MeanCI:
+    """A mean and its 95% interval, for a value computed where it is shown."""
+
+    mean: float
+    ci95: tuple[float, float]
 
 
 def fmt(x: float) -> str:
@@ -12,7 +32,7 @@ def fmt(x: float) -> str:
     return f"{x:.1f}"
 
 
-def interval(row: dict[str, Any]) -> str:
-    """``mean [lo, hi]`` of a row with ``mean`` and ``ci95``."""
-    lo, hi = row["ci95"]
-    return f"{fmt(row['mean'])} [{fmt(lo)}, {fmt(hi)}]"
+def interval(row: WithInterval) -> str:
+    """``mean [lo, hi]`` of ``row``."""
+    lo, hi = row.ci95
+    return f"{fmt(row.mean)} [{fmt(lo)}, {fmt(hi)}]"

@@ -23,7 +23,7 @@ def _move(o: float, f: float) -> str:
 
 
 def _interval(st: SeedMean) -> str:
-    return interval({"mean": st.mean, "ci95": st.ci95})
+    return interval(st)
 
 
 def _exploitability_lines(results: TournamentResults) -> list[str]:

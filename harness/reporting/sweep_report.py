@@ -133,7 +133,7 @@ def _over_seeds(
         cells = []
         for name in learners:
             r = over.get((s, name))
-            cells.append("—" if r is None else f"{_interval(r.to_json())} ({_fmt(r.iqm)})")
+            cells.append("—" if r is None else f"{_interval(r)} ({_fmt(r.iqm)})")
         lines.append(f"| {s:g} | " + " | ".join(cells) + " |")
     paired = [r for r in doc.paired if r.attack == attack]
     lines += paired_lines(

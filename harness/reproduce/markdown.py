@@ -9,6 +9,7 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from harness.reporting.formatting import WithInterval
 from harness.reporting.formatting import interval as _interval
 
 __all__ = [
@@ -84,7 +85,7 @@ def header(cells: Sequence[str]) -> list[str]:
     return [table_row(cells), "|" + "---|" * len(cells)]
 
 
-def signed(st: Doc) -> str:
+def signed(st: WithInterval) -> str:
     """A difference with its interval, its sign always shown: ``+50.7 [20.9, 80.5]``."""
     text = _interval(st)
     return text if text.startswith("-") else f"+{text}"

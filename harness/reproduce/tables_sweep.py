@@ -8,6 +8,7 @@ import math
 from collections.abc import Iterable, Sequence
 
 from components.evaluation import seed_interval
+from harness.reporting.formatting import MeanCI
 from harness.reporting.formatting import fmt as _fmt
 from harness.reporting.formatting import interval as _interval
 from harness.reproduce.markdown import Docs, header, ratio, signed, table_row, variant
@@ -61,7 +62,7 @@ def _variant_cells(
     cells = []
     for name in names:
         r = over.get((sigma, name))
-        cell = "—" if r is None else _interval(r.to_json())
+        cell = "—" if r is None else _interval(r)
         if fill:
             first[name] = cell
         elif r is not None and cell == first.get(name):
@@ -110,7 +111,7 @@ def sweep_headline(d: Docs) -> list[str]:
         cells = [f"{sigma:g}", form, *_variant_cells(_over(doc), sigma, names, first)]
         for a, b in pairs:
             r = paired.get((sigma, a, b))
-            cells.append("—" if r is None else signed(r.to_json()))
+            cells.append("—" if r is None else signed(r))
         lines.append(table_row(cells))
     return lines
 
@@ -270,7 +271,7 @@ def _seed_range(seeds: Sequence[int]) -> str:
 
 def _over_set(values: Sequence[float]) -> str:
     lo, hi = seed_interval(values)
-    return _interval({"mean": sum(values) / len(values), "ci95": [lo, hi]})
+    return _interval(MeanCI(sum(values) / len(values), (lo, hi)))
 
 
 def sweep_earlier(d: Docs) -> list[str]:
@@ -300,7 +301,7 @@ def sweep_earlier(d: Docs) -> list[str]:
             cells += [_over_set([mean[(sigma, n, k)] for k in group]) for n in names]
             diff = [mean[(sigma, "defended", k)] - mean[(sigma, "trusted-only", k)] for k in group]
             lo, hi = seed_interval(diff)
-            cells.append(signed({"mean": sum(diff) / len(diff), "ci95": [lo, hi]}))
+            cells.append(signed(MeanCI(sum(diff) / len(diff), (lo, hi))))
             low = min(group, key=lambda k: mean[(sigma, "defended", k)])
             cells.append(f"{_fmt(mean[(sigma, 'defended', low)])} (seed {low})")
             lines.append(table_row(cells))

@@ -3,13 +3,13 @@ learner's memory and Figure 3 (``results/tournament*``, ``results/figure3``)."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 
 from components.evaluation import seed_interval
 from components.strategies import fixed_sigma_of
+from harness.reporting.formatting import MeanCI, interval
 from harness.reporting.formatting import fmt as _fmt
-from harness.reporting.formatting import interval
-from harness.reproduce.markdown import Doc, Docs, bold, header, signed, table_row
+from harness.reproduce.markdown import Docs, bold, header, signed, table_row
 from harness.tournament.records import LeaderboardRow, SeedStat, TournamentResults
 
 __all__ = [
@@ -21,7 +21,6 @@ __all__ = [
     "leaderboard",
     "memory",
     "results_of",
-    "stat_row",
 ]
 
 TOURNAMENT = "tournament/results.json"
@@ -43,18 +42,12 @@ def results_of(d: Docs, rel: str) -> TournamentResults:
     return TournamentResults.from_json(d.json(rel), source=d.root / rel)
 
 
-def stat_row(mean: float, ci95: Sequence[float]) -> Doc:
-    """A mean and its interval as :func:`~harness.reporting.formatting.interval` and
-    :func:`~harness.reproduce.markdown.signed` take them."""
-    return {"mean": mean, "ci95": list(ci95)}
-
-
 def _interval(st: SeedStat) -> str:
-    return interval(stat_row(st.mean, st.ci95))
+    return interval(st)
 
 
 def _signed(st: SeedStat) -> str:
-    return signed(stat_row(st.mean, st.ci95))
+    return signed(st)
 
 
 def _strategy(name: str) -> str:
@@ -149,7 +142,7 @@ def memory(d: Docs) -> list[str]:
         else:
             a, b = row.final_reward.per_seed, agg.final_reward.per_seed
             diffs = [a[s] - b[s] for s in common]
-            diff = signed(stat_row(sum(diffs) / len(diffs), seed_interval(diffs)))
+            diff = signed(MeanCI(sum(diffs) / len(diffs), seed_interval(diffs)))
             note = _MEMORY_NOTE.get(name)
             cells += [_with_versus(agg, common), diff + (f" ({note})" if note else "")]
         lines.append(table_row(cells))
