@@ -51,6 +51,7 @@ from components.attacks import (
 )
 from components.env import Policy
 from components.learner_config import LearnerConfig
+from components.plugins import ATTACK, entry_point_names, load_plugin
 from components.policies import MLPPolicy, stack_transitions
 from components.scoring import PartitionScorer, decide_demonstration
 from components.training import train_bc
@@ -64,6 +65,8 @@ __all__ = [
     "SHIFT_DIMS",
     "AdaptiveAttack",
     "SurrogateFilter",
+    "attack_names",
+    "check_attack",
     "make_adaptive_attack",
 ]
 
@@ -71,6 +74,22 @@ ADAPTIVE_ATTACKS = ("adaptive-gradient", "mimicry", "adaptive-state", "low-inten
 """Names of the attacks that know the defence."""
 ALL_ATTACKS = (*ATTACKS, *ADAPTIVE_ATTACKS)
 """Every attack of the project: the fixed ones of :mod:`components.attacks` and these."""
+
+
+def attack_names() -> tuple[str, ...]:
+    """Every attack name a run may use besides ``module:Name`` refs: :data:`ALL_ATTACKS`
+    and the names of the installed ``lfd_arena.attacks`` entry points."""
+    return (*ALL_ATTACKS, *(n for n in entry_point_names(ATTACK) if n not in ALL_ATTACKS))
+
+
+def check_attack(name: str) -> None:
+    """Raise a one-line ValueError unless ``name`` is a built-in attack or resolves to a
+    plug-in attack class (:func:`components.plugins.load_plugin`: the module imported, the
+    class checked, nothing built)."""
+    if name not in ALL_ATTACKS:
+        load_plugin(ATTACK, name, ALL_ATTACKS)
+
+
 OWN_SETS = 3
 """How many own sets of T_C's size the attacker fits its copies of the filter on."""
 

@@ -53,6 +53,7 @@ from typing import Protocol
 import numpy as np
 
 from components.env import Policy
+from components.plugins import ATTACK, AttackContext, AttackPlugin, load_plugin
 from components.types import N_ACTIONS, Modification, Trajectory, partition_bounds
 
 __all__ = [
@@ -65,6 +66,7 @@ __all__ = [
     "RewardGradientAttack",
     "RewardNoiseAttack",
     "StateNoiseAttack",
+    "build_plugin_attack",
     "check_locality",
     "check_sigma",
     "local_window",
@@ -168,6 +170,9 @@ class CostScale:
 
 
 class Attack(Protocol):
+    """An attack: :meth:`apply` modifies the fraction sigma of ``trajs`` (the interface a
+    plug-in attack satisfies too: :class:`components.plugins.AttackPlugin`)."""
+
     name: str
 
     def apply(
@@ -433,7 +438,8 @@ def make_attack(
     """Build an attack by name. ``reward-gradient`` overwrites the actions of the
     highest-gradient steps in place; ``reward-gradient-swap`` also copies the
     lowest-gradient state into each of them, as Algorithm 2 is written. ``locality`` and
-    ``n_partitions``: see the module docstring."""
+    ``n_partitions``: see the module docstring. Any other name is a plug-in
+    (:func:`build_plugin_attack`)."""
     _check_locality(locality, n_partitions)
     where = {"locality": locality, "n_partitions": int(n_partitions)}
     if name in ("reward-gradient", "reward-gradient-swap"):
@@ -457,4 +463,17 @@ def make_attack(
         return ActionNoiseAttack(scale=scale, flip_frac=flip_frac, **where)
     if name == "reward-noise":
         return RewardNoiseAttack(scale=scale, flip_frac=flip_frac, **where)
-    raise ValueError(f"unknown attack {name!r}; choose from {', '.join(ATTACKS)}")
+    context = AttackContext(name, expert, scale, reward_model, flip_frac, **where)
+    return build_plugin_attack(context)
+
+
+def build_plugin_attack(context: AttackContext) -> Attack:
+    """The plug-in attack ``context.name`` (``module:Name`` or an entry point of
+    ``lfd_arena.attacks``, :mod:`components.plugins`) built with ``context``; an unknown
+    name or a class that does not build an attack is a one-line ValueError."""
+    attack = load_plugin(ATTACK, context.name, ATTACKS)(context)
+    if not isinstance(attack, AttackPlugin):
+        raise ValueError(
+            f"attack {context.name!r} built a {type(attack).__name__}: no name or apply"
+        )
+    return attack

@@ -5,6 +5,14 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+from components.plugins import (
+    EXPERT_STRATEGY,
+    LEARNER_STRATEGY,
+    PluginKind,
+    entry_point_names,
+    is_ref,
+    load_plugin,
+)
 from components.strategies import expert, learner
 from components.strategies.base import ExpertStrategy, LearnerStrategy
 from components.strategies.params import scale_value, sigma_value
@@ -20,6 +28,7 @@ __all__ = [
     "fixed_sigma_of",
     "make_expert_strategy",
     "make_learner_strategy",
+    "plugin_strategy",
 ]
 
 EXPERT_STRATEGIES: dict[str, Callable[..., ExpertStrategy]] = {
@@ -57,15 +66,29 @@ change, the random streams of the matches, is keyed on the former name
 (:data:`harness.tournament.game.RNG_NAMES`)."""
 
 
+_PLUGIN_KINDS: dict[str, tuple[PluginKind, type]] = {
+    "expert": (EXPERT_STRATEGY, ExpertStrategy),
+    "learner": (LEARNER_STRATEGY, LearnerStrategy),
+}
+
+
+def plugin_strategy(kind: str, name: str, builtins: tuple[str, ...] = ()) -> type:
+    """The plug-in strategy class ``name`` of ``kind`` (``expert`` or ``learner``): a
+    ``module:Name`` ref or an entry point of ``lfd_arena.expert_strategies`` /
+    ``lfd_arena.learner_strategies`` naming a subclass of the kind's base class
+    (:mod:`components.plugins`); else a one-line ValueError."""
+    plugin_kind, base = _PLUGIN_KINDS[kind]
+    return load_plugin(plugin_kind, name, builtins, base)
+
+
 def _make(registry: dict[str, Callable[..., Any]], kind: str, name: str, kw: dict[str, Any]) -> Any:
     if kind == "learner" and name in RENAMED_LEARNER_STRATEGIES:
         raise ValueError(
             f"learner strategy {name!r} was renamed {RENAMED_LEARNER_STRATEGIES[name]!r}"
         )
-    if name not in registry:
-        raise ValueError(f"unknown {kind} strategy {name!r}; choose from {', '.join(registry)}")
+    make = registry[name] if name in registry else plugin_strategy(kind, name, tuple(registry))
     try:
-        return registry[name](**kw)
+        return make(**kw)
     except TypeError as exc:
         raise ValueError(f"bad arguments for {kind} strategy {name!r}: {exc}") from None
 
@@ -94,16 +117,29 @@ def fixed_attack_of(name: str) -> str | None:
     return _fixed_parts(name)[1] if name.startswith("fixed:") else None
 
 
-def check_expert_strategy(name: str, attacks: tuple[str, ...] = ()) -> None:
-    """Raise a one-line ValueError unless ``name`` is a known expert strategy (``attacks``:
-    the attack names a ``fixed:SIGMA:ATTACK`` may use; empty: any)."""
+def check_expert_strategy(
+    name: str,
+    attacks: tuple[str, ...] = (),
+    check_attack: Callable[[str], None] | None = None,
+) -> None:
+    """Raise a one-line ValueError unless ``name`` is a known expert strategy or a plug-in
+    one (:func:`plugin_strategy`). ``attacks``: the attack names a ``fixed:SIGMA:ATTACK``
+    may use (empty: any); ``check_attack``: instead, a check of its attack that raises a
+    ValueError (e.g. :func:`components.adaptive.check_attack`, which knows plug-ins)."""
     if fixed_sigma_of(name) is None and name not in EXPERT_STRATEGIES:
-        raise ValueError(
-            f"unknown expert strategy {name!r}; choose from "
-            f"{', '.join(EXPERT_STRATEGIES)}, fixed:SIGMA or fixed:SIGMA:ATTACK"
-        )
+        if not is_ref(name) and name not in entry_point_names(EXPERT_STRATEGY):
+            raise ValueError(
+                f"unknown expert strategy {name!r}; choose from "
+                f"{', '.join(EXPERT_STRATEGIES)}, fixed:SIGMA, fixed:SIGMA:ATTACK or module:Name"
+            )
+        plugin_strategy("expert", name)
     attack = fixed_attack_of(name)
-    if attack is not None and attacks and attack not in attacks:
+    if attack is not None and check_attack is not None:
+        try:
+            check_attack(attack)
+        except ValueError as exc:
+            raise ValueError(f"expert strategy {name!r}: {exc}") from None
+    elif attack is not None and attacks and attack not in attacks:
         raise ValueError(
             f"expert strategy {name!r}: unknown attack {attack!r}; choose from {', '.join(attacks)}"
         )
@@ -132,12 +168,15 @@ def fixed_scale_of(name: str) -> float | None:
 
 
 def check_learner_strategy(name: str) -> None:
-    """Raise a one-line ValueError unless ``name`` is a known learner strategy."""
+    """Raise a one-line ValueError unless ``name`` is a known learner strategy or a plug-in
+    one (:func:`plugin_strategy`)."""
     if fixed_scale_of(name) is None and name not in LEARNER_STRATEGIES:
-        raise ValueError(
-            f"unknown learner strategy {name!r}; choose from "
-            f"{', '.join(LEARNER_STRATEGIES)} or fixed:SCALE"
-        )
+        if not is_ref(name) and name not in entry_point_names(LEARNER_STRATEGY):
+            raise ValueError(
+                f"unknown learner strategy {name!r}; choose from "
+                f"{', '.join(LEARNER_STRATEGIES)}, fixed:SCALE or module:Name"
+            )
+        plugin_strategy("learner", name)
 
 
 def make_learner_strategy(name: str, **kw: Any) -> LearnerStrategy:

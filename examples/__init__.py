@@ -1,0 +1,1 @@
+"""Examples of using lfd-arena from code of your own."""
