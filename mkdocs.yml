@@ -67,6 +67,7 @@ nav:
       - Faults, resuming and bad input: how-it-works/faults.md
       - Recordings: how-it-works/recordings.md
       - The recording format: recording-format.md
+  - Plug-ins: plugins.md
   - Running on a cluster: cluster.md
   - Security: security.md
   - Status: status.md

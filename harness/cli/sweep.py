@@ -58,7 +58,8 @@ SWEEP_OPTIONS = {
         str,
         "modification strategy for Table 1: reward-gradient (default), "
         "reward-gradient-swap, state-noise, action-noise, reward-noise, or one that knows "
-        "the defence: adaptive-gradient, mimicry, adaptive-state, low-intensity",
+        "the defence: adaptive-gradient, mimicry, adaptive-state, low-intensity; or a "
+        "plug-in, module:Name or an entry point's name (docs/plugins.md)",
     ),
     "cost_attacks": (
         "--cost-attacks",
@@ -72,7 +73,8 @@ SWEEP_OPTIONS = {
         "learner variants: no-defence, trusted-only, defended, robust (defended + the "
         "transition check), partition-rule, repair, certified (partition aggregation), "
         "guarded (robust, kept only if it passes a held-out part of T_C), oracle (default "
-        "no-defence, trusted-only, defended, robust, partition-rule, oracle)",
+        "no-defence, trusted-only, defended, robust, partition-rule, oracle); or a plug-in "
+        "defence, module:Name or an entry point's name (docs/plugins.md)",
     ),
     "expert": (
         "--expert",

@@ -31,6 +31,7 @@ from components.certified import fit_partition_aggregation
 from components.experts import load_expert
 from components.guard import split_trusted
 from components.learner import DefendedLearner
+from components.plugins import DefenceContext, build_defence, check_fit
 from components.policies import PolicyWeights, stack_transitions
 from components.repair import repair_decisions
 from components.training import train_bc
@@ -348,11 +349,21 @@ class LearnerActor:
             if decisions is None:
                 raise ValueError("the oracle needs the referee's decisions")
             policy = self._fresh(seed).clone().update(demos, decisions)
-        else:
-            raise ValueError(f"unknown learner variant {name!r}")
+        else:  # a plug-in defence: components.plugins
+            return self._plugin_fit(seed, name, demos, t0)
         return LearnerFit(
             weights=policy.weights(), decisions=tuple(decisions), seconds=time.perf_counter() - t0
         )
+
+    def _plugin_fit(self, seed: int, name: str, demos, t0: float) -> LearnerFit:
+        """The plug-in defence ``name`` (:class:`components.plugins.Defence`, imported here
+        by name) fitted on the seed's T_C and ``demos``, its draws from ``(seed, 0, 5)``."""
+        self._fresh(seed)  # T_C of seed, as the other variants see it
+        trusted = list(self.trusted or ())
+        defence = build_defence(DefenceContext(name, seed, self.cfg.learner))
+        fitted = defence.fit(trusted, list(demos), np.random.default_rng([seed, 0, 5]))
+        weights, decisions = check_fit(name, fitted)
+        return LearnerFit(weights=weights, decisions=decisions, seconds=time.perf_counter() - t0)
 
     def sweep_trusted(self, seed: int):
         """The trusted set T_C of ``seed`` (for the recording)."""

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from components.actor_records import ActorConfig
-from components.adaptive import ALL_ATTACKS
+from components.adaptive import check_attack
 from components.attacks import check_locality, check_sigma
 from components.experts import load_expert
 from components.guard import GUARD_HOLDOUT
@@ -16,6 +16,7 @@ from components.learner_config import (
     check_demo_max_rejected,
     check_partition_init,
 )
+from components.plugins import DEFENCE, load_plugin
 from harness.seeds import EVAL_BLOCK, MAX_SET_SIZE, check_seeds
 from harness.sweep.paper import PAPER_SIGMAS
 
@@ -143,11 +144,10 @@ class SweepConfig(SweepSettings):
             check_sigma(s)
         check_seeds(self.seeds)
         for a in (self.attack, *self.cost_attacks):
-            if a not in ALL_ATTACKS:
-                raise ValueError(f"unknown attack {a!r}; choose from {', '.join(ALL_ATTACKS)}")
+            check_attack(a)  # a built-in name, a module:Name ref or an entry point
         for name in self.learners:
-            if name not in LEARNERS:
-                raise ValueError(f"unknown learner {name!r}; choose from {', '.join(LEARNERS)}")
+            if name not in LEARNERS:  # a plug-in defence (components.plugins)
+                load_plugin(DEFENCE, name, LEARNERS)
         if not (2 <= self.n_trajectories <= MAX_SET_SIZE):
             raise ValueError(
                 f"n_trajectories must be in [2, {MAX_SET_SIZE}], got {self.n_trajectories}"

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from components.actor_records import ActorConfig
-from components.adaptive import ALL_ATTACKS
+from components.adaptive import ALL_ATTACKS, check_attack
 from components.attacks import check_locality, check_sigma
 from components.env import check_env_id
 from components.experts import is_expert_spec, load_expert
@@ -329,14 +329,13 @@ class TournamentConfig:
                 raise ValueError(f"need at least one {kind}")
             for s in name:
                 if kind == "expert strategy":
-                    check_expert_strategy(s, ALL_ATTACKS)
+                    check_expert_strategy(s, check_attack=check_attack)
                 else:
                     check_learner_strategy(s)
             if len(set(name)) != len(name):
                 raise ValueError(f"{kind} names must be distinct, got {list(name)}")
         for a in (self.attack, *self.expert_attacks):
-            if a not in ALL_ATTACKS:
-                raise ValueError(f"unknown attack {a!r}; choose from {', '.join(ALL_ATTACKS)}")
+            check_attack(a)  # a built-in name, a module:Name ref or an entry point
         if len(set(self.expert_attacks)) != len(self.expert_attacks):
             raise ValueError(f"expert_attacks must be distinct, got {list(self.expert_attacks)}")
 
