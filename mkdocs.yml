@@ -67,8 +67,8 @@ nav:
       - Faults, resuming and bad input: how-it-works/faults.md
       - Recordings: how-it-works/recordings.md
       - The recording format: recording-format.md
-  - Plug-ins: plugins.md
   - Running on a cluster: cluster.md
+  - Plug-ins: plugins.md
   - Security: security.md
   - Status: status.md
   - Tests: testing.md
