@@ -8,6 +8,10 @@
 - :class:`SB3UnpickledExpert` — any SB3 DQN/PPO/A2C zip through SB3's own loader
   (``--expert sb3-unpickle:PATH`` or ``--allow-unpickle``), which unpickles parts of the
   zip and so can run code from it: only for files you trust.
+- :class:`DatasetExpert` — the episodes of a Minari dataset (``--expert minari:ID_OR_PATH``,
+  :mod:`recordings.minari`): the clean pool, T_C and the attacker's own set are drawn from
+  them by the match seed instead of rolled out; its policy is the dataset's recorded
+  action at a state of the dataset, and it cannot act anywhere else (DAgger labels).
 
 :func:`generate_trajectories` produces the clean pool; seeds are explicit, so the same
 seeds always give the same trajectories.
@@ -33,20 +37,27 @@ from components.sb3_safe import (
     sb3_algo_of,
 )
 from components.types import N_ACTIONS, OBS_DIM, Trajectory
+from recordings.minari import DatasetEpisodes, read_dataset
 
 __all__ = [
+    "MINARI_SPEC",
     "SB3_ALGOS",
     "SB3_SPEC",
     "SB3_UNPICKLE_SPEC",
     "UNPICKLE_HINT",
+    "DatasetExpert",
     "ExpertLoadError",
     "HeuristicExpert",
     "SB3Expert",
     "SB3UnpickledExpert",
+    "WithTrustedDataset",
     "allow_unpickle",
+    "dataset_of",
     "generate_trajectories",
     "is_expert_spec",
     "load_expert",
+    "trusted_source",
+    "with_trusted_dataset",
 ]
 
 
@@ -218,17 +229,129 @@ class SB3UnpickledExpert:
         return cls(model, algo, str(path))
 
 
+_DRAW_STREAM = 0x6D696E
+"""The rng stream (beside the match seed) of a dataset's order of episodes."""
+TRUSTED_IDS, OWN_IDS = 1_000_000, 3_000_000
+"""First trajectory id of T_C and of the attacker's own set (as the rolled-out ones)."""
+
+
+class DatasetExpert:
+    """The episodes of a Minari dataset as the expert's clean data. Each match seed orders
+    them (a permutation drawn from the seed): the clean pool is the first ``n_pool`` of
+    that order, the attacker's own set (the data it owns) its first ones too, and T_C the
+    last ``n_trusted``, so pool and T_C never share an episode while the dataset holds
+    both. As a policy it answers with the dataset's recorded action at a state of the
+    dataset (what the attacks ask of the expert); any other state is a one-line
+    ValueError: a dataset cannot label new states (DAgger's rollouts)."""
+
+    def __init__(self, data: DatasetEpisodes) -> None:
+        self.data = data
+        self.name = f"minari:{data.dataset_id}"
+        self._actions: dict[bytes, int] = {}
+        for t in data.episodes:
+            for state, act in zip(t.obs[:-1], t.acts.tolist(), strict=True):
+                self._actions.setdefault(state.tobytes(), int(act))
+
+    @classmethod
+    def load(cls, dataset: str) -> DatasetExpert:
+        return cls(read_dataset(dataset))
+
+    @property
+    def episodes(self) -> tuple[Trajectory, ...]:
+        return self.data.episodes
+
+    def predict(self, obs: np.ndarray) -> np.ndarray:
+        states = np.ascontiguousarray(np.atleast_2d(np.asarray(obs, np.float32)))
+        out = np.empty(len(states), dtype=np.int64)
+        for i, state in enumerate(states):
+            act = self._actions.get(state.tobytes())
+            if act is None:
+                raise ValueError(
+                    f"expert {MINARI_SPEC}{self.data.dataset} has no action for a state "
+                    f"outside its dataset (a dataset cannot label new states, e.g. DAgger's "
+                    f"rollouts: use dagger 0)"
+                )
+            out[i] = act
+        return out
+
+    def order(self, seed: int) -> np.ndarray:
+        """The order of the episodes for match seed ``seed``."""
+        return np.random.default_rng([int(seed), _DRAW_STREAM]).permutation(len(self.episodes))
+
+    def _take(self, picks: np.ndarray, first_id: int, what: str, n: int) -> list[Trajectory]:
+        if n > len(self.episodes):
+            raise ValueError(
+                f"{what} needs {n} episodes; {MINARI_SPEC}{self.data.dataset} has "
+                f"{len(self.episodes)}"
+            )
+        return [self.episodes[int(k)].replace(id=first_id + i) for i, k in enumerate(picks)]
+
+    def pool(self, seed: int, n: int) -> list[Trajectory]:
+        """The clean pool of ``seed``: the first ``n`` episodes of its order."""
+        return self._take(self.order(seed)[:n], 0, "the clean pool", n)
+
+    def own(self, seed: int, n: int) -> list[Trajectory]:
+        """The attacker's own clean set of ``seed`` (a smaller ``n`` gives a prefix)."""
+        return self._take(self.order(seed)[:n], OWN_IDS, "the attacker's own set", n)
+
+    def trusted(self, seed: int, n: int) -> list[Trajectory]:
+        """T_C of ``seed``: the last ``n`` episodes of its order."""
+        return self._take(self.order(seed)[::-1][:n], TRUSTED_IDS, "the trusted set T_C", n)
+
+
+class WithTrustedDataset:
+    """An expert whose learner's T_C comes from a Minari dataset (``trusted_dataset``):
+    it acts and names itself as ``expert``; :func:`trusted_source` gives ``trusted``."""
+
+    def __init__(self, expert: Policy, trusted: DatasetExpert) -> None:
+        self.expert = expert
+        self.trusted = trusted
+        self.name = expert_name(expert)
+
+    def predict(self, obs: np.ndarray) -> np.ndarray:
+        return self.expert.predict(obs)
+
+
+def dataset_of(expert: Policy) -> DatasetExpert | None:
+    """The dataset ``expert``'s clean pool is drawn from (None: it rolls its pool out)."""
+    if isinstance(expert, WithTrustedDataset):
+        expert = expert.expert
+    return expert if isinstance(expert, DatasetExpert) else None
+
+
+def trusted_source(expert: Policy) -> DatasetExpert | None:
+    """The dataset T_C is drawn from: the trusted dataset attached to ``expert``, else its
+    own dataset (None: T_C is rolled out by the expert)."""
+    if isinstance(expert, WithTrustedDataset):
+        return expert.trusted
+    return dataset_of(expert)
+
+
+def with_trusted_dataset(spec: str, dataset: str) -> str:
+    """The actors' expert spec of ``spec`` with T_C from the Minari dataset ``dataset``
+    (``ID_OR_PATH`` or ``minari:ID_OR_PATH``); ``spec`` itself when ``dataset`` is empty."""
+    if not dataset:
+        return spec
+    return f"{spec}{TRUSTED_SEP}{dataset.removeprefix(MINARI_SPEC)}"
+
+
 SB3_SPEC = "sb3:"
 """``sb3:PATH``: an SB3 zip read without unpickling (:class:`SB3Expert`)."""
 SB3_UNPICKLE_SPEC = "sb3-unpickle:"
 """``sb3-unpickle:PATH``: an SB3 zip loaded by SB3's own, unpickling loader."""
-_EXPERTS_HELP = "use 'heuristic', 'sb3:PATH' or 'sb3-unpickle:PATH'"
+MINARI_SPEC = "minari:"
+"""``minari:ID_OR_PATH``: a Minari dataset's episodes (:class:`DatasetExpert`)."""
+TRUSTED_SEP = "|trusted="
+"""Joins an expert spec and a trusted dataset in an actor's spec
+(:func:`with_trusted_dataset`); never part of a spec a user gives."""
+_EXPERTS_HELP = "use 'heuristic', 'sb3:PATH', 'sb3-unpickle:PATH' or 'minari:DATASET'"
 
 
 def is_expert_spec(spec: str) -> bool:
     """Whether ``spec`` names an expert in a form :func:`load_expert` reads."""
     return spec == "heuristic" or any(
-        spec.startswith(p) and len(spec) > len(p) for p in (SB3_SPEC, SB3_UNPICKLE_SPEC)
+        spec.startswith(p) and len(spec) > len(p) and TRUSTED_SEP not in spec
+        for p in (SB3_SPEC, SB3_UNPICKLE_SPEC, MINARI_SPEC)
     )
 
 
@@ -242,9 +365,16 @@ def allow_unpickle(spec: str) -> str:
 
 def load_expert(spec: str) -> Policy:
     """``heuristic``, ``sb3:PATH`` (an SB3 zip read without unpickling; refused with an
-    :class:`ExpertLoadError` naming the opt-in when the safe loader cannot read it) or
+    :class:`ExpertLoadError` naming the opt-in when the safe loader cannot read it),
     ``sb3-unpickle:PATH`` (SB3's own loader: it unpickles the zip, so a crafted zip runs
-    code; only for files you trust)."""
+    code; only for files you trust) or ``minari:ID_OR_PATH`` (a Minari dataset,
+    :class:`DatasetExpert`). A spec of :func:`with_trusted_dataset` gives its expert
+    with the trusted dataset attached (:class:`WithTrustedDataset`)."""
+    if TRUSTED_SEP in spec:
+        expert, _, trusted = spec.rpartition(TRUSTED_SEP)
+        return WithTrustedDataset(load_expert(expert), DatasetExpert.load(trusted))
+    if is_expert_spec(spec) and spec.startswith(MINARI_SPEC):
+        return DatasetExpert.load(spec[len(MINARI_SPEC) :])
     if spec == "heuristic":
         return HeuristicExpert()
     if is_expert_spec(spec) and spec.startswith(SB3_SPEC):

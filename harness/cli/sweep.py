@@ -81,7 +81,9 @@ SWEEP_OPTIONS = {
         str,
         "'heuristic' (default), 'sb3:PATH' (an SB3 DQN/PPO/A2C MlpPolicy zip, read "
         "without unpickling) or 'sb3-unpickle:PATH' (SB3's own loader, which unpickles the "
-        "zip and can run code from it: only for files you trust; see --allow-unpickle)",
+        "zip and can run code from it: only for files you trust; see --allow-unpickle) or "
+        "'minari:DATASET' (the pool and T_C drawn from a Minari dataset's episodes, by id "
+        "or path: docs/minari.md)",
     ),
     "n_trajectories": ("--n-trajectories", int, "demonstrations per point (default 300)"),
     "n_trusted": ("--n-trusted", int, "size of the trusted clean set T_C (default 5)"),

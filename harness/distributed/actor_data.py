@@ -15,7 +15,7 @@ from components.actor_records import ActorConfig
 from components.adaptive import ADAPTIVE_ATTACKS, OWN_SETS, SurrogateFilter, make_adaptive_attack
 from components.attacks import CostScale, make_attack
 from components.env import rollout
-from components.experts import generate_trajectories
+from components.experts import dataset_of, generate_trajectories, trusted_source
 from components.guard import GuardVerdict, check_held_out, reject_all
 from components.learner import DefendedLearner
 from components.policies import stack_transitions
@@ -39,8 +39,13 @@ __all__ = [
 
 def clean_pool(expert, seed: int, cfg: ActorConfig) -> tuple[list[Any], RewardModel, CostScale]:
     """The expert's clean pool of ``seed`` and what its attacks are fitted on: the reward
-    model (the gradient of Algorithm 2) and the cost scale."""
-    pool = generate_trajectories(expert, pool_seeds(seed, cfg.n_pool))
+    model (the gradient of Algorithm 2) and the cost scale. An expert of a Minari dataset
+    draws its pool from the dataset's episodes (:meth:`~components.experts.DatasetExpert.pool`)."""
+    dataset = dataset_of(expert)
+    if dataset is not None:
+        pool = dataset.pool(seed, cfg.n_pool)
+    else:
+        pool = generate_trajectories(expert, pool_seeds(seed, cfg.n_pool))
     return pool, RewardModel.fit(pool, seed=int(seed)), CostScale.fit(pool)
 
 
@@ -171,14 +176,22 @@ def trusted_agreement(policy, trusted: Sequence[Any]) -> float:
 
 def attacker_set(expert, seed: int, n: int) -> list[Any]:
     """The first ``n`` clean trajectories a defence-aware attacker generates for itself on
-    ``seed`` (:func:`harness.seeds.attacker_seeds`; a smaller ``n`` gives a prefix)."""
+    ``seed`` (:func:`harness.seeds.attacker_seeds`; a smaller ``n`` gives a prefix), or
+    draws from its Minari dataset."""
+    dataset = dataset_of(expert)
+    if dataset is not None:
+        return dataset.own(seed, n)
     return generate_trajectories(
         expert, attacker_seeds(seed, n), ids=[3_000_000 + i for i in range(n)]
     )
 
 
 def trusted_set(expert, seed: int, n: int) -> list[Any]:
-    """The learner's trusted clean set T_C of ``seed``: ``n`` expert trajectories."""
+    """The learner's trusted clean set T_C of ``seed``: ``n`` expert trajectories, or ``n``
+    episodes of a Minari dataset (the run's ``trusted_dataset``, or the expert's own)."""
+    dataset = trusted_source(expert)
+    if dataset is not None:
+        return dataset.trusted(seed, n)
     return generate_trajectories(
         expert, trusted_seeds(seed, n), ids=[1_000_000 + i for i in range(n)]
     )

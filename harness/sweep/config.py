@@ -9,7 +9,7 @@ from typing import Any
 from components.actor_records import ActorConfig
 from components.adaptive import check_attack
 from components.attacks import check_locality, check_sigma
-from components.experts import load_expert
+from components.experts import is_expert_spec, load_expert
 from components.guard import GUARD_HOLDOUT
 from components.learner_config import (
     LearnerConfig,
@@ -17,6 +17,7 @@ from components.learner_config import (
     check_partition_init,
 )
 from components.plugins import DEFENCE, load_plugin
+from harness.minari_io import check_dataset_options
 from harness.seeds import EVAL_BLOCK, MAX_SET_SIZE, check_seeds
 from harness.sweep.paper import PAPER_SIGMAS
 
@@ -89,7 +90,8 @@ class SweepSettings:
     """Learner variants evaluated at every sigma."""
     expert: str = "heuristic"
     """'heuristic', 'sb3:PATH' (an SB3 MlpPolicy zip, read without unpickling) or
-    'sb3-unpickle:PATH' (SB3's own loader: unpickles the zip, can run code from it)."""
+    'sb3-unpickle:PATH' (SB3's own loader: unpickles the zip, can run code from it) or
+    'minari:DATASET' (the pool and T_C drawn from a Minari dataset's episodes)."""
     n_trajectories: int = 300
     """Clean pool size (demonstrations per point)."""
     n_trusted: int = 5
@@ -175,11 +177,13 @@ class SweepConfig(SweepSettings):
         for name in ("max_recording_mb", "max_memory_mb"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
-        if self.expert != "heuristic" and not self.expert.startswith(("sb3:", "sb3-unpickle:")):
+        if not is_expert_spec(self.expert):
             raise ValueError(
-                f"unknown expert {self.expert!r}; use 'heuristic', 'sb3:PATH' or 'sb3-unpickle:PATH'"
+                f"unknown expert {self.expert!r}; use 'heuristic', 'sb3:PATH', "
+                f"'sb3-unpickle:PATH' or 'minari:DATASET'"
             )
         load_expert(self.expert)  # a bad model file is named before any work starts
+        check_dataset_options(self.expert, "", n_pool=self.n_trajectories, n_trusted=self.n_trusted)
 
     def actor_config(self) -> ActorConfig:
         """What the sweep's expert and learner actors are built with: Algorithm 1 with its

@@ -22,13 +22,14 @@ from components.actor_records import ActorConfig
 from components.adaptive import ALL_ATTACKS, check_attack
 from components.attacks import check_locality, check_sigma
 from components.env import check_env_id
-from components.experts import is_expert_spec, load_expert
+from components.experts import is_expert_spec, load_expert, with_trusted_dataset
 from components.learner_config import MEMORIES, LearnerConfig, check_partition_init
 from components.strategies import (
     DEFAULT_SIGMA_GRID,
     check_expert_strategy,
     check_learner_strategy,
 )
+from harness.minari_io import check_dataset_options
 from harness.seeds import CONFIRMATION_SEEDS, MAX_POOL, MAX_PROBE_EPISODES, check_seeds
 from harness.seeds import DEVELOPMENT_SEEDS as SEEDS_OF_DEVELOPMENT
 from harness.tournament.config_compat import FORMER_DEFAULTS, announce_renamed, current_names
@@ -85,7 +86,16 @@ class TournamentConfig:
         metadata=_doc(
             "'heuristic', 'sb3:PATH' (an SB3 DQN/PPO/A2C MlpPolicy zip, read without "
             "unpickling) or 'sb3-unpickle:PATH' (SB3's own loader, which unpickles the zip "
-            "and can run code from it: only for files you trust; see --allow-unpickle)"
+            "and can run code from it: only for files you trust; see --allow-unpickle) or "
+            "'minari:DATASET' (the pool drawn from a Minari dataset's episodes, by id or path; "
+            "needs dagger 0)"
+        ),
+    )
+    trusted_dataset: str = dataclasses.field(
+        default="",
+        metadata=_doc(
+            "a Minari dataset (id or path) whose episodes give the learner's trusted set T_C "
+            "instead of the expert's rollouts (empty: the expert's)"
         ),
     )
     env: str = dataclasses.field(default="LunarLander-v3", metadata=_doc("environment id"))
@@ -263,6 +273,13 @@ class TournamentConfig:
                 f"unknown expert {self.expert!r}; use 'heuristic', 'sb3:PATH' or 'sb3-unpickle:PATH'"
             )
         load_expert(self.expert)  # a bad model file is named before any actor starts
+        check_dataset_options(
+            self.expert,
+            self.trusted_dataset,
+            n_pool=self.n_pool,
+            n_trusted=self.n_trusted,
+            dagger=self.dagger,
+        )
         check_sigma(self.fixed_sigma)
         check_seeds(self.seeds)
         for name, lo in (
@@ -382,7 +399,7 @@ class TournamentConfig:
     def actor_config(self) -> ActorConfig:
         """What the expert and learner actors of this tournament are built with."""
         return ActorConfig(
-            expert=self.expert,
+            expert=with_trusted_dataset(self.expert, self.trusted_dataset),
             attack=self.attack,
             flip_frac=self.flip_frac,
             locality=self.locality,
