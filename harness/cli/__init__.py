@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from harness.cli import (
     audit,
     bench,
+    export_minari,
     recover,
     regenerate,
     replay,
@@ -27,7 +28,18 @@ from harness.cli.loopback import LOOPBACK_ENV, loopback_only
 
 __all__ = ["COMMANDS", "EXAMPLES", "LOOPBACK_ENV", "build_parser", "loopback_only", "main"]
 
-COMMANDS = (tournament, sweep, train_expert, audit, recover, upgrade, replay, bench, regenerate)
+COMMANDS = (
+    tournament,
+    sweep,
+    train_expert,
+    audit,
+    recover,
+    upgrade,
+    replay,
+    export_minari,
+    bench,
+    regenerate,
+)
 """Every subcommand, in the order ``lfd-arena --help`` lists them: each module's
 ``register(subparsers)`` adds its parser and sets its handler as ``func``."""
 
@@ -41,6 +53,7 @@ examples:
   lfd-arena train-expert --algo dqn --out experts/dqn.zip
   lfd-arena audit out/sweep/sweep.mcap
   lfd-arena replay runs/RUN_ID/tournament.mcap
+  lfd-arena export-minari runs/RUN_ID/tournament.mcap --out datasets
   lfd-arena bench --fast --out /tmp/bench
   lfd-arena regenerate --list                   every run behind results/, with its command
 """
