@@ -53,6 +53,7 @@ plugins:
 nav:
   - Overview: index.md
   - Commands: commands.md
+  - Minari datasets: minari.md
   - Results:
       - results.md
       - The game against every attack: results-game.md
