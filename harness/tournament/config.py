@@ -270,7 +270,8 @@ class TournamentConfig:
         check_env_id(self.env)
         if not is_expert_spec(self.expert):
             raise ValueError(
-                f"unknown expert {self.expert!r}; use 'heuristic', 'sb3:PATH' or 'sb3-unpickle:PATH'"
+                f"unknown expert {self.expert!r}; use 'heuristic', 'sb3:PATH', "
+                f"'sb3-unpickle:PATH' or 'minari:DATASET'"
             )
         load_expert(self.expert)  # a bad model file is named before any actor starts
         check_dataset_options(
