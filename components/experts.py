@@ -247,10 +247,9 @@ class DatasetExpert:
     def __init__(self, data: DatasetEpisodes) -> None:
         self.data = data
         self.name = f"minari:{data.dataset_id}"
-        self._actions: dict[bytes, int] = {}
-        for t in data.episodes:
-            for state, act in zip(t.obs[:-1], t.acts.tolist(), strict=True):
-                self._actions.setdefault(state.tobytes(), int(act))
+        self._actions: dict[bytes, int] | None = None
+        """State -> recorded action, built on the first :meth:`predict` (a learner that only
+        draws T_C from the dataset never needs it)."""
 
     @classmethod
     def load(cls, dataset: str) -> DatasetExpert:
@@ -261,6 +260,11 @@ class DatasetExpert:
         return self.data.episodes
 
     def predict(self, obs: np.ndarray) -> np.ndarray:
+        if self._actions is None:
+            self._actions = {}
+            for t in self.episodes:
+                for state, a in zip(t.obs[:-1], t.acts.tolist(), strict=True):
+                    self._actions.setdefault(state.tobytes(), int(a))
         states = np.ascontiguousarray(np.atleast_2d(np.asarray(obs, np.float32)))
         out = np.empty(len(states), dtype=np.int64)
         for i, state in enumerate(states):
