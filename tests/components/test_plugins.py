@@ -223,3 +223,31 @@ def _context(pool):
     from components.plugins import AttackContext
 
     return AttackContext(FLIP, HeuristicExpert(), CostScale.fit(pool), None, 0.8, "trajectory", 5)
+
+
+def test_builtin_variants_are_defences(heuristic_pool):
+    """harness.plugins.BuiltinDefence: a built-in sweep variant through the Defence
+    interface makes the fit the learner actor makes (the same weights and decisions)."""
+    from components.learner import DefendedLearner
+    from components.plugins import Defence
+    from harness.plugins import BUILTIN_DEFENCES, BuiltinDefence
+
+    trusted, demos = heuristic_pool[:6], heuristic_pool[6:16]
+    flipped, _ = FlipAttack(_context(heuristic_pool)).apply(demos, 0.5, np.random.default_rng(1))
+    fresh = DefendedLearner(trusted, FAST, seed=3)
+    for name, (policy, expected) in {
+        "defended": fresh.clone().fit(flipped),
+        "partition-rule": fresh.clone().fit(flipped, *fresh.default_thresholds()),
+        "trusted-only": (fresh.policy, []),
+    }.items():
+        defence = BuiltinDefence(DefenceContext(name, 3, FAST))
+        assert isinstance(defence, Defence)
+        weights, decisions = check_fit(name, defence.fit(trusted, flipped, np.random.default_rng()))
+        assert all(
+            np.array_equal(a, b)
+            for a, b in zip(weights.arrays, policy.weights().arrays, strict=True)  # type: ignore[attr-defined]
+        )
+        assert list(decisions) == list(expected)
+    assert "oracle" not in BUILTIN_DEFENCES and "guarded" not in BUILTIN_DEFENCES
+    with pytest.raises(ValueError, match="no built-in defence 'oracle'"):
+        BuiltinDefence(DefenceContext("oracle", 0, FAST))
