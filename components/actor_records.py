@@ -98,6 +98,9 @@ class ActorConfig:
     locality: str = "trajectory"
     """Where the attacks alter a trajectory: ``trajectory`` (spread over all of it) or
     ``partition`` (one contiguous window inside one of the learner's partitions)."""
+    trusted_dataset: str = ""
+    """A Minari dataset (``ID_OR_PATH``) the learner's T_C is drawn from ('': from the
+    expert, as the pool)."""
 
     def __post_init__(self) -> None:
         for name in ("n_pool", "n_trusted", "n_demos"):

@@ -55,9 +55,9 @@ __all__ = [
     "dataset_of",
     "generate_trajectories",
     "is_expert_spec",
+    "load_actor_expert",
     "load_expert",
     "trusted_source",
-    "with_trusted_dataset",
 ]
 
 
@@ -331,12 +331,14 @@ def trusted_source(expert: Policy) -> DatasetExpert | None:
     return dataset_of(expert)
 
 
-def with_trusted_dataset(spec: str, dataset: str) -> str:
-    """The actors' expert spec of ``spec`` with T_C from the Minari dataset ``dataset``
-    (``ID_OR_PATH`` or ``minari:ID_OR_PATH``); ``spec`` itself when ``dataset`` is empty."""
-    if not dataset:
-        return spec
-    return f"{spec}{TRUSTED_SEP}{dataset.removeprefix(MINARI_SPEC)}"
+def load_actor_expert(spec: str, trusted_dataset: str = "") -> Policy:
+    """The expert of an actor: :func:`load_expert` of ``spec``, with the Minari dataset
+    ``trusted_dataset`` (``ID_OR_PATH`` or ``minari:ID_OR_PATH``) attached as the source of
+    T_C when it is given (:class:`WithTrustedDataset`)."""
+    expert = load_expert(spec)
+    if not trusted_dataset:
+        return expert
+    return WithTrustedDataset(expert, DatasetExpert.load(trusted_dataset.removeprefix(MINARI_SPEC)))
 
 
 SB3_SPEC = "sb3:"
@@ -345,16 +347,13 @@ SB3_UNPICKLE_SPEC = "sb3-unpickle:"
 """``sb3-unpickle:PATH``: an SB3 zip loaded by SB3's own, unpickling loader."""
 MINARI_SPEC = "minari:"
 """``minari:ID_OR_PATH``: a Minari dataset's episodes (:class:`DatasetExpert`)."""
-TRUSTED_SEP = "|trusted="
-"""Joins an expert spec and a trusted dataset in an actor's spec
-(:func:`with_trusted_dataset`); never part of a spec a user gives."""
 _EXPERTS_HELP = "use 'heuristic', 'sb3:PATH', 'sb3-unpickle:PATH' or 'minari:DATASET'"
 
 
 def is_expert_spec(spec: str) -> bool:
     """Whether ``spec`` names an expert in a form :func:`load_expert` reads."""
     return spec == "heuristic" or any(
-        spec.startswith(p) and len(spec) > len(p) and TRUSTED_SEP not in spec
+        spec.startswith(p) and len(spec) > len(p)
         for p in (SB3_SPEC, SB3_UNPICKLE_SPEC, MINARI_SPEC)
     )
 
@@ -372,11 +371,7 @@ def load_expert(spec: str) -> Policy:
     :class:`ExpertLoadError` naming the opt-in when the safe loader cannot read it),
     ``sb3-unpickle:PATH`` (SB3's own loader: it unpickles the zip, so a crafted zip runs
     code; only for files you trust) or ``minari:ID_OR_PATH`` (a Minari dataset,
-    :class:`DatasetExpert`). A spec of :func:`with_trusted_dataset` gives its expert
-    with the trusted dataset attached (:class:`WithTrustedDataset`)."""
-    if TRUSTED_SEP in spec:
-        expert, _, trusted = spec.rpartition(TRUSTED_SEP)
-        return WithTrustedDataset(load_expert(expert), DatasetExpert.load(trusted))
+    :class:`DatasetExpert`)."""
     if is_expert_spec(spec) and spec.startswith(MINARI_SPEC):
         return DatasetExpert.load(spec[len(MINARI_SPEC) :])
     if spec == "heuristic":

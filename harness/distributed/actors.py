@@ -28,7 +28,7 @@ import ray
 
 from components.actor_records import ActorConfig, LearnerFit, LearnerRound, PlayedRound, RoundData
 from components.certified import fit_partition_aggregation
-from components.experts import load_expert
+from components.experts import load_actor_expert
 from components.guard import split_trusted
 from components.learner import DefendedLearner
 from components.plugins import DefenceContext, build_defence, check_fit
@@ -107,7 +107,7 @@ class ExpertActor:
     def __init__(self, cfg: ActorConfig) -> None:
         one_thread()
         self.cfg = cfg
-        self.expert = load_expert(cfg.expert)
+        self.expert = load_actor_expert(cfg.expert, cfg.trusted_dataset)
         self.by_seed: dict[int, tuple[Any, Any, Any, dict[str, Any]]] = {}
         self.surrogates: dict[int, dict[str, Any]] = {}
         """Per seed: the defence-aware attacker's own set and surrogate filter."""
@@ -235,7 +235,9 @@ class LearnerActor:
     def _build(self, seed: int) -> _Fresh:
         cfg = self.cfg
         self.seed = int(seed)
-        trusted = trusted_set(load_expert(cfg.expert), self.seed, cfg.n_trusted)
+        trusted = trusted_set(
+            load_actor_expert(cfg.expert, cfg.trusted_dataset), self.seed, cfg.n_trusted
+        )
         self.trusted = trusted
         self.learner = DefendedLearner(trusted, cfg.learner, seed=self.seed)
         self.base = self.learner.default_thresholds()

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from components.detection import auc
-from components.experts import load_expert
+from components.experts import load_actor_expert
 from components.referee import partition_modified
 from components.repair import repair_decisions
 from components.scoring import PartitionScorer, unscored_decisions
@@ -48,7 +48,7 @@ def _seed_scores(seed: int, sigmas, locality: str, cfg: SweepConfig) -> dict[flo
     acfg = cfg.actor_config()
     lcfg = acfg.learner
     n = lcfg.n_partitions
-    expert = load_expert(acfg.expert)
+    expert = load_actor_expert(acfg.expert, acfg.trusted_dataset)
     pool, model, scale = clean_pool(expert, seed, acfg)
     attack = fitted_attack(acfg.attack, expert, model, scale, acfg)
     scorer = PartitionScorer(trusted_set(expert, seed, acfg.n_trusted), lcfg)

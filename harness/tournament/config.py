@@ -22,7 +22,7 @@ from components.actor_records import ActorConfig
 from components.adaptive import ALL_ATTACKS, check_attack
 from components.attacks import check_locality, check_sigma
 from components.env import check_env_id
-from components.experts import is_expert_spec, load_expert, with_trusted_dataset
+from components.experts import is_expert_spec, load_expert
 from components.learner_config import MEMORIES, LearnerConfig, check_partition_init
 from components.strategies import (
     DEFAULT_SIGMA_GRID,
@@ -400,7 +400,8 @@ class TournamentConfig:
     def actor_config(self) -> ActorConfig:
         """What the expert and learner actors of this tournament are built with."""
         return ActorConfig(
-            expert=with_trusted_dataset(self.expert, self.trusted_dataset),
+            expert=self.expert,
+            trusted_dataset=self.trusted_dataset,
             attack=self.attack,
             flip_frac=self.flip_frac,
             locality=self.locality,

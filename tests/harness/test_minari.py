@@ -13,7 +13,12 @@ import pytest
 
 minari = pytest.importorskip("minari")
 
-from components.experts import DatasetExpert, expert_name, load_expert  # noqa: E402
+from components.experts import (  # noqa: E402
+    DatasetExpert,
+    expert_name,
+    load_actor_expert,
+    load_expert,
+)
 from harness.cli import main  # noqa: E402
 from harness.distributed.actor_data import trusted_set  # noqa: E402
 from harness.minari_export import DECISIONS_KEY, GROUND_TRUTH_KEY, ground_truth  # noqa: E402
@@ -68,9 +73,12 @@ def test_dataset_expert_draws_pool_and_trusted_set_disjoint(lunar_dataset, heuri
         expert.predict(pool[0].obs[:1] + 1e-3)
     # a heuristic expert with a trusted dataset: T_C from the dataset
     cfg = TournamentConfig.fast(trusted_dataset=str(lunar_dataset))
-    tc = trusted_set(load_expert(cfg.actor_config().expert), 0, cfg.n_trusted)
+    acfg = cfg.actor_config()
+    assert (acfg.expert, acfg.trusted_dataset) == ("heuristic", str(lunar_dataset))
+    tc = trusted_set(load_actor_expert(acfg.expert, acfg.trusted_dataset), 0, cfg.n_trusted)
     assert [t.seed for t in tc] == [t.seed for t in expert.trusted(0, cfg.n_trusted)]
-    assert TournamentConfig.fast().actor_config().expert == "heuristic"  # unchanged default
+    default = TournamentConfig.fast().actor_config()  # unchanged default
+    assert (default.expert, default.trusted_dataset) == ("heuristic", "")
 
 
 def test_tournament_on_a_dataset_exported_back(ray_session, lunar_dataset, tmp_path, monkeypatch):
