@@ -85,6 +85,12 @@ SWEEP_OPTIONS = {
         "'minari:DATASET' (the pool and T_C drawn from a Minari dataset's episodes, by id "
         "or path: docs/minari.md)",
     ),
+    "trusted_dataset": (
+        "--trusted-dataset",
+        str,
+        "a Minari dataset (id or path) the learner's T_C is drawn from instead of the "
+        "expert's rollouts (docs/minari.md)",
+    ),
     "n_trajectories": ("--n-trajectories", int, "demonstrations per point (default 300)"),
     "n_trusted": ("--n-trusted", int, "size of the trusted clean set T_C (default 5)"),
     "n_eval": ("--n-eval", int, "evaluation episodes per point (default 100)"),

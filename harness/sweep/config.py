@@ -132,6 +132,9 @@ class SweepSettings:
     max_memory_mb: int = 0
     """Refuse to start when the driver and actors are estimated to need more than this many
     MiB (0: more than this machine has available; on a cluster, no bound)."""
+    trusted_dataset: str = ""
+    """A Minari dataset (id or path) the learner's T_C is drawn from instead of the
+    expert's rollouts ('': from the expert)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -183,13 +186,19 @@ class SweepConfig(SweepSettings):
                 f"'sb3-unpickle:PATH' or 'minari:DATASET'"
             )
         load_expert(self.expert)  # a bad model file is named before any work starts
-        check_dataset_options(self.expert, "", n_pool=self.n_trajectories, n_trusted=self.n_trusted)
+        check_dataset_options(
+            self.expert,
+            self.trusted_dataset,
+            n_pool=self.n_trajectories,
+            n_trusted=self.n_trusted,
+        )
 
     def actor_config(self) -> ActorConfig:
         """What the sweep's expert and learner actors are built with: Algorithm 1 with its
         default parameters but the sweep's epochs and gradient steps."""
         return ActorConfig(
             expert=self.expert,
+            trusted_dataset=self.trusted_dataset,
             attack=self.attack,
             flip_frac=self.flip_frac,
             locality=self.locality,

@@ -29,7 +29,7 @@ __all__ = [
 SCHEMA_VERSION = 1
 """The layout of ``sweep.json`` this version writes and reads (its ``schema_version``)."""
 
-CONFIG_ADDED = ("every_attack", "max_recording_mb", "max_memory_mb")
+CONFIG_ADDED = ("every_attack", "max_recording_mb", "max_memory_mb", "trusted_dataset")
 """Configuration fields added after the first committed sweeps: a sweep's configuration
 may lack them (they then take their defaults, and are written back as absent)."""
 

@@ -141,6 +141,22 @@ def test_sweep_on_a_dataset(ray_session, lunar_dataset, tmp_path):
         assert all(t.obs.tobytes() in by_obs for t in rec.trajectories("pool"))
 
 
+def test_sweep_with_a_trusted_dataset(ray_session, lunar_dataset, tmp_path):
+    """The heuristic expert's pool, T_C from the dataset: the recorded T_C is the dataset's
+    last n_trusted episodes in each seed's order."""
+    from harness.sweep.config import SweepConfig
+    from harness.sweep.run import run_sweep
+
+    cfg = SweepConfig.fast(trusted_dataset=str(lunar_dataset), out=str(tmp_path / "s"))
+    results = run_sweep(cfg, progress=False)
+    assert results.config.trusted_dataset == str(lunar_dataset)
+    dataset = DatasetExpert.load(str(lunar_dataset))
+    with open_recording(tmp_path / "s" / "sweep.mcap") as rec:
+        want = [t.obs.tobytes() for s in cfg.seeds for t in dataset.trusted(s, cfg.n_trusted)]
+        got = [t.obs.tobytes() for t in rec.trajectories("trusted")]
+        assert sorted(got) == sorted(want)
+
+
 def _one_line_error(argv, capsys) -> str:
     code = main(argv)
     err = capsys.readouterr().err.strip()
