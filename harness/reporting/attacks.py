@@ -10,7 +10,13 @@ from pathlib import Path
 from harness.reporting.formatting import interval as _interval
 from harness.sweep.results import PairedRow, SweepResults, WorstPairedRow
 
-__all__ = ["attack_lines", "paired_lines", "plot_reward_vs_budget"]
+__all__ = ["attack_lines", "most_frequent", "paired_lines", "plot_reward_vs_budget"]
+
+
+def most_frequent(names: Sequence[str]) -> str:
+    """The name ``names`` holds most often; of a tie, the one it names first (so a report
+    does not depend on the process's string hashing, as a pick from a set would)."""
+    return max(dict.fromkeys(names), key=list(names).count)
 
 
 def attack_lines(doc: SweepResults, learners: list[str]) -> list[str]:
@@ -47,7 +53,7 @@ def attack_lines(doc: SweepResults, learners: list[str]) -> list[str]:
             if r is None:
                 cells.append("—")
                 continue
-            most = max(set(r.worst_attack), key=r.worst_attack.count)
+            most = most_frequent(r.worst_attack)
             cells.append(f"**{_interval(r)}** ({most})")
         lines.append("| **worst case** | " + " | ".join(cells) + " |")
     paired = doc.worst_paired or ()

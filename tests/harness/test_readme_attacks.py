@@ -157,3 +157,12 @@ def test_the_tables_read_a_sweep_json_document_as_its_records():
     del doc["schema_version"]
     with pytest.raises(ValueError, match="no schema_version"):
         every_attack_table(doc)
+
+
+def test_the_worst_attack_named_of_a_tie_is_the_first_in_seed_order():
+    """At sigma 0 every attack ties (nothing is modified): the report names the first."""
+    from harness.reporting.attacks import most_frequent
+
+    assert most_frequent(["state-noise", "action-noise", "reward-gradient"]) == "state-noise"
+    assert most_frequent(["b", "a", "a", "b", "c"]) == "b"
+    assert most_frequent(["b", "a", "a"]) == "a"
