@@ -1,1 +1,2 @@
-"""A plug-in attack and a plug-in defence, run by name (docs/plugins.md)."""
+"""A plug-in attack, a plug-in defence and a plug-in learner strategy, run by name
+(docs/plugins.md)."""

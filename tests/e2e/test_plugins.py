@@ -18,6 +18,7 @@ from recordings.reader import open_recording
 
 ATTACK = "examples.plugins.my_attack:FlipAttack"
 DEFENCE = "examples.plugins.my_defence:AgreementDefence"
+STRATEGY = "examples.plugins.my_strategy:AcceptanceStrategy"
 
 
 def _is_flip(mod) -> bool:
@@ -46,6 +47,27 @@ def test_the_example_attack_plays_a_tournament_by_name(ray_session, tmp_path):
     n_mod = sum(r.n_modified for m in results.matches for r in m.rounds)
     assert len(mods) == n_mod > 0
     assert all(_is_flip(m) for m in mods)
+
+
+def test_the_example_learner_strategy_plays_a_tournament_by_name(ray_session, tmp_path):
+    """Its scales are the example's rule applied to what each round let in: START first,
+    then STEP tighter after a round that accepted less than its target, looser otherwise."""
+    from examples.plugins.my_strategy import START, STEP
+
+    cfg = TournamentConfig.fast(
+        expert_strategies=("fixed",),
+        learner_strategies=("fixed", STRATEGY),
+        out=str(tmp_path),
+        run_id="strategy",
+    )
+    results = run_tournament(cfg, progress=False)
+    (match,) = [m for m in results.matches if m.learner == STRATEGY]
+    scale = START
+    for entry in match.rounds:
+        assert entry.o_scale == entry.f_scale == pytest.approx(scale)
+        scale = min(1.5, max(0.5, scale + (-STEP if entry.accepted_fraction < 0.7 else STEP)))
+    assert len(match.rounds) == cfg.rounds
+    assert any(row.learner == STRATEGY for row in results.leaderboard)
 
 
 def test_the_example_attack_and_defence_play_a_sweep_by_name(ray_session, tmp_path):
