@@ -78,7 +78,9 @@ class TournamentConfig:
         default="reward-gradient",
         metadata=_doc(
             "modification strategy: reward-gradient, reward-gradient-swap, state-noise, "
-            "action-noise, reward-noise"
+            "action-noise, reward-noise, one that knows the defence (adaptive-gradient, "
+            "mimicry, adaptive-state, low-intensity), or a plug-in: module:Name or an entry "
+            "point's name (docs/plugins.md)"
         ),
     )
     expert: str = dataclasses.field(
@@ -106,7 +108,8 @@ class TournamentConfig:
         default=ALL_ATTACKS,
         metadata=_doc(
             "attacks the 'best' expert searches over (with its sigmas; default: every attack, "
-            "the defence-aware ones included); empty: the run's attack only"
+            "the defence-aware ones included; plug-ins by module:Name or entry point); "
+            "empty: the run's attack only"
         ),
     )
     probe_learner: str = dataclasses.field(
